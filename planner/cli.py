@@ -1,0 +1,267 @@
+"""The ``cagegrasp`` command line.
+
+Exit codes: 0 success; 1 a solver failure; 2 bad input (``cagegrasp: error: ...`` on stderr);
+130 interrupted.  Heavy modules are imported inside the commands that need them, so that
+``cagegrasp evaluate`` starts quickly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Iterator, Sequence
+
+from cagegrasp import __version__
+from cagegrasp.errors import CagegraspError, InputError, SolverError
+
+__all__ = ["main"]
+
+PROG = "cagegrasp"
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Caging-aware grasp planner: the Makita-Makihara robustness measure.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    ev = sub.add_parser(
+        "evaluate",
+        help="robustness profile of given grasps (JSON specs)",
+        description="Robustness profile of each grasp spec (format: README, 'Grasp spec').",
+    )
+    ev.add_argument(
+        "specs",
+        nargs="+",
+        metavar="SPEC",
+        help="a JSON file holding one spec, or '-' for JSON Lines on stdin (one spec per line)",
+    )
+    ev.add_argument("--json", action="store_true", help="one JSON object per spec per line")
+    ev.add_argument(
+        "--method",
+        choices=("fast", "enumerate"),
+        default="fast",
+        help="fast (default) or the literal reference enumeration (slow)",
+    )
+    ev.add_argument(
+        "--directions",
+        metavar="D",
+        help="override the specs' directions: 'paper', 'uniform:N' or 'uniform:N:SEED'",
+    )
+
+    pp = sub.add_parser(
+        "paper",
+        help="recompute the paper's numerical examples beside the printed values",
+        description="Table 1, the 2D T of section 4.1.2 and the 3D T of section 4.2.",
+    )
+    pp.add_argument("--plots", metavar="DIR", help="write per-direction bar charts (PNG) here")
+    pp.add_argument("--json", action="store_true", help="one JSON object per case per line")
+    pp.add_argument(
+        "--method",
+        choices=("fast", "enumerate"),
+        default="fast",
+        help="solution path for the planar cases (the 3D T always uses fast)",
+    )
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        if args.command == "evaluate":
+            return _cmd_evaluate(args)
+        if args.command == "paper":
+            return _cmd_paper(args)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except SolverError as exc:
+        print(f"{PROG}: error: solver: {exc}", file=sys.stderr)
+        return 1
+    except CagegraspError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
+    parser.error(f"unknown command {args.command!r}")
+    return 2
+
+
+# -- evaluate ---------------------------------------------------------------------------------
+def _read_specs(sources: Sequence[str]) -> Iterator[tuple[str, object]]:
+    """Yield ``(label, decoded JSON or exception)`` for every spec, in order."""
+    for src in sources:
+        if src == "-":
+            for lineno, line in enumerate(sys.stdin, start=1):
+                if not line.strip():
+                    continue
+                label = f"stdin line {lineno}"
+                try:
+                    yield label, json.loads(line)
+                except json.JSONDecodeError as exc:
+                    yield label, InputError(f"not valid JSON: {exc.msg} (column {exc.colno})")
+            continue
+        try:
+            with open(src, encoding="utf-8") as fh:
+                text = fh.read()
+        except OSError as exc:
+            yield src, InputError(f"cannot read: {exc.strerror}")
+            continue
+        try:
+            yield src, json.loads(text)
+        except json.JSONDecodeError as exc:
+            yield src, InputError(f"not valid JSON: {exc.msg} (line {exc.lineno})")
+        except UnicodeDecodeError:
+            yield src, InputError("not valid JSON: not UTF-8 text")
+
+
+def _cmd_evaluate(args) -> int:
+    from cagegrasp.quality import parse_directions, robustness
+    from cagegrasp.quality.spec import parse_spec
+
+    status = 0
+    for label, obj in _read_specs(args.specs):
+        try:
+            if isinstance(obj, Exception):
+                raise obj
+            spec = parse_spec(obj)
+            dirs = spec.directions
+            if args.directions:
+                dirs = parse_directions(args.directions, spec.grasp.dimension)
+            result = robustness(spec.grasp, dirs, method=args.method)
+        except InputError as exc:
+            print(f"{PROG}: error: {label}: {exc}", file=sys.stderr)
+            if args.json:
+                _print_json({"spec": label, "error": str(exc)})
+            status = 2
+            continue
+        if args.json:
+            out = {"spec": label, "name": spec.name}
+            out.update(result.to_dict())
+            _print_json(out)
+        else:
+            print(_format_result(label if spec.name is None else f"{label} ({spec.name})", result))
+            print()
+    return status
+
+
+def _print_json(obj) -> None:
+    sys.stdout.write(json.dumps(obj, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
+def _fmt(x: float | None, width: int = 9) -> str:
+    if x is None:
+        return "-".rjust(width)
+    if math.isinf(x):
+        return "blocked".rjust(width)
+    return f"{x:{width}.3f}"
+
+
+def _format_result(title: str, result) -> str:
+    lines = [f"{title}: {result.dimension}D, method {result.method}"]
+    if not result.holds:
+        lines.append(
+            "  does not hold: no displacement mode balances the known wrench without a "
+            "disturbance; no robustness values"
+        )
+        return "\n".join(lines)
+    m = result.min
+    w = result.weakest
+    weakest = f"{result.profile[w].label}" if w is not None else "none (all blocked)"
+    lines.append(
+        f"  min z = {_fmt(m, 0).strip()} N   sum of finite z = {result.sum_finite:.3f} N   "
+        f"weakest: {weakest}   blocked: {int(result.blocked.sum())}/{len(result.profile)}"
+    )
+    if result.gaps:
+        lines.append(f"  GAPS in directions {result.gaps} (see covered_to)")
+    lines.append(f"  {'direction':<16}{'z_i [N]':>9}  {'mode':<24}{'covered to':>11}")
+    for d in result.profile:
+        lines.append(
+            f"  {d.label:<16}{_fmt(d.value)}  {d.mode or '':<24}{_fmt(d.covered_to, 11)}"
+            + ("  gap" if d.gap else "")
+        )
+    st = result.stats
+    lines.append(
+        f"  {st.lp_force} force LPs, {st.lp_kinematic} kinematic LPs, "
+        f"{st.time_total_s * 1e3:.1f} ms"
+    )
+    return "\n".join(lines)
+
+
+# -- paper ------------------------------------------------------------------------------------
+def _cmd_paper(args) -> int:
+    from cagegrasp.planner.paper import paper_cases, paper_values
+    from cagegrasp.quality import robustness
+
+    printed = paper_values()
+    rows = []
+    for case in paper_cases():
+        method = args.method if case.grasp.dimension == 2 else "fast"
+        result = robustness(case.grasp, "paper", method=method)
+        rows.append((case, result))
+        if args.json:
+            out = {
+                "case": case.key,
+                "title": case.title,
+                "object": case.object_note,
+                "paper_min": printed["min"].get(case.key),
+                "paper_sum_finite": printed["sum_finite"].get(case.key),
+                "paper_note": printed["notes"].get(case.key),
+            }
+            out.update(result.to_dict())
+            _print_json(out)
+    if not args.json:
+        print(_format_paper(rows, printed))
+    if args.plots:
+        from cagegrasp.planner.plots import write_paper_plots
+
+        paths = write_paper_plots(rows, args.plots)
+        stream = sys.stderr if args.json else sys.stdout
+        for path in paths:
+            print(f"wrote {path}", file=stream)
+    return 0
+
+
+def _format_paper(rows, printed) -> str:
+    out = [
+        "Makita & Makihara, section 4: recomputed beside the printed values "
+        "(mu = 0.3, tau_max = 40 N, Q_known = -9.8 N along y, M0 = 1 kg)",
+        "",
+        f"{'case':<7}{'title':<51}{'min z':>9}{'paper':>8}{'sum finite':>12}{'paper':>8}  blocked",
+    ]
+    notes = []
+    seen_objects = []
+    for case, r in rows:
+        pm = printed["min"].get(case.key)
+        ps = printed["sum_finite"].get(case.key)
+        blocked = ",".join(d.label for d in r.profile if d.blocked) or "-"
+        out.append(
+            f"{case.key:<7}{case.title[:50]:<51}{_fmt(r.min, 9)}"
+            f"{(f'{pm:.2f}' if pm is not None else '-'):>8}"
+            f"{(f'{r.sum_finite:.2f}' if r.sum_finite is not None else '-'):>12}"
+            f"{(f'{ps:.1f}' if ps is not None else '-'):>8}  {blocked}"
+        )
+        if case.key in printed["notes"]:
+            notes.append(f"  {case.key}: {printed['notes'][case.key]}")
+        if case.object_note not in seen_objects:
+            seen_objects.append(case.object_note)
+    out.append("")
+    out.append("Objects:")
+    out.extend(f"  {o}" for o in seen_objects)
+    out.append("Notes:")
+    out.extend(notes)
+    return "\n".join(out)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

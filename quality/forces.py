@@ -1,0 +1,191 @@
+"""The force LP of the robustness measure (paper eq. 13), as one persistent HiGHS model.
+
+For a direction ``l_i`` and a displacement mode ``(B, S)`` the LP is::
+
+    maximize    zeta
+    over        zeta >= 0,  k >= 0  (k in R^r, r = M E)
+    subject to  zeta (R^(1/2))^-1 l_i + Q_known + W C k = 0        (nw rows: equilibrium)
+                0 <= J_j^T C k <= tau_max_j    for every force-limited joint j
+                t_lm . C_l k = 0               where b_l = 0          (eq. 8)
+                s_lm t_lm . C_l k <= 0         where s_lm = +-1       (eq. 7)
+                (t_lm . C_l k free             where b_l = 1, s_lm = 0)
+
+with ``C`` the friction-pyramid edges, ``W`` the contact wrench map about the COM, ``J`` the
+finger Jacobians (``tau = J^T C k``, paper eq. 10) and ``R = diag(I, M0 J0^-1)``.
+Position-controlled joints (``tau_max = inf``) have no row.  The LP is unbounded when the
+fingers block the direction outright (``z_i = inf``).
+
+The model is built once per grasp; a direction changes only the ``zeta`` column, a mode only
+the bounds of the tangential rows, so HiGHS re-solves from the previous basis (warm start).
+"""
+
+from __future__ import annotations
+
+import highspy
+import numpy as np
+from cagegrasp.quality.grasp import Grasp
+from cagegrasp.quality.lp import INF, LPResult, new_highs, read_result
+from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
+from cagegrasp.quality.modes import FREE, code_bounds
+
+__all__ = ["ForceModel", "force_lp_matrices"]
+
+
+def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
+    """The blocks of eq. 13 for a grasp.
+
+    Returns
+    -------
+    dict with
+        ``edges`` : (M, E, d) unit cone edges ``c_lm``;
+        ``wrench`` : (nw, r) ``W C``;
+        ``torque`` : (L_b, r) ``J_j^T C`` for the force-limited joints;
+        ``tau_max`` : (L_b,) their limits, N;
+        ``tangential`` : (M (d-1), r) ``T^T C`` (row ``l (d-1) + m`` is ``t_lm . C_l``);
+        ``scaling`` : (nw, nw) ``(R^(1/2))^-1``.
+    """
+    m, d, e = grasp.num_contacts, grasp.dimension, grasp.cone_edges
+    edges = friction_edges(grasp.n, grasp.t, grasp.friction, e)  # (M, E, d)
+    r = m * e
+    wrench = wrench_of_forces(grasp.p, edges).reshape(r, grasp.wrench_dimension).T
+    tangential = np.zeros((m * (d - 1), r))
+    tproj = np.einsum("lkd,led->lke", grasp.t, edges)  # (M, d-1, E)
+    for l_ in range(m):
+        tangential[l_ * (d - 1) : (l_ + 1) * (d - 1), l_ * e : (l_ + 1) * e] = tproj[l_]
+    bounded = np.flatnonzero(np.isfinite(grasp.tau_max))
+    jproj = np.einsum("ldj,led->jle", grasp.jacobian, edges).reshape(grasp.num_joints, r)
+    return {
+        "edges": edges,
+        "wrench": wrench,
+        "torque": jproj[bounded],
+        "tau_max": grasp.tau_max[bounded],
+        "tangential": tangential,
+        "scaling": disturbance_scaling(grasp.mass, grasp.inertia, d),
+    }
+
+
+class ForceModel:
+    """Persistent HiGHS model of eq. 13 for one grasp (see the module docstring).
+
+    With ``copies = 2`` the model holds two independent copies of the LP, ``(zeta_1, k_1)`` and
+    ``(zeta_2, k_2)``, constrained by the *same* mode: the gap check asks for the largest
+    ``zeta_2`` of a mode that also admits a given ``zeta_1``.  The objective is always
+    ``zeta`` of the last copy.
+
+    Layout of copy ``c``: column ``c (1 + r)`` is ``zeta``, the next ``r`` are ``k``; rows are
+    ``nw`` equilibrium rows, the force-limited joints, then the ``M (d - 1)`` tangential rows.
+
+    Attributes
+    ----------
+    lp_count : int
+        LPs solved so far.
+    """
+
+    def __init__(self, grasp: Grasp, copies: int = 1):
+        self.grasp = grasp
+        self.copies = int(copies)
+        mats = force_lp_matrices(grasp)
+        self.matrices = mats
+        self.scaling = mats["scaling"]
+        nw = grasp.wrench_dimension
+        r = mats["wrench"].shape[1]
+        nb = mats["torque"].shape[0]
+        nt_rows = mats["tangential"].shape[0]
+        self._nw, self._nb, self._nt, self._r = nw, nb, nt_rows, r
+        nrow1, ncol1 = nw + nb + nt_rows, 1 + r
+        self._nrow1, self._ncol1 = nrow1, ncol1
+        a1 = np.zeros((nrow1, ncol1))
+        a1[:nw, 1:] = mats["wrench"]
+        a1[nw : nw + nb, 1:] = mats["torque"]
+        a1[nw + nb :, 1:] = mats["tangential"]
+        a1[:nw, 0] = 1.0  # entries of the zeta column, set per direction
+        a = np.kron(np.eye(self.copies), a1)
+        q = grasp.known_wrench
+        row_lo = np.tile(np.concatenate([-q, np.zeros(nb), np.full(nt_rows, -INF)]), self.copies)
+        row_hi = np.tile(np.concatenate([-q, mats["tau_max"], np.full(nt_rows, INF)]), self.copies)
+        ncol = ncol1 * self.copies
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = ncol, nrow1 * self.copies
+        cost = np.zeros(ncol)
+        cost[self._zeta_col(self.copies - 1)] = -1.0  # minimise -zeta of the last copy
+        lp.col_cost_ = cost
+        lp.col_lower_ = np.zeros(ncol)
+        lp.col_upper_ = np.full(ncol, INF)
+        lp.row_lower_ = row_lo
+        lp.row_upper_ = row_hi
+        cols, rows = np.nonzero(a.T)
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = np.concatenate(
+            [[0], np.cumsum(np.bincount(cols, minlength=ncol))]
+        ).astype(np.int32)
+        lp.a_matrix_.index_ = rows.astype(np.int32)
+        lp.a_matrix_.value_ = a.T[cols, rows]
+        self._h = new_highs()
+        self._h.passModel(lp)
+        self._tan_rows = np.concatenate(
+            [c * nrow1 + nw + nb + np.arange(nt_rows) for c in range(self.copies)]
+        ).astype(np.int32)
+        self._sense = 1.0  # +1: maximise zeta, -1: minimise zeta
+        self._codes = np.full(nt_rows, FREE, dtype=np.int8)
+        self._direction = np.full(nw, np.nan)
+        self._zeta_bounds = [(0.0, np.inf)] * self.copies
+        self.lp_count = 0
+
+    def _zeta_col(self, copy: int) -> int:
+        return copy * self._ncol1
+
+    @property
+    def num_force_vars(self) -> int:
+        """``r``: the number of cone-edge magnitudes ``k`` per copy."""
+        return self._r
+
+    def set_direction(self, l_i: np.ndarray) -> None:
+        """Use direction ``l_i`` (shape (nw,), unit); the zeta columns become ``R^(-1/2) l_i``."""
+        col = self.scaling @ np.asarray(l_i, dtype=float)
+        for i in np.flatnonzero(col != self._direction):
+            for c in range(self.copies):
+                self._h.changeCoeff(c * self._nrow1 + int(i), self._zeta_col(c), float(col[i]))
+        self._direction = col
+
+    def set_codes(self, codes: np.ndarray) -> None:
+        """Use a mode, given by its force codes (shape (M, d-1) or (M (d-1),))."""
+        codes = np.asarray(codes, dtype=np.int8).reshape(-1)
+        changed = np.flatnonzero(codes != self._codes)
+        if changed.size:
+            lo, hi = code_bounds(codes[changed])
+            lo = np.tile(np.where(np.isfinite(lo), lo, -INF), self.copies)
+            hi = np.tile(np.where(np.isfinite(hi), hi, INF), self.copies)
+            idx = np.concatenate(
+                [self._tan_rows[c * self._nt + changed] for c in range(self.copies)]
+            )
+            self._h.changeRowsBounds(len(idx), idx.astype(np.int32), lo, hi)
+            self._codes = codes.copy()
+
+    def set_zeta_bounds(self, lower: float, upper: float, copy: int = -1) -> None:
+        """Bounds on ``zeta`` of one copy (default the last; ``(0, 0)`` for the holding test)."""
+        copy = copy % self.copies
+        if (lower, upper) != self._zeta_bounds[copy]:
+            hi = INF if upper == np.inf else upper
+            self._h.changeColBounds(self._zeta_col(copy), lower, hi)
+            self._zeta_bounds[copy] = (lower, upper)
+
+    def zeta_bounds(self, copy: int = -1) -> tuple[float, float]:
+        """Current bounds on ``zeta`` of one copy."""
+        return self._zeta_bounds[copy % self.copies]
+
+    def set_sense(self, maximize: bool) -> None:
+        """Maximise (eq. 13) or minimise ``zeta`` of the last copy."""
+        sense = 1.0 if maximize else -1.0
+        if sense != self._sense:
+            self._h.changeColCost(self._zeta_col(self.copies - 1), -sense)
+            self._sense = sense
+
+    def solve(self, want_x: bool = False) -> LPResult:
+        """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns."""
+        self.lp_count += 1
+        return read_result(self._h, want_x=want_x, sense=-self._sense)
+
+    def tangential_forces(self, x: np.ndarray) -> np.ndarray:
+        """``T^T C k`` of each copy for a solution ``x``: shape (copies, M (d-1)), N."""
+        k = x.reshape(self.copies, self._ncol1)[:, 1:]
+        return k @ self.matrices["tangential"].T

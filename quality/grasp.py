@@ -1,0 +1,351 @@
+"""Contacts, fingers and grasps: the input of the robustness measure.
+
+Frames and units: every position is in metres and relative to the object's centre of mass (the
+"COM frame"); forces are in N, torques in N m, mass in kg, inertia in kg m^2.  In 2D the wrench
+is ``(fx, fy, mz)``; in 3D it is ``(fx, fy, fz, mx, my, mz)``, torques about the COM.
+
+The classes validate their input at construction (shapes, finiteness, unit vectors) and raise
+:class:`cagegrasp.InputError`; everything downstream can trust them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from cagegrasp.quality import tolerances as tol
+
+from cagegrasp.errors import InputError
+
+__all__ = ["Contact", "Finger", "Grasp", "default_tangent", "wrench_dimension"]
+
+
+def wrench_dimension(dimension: int) -> int:
+    """Number of wrench components: 3 in 2D ``(fx, fy, mz)``, 6 in 3D."""
+    return 3 if dimension == 2 else 6
+
+
+def _vector(value, dim: int, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: expected {dim} numbers, got {value!r}") from None
+    if arr.shape != (dim,):
+        raise InputError(f"{what}: expected {dim} numbers, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{what}: not finite: {arr.tolist()}")
+    return arr
+
+
+def _unit(value, dim: int, what: str) -> np.ndarray:
+    arr = _vector(value, dim, what)
+    norm = float(np.linalg.norm(arr))
+    if norm < tol.MIN_VECTOR_NORM:
+        raise InputError(f"{what}: zero vector")
+    return arr / norm
+
+
+def default_tangent(n: np.ndarray) -> np.ndarray:
+    """A unit tangent for the unit normal ``n``.
+
+    Parameters
+    ----------
+    n : ndarray, shape (2,) or (3,)
+        Unit normal.
+
+    Returns
+    -------
+    t : ndarray, same shape
+        2D: ``n`` turned by +90 degrees.  3D: ``n`` crossed with the coordinate axis least
+        aligned with it, normalised.  (In 3D the choice turns the friction pyramid about the
+        normal; give tangents explicitly where that matters, e.g. for frame-independence.)
+    """
+    if n.shape == (2,):
+        return np.array([-n[1], n[0]])
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(n)))] = 1.0
+    t = np.cross(n, axis)
+    return t / np.linalg.norm(t)
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """One point contact between a finger and the object.
+
+    Parameters
+    ----------
+    position : array_like, shape (d,)
+        Contact point ``p`` in the COM frame, m.
+    normal : array_like, shape (d,)
+        Normal pointing into the object (the direction of a pushing contact force); normalised.
+    tangent : array_like, shape (d,), optional
+        First tangent ``t1``; made orthogonal to the normal and normalised.  Default:
+        :func:`default_tangent`.  In 3D the second tangent is ``t2 = n x t1``.
+    """
+
+    position: np.ndarray
+    normal: np.ndarray
+    tangent: np.ndarray | None = None
+    tangents: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        p = np.asarray(self.position, dtype=float) if self.position is not None else None
+        if p is None or p.ndim != 1 or p.shape[0] not in (2, 3):
+            raise InputError(f"contact position: expected 2 or 3 numbers, got {self.position!r}")
+        d = p.shape[0]
+        p = _vector(p, d, "contact position")
+        n = _unit(self.normal, d, "contact normal")
+        if self.tangent is None:
+            t = default_tangent(n)
+        else:
+            t = _unit(self.tangent, d, "contact tangent")
+            if abs(float(t @ n)) > tol.MAX_TANGENT_NORMAL_COSINE:
+                raise InputError("contact tangent: parallel to the normal")
+            t = t - (t @ n) * n
+            t = t / np.linalg.norm(t)
+        ts = t[None, :] if d == 2 else np.stack([t, np.cross(n, t)])
+        for name, value in (("position", p), ("normal", n), ("tangent", t), ("tangents", ts)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def dimension(self) -> int:
+        """2 or 3."""
+        return int(self.position.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Finger:
+    """A finger: its contacts and its joints.
+
+    The finger's joint forces are ``tau = sum_k J_k^T f_k`` over its contacts (paper eq. 2), with
+    ``0 <= tau_j <= tau_max_j`` for each force-limited (hybrid-controlled) joint.  A joint with
+    ``tau_max = inf`` is position-controlled: it has no force row, and it does not move in the
+    kinematic feasibility test of the displacement modes (it behaves like the environment).
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+        The finger's contacts, numbered from the finger's base (paper 2.1).
+    jacobians : array_like, shape (M_i, d, L_i)
+        ``J_k`` for each contact: the contact point's velocity is ``J_k theta_dot``.  For the
+        paper's prismatic finger every ``J_k`` is the joint's unit axis ``m_i`` (use
+        :meth:`prismatic`).
+    tau_max : array_like, shape (L_i,)
+        Joint force limits, N (N m for a revolute joint); ``inf`` for position control.
+    name : str, optional
+        Label used in output.
+    """
+
+    contacts: tuple[Contact, ...]
+    jacobians: np.ndarray
+    tau_max: np.ndarray
+    name: str | None = None
+
+    def __post_init__(self):
+        contacts = tuple(self.contacts)
+        if not contacts:
+            raise InputError("finger: no contacts")
+        if not all(isinstance(c, Contact) for c in contacts):
+            raise InputError("finger: contacts must be Contact objects")
+        d = contacts[0].dimension
+        if any(c.dimension != d for c in contacts):
+            raise InputError("finger: contacts of mixed dimension")
+        try:
+            jac = np.asarray(self.jacobians, dtype=float)
+            tau = np.atleast_1d(np.asarray(self.tau_max, dtype=float))
+        except (TypeError, ValueError):
+            raise InputError("finger: jacobians and tau_max must be numeric") from None
+        if jac.ndim != 3 or jac.shape[:2] != (len(contacts), d):
+            raise InputError(
+                f"finger: jacobians must have shape ({len(contacts)}, {d}, L), got {jac.shape}"
+            )
+        if tau.shape != (jac.shape[2],):
+            raise InputError(f"finger: tau_max must have {jac.shape[2]} entries, got {tau.shape}")
+        if not np.all(np.isfinite(jac)):
+            raise InputError("finger: jacobians not finite")
+        if np.any(np.isnan(tau)) or np.any(tau < 0):
+            raise InputError(f"finger: tau_max must be >= 0 (inf: position control), got {tau}")
+        jac.setflags(write=False)
+        tau.setflags(write=False)
+        object.__setattr__(self, "contacts", contacts)
+        object.__setattr__(self, "jacobians", jac)
+        object.__setattr__(self, "tau_max", tau)
+
+    @classmethod
+    def prismatic(
+        cls,
+        contacts,
+        joint,
+        tau_max: float | None = math.inf,
+        name: str | None = None,
+    ) -> Finger:
+        """The paper's finger: one prismatic joint along the unit axis ``joint`` (``m_i``).
+
+        Parameters
+        ----------
+        contacts : sequence of Contact
+        joint : array_like, shape (d,)
+            Direction in which the joint pushes; normalised.
+        tau_max : float or None
+            Joint force limit, N; ``None`` or ``inf`` for a position-controlled finger.
+        name : str, optional
+        """
+        contacts = tuple(contacts)
+        if not contacts:
+            raise InputError("finger: no contacts")
+        d = contacts[0].dimension
+        m = _unit(joint, d, "finger joint")
+        tau = math.inf if tau_max is None else float(tau_max)
+        jac = np.repeat(m[None, :, None], len(contacts), axis=0)
+        return cls(contacts, jac, np.array([tau]), name)
+
+    @property
+    def num_joints(self) -> int:
+        """``L_i``."""
+        return int(self.jacobians.shape[2])
+
+
+@dataclass(frozen=True, eq=False)
+class Grasp:
+    """A grasp to evaluate: the object's mass properties, the known wrench and the fingers.
+
+    Parameters
+    ----------
+    fingers : sequence of Finger
+    mass : float
+        ``M0``, kg; > 0.
+    inertia : float or array_like, shape (3, 3)
+        ``J0`` about the COM, kg m^2: a scalar in 2D, a symmetric positive-definite tensor in
+        3D (in the frame of the positions).
+    known_wrench : array_like, shape (3,) or (6,)
+        ``Q_known`` about the COM (gravity and other known loads), N and N m.
+    friction : float
+        Coulomb coefficient ``mu`` >= 0.
+    cone_edges : int
+        Edges ``E`` of the friction pyramid (3D; >= 3).  Ignored in 2D, where the cone has 2.
+    """
+
+    fingers: tuple[Finger, ...]
+    mass: float
+    inertia: np.ndarray
+    known_wrench: np.ndarray
+    friction: float
+    cone_edges: int = 8
+
+    def __post_init__(self):
+        fingers = tuple(self.fingers)
+        if not fingers:
+            raise InputError("grasp: no fingers")
+        if not all(isinstance(f, Finger) for f in fingers):
+            raise InputError("grasp: fingers must be Finger objects")
+        d = fingers[0].contacts[0].dimension
+        if any(c.dimension != d for f in fingers for c in f.contacts):
+            raise InputError("grasp: contacts of mixed dimension")
+        mass = float(self.mass)
+        if not math.isfinite(mass) or mass <= 0:
+            raise InputError(f"grasp: mass must be finite and > 0, got {self.mass!r}")
+        inertia = np.asarray(self.inertia, dtype=float)
+        if d == 2:
+            inertia = inertia.reshape(()) if inertia.size == 1 else inertia
+            if inertia.shape != () or not math.isfinite(float(inertia)) or float(inertia) <= 0:
+                raise InputError(f"grasp: 2D inertia must be one number > 0, got {self.inertia!r}")
+        else:
+            if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+                raise InputError(f"grasp: 3D inertia must be a finite 3x3 matrix, got {inertia}")
+            scale = float(np.linalg.norm(inertia))
+            if (
+                scale == 0
+                or np.linalg.norm(inertia - inertia.T) > tol.INERTIA_SYMMETRY_RTOL * scale
+            ):
+                raise InputError("grasp: 3D inertia is not symmetric")
+            inertia = 0.5 * (inertia + inertia.T)
+            if np.linalg.eigvalsh(inertia)[0] <= 0:
+                raise InputError("grasp: 3D inertia is not positive definite")
+        q = _vector(self.known_wrench, wrench_dimension(d), "grasp: known_wrench")
+        mu = float(self.friction)
+        if not math.isfinite(mu) or mu < 0:
+            raise InputError(f"grasp: friction must be finite and >= 0, got {self.friction!r}")
+        edges = 2 if d == 2 else int(self.cone_edges)
+        if d == 3 and (edges != self.cone_edges or edges < 3):
+            raise InputError(f"grasp: cone_edges must be an integer >= 3, got {self.cone_edges!r}")
+        inertia.setflags(write=False)
+        q.setflags(write=False)
+        for name, value in (
+            ("fingers", fingers),
+            ("mass", mass),
+            ("inertia", inertia),
+            ("known_wrench", q),
+            ("friction", mu),
+            ("cone_edges", edges),
+        ):
+            object.__setattr__(self, name, value)
+
+    # -- sizes ---------------------------------------------------------------------------
+    @property
+    def dimension(self) -> int:
+        """2 or 3."""
+        return self.fingers[0].contacts[0].dimension
+
+    @property
+    def wrench_dimension(self) -> int:
+        """3 (2D) or 6 (3D)."""
+        return wrench_dimension(self.dimension)
+
+    @property
+    def num_contacts(self) -> int:
+        """``M``."""
+        return sum(len(f.contacts) for f in self.fingers)
+
+    @property
+    def num_joints(self) -> int:
+        """``L``."""
+        return sum(f.num_joints for f in self.fingers)
+
+    @property
+    def contacts(self) -> tuple[Contact, ...]:
+        """All contacts, finger by finger (the paper's numbering ``P_l``)."""
+        return tuple(c for f in self.fingers for c in f.contacts)
+
+    # -- stacked arrays ------------------------------------------------------------------
+    @cached_property
+    def p(self) -> np.ndarray:
+        """Contact positions, shape (M, d), m, COM frame."""
+        return np.array([c.position for c in self.contacts])
+
+    @cached_property
+    def n(self) -> np.ndarray:
+        """Inward unit normals, shape (M, d)."""
+        return np.array([c.normal for c in self.contacts])
+
+    @cached_property
+    def t(self) -> np.ndarray:
+        """Unit tangents, shape (M, d - 1, d)."""
+        return np.array([c.tangents for c in self.contacts])
+
+    @cached_property
+    def finger_index(self) -> np.ndarray:
+        """Finger of each contact, shape (M,), int."""
+        return np.array([i for i, f in enumerate(self.fingers) for _ in f.contacts], dtype=int)
+
+    @cached_property
+    def jacobian(self) -> np.ndarray:
+        """Contact Jacobians on the grasp's joint vector, shape (M, d, L).
+
+        ``jacobian[l] @ theta_dot`` is the velocity of the finger point at contact ``l``; the
+        blocks of the other fingers are zero (the paper's block-diagonal ``J``).
+        """
+        jac = np.zeros((self.num_contacts, self.dimension, self.num_joints))
+        row = col = 0
+        for f in self.fingers:
+            m_i, l_i = len(f.contacts), f.num_joints
+            jac[row : row + m_i, :, col : col + l_i] = f.jacobians
+            row, col = row + m_i, col + l_i
+        return jac
+
+    @cached_property
+    def tau_max(self) -> np.ndarray:
+        """Joint force limits, shape (L,), ``inf`` for position-controlled joints."""
+        return np.concatenate([f.tau_max for f in self.fingers])

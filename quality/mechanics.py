@@ -1,0 +1,138 @@
+"""Pure numpy building blocks: friction pyramids, contact wrenches, point velocities, scaling.
+
+Conventions (paper section 2): ``d`` is 2 or 3, the wrench has ``nw = 3`` (2D) or 6 (3D)
+components, the object twist ``V`` likewise: 2D ``(vx, vy, omega_z)``, 3D ``(v, omega)``, with
+the velocity of the object point at ``p`` equal to ``v + omega x p``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "disturbance_scaling",
+    "friction_edges",
+    "point_velocity_matrix",
+    "wrench_of_forces",
+]
+
+
+def friction_edges(n: np.ndarray, t: np.ndarray, mu: float, num_edges: int) -> np.ndarray:
+    """Unit edge vectors of the polyhedral friction cones (paper eq. 1).
+
+    Parameters
+    ----------
+    n : ndarray, shape (M, d)
+        Inward unit normals.
+    t : ndarray, shape (M, d - 1, d)
+        Unit tangents (``t1``; and ``t2 = n x t1`` in 3D).
+    mu : float
+        Friction coefficient, >= 0.
+    num_edges : int
+        ``E``; must be 2 in 2D.
+
+    Returns
+    -------
+    c : ndarray, shape (M, E, d)
+        2D: ``c_0 = normalize(n + mu t)``, ``c_1 = normalize(n - mu t)``.  3D:
+        ``c_m = normalize(n + mu (cos(2 pi m / E) t1 + sin(2 pi m / E) t2))``.
+    """
+    n = np.asarray(n, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if n.shape[1] == 2:
+        if num_edges != 2:
+            raise ValueError("a 2D friction cone has exactly 2 edges")
+        signs = np.array([1.0, -1.0])
+        c = n[:, None, :] + mu * signs[None, :, None] * t[:, 0, None, :]
+    else:
+        ang = 2.0 * np.pi * np.arange(num_edges) / num_edges
+        dirs = np.cos(ang)[None, :, None] * t[:, 0, None, :]
+        dirs = dirs + np.sin(ang)[None, :, None] * t[:, 1, None, :]
+        c = n[:, None, :] + mu * dirs
+    return c / np.linalg.norm(c, axis=-1, keepdims=True)
+
+
+def wrench_of_forces(p: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Wrench about the COM of forces ``f`` applied at points ``p``.
+
+    Parameters
+    ----------
+    p : ndarray, shape (M, d)
+        Application points, m, COM frame.
+    f : ndarray, shape (M, ..., d)
+        Forces, N; any number of middle axes (e.g. the ``E`` cone edges).
+
+    Returns
+    -------
+    w : ndarray, shape (M, ..., nw)
+        2D ``(fx, fy, px fy - py fx)``; 3D ``(f, p x f)``.
+    """
+    p = np.asarray(p, dtype=float)
+    f = np.asarray(f, dtype=float)
+    pb = p.reshape(p.shape[:1] + (1,) * (f.ndim - 2) + p.shape[1:])
+    if p.shape[1] == 2:
+        mz = pb[..., 0] * f[..., 1] - pb[..., 1] * f[..., 0]
+        return np.concatenate([f, mz[..., None]], axis=-1)
+    return np.concatenate([f, np.cross(np.broadcast_to(pb, f.shape), f)], axis=-1)
+
+
+def point_velocity_matrix(p: np.ndarray) -> np.ndarray:
+    """Matrices ``G_l`` with ``G_l V`` the velocity of the object point at ``p_l``.
+
+    Parameters
+    ----------
+    p : ndarray, shape (M, d)
+        Points, m, COM frame.
+
+    Returns
+    -------
+    G : ndarray, shape (M, d, nw)
+        2D ``[[1, 0, -py], [0, 1, px]]``; 3D ``[I, -[p]x]`` (so that ``G V = v + omega x p``).
+        ``G_l^T`` maps a force at ``p_l`` to its wrench: the rows of the paper's ``W^T``.
+    """
+    p = np.asarray(p, dtype=float)
+    m = p.shape[0]
+    if p.shape[1] == 2:
+        g = np.zeros((m, 2, 3))
+        g[:, 0, 0] = g[:, 1, 1] = 1.0
+        g[:, 0, 2] = -p[:, 1]
+        g[:, 1, 2] = p[:, 0]
+        return g
+    g = np.zeros((m, 3, 6))
+    g[:, :, :3] = np.eye(3)
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    # -[p]x = [[0, z, -y], [-z, 0, x], [y, -x, 0]]
+    g[:, 0, 4], g[:, 0, 5] = z, -y
+    g[:, 1, 3], g[:, 1, 5] = -z, x
+    g[:, 2, 3], g[:, 2, 4] = y, -x
+    return g
+
+
+def disturbance_scaling(mass: float, inertia: np.ndarray | float, dimension: int) -> np.ndarray:
+    """``(R^(1/2))^-1``: the matrix applied to a direction ``l_i`` to get the disturbance.
+
+    ``R = diag(I, M0 J0^-1)`` (paper 2.3).  The square root is the symmetric (principal) one, so
+    that the measure does not depend on how the object's frame is oriented; for the diagonal
+    ``R`` of every example in the paper it equals the Cholesky factor the paper names.
+
+    Parameters
+    ----------
+    mass : float
+        ``M0``, kg.
+    inertia : float or ndarray, shape (3, 3)
+        ``J0`` about the COM, kg m^2 (scalar in 2D).
+    dimension : int
+        2 or 3.
+
+    Returns
+    -------
+    s : ndarray, shape (nw, nw)
+        2D ``diag(1, 1, sqrt(J0 / M0))``; 3D ``blockdiag(I3, (J0 / M0)^(1/2))``.
+    """
+    if dimension == 2:
+        return np.diag([1.0, 1.0, float(np.sqrt(float(inertia) / mass))])
+    vals, vecs = np.linalg.eigh(np.asarray(inertia, dtype=float) / mass)
+    root = (vecs * np.sqrt(vals)) @ vecs.T
+    s = np.eye(6)
+    s[3:, 3:] = root
+    return s

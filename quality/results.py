@@ -1,0 +1,219 @@
+"""Result dataclasses of the robustness measure and their JSON form.
+
+Units: a robustness value ``z_i`` is the magnitude ``zeta`` of the scaled disturbance
+``zeta (R^(1/2))^-1 l_i``: N along force axes; the torque part of the disturbance is
+``zeta (J0 / M0)^(1/2) l_i`` in N m.  ``inf`` means the fingers block that direction outright.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from cagegrasp.quality.directions import direction_label
+from cagegrasp.quality.tolerances import GAP_TOL
+
+__all__ = ["DirectionResult", "RobustnessResult", "SolveStats"]
+
+
+@dataclass(frozen=True)
+class DirectionResult:
+    """The measure for one disturbance direction.
+
+    Attributes
+    ----------
+    direction : ndarray, shape (nw,)
+        ``l_i`` (unit).
+    value : float or None
+        ``z_i`` (N); ``inf`` when blocked; ``None`` when the grasp does not hold.
+    blocked : bool
+        The LP is unbounded: the fingers block this direction geometrically.
+    mode : str or None
+        A displacement mode attaining ``z_i`` (see :func:`cagegrasp.quality.mode_string`).
+    covered_to : float or None
+        Largest ``c`` such that every disturbance magnitude in ``[0, c]`` is resisted by some
+        feasible mode (the gap check); equal to ``value`` unless there is a gap.
+    """
+
+    direction: np.ndarray
+    value: float | None
+    blocked: bool = False
+    mode: str | None = None
+    covered_to: float | None = None
+
+    @property
+    def label(self) -> str:
+        """Readable direction name, e.g. ``+x`` or ``(+-+)/sqrt3``."""
+        return direction_label(self.direction)
+
+    @property
+    def gap(self) -> bool:
+        """Whether the modes' intervals leave a gap below ``value``."""
+        if self.value is None or self.covered_to is None:
+            return False
+        if math.isinf(self.value):
+            return not math.isinf(self.covered_to)
+        return self.covered_to < self.value - GAP_TOL * max(1.0, abs(self.value))
+
+    def to_dict(self) -> dict:
+        """JSON form; ``value`` and ``covered_to`` are ``null`` when blocked or not holding."""
+        return {
+            "direction": [float(x) for x in self.direction],
+            "label": self.label,
+            "value": _finite_or_none(self.value),
+            "blocked": bool(self.blocked),
+            "mode": self.mode,
+            "covered_to": _finite_or_none(self.covered_to),
+            "gap": self.gap,
+        }
+
+
+@dataclass
+class SolveStats:
+    """Counts and timings of one evaluation (timings in seconds, wall clock).
+
+    ``modes_total`` is ``S^M``; ``modes_feasible`` and ``modes_holding`` are counted by the
+    ``enumerate`` path only (the fast path never lists modes), ``nodes`` (partial modes whose LP
+    was solved) by the fast path only.  ``time_modes_s`` is model set-up (fast) or the
+    feasibility of every mode (enumerate).
+    """
+
+    modes_total: int = 0
+    modes_feasible: int | None = None
+    modes_holding: int | None = None
+    nodes: int | None = None
+    lp_kinematic: int = 0
+    lp_force: int = 0
+    time_modes_s: float = 0.0
+    time_holds_s: float = 0.0
+    time_directions_s: float = 0.0
+    time_total_s: float = 0.0
+
+    def to_dict(self) -> dict:
+        """JSON form: ``counts`` and ``timings``."""
+        return {
+            "counts": {
+                "modes_total": self.modes_total,
+                "modes_feasible": self.modes_feasible,
+                "modes_holding": self.modes_holding,
+                "search_nodes": self.nodes,
+                "lp_kinematic": self.lp_kinematic,
+                "lp_force": self.lp_force,
+            },
+            "timings": {
+                "modes_s": self.time_modes_s,
+                "holds_s": self.time_holds_s,
+                "directions_s": self.time_directions_s,
+                "total_s": self.time_total_s,
+            },
+        }
+
+
+@dataclass(frozen=True)
+class RobustnessResult:
+    """The robustness profile of one grasp.
+
+    Attributes
+    ----------
+    holds : bool
+        Some feasible mode balances the known wrench with no disturbance.  When ``False`` the
+        per-direction values are ``None``: the object is not held, whatever eq. 13 says.
+    dimension : int
+        2 or 3.
+    directions : ndarray, shape (K, nw)
+    profile : tuple of DirectionResult, length K
+    method : str
+        ``"fast"`` or ``"enumerate"``.
+    stats : SolveStats
+    raw_values : ndarray, shape (K,), or None
+        Eq. 13 alone per direction, without the holding test (``nan`` where no mode is
+        feasible).  Only the ``enumerate`` path computes it; it shows why the holding test is
+        needed (a disturbance against gravity can itself complete the balance).
+    """
+
+    holds: bool
+    dimension: int
+    directions: np.ndarray
+    profile: tuple[DirectionResult, ...]
+    method: str
+    stats: SolveStats = field(default_factory=SolveStats)
+    raw_values: np.ndarray | None = None
+
+    @property
+    def status(self) -> str:
+        """``"holds"`` or ``"does_not_hold"``."""
+        return "holds" if self.holds else "does_not_hold"
+
+    @property
+    def values(self) -> np.ndarray | None:
+        """``z_i`` per direction, shape (K,), ``inf`` where blocked; ``None`` if not holding."""
+        if not self.holds:
+            return None
+        return np.array([d.value for d in self.profile], dtype=float)
+
+    @property
+    def blocked(self) -> np.ndarray:
+        """Blocked flags, shape (K,), bool."""
+        return np.array([d.blocked for d in self.profile], dtype=bool)
+
+    @property
+    def min(self) -> float | None:
+        """``z = min_i z_i`` (eq. 12), N; ``inf`` if every direction is blocked; ``None`` if
+        the grasp does not hold."""
+        v = self.values
+        return None if v is None else float(v.min())
+
+    @property
+    def sum_finite(self) -> float | None:
+        """Sum of the finite ``z_i`` (the paper's "amount", section 4.1.1), N."""
+        v = self.values
+        return None if v is None else float(v[np.isfinite(v)].sum())
+
+    @property
+    def weakest(self) -> int | None:
+        """Index of the direction with the smallest ``z_i`` (first of ties); ``None`` when the
+        grasp does not hold or every direction is blocked."""
+        v = self.values
+        if v is None or not np.isfinite(v).any():
+            return None
+        return int(np.argmin(v))
+
+    @property
+    def gaps(self) -> list[int]:
+        """Indices of the directions whose modes leave a gap in ``[0, z_i]``."""
+        return [i for i, d in enumerate(self.profile) if d.gap]
+
+    def to_dict(self) -> dict:
+        """The JSON form (see the README, "evaluate output")."""
+        w = self.weakest
+        weakest = None
+        if w is not None:
+            weakest = {
+                "index": w,
+                "label": self.profile[w].label,
+                "direction": [float(x) for x in self.profile[w].direction],
+                "value": self.profile[w].value,
+            }
+        m = self.min
+        out = {
+            "holds": self.holds,
+            "status": self.status,
+            "dimension": self.dimension,
+            "method": self.method,
+            "min": _finite_or_none(m),
+            "all_blocked": bool(self.holds and m is not None and math.isinf(m)),
+            "sum_finite": self.sum_finite,
+            "num_blocked": int(self.blocked.sum()),
+            "weakest": weakest,
+            "gaps": self.gaps,
+            "profile": [d.to_dict() for d in self.profile],
+        }
+        out.update(self.stats.to_dict())
+        return out
+
+
+def _finite_or_none(x: float | None) -> float | None:
+    if x is None or not math.isfinite(x):
+        return None
+    return float(x)

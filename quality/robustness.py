@@ -1,0 +1,187 @@
+"""The robustness measure of a grasp (paper eqs. 12-13): the fast path and the entry point.
+
+``z_i = max over feasible modes (B, S) of the force LP`` (see :mod:`cagegrasp.quality.forces`)
+and ``z = min_i z_i``.  The fast path gives the same answers as the literal enumeration
+(:mod:`cagegrasp.quality.reference`) with far fewer LPs:
+
+1. the modes are never listed: a branch and bound over partial modes
+   (:class:`cagegrasp.quality.search.ModeSearch`) finds the best one.  A partial mode's LP
+   (open contacts' friction free) is the force-largest element of its subtree, so it bounds
+   every mode below it (dominance); an infeasible partial mode prunes its subtree;
+2. kinematic feasibility does not depend on the direction: it is decided once per partial
+   mode and cached for the grasp;
+3. whether the grasp holds (``zeta = 0`` feasible for some mode) is decided once;
+4. a direction whose best mode holds is covered from 0 (the mode's interval of admissible
+   ``zeta`` contains 0); only otherwise does the gap check sweep, with a two-copy LP that asks
+   for the largest ``zeta`` of a mode that also admits the current one;
+5. one HiGHS model per grasp is re-solved with changed bounds and coefficients (warm start).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from cagegrasp.quality import tolerances as tol
+from cagegrasp.quality.directions import parse_directions
+from cagegrasp.quality.forces import ForceModel
+from cagegrasp.quality.grasp import Grasp
+from cagegrasp.quality.lp import LPStatus
+from cagegrasp.quality.modes import contact_states, mode_string
+from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
+from cagegrasp.quality.search import ModeSearch
+
+from cagegrasp.errors import InputError, SolverError
+
+__all__ = ["METHODS", "robustness"]
+
+METHODS = ("fast", "enumerate")
+
+
+def robustness(
+    grasp: Grasp,
+    directions="paper",
+    method: str = "fast",
+) -> RobustnessResult:
+    """Robustness profile of a grasp against disturbances in the given directions.
+
+    Parameters
+    ----------
+    grasp : Grasp
+    directions : str or array_like, shape (K, nw)
+        ``"paper"`` (14 in 2D, 76 in 3D), ``"uniform:N"``, ``"uniform:N:SEED"`` or unit vectors
+        (normalised on input); see :func:`cagegrasp.quality.parse_directions`.
+    method : {"fast", "enumerate"}
+        ``"enumerate"`` is the literal reference (every mode, every direction, fresh LPs).
+
+    Returns
+    -------
+    RobustnessResult
+    """
+    if not isinstance(grasp, Grasp):
+        raise InputError("robustness: grasp must be a cagegrasp.quality.Grasp")
+    dirs = parse_directions(directions, grasp.dimension)
+    if method == "fast":
+        return _fast(grasp, dirs)
+    if method == "enumerate":
+        from cagegrasp.quality.reference import robustness_enumerate
+
+        return robustness_enumerate(grasp, dirs)
+    raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+
+
+def _force_scale(grasp: Grasp) -> float:
+    """A force scale of the grasp, N: the known wrench and the finite joint limits."""
+    finite = grasp.tau_max[np.isfinite(grasp.tau_max)]
+    return max(1.0, float(np.abs(grasp.known_wrench).max()), float(finite.sum()))
+
+
+def _fast(grasp: Grasp, dirs: np.ndarray) -> RobustnessResult:
+    t_start = time.perf_counter()
+    d = grasp.dimension
+    stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
+    search = ModeSearch(grasp)
+    force = ForceModel(grasp)
+    pair = None
+    t_modes = time.perf_counter()
+
+    force.set_direction(dirs[0])
+    force.set_zeta_bounds(0.0, 0.0)
+    holds = search.find_feasible(force) is not None
+    t_holds = time.perf_counter()
+
+    profile: list[DirectionResult] = []
+    holding_cache: dict[tuple[int, ...], bool] = {}
+    if holds:
+        cap = _CAP_FACTOR * _force_scale(grasp)
+        for l_i in dirs:
+            force.set_direction(l_i)
+            out, cap = _maximize(search, force, cap, lower=0.0)
+            if out.value == -math.inf:
+                raise SolverError("no mode feasible for a direction although the grasp holds")
+            value = float(out.value)
+            # gap check: a winner that holds covers [0, value] by itself
+            key = tuple(out.states.tolist())
+            if key not in holding_cache:
+                force.set_zeta_bounds(0.0, 0.0)
+                force.set_codes(search.codes(out.states))
+                holding_cache[key] = force.solve().status == LPStatus.OPTIMAL
+            if holding_cache[key]:
+                covered = value
+            else:
+                if pair is None:
+                    pair = ForceModel(grasp, copies=2)
+                pair.set_direction(l_i)
+                covered, cap = _sweep(search, force, pair, out.states, value, cap)
+            profile.append(
+                DirectionResult(
+                    direction=l_i,
+                    value=value,
+                    blocked=value == math.inf,
+                    mode=mode_string(out.states, d),
+                    covered_to=covered,
+                )
+            )
+    else:
+        profile = [DirectionResult(direction=l_i, value=None) for l_i in dirs]
+    t_end = time.perf_counter()
+    stats.nodes = search.nodes
+    stats.lp_kinematic = search.kinematic.lp_count
+    stats.lp_force = force.lp_count + (pair.lp_count if pair is not None else 0)
+    stats.time_modes_s = t_modes - t_start
+    stats.time_holds_s = t_holds - t_modes
+    stats.time_directions_s = t_end - t_holds
+    stats.time_total_s = t_end - t_start
+    return RobustnessResult(
+        holds=holds,
+        dimension=d,
+        directions=dirs,
+        profile=tuple(profile),
+        method="fast",
+        stats=stats,
+    )
+
+
+#: zeta <= cap keeps every LP of the search bounded; cap = factor x the grasp's force scale.
+#: A mode reaching the cap is re-solved without it (unbounded: blocked).  Should a finite
+#: optimum exceed the cap, the search is repeated with a larger cap, so the cap never changes
+#: an answer.
+_CAP_FACTOR = 1e6
+
+
+def _maximize(search: ModeSearch, force: ForceModel, cap: float, lower: float):
+    while True:
+        force.set_zeta_bounds(lower, cap)
+        out = search.maximize(force, cap)
+        if out.value == math.inf or out.value < cap:
+            return out, cap
+        cap *= _CAP_FACTOR
+
+
+def _sweep(search, force, pair, winner, value, cap):
+    """How far from 0 the modes' intervals reach without a gap.
+
+    The winner covers ``[lo_w, value]``; from ``c = 0`` the two-copy LP finds the largest
+    ``zeta`` of a mode that also admits ``c``, until the reach joins ``lo_w`` (no gap) or
+    stalls (a gap just above ``c``).
+    """
+    force.set_codes(search.codes(winner))
+    force.set_zeta_bounds(0.0, cap)
+    force.set_sense(maximize=False)
+    low = force.solve()
+    force.set_sense(maximize=True)
+    if low.status != LPStatus.OPTIMAL:
+        raise SolverError("lower end of the winning mode's interval not found")
+    lo_w = low.value
+    c = 0.0
+    while True:
+        pair.set_zeta_bounds(c, c, copy=0)
+        pair.set_zeta_bounds(0.0, cap)
+        out = search.maximize(pair, cap, target=lo_w)
+        reach = out.value
+        if reach >= lo_w - tol.GAP_TOL * max(1.0, abs(lo_w)):
+            return value, cap
+        if reach <= c + tol.GAP_TOL * max(1.0, abs(c)):
+            return c, cap
+        c = reach

@@ -1,0 +1,284 @@
+"""The grasp spec: the JSON input of ``cagegrasp evaluate`` (documented in the README).
+
+::
+
+    {"dimension": 2 | 3,
+     "mass": 1.0,                      kg, > 0
+     "inertia": 0.6667 | [[..], ..],   kg m^2 about the COM: a number (2D) or 3x3 (3D)
+     "com": [..],                      optional, default the origin; positions share its frame
+     "known_wrench": [..],             N, N m, about the COM: 3 (2D) or 6 (3D) numbers
+     "friction": 0.3,                  Coulomb mu >= 0
+     "cone_edges": 8,                  optional, 3D only: friction pyramid edges (>= 3)
+     "tau_max": 40.0 | null,           optional default for fingers; null: position-controlled
+     "fingers": [{"joint": [..],       unit direction the finger's prismatic joint pushes
+                  "tau_max": 40.0 | null,   optional, overrides the default
+                  "name": "...",            optional
+                  "contacts": [{"position": [..], "normal": [.. inward ..],
+                                "tangent": [..]}]}],   tangent optional
+     "directions": "paper" | "uniform:N" | "uniform:N:SEED" | [[..], ..],   optional
+     "name": "..."}                    optional label
+
+Every problem raises :class:`cagegrasp.SpecError` naming the place, e.g.
+``fingers[1].contacts[0].normal``.
+Unknown keys are errors (a typo must not silently fall back to a default).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from cagegrasp.quality.directions import parse_directions
+from cagegrasp.quality.grasp import Contact, Finger, Grasp
+
+from cagegrasp.errors import InputError, SpecError
+
+__all__ = ["ParsedSpec", "grasp_to_spec", "parse_spec"]
+
+_TOP_KEYS = {
+    "dimension",
+    "mass",
+    "inertia",
+    "com",
+    "known_wrench",
+    "friction",
+    "cone_edges",
+    "tau_max",
+    "fingers",
+    "directions",
+    "name",
+}
+_REQUIRED = ("dimension", "mass", "inertia", "known_wrench", "friction", "fingers")
+_FINGER_KEYS = {"joint", "tau_max", "contacts", "name"}
+_CONTACT_KEYS = {"position", "normal", "tangent"}
+
+
+@dataclass(frozen=True)
+class ParsedSpec:
+    """A validated spec: the grasp (positions in the COM frame), directions, COM and name."""
+
+    grasp: Grasp
+    directions: np.ndarray
+    com: np.ndarray
+    name: str | None = None
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SpecError(f"expected a number, got {_show(value)}", where)
+    x = float(value)
+    if not math.isfinite(x):
+        raise SpecError(f"not finite: {value!r}", where)
+    return x
+
+
+def _vector(value, n: int, where: str) -> np.ndarray:
+    if not isinstance(value, list | tuple):
+        raise SpecError(f"expected a list of {n} numbers, got {_show(value)}", where)
+    if len(value) != n:
+        raise SpecError(f"expected {n} numbers, got {len(value)}", where)
+    return np.array([_number(x, f"{where}[{i}]") for i, x in enumerate(value)])
+
+
+def _nonzero(vec: np.ndarray, where: str) -> np.ndarray:
+    if float(np.linalg.norm(vec)) < 1e-12:
+        raise SpecError("zero vector", where)
+    return vec
+
+
+def _show(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _check_keys(obj, allowed: set[str], where: str) -> None:
+    if not isinstance(obj, dict):
+        raise SpecError(f"expected an object, got {_show(obj)}", where or None)
+    unknown = sorted(set(obj) - allowed)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise SpecError(
+            f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})",
+            f"{prefix}{unknown[0]}",
+        )
+
+
+def _tau(value, where: str) -> float:
+    if value is None:
+        return math.inf
+    tau = _number(value, where)
+    if tau < 0:
+        raise SpecError(f"must be >= 0 (null: position-controlled), got {value!r}", where)
+    return tau
+
+
+def parse_spec(obj) -> ParsedSpec:
+    """Validate a spec (a decoded JSON object) and build the grasp.
+
+    Parameters
+    ----------
+    obj : dict
+        See the module docstring.
+
+    Returns
+    -------
+    ParsedSpec
+
+    Raises
+    ------
+    SpecError
+        On any problem, naming where it is.
+    """
+    _check_keys(obj, _TOP_KEYS, "")
+    for key in _REQUIRED:
+        if key not in obj:
+            raise SpecError(f"missing key {key!r}", None)
+    dim = obj["dimension"]
+    if isinstance(dim, bool) or dim not in (2, 3):
+        raise SpecError(f"must be 2 or 3, got {_show(dim)}", "dimension")
+    nw = 3 if dim == 2 else 6
+
+    mass = _number(obj["mass"], "mass")
+    if mass <= 0:
+        raise SpecError(f"must be > 0, got {obj['mass']!r}", "mass")
+    if dim == 2:
+        inertia = _number(obj["inertia"], "inertia")
+        if inertia <= 0:
+            raise SpecError(f"must be > 0, got {obj['inertia']!r}", "inertia")
+    else:
+        rows = obj["inertia"]
+        if not isinstance(rows, list) or len(rows) != 3:
+            raise SpecError(f"expected a 3x3 matrix, got {_show(rows)}", "inertia")
+        inertia = np.array([_vector(r, 3, f"inertia[{i}]") for i, r in enumerate(rows)])
+        scale = float(np.linalg.norm(inertia))
+        if scale == 0 or np.linalg.norm(inertia - inertia.T) > 1e-8 * scale:
+            raise SpecError("not symmetric", "inertia")
+        if np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0] <= 0:
+            raise SpecError("not positive definite", "inertia")
+
+    com = _vector(obj["com"], dim, "com") if "com" in obj else np.zeros(dim)
+    wrench = _vector(obj["known_wrench"], nw, "known_wrench")
+    mu = _number(obj["friction"], "friction")
+    if mu < 0:
+        raise SpecError(f"must be >= 0, got {obj['friction']!r}", "friction")
+    edges = 8
+    if "cone_edges" in obj:
+        if dim == 2:
+            raise SpecError("applies to 3D only (a 2D friction cone has 2 edges)", "cone_edges")
+        e = obj["cone_edges"]
+        if isinstance(e, bool) or not isinstance(e, int) or e < 3:
+            raise SpecError(f"must be an integer >= 3, got {_show(e)}", "cone_edges")
+        edges = e
+    has_default_tau = "tau_max" in obj
+    default_tau = _tau(obj["tau_max"], "tau_max") if has_default_tau else None
+
+    fingers_obj = obj["fingers"]
+    if not isinstance(fingers_obj, list) or not fingers_obj:
+        raise SpecError("expected a non-empty list of fingers", "fingers")
+    fingers = []
+    for i, f in enumerate(fingers_obj):
+        fw = f"fingers[{i}]"
+        _check_keys(f, _FINGER_KEYS, fw)
+        for key in ("joint", "contacts"):
+            if key not in f:
+                raise SpecError(f"missing key {key!r}", fw)
+        joint = _nonzero(_vector(f["joint"], dim, f"{fw}.joint"), f"{fw}.joint")
+        if "tau_max" in f:
+            tau = _tau(f["tau_max"], f"{fw}.tau_max")
+        elif has_default_tau:
+            tau = default_tau
+        else:
+            raise SpecError(
+                "no tau_max (give it here or at the top level; null means position-controlled)",
+                fw,
+            )
+        name = f.get("name")
+        if name is not None and not isinstance(name, str):
+            raise SpecError(f"expected a string, got {_show(name)}", f"{fw}.name")
+        contacts_obj = f["contacts"]
+        if not isinstance(contacts_obj, list) or not contacts_obj:
+            raise SpecError("expected a non-empty list of contacts", f"{fw}.contacts")
+        contacts = []
+        for j, c in enumerate(contacts_obj):
+            cw = f"{fw}.contacts[{j}]"
+            _check_keys(c, _CONTACT_KEYS, cw)
+            for key in ("position", "normal"):
+                if key not in c:
+                    raise SpecError(f"missing key {key!r}", cw)
+            p = _vector(c["position"], dim, f"{cw}.position") - com
+            n = _nonzero(_vector(c["normal"], dim, f"{cw}.normal"), f"{cw}.normal")
+            t = None
+            if "tangent" in c:
+                t = _nonzero(_vector(c["tangent"], dim, f"{cw}.tangent"), f"{cw}.tangent")
+            try:
+                contacts.append(Contact(p, n, t))
+            except InputError as exc:
+                raise SpecError(str(exc).removeprefix("contact "), cw) from None
+        fingers.append(Finger.prismatic(contacts, joint=joint, tau_max=tau, name=name))
+
+    try:
+        directions = parse_directions(obj.get("directions", "paper"), dim)
+    except InputError as exc:
+        raise SpecError(str(exc).removeprefix("directions: "), "directions") from None
+    try:
+        grasp = Grasp(fingers, mass, inertia, wrench, mu, edges)
+    except InputError as exc:
+        raise SpecError(str(exc).removeprefix("grasp: "), None) from None
+    name = obj.get("name")
+    if name is not None and not isinstance(name, str):
+        raise SpecError(f"expected a string, got {_show(name)}", "name")
+    return ParsedSpec(grasp, directions, com, name)
+
+
+def grasp_to_spec(
+    grasp: Grasp,
+    directions="paper",
+    name: str | None = None,
+) -> dict:
+    """The spec of a grasp whose fingers are single prismatic joints (COM at the origin).
+
+    ``parse_spec(grasp_to_spec(g))`` rebuilds the same grasp.
+
+    Raises
+    ------
+    InputError
+        If a finger has several joints or contacts with different joint axes (not expressible
+        in this spec format).
+    """
+    fingers = []
+    for i, f in enumerate(grasp.fingers):
+        if f.num_joints != 1 or not np.allclose(f.jacobians, f.jacobians[:1]):
+            raise InputError(f"finger {i}: not a single prismatic joint; no spec form")
+        entry = {
+            "joint": f.jacobians[0, :, 0].tolist(),
+            "tau_max": None if math.isinf(f.tau_max[0]) else float(f.tau_max[0]),
+            "contacts": [
+                {
+                    "position": c.position.tolist(),
+                    "normal": c.normal.tolist(),
+                    "tangent": c.tangent.tolist(),
+                }
+                for c in f.contacts
+            ],
+        }
+        if f.name is not None:
+            entry["name"] = f.name
+        fingers.append(entry)
+    spec = {
+        "dimension": grasp.dimension,
+        "mass": grasp.mass,
+        "inertia": float(grasp.inertia) if grasp.dimension == 2 else grasp.inertia.tolist(),
+        "known_wrench": grasp.known_wrench.tolist(),
+        "friction": grasp.friction,
+        "fingers": fingers,
+    }
+    if grasp.dimension == 3:
+        spec["cone_edges"] = grasp.cone_edges
+    if isinstance(directions, str):
+        spec["directions"] = directions
+    else:
+        spec["directions"] = np.asarray(directions, dtype=float).tolist()
+    if name is not None:
+        spec["name"] = name
+    return spec

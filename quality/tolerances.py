@@ -1,0 +1,38 @@
+"""Numerical tolerances of the robustness measure, in one place, each with its reason.
+
+All quantities are dimensionless unless stated; forces are in N, torques in N m.
+"""
+
+#: Smallest accepted norm of a given normal, tangent or joint direction before normalisation.
+#: Input vectors are unit-normalised; a vector shorter than this is treated as a zero vector (a
+#: user error), since normalising it would amplify rounding noise into an arbitrary direction.
+MIN_VECTOR_NORM = 1e-9
+
+#: Largest |t . n| / |t| accepted for a user-given tangent before it is made orthogonal to the
+#: normal.  Gram-Schmidt fixes small misalignments; a tangent almost parallel to the normal
+#: carries no tangential information and is rejected.
+MAX_TANGENT_NORMAL_COSINE = 1.0 - 1e-6
+
+#: Relative asymmetry accepted in a 3x3 inertia tensor, ||J - J^T|| / ||J||.  Mesh mass
+#: properties and hand-typed tensors are symmetric up to rounding.
+INERTIA_SYMMETRY_RTOL = 1e-8
+
+#: Primal feasibility tolerance given to HiGHS.  The LPs are small (at most a few hundred
+#: columns) and well scaled (unit cone edges, forces of order 1-100 N); 1e-9 keeps the optimum
+#: accurate to ~1e-8 relative, well inside the 1e-6 agreement required between solution paths.
+LP_FEASIBILITY_TOL = 1e-9
+
+#: Tolerance used when testing whether an LP solution (a vector of tangential forces, N) lies in
+#: a displacement mode's force set: a tangential force with |t . f| below this counts as zero.
+#: It sits a little above the LP feasibility tolerance, so that a vertex HiGHS returns with
+#: rounding noise is still recognised as the exact zero it stands for.
+MODE_MEMBERSHIP_TOL = 1e-7
+
+#: Relative tolerance under which a mode's optimum counts as reaching the upper bound given by the
+#: relaxed LP (all tangential forces free), so that no other mode can do better.  Far below the
+#: 1e-6 agreement required between the fast and the reference path.
+UPPER_BOUND_RTOL = 1e-9
+
+#: Relative (and, for values near zero, absolute, in N) tolerance of the gap check: intervals of
+#: admissible disturbance magnitudes that overlap or touch within this count as joined.
+GAP_TOL = 1e-7

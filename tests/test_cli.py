@@ -1,0 +1,112 @@
+"""The command line: evaluate (table, JSON, JSON Lines on stdin, errors), paper, start-up."""
+
+import io
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from cagegrasp.planner.cli import main
+from test_spec import GOOD
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXAMPLE = os.path.join(ROOT, "examples", "square_fig1a.json")
+
+
+def test_evaluate_table(capsys):
+    assert main(["evaluate", EXAMPLE]) == 0
+    out = capsys.readouterr().out
+    assert "min z = 24.227 N" in out
+    assert "(-++)/sqrt3" in out
+
+
+def test_evaluate_json(capsys):
+    assert main(["evaluate", EXAMPLE, "--json"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 1
+    doc = json.loads(lines[0])
+    assert doc["holds"] is True
+    assert doc["min"] == pytest.approx(24.23, abs=0.01)
+    assert len(doc["profile"]) == 14
+    assert {"direction", "value", "blocked"} <= set(doc["profile"][0])
+    assert doc["weakest"]["value"] == pytest.approx(doc["min"])
+    assert doc["timings"]["total_s"] > 0
+
+
+def test_evaluate_stdin_lines_with_a_bad_one(monkeypatch, capsys):
+    bad = dict(GOOD, mass=-1)
+    blocked = json.loads(json.dumps(GOOD))
+    for f in blocked["fingers"]:
+        f["tau_max"] = None  # position control: a horizontal push is blocked outright
+    text = "\n".join(json.dumps(s) for s in (GOOD, bad, blocked)) + "\n"
+    monkeypatch.setattr(sys, "stdin", io.StringIO(text))
+    assert main(["evaluate", "-", "--json"]) == 2
+    cap = capsys.readouterr()
+    docs = [json.loads(line) for line in cap.out.splitlines()]
+    assert len(docs) == 3  # one line per spec, errors included, so nothing is lost
+    assert docs[0]["holds"] and docs[2]["holds"]
+    assert "error" in docs[1] and "mass: must be > 0" in docs[1]["error"]
+    assert cap.err.strip() == "cagegrasp: error: stdin line 2: mass: must be > 0, got -1"
+    assert docs[2]["num_blocked"] > 0
+    blocked_entry = next(p for p in docs[2]["profile"] if p["blocked"])
+    assert blocked_entry["value"] is None
+
+
+def test_evaluate_missing_file(capsys):
+    assert main(["evaluate", "/nonexistent/spec.json"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cagegrasp: error: /nonexistent/spec.json: cannot read")
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_evaluate_not_json(tmp_path, capsys):
+    p = tmp_path / "x.json"
+    p.write_text("{not json")
+    assert main(["evaluate", str(p)]) == 2
+    assert "not valid JSON" in capsys.readouterr().err
+
+
+def test_evaluate_does_not_hold(tmp_path, capsys):
+    spec = json.loads(json.dumps(GOOD))
+    spec["fingers"] = spec["fingers"][1:]  # left and right, frictionless: falls
+    spec["friction"] = 0.0
+    p = tmp_path / "fall.json"
+    p.write_text(json.dumps(spec))
+    assert main(["evaluate", str(p), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["holds"] is False and doc["min"] is None
+    assert all(e["value"] is None for e in doc["profile"])
+
+
+def test_paper_command(tmp_path, capsys):
+    assert main(["paper", "--plots", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "24.227" in out and "52.610" in out and "52.16" in out
+    for name in ("table1.png", "fig4.png", "fig6.png"):
+        data = (tmp_path / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+
+
+def test_console_script_and_exit_code():
+    proc = subprocess.run(
+        [sys.executable, "-m", "cagegrasp", "evaluate", "/nonexistent.json"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("cagegrasp: error:")
+    assert "Traceback" not in proc.stderr
+
+
+def test_evaluate_imports_stay_light():
+    """evaluate must not pull in trimesh, FCL, OMPL, pinocchio or matplotlib."""
+    code = (
+        "import sys; from cagegrasp.planner.cli import main; "
+        f"main(['evaluate', {EXAMPLE!r}, '--json']); "
+        "heavy = [m for m in ('trimesh', 'fcl', 'ompl', 'pinocchio', 'matplotlib', 'scipy') "
+        "if m in sys.modules]; print(heavy, file=sys.stderr)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.strip() == "[]"

@@ -1,0 +1,140 @@
+"""Building blocks: directions, friction cones, scaling, modes, kinematic feasibility."""
+
+import itertools
+
+import numpy as np
+import pytest
+from cagegrasp.planner.paper import square_case
+from cagegrasp.quality import (
+    Contact,
+    Finger,
+    Grasp,
+    contact_states,
+    covered_up_to,
+    disturbance_scaling,
+    feasible_modes,
+    friction_edges,
+    is_feasible_literal,
+    maximal_modes,
+    mode_codes,
+    mode_string,
+    paper_directions,
+    parse_directions,
+    robustness,
+    uniform_directions,
+)
+from cagegrasp.quality.kinematics import all_modes
+from cagegrasp.quality.modes import parse_mode
+
+from cagegrasp import InputError
+
+
+def test_paper_directions_order():
+    d2 = paper_directions(2)
+    assert d2.shape == (14, 3)
+    assert d2[:6].tolist() == [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+    corners = np.array(list(itertools.product((1, -1), repeat=3))) / np.sqrt(3)
+    np.testing.assert_allclose(d2[6:], corners)
+    d3 = paper_directions(3)
+    assert d3.shape == (76, 6)
+    np.testing.assert_allclose(np.linalg.norm(d3, axis=1), 1.0)
+    assert d3[11].tolist() == [0, 0, 0, 0, 0, -1]
+
+
+def test_uniform_directions_seeded():
+    a = uniform_directions(50, 3, seed=4)
+    np.testing.assert_allclose(a, uniform_directions(50, 3, seed=4))
+    assert not np.allclose(a, uniform_directions(50, 3, seed=5))
+    np.testing.assert_allclose(np.linalg.norm(a, axis=1), 1.0)
+    f = uniform_directions(100, 2)
+    assert abs(f.mean(axis=0)).max() < 0.05
+    assert parse_directions("uniform:7:1", 3).shape == (7, 6)
+
+
+def test_friction_edges():
+    n = np.array([[0.0, 1.0]])
+    t = np.array([[[1.0, 0.0]]])
+    c = friction_edges(n, t, 0.3, 2)
+    np.testing.assert_allclose(c[0], np.array([[0.3, 1.0], [-0.3, 1.0]]) / np.hypot(1, 0.3))
+    n3 = np.array([[0.0, 0.0, 1.0]])
+    t3 = np.array([[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]])
+    c3 = friction_edges(n3, t3, 0.5, 4)
+    np.testing.assert_allclose(np.linalg.norm(c3, axis=-1), 1.0)
+    np.testing.assert_allclose(c3[0, 1], np.array([0, 0.5, 1]) / np.hypot(1, 0.5), atol=1e-12)
+
+
+def test_scaling_symmetric_root():
+    inertia = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.2], [0.0, 0.2, 1.5]])
+    s = disturbance_scaling(2.0, inertia, 3)
+    root = s[3:, 3:]
+    np.testing.assert_allclose(root, root.T)
+    np.testing.assert_allclose(root @ root, inertia / 2.0, atol=1e-12)
+    diag = disturbance_scaling(1.0, np.diag([4.0, 9.0, 1.0]), 3)
+    np.testing.assert_allclose(np.diag(diag)[3:], [2.0, 3.0, 1.0])  # = Cholesky when diagonal
+    np.testing.assert_allclose(disturbance_scaling(1.0, 2 / 3, 2), np.diag([1, 1, np.sqrt(2 / 3)]))
+
+
+def test_states_and_strings():
+    assert len(contact_states(2)) == 3 and len(contact_states(3)) == 9
+    assert mode_string([0, 1, 2], 2) == ". + -"
+    assert parse_mode(". +0 --", 3).tolist() == [0, 3, 5]
+    assert mode_string(parse_mode(". +0 --", 3), 3) == ". +0 --"
+
+
+def test_maximal_modes_dominance():
+    # 2D, one contact: b=0 ({t.f = 0}) lies in both sign states
+    codes = mode_codes(np.array([[0], [1], [2]]), 2)
+    assert maximal_modes(codes).tolist() == [1, 2]
+    # 3D: (+,+) inside (+,0) inside nothing else
+    st = parse_mode("++", 3)[0], parse_mode("+0", 3)[0], parse_mode("-0", 3)[0]
+    codes3 = mode_codes(np.array([[s] for s in st]), 3)
+    assert maximal_modes(codes3).tolist() == [1, 2]
+
+
+def test_feasible_modes_search_equals_literal():
+    """The pruned search finds exactly the modes eq. 9 accepts when listed one by one."""
+    for key in ("fig1a", "fig2e"):
+        g = square_case(key).grasp
+        found = {tuple(m) for m in feasible_modes(g).tolist()}
+        literal = {tuple(m) for m in all_modes(g).tolist() if is_feasible_literal(g, m)}
+        assert found == literal
+
+
+def test_position_controlled_fingers_block():
+    """Fig. 2(e) with position-controlled fingers is blocked in every direction (section
+    4.1.1: the robustness diverges)."""
+    g = square_case("fig2e").grasp
+    rigid = Grasp(
+        [Finger.prismatic(f.contacts, joint=f.jacobians[0, :, 0], tau_max=None) for f in g.fingers],
+        g.mass,
+        g.inertia,
+        g.known_wrench,
+        g.friction,
+    )
+    r = robustness(rigid)
+    assert r.holds and r.blocked.all() and r.min == float("inf")
+    assert r.to_dict()["min"] is None and r.to_dict()["all_blocked"] is True
+    assert r.weakest is None
+
+
+def test_single_contact_cannot_hold_against_torque():
+    f = Finger.prismatic([Contact([0.5, -1.0], [0, 1])], joint=[0, 1], tau_max=40)
+    g = Grasp([f], 1.0, 0.5, [0, -9.8, 0], 0.5)
+    r = robustness(g)
+    assert not r.holds and r.min is None
+
+
+def test_covered_up_to():
+    assert covered_up_to([(0.0, 2.0), (1.5, 4.0)]) == 4.0
+    assert covered_up_to([(0.0, 2.0), (2.5, 4.0)]) == 2.0
+    assert covered_up_to([(1.0, 2.0)]) == float("-inf")
+    assert covered_up_to([(0.0, float("inf"))]) == float("inf")
+
+
+def test_bad_grasp_inputs():
+    with pytest.raises(InputError, match="contact normal: zero vector"):
+        Contact([0, 0], [0, 0])
+    with pytest.raises(InputError, match="mass must be finite and > 0"):
+        Grasp([Finger.prismatic([Contact([0, -1], [0, 1])], [0, 1], 1)], -1, 1, [0, 0, 0], 0.3)
+    with pytest.raises(InputError, match="method must be one of"):
+        robustness(square_case("fig1a").grasp, method="magic")
