@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
+
 from cagegrasp.objects.polygons import (
     polygon_mass_properties,
     prism_inertia,

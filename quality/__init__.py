@@ -30,6 +30,7 @@ from cagegrasp.quality.mechanics import (
     wrench_of_forces,
 )
 from cagegrasp.quality.modes import contact_states, maximal_modes, mode_codes, mode_string
+from cagegrasp.quality.random_grasps import random_grasp
 from cagegrasp.quality.reference import robustness_enumerate
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
 from cagegrasp.quality.robustness import METHODS, robustness
@@ -59,6 +60,7 @@ __all__ = [
     "paper_directions",
     "parse_directions",
     "point_velocity_matrix",
+    "random_grasp",
     "robustness",
     "robustness_enumerate",
     "uniform_directions",

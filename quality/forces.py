@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import highspy
 import numpy as np
+
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import INF, LPResult, new_highs, read_result
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces

@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from cagegrasp.quality import tolerances as tol
 
 from cagegrasp.errors import InputError
+from cagegrasp.quality import tolerances as tol
 
 __all__ = ["Contact", "Finger", "Grasp", "default_tangent", "wrench_dimension"]
 

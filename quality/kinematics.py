@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import INF, LPStatus, new_highs, read_result, solve_dense
 from cagegrasp.quality.mechanics import point_velocity_matrix

@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from cagegrasp.quality import tolerances as tol
 
 from cagegrasp.errors import SolverError
+from cagegrasp.quality import tolerances as tol
 
 try:  # the plain C++ class: highspy.Highs() prints a banner on construction
     from highspy._core import _Highs as _HighsClass

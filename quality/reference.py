@@ -16,6 +16,7 @@ import math
 import time
 
 import numpy as np
+
 from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.intervals import covered_up_to

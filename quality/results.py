@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from cagegrasp.quality.directions import direction_label
 from cagegrasp.quality.tolerances import GAP_TOL
 

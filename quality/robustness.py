@@ -23,6 +23,8 @@ import math
 import time
 
 import numpy as np
+
+from cagegrasp.errors import InputError, SolverError
 from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.forces import ForceModel
@@ -31,8 +33,6 @@ from cagegrasp.quality.lp import LPStatus
 from cagegrasp.quality.modes import contact_states, mode_string
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
 from cagegrasp.quality.search import ModeSearch
-
-from cagegrasp.errors import InputError, SolverError
 
 __all__ = ["METHODS", "robustness"]
 

@@ -25,6 +25,7 @@ import itertools
 import math
 
 import numpy as np
+
 from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.forces import ForceModel
 from cagegrasp.quality.grasp import Grasp

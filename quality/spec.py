@@ -29,10 +29,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from cagegrasp.quality.directions import parse_directions
-from cagegrasp.quality.grasp import Contact, Finger, Grasp
 
 from cagegrasp.errors import InputError, SpecError
+from cagegrasp.quality.directions import parse_directions
+from cagegrasp.quality.grasp import Contact, Finger, Grasp
 
 __all__ = ["ParsedSpec", "grasp_to_spec", "parse_spec"]
 

@@ -7,8 +7,9 @@ import subprocess
 import sys
 
 import pytest
-from cagegrasp.planner.cli import main
 from test_spec import GOOD
+
+from cagegrasp.planner.cli import main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXAMPLE = os.path.join(ROOT, "examples", "square_fig1a.json")

@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
-from cagegrasp.quality import paper_directions, robustness
-from random_grasps import random_grasp
+
+from cagegrasp.quality import paper_directions, random_grasp, robustness
 
 # 3D: the 12 signed axes and 4 of the 64 corner directions keep the reference path affordable
 DIRS_3D = np.vstack([paper_directions(3)[:12], paper_directions(3)[12::16]])

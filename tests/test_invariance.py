@@ -4,6 +4,7 @@ import copy
 
 import numpy as np
 import pytest
+
 from cagegrasp.planner.paper import square_case, t_case_3d
 from cagegrasp.quality import paper_directions, robustness
 from cagegrasp.quality.spec import grasp_to_spec, parse_spec

@@ -4,6 +4,8 @@ import itertools
 
 import numpy as np
 import pytest
+
+from cagegrasp import InputError
 from cagegrasp.planner.paper import square_case
 from cagegrasp.quality import (
     Contact,
@@ -25,8 +27,6 @@ from cagegrasp.quality import (
 )
 from cagegrasp.quality.kinematics import all_modes
 from cagegrasp.quality.modes import parse_mode
-
-from cagegrasp import InputError
 
 
 def test_paper_directions_order():

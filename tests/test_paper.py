@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_2d, t_case_3d
 from cagegrasp.quality import robustness
 

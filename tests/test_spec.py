@@ -5,9 +5,9 @@ import json
 import math
 
 import pytest
-from cagegrasp.quality.spec import parse_spec
 
 from cagegrasp import SpecError
+from cagegrasp.quality.spec import parse_spec
 
 GOOD = {
     "dimension": 2,

@@ -1,4 +1,4 @@
-"""Seeded random grasps for the tests (and benchmarks): planar and spatial point-finger grasps.
+"""Seeded random grasps (tests, benchmarks): planar and spatial point-finger grasps.
 
 Contacts lie around the COM with normals pointing roughly inward; the first one is usually
 below the COM (against gravity, -y in 2D, -z in 3D), some fingers are position-controlled,
@@ -9,7 +9,10 @@ fair share of the grasps hold and a fair share do not.
 from __future__ import annotations
 
 import numpy as np
-from cagegrasp.quality import Contact, Finger, Grasp
+
+from cagegrasp.quality.grasp import Contact, Finger, Grasp
+
+__all__ = ["random_grasp"]
 
 
 def _unit(v):
@@ -17,7 +20,24 @@ def _unit(v):
 
 
 def random_grasp(rng: np.random.Generator, dimension: int, num_contacts: int) -> Grasp:
-    """A random grasp with ``num_contacts`` contacts, from the seeded generator ``rng``."""
+    """A random grasp with ``num_contacts`` contacts.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The only source of randomness: the same seed gives the same grasp.
+    dimension : int
+        2 or 3.
+    num_contacts : int
+        >= 1.
+
+    Returns
+    -------
+    Grasp
+        Positions within ~1.2 m of the COM, mass 0.5-2 kg, gravity 9.8 m/s^2 along -y (2D) or
+        about -z (3D), friction 0.2-1, joint limits 10-60 N (one finger in five
+        position-controlled), 4, 6 or 8 pyramid edges in 3D.
+    """
     d = dimension
     down = np.zeros(d)
     down[-1] = -1.0
