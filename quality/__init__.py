@@ -29,7 +29,7 @@ from cagegrasp.quality.mechanics import (
     point_velocity_matrix,
     wrench_of_forces,
 )
-from cagegrasp.quality.modes import contact_states, maximal_modes, mode_codes, mode_string
+from cagegrasp.quality.modes import contact_states, mode_codes, mode_string
 from cagegrasp.quality.random_grasps import random_grasp
 from cagegrasp.quality.reference import robustness_enumerate
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
@@ -54,7 +54,6 @@ __all__ = [
     "force_lp_matrices",
     "friction_edges",
     "is_feasible_literal",
-    "maximal_modes",
     "mode_codes",
     "mode_string",
     "paper_directions",

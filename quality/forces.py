@@ -27,9 +27,13 @@ import numpy as np
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import INF, LPResult, new_highs, read_result
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
-from cagegrasp.quality.modes import FREE, code_bounds
+from cagegrasp.quality.modes import FREE
 
 __all__ = ["ForceModel", "force_lp_matrices"]
+
+#: row bounds of a tangential force per code ZERO, PLUS, MINUS, FREE (modes.code_bounds)
+_CODE_LO = np.array([0.0, -INF, 0.0, -INF])
+_CODE_HI = np.array([0.0, 0.0, INF, INF])
 
 
 def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
@@ -123,9 +127,8 @@ class ForceModel:
         lp.a_matrix_.value_ = a.T[cols, rows]
         self._h = new_highs()
         self._h.passModel(lp)
-        self._tan_rows = np.concatenate(
-            [c * nrow1 + nw + nb + np.arange(nt_rows) for c in range(self.copies)]
-        ).astype(np.int32)
+        self._tan_rows = (nw + nb + np.arange(nt_rows)).astype(np.int32)
+        self._copy_offsets = (nrow1 * np.arange(self.copies)).astype(np.int32)
         self._sense = 1.0  # +1: maximise zeta, -1: minimise zeta
         self._codes = np.full(nt_rows, FREE, dtype=np.int8)
         self._direction = np.full(nw, np.nan)
@@ -153,14 +156,14 @@ class ForceModel:
         codes = np.asarray(codes, dtype=np.int8).reshape(-1)
         changed = np.flatnonzero(codes != self._codes)
         if changed.size:
-            lo, hi = code_bounds(codes[changed])
-            lo = np.tile(np.where(np.isfinite(lo), lo, -INF), self.copies)
-            hi = np.tile(np.where(np.isfinite(hi), hi, INF), self.copies)
-            idx = np.concatenate(
-                [self._tan_rows[c * self._nt + changed] for c in range(self.copies)]
-            )
-            self._h.changeRowsBounds(len(idx), idx.astype(np.int32), lo, hi)
-            self._codes = codes.copy()
+            sel = codes[changed]
+            lo, hi = _CODE_LO[sel], _CODE_HI[sel]
+            idx = self._tan_rows[changed]
+            if self.copies > 1:
+                lo, hi = np.tile(lo, self.copies), np.tile(hi, self.copies)
+                idx = (idx[None, :] + self._copy_offsets[:, None]).reshape(-1)
+            self._h.changeRowsBounds(len(idx), idx, lo, hi)
+            self._codes = codes
 
     def set_zeta_bounds(self, lower: float, upper: float, copy: int = -1) -> None:
         """Bounds on ``zeta`` of one copy (default the last; ``(0, 0)`` for the holding test)."""

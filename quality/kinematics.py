@@ -12,18 +12,17 @@ purely tangential, with the tangential components of the mode's signs:
     t_lm . u_l = 0                        where s_lm = 0.
 
 Contacts with ``b_l = 0`` impose nothing.  Position-controlled joints (``tau_max = inf``) do not
-move: their ``theta_dot`` is fixed at 0.  The conditions are homogeneous in ``(V, theta_dot,
-q)``, so ``q >= 1`` is the same as ``q > 0``.
-
-Feasibility only shrinks as contacts are displaced, so a search over contacts can prune every
-extension of an infeasible partial mode: :func:`feasible_modes` does that with one persistent
-HiGHS model; :func:`is_feasible_literal` builds eq. 9 literally for the reference path.
+move: their ``theta_dot`` is fixed at 0.  The conditions are homogeneous in ``(V, theta_dot)``,
+so ``t . u = s q, q >= 1`` is the same as ``s (t . u) >= 1``: the persistent model
+(:class:`KinematicModel`) states every condition as bounds on the rows ``n . u`` and
+``t . u``, and :func:`is_feasible_literal` builds eq. 9 literally for the reference path.
 """
 
 from __future__ import annotations
 
 import itertools
 
+import highspy
 import numpy as np
 
 from cagegrasp.quality.grasp import Grasp
@@ -31,7 +30,25 @@ from cagegrasp.quality.lp import INF, LPStatus, new_highs, read_result, solve_de
 from cagegrasp.quality.mechanics import point_velocity_matrix
 from cagegrasp.quality.modes import contact_states
 
-__all__ = ["KinematicModel", "feasible_modes", "is_feasible_literal", "relative_velocity_rows"]
+__all__ = [
+    "ROW_FREE",
+    "ROW_GE0",
+    "ROW_GE1",
+    "ROW_LE0",
+    "ROW_LE1",
+    "ROW_ZERO",
+    "KinematicModel",
+    "all_modes",
+    "feasible_modes",
+    "is_feasible_literal",
+    "mode_row_codes",
+    "relative_velocity_rows",
+]
+
+#: Conditions on one row (``n . u`` or ``t . u``), as small integers.
+ROW_FREE, ROW_ZERO, ROW_GE0, ROW_LE0, ROW_GE1, ROW_LE1 = range(6)
+_ROW_LO = np.array([-INF, 0.0, 0.0, -INF, 1.0, -INF])
+_ROW_HI = np.array([INF, 0.0, INF, 0.0, INF, -1.0])
 
 
 def relative_velocity_rows(grasp: Grasp) -> np.ndarray:
@@ -50,99 +67,110 @@ def relative_velocity_rows(grasp: Grasp) -> np.ndarray:
     )
 
 
-class KinematicModel:
-    """One HiGHS model of eq. 9 for a grasp, re-used for every mode by changing bounds.
+def mode_row_codes(states, dimension: int) -> np.ndarray:
+    """Row conditions of an exact mode, shape (M, d): ``b = 0`` free; ``b = 1``: ``n . u = 0``
+    and ``s (t . u) >= 1`` (``= 0`` where ``s = 0``)."""
+    table = contact_states(dimension)
+    out = np.zeros((len(states), dimension), dtype=np.int8)
+    for l_, st in enumerate(np.asarray(states, dtype=int).tolist()):
+        displaced, signs = table[st]
+        if displaced:
+            out[l_, 0] = ROW_ZERO
+            out[l_, 1:] = [ROW_GE1 if s > 0 else ROW_LE1 if s < 0 else ROW_ZERO for s in signs]
+    return out
 
-    Columns: ``V`` (nw, free), ``theta_dot`` (L; free, or fixed at 0 for position-controlled
-    joints), ``q`` (M (d-1), ``>= 1``).  Rows: per contact, the normal row then the tangent rows
-    of :func:`relative_velocity_rows`, tangent row ``(l, m)`` also holding ``-s_lm q_lm``.  A
-    contact with ``b = 0`` has all its rows free; with ``b = 1`` they are equalities ``= 0``.
-    The objective is zero: only feasibility matters.
+
+class KinematicModel:
+    """One HiGHS model of eq. 9 for a grasp; every query only changes row bounds.
+
+    Columns: ``V`` (nw, free) and ``theta_dot`` (L; free, or fixed at 0 for position-controlled
+    joints).  Rows: per contact ``n . u`` then ``t_m . u`` (:func:`relative_velocity_rows`).
+    Queries give a condition code per row (``ROW_*``) and are cached, so a condition set is
+    decided once per grasp whatever the direction.
 
     Attributes
     ----------
     lp_count : int
-        LPs solved so far.
+        LPs solved so far (cache hits excluded).
     """
 
     def __init__(self, grasp: Grasp):
         self.grasp = grasp
         self.dimension = grasp.dimension
         m, d = grasp.num_contacts, grasp.dimension
-        nt = d - 1
-        rows = relative_velocity_rows(grasp)  # (M, d, nw+L)
-        nx = rows.shape[2]
-        self._q_col0 = nx
-        ncol = nx + m * nt
-        a = np.zeros((m * d, ncol))
-        a[:, :nx] = rows.reshape(m * d, nx)
-        col_lo = np.full(ncol, -np.inf)
-        col_hi = np.full(ncol, np.inf)
+        rows = relative_velocity_rows(grasp).reshape(m * d, -1)
+        ncol = rows.shape[1]
         nw = grasp.wrench_dimension
-        fixed = np.flatnonzero(~np.isfinite(grasp.tau_max))
-        col_lo[nw + fixed] = col_hi[nw + fixed] = 0.0
-        col_lo[nx:] = 1.0
-        self._h = new_highs()
-        import highspy
-
+        col_lo = np.full(ncol, -INF)
+        col_hi = np.full(ncol, INF)
+        fixed = nw + np.flatnonzero(~np.isfinite(grasp.tau_max))
+        col_lo[fixed] = col_hi[fixed] = 0.0
         lp = highspy.HighsLp()
         lp.num_col_, lp.num_row_ = ncol, m * d
         lp.col_cost_ = np.zeros(ncol)
-        lp.col_lower_ = np.where(np.isfinite(col_lo), col_lo, -INF)
-        lp.col_upper_ = np.where(np.isfinite(col_hi), col_hi, INF)
+        lp.col_lower_ = col_lo
+        lp.col_upper_ = col_hi
         lp.row_lower_ = np.full(m * d, -INF)
         lp.row_upper_ = np.full(m * d, INF)
-        # Store the q entries explicitly (value 1) so the sparsity pattern never changes; the
-        # value is set per mode.
-        for l_ in range(m):
-            for k in range(nt):
-                a[l_ * d + 1 + k, nx + l_ * nt + k] = 1.0
-        cols, rws = np.nonzero(a.T)
+        cols, rws = np.nonzero(rows.T)
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
         lp.a_matrix_.start_ = np.concatenate(
             [[0], np.cumsum(np.bincount(cols, minlength=ncol))]
         ).astype(np.int32)
         lp.a_matrix_.index_ = rws.astype(np.int32)
-        lp.a_matrix_.value_ = a.T[cols, rws]
+        lp.a_matrix_.value_ = rows.T[cols, rws]
+        self._h = new_highs()
         self._h.passModel(lp)
-        self._states = contact_states(d)
-        self._current = np.zeros(m, dtype=int)
-        for l_ in range(m):
-            self._apply(l_, 0)
+        self._rows = rows
+        self._codes = np.zeros(m * d, dtype=np.int8)
+        self._cache: dict[bytes, np.ndarray | None] = {}
         self.lp_count = 0
 
-    def _apply(self, contact: int, state: int) -> None:
-        d = self.dimension
-        nt = d - 1
-        displaced, signs = self._states[state]
-        r0 = contact * d
-        if not displaced:
-            for r in range(r0, r0 + d):
-                self._h.changeRowBounds(r, -INF, INF)
+    def witness(self, codes: np.ndarray) -> np.ndarray | None:
+        """A solution ``x = (V, theta_dot)`` of the row conditions, or ``None`` if infeasible.
+
+        Parameters
+        ----------
+        codes : ndarray of int, shape (M, d) or (M d,)
+            ``ROW_*`` per row.
+        """
+        codes = np.asarray(codes, dtype=np.int8).reshape(-1)
+        key = codes.tobytes()
+        if key in self._cache:
+            return self._cache[key]
+        if not codes.any():
+            x = np.zeros(self._rows.shape[1])
         else:
-            for r in range(r0, r0 + d):
-                self._h.changeRowBounds(r, 0.0, 0.0)
-            for k, s in enumerate(signs):
-                self._h.changeCoeff(r0 + 1 + k, self._q_col0 + contact * nt + k, -float(s))
-        self._current[contact] = state
+            changed = np.flatnonzero(codes != self._codes)
+            if changed.size:
+                idx = changed.astype(np.int32)
+                sel = codes[changed]
+                self._h.changeRowsBounds(len(idx), idx, _ROW_LO[sel], _ROW_HI[sel])
+                self._codes = codes.copy()
+            self.lp_count += 1
+            res = read_result(self._h, want_x=True)
+            x = res.x if res.status == LPStatus.OPTIMAL else None
+        self._cache[key] = x
+        return x
 
-    def set_state(self, contact: int, state: int) -> None:
-        """Set the state of one contact (index into :func:`contact_states`)."""
-        if self._current[contact] != state:
-            self._apply(contact, state)
+    def is_feasible(self, codes: np.ndarray) -> bool:
+        """Whether the row conditions ``codes`` (``ROW_*``, shape (M, d)) can be met."""
+        return self.witness(codes) is not None
 
-    def is_feasible(self) -> bool:
-        """Whether the current (possibly partial, the rest ``b = 0``) mode is feasible."""
-        self.lp_count += 1
-        return read_result(self._h).status == LPStatus.OPTIMAL
+    def velocities(self, x: np.ndarray) -> np.ndarray:
+        """Contact-frame relative velocities ``(n . u, t_m . u)`` for ``x``: shape (M, d)."""
+        return (self._rows @ x).reshape(-1, self.dimension)
+
+    def mode_feasible(self, states) -> bool:
+        """Eq. 9 for one mode (state indices, shape (M,))."""
+        return self.is_feasible(mode_row_codes(states, self.dimension))
 
 
 def feasible_modes(grasp: Grasp, model: KinematicModel | None = None) -> np.ndarray:
     """Every kinematically feasible mode, by depth-first search with pruning.
 
-    Contacts are assigned in order; ``b = 0`` adds no condition (no LP); every other state is
-    checked with one LP on the partial mode, and an infeasible partial mode prunes its whole
-    subtree.
+    Contacts are assigned in order; ``b = 0`` adds no condition; every other state is checked
+    on the partial mode, and an infeasible partial mode prunes its whole subtree.
 
     Returns
     -------
@@ -150,8 +178,8 @@ def feasible_modes(grasp: Grasp, model: KinematicModel | None = None) -> np.ndar
         Feasible modes (state indices), in lexicographic order of the state indices.
     """
     model = model or KinematicModel(grasp)
-    m = grasp.num_contacts
-    num_states = len(contact_states(grasp.dimension))
+    m, d = grasp.num_contacts, grasp.dimension
+    num_states = len(contact_states(d))
     found: list[tuple[int, ...]] = []
     current = [0] * m
 
@@ -160,11 +188,9 @@ def feasible_modes(grasp: Grasp, model: KinematicModel | None = None) -> np.ndar
             found.append(tuple(current))
             return
         for state in range(num_states):
-            model.set_state(depth, state)
             current[depth] = state
-            if state == 0 or model.is_feasible():
+            if state == 0 or model.mode_feasible(current):
                 visit(depth + 1)
-        model.set_state(depth, 0)
         current[depth] = 0
 
     visit(0)

@@ -17,7 +17,9 @@ FREE      ``b = 1, s = 0``            none
 
 Mode ``A`` is *dominated* by mode ``B`` when, tangent by tangent, ``A`` is ZERO, or equal to
 ``B``, or ``B`` is FREE: then ``B``'s force set contains ``A``'s, and if ``B`` is feasible ``A``
-can never give a larger robustness value.
+can never give a larger robustness value.  The fast path's search
+(:mod:`cagegrasp.quality.search`) applies this to whole sets of modes: the join of their codes
+(ZERO < PLUS, MINUS < FREE) bounds them all.
 
 Modes print as one token per contact: ``.`` for ``b = 0``, otherwise one of ``+ - 0`` per
 tangent, e.g. ``"+ . -"`` (2D) or ``". +0 -+"`` (3D).
@@ -37,8 +39,6 @@ __all__ = [
     "ZERO",
     "code_bounds",
     "contact_states",
-    "dominated_by",
-    "maximal_modes",
     "mode_codes",
     "mode_string",
     "parse_mode",
@@ -106,55 +106,6 @@ def code_bounds(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     lower = np.where((codes == ZERO) | (codes == MINUS), 0.0, -np.inf)
     upper = np.where((codes == ZERO) | (codes == PLUS), 0.0, np.inf)
     return lower, upper
-
-
-def dominated_by(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Whether the force set of mode ``a`` is contained in that of mode ``b``.
-
-    Parameters
-    ----------
-    a, b : ndarray of int, shape (..., M, d - 1)
-        Codes; broadcast against each other.
-
-    Returns
-    -------
-    ndarray of bool, shape (...)
-    """
-    a = np.asarray(a)
-    b = np.asarray(b)
-    ok = (a == ZERO) | (a == b) | (b == FREE)
-    return ok.all(axis=(-2, -1))
-
-
-def maximal_modes(codes: np.ndarray, chunk: int = 256) -> np.ndarray:
-    """Indices of the modes not dominated by another mode of the set.
-
-    Of several modes with the same force set (there are none among distinct modes, since the
-    code determines the state) the first is kept.
-
-    Parameters
-    ----------
-    codes : ndarray of int, shape (F, M, d - 1)
-    chunk : int
-        Rows compared at once (memory is ``chunk * F * M * (d - 1)`` booleans).
-
-    Returns
-    -------
-    idx : ndarray of int, shape (F_max,), increasing
-    """
-    codes = np.asarray(codes)
-    count = codes.shape[0]
-    keep = np.ones(count, dtype=bool)
-    for start in range(0, count, chunk):
-        a = codes[start : start + chunk, None]
-        dom = dominated_by(a, codes[None, :])  # dom[i, j]: mode start+i inside mode j
-        same = dominated_by(codes[None, :], a)
-        strictly = dom & ~same
-        # equal force sets: keep the first occurrence only
-        idx = np.arange(start, start + a.shape[0])[:, None]
-        earlier_equal = dom & same & (np.arange(count)[None, :] < idx)
-        keep[start : start + a.shape[0]] = ~(strictly | earlier_equal).any(axis=1)
-    return np.flatnonzero(keep)
 
 
 def mode_string(states, dimension: int) -> str:

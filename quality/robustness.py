@@ -88,11 +88,13 @@ def _fast(grasp: Grasp, dirs: np.ndarray) -> RobustnessResult:
 
     force.set_direction(dirs[0])
     force.set_zeta_bounds(0.0, 0.0)
-    holds = search.find_feasible(force) is not None
+    holding_mode = search.find_feasible(force)
+    holds = holding_mode is not None
     t_holds = time.perf_counter()
 
     profile: list[DirectionResult] = []
     holding_cache: dict[tuple[int, ...], bool] = {}
+    pool: list[np.ndarray] = [] if holding_mode is None else [holding_mode]  # modes that hold
     if holds:
         cap = _CAP_FACTOR * _force_scale(grasp)
         for l_i in dirs:
@@ -109,11 +111,13 @@ def _fast(grasp: Grasp, dirs: np.ndarray) -> RobustnessResult:
                 holding_cache[key] = force.solve().status == LPStatus.OPTIMAL
             if holding_cache[key]:
                 covered = value
+                if not any(np.array_equal(out.states, p) for p in pool):
+                    pool.insert(0, out.states)
             else:
                 if pair is None:
                     pair = ForceModel(grasp, copies=2)
                 pair.set_direction(l_i)
-                covered, cap = _sweep(search, force, pair, out.states, value, cap)
+                covered, cap = _sweep(search, force, pair, out.states, value, cap, pool)
             profile.append(
                 DirectionResult(
                     direction=l_i,
@@ -159,29 +163,42 @@ def _maximize(search: ModeSearch, force: ForceModel, cap: float, lower: float):
         cap *= _CAP_FACTOR
 
 
-def _sweep(search, force, pair, winner, value, cap):
+def _sweep(search, force, pair, winner, value, cap, pool):
     """How far from 0 the modes' intervals reach without a gap.
 
-    The winner covers ``[lo_w, value]``; from ``c = 0`` the two-copy LP finds the largest
-    ``zeta`` of a mode that also admits ``c``, until the reach joins ``lo_w`` (no gap) or
-    stalls (a gap just above ``c``).
+    The winner covers ``[lo_w, value]``.  First a cheap sufficient test: modes known to hold
+    (their intervals start at 0) whose maximum reaches ``lo_w``.  Otherwise, from ``c = 0``,
+    the two-copy LP finds the largest ``zeta`` of a mode that also admits ``c``, until the
+    reach joins ``lo_w`` (no gap) or stalls (a gap just above ``c``).
     """
-    force.set_codes(search.codes(winner))
     force.set_zeta_bounds(0.0, cap)
+    force.set_codes(search.codes(winner))
     force.set_sense(maximize=False)
     low = force.solve()
     force.set_sense(maximize=True)
     if low.status != LPStatus.OPTIMAL:
         raise SolverError("lower end of the winning mode's interval not found")
     lo_w = low.value
+    joined = lo_w - tol.GAP_TOL * max(1.0, abs(lo_w))
+    for mode in pool[:_POOL_TRIES]:
+        force.set_codes(search.codes(mode))
+        res = force.solve()
+        if res.status == LPStatus.UNBOUNDED or (
+            res.status == LPStatus.OPTIMAL and res.value >= joined
+        ):
+            return value, cap
     c = 0.0
     while True:
         pair.set_zeta_bounds(c, c, copy=0)
         pair.set_zeta_bounds(0.0, cap)
         out = search.maximize(pair, cap, target=lo_w)
         reach = out.value
-        if reach >= lo_w - tol.GAP_TOL * max(1.0, abs(lo_w)):
+        if reach >= joined:
             return value, cap
         if reach <= c + tol.GAP_TOL * max(1.0, abs(c)):
             return c, cap
         c = reach
+
+
+#: Holding modes tried in the gap check before the two-copy search.
+_POOL_TRIES = 4

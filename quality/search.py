@@ -1,21 +1,25 @@
 """Branch and bound over displacement modes: the fast path's search.
 
-A *node* fixes the state of some contacts and leaves the others open.  Its LP gives the open
-contacts' tangential forces no constraint (code FREE) and drops their kinematic conditions
-(as ``b = 0`` would).  So
+A *node* restricts each contact to a *domain*: whether it may stay undisplaced (``b = 0``)
+and, per tangent, which slip signs ``s in {+, -, 0}`` it may take (a product of sign sets).
+The root allows everything.
 
-* the node's force set contains that of every mode below it (the dominance of DESIGN.md: a
-  node is the force-largest element of its subtree), and its LP optimum bounds theirs;
-* its kinematic feasibility (eq. 9 on the fixed contacts) is necessary for every mode below
-  it: an infeasible node prunes its subtree.  Feasibility does not depend on the direction and
-  is cached for the whole grasp;
-* if the node's optimal forces have (numerically) zero friction at every open contact, the
-  mode "open contacts at ``b = 0``" is feasible, contains that optimum and so attains the
-  bound: a leaf, reached without listing the ``S^M`` modes.  Its LP is solved to get its exact
-  value.
+* The node's force LP gives each tangential force the loosest constraint of its domain
+  (the join of the codes ZERO < PLUS, MINUS < FREE), so its optimum bounds every mode of the
+  node: the dominance of DESIGN.md, applied to whole sets of modes at once.
+* A necessary kinematic condition of the domain (normal velocity zero where the contact must
+  slide, the slip signs common to all its states) prunes nodes that hold no feasible mode.
+* *Realisation*: given the node's optimal forces, each contact's states that contain them form
+  again a product set (friction opposes slip, tangent by tangent).  Whether some feasible mode
+  lies in that product is decided by a few kinematic LPs: a product of sign sets minus the
+  origin splits into a handful of convex pieces.  If one exists, that mode attains the node's
+  bound: a leaf, found without listing modes.
+* Otherwise no mode of the node contains the optimum, and the node splits into children that
+  each exclude it: contact ``l_1`` takes a state not containing it, or ``l_1`` keeps one that
+  does and ``l_2`` does not, and so on (each "does not" is a product set or ``b = 0`` alone).
 
-Otherwise the search branches on the open contact with the largest tangential force, over
-all its states, best bound first, pruning nodes whose bound does not beat the incumbent.
+Nodes are explored best bound first; a node's LP is solved when it reaches the front.
+Kinematic queries are cached per grasp (they do not depend on the direction).
 """
 
 from __future__ import annotations
@@ -27,15 +31,63 @@ import math
 import numpy as np
 
 from cagegrasp.quality import tolerances as tol
-from cagegrasp.quality.forces import ForceModel
+from cagegrasp.quality.forces import _CODE_HI, _CODE_LO, ForceModel
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.kinematics import KinematicModel
+from cagegrasp.quality.kinematics import (
+    ROW_FREE,
+    ROW_GE0,
+    ROW_GE1,
+    ROW_LE0,
+    ROW_LE1,
+    ROW_ZERO,
+    KinematicModel,
+)
 from cagegrasp.quality.lp import LPStatus
 from cagegrasp.quality.modes import FREE, MINUS, PLUS, ZERO, contact_states, mode_codes
 
 __all__ = ["ModeSearch", "SearchOutcome"]
 
-OPEN = -1
+# sign sets of one tangent, as bit masks
+S_POS, S_NEG, S_ZERO = 1, 2, 4
+S_ALL = S_POS | S_NEG | S_ZERO
+
+#: join of the force codes of a sign set (no displacement handled separately)
+_MASK_CODE = {}
+for _mask in range(8):
+    _codes = set()
+    if _mask & S_POS:
+        _codes.add(PLUS)
+    if _mask & S_NEG:
+        _codes.add(MINUS)
+    if _mask & S_ZERO:
+        _codes.add(FREE)
+    _MASK_CODE[_mask] = _codes
+
+#: convex row condition implied by a sign set (a relaxation for {+, -})
+_MASK_ROW = {
+    S_POS: ROW_GE1,
+    S_NEG: ROW_LE1,
+    S_ZERO: ROW_ZERO,
+    S_POS | S_ZERO: ROW_GE0,
+    S_NEG | S_ZERO: ROW_LE0,
+    S_POS | S_NEG: ROW_FREE,
+    S_ALL: ROW_FREE,
+}
+
+
+def _join(codes: set[int]) -> int:
+    if FREE in codes or (PLUS in codes and MINUS in codes):
+        return FREE
+    if PLUS in codes:
+        return PLUS
+    if MINUS in codes:
+        return MINUS
+    return ZERO
+
+
+def _slides(masks) -> bool:
+    """Whether a product of sign sets holds a nonzero sign vector (a displaced state)."""
+    return all(masks) and any(m & (S_POS | S_NEG) for m in masks)
 
 
 class SearchOutcome:
@@ -48,6 +100,14 @@ class SearchOutcome:
         self.states = states
 
 
+class _Node:
+    __slots__ = ("b0", "masks")
+
+    def __init__(self, b0: tuple[bool, ...], masks: tuple[tuple[int, ...], ...]):
+        self.b0 = b0
+        self.masks = masks
+
+
 class ModeSearch:
     """Branch and bound over the modes of one grasp (see the module docstring).
 
@@ -58,7 +118,7 @@ class ModeSearch:
     Attributes
     ----------
     nodes : int
-        Nodes whose LP was solved.
+        Force LPs solved for nodes and leaves.
     kinematic : KinematicModel
         With its LP count.
     """
@@ -67,61 +127,241 @@ class ModeSearch:
         self.grasp = grasp
         self.dimension = grasp.dimension
         self.num_contacts = grasp.num_contacts
-        self.num_states = len(contact_states(grasp.dimension))
+        self.nt = grasp.dimension - 1
         self.kinematic = KinematicModel(grasp)
-        self._kin_cache: dict[tuple[int, ...], bool] = {(0,) * grasp.num_contacts: True}
-        self._state_codes = mode_codes(np.arange(self.num_states), grasp.dimension)
         self.nodes = 0
+        states = contact_states(grasp.dimension)
+        self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
+        self._state_codes = mode_codes(np.arange(len(states)), grasp.dimension)
 
-    # -- kinematics -------------------------------------------------------------------------
-    def is_feasible(self, states: np.ndarray) -> bool:
-        """Eq. 9 for the fixed contacts of ``states`` (open contacts count as ``b = 0``)."""
-        key = tuple(int(s) if s > 0 else 0 for s in states)
-        hit = self._kin_cache.get(key)
-        if hit is None:
-            for contact, s in enumerate(key):
-                self.kinematic.set_state(contact, s)
-            hit = self.kinematic.is_feasible()
-            self._kin_cache[key] = hit
-        return hit
+    # -- domains ------------------------------------------------------------------------------
+    def _root(self) -> _Node:
+        m, nt = self.num_contacts, self.nt
+        return _Node((True,) * m, ((S_ALL,) * nt,) * m)
 
-    # -- force LPs ----------------------------------------------------------------------------
+    def node_codes(self, node: _Node) -> np.ndarray:
+        """Force codes of a node (join over its domains), shape (M (d-1),)."""
+        out = []
+        for b0, masks in zip(node.b0, node.masks, strict=True):
+            slides = _slides(masks)
+            for mask in masks:
+                codes = set(_MASK_CODE[mask]) if slides else set()
+                if b0:
+                    codes.add(ZERO)
+                out.append(_join(codes))
+        return np.array(out, dtype=np.int8)
+
     def codes(self, states: np.ndarray) -> np.ndarray:
-        """Force codes of a node, shape (M (d-1),): open contacts FREE."""
-        c = mode_codes(np.where(states < 0, 0, states), self.dimension).copy()
-        c[states < 0] = FREE
-        return c.reshape(-1)
+        """Force codes of an exact mode, shape (M (d-1),)."""
+        return self._state_codes[np.asarray(states, dtype=int)].reshape(-1)
 
-    def _solve(self, force: ForceModel, states: np.ndarray):
-        """The node's LP: ``(value, g)`` with ``g`` the tangential forces, shape
-        (copies, M, d-1), or ``None`` when infeasible."""
-        force.set_codes(self.codes(states))
+    def _node_rows(self, node: _Node) -> np.ndarray:
+        """Necessary kinematic condition of a node, as row codes (M, d)."""
+        rows = np.zeros((self.num_contacts, self.dimension), dtype=np.int8)
+        for l_, (b0, masks) in enumerate(zip(node.b0, node.masks, strict=True)):
+            if not b0:
+                rows[l_, 0] = ROW_ZERO
+                rows[l_, 1:] = [_MASK_ROW[m] for m in masks]
+        return rows
+
+    # -- realisation ------------------------------------------------------------------------
+    def _pieces(self, masks) -> list[tuple[int, ...]]:
+        """Convex pieces of a product of sign sets minus the origin; each piece is a tuple of
+        row codes with at least one strict (``>= 1`` / ``<= -1``) tangent."""
+        pieces = []
+        for first in range(self.nt):  # first tangent with a nonzero sign
+            if any(not (masks[j] & S_ZERO) for j in range(first)):
+                break
+            for strict in (S_POS, S_NEG):
+                if not masks[first] & strict:
+                    continue
+                rest = [
+                    [ROW_GE1, ROW_LE1] if masks[j] == S_POS | S_NEG else [_MASK_ROW[masks[j]]]
+                    for j in range(first + 1, self.nt)
+                ]
+                head = [ROW_ZERO] * first + [ROW_GE1 if strict == S_POS else ROW_LE1]
+                for tail in itertools.product(*rest):
+                    pieces.append((ROW_ZERO, *head, *tail))
+        return pieces
+
+    def _realise(self, node: _Node, g: np.ndarray, eps: float) -> np.ndarray | None:
+        """A feasible mode of the node whose force set contains the tangential forces ``g``
+        (shape (copies, M, d-1)), or ``None``."""
+        pieces_per_contact = []
+        cons_per_contact = []
+        for l_, (b0, masks) in enumerate(zip(node.b0, node.masks, strict=True)):
+            gl = g[:, l_, :]
+            if b0 and not (np.abs(gl) > eps).any():
+                pieces_per_contact.append(None)  # b = 0 holds the forces and costs nothing
+                continue
+            cons = []
+            for m, mask in enumerate(masks):
+                col = gl[:, m]
+                if (np.abs(col) <= eps).all():
+                    c = S_ALL
+                elif (col >= -eps).all():
+                    c = S_NEG | S_ZERO  # positive friction: slip negative or none
+                elif (col <= eps).all():
+                    c = S_POS | S_ZERO
+                else:
+                    c = S_ZERO
+                cons.append(mask & c)
+            if not _slides(cons):
+                return None
+            pieces_per_contact.append(self._pieces(cons))
+            cons_per_contact.append((l_, cons))
+        sliding = [l_ for l_, p in enumerate(pieces_per_contact) if p is not None]
+        rows = np.zeros((self.num_contacts, self.dimension), dtype=np.int8)
+        if not sliding:
+            return np.zeros(self.num_contacts, dtype=int)
+        # all first pieces at once (the common case: one piece per contact)
+        for l_ in sliding:
+            rows[l_] = pieces_per_contact[l_][0]
+        x = self.kinematic.witness(rows)
+        if x is None and any(len(pieces_per_contact[l_]) > 1 for l_ in sliding):
+            x, rows = self._piece_search(sliding, pieces_per_contact)
+        if x is None:
+            return None
+        states = self._mode_from_witness(x, rows, sliding)
+        if states is None:  # the witness's signs were too close to call: decide exactly
+            states = self._exact_search(cons_per_contact)
+        return states
+
+    def _exact_search(self, cons_per_contact) -> np.ndarray | None:
+        """A feasible mode with each sliding contact's signs in its sign sets (exact eq. 9,
+        depth first over contacts)."""
+        states = np.zeros(self.num_contacts, dtype=int)
+        options = []
+        for l_, cons in cons_per_contact:
+            allowed = [
+                [s for s, bit in ((1, S_POS), (-1, S_NEG), (0, S_ZERO)) if mask & bit]
+                for mask in cons
+            ]
+            options.append(
+                (
+                    l_,
+                    [
+                        self._state_index[(True, sg)]
+                        for sg in itertools.product(*allowed)
+                        if any(sg)
+                    ],
+                )
+            )
+
+        def visit(k: int) -> bool:
+            if k == len(options):
+                return True
+            l_, choices = options[k]
+            for st in choices:
+                states[l_] = st
+                if self.kinematic.mode_feasible(states) and visit(k + 1):
+                    return True
+            states[l_] = 0
+            return False
+
+        return states if visit(0) else None
+
+    def _piece_search(self, sliding, pieces_per_contact):
+        rows = np.zeros((self.num_contacts, self.dimension), dtype=np.int8)
+
+        def visit(k: int):
+            if k == len(sliding):
+                return self.kinematic.witness(rows)
+            l_ = sliding[k]
+            for piece in pieces_per_contact[l_]:
+                rows[l_] = piece
+                if self.kinematic.witness(rows) is not None:
+                    x = visit(k + 1)
+                    if x is not None:
+                        return x
+            rows[l_] = ROW_FREE
+            return None
+
+        x = visit(0)
+        return x, rows.copy()
+
+    def _mode_from_witness(self, x, rows, sliding) -> np.ndarray | None:
+        vel = self.kinematic.velocities(x)
+        scale = max(1.0, float(np.abs(vel).max()))
+        states = np.zeros(self.num_contacts, dtype=int)
+        for l_ in sliding:
+            signs = []
+            for m in range(self.nt):
+                code = rows[l_, 1 + m]
+                v = vel[l_, 1 + m]
+                if code == ROW_GE1:
+                    signs.append(1)
+                elif code == ROW_LE1:
+                    signs.append(-1)
+                elif code == ROW_ZERO or abs(v) <= 1e-7 * scale:
+                    signs.append(0)
+                else:
+                    signs.append(1 if v > 0 else -1)
+            states[l_] = self._state_index[(True, tuple(signs))]
+        if self.kinematic.mode_feasible(states):
+            return states
+        return None  # rounding of the witness failed: treat as not realised (branch instead)
+
+    # -- branching ----------------------------------------------------------------------------
+    def _children(self, node: _Node, g: np.ndarray, eps: float) -> list[_Node]:
+        """Children of an unrealisable node; each excludes the forces ``g``."""
+        order = np.argsort(-np.abs(g).max(axis=(0, 2)), kind="stable")
+        kept_b0 = list(node.b0)
+        kept_masks = [tuple(m) for m in node.masks]
+        children = []
+        for l_ in order.tolist():
+            gl = g[:, l_, :]
+            b0, masks = node.b0[l_], node.masks[l_]
+            zero_force = not (np.abs(gl) > eps).any()
+            cons = []
+            for m in range(self.nt):
+                col = gl[:, m]
+                if (np.abs(col) <= eps).all():
+                    c = S_ALL
+                elif (col >= -eps).all():
+                    c = S_NEG | S_ZERO
+                elif (col <= eps).all():
+                    c = S_POS | S_ZERO
+                else:
+                    c = S_ZERO
+                cons.append(c)
+            # the parts of this contact's domain that do not contain g
+            parts = []
+            if b0 and not zero_force:
+                parts.append((True, (0,) * self.nt))
+            if _slides(masks):
+                for m in range(self.nt):
+                    out = masks[m] & ~cons[m] & S_ALL  # signs of tangent m whose friction
+                    for sign in (S_POS, S_NEG):  # constraint excludes g, one at a time
+                        if not out & sign:
+                            continue
+                        piece = [masks[j] & cons[j] for j in range(m)]
+                        piece += [sign, *masks[m + 1 :]]
+                        if _slides(piece):
+                            parts.append((False, tuple(piece)))
+            for b0_part, masks_part in parts:
+                b0s = list(kept_b0)
+                ms = list(kept_masks)
+                b0s[l_] = b0_part
+                ms[l_] = masks_part
+                children.append(_Node(tuple(b0s), tuple(ms)))
+            # later children keep this contact in the part that contains g
+            inside = tuple(masks[j] & cons[j] for j in range(self.nt))
+            kept_b0[l_] = b0 and zero_force
+            kept_masks[l_] = inside if _slides(inside) else (0,) * self.nt
+            if not kept_b0[l_] and not _slides(kept_masks[l_]):
+                break  # nothing of this contact contains g: later children would be empty
+        return children
+
+    # -- the search ---------------------------------------------------------------------------
+    def _solve(self, force: ForceModel, codes: np.ndarray):
+        force.set_codes(codes)
         self.nodes += 1
         res = force.solve(want_x=True)
         if res.status != LPStatus.OPTIMAL:
             return None
         g = force.tangential_forces(res.x).reshape(force.copies, self.num_contacts, -1)
         return res.value, g
-
-    def _children(self, g_contact: np.ndarray, eps: float):
-        """States of a contact to branch on, each with whether the node's optimum (tangential
-        forces ``g_contact``, shape (copies, d-1)) lies in the state's force set.  Those come
-        first (larger force sets first); their bound and optimum are the node's own."""
-        inside = []
-        outside = []
-        for s in range(self.num_states):
-            codes = self._state_codes[s]
-            ok = True
-            for code, g in zip(codes, g_contact.T, strict=True):
-                if code == ZERO:
-                    ok &= bool(np.all(np.abs(g) <= eps))
-                elif code == PLUS:
-                    ok &= bool(np.all(g <= eps))
-                elif code == MINUS:
-                    ok &= bool(np.all(g >= -eps))
-            (inside if ok else outside).append(s)
-        inside.sort(key=lambda s: -int(np.sum(self._state_codes[s] == FREE)))
-        return [(s, True) for s in inside] + [(s, False) for s in outside]
 
     def maximize(self, force: ForceModel, cap: float, target: float = math.inf) -> SearchOutcome:
         """Largest ``zeta`` over all feasible modes, the objective of ``force``.
@@ -140,27 +380,19 @@ class ModeSearch:
 
     def find_feasible(self, force: ForceModel) -> np.ndarray | None:
         """Some mode whose LP in ``force`` is feasible (used with ``zeta = 0``), or ``None``."""
-        out = self._best_first(force, math.inf, math.inf, first_only=True)
-        return out.states
+        return self._best_first(force, math.inf, math.inf, first_only=True).states
 
     def _best_first(
         self, force: ForceModel, cap: float, target: float, first_only: bool
     ) -> SearchOutcome:
-        """Best-first branch and bound (module docstring).
-
-        Queue entries carry a bound (the parent's, until the node's own LP is solved: LPs are
-        solved lazily, when a node reaches the front).  Ties go to nodes that need no LP, then
-        to deeper nodes, so that a node whose optimum already lies in a child's force set is
-        followed to a leaf before anything else is solved.
-        """
         best = SearchOutcome(-math.inf, None)
-        root = np.full(self.num_contacts, OPEN, dtype=int)
-        first = self._solve(force, root)
+        root = self._root()
+        first = self._solve(force, self.node_codes(root))
         if first is None:
             return best
         counter = itertools.count()
-        # (-bound, needs_lp, -depth, seq, states, bound, g, needs_kin)
-        heap = [(-first[0], False, 0, next(counter), root, first[0], first[1], False)]
+        # (-bound, needs_lp, depth, seq, node, bound, g)
+        heap = [(-first[0], False, 0, next(counter), root, first[0], first[1])]
 
         def beats(bound: float) -> bool:
             if first_only:
@@ -172,54 +404,45 @@ class ModeSearch:
             return bound > best.value + tol.UPPER_BOUND_RTOL * max(1.0, abs(best.value))
 
         while heap:
-            _, needs_lp, neg_depth, _, states, bound, g, needs_kin = heapq.heappop(heap)
+            _, needs_lp, depth, _, node, bound, g = heapq.heappop(heap)
             if best.value == math.inf or not beats(bound):
-                if first_only and best.states is not None:
+                if first_only:
                     break
                 continue
-            if needs_kin and not self.is_feasible(states):
-                continue
             if needs_lp:
-                out = self._solve(force, states)
+                if not self.kinematic.is_feasible(self._node_rows(node)):
+                    continue
+                out = self._solve(force, self.node_codes(node))
                 if out is not None and beats(out[0]):
-                    heapq.heappush(
-                        heap, (-out[0], False, neg_depth, next(counter), states, *out, False)
-                    )
+                    heapq.heappush(heap, (-out[0], False, depth, next(counter), node, *out))
                 continue
-            open_ = states < 0
-            slip = np.abs(g).max(axis=(0, 2))
-            eps = self._violation_tol(slip)
-            if not (slip[open_] > eps).any():
-                leaf = np.where(open_, 0, states)
-                value = self._leaf_value(force, leaf, cap)
+            eps = tol.MODE_MEMBERSHIP_TOL * max(1.0, float(np.abs(g).max(initial=0.0)))
+            states = self._realise(node, g, eps)
+            if states is not None:
+                value = self._leaf_value(force, states, cap, bound, g)
                 if value is not None:
                     if value > best.value or best.states is None:
-                        best.value, best.states = value, leaf
+                        best.value, best.states = value, states
                     continue
-            if not open_.any():
-                continue
-            contact = int(np.argmax(np.where(open_, slip, -1.0)))
-            for s, inherit in self._children(g[:, contact, :], eps):
-                child = states.copy()
-                child[contact] = s
-                entry = (
-                    -bound,
-                    not inherit,
-                    neg_depth - 1,
-                    next(counter),
-                    child,
-                    bound,
-                    g if inherit else None,
-                    s != 0,
-                )
-                heapq.heappush(heap, entry)
+            for child in self._children(node, g, eps):
+                heapq.heappush(heap, (-bound, True, depth - 1, next(counter), child, bound, None))
         return best
 
-    def _violation_tol(self, slip: np.ndarray) -> float:
-        return tol.MODE_MEMBERSHIP_TOL * max(1.0, float(slip.max(initial=0.0)))
-
-    def _leaf_value(self, force: ForceModel, leaf: np.ndarray, cap: float) -> float | None:
-        out = self._solve(force, leaf)
+    def _leaf_value(
+        self, force: ForceModel, states: np.ndarray, cap: float, bound: float, g: np.ndarray
+    ) -> float | None:
+        """The exact optimum of a realised mode.  When the node's optimum satisfies the mode's
+        constraints to the LP's own feasibility tolerance it is the mode's optimum too (the
+        mode lies inside the node), and no LP is needed."""
+        codes = self.codes(states)
+        lo, hi = _CODE_LO[codes], _CODE_HI[codes]
+        gf = g.reshape(g.shape[0], -1)
+        slack = tol.LP_FEASIBILITY_TOL * max(1.0, float(np.abs(gf).max(initial=0.0)))
+        if bound < cap * (1.0 - tol.UPPER_BOUND_RTOL) and bool(
+            ((gf >= lo - slack) & (gf <= hi + slack)).all()
+        ):
+            return max(bound, 0.0)
+        out = self._solve(force, codes)
         if out is None:
             return None
         value = max(out[0], 0.0)  # zeta >= 0: clear a -0.0 or a rounding-level negative

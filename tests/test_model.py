@@ -17,8 +17,6 @@ from cagegrasp.quality import (
     feasible_modes,
     friction_edges,
     is_feasible_literal,
-    maximal_modes,
-    mode_codes,
     mode_string,
     paper_directions,
     parse_directions,
@@ -79,16 +77,6 @@ def test_states_and_strings():
     assert mode_string([0, 1, 2], 2) == ". + -"
     assert parse_mode(". +0 --", 3).tolist() == [0, 3, 5]
     assert mode_string(parse_mode(". +0 --", 3), 3) == ". +0 --"
-
-
-def test_maximal_modes_dominance():
-    # 2D, one contact: b=0 ({t.f = 0}) lies in both sign states
-    codes = mode_codes(np.array([[0], [1], [2]]), 2)
-    assert maximal_modes(codes).tolist() == [1, 2]
-    # 3D: (+,+) inside (+,0) inside nothing else
-    st = parse_mode("++", 3)[0], parse_mode("+0", 3)[0], parse_mode("-0", 3)[0]
-    codes3 = mode_codes(np.array([[s] for s in st]), 3)
-    assert maximal_modes(codes3).tolist() == [1, 2]
 
 
 def test_feasible_modes_search_equals_literal():
