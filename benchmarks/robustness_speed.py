@@ -4,8 +4,8 @@ Per grasp: the median wall time over repeated evaluations, and the LPs solved.  
 
 * ``table1``: the seven square grasps of the paper's Table 1 (14 directions), fast and
   enumerate;
-* ``random3d``: seeded random 3D grasps with 3 contacts (76 directions), fast; enumerate on
-  the first few only (``--enumerate-3d``, each takes seconds);
+* ``random3d``: seeded random 3D grasps with 3 contacts that hold (76 directions), fast;
+  enumerate on the first few only (``--enumerate-3d``, each takes seconds);
 * ``t3d``: the paper's 3D T with 8 contacts (76 directions), fast only.
 
 Targets (2-core machine): Table 1 <= 5 ms median, 3D 3-contact <= 50 ms, 3D 8-contact <= 1 s.
@@ -57,7 +57,7 @@ def _row(name, grasp, method, repeats):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="evaluations per grasp (fast)")
+    parser.add_argument("--repeats", type=int, default=20, help="evaluations per grasp (fast)")
     parser.add_argument("--random-3d", type=int, default=20, help="random 3D grasps")
     parser.add_argument("--enumerate-3d", type=int, default=2, help="of those, also enumerated")
     parser.add_argument("--seed", type=int, default=1, help="seed of the random grasps")
@@ -75,6 +75,8 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     for i in range(args.random_3d):
         g = random_grasp(rng, 3, 3)
+        while not robustness(g, "paper").holds:  # time grasps that hold: the real work
+            g = random_grasp(rng, 3, 3)
         rows.append(dict(_row(f"random3d-{i}", g, "fast", args.repeats), group="random3d"))
         if i < args.enumerate_3d:
             rows.append(dict(_row(f"random3d-{i}", g, "enumerate", 1), group="random3d"))

@@ -153,6 +153,8 @@ class ForceModel:
 
     def set_codes(self, codes: np.ndarray) -> None:
         """Use a mode, given by its force codes (shape (M, d-1) or (M (d-1),))."""
+        if codes is self._codes:
+            return
         codes = np.asarray(codes, dtype=np.int8).reshape(-1)
         changed = np.flatnonzero(codes != self._codes)
         if changed.size:

@@ -106,7 +106,7 @@ def read_result(h, want_x: bool = False, sense: float = 1.0) -> LPResult:
         h.clearSolver()  # the next solve starts clean too
     if status == _MS.kOptimal:
         x = np.array(h.getSolution().col_value) if want_x else None
-        return LPResult(LPStatus.OPTIMAL, sense * float(h.getInfo().objective_function_value), x)
+        return LPResult(LPStatus.OPTIMAL, sense * float(h.getObjectiveValue()), x)
     if status == _MS.kInfeasible:
         return LPResult(LPStatus.INFEASIBLE)
     if status == _MS.kUnbounded:

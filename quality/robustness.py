@@ -113,6 +113,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray) -> RobustnessResult:
                 covered = value
                 if not any(np.array_equal(out.states, p) for p in pool):
                     pool.insert(0, out.states)
+                    del pool[_POOL_SIZE:]
             else:
                 if pair is None:
                     pair = ForceModel(grasp, copies=2)
@@ -180,12 +181,13 @@ def _sweep(search, force, pair, winner, value, cap, pool):
         raise SolverError("lower end of the winning mode's interval not found")
     lo_w = low.value
     joined = lo_w - tol.GAP_TOL * max(1.0, abs(lo_w))
-    for mode in pool[:_POOL_TRIES]:
+    for i, mode in enumerate(pool[:_POOL_TRIES]):
         force.set_codes(search.codes(mode))
         res = force.solve()
         if res.status == LPStatus.UNBOUNDED or (
             res.status == LPStatus.OPTIMAL and res.value >= joined
         ):
+            pool.insert(0, pool.pop(i))  # move to front: neighbouring directions reuse it
             return value, cap
     c = 0.0
     while True:
@@ -193,6 +195,9 @@ def _sweep(search, force, pair, winner, value, cap, pool):
         pair.set_zeta_bounds(0.0, cap)
         out = search.maximize(pair, cap, target=lo_w)
         reach = out.value
+        if c == 0.0 and out.states is not None:  # a mode that holds: worth trying again
+            pool.insert(0, out.states)
+            del pool[_POOL_SIZE:]
         if reach >= joined:
             return value, cap
         if reach <= c + tol.GAP_TOL * max(1.0, abs(c)):
@@ -200,5 +205,6 @@ def _sweep(search, force, pair, winner, value, cap, pool):
         c = reach
 
 
-#: Holding modes tried in the gap check before the two-copy search.
-_POOL_TRIES = 4
+#: Holding modes tried in the gap check before the two-copy search, and kept at most.
+_POOL_TRIES = 8
+_POOL_SIZE = 16

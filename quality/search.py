@@ -90,6 +90,20 @@ def _slides(masks) -> bool:
     return all(masks) and any(m & (S_POS | S_NEG) for m in masks)
 
 
+def _consistent(g: np.ndarray, eps: float) -> tuple[list[bool], list[list[int]]]:
+    """Per contact: whether ``b = 0`` holds the forces ``g`` (shape (copies, M, d-1)), and per
+    tangent the slip signs whose friction constraint holds them."""
+    small = (np.abs(g) <= eps).all(axis=0)
+    nonneg = (g >= -eps).all(axis=0)
+    nonpos = (g <= eps).all(axis=0)
+    cons = np.where(
+        small,
+        S_ALL,
+        np.where(nonneg, S_NEG | S_ZERO, np.where(nonpos, S_POS | S_ZERO, S_ZERO)),
+    )
+    return small.all(axis=1).tolist(), cons.tolist()
+
+
 class SearchOutcome:
     """Result of a search: ``value`` (``-inf`` if no mode is feasible), ``states`` (M,)."""
 
@@ -133,6 +147,8 @@ class ModeSearch:
         states = contact_states(grasp.dimension)
         self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
         self._state_codes = mode_codes(np.arange(len(states)), grasp.dimension)
+        self._node_codes: dict = {}
+        self._node_ok: dict = {}
 
     # -- domains ------------------------------------------------------------------------------
     def _root(self) -> _Node:
@@ -140,7 +156,21 @@ class ModeSearch:
         return _Node((True,) * m, ((S_ALL,) * nt,) * m)
 
     def node_codes(self, node: _Node) -> np.ndarray:
-        """Force codes of a node (join over its domains), shape (M (d-1),)."""
+        """Force codes of a node (join over its domains), shape (M (d-1),); cached."""
+        key = (node.b0, node.masks)
+        hit = self._node_codes.get(key)
+        if hit is None:
+            hit = self._node_codes[key] = self._join_codes(node)
+        return hit
+
+    def _node_feasible(self, node: _Node) -> bool:
+        key = (node.b0, node.masks)
+        hit = self._node_ok.get(key)
+        if hit is None:
+            hit = self._node_ok[key] = self.kinematic.is_feasible(self._node_rows(node))
+        return hit
+
+    def _join_codes(self, node: _Node) -> np.ndarray:
         out = []
         for b0, masks in zip(node.b0, node.masks, strict=True):
             slides = _slides(masks)
@@ -184,28 +214,17 @@ class ModeSearch:
                     pieces.append((ROW_ZERO, *head, *tail))
         return pieces
 
-    def _realise(self, node: _Node, g: np.ndarray, eps: float) -> np.ndarray | None:
-        """A feasible mode of the node whose force set contains the tangential forces ``g``
-        (shape (copies, M, d-1)), or ``None``."""
+    def _realise(self, node: _Node, consistent) -> np.ndarray | None:
+        """A feasible mode of the node whose force set contains the node's optimal forces
+        (given by :func:`_consistent`), or ``None``."""
+        b0_ok, cons_all = consistent
         pieces_per_contact = []
         cons_per_contact = []
         for l_, (b0, masks) in enumerate(zip(node.b0, node.masks, strict=True)):
-            gl = g[:, l_, :]
-            if b0 and not (np.abs(gl) > eps).any():
+            if b0 and b0_ok[l_]:
                 pieces_per_contact.append(None)  # b = 0 holds the forces and costs nothing
                 continue
-            cons = []
-            for m, mask in enumerate(masks):
-                col = gl[:, m]
-                if (np.abs(col) <= eps).all():
-                    c = S_ALL
-                elif (col >= -eps).all():
-                    c = S_NEG | S_ZERO  # positive friction: slip negative or none
-                elif (col <= eps).all():
-                    c = S_POS | S_ZERO
-                else:
-                    c = S_ZERO
-                cons.append(mask & c)
+            cons = [mask & c for mask, c in zip(masks, cons_all[l_], strict=True)]
             if not _slides(cons):
                 return None
             pieces_per_contact.append(self._pieces(cons))
@@ -303,28 +322,17 @@ class ModeSearch:
         return None  # rounding of the witness failed: treat as not realised (branch instead)
 
     # -- branching ----------------------------------------------------------------------------
-    def _children(self, node: _Node, g: np.ndarray, eps: float) -> list[_Node]:
-        """Children of an unrealisable node; each excludes the forces ``g``."""
+    def _children(self, node: _Node, g: np.ndarray, consistent) -> list[_Node]:
+        """Children of an unrealisable node; each excludes the node's optimal forces ``g``."""
+        b0_ok, cons_all = consistent
         order = np.argsort(-np.abs(g).max(axis=(0, 2)), kind="stable")
         kept_b0 = list(node.b0)
         kept_masks = [tuple(m) for m in node.masks]
         children = []
         for l_ in order.tolist():
-            gl = g[:, l_, :]
             b0, masks = node.b0[l_], node.masks[l_]
-            zero_force = not (np.abs(gl) > eps).any()
-            cons = []
-            for m in range(self.nt):
-                col = gl[:, m]
-                if (np.abs(col) <= eps).all():
-                    c = S_ALL
-                elif (col >= -eps).all():
-                    c = S_NEG | S_ZERO
-                elif (col <= eps).all():
-                    c = S_POS | S_ZERO
-                else:
-                    c = S_ZERO
-                cons.append(c)
+            zero_force = b0_ok[l_]
+            cons = cons_all[l_]
             # the parts of this contact's domain that do not contain g
             parts = []
             if b0 and not zero_force:
@@ -410,21 +418,22 @@ class ModeSearch:
                     break
                 continue
             if needs_lp:
-                if not self.kinematic.is_feasible(self._node_rows(node)):
+                if not self._node_feasible(node):
                     continue
                 out = self._solve(force, self.node_codes(node))
                 if out is not None and beats(out[0]):
                     heapq.heappush(heap, (-out[0], False, depth, next(counter), node, *out))
                 continue
             eps = tol.MODE_MEMBERSHIP_TOL * max(1.0, float(np.abs(g).max(initial=0.0)))
-            states = self._realise(node, g, eps)
+            consistent = _consistent(g, eps)
+            states = self._realise(node, consistent)
             if states is not None:
                 value = self._leaf_value(force, states, cap, bound, g)
                 if value is not None:
                     if value > best.value or best.states is None:
                         best.value, best.states = value, states
                     continue
-            for child in self._children(node, g, eps):
+            for child in self._children(node, g, consistent):
                 heapq.heappush(heap, (-bound, True, depth - 1, next(counter), child, bound, None))
         return best
 

@@ -84,3 +84,24 @@ def test_not_holding_is_not_ranked_by_eq13():
             if seen >= 3:
                 break
     assert seen >= 1
+
+
+def test_gap_found_by_both_paths():
+    """A seeded 3D grasp with two position-controlled fingers: in some directions the fingers
+    block the object (z_i = inf) but only through a mode that does not hold, and the holding
+    modes reach a finite magnitude: the gap check must flag it, alike on both paths."""
+    rng = np.random.default_rng(1)
+    held = []
+    while len(held) < 4:
+        g = random_grasp(rng, 3, 3)
+        if robustness(g, DIRS_3D[:1]).holds:
+            held.append(g)
+    g = held[3]
+    dirs = paper_directions(3)[[4, 17, 20]]
+    fast = robustness(g, dirs)
+    ref = robustness(g, dirs, method="enumerate")
+    _assert_same(fast, ref, "gap grasp")
+    assert fast.gaps == [0, 1]
+    gap = fast.profile[0]
+    assert gap.blocked and gap.gap and 0 < gap.covered_to < 20
+    assert fast.to_dict()["profile"][0]["gap"] is True
