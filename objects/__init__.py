@@ -1,8 +1,25 @@
-"""Objects: planar polygons and their mass properties (meshes and hands come with the planner).
+"""Objects and hands: meshes (validated on intake, in their COM frame), planar polygons and
+their mass properties, built-in objects by name, hand models.
 
-Importing this package is cheap; mesh support (trimesh) is imported only where it is used.
+Importing this package is cheap: trimesh is imported only where meshes are built or loaded.
 """
 
+from cagegrasp.objects.builtin import (
+    BUILTIN_OBJECTS,
+    DEFAULT_OBJECT,
+    builtin_object,
+    describe_builtins,
+    planar_object,
+)
+from cagegrasp.objects.hands import HAND_PRESETS, HandModel, hand_from_file, hand_preset
+from cagegrasp.objects.meshes import (
+    UNITS,
+    MeshError,
+    ObjectModel,
+    load_mesh,
+    object_from_mesh,
+    polygon_prism,
+)
 from cagegrasp.objects.polygons import (
     PolygonMassProperties,
     polygon_mass_properties,
@@ -12,8 +29,23 @@ from cagegrasp.objects.polygons import (
 )
 
 __all__ = [
+    "BUILTIN_OBJECTS",
+    "DEFAULT_OBJECT",
+    "HAND_PRESETS",
+    "UNITS",
+    "HandModel",
+    "MeshError",
+    "ObjectModel",
     "PolygonMassProperties",
+    "builtin_object",
+    "describe_builtins",
+    "hand_from_file",
+    "hand_preset",
+    "load_mesh",
+    "object_from_mesh",
+    "planar_object",
     "polygon_mass_properties",
+    "polygon_prism",
     "prism_inertia",
     "square_polygon",
     "t_polygon",

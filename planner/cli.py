@@ -53,6 +53,51 @@ def _build_parser() -> argparse.ArgumentParser:
         help="override the specs' directions: 'paper', 'uniform:N' or 'uniform:N:SEED'",
     )
 
+    pl = sub.add_parser(
+        "plan",
+        help="ranked grasps of an object (mesh file or built-in) for a hand",
+        description="Sample finger placements, reject collisions (FCL), rank by robustness; "
+        "write a cagegrasp.grasps/1 JSON document (README, 'Grasps document').",
+    )
+    pl.add_argument(
+        "object",
+        nargs="?",
+        help="mesh file (STL, OBJ, PLY, OFF, GLB, GLTF) or built-in name "
+        "(see 'cagegrasp objects'; default: box)",
+    )
+    pl.add_argument("--hand", default="three", help="parallel | three | four | a hand JSON file")
+    pl.add_argument("--samples", type=int, default=100, help="candidate placements (default 100)")
+    pl.add_argument("--top", type=int, default=10, help="grasps kept in the output (default 10)")
+    pl.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    pl.add_argument("--jobs", type=int, default=1, help="processes evaluating candidates")
+    pl.add_argument("--mu", type=float, default=0.5, help="friction coefficient (default 0.5)")
+    pl.add_argument("--tau-max", help="finger force limit, N, or 'position' (default: the hand's)")
+    pl.add_argument("--gravity", help="m/s^2 in the mesh frame, e.g. '0,0,-9.81' (default)")
+    pl.add_argument("--directions", default="paper", help="paper | uniform:N | uniform:N:SEED")
+    pl.add_argument(
+        "--support-plane",
+        type=float,
+        metavar="Z",
+        help="a support plane at height Z (m, COM frame) no finger may go below",
+    )
+    pl.add_argument("--units", default="m", choices=("m", "cm", "mm"), help="mesh file units")
+    pl.add_argument("--scale", type=float, help="extra scale factor for the mesh")
+    pl.add_argument("--mass", type=float, help="object mass, kg")
+    pl.add_argument("--density", type=float, help="object density, kg/m^3 (default 1000)")
+    pl.add_argument("--repair", action="store_true", help="let trimesh repair the mesh first")
+    pl.add_argument("--tip-radius", type=float, help="fingertip radius, m")
+    pl.add_argument("--finger-length", type=float, help="finger body length, m")
+    pl.add_argument("--finger-radius", type=float, help="finger body radius, m")
+    pl.add_argument(
+        "--midpoints",
+        action="store_true",
+        help="planar objects: contacts only at edge midpoints (the paper's placements)",
+    )
+    pl.add_argument("-o", "--output", help="write the grasps document here (atomically)")
+    pl.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+
+    sub.add_parser("objects", help="list the built-in objects")
+
     pp = sub.add_parser(
         "paper",
         help="recompute the paper's numerical examples beside the printed values",
@@ -81,6 +126,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_evaluate(args)
         if args.command == "paper":
             return _cmd_paper(args)
+        if args.command == "plan":
+            return _cmd_plan(args)
+        if args.command == "objects":
+            return _cmd_objects()
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
@@ -195,6 +244,140 @@ def _format_result(title: str, result) -> str:
         f"  {st.lp_force} force LPs, {st.lp_kinematic} kinematic LPs, "
         f"{st.time_total_s * 1e3:.1f} ms"
     )
+    return "\n".join(lines)
+
+
+# -- plan -------------------------------------------------------------------------------------
+def _cmd_objects() -> int:
+    from cagegrasp.objects.builtin import DEFAULT_OBJECT, describe_builtins
+
+    for name, desc in describe_builtins():
+        mark = " (default)" if name == DEFAULT_OBJECT else ""
+        print(f"{name:<10}{desc}{mark}")
+    return 0
+
+
+def _load_object(args):
+    import os
+
+    from cagegrasp.objects.builtin import DEFAULT_OBJECT, builtin_object
+    from cagegrasp.objects.meshes import load_mesh
+
+    name = args.object or DEFAULT_OBJECT
+    if os.path.exists(name) or os.path.splitext(name)[1]:
+        return load_mesh(
+            name,
+            units=args.units,
+            scale=args.scale,
+            mass=args.mass,
+            density=args.density,
+            repair=args.repair,
+        )
+    return builtin_object(name, mass=args.mass, density=args.density)
+
+
+def _load_hand(args):
+    import os
+
+    from cagegrasp.objects.hands import hand_from_file, hand_preset
+
+    hand = hand_from_file(args.hand) if os.path.exists(args.hand) else hand_preset(args.hand)
+    tau = None
+    if args.tau_max is not None:
+        if args.tau_max == "position":
+            tau = "position"
+        else:
+            try:
+                tau = float(args.tau_max)
+            except ValueError:
+                raise InputError(
+                    f"--tau-max: a number of N or 'position', got {args.tau_max!r}"
+                ) from None
+    return hand.with_overrides(
+        tip_radius=args.tip_radius,
+        body_length=args.finger_length,
+        body_radius=args.finger_radius,
+        tau_max=tau,
+    )
+
+
+def _progress_bar(stream):
+    def show(done: int, total: int) -> None:
+        width = 30
+        filled = width if total == 0 else int(width * done / total)
+        stream.write(f"\r  evaluating [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            stream.write("\n")
+        stream.flush()
+
+    return show
+
+
+def _cmd_plan(args) -> int:
+    from cagegrasp.planner.plan import plan, write_json_atomic
+    from cagegrasp.planner.sampler import edge_midpoints
+
+    obj = _load_object(args)
+    hand = _load_hand(args)
+    gravity = None
+    if args.gravity:
+        try:
+            gravity = [float(x) for x in args.gravity.split(",")]
+        except ValueError:
+            raise InputError(f"--gravity: comma-separated numbers, got {args.gravity!r}") from None
+    points = None
+    if args.midpoints:
+        if obj.dimension != 2:
+            raise InputError("--midpoints applies to planar objects only")
+        points = edge_midpoints(obj)
+    interactive = sys.stdout.isatty() and not args.quiet
+    result = plan(
+        obj,
+        hand,
+        samples=args.samples,
+        seed=args.seed,
+        friction=args.mu,
+        gravity=gravity,
+        directions=args.directions,
+        top=args.top,
+        jobs=args.jobs,
+        support_plane=args.support_plane,
+        points=points,
+        progress=_progress_bar(sys.stderr) if interactive else None,
+    )
+    doc = result.document
+    if args.output:
+        write_json_atomic(args.output, doc)
+    if args.output is None and not sys.stdout.isatty():
+        sys.stdout.write(json.dumps(doc, indent=1, allow_nan=False) + "\n")
+        return 0
+    if not args.quiet:
+        print(_format_plan(doc, result.timings))
+        if args.output:
+            print(f"wrote {args.output}")
+    return 0
+
+
+def _format_plan(doc, timings) -> str:
+    o = doc["object"]
+    rej = ", ".join(f"{k} {v}" for k, v in doc["rejected"].items() if v) or "none"
+    lines = [
+        f"{o['name']}: {o['dimension']}D, {o['mass_kg']:.4g} kg, {o['faces']} faces; hand "
+        f"{doc['hand']['name']}; mu {doc['friction']}; seed {doc['seed']}",
+        f"  {doc['candidates']} candidates, rejected: {rej}; {doc['evaluated']} evaluated, "
+        f"{doc['holding']} hold; {timings['total_s']:.2f} s (LPs {timings['lp_s']:.2f} s)",
+        f"  {'rank':>4} {'min z [N]':>10} {'sum [N]':>10} {'blocked':>8} {'epsilon':>8}  weakest",
+    ]
+    for g in doc["grasps"]:
+        if not g["holds"]:
+            lines.append(f"  {g['rank']:>4} {'does not hold':>30}")
+            continue
+        z = "blocked" if g["all_blocked"] else f"{g['min']:.3f}"
+        weak = g["weakest"]["label"] if g["weakest"] else "-"
+        lines.append(
+            f"  {g['rank']:>4} {z:>10} {g['sum_finite']:>10.2f} {g['num_blocked']:>8} "
+            f"{g['epsilon']:>8.4f}  {weak}" + ("  (gaps)" if g["gaps"] else "")
+        )
     return "\n".join(lines)
 
 

@@ -19,6 +19,7 @@ from cagegrasp.quality.directions import (
     parse_directions,
     uniform_directions,
 )
+from cagegrasp.quality.epsilon import ferrari_canny_epsilon
 from cagegrasp.quality.forces import ForceModel, force_lp_matrices
 from cagegrasp.quality.grasp import Contact, Finger, Grasp, default_tangent, wrench_dimension
 from cagegrasp.quality.intervals import covered_up_to
@@ -51,6 +52,7 @@ __all__ = [
     "direction_label",
     "disturbance_scaling",
     "feasible_modes",
+    "ferrari_canny_epsilon",
     "force_lp_matrices",
     "friction_edges",
     "is_feasible_literal",

@@ -450,11 +450,11 @@ class ModeSearch:
         if bound < cap * (1.0 - tol.UPPER_BOUND_RTOL) and bool(
             ((gf >= lo - slack) & (gf <= hi + slack)).all()
         ):
-            return max(bound, 0.0)
+            return bound if bound > 0 else 0.0
         out = self._solve(force, codes)
         if out is None:
             return None
-        value = max(out[0], 0.0)  # zeta >= 0: clear a -0.0 or a rounding-level negative
+        value = out[0] if out[0] > 0 else 0.0  # zeta >= 0: clear -0.0 and rounding negatives
         if value >= cap * (1.0 - tol.UPPER_BOUND_RTOL):
             lower = force.zeta_bounds()[0]
             force.set_zeta_bounds(lower, math.inf)

@@ -1,0 +1,361 @@
+"""Mesh objects: loading (STL, OBJ, PLY, OFF, GLB/GLTF through trimesh), validation on
+intake, mass properties, and the move into the centre-of-mass frame.
+
+Units: the file's coordinates times ``scale`` are metres (``units`` gives the factor: mm, cm,
+m); mass in kg, density in kg/m^3, inertia in kg m^2 about the COM, in the file's axes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cagegrasp.errors import InputError
+
+__all__ = [
+    "UNITS",
+    "MeshError",
+    "ObjectModel",
+    "load_mesh",
+    "object_from_mesh",
+    "polygon_prism",
+    "triangulate_polygon",
+]
+
+#: Length of one file unit, m.
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+#: Extent (largest bounding-box side, after scaling) accepted for a graspable object, m.
+#: Outside this range the units are almost certainly wrong (a part in mm read as m, say).
+MIN_EXTENT_M = 1e-4
+MAX_EXTENT_M = 100.0
+
+
+class MeshError(InputError):
+    """A mesh that cannot be used, with what is wrong."""
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectModel:
+    """A validated object in its centre-of-mass frame.
+
+    Attributes
+    ----------
+    name : str
+        File name or built-in name.
+    dimension : int
+        3 for meshes; 2 for planar (polygon) objects, whose ``mesh`` is the prism used for
+        collision checks and ``polygon`` the outline (COM frame, m).
+    mesh : trimesh.Trimesh
+        In the COM frame, m.
+    mass : float
+        kg.
+    inertia : ndarray, shape (3, 3) or ()
+        About the COM, kg m^2 (planar: the scalar polar moment).
+    com_in_file : ndarray, shape (3,) or (2,)
+        COM in the file's own frame and units (so ``p_file = (p + com_in_file * scale) /
+        scale``).
+    scale : float
+        Metres per file unit.
+    source : str
+        Path, or ``builtin:NAME``.
+    sha256 : str or None
+        Of the file's bytes (``None`` for built-ins).
+    polygon : ndarray, shape (V, 2), or None
+    notes : list of str
+        What intake repaired or assumed.
+    """
+
+    name: str
+    dimension: int
+    mesh: object
+    mass: float
+    inertia: np.ndarray
+    com_in_file: np.ndarray
+    scale: float = 1.0
+    source: str = ""
+    sha256: str | None = None
+    polygon: np.ndarray | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def size(self) -> float:
+        """Largest bounding-box side, m."""
+        return float(np.max(self.mesh.extents))
+
+    def to_dict(self) -> dict:
+        """JSON form (for the grasps document)."""
+        return {
+            "name": self.name,
+            "source": self.source,
+            "sha256": self.sha256,
+            "dimension": self.dimension,
+            "scale_m_per_unit": self.scale,
+            "mass_kg": self.mass,
+            "inertia_kg_m2": (
+                float(self.inertia) if self.dimension == 2 else np.asarray(self.inertia).tolist()
+            ),
+            "com_in_file": np.asarray(self.com_in_file).tolist(),
+            "extents_m": np.asarray(self.mesh.extents).tolist(),
+            "faces": len(self.mesh.faces),
+            "notes": list(self.notes),
+        }
+
+
+def _sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def load_mesh(
+    path: str,
+    units: str = "m",
+    scale: float | None = None,
+    mass: float | None = None,
+    density: float | None = None,
+    repair: bool = False,
+):
+    """Load, validate and prepare a mesh file.
+
+    Parameters
+    ----------
+    path : str
+        STL, OBJ, PLY, OFF, GLB or GLTF file.
+    units : {"m", "cm", "mm"}
+        Unit of the file's coordinates.
+    scale : float, optional
+        Extra factor applied after ``units`` (e.g. to resize a model).
+    mass : float, optional
+        kg; overrides ``density``.
+    density : float, optional
+        kg/m^3; default 1000 (water) when ``mass`` is not given either.
+    repair : bool
+        Let trimesh merge vertices, fix winding and normals, and fill small holes before the
+        checks (what it repaired is recorded in ``notes``).
+
+    Returns
+    -------
+    ObjectModel
+
+    Raises
+    ------
+    MeshError
+        Unreadable or empty file, not a triangle mesh, non-finite vertices, degenerate or
+        zero-volume mesh, not watertight, inconsistent winding, absurd scale, bad mass.
+    """
+    import trimesh
+
+    if units not in UNITS:
+        raise MeshError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+    if not os.path.isfile(path):
+        raise MeshError(f"{path}: no such file")
+    ext = os.path.splitext(path)[1].lower().lstrip(".")
+    if ext not in ("stl", "obj", "ply", "off", "glb", "gltf"):
+        raise MeshError(f"{path}: unsupported format {ext!r} (STL, OBJ, PLY, OFF, GLB, GLTF)")
+    if os.path.getsize(path) == 0:
+        raise MeshError(f"{path}: empty file")
+    try:
+        loaded = trimesh.load(path, force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many types for broken files
+        raise MeshError(f"{path}: unreadable {ext.upper()} file ({type(exc).__name__})") from None
+    if not isinstance(loaded, trimesh.Trimesh):
+        raise MeshError(f"{path}: not a triangle mesh (got {type(loaded).__name__})")
+    mesh = loaded
+    if len(mesh.vertices) == 0 or len(mesh.faces) == 0:
+        raise MeshError(f"{path}: no triangles")
+    factor = UNITS[units] * (1.0 if scale is None else float(scale))
+    if not (math.isfinite(factor) and factor > 0):
+        raise MeshError(f"--scale must be a positive number, got {scale!r}")
+    return object_from_mesh(
+        mesh,
+        name=os.path.basename(path),
+        source=os.path.abspath(path),
+        sha256=_sha256(path),
+        scale=factor,
+        mass=mass,
+        density=density,
+        repair=repair,
+    )
+
+
+def object_from_mesh(
+    mesh,
+    name: str,
+    source: str,
+    sha256: str | None = None,
+    scale: float = 1.0,
+    mass: float | None = None,
+    density: float | None = None,
+    repair: bool = False,
+) -> ObjectModel:
+    """Validate a trimesh mesh (file units), scale it to metres and move it to its COM frame.
+
+    See :func:`load_mesh` for the parameters and errors.
+    """
+    import trimesh
+
+    where = name
+    vertices = np.asarray(mesh.vertices, dtype=float)
+    if not np.all(np.isfinite(vertices)):
+        bad = int((~np.isfinite(vertices)).any(axis=1).sum())
+        raise MeshError(f"{where}: {bad} vertices with NaN or infinite coordinates")
+    faces = np.asarray(mesh.faces)
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise MeshError(f"{where}: not a triangle mesh")
+    notes: list[str] = []
+    with np.errstate(all="ignore"):  # degenerate meshes are reported below, not warned about
+        return _validated(
+            trimesh,
+            mesh,
+            vertices,
+            faces,
+            where,
+            name,
+            source,
+            sha256,
+            scale,
+            mass,
+            density,
+            repair,
+            notes,
+        )
+
+
+def _validated(
+    trimesh, mesh, vertices, faces, where, name, source, sha256, scale, mass, density, repair, notes
+) -> ObjectModel:
+    mesh = trimesh.Trimesh(vertices=vertices * scale, faces=faces, process=True)
+    if repair:
+        before = (len(mesh.vertices), mesh.is_watertight, mesh.is_winding_consistent)
+        trimesh.repair.fix_winding(mesh)
+        trimesh.repair.fix_inversion(mesh)
+        trimesh.repair.fill_holes(mesh)
+        trimesh.repair.fix_normals(mesh)
+        after = (len(mesh.vertices), mesh.is_watertight, mesh.is_winding_consistent)
+        if before != after:
+            notes.append(
+                f"repaired: vertices {before[0]} -> {after[0]}, watertight {before[1]} -> "
+                f"{after[1]}, consistent winding {before[2]} -> {after[2]}"
+            )
+    areas = mesh.area_faces
+    if len(mesh.faces) == 0 or float(areas.sum()) <= 0:
+        raise MeshError(f"{where}: degenerate mesh (no triangle with area)")
+    extent = float(np.max(mesh.extents))
+    if not (MIN_EXTENT_M <= extent <= MAX_EXTENT_M):
+        raise MeshError(
+            f"{where}: absurd size {extent:.3g} m across (accepted {MIN_EXTENT_M:g}-"
+            f"{MAX_EXTENT_M:g} m); give the file's unit with --units mm|cm|m or --scale"
+        )
+    if not mesh.is_winding_consistent:
+        raise MeshError(f"{where}: inconsistent face winding (try --repair)")
+    if not mesh.is_watertight:
+        raise MeshError(f"{where}: not watertight, so it has no volume (try --repair)")
+    volume = float(mesh.volume)
+    if volume < 0:
+        mesh.invert()
+        volume = -volume
+        notes.append("faces pointed inwards: inverted")
+    if volume <= 1e-12 * extent**3:
+        raise MeshError(f"{where}: zero volume (flat or degenerate)")
+    if mass is not None:
+        if not (math.isfinite(mass) and mass > 0):
+            raise MeshError(f"--mass must be a positive number of kg, got {mass!r}")
+        mesh.density = float(mass) / volume
+    else:
+        rho = 1000.0 if density is None else float(density)
+        if not (math.isfinite(rho) and rho > 0):
+            raise MeshError(f"--density must be a positive number of kg/m^3, got {density!r}")
+        if density is None:
+            notes.append("density 1000 kg/m^3 assumed (give --mass or --density)")
+        mesh.density = rho
+    com = np.asarray(mesh.center_mass, dtype=float)
+    mesh.apply_translation(-com)
+    inertia = np.asarray(mesh.moment_inertia, dtype=float)
+    return ObjectModel(
+        name=name,
+        dimension=3,
+        mesh=mesh,
+        mass=float(mesh.mass),
+        inertia=0.5 * (inertia + inertia.T),
+        com_in_file=com / scale,
+        scale=scale,
+        source=source,
+        sha256=sha256,
+        notes=notes,
+    )
+
+
+def triangulate_polygon(vertices: np.ndarray) -> np.ndarray:
+    """Ear-clipping triangulation of a simple polygon.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (V, 2)
+        Counter-clockwise.
+
+    Returns
+    -------
+    faces : ndarray of int, shape (V - 2, 3), counter-clockwise
+    """
+    v = np.asarray(vertices, dtype=float)
+    idx = list(range(len(v)))
+    tris = []
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    guard = 0
+    while len(idx) > 3 and guard < 10 * len(v) ** 2:
+        guard += 1
+        for k in range(len(idx)):
+            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % len(idx)]
+            a, b, c = v[i0], v[i1], v[i2]
+            if cross(a, b, c) <= 1e-15:
+                continue  # reflex or flat corner
+            inside = False
+            for j in idx:
+                if j in (i0, i1, i2):
+                    continue
+                p = v[j]
+                if cross(a, b, p) >= 0 and cross(b, c, p) >= 0 and cross(c, a, p) >= 0:
+                    inside = True
+                    break
+            if not inside:
+                tris.append((i0, i1, i2))
+                idx.pop(k)
+                break
+        else:
+            raise InputError("polygon: cannot triangulate (self-intersecting?)")
+    tris.append(tuple(idx))
+    return np.array(tris, dtype=int)
+
+
+def polygon_prism(vertices: np.ndarray, depth: float):
+    """The polygon extruded along z, centred on z = 0: a watertight trimesh."""
+    import trimesh
+
+    v = np.asarray(vertices, dtype=float)
+    area2 = np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
+    if area2 < 0:
+        v = v[::-1]
+    n = len(v)
+    tri = triangulate_polygon(v)
+    bottom = np.column_stack([v, np.full(n, -depth / 2)])
+    top = np.column_stack([v, np.full(n, depth / 2)])
+    verts = np.vstack([bottom, top])
+    faces = [tri[:, ::-1], tri + n]
+    sides = []
+    for i in range(n):
+        j = (i + 1) % n
+        sides.append((i, j, n + j))
+        sides.append((i, n + j, n + i))
+    faces.append(np.array(sides))
+    mesh = trimesh.Trimesh(vertices=verts, faces=np.vstack(faces), process=True)
+    return mesh

@@ -1,0 +1,97 @@
+"""Bad mesh input: a one-line error and exit code 2 for every class of problem."""
+
+import pytest
+import trimesh
+
+from cagegrasp.objects.meshes import MeshError, load_mesh
+from cagegrasp.planner.cli import main
+
+
+def _write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def _cube_obj(size=1.0, nan=False):
+    v = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+    lines = [f"v {x * size} {y * size} {z * size}" for x, y, z in v]
+    if nan:
+        lines[6] = "v nan 1 1"
+    return "\n".join(lines) + "\n" + FACES
+
+
+FACES = """f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8
+f 3 8 7\nf 4 1 5\nf 4 5 8
+"""
+CUBE_OBJ = _cube_obj()
+
+
+def _bad_files(tmp_path):
+    files = {}
+    files["empty"] = (_write(tmp_path, "empty.stl", ""), "empty file")
+    files["garbage"] = (_write(tmp_path, "garbage.stl", "solid x\nthis is not stl\n" * 3), "")
+    files["nan"] = (
+        _write(tmp_path, "nan.obj", _cube_obj(nan=True)),
+        "NaN or infinite",
+    )
+    files["open"] = (
+        _write(tmp_path, "open.obj", CUBE_OBJ.rsplit("f 4 1 5", 1)[0]),
+        "not watertight",
+    )
+    files["winding"] = (
+        _write(tmp_path, "winding.obj", CUBE_OBJ.replace("f 1 3 2", "f 1 2 3")),
+        "inconsistent face winding",
+    )
+    flat = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n"
+    files["flat"] = (_write(tmp_path, "flat.obj", flat), "")
+    files["scale"] = (_write(tmp_path, "huge.obj", _cube_obj(500.0)), "absurd size")
+    files["format"] = (_write(tmp_path, "mesh.xyz3", "1 2 3"), "unsupported format")
+    return files
+
+
+@pytest.mark.parametrize(
+    "kind", ["empty", "garbage", "nan", "open", "winding", "flat", "scale", "format"]
+)
+def test_bad_mesh_cli(tmp_path, capsys, kind):
+    path, message = _bad_files(tmp_path)[kind]
+    assert main(["plan", path, "--samples", "3", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cagegrasp: error: ")
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
+    assert message in err
+
+
+def test_missing_file_and_unknown_builtin(capsys):
+    assert main(["plan", "/nonexistent/part.stl", "--quiet"]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert main(["plan", "teapot", "--quiet"]) == 2
+    assert "unknown object 'teapot'" in capsys.readouterr().err
+
+
+def test_units_make_a_mm_part_valid(tmp_path):
+    path = _write(tmp_path, "part.obj", _cube_obj(500.0))  # a 500 mm cube
+    with pytest.raises(MeshError, match="absurd size"):
+        load_mesh(path, units="m")  # 500 m across: the units must be wrong
+    obj = load_mesh(path, units="mm", mass=0.2)
+    assert obj.size == pytest.approx(0.5)
+    assert obj.mass == pytest.approx(0.2)
+
+
+def test_repair_fixes_winding(tmp_path):
+    path = _write(tmp_path, "winding.obj", CUBE_OBJ.replace("f 1 3 2", "f 1 2 3"))
+    with pytest.raises(MeshError, match="winding"):
+        load_mesh(path)
+    obj = load_mesh(path, repair=True)
+    assert obj.mesh.is_watertight and obj.notes
+
+
+def test_formats_round_trip(tmp_path):
+    mesh = trimesh.creation.box((0.1, 0.05, 0.02))
+    for ext in ("stl", "ply", "off", "glb", "obj"):
+        p = tmp_path / f"box.{ext}"
+        mesh.export(p)
+        obj = load_mesh(str(p), density=1000)
+        assert obj.mass == pytest.approx(0.1, rel=1e-6)
+        assert len(obj.sha256) == 64
