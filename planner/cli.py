@@ -98,6 +98,17 @@ def _build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("objects", help="list the built-in objects")
 
+    sh = sub.add_parser(
+        "show",
+        help="pictures of a grasps document: PNG and HTML",
+        description="Draw the object with the top grasps (contacts, normals, finger bodies) "
+        "and their per-direction profiles.",
+    )
+    sh.add_argument("grasps", metavar="GRASPS.json", help="a document written by 'plan -o'")
+    sh.add_argument("--top", type=int, default=3, help="grasps drawn (default 3)")
+    sh.add_argument("--png", help="PNG file (default: GRASPS.png beside the document)")
+    sh.add_argument("--html", help="HTML file (default: GRASPS.html beside the document)")
+
     pp = sub.add_parser(
         "paper",
         help="recompute the paper's numerical examples beside the printed values",
@@ -130,6 +141,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_plan(args)
         if args.command == "objects":
             return _cmd_objects()
+        if args.command == "show":
+            return _cmd_show(args)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
@@ -254,6 +267,22 @@ def _cmd_objects() -> int:
     for name, desc in describe_builtins():
         mark = " (default)" if name == DEFAULT_OBJECT else ""
         print(f"{name:<10}{desc}{mark}")
+    return 0
+
+
+def _cmd_show(args) -> int:
+    import os
+
+    from cagegrasp.planner.show import load_grasps_document, write_html, write_png
+
+    doc = load_grasps_document(args.grasps)
+    base = os.path.splitext(args.grasps)[0]
+    if args.top < 1:
+        raise InputError("--top must be >= 1")
+    png = write_png(doc, args.png or base + ".png", top=args.top)
+    html = write_html(doc, args.html or base + ".html", top=args.top)
+    print(f"wrote {png}")
+    print(f"wrote {html}")
     return 0
 
 

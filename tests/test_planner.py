@@ -171,3 +171,36 @@ def test_objects_command(capsys):
     out = capsys.readouterr().out
     for name in ("square", "t", "box", "cylinder", "sphere", "l", "torus", "cup"):
         assert f"\n{name} " in "\n" + out
+
+
+def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
+    from cagegrasp.planner import plan as plan_module
+
+    path = tmp_path / "grasps.json"
+    path.write_text('{"old": true}\n')
+
+    def broken_dump(*args, **kwargs):
+        raise KeyboardInterrupt  # as if Ctrl-C arrived while writing
+
+    monkeypatch.setattr(plan_module.json, "dump", broken_dump)
+    with pytest.raises(KeyboardInterrupt):
+        plan_module.write_json_atomic(str(path), {"new": True})
+    assert path.read_text() == '{"old": true}\n'
+    assert [p.name for p in tmp_path.iterdir()] == ["grasps.json"]
+
+
+def test_show_writes_png_and_html(tmp_path):
+    out = tmp_path / "g.json"
+    assert main(["plan", "cylinder", "--samples", "8", "-o", str(out), "--quiet"]) == 0
+    assert main(["show", str(out), "--top", "2"]) == 0
+    png = (tmp_path / "g.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
+    html = (tmp_path / "g.html").read_text()
+    assert "<html" in html.lower() and len(html) > 10000
+
+
+def test_show_rejects_other_json(tmp_path, capsys):
+    p = tmp_path / "x.json"
+    p.write_text('{"schema": "something else"}')
+    assert main(["show", str(p)]) == 2
+    assert "not a cagegrasp.grasps/1 document" in capsys.readouterr().err
