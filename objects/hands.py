@@ -43,6 +43,10 @@ class HandModel:
         Finger body length behind the tip, m.
     tau_max : float or None
         Joint force limit, N; ``None`` for position control.
+    pad_radius : float
+        Radius of a flat jaw pad, m (0: a point contact).  Where the pad lies on a flat patch
+        of the surface the finger touches at 4 points on that circle (2 in the plane), as the
+        paper's 3D pinch does; elsewhere at the single point.
     """
 
     name: str
@@ -52,6 +56,7 @@ class HandModel:
     body_radius: float
     body_length: float
     tau_max: float | None
+    pad_radius: float = 0.0
 
     def __post_init__(self):
         if self.kind not in ("parallel", "spread"):
@@ -60,7 +65,7 @@ class HandModel:
             raise InputError(f"hand {self.name}: a parallel gripper has 2 fingers")
         if not (isinstance(self.fingers, int) and 1 <= self.fingers <= 8):
             raise InputError(f"hand {self.name}: fingers must be an integer 1-8")
-        for key in ("tip_radius", "body_radius", "body_length"):
+        for key in ("tip_radius", "body_radius", "body_length", "pad_radius"):
             v = getattr(self, key)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise InputError(f"hand {self.name}: {key} must be a length >= 0 m, got {v!r}")
@@ -81,7 +86,7 @@ class HandModel:
 
 
 HAND_PRESETS = {
-    "parallel": HandModel("parallel", "parallel", 2, 0.004, 0.004, 0.06, 20.0),
+    "parallel": HandModel("parallel", "parallel", 2, 0.004, 0.004, 0.06, 20.0, 0.008),
     "three": HandModel("three", "spread", 3, 0.006, 0.005, 0.05, 15.0),
     "four": HandModel("four", "spread", 4, 0.006, 0.005, 0.05, 15.0),
 }

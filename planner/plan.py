@@ -53,8 +53,9 @@ class PlanResult:
 def _grasp_of(obj: ObjectModel, hand: HandModel, cand: Candidate, mu, gravity, tau_max):
     fingers = []
     tau = hand.tau_max if tau_max is None else tau_max
-    for k, (p, n, m) in enumerate(zip(cand.positions, cand.normals, cand.joints, strict=True)):
-        fingers.append(Finger.prismatic([Contact(p, n)], joint=m, tau_max=tau, name=f"f{k}"))
+    for k, (n, m) in enumerate(zip(cand.normals, cand.joints, strict=True)):
+        contacts = [Contact(p, n) for p in cand.finger_contacts(k)]
+        fingers.append(Finger.prismatic(contacts, joint=m, tau_max=tau, name=f"f{k}"))
     g = np.asarray(gravity, dtype=float)
     torque = np.zeros(1 if obj.dimension == 2 else 3)
     wrench = np.concatenate([obj.mass * g, torque])
@@ -280,16 +281,17 @@ def _ordered(entry: dict) -> dict:
 
 def _contacts_out(obj: ObjectModel, cand: Candidate) -> list[dict]:
     out = []
-    for k, (p, n) in enumerate(zip(cand.positions, cand.normals, strict=True)):
-        p_file = (p / obj.scale) + np.asarray(obj.com_in_file)
-        out.append(
-            {
-                "finger": k,
-                "position": p_file.tolist(),
-                "normal": n.tolist(),
-                "position_com_m": p.tolist(),
-            }
-        )
+    for k, n in enumerate(cand.normals):
+        for p in cand.finger_contacts(k):
+            p_file = (p / obj.scale) + np.asarray(obj.com_in_file)
+            out.append(
+                {
+                    "finger": k,
+                    "position": p_file.tolist(),
+                    "normal": n.tolist(),
+                    "position_com_m": p.tolist(),
+                }
+            )
     return out
 
 

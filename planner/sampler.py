@@ -26,11 +26,56 @@ class Candidate:
     """One placement: per finger a contact position, inward unit normal and joint axis.
 
     Arrays have shape (N, d) in the object's COM frame (m); ``d`` is 2 for planar objects.
+    ``pads`` optionally gives, per finger, all its contact positions (shape (K_i, d), sharing
+    the finger's normal): a flat jaw pad touching a flat face at several points.
     """
 
     positions: np.ndarray
     normals: np.ndarray
     joints: np.ndarray
+    pads: tuple[np.ndarray, ...] | None = None
+
+    def finger_contacts(self, k: int) -> np.ndarray:
+        """Contact positions of finger ``k``, shape (K, d)."""
+        if self.pads is None:
+            return self.positions[k : k + 1]
+        return self.pads[k]
+
+
+def pad_points(obj: ObjectModel, p: np.ndarray, n: np.ndarray, radius: float):
+    """Points of a flat pad of ``radius`` (m) pressed on the surface at ``p`` (inward normal
+    ``n``): 2 points along the edge (planar) or 4 on a circle (3D), kept only if they all lie
+    on the surface with the same normal (a flat patch); else ``None``."""
+    d = len(p)
+    if d == 2:
+        t = np.array([-n[1], n[0]])
+        pts = np.array([p + radius * t, p - radius * t])
+        a, dd, _, inward = _edges(obj.polygon)
+        for q in pts:
+            ok = False
+            for i in range(len(a)):
+                u = float((q - a[i]) @ dd[i]) / float(dd[i] @ dd[i])
+                off = q - (a[i] + u * dd[i])
+                if 0 <= u <= 1 and np.linalg.norm(off) < 1e-9 * obj.size and inward[i] @ n > 0.999:
+                    ok = True
+                    break
+            if not ok:
+                return None
+        return pts
+    axis = np.zeros(3)
+    axis[int(np.argmin(np.abs(n)))] = 1.0
+    t1 = np.cross(n, axis)
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    pts = np.array([p + radius * (c * t1 + s * t2) for c, s in ((1, 0), (0, 1), (-1, 0), (0, -1))])
+    h = 1e-3 * obj.size
+    for q in pts:
+        dist, tri = _ray_hits(obj.mesh, q - h * n, n)
+        if tri < 0 or abs(dist - h) > 1e-6 * obj.size:
+            return None
+        if float(-obj.mesh.face_normals[tri] @ n) < 0.999:
+            return None
+    return pts
 
 
 def surface_points(obj: ObjectModel, count: int, rng: np.random.Generator):
@@ -146,14 +191,14 @@ def candidates(
                 axis = pos[idx[1]] - pos[idx[0]]
                 axis /= np.linalg.norm(axis)
                 joints = np.array([axis, -axis])
-            out.append(Candidate(pos[idx], nor[idx], joints))
+            out.append(_with_pads(obj, hand.pad_radius, Candidate(pos[idx], nor[idx], joints)))
         return out
     if hand.kind == "parallel":
-        return _parallel(obj, count, rng)
+        return _parallel(obj, count, rng, hand.pad_radius)
     return _spread(obj, hand.fingers, count, rng)
 
 
-def _parallel(obj, count, rng):
+def _parallel(obj, count, rng, pad=0.0):
     pts, nor = surface_points(obj, count, rng)
     out = []
     for p, n in zip(pts, nor, strict=True):
@@ -166,8 +211,22 @@ def _parallel(obj, count, rng):
         if length <= 1e-9:
             continue
         axis /= length
-        out.append(Candidate(np.array([p, q]), np.array([n, nq]), np.array([axis, -axis])))
+        out.append(
+            _with_pads(
+                obj, pad, Candidate(np.array([p, q]), np.array([n, nq]), np.array([axis, -axis]))
+            )
+        )
     return out
+
+
+def _with_pads(obj, pad: float, cand: Candidate) -> Candidate:
+    if pad <= 0:
+        return cand
+    pads = []
+    for p, n in zip(cand.positions, cand.normals, strict=True):
+        pts = pad_points(obj, p, n, pad)
+        pads.append(p[None, :] if pts is None else pts)
+    return Candidate(cand.positions, cand.normals, cand.joints, tuple(pads))
 
 
 def _spread(obj, fingers, count, rng):

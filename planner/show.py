@@ -49,7 +49,11 @@ def _fingers(doc: dict, grasp: dict):
     """Per finger: tip centre and body end (COM frame, 3D), from the hand in the document."""
     hand = doc["hand"]
     out = []
-    for c, f in zip(grasp["contacts"], grasp["fingers"], strict=True):
+    first = {}
+    for c in grasp["contacts"]:
+        first.setdefault(c["finger"], c)
+    for f in grasp["fingers"]:
+        c = first[f["finger"]]
         p = np.array(c["position_com_m"], dtype=float)
         n = np.array(c["normal"], dtype=float)
         m = np.array(f["joint"], dtype=float)

@@ -84,7 +84,11 @@ def test_no_finger_penetrates(plans, case):
     shrink = CLEARANCE_FRACTION * obj.size
     for g in result.document["grasps"]:
         segs = []
-        for c, f in zip(g["contacts"], g["fingers"], strict=True):
+        first = {}
+        for c in g["contacts"]:
+            first.setdefault(c["finger"], c)
+        for f in g["fingers"]:
+            c = first[f["finger"]]
             p, n, m = (np.array(x) for x in (c["position_com_m"], c["normal"], f["joint"]))
             centre = p - hand.tip_radius * n
             segs.append((centre, centre - hand.body_length * m))
