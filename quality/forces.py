@@ -21,11 +21,10 @@ the bounds of the tangential rows, so HiGHS re-solves from the previous basis (w
 
 from __future__ import annotations
 
-import highspy
 import numpy as np
 
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.lp import INF, LPResult, new_highs, read_result
+from cagegrasp.quality.lp import INF, LPResult, dense_lp, new_highs, read_result
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
 from cagegrasp.quality.modes import FREE
 
@@ -109,22 +108,9 @@ class ForceModel:
         row_lo = np.tile(np.concatenate([-q, np.zeros(nb), np.full(nt_rows, -INF)]), self.copies)
         row_hi = np.tile(np.concatenate([-q, mats["tau_max"], np.full(nt_rows, INF)]), self.copies)
         ncol = ncol1 * self.copies
-        lp = highspy.HighsLp()
-        lp.num_col_, lp.num_row_ = ncol, nrow1 * self.copies
         cost = np.zeros(ncol)
         cost[self._zeta_col(self.copies - 1)] = -1.0  # minimise -zeta of the last copy
-        lp.col_cost_ = cost
-        lp.col_lower_ = np.zeros(ncol)
-        lp.col_upper_ = np.full(ncol, INF)
-        lp.row_lower_ = row_lo
-        lp.row_upper_ = row_hi
-        cols, rows = np.nonzero(a.T)
-        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-        lp.a_matrix_.start_ = np.concatenate(
-            [[0], np.cumsum(np.bincount(cols, minlength=ncol))]
-        ).astype(np.int32)
-        lp.a_matrix_.index_ = rows.astype(np.int32)
-        lp.a_matrix_.value_ = a.T[cols, rows]
+        lp = dense_lp(cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
         self._h = new_highs()
         self._h.passModel(lp)
         self._tan_rows = (nw + nb + np.arange(nt_rows)).astype(np.int32)

@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import itertools
 
-import highspy
 import numpy as np
 
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.lp import INF, LPStatus, new_highs, read_result, solve_dense
+from cagegrasp.quality.lp import INF, LPStatus, dense_lp, new_highs, read_result, solve_dense
 from cagegrasp.quality.mechanics import point_velocity_matrix
-from cagegrasp.quality.modes import contact_states
+from cagegrasp.quality.modes import contact_states, mode_vectors
 
 __all__ = [
     "ROW_FREE",
@@ -101,24 +100,12 @@ class KinematicModel:
         rows = relative_velocity_rows(grasp).reshape(m * d, -1)
         ncol = rows.shape[1]
         nw = grasp.wrench_dimension
-        col_lo = np.full(ncol, -INF)
-        col_hi = np.full(ncol, INF)
+        col_lo = np.full(ncol, -np.inf)
+        col_hi = np.full(ncol, np.inf)
         fixed = nw + np.flatnonzero(~np.isfinite(grasp.tau_max))
         col_lo[fixed] = col_hi[fixed] = 0.0
-        lp = highspy.HighsLp()
-        lp.num_col_, lp.num_row_ = ncol, m * d
-        lp.col_cost_ = np.zeros(ncol)
-        lp.col_lower_ = col_lo
-        lp.col_upper_ = col_hi
-        lp.row_lower_ = np.full(m * d, -INF)
-        lp.row_upper_ = np.full(m * d, INF)
-        cols, rws = np.nonzero(rows.T)
-        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-        lp.a_matrix_.start_ = np.concatenate(
-            [[0], np.cumsum(np.bincount(cols, minlength=ncol))]
-        ).astype(np.int32)
-        lp.a_matrix_.index_ = rws.astype(np.int32)
-        lp.a_matrix_.value_ = rows.T[cols, rws]
+        free = np.full(m * d, np.inf)
+        lp = dense_lp(np.zeros(ncol), rows, -free, free, col_lo, col_hi)
         self._h = new_highs()
         self._h.passModel(lp)
         self._rows = rows
@@ -206,13 +193,7 @@ def is_feasible_literal(grasp: Grasp, states) -> bool:
     """
     d, m, nw, nj = grasp.dimension, grasp.num_contacts, grasp.wrench_dimension, grasp.num_joints
     nt = d - 1
-    table = contact_states(d)
-    b = np.zeros(m)
-    s = np.zeros(m * nt)
-    for l_, st in enumerate(np.asarray(states, dtype=int)):
-        displaced, signs = table[st]
-        b[l_] = float(displaced)
-        s[l_ * nt : (l_ + 1) * nt] = signs
+    b, s = mode_vectors(states, d)
     w_t = point_velocity_matrix(grasp.p).reshape(m * d, nw)  # W^T
     j = grasp.jacobian.reshape(m * d, nj)  # J (block diagonal)
     t_big = np.zeros((m * d, m * nt))  # T = diag(T_1..T_M), T_l = [t_l1 t_l2]

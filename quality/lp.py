@@ -19,7 +19,7 @@ except ImportError:  # pragma: no cover - other highspy layouts
     from highspy import Highs as _HighsClass
 import highspy
 
-__all__ = ["INF", "LPResult", "LPStatus", "new_highs", "read_result", "solve_dense"]
+__all__ = ["INF", "LPResult", "LPStatus", "dense_lp", "new_highs", "read_result", "solve_dense"]
 
 INF = float(highspy.kHighsInf)
 _MS = highspy.HighsModelStatus
@@ -156,24 +156,8 @@ def solve_dense(
     maximize : bool
     want_x : bool
     """
-    a = np.asarray(a, dtype=float)
-    m, n = a.shape
-    lp = highspy.HighsLp()
-    lp.num_col_ = n
-    lp.num_row_ = m
     sense = -1.0 if maximize else 1.0
-    lp.col_cost_ = sense * np.asarray(c, dtype=float)
-    lp.col_lower_ = _finite_or_inf(col_lower)
-    lp.col_upper_ = _finite_or_inf(col_upper)
-    lp.row_lower_ = _finite_or_inf(row_lower)
-    lp.row_upper_ = _finite_or_inf(row_upper)
-    cols, rows = np.nonzero(a.T)
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.start_ = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))]).astype(
-        np.int32
-    )
-    lp.a_matrix_.index_ = rows.astype(np.int32)
-    lp.a_matrix_.value_ = a.T[cols, rows]
+    lp = dense_lp(sense * np.asarray(c, dtype=float), a, row_lower, row_upper, col_lower, col_upper)
     h = _shared_highs()
     h.passModel(lp)  # replaces the model and discards any basis: a cold solve
     return read_result(h, want_x=want_x, sense=sense)
@@ -187,6 +171,36 @@ def _shared_highs():
     if not _SHARED:
         _SHARED.append(new_highs())
     return _SHARED[0]
+
+
+def dense_lp(
+    c: np.ndarray,
+    a: np.ndarray,
+    row_lower: np.ndarray,
+    row_upper: np.ndarray,
+    col_lower: np.ndarray,
+    col_upper: np.ndarray,
+):
+    """A ``highspy.HighsLp`` (minimise ``c^T x``) from a dense matrix, shape (m, n), stored
+    column-wise with its nonzeros only; infinite bounds may be given as ``numpy.inf``."""
+    a = np.asarray(a, dtype=float)
+    m, n = a.shape
+    lp = highspy.HighsLp()
+    lp.num_col_ = n
+    lp.num_row_ = m
+    lp.col_cost_ = np.asarray(c, dtype=float)
+    lp.col_lower_ = _finite_or_inf(col_lower)
+    lp.col_upper_ = _finite_or_inf(col_upper)
+    lp.row_lower_ = _finite_or_inf(row_lower)
+    lp.row_upper_ = _finite_or_inf(row_upper)
+    cols, rows = np.nonzero(a.T)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))]).astype(
+        np.int32
+    )
+    lp.a_matrix_.index_ = rows.astype(np.int32)
+    lp.a_matrix_.value_ = a.T[cols, rows]
+    return lp
 
 
 def _finite_or_inf(v) -> np.ndarray:

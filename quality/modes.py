@@ -41,6 +41,7 @@ __all__ = [
     "contact_states",
     "mode_codes",
     "mode_string",
+    "mode_vectors",
     "parse_mode",
 ]
 
@@ -106,6 +107,23 @@ def code_bounds(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     lower = np.where((codes == ZERO) | (codes == MINUS), 0.0, -np.inf)
     upper = np.where((codes == ZERO) | (codes == PLUS), 0.0, np.inf)
     return lower, upper
+
+
+def mode_vectors(states, dimension: int) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's ``B`` and ``S`` of a mode as vectors.
+
+    Returns
+    -------
+    b : ndarray, shape (M,)
+        1.0 where the contact is displaced.
+    s : ndarray, shape (M (d-1),)
+        Slip signs per tangent (0 where ``b = 0``).
+    """
+    table = contact_states(dimension)
+    states = np.asarray(states, dtype=int)
+    b = np.array([float(table[st][0]) for st in states.tolist()])
+    s = np.array([x for st in states.tolist() for x in table[st][1]], dtype=float)
+    return b, s
 
 
 def mode_string(states, dimension: int) -> str:

@@ -23,7 +23,7 @@ from cagegrasp.quality.intervals import covered_up_to
 from cagegrasp.quality.kinematics import all_modes, is_feasible_literal
 from cagegrasp.quality.lp import LPStatus, solve_dense
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
-from cagegrasp.quality.modes import contact_states, mode_string
+from cagegrasp.quality.modes import mode_string, mode_vectors
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
 from cagegrasp.quality.tolerances import UPPER_BOUND_RTOL
 
@@ -87,13 +87,7 @@ def solve_eq13_literal(
     """
     d, m = grasp.dimension, grasp.num_contacts
     nt = d - 1
-    table = contact_states(d)
-    b = np.zeros(m)
-    s = np.zeros(m * nt)
-    for l_, st in enumerate(np.asarray(states, dtype=int)):
-        displaced, signs = table[st]
-        b[l_] = float(displaced)
-        s[l_ * nt : (l_ + 1) * nt] = signs
+    b, s = mode_vectors(states, d)
     w, c, t, j = mats["W"], mats["C"], mats["T"], mats["J"]
     bounded = np.flatnonzero(np.isfinite(grasp.tau_max))
     jb = j[:, bounded]
@@ -184,12 +178,8 @@ def robustness_enumerate(grasp: Grasp, directions="paper") -> RobustnessResult:
                 covered_to=covered_up_to(intervals),
             )
         )
-    t_end = time.perf_counter()
     stats.lp_force = lp_count
-    stats.time_modes_s = t_modes - t_start
-    stats.time_holds_s = t_holds - t_modes
-    stats.time_directions_s = t_end - t_holds
-    stats.time_total_s = t_end - t_start
+    stats.set_times(t_start, t_modes, t_holds, time.perf_counter())
     return RobustnessResult(
         holds=holds,
         dimension=d,

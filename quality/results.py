@@ -91,6 +91,13 @@ class SolveStats:
     time_directions_s: float = 0.0
     time_total_s: float = 0.0
 
+    def set_times(self, start: float, modes: float, holds: float, end: float) -> None:
+        """Fill the timings from ``time.perf_counter()`` marks."""
+        self.time_modes_s = modes - start
+        self.time_holds_s = holds - modes
+        self.time_directions_s = end - holds
+        self.time_total_s = end - start
+
     def to_dict(self) -> dict:
         """JSON form: ``counts`` and ``timings``."""
         return {

@@ -130,14 +130,10 @@ def _fast(grasp: Grasp, dirs: np.ndarray) -> RobustnessResult:
             )
     else:
         profile = [DirectionResult(direction=l_i, value=None) for l_i in dirs]
-    t_end = time.perf_counter()
     stats.nodes = search.nodes
     stats.lp_kinematic = search.kinematic.lp_count
     stats.lp_force = force.lp_count + (pair.lp_count if pair is not None else 0)
-    stats.time_modes_s = t_modes - t_start
-    stats.time_holds_s = t_holds - t_modes
-    stats.time_directions_s = t_end - t_holds
-    stats.time_total_s = t_end - t_start
+    stats.set_times(t_start, t_modes, t_holds, time.perf_counter())
     return RobustnessResult(
         holds=holds,
         dimension=d,
