@@ -16,11 +16,11 @@ objects with general Jacobians; the planner only asks a hand for fingers.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, replace
 
 from cagegrasp.errors import InputError
+from cagegrasp.jsonio import read_json_object
 
 __all__ = ["HAND_PRESETS", "HandModel", "hand_from_file", "hand_preset"]
 
@@ -110,6 +110,7 @@ _HAND_KEYS = {
     "body_radius",
     "body_length",
     "tau_max",
+    "pad_radius",
     "preset",
 }
 
@@ -117,15 +118,7 @@ _HAND_KEYS = {
 def hand_from_file(path: str) -> HandModel:
     """A hand from a JSON file: the fields of :class:`HandModel`, optionally starting from
     ``"preset": NAME`` and overriding some of them."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON: {exc.msg} (line {exc.lineno})") from None
-    if not isinstance(data, dict):
-        raise InputError(f"{path}: expected a JSON object")
+    data = read_json_object(path)
     unknown = sorted(set(data) - _HAND_KEYS)
     if unknown:
         raise InputError(

@@ -7,11 +7,10 @@ from the grasps, all in the object's COM frame.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.jsonio import read_json_object
 from cagegrasp.planner.plan import SCHEMA
 
 __all__ = ["load_grasps_document", "object_of_document", "write_html", "write_png"]
@@ -21,14 +20,8 @@ _COLOURS = ["tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab
 
 def load_grasps_document(path: str) -> dict:
     """Read and check a ``cagegrasp.grasps/1`` document."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            doc = json.load(fh)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON: {exc.msg} (line {exc.lineno})") from None
-    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
+    doc = read_json_object(path)
+    if doc.get("schema") != SCHEMA:
         raise InputError(f"{path}: not a {SCHEMA} document")
     return doc
 

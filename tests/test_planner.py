@@ -208,3 +208,15 @@ def test_show_rejects_other_json(tmp_path, capsys):
     p.write_text('{"schema": "something else"}')
     assert main(["show", str(p)]) == 2
     assert "not a cagegrasp.grasps/1 document" in capsys.readouterr().err
+
+
+def test_hand_file(tmp_path, capsys):
+    from cagegrasp.objects.hands import hand_from_file
+
+    p = tmp_path / "hand.json"
+    p.write_text('{"preset": "parallel", "pad_radius": 0.01, "tau_max": null}')
+    hand = hand_from_file(str(p))
+    assert hand.kind == "parallel" and hand.pad_radius == 0.01 and hand.tau_max is None
+    p.write_text('{"preset": "three", "fingres": 3}')
+    assert main(["plan", "box", "--hand", str(p), "--quiet"]) == 2
+    assert "unknown key 'fingres'" in capsys.readouterr().err
