@@ -96,6 +96,34 @@ def _build_parser() -> argparse.ArgumentParser:
     pl.add_argument("-o", "--output", help="write the grasps document here (atomically)")
     pl.add_argument("--quiet", action="store_true", help="no progress bar and no table")
 
+    pl.add_argument(
+        "--escape",
+        action="store_true",
+        help="add the escape search result to each of the top grasps",
+    )
+    pl.add_argument("--escape-runs", type=int, default=3, help="escape runs per grasp")
+    pl.add_argument("--escape-time", type=float, default=1.0, help="seconds per escape run")
+
+    es = sub.add_parser(
+        "escape",
+        help="escape-path search (OMPL) for grasps of a grasps document",
+        description="Search escape paths of the object among the fixed fingers (SE(2) or "
+        "SE(3), FCL collisions); with --energy, the escape energy under gravity.",
+    )
+    es.add_argument("grasps", metavar="GRASPS.json", help="a grasps document")
+    which = es.add_mutually_exclusive_group()
+    which.add_argument("--rank", type=int, default=1, help="the grasp to check (default 1)")
+    which.add_argument("--all", action="store_true", help="every grasp of the document")
+    es.add_argument("--runs", type=int, default=5, help="planner runs (default 5)")
+    es.add_argument("--time", type=float, default=1.0, help="seconds per run (default 1)")
+    es.add_argument("--seed", type=int, default=0, help="seed (OMPL and goal sampling)")
+    es.add_argument("--energy", action="store_true", help="also find the escape energy (J)")
+    es.add_argument(
+        "--planner", default="rrtconnect", help="rrtconnect (default), rrt, rrtstar, bitstar"
+    )
+    es.add_argument("--support-plane", type=float, metavar="Z", help="support plane height, m")
+    es.add_argument("--json", action="store_true", help="one JSON object per grasp per line")
+
     sub.add_parser("objects", help="list the built-in objects")
 
     sh = sub.add_parser(
@@ -143,6 +171,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_objects()
         if args.command == "show":
             return _cmd_show(args)
+        if args.command == "escape":
+            return _cmd_escape(args)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
@@ -270,6 +300,55 @@ def _cmd_objects() -> int:
     return 0
 
 
+def _escape_entry(doc, rank, args, runs, time_limit, seed, energy) -> dict:
+    from cagegrasp.planner.escape import agreement, escape_search
+
+    res = escape_search(
+        doc,
+        rank=rank,
+        runs=runs,
+        time_limit=time_limit,
+        seed=seed,
+        planner=getattr(args, "planner", "rrtconnect"),
+        energy=energy,
+        support_plane=getattr(args, "support_plane", None),
+    )
+    out = {"rank": rank}
+    out.update(res.to_dict())
+    out["agreement"] = agreement(next(g for g in doc["grasps"] if g["rank"] == rank), res)
+    return out
+
+
+def _cmd_escape(args) -> int:
+    from cagegrasp.planner.show import load_grasps_document
+
+    doc = load_grasps_document(args.grasps)
+    ranks = [g["rank"] for g in doc["grasps"]] if args.all else [args.rank]
+    disagreements = []
+    for rank in ranks:
+        out = _escape_entry(doc, rank, args, args.runs, args.time, args.seed, args.energy)
+        if not out["agreement"]["agree"]:
+            disagreements.append(rank)
+        if args.json:
+            _print_json(out)
+            continue
+        energy = (
+            ""
+            if out["energy"] is None
+            else f"; escape energy {out['energy']:.3f} J "
+            + (f"(bracket {out['energy_bracket'][0]:.3f}-{out['energy_bracket'][1]:.3f})")
+        )
+        med = "" if out["median_time_s"] is None else f", median {out['median_time_s']:.3f} s"
+        print(
+            f"rank {rank}: {out['verdict']} (success rate {out['success_rate']:.2f}{med})"
+            f"{energy}; agreement: {'yes' if out['agreement']['agree'] else 'NO'} - "
+            f"{out['agreement']['reason']}"
+        )
+    if disagreements and not args.json:
+        print(f"disagreements at ranks {disagreements}")
+    return 0
+
+
 def _cmd_show(args) -> int:
     import os
 
@@ -375,6 +454,11 @@ def _cmd_plan(args) -> int:
         progress=_progress_bar(sys.stderr) if interactive else None,
     )
     doc = result.document
+    if args.escape:
+        for g in doc["grasps"]:
+            g["escape"] = _escape_entry(
+                doc, g["rank"], args, args.escape_runs, args.escape_time, args.seed, False
+            )
     if args.output:
         write_json_atomic(args.output, doc)
     if args.output is None and not sys.stdout.isatty():

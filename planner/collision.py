@@ -50,9 +50,17 @@ class CollisionChecker:
     support_plane : float, optional
         Height ``z`` (m, in the object's COM frame) of a horizontal support plane: no finger
         body may reach below it.
+    clearance : float, optional
+        Shrink of the finger bodies, m; default :data:`CLEARANCE_FRACTION` of the object's size.
     """
 
-    def __init__(self, obj: ObjectModel, hand: HandModel, support_plane: float | None = None):
+    def __init__(
+        self,
+        obj: ObjectModel,
+        hand: HandModel,
+        support_plane: float | None = None,
+        clearance: float | None = None,
+    ):
         import fcl
 
         self._fcl = fcl
@@ -65,7 +73,7 @@ class CollisionChecker:
         bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
         bvh.endModel()
         self._object = fcl.CollisionObject(bvh, fcl.Transform())
-        self.clearance = CLEARANCE_FRACTION * obj.size
+        self.clearance = CLEARANCE_FRACTION * obj.size if clearance is None else float(clearance)
 
     def finger_bodies(self, cand: Candidate):
         """FCL objects per finger: (tip sphere, body capsule or None), shrunk by the clearance;

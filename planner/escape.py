@@ -1,0 +1,567 @@
+"""Escape-path search with OMPL: the geometric cross-check of a grasp.
+
+The object moves in SE(2) (planar objects) or SE(3) among the fixed finger bodies of a
+grasp (and a support plane when given).  A state is valid when FCL finds no collision between
+the object, placed at that pose, and the finger bodies shrunk by a stated clearance
+(:data:`ESCAPE_CLEARANCE_FRACTION` of the object's size: at the grasp pose the fingers touch
+the object, and the shrink makes that start valid without ignoring collisions).  The goal is
+the object's COM farther than a radius from the cage: beyond it the object cannot touch any
+finger.  Each run is one planner call with a time limit; all runs of one search happen in a
+fresh process whose OMPL seed is set before anything else (OMPL takes a seed only then), so the
+same seed gives the same result.
+
+With gravity, the escape energy is the least rise of potential energy along an escape path:
+the validity checker also rejects states whose potential energy exceeds the start's by more
+than a bound, and a bisection on that bound ends on a bracket ``[lo, hi]``: an escape was found
+with ``hi``, none with ``lo``.  A search that finds nothing within its budget is evidence,
+not proof: the result says "no escape found in N runs of T s", never "caged".
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import statistics
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from cagegrasp.errors import InputError
+
+__all__ = [
+    "ESCAPE_CLEARANCE_FRACTION",
+    "PLANNERS",
+    "EscapeResult",
+    "agreement",
+    "escape_search",
+]
+
+#: Shrink of the finger bodies for the escape search, as a fraction of the object's size.
+#: Larger than the planner's contact clearance: the planners need room to leave the start.
+ESCAPE_CLEARANCE_FRACTION = 0.01
+
+PLANNERS = ("rrtconnect", "rrt", "rrtstar", "bitstar")
+
+#: Bisection steps of the escape energy.
+ENERGY_STEPS = 7
+
+
+@dataclass
+class EscapeResult:
+    """Outcome of an escape search (JSON form: :meth:`to_dict`).
+
+    Attributes
+    ----------
+    escaped : bool
+        An escape path was found in some run.
+    runs, successes : int
+    time_limit_s : float
+        Per run.
+    success_rate : float
+    median_time_s : float or None
+        Median planning time of the successful runs.
+    path : list of list of float or None
+        The shortest escape path found: object poses (SE(2): x, y, yaw; SE(3): x, y, z and a
+        quaternion x, y, z, w), COM frame of the start, m and rad.
+    min_clearance : float or None
+        Smallest distance between the object and the (shrunk) finger bodies along that path, m.
+    energy : float or None
+        Escape energy, J: ``None`` without ``energy=True`` or when no escape was found.
+    energy_bracket : list of float or None
+        ``[lo, hi]`` the bisection ended on, J.
+    verdict : str
+    """
+
+    escaped: bool
+    runs: int
+    successes: int
+    time_limit_s: float
+    planner: str
+    seed: int
+    success_rate: float
+    median_time_s: float | None
+    path: list | None
+    min_clearance: float | None
+    energy: float | None
+    energy_bracket: list | None
+    goal_radius_m: float
+    clearance_m: float
+    verdict: str
+
+    def to_dict(self) -> dict:
+        """JSON form."""
+        return asdict(self)
+
+
+def escape_search(
+    doc: dict,
+    rank: int = 1,
+    runs: int = 5,
+    time_limit: float = 1.0,
+    seed: int = 0,
+    planner: str = "rrtconnect",
+    energy: bool = False,
+    support_plane: float | None = None,
+) -> EscapeResult:
+    """Search for escape paths of one grasp of a grasps document.
+
+    Runs in a fresh process (see the module docstring); the arguments are checked here.
+
+    Parameters
+    ----------
+    doc : dict
+        A ``cagegrasp.grasps/1`` document.
+    rank : int
+        Which grasp (1 = the best).
+    runs : int
+        Planner calls.
+    time_limit : float
+        Seconds per call.
+    seed : int
+    planner : {"rrtconnect", "rrt", "rrtstar", "bitstar"}
+    energy : bool
+        Also find the escape energy (needs gravity in the document).
+    support_plane : float, optional
+        Height of a support plane, m, COM frame (3D objects).
+    """
+    if planner not in PLANNERS:
+        raise InputError(f"--planner must be one of {', '.join(PLANNERS)}, got {planner!r}")
+    if runs < 1 or not (time_limit > 0 and math.isfinite(time_limit)):
+        raise InputError("--runs must be >= 1 and --time > 0")
+    ranks = [g["rank"] for g in doc["grasps"]]
+    if rank not in ranks:
+        raise InputError(
+            f"no grasp of rank {rank} in the document (ranks {ranks[:1]}..{ranks[-1:]})"
+        )
+    import json
+    import subprocess
+    import sys
+
+    job = {
+        "doc": doc,
+        "rank": rank,
+        "runs": runs,
+        "time_limit": time_limit,
+        "seed": seed,
+        "planner": planner,
+        "energy": energy,
+        "support_plane": support_plane,
+    }
+    proc = subprocess.run(
+        [sys.executable, "-m", "cagegrasp.planner.escape"],
+        input=json.dumps(job),
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if proc.returncode != 0:
+        lines = (proc.stderr or "escape worker failed").strip().splitlines()
+        raise InputError(f"escape search: {lines[-1] if lines else 'worker failed'}")
+    return EscapeResult(**json.loads(proc.stdout))
+
+
+def agreement(grasp: dict, result: EscapeResult) -> dict:
+    """Whether the robustness measure and the escape search tell the same story.
+
+    The search is geometric, so it is compared with the measure's geometric verdict: the
+    grasp's spec evaluated with every finger position-controlled (``tau_max = inf``) and
+    without friction (with friction, rigid fingers squeezing without bound would block
+    everything), where ``z_i = inf`` means the fingers block direction ``i`` outright.
+    Blocked in every direction: no escape expected.  Some direction free: an escape is usual,
+    but the measure looks at the first motion only and the search is global, so "no escape
+    found" there is listed as a disagreement to look at, not hidden.
+    """
+    from cagegrasp.quality import robustness
+    from cagegrasp.quality.spec import parse_spec
+
+    spec = dict(grasp["spec"])
+    spec["fingers"] = [dict(f, tau_max=None) for f in spec["fingers"]]
+    spec.pop("tau_max", None)
+    spec["friction"] = 0.0
+    parsed = parse_spec(spec)
+    rigid = robustness(parsed.grasp, parsed.directions)
+    blocked = rigid.holds and bool(rigid.blocked.all())
+    if blocked:
+        agree = not result.escaped
+        why = "rigid frictionless fingers block every direction" + (
+            "" if agree else ", yet an escape path exists"
+        )
+    else:
+        agree = result.escaped
+        if rigid.holds:
+            free = int((~rigid.blocked).sum())
+            why = f"rigid frictionless fingers leave {free} of {len(rigid.profile)} directions free"
+        else:
+            why = "rigid frictionless fingers do not hold it"
+        why += (
+            " and an escape exists"
+            if agree
+            else ", yet no escape was found (caged beyond "
+            "the first motion, or the search budget was too small)"
+        )
+    return {"agree": agree, "reason": why, "rigid_blocked_directions": int(rigid.blocked.sum())}
+
+
+# -- the child process ----------------------------------------------------------------------
+def _worker() -> int:
+    """``python -m cagegrasp.planner.escape``: one job as JSON on stdin, the result on stdout."""
+    import json
+    import sys
+
+    job = json.loads(sys.stdin.read())
+    try:
+        out = _job(**job)
+    except InputError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    sys.stdout.write(json.dumps(out, allow_nan=False))
+    return 0
+
+
+def _job(doc, rank, runs, time_limit, seed, planner, energy, support_plane) -> dict:
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)  # OMPL refuses 0; before any sampler exists
+    problem = _Problem(doc, rank, seed, support_plane)
+    found = [problem.solve(planner, time_limit, math.inf) for _ in range(runs)]
+    ok = [f for f in found if f is not None]
+    best = min(ok, key=lambda f: f["length"]) if ok else None
+    result = {
+        "escaped": bool(ok),
+        "runs": runs,
+        "successes": len(ok),
+        "time_limit_s": time_limit,
+        "planner": planner,
+        "seed": seed,
+        "success_rate": len(ok) / runs,
+        "median_time_s": statistics.median(f["time"] for f in ok) if ok else None,
+        "path": best["poses"] if best else None,
+        "min_clearance": best["clearance"] if best else None,
+        "energy": None,
+        "energy_bracket": None,
+        "goal_radius_m": problem.goal_radius,
+        "clearance_m": problem.clearance,
+        "verdict": (
+            f"escape found in {len(ok)} of {runs} runs"
+            if ok
+            else f"no escape found in {runs} runs of {time_limit:g} s (evidence, not proof)"
+        ),
+    }
+    if energy and best is not None and problem.weight > 0:
+        lo, hi = 0.0, max(best["rise"], 0.0)
+        tries = max(1, runs // 2)
+        small = 1e-3 * problem.weight * problem.size
+
+        def attempt(bound):
+            for _ in range(tries):
+                f = problem.solve(planner, time_limit, bound)
+                if f is not None:
+                    return f
+            return None
+
+        f = None if hi > small else best
+        if f is None:
+            f = attempt(small)
+        if f is not None:
+            hi = min(hi, max(f["rise"], 0.0)) + 0.0  # + 0.0 turns -0.0 into 0.0
+        else:
+            lo = small
+            for _ in range(ENERGY_STEPS):
+                mid = 0.5 * (lo + hi)
+                f = attempt(mid)
+                if f is not None:
+                    hi = min(mid, max(f["rise"], 0.0))
+                else:
+                    lo = mid
+        result["energy"] = hi
+        result["energy_bracket"] = [lo, hi]
+    return result
+
+
+class _Problem:
+    """State space, validity checker and goal of one grasp (child process only)."""
+
+    def __init__(self, doc, rank, seed, support_plane):
+        import fcl
+
+        from cagegrasp.objects.hands import HandModel
+        from cagegrasp.planner.collision import CollisionChecker
+        from cagegrasp.planner.sampler import Candidate
+        from cagegrasp.planner.show import object_of_document
+
+        self.fcl = fcl
+        obj = object_of_document(doc)
+        grasp = next(g for g in doc["grasps"] if g["rank"] == rank)
+        hand_fields = {k: v for k, v in doc["hand"].items() if k in HandModel.__dataclass_fields__}
+        hand = HandModel(**hand_fields)
+        first = {}
+        for c in grasp["contacts"]:
+            first.setdefault(c["finger"], c)
+        fingers = grasp["fingers"]
+        cand = Candidate(
+            np.array([first[f["finger"]]["position_com_m"] for f in fingers]),
+            np.array([first[f["finger"]]["normal"] for f in fingers]),
+            np.array([f["joint"] for f in fingers]),
+        )
+        self.size = obj.size
+        self.clearance = ESCAPE_CLEARANCE_FRACTION * obj.size
+        checker = CollisionChecker(obj, hand, clearance=self.clearance)
+        bodies, segments = checker.finger_bodies(cand)
+        self.parts = [b for pair in bodies for b in pair if b is not None]
+        if support_plane is not None:
+            self.parts.append(
+                fcl.CollisionObject(
+                    fcl.Halfspace(np.array([0.0, 0.0, 1.0]), support_plane), fcl.Transform()
+                )
+            )
+        mesh = obj.mesh
+        bvh = fcl.BVHModel()
+        bvh.beginModel(len(mesh.vertices), len(mesh.faces))
+        bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
+        bvh.endModel()
+        self.object = fcl.CollisionObject(bvh, fcl.Transform())
+        self.dimension = obj.dimension
+        g = np.asarray(doc["gravity_m_s2"], dtype=float)
+        self.gravity = np.append(g, 0.0) if g.shape == (2,) else g
+        self.mass = float(doc["object"]["mass_kg"])
+        self.weight = self.mass * float(np.linalg.norm(self.gravity))
+        reach = max(
+            float(np.max(np.linalg.norm(segments[:, 0], axis=1))) + hand.tip_radius,
+            float(np.max(np.linalg.norm(segments[:, 1], axis=1))) + hand.body_radius,
+        )
+        circum = float(np.max(np.linalg.norm(mesh.vertices, axis=1)))
+        self.goal_radius = reach + circum + 0.05 * obj.size
+        self.rng = np.random.default_rng(seed)
+        self.min_feature = max(min(hand.tip_radius, hand.body_radius or hand.tip_radius), 1e-4)
+        self.circum = circum
+        self._build()
+
+    # pose helpers
+    def _pose(self, state):
+        if self.dimension == 2:
+            c, s = math.cos(state.getYaw()), math.sin(state.getYaw())
+            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            return rot, np.array([state.getX(), state.getY(), 0.0])
+        r = state.rotation()
+        q = np.array([r.w, r.x, r.y, r.z])
+        return _quat_to_matrix(q), np.array([state.getX(), state.getY(), state.getZ()])
+
+    def _place(self, state):
+        rot, t = self._pose(state)
+        self.object.setTransform(self.fcl.Transform(rot, t))
+        return t
+
+    def potential(self, t) -> float:
+        """Potential energy relative to the start, J."""
+        return -self.mass * float(self.gravity @ t)
+
+    def _build(self):
+        from ompl import base as ob
+
+        b = 1.5 * self.goal_radius
+        if self.dimension == 2:
+            space = ob.SE2StateSpace()
+            bounds = ob.RealVectorBounds(2)
+        else:
+            space = ob.SE3StateSpace()
+            bounds = ob.RealVectorBounds(3)
+        bounds.setLow(-b)
+        bounds.setHigh(b)
+        space.setBounds(bounds)
+        self.space = space
+        self.bound = math.inf
+        si = ob.SpaceInformation(space)
+
+        def valid(state) -> bool:
+            t = self._place(state)
+            if self.potential(t) > self.bound:
+                return False
+            req = self.fcl.CollisionRequest()
+            for part in self.parts:
+                if self.fcl.collide(self.object, part, req, self.fcl.CollisionResult()) > 0:
+                    return False
+            return True
+
+        si.setStateValidityChecker(valid)
+        # a motion is checked at steps that move no object point by more than half the
+        # thinnest finger feature (a rotation moves points by up to the circumradius per rad)
+        scale = max(1.0, self.circum)
+        si.setStateValidityCheckingResolution(
+            min(0.01, 0.5 * self.min_feature / scale / space.getMaximumExtent())
+        )
+        si.setup()
+        self.si = si
+        self.valid = valid
+        problem = self
+
+        class Goal(ob.GoalSampleableRegion):
+            def __init__(self, si_):
+                super().__init__(si_)
+                self.setThreshold(1e-9)
+
+            def distanceGoal(self, state) -> float:
+                t = problem._pose(state)[1]
+                return max(0.0, problem.goal_radius - float(np.linalg.norm(t)))
+
+            def sampleGoal(self, state) -> None:
+                problem._sample_goal(state)
+
+            def maxSampleCount(self) -> int:
+                return 1 << 30
+
+            def couldSample(self) -> bool:
+                return True
+
+        self.goal_class = Goal
+
+    def _sample_goal(self, state):
+        d = self.dimension
+        for _ in range(32):
+            v = self.rng.standard_normal(d)
+            pos = 1.05 * self.goal_radius * v / np.linalg.norm(v)
+            p3 = np.append(pos, 0.0) if d == 2 else pos
+            if self.potential(p3) <= self.bound:
+                break
+        if d == 2:
+            state.setX(float(pos[0]))
+            state.setY(float(pos[1]))
+            state.setYaw(float(self.rng.uniform(-math.pi, math.pi)))
+        else:
+            state.setXYZ(float(pos[0]), float(pos[1]), float(pos[2]))
+            q = self.rng.standard_normal(4)
+            q /= np.linalg.norm(q)
+            r = state.rotation()
+            r.w, r.x, r.y, r.z = (float(x) for x in q)
+
+    def _state(self, t: np.ndarray):
+        st = self.space.allocState()
+        if self.dimension == 2:
+            st.setX(float(t[0]))
+            st.setY(float(t[1]))
+            st.setYaw(0.0)
+        else:
+            st.setXYZ(float(t[0]), float(t[1]), float(t[2]))
+            st.rotation().setIdentity()
+        return st
+
+    def probe_paths(self):
+        """Deterministic candidate escapes tried before sampling: straight translations in
+        16 (planar) or 26 directions, and, under gravity, lift-then-slide motions (up as far
+        as the energy bound allows, then horizontally out).  Each is a list of waypoints."""
+        d = self.dimension
+        if d == 2:
+            ang = np.arange(16) * (2 * math.pi / 16)
+            dirs = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(16)])
+        else:
+            grid = np.array([v for v in np.ndindex(3, 3, 3) if v != (1, 1, 1)], dtype=float) - 1
+            dirs = grid / np.linalg.norm(grid, axis=1, keepdims=True)
+        far = 1.05 * self.goal_radius
+        paths = [[np.zeros(3), far * u] for u in dirs]
+        if self.weight > 0:
+            up = -self.gravity / np.linalg.norm(self.gravity)
+            lift = self.bound / self.weight if math.isfinite(self.bound) else self.goal_radius
+            lift = min(lift, self.goal_radius) * (1 - 1e-9)
+            side = dirs - (dirs @ up)[:, None] * up
+            norms = np.linalg.norm(side, axis=1)
+            for u, nrm in zip(side, norms, strict=True):
+                if nrm > 1e-9:
+                    top = lift * up
+                    paths.append([np.zeros(3), top, top + far * u / nrm])
+        return paths
+
+    def _probe(self):
+        for waypoints in self.probe_paths():
+            states = [self._state(w) for w in waypoints]
+            if all(self.si.checkMotion(a, b) for a, b in itertools.pairwise(states)):
+                end = waypoints[-1]
+                if np.linalg.norm(end) >= self.goal_radius and self.potential(end) <= self.bound:
+                    return waypoints
+        return None
+
+    def solve(self, planner: str, time_limit: float, bound: float):
+        """One escape attempt: the probes, then one planner call; the escape path found
+        (dict) or ``None``."""
+        import time
+
+        from ompl import geometric as og
+
+        self.bound = bound
+        t0 = time.perf_counter()
+        probe = self._probe()
+        if probe is not None:
+            return self._describe([self._state(w) for w in probe], time.perf_counter() - t0)
+        start = self.space.allocState()
+        if self.dimension == 2:
+            start.setX(0.0)
+            start.setY(0.0)
+            start.setYaw(0.0)
+        else:
+            start.setXYZ(0.0, 0.0, 0.0)
+            start.rotation().setIdentity()
+        if not self.valid(start):
+            raise InputError("the object collides with the fingers at the grasp pose")
+        ss = og.SimpleSetup(self.si)
+        ss.setStartState(start)
+        ss.setGoal(self.goal_class(self.si))
+        make = {
+            "rrtconnect": og.RRTConnect,
+            "rrt": og.RRT,
+            "rrtstar": og.RRTstar,
+            "bitstar": og.BITstar,
+        }[planner]
+        ss.setPlanner(make(self.si))
+        ss.solve(time_limit)
+        if not ss.haveExactSolutionPath():
+            return None
+        path = ss.getSolutionPath()
+        path.interpolate(max(50, path.getStateCount()))
+        states = [path.getState(k) for k in range(path.getStateCount())]
+        return self._describe(states, time.perf_counter() - t0)
+
+    def _describe(self, states, elapsed: float) -> dict:
+        """Length, poses, highest potential and least clearance of a path of states."""
+        from ompl import geometric as og
+
+        path = og.PathGeometric(self.si)
+        for st in states:
+            path.append(st)
+        length = path.length()
+        path.interpolate(max(50, path.getStateCount()))
+        poses, rise, clearance = [], -math.inf, math.inf
+        for k in range(path.getStateCount()):
+            st = path.getState(k)
+            t = self._place(st)
+            rise = max(rise, self.potential(t))
+            for part in self.parts:
+                res = self.fcl.DistanceResult()
+                clearance = min(
+                    clearance, self.fcl.distance(self.object, part, self.fcl.DistanceRequest(), res)
+                )
+            if self.dimension == 2:
+                poses.append([st.getX(), st.getY(), st.getYaw()])
+            else:
+                r = st.rotation()
+                poses.append([st.getX(), st.getY(), st.getZ(), r.x, r.y, r.z, r.w])
+        return {
+            "time": elapsed,
+            "length": length,
+            "poses": poses,
+            "rise": rise,
+            "clearance": clearance,
+        }
+
+
+def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+if __name__ == "__main__":
+    raise SystemExit(_worker())
