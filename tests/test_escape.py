@@ -111,3 +111,13 @@ def test_escape_cli_bad_rank(capsys):
     path = os.path.join(CASES, "square_fig1b.grasps.json")
     assert main(["escape", path, "--rank", "5"]) == 2
     assert "no grasp of rank 5" in capsys.readouterr().err
+
+
+def test_plan_with_escape(tmp_path):
+    out = tmp_path / "g.json"
+    args = ["plan", "box", "--samples", "6", "--top", "2", "--escape", "--escape-runs", "1",
+            "--escape-time", "0.2", "-o", str(out), "--quiet"]
+    assert main(args) == 0
+    doc = json.loads(out.read_text())
+    for g in doc["grasps"]:
+        assert {"escaped", "verdict", "agreement"} <= set(g["escape"])
