@@ -26,13 +26,9 @@ import numpy as np
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import INF, LPResult, dense_lp, new_highs, read_result
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
-from cagegrasp.quality.modes import FREE
+from cagegrasp.quality.modes import FREE, code_bounds
 
 __all__ = ["ForceModel", "force_lp_matrices"]
-
-#: row bounds of a tangential force per code ZERO, PLUS, MINUS, FREE (modes.code_bounds)
-_CODE_LO = np.array([0.0, -INF, 0.0, -INF])
-_CODE_HI = np.array([0.0, 0.0, INF, INF])
 
 
 def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
@@ -124,11 +120,6 @@ class ForceModel:
     def _zeta_col(self, copy: int) -> int:
         return copy * self._ncol1
 
-    @property
-    def num_force_vars(self) -> int:
-        """``r``: the number of cone-edge magnitudes ``k`` per copy."""
-        return self._r
-
     def set_direction(self, l_i: np.ndarray) -> None:
         """Use direction ``l_i`` (shape (nw,), unit); the zeta columns become ``R^(-1/2) l_i``."""
         col = self.scaling @ np.asarray(l_i, dtype=float)
@@ -145,7 +136,7 @@ class ForceModel:
         changed = np.flatnonzero(codes != self._codes)
         if changed.size:
             sel = codes[changed]
-            lo, hi = _CODE_LO[sel], _CODE_HI[sel]
+            lo, hi = code_bounds(sel)
             idx = self._tan_rows[changed]
             if self.copies > 1:
                 lo, hi = np.tile(lo, self.copies), np.tile(hi, self.copies)

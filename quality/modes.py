@@ -33,6 +33,8 @@ from functools import cache
 import numpy as np
 
 __all__ = [
+    "CODE_LOWER",
+    "CODE_UPPER",
     "FREE",
     "MINUS",
     "PLUS",
@@ -92,6 +94,11 @@ def mode_codes(states: np.ndarray, dimension: int) -> np.ndarray:
     return _state_codes(dimension)[np.asarray(states, dtype=int)]
 
 
+#: Bounds on a tangential force ``t . f`` per code ZERO, PLUS, MINUS, FREE.
+CODE_LOWER = np.array([0.0, -np.inf, 0.0, -np.inf])
+CODE_UPPER = np.array([0.0, 0.0, np.inf, np.inf])
+
+
 def code_bounds(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds on the tangential forces ``t_m . f`` for the given codes.
 
@@ -103,10 +110,8 @@ def code_bounds(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     -------
     lower, upper : ndarray of float, same shape (``-inf`` / ``inf`` where unbounded)
     """
-    codes = np.asarray(codes)
-    lower = np.where((codes == ZERO) | (codes == MINUS), 0.0, -np.inf)
-    upper = np.where((codes == ZERO) | (codes == PLUS), 0.0, np.inf)
-    return lower, upper
+    codes = np.asarray(codes, dtype=int)
+    return CODE_LOWER[codes], CODE_UPPER[codes]
 
 
 def mode_vectors(states, dimension: int) -> tuple[np.ndarray, np.ndarray]:

@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from cagegrasp.quality import tolerances as tol
-from cagegrasp.quality.forces import _CODE_HI, _CODE_LO, ForceModel
+from cagegrasp.quality.forces import ForceModel
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.kinematics import (
     ROW_FREE,
@@ -43,7 +43,15 @@ from cagegrasp.quality.kinematics import (
     KinematicModel,
 )
 from cagegrasp.quality.lp import LPStatus
-from cagegrasp.quality.modes import FREE, MINUS, PLUS, ZERO, contact_states, mode_codes
+from cagegrasp.quality.modes import (
+    FREE,
+    MINUS,
+    PLUS,
+    ZERO,
+    code_bounds,
+    contact_states,
+    mode_codes,
+)
 
 __all__ = ["ModeSearch", "SearchOutcome"]
 
@@ -444,7 +452,7 @@ class ModeSearch:
         constraints to the LP's own feasibility tolerance it is the mode's optimum too (the
         mode lies inside the node), and no LP is needed."""
         codes = self.codes(states)
-        lo, hi = _CODE_LO[codes], _CODE_HI[codes]
+        lo, hi = code_bounds(codes)
         gf = g.reshape(g.shape[0], -1)
         slack = tol.LP_FEASIBILITY_TOL * max(1.0, float(np.abs(gf).max(initial=0.0)))
         if bound < cap * (1.0 - tol.UPPER_BOUND_RTOL) and bool(

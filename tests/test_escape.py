@@ -115,8 +115,22 @@ def test_escape_cli_bad_rank(capsys):
 
 def test_plan_with_escape(tmp_path):
     out = tmp_path / "g.json"
-    args = ["plan", "box", "--samples", "6", "--top", "2", "--escape", "--escape-runs", "1",
-            "--escape-time", "0.2", "-o", str(out), "--quiet"]
+    args = [
+        "plan",
+        "box",
+        "--samples",
+        "6",
+        "--top",
+        "2",
+        "--escape",
+        "--escape-runs",
+        "1",
+        "--escape-time",
+        "0.2",
+        "-o",
+        str(out),
+        "--quiet",
+    ]
     assert main(args) == 0
     doc = json.loads(out.read_text())
     for g in doc["grasps"]:
