@@ -97,7 +97,9 @@ class ObjectModel:
             "scale_m_per_unit": self.scale,
             "mass_kg": self.mass,
             "inertia_kg_m2": (
-                float(self.inertia) if self.dimension == 2 else np.asarray(self.inertia).tolist()
+                float(self.inertia)
+                if self.dimension == 2
+                else (np.asarray(self.inertia) + 0.0).tolist()
             ),
             "com_in_file": np.asarray(self.com_in_file).tolist(),
             "extents_m": np.asarray(self.mesh.extents).tolist(),
