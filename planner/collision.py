@@ -72,7 +72,8 @@ class CollisionChecker:
         bvh.beginModel(len(mesh.vertices), len(mesh.faces))
         bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
         bvh.endModel()
-        self._object = fcl.CollisionObject(bvh, fcl.Transform())
+        #: the object's FCL model (BVH of its mesh, COM frame)
+        self.object = fcl.CollisionObject(bvh, fcl.Transform())
         self.clearance = CLEARANCE_FRACTION * obj.size if clearance is None else float(clearance)
 
     def finger_bodies(self, cand: Candidate):
@@ -113,7 +114,7 @@ class CollisionChecker:
         """``None`` if the placement is collision-free, else the reason (see REJECT_REASONS)."""
         bodies, segments = self.finger_bodies(cand)
         for tip, body in bodies:
-            if self._hit(tip, self._object) or (body is not None and self._hit(body, self._object)):
+            if self._hit(tip, self.object) or (body is not None and self._hit(body, self.object)):
                 return "finger_penetrates_object"
         for i in range(len(bodies)):
             for j in range(i + 1, len(bodies)):

@@ -316,11 +316,7 @@ class _Problem:
                 )
             )
         mesh = obj.mesh
-        bvh = fcl.BVHModel()
-        bvh.beginModel(len(mesh.vertices), len(mesh.faces))
-        bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
-        bvh.endModel()
-        self.object = fcl.CollisionObject(bvh, fcl.Transform())
+        self.object = checker.object  # moved to each state's pose by the validity checker
         self.dimension = obj.dimension
         g = np.asarray(doc["gravity_m_s2"], dtype=float)
         self.gravity = np.append(g, 0.0) if g.shape == (2,) else g
