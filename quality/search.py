@@ -325,7 +325,9 @@ class ModeSearch:
                 else:
                     signs.append(1 if v > 0 else -1)
             states[l_] = self._state_index[(True, tuple(signs))]
-        if self.kinematic.mode_feasible(states):
+        exact = np.isin(rows[sliding, 1:], (ROW_GE1, ROW_LE1, ROW_ZERO)).all()
+        if exact or self.kinematic.mode_feasible(states):
+            # with only strict or zero tangent rows the witness LP was the mode's own eq. 9
             return states
         return None  # rounding of the witness failed: treat as not realised (branch instead)
 
