@@ -103,22 +103,26 @@ def _fast(grasp: Grasp, dirs: np.ndarray) -> RobustnessResult:
             if out.value == -math.inf:
                 raise SolverError("no mode feasible for a direction although the grasp holds")
             value = float(out.value)
-            # gap check: a winner that holds covers [0, value] by itself
+            # gap check: a winner that holds covers [0, value] by itself.  Holding does not
+            # depend on the direction (cached per mode); a mode not yet known is decided by
+            # the lower end of its interval, lo_w = 0 exactly when it holds.
             key = tuple(out.states.tolist())
+            lo_w = None
             if key not in holding_cache:
-                force.set_zeta_bounds(0.0, 0.0)
-                force.set_codes(search.codes(out.states))
-                holding_cache[key] = force.solve().status == LPStatus.OPTIMAL
+                lo_w = _lower_end(search, force, out.states, cap)
+                holding_cache[key] = lo_w <= tol.GAP_TOL
             if holding_cache[key]:
                 covered = value
                 if not any(np.array_equal(out.states, p) for p in pool):
                     pool.insert(0, out.states)
                     del pool[_POOL_SIZE:]
             else:
+                if lo_w is None:
+                    lo_w = _lower_end(search, force, out.states, cap)
                 if pair is None:
                     pair = ForceModel(grasp, copies=2)
                 pair.set_direction(l_i)
-                covered, cap = _sweep(search, force, pair, out.states, value, cap, pool)
+                covered, cap = _sweep(search, pair, force, lo_w, value, cap, pool)
             profile.append(
                 DirectionResult(
                     direction=l_i,
@@ -160,7 +164,20 @@ def _maximize(search: ModeSearch, force: ForceModel, cap: float, lower: float):
         cap *= _CAP_FACTOR
 
 
-def _sweep(search, force, pair, winner, value, cap, pool):
+def _lower_end(search, force, states, cap) -> float:
+    """Smallest admissible ``zeta`` of one mode in the current direction (its interval's
+    lower end; 0 exactly when the mode holds)."""
+    force.set_zeta_bounds(0.0, cap)
+    force.set_codes(search.codes(states))
+    force.set_sense(maximize=False)
+    low = force.solve()
+    force.set_sense(maximize=True)
+    if low.status != LPStatus.OPTIMAL:
+        raise SolverError("lower end of the winning mode's interval not found")
+    return low.value if low.value > 0 else 0.0
+
+
+def _sweep(search, pair, force, lo_w, value, cap, pool):
     """How far from 0 the modes' intervals reach without a gap.
 
     The winner covers ``[lo_w, value]``.  First a cheap sufficient test: modes known to hold
@@ -168,14 +185,6 @@ def _sweep(search, force, pair, winner, value, cap, pool):
     the two-copy LP finds the largest ``zeta`` of a mode that also admits ``c``, until the
     reach joins ``lo_w`` (no gap) or stalls (a gap just above ``c``).
     """
-    force.set_zeta_bounds(0.0, cap)
-    force.set_codes(search.codes(winner))
-    force.set_sense(maximize=False)
-    low = force.solve()
-    force.set_sense(maximize=True)
-    if low.status != LPStatus.OPTIMAL:
-        raise SolverError("lower end of the winning mode's interval not found")
-    lo_w = low.value
     joined = lo_w - tol.GAP_TOL * max(1.0, abs(lo_w))
     for i, mode in enumerate(pool[:_POOL_TRIES]):
         force.set_codes(search.codes(mode))
