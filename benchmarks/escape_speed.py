@@ -29,7 +29,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--time", type=float, default=0.5)
+    parser.add_argument("--time", type=float, default=0.4)
     parser.add_argument("--out", default=os.path.join(HERE, "results", "escape_speed.json"))
     args = parser.parse_args()
     rows = []
