@@ -168,6 +168,26 @@ class ForceModel:
         self.lp_count += 1
         return read_result(self._h, want_x=want_x, sense=-self._sense)
 
+    def solve_least_force(self, zeta: float) -> np.ndarray | None:
+        """Columns of a solution with the last copy's ``zeta`` held at ``zeta`` and the least
+        total edge force ``sum k``: a well-defined representative among the many optima that
+        share a bound (used where the optimum sits at the cap).  Model state is restored."""
+        col = self._zeta_col(self.copies - 1)
+        lower, upper = self._zeta_bounds[-1]
+        k_cols = np.array(
+            [c * self._ncol1 + 1 + j for c in range(self.copies) for j in range(self._r)],
+            dtype=np.int32,
+        )
+        self._h.changeColBounds(col, zeta, zeta)
+        self._h.changeColCost(col, 0.0)
+        self._h.changeColsCost(len(k_cols), k_cols, np.ones(len(k_cols)))
+        self.lp_count += 1
+        res = read_result(self._h, want_x=True)
+        self._h.changeColsCost(len(k_cols), k_cols, np.zeros(len(k_cols)))
+        self._h.changeColCost(col, -self._sense)
+        self._h.changeColBounds(col, lower, INF if upper == np.inf else upper)
+        return res.x
+
     def tangential_forces(self, x: np.ndarray) -> np.ndarray:
         """``T^T C k`` of each copy for a solution ``x``: shape (copies, M (d-1)), N."""
         k = x.reshape(self.copies, self._ncol1)[:, 1:]

@@ -57,6 +57,10 @@ def new_highs():
     h.setOptionValue("presolve", "off")
     h.setOptionValue("solver", "simplex")
     h.setOptionValue("threads", 1)
+    # A warm start can, rarely, send the simplex into a very long walk (seen after switching
+    # the objective sense); the limit turns that into a status the fallbacks of read_result
+    # handle by solving from scratch.
+    h.setOptionValue("simplex_iteration_limit", tol.LP_ITERATION_LIMIT)
     h.setOptionValue("primal_feasibility_tolerance", tol.LP_FEASIBILITY_TOL)
     h.setOptionValue("dual_feasibility_tolerance", tol.LP_FEASIBILITY_TOL)
     return h

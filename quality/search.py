@@ -372,13 +372,21 @@ class ModeSearch:
         return children
 
     # -- the search ---------------------------------------------------------------------------
-    def _solve(self, force: ForceModel, codes: np.ndarray):
+    def _solve(self, force: ForceModel, codes: np.ndarray, cap: float = math.inf):
         force.set_codes(codes)
         self.nodes += 1
         res = force.solve(want_x=True)
         if res.status != LPStatus.OPTIMAL:
             return None
-        g = force.tangential_forces(res.x).reshape(force.copies, self.num_contacts, -1)
+        x = res.x
+        if res.value >= cap * (1.0 - tol.UPPER_BOUND_RTOL):
+            # At the cap the optimum is a whole face (the direction is likely blocked); take
+            # its least-force point, whose friction pattern is the informative one for the
+            # realisation and the branching.  The bound stays the cap.
+            least = force.solve_least_force(res.value)
+            if least is not None:
+                x = least
+        g = force.tangential_forces(x).reshape(force.copies, self.num_contacts, -1)
         return res.value, g
 
     def maximize(self, force: ForceModel, cap: float, target: float = math.inf) -> SearchOutcome:
@@ -405,7 +413,7 @@ class ModeSearch:
     ) -> SearchOutcome:
         best = SearchOutcome(-math.inf, None)
         root = self._root()
-        first = self._solve(force, self.node_codes(root))
+        first = self._solve(force, self.node_codes(root), cap)
         if first is None:
             return best
         counter = itertools.count()
@@ -430,7 +438,7 @@ class ModeSearch:
             if needs_lp:
                 if not self._node_feasible(node):
                     continue
-                out = self._solve(force, self.node_codes(node))
+                out = self._solve(force, self.node_codes(node), cap)
                 if out is not None and beats(out[0]):
                     heapq.heappush(heap, (-out[0], False, depth, next(counter), node, *out))
                 continue

@@ -22,6 +22,10 @@ INERTIA_SYMMETRY_RTOL = 1e-8
 #: accurate to ~1e-8 relative, well inside the 1e-6 agreement required between solution paths.
 LP_FEASIBILITY_TOL = 1e-9
 
+#: Simplex iterations allowed per LP.  The LPs have at most a few hundred columns and need tens
+#: of iterations; a run past this limit is numerical trouble, and is solved again from scratch.
+LP_ITERATION_LIMIT = 20000
+
 #: Tolerance used when testing whether an LP solution (a vector of tangential forces, N) lies in
 #: a displacement mode's force set: a tangential force with |t . f| below this counts as zero.
 #: It sits a little above the LP feasibility tolerance, so that a vertex HiGHS returns with
