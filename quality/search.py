@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from cagegrasp.errors import SolverError
 from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.forces import ForceModel
 from cagegrasp.quality.grasp import Grasp
@@ -53,7 +54,11 @@ from cagegrasp.quality.modes import (
     mode_codes,
 )
 
-__all__ = ["ModeSearch", "SearchOutcome"]
+__all__ = ["MAX_NODES", "ModeSearch", "SearchOutcome"]
+
+#: LPs one search may solve before it gives up with a SolverError rather than run on: the
+#: searches of the grasps tried need tens to a few thousand.
+MAX_NODES = 200_000
 
 # sign sets of one tangent, as bit masks
 S_POS, S_NEG, S_ZERO = 1, 2, 4
@@ -429,7 +434,12 @@ class ModeSearch:
                 return True
             return bound > best.value + tol.UPPER_BOUND_RTOL * max(1.0, abs(best.value))
 
+        start_nodes = self.nodes
         while heap:
+            if self.nodes - start_nodes > MAX_NODES:
+                raise SolverError(
+                    f"mode search gave up after {MAX_NODES} LPs (a plateau of equal bounds?)"
+                )
             _, needs_lp, depth, _, node, bound, g = heapq.heappop(heap)
             if best.value == math.inf or not beats(bound):
                 if first_only:
