@@ -287,6 +287,7 @@ class _Problem:
 
         from cagegrasp.objects.hands import HandModel
         from cagegrasp.planner.collision import CollisionChecker
+        from cagegrasp.planner.plan import finger_contacts
         from cagegrasp.planner.sampler import Candidate
         from cagegrasp.planner.show import object_of_document
 
@@ -295,14 +296,11 @@ class _Problem:
         grasp = next(g for g in doc["grasps"] if g["rank"] == rank)
         hand_fields = {k: v for k, v in doc["hand"].items() if k in HandModel.__dataclass_fields__}
         hand = HandModel(**hand_fields)
-        first = {}
-        for c in grasp["contacts"]:
-            first.setdefault(c["finger"], c)
-        fingers = grasp["fingers"]
+        tips = finger_contacts(grasp)
         cand = Candidate(
-            np.array([first[f["finger"]]["position_com_m"] for f in fingers]),
-            np.array([first[f["finger"]]["normal"] for f in fingers]),
-            np.array([f["joint"] for f in fingers]),
+            np.array([c["position_com_m"] for c in tips]),
+            np.array([c["normal"] for c in tips]),
+            np.array([f["joint"] for f in grasp["fingers"]]),
         )
         self.size = obj.size
         self.clearance = ESCAPE_CLEARANCE_FRACTION * obj.size

@@ -33,7 +33,7 @@ from cagegrasp.quality import Contact, Finger, Grasp, parse_directions, robustne
 from cagegrasp.quality.epsilon import ferrari_canny_epsilon
 from cagegrasp.quality.spec import grasp_to_spec
 
-__all__ = ["SCHEMA", "TIE_RTOL", "PlanResult", "plan", "write_json_atomic"]
+__all__ = ["SCHEMA", "TIE_RTOL", "PlanResult", "finger_contacts", "plan", "write_json_atomic"]
 
 SCHEMA = "cagegrasp.grasps/1"
 
@@ -90,6 +90,15 @@ def _rank_key(a: dict, b: dict) -> int:
         if sa != sb:
             return -1 if sa > sb else 1
     return -1 if a["candidate"] < b["candidate"] else (1 if a["candidate"] > b["candidate"] else 0)
+
+
+def finger_contacts(grasp: dict) -> list[dict]:
+    """Per finger of a document's grasp (in ``fingers`` order), its first contact: the one
+    the fingertip sphere touches (a pad's further contacts follow it in ``contacts``)."""
+    first: dict = {}
+    for c in grasp["contacts"]:
+        first.setdefault(c["finger"], c)
+    return [first[f["finger"]] for f in grasp["fingers"]]
 
 
 def write_json_atomic(path: str, document: dict) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 
 from cagegrasp.errors import InputError
 from cagegrasp.jsonio import read_json_object
-from cagegrasp.planner.plan import SCHEMA
+from cagegrasp.planner.plan import SCHEMA, finger_contacts
 
 __all__ = ["load_grasps_document", "object_of_document", "write_html", "write_png"]
 
@@ -42,11 +42,7 @@ def _fingers(doc: dict, grasp: dict):
     """Per finger: tip centre and body end (COM frame, 3D), from the hand in the document."""
     hand = doc["hand"]
     out = []
-    first = {}
-    for c in grasp["contacts"]:
-        first.setdefault(c["finger"], c)
-    for f in grasp["fingers"]:
-        c = first[f["finger"]]
+    for c, f in zip(finger_contacts(grasp), grasp["fingers"], strict=True):
         p = np.array(c["position_com_m"], dtype=float)
         n = np.array(c["normal"], dtype=float)
         m = np.array(f["joint"], dtype=float)

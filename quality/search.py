@@ -65,16 +65,10 @@ S_POS, S_NEG, S_ZERO = 1, 2, 4
 S_ALL = S_POS | S_NEG | S_ZERO
 
 #: join of the force codes of a sign set (no displacement handled separately)
-_MASK_CODE = {}
-for _mask in range(8):
-    _codes = set()
-    if _mask & S_POS:
-        _codes.add(PLUS)
-    if _mask & S_NEG:
-        _codes.add(MINUS)
-    if _mask & S_ZERO:
-        _codes.add(FREE)
-    _MASK_CODE[_mask] = _codes
+_MASK_CODE = {
+    mask: {code for bit, code in ((S_POS, PLUS), (S_NEG, MINUS), (S_ZERO, FREE)) if mask & bit}
+    for mask in range(8)
+}
 
 #: convex row condition implied by a sign set (a relaxation for {+, -})
 _MASK_ROW = {
