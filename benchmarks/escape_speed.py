@@ -12,15 +12,16 @@ Usage: ``python benchmarks/escape_speed.py [--runs N] [--time T] [--out FILE]``
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import statistics
 import time
 
+from _common import RESULTS, machine, write_results
+
 from cagegrasp.objects.builtin import builtin_object
 from cagegrasp.objects.hands import hand_preset
-from cagegrasp.planner.escape import escape_search
+from cagegrasp.planner.document import load_document
+from cagegrasp.planner.escape import EscapeProblem, escape_search
 from cagegrasp.planner.plan import plan
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -30,19 +31,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--time", type=float, default=0.4)
-    parser.add_argument("--out", default=os.path.join(HERE, "results", "escape_speed.json"))
+    parser.add_argument("--out", default=os.path.join(RESULTS, "escape_speed.json"))
     args = parser.parse_args()
+    print(f"machine: {machine()}")
     rows = []
-    docs = []
+    problems = []
     for key in ("fig1a", "fig1b", "fig2a", "fig2b", "fig2c", "fig2d", "fig2e"):
-        with open(os.path.join(HERE, "cases", f"square_{key}.grasps.json")) as fh:
-            docs.append((f"square {key}", json.load(fh), 1, True))
-    cup = plan(builtin_object("cup"), hand_preset("three"), samples=60, seed=0, top=20).document
-    for g in [g for g in cup["grasps"] if g["holds"]][:3]:
-        docs.append((f"cup rank {g['rank']}", cup, g["rank"], False))
-    for name, doc, rank, energy in docs:
+        doc = load_document(os.path.join(HERE, "cases", f"square_{key}.grasps.json"))
+        problems.append((f"square {key}", EscapeProblem.from_document(doc, 1), True))
+    cup = plan(builtin_object("cup"), hand_preset("three"), samples=60, seed=0, top=20)
+    for pg in [g for g in cup.top if g.status == "holds"][:3]:
+        problems.append((f"cup rank {pg.rank}", EscapeProblem.from_plan(cup, pg), False))
+    for name, problem, energy in problems:
         t0 = time.perf_counter()
-        res = escape_search(doc, rank=rank, runs=args.runs, time_limit=args.time, seed=0)
+        res = escape_search(problem, runs=args.runs, time_limit=args.time, seed=0)
         verdict_s = time.perf_counter() - t0
         row = {
             "grasp": name,
@@ -53,9 +55,7 @@ def main() -> None:
         }
         if energy:
             t0 = time.perf_counter()
-            e = escape_search(
-                doc, rank=rank, runs=args.runs, time_limit=args.time, seed=0, energy=True
-            )
+            e = escape_search(problem, runs=args.runs, time_limit=args.time, seed=0, energy=True)
             row["energy_J"] = e.energy
             row["energy_bracket"] = e.energy_bracket
             row["energy_s"] = time.perf_counter() - t0
@@ -76,21 +76,14 @@ def main() -> None:
         f"{summary['max_verdict_s']:.2f} s (target 2 s); energy: max "
         f"{summary['max_energy_s']:.1f} s (target 30 s)"
     )
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as fh:
-        json.dump(
-            {
-                "benchmark": "escape_speed",
-                "python": platform.python_version(),
-                "runs": args.runs,
-                "time_s": args.time,
-                "rows": rows,
-                "summary": summary,
-            },
-            fh,
-            indent=1,
-        )
-    print(f"wrote {args.out}")
+    payload = {
+        "benchmark": "escape_speed",
+        "runs": args.runs,
+        "time_s": args.time,
+        "rows": rows,
+        "summary": summary,
+    }
+    print(f"wrote {write_results(args.out, payload)}")
 
 
 if __name__ == "__main__":

@@ -10,12 +10,12 @@ Usage: ``python benchmarks/plan_speed.py [--samples N] [--jobs J] [--out FILE]``
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
+import statistics
 import time
 
 import trimesh
+from _common import RESULTS, machine, write_results
 
 from cagegrasp.objects.hands import hand_preset
 from cagegrasp.objects.meshes import object_from_mesh
@@ -27,53 +27,46 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=500)
     parser.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
-        "--out", default=os.path.join(os.path.dirname(__file__), "results", "plan_speed.json")
-    )
+    parser.add_argument("--repeats", type=int, default=3, help="runs per setting (median)")
+    parser.add_argument("--out", default=os.path.join(RESULTS, "plan_speed.json"))
     args = parser.parse_args()
+    print(f"machine: {machine()}")
     mesh = trimesh.creation.torus(0.05, 0.02, major_sections=100, minor_sections=50)
     obj = object_from_mesh(mesh, name="torus-10k", source="benchmark:torus", density=1000.0)
     rows = []
     for jobs in args.jobs:
-        t0 = time.perf_counter()
-        res = plan(obj, hand_preset("three"), samples=args.samples, seed=args.seed, jobs=jobs)
-        wall = time.perf_counter() - t0
-        doc = res.document
+        walls, splits = [], []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            res = plan(obj, hand_preset("three"), samples=args.samples, seed=args.seed, jobs=jobs)
+            walls.append(time.perf_counter() - t0)
+            splits.append(res.timings)
+        wall = statistics.median(walls)
+        split = {k: statistics.median(t[k] for t in splits) for k in splits[0]}
         row = {
             "jobs": jobs,
             "faces": len(obj.mesh.faces),
-            "candidates": doc["candidates"],
-            "evaluated": doc["evaluated"],
-            "holding": doc["holding"],
-            "rejected": doc["rejected"],
-            "wall_s": wall,
-            "candidates_per_s": doc["candidates"] / wall,
-            "split_s": res.timings,
+            "candidates": res.candidates,
+            "evaluated": len(res.grasps),
+            "holding": res.holding,
+            "rejected": res.rejected,
+            "wall_s_median": wall,
+            "wall_s_runs": walls,
+            "candidates_per_s": res.candidates / wall,
+            "split_s_median": split,
             "target_s": 60.0,
             "meets_target": wall <= 60.0,
         }
         rows.append(row)
         print(
-            f"jobs {jobs}: {doc['candidates']} candidates ({doc['evaluated']} evaluated, "
-            f"{doc['holding']} hold) on {row['faces']} faces in {wall:.1f} s = "
-            f"{row['candidates_per_s']:.1f}/s; sampling {res.timings['sampling_s']:.2f} s, "
-            f"FCL {res.timings['fcl_s']:.2f} s, LPs {res.timings['lp_s']:.2f} s, "
-            f"ranking {res.timings['ranking_s']:.2f} s (target 60 s: "
+            f"jobs {jobs}: {res.candidates} candidates ({len(res.grasps)} evaluated, "
+            f"{res.holding} hold) on {row['faces']} faces in {wall:.1f} s (median of "
+            f"{args.repeats}) = {row['candidates_per_s']:.1f}/s; sampling "
+            f"{split['sampling_s']:.2f} s, FCL {split['fcl_s']:.2f} s, evaluation "
+            f"{split['evaluation_s']:.2f} s, ranking {split['ranking_s']:.2f} s (target 60 s: "
             f"{'met' if row['meets_target'] else 'MISSED'})"
         )
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
-    with open(args.out, "w") as fh:
-        json.dump(
-            {
-                "benchmark": "plan_speed",
-                "python": platform.python_version(),
-                "cpus": os.cpu_count(),
-                "rows": rows,
-            },
-            fh,
-            indent=1,
-        )
-    print(f"wrote {args.out}")
+    print(f"wrote {write_results(args.out, {'benchmark': 'plan_speed', 'rows': rows})}")
 
 
 if __name__ == "__main__":

@@ -1,17 +1,33 @@
 """The project's one exception hierarchy.
 
 Every error raised on purpose by cagegrasp derives from :class:`CagegraspError`, so a caller can
-catch the whole family at once; the command line turns these into one-line messages with exit
-code 2.
+catch the whole family at once.  Each class carries the exit code the command line gives it:
+2 for bad input (the user can fix it), 1 for a failure inside (a solver, a worker process, the
+disk).  The command line prints every one of them as one line, ``cagegrasp: error: ...``.
 """
+
+__all__ = [
+    "CagegraspError",
+    "InputError",
+    "SolverError",
+    "SpecError",
+    "WorkerError",
+    "WriteError",
+]
 
 
 class CagegraspError(Exception):
     """Base class of every error cagegrasp raises on purpose."""
 
+    #: Exit code of the command line for this class of error.
+    exit_code = 1
+
 
 class InputError(CagegraspError, ValueError):
-    """Input that cannot be used: wrong shape, non-finite number, non-physical value, ..."""
+    """Input that cannot be used: wrong shape, non-finite number, non-physical value, a file
+    that cannot be read or a path that cannot be written ..."""
+
+    exit_code = 2
 
 
 class SpecError(InputError):
@@ -32,4 +48,13 @@ class SpecError(InputError):
 
 
 class SolverError(CagegraspError, RuntimeError):
-    """A linear program ended in a state the measure cannot interpret (numerical trouble)."""
+    """A linear program ended in a state the measure cannot interpret (numerical trouble), or a
+    search went past the limit it was given."""
+
+
+class WorkerError(CagegraspError, RuntimeError):
+    """A worker process crashed, was killed, or overran its hard time limit."""
+
+
+class WriteError(CagegraspError):
+    """Output could not be written completely (disk full, I/O error, closed stream)."""

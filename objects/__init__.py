@@ -12,8 +12,10 @@ from cagegrasp.objects.builtin import (
     planar_object,
 )
 from cagegrasp.objects.hands import HAND_PRESETS, HandModel, hand_from_file, hand_preset
+from cagegrasp.objects.loading import is_mesh_path, load_object, object_from_source
 from cagegrasp.objects.meshes import (
     UNITS,
+    Intake,
     MeshError,
     ObjectModel,
     load_mesh,
@@ -34,6 +36,7 @@ __all__ = [
     "HAND_PRESETS",
     "UNITS",
     "HandModel",
+    "Intake",
     "MeshError",
     "ObjectModel",
     "PolygonMassProperties",
@@ -41,8 +44,11 @@ __all__ = [
     "describe_builtins",
     "hand_from_file",
     "hand_preset",
+    "is_mesh_path",
     "load_mesh",
+    "load_object",
     "object_from_mesh",
+    "object_from_source",
     "planar_object",
     "polygon_mass_properties",
     "polygon_prism",

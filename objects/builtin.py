@@ -9,11 +9,12 @@ for a robot hand and made of a water-like 1000 kg/m^3 unless a mass is given.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from cagegrasp.errors import InputError
-from cagegrasp.objects.meshes import ObjectModel, object_from_mesh, polygon_prism
+from cagegrasp.objects.meshes import Intake, ObjectModel, object_from_mesh, polygon_prism
 from cagegrasp.objects.polygons import polygon_mass_properties, square_polygon, t_polygon
 
 __all__ = ["BUILTIN_OBJECTS", "DEFAULT_OBJECT", "builtin_object", "describe_builtins"]
@@ -74,11 +75,13 @@ def builtin_object(
             f"unknown object {name!r}: not a file, and not a built-in "
             f"({', '.join(BUILTIN_OBJECTS)}; see 'cagegrasp objects')"
         )
+    intake = Intake(mass=mass, density=density)
     if name in ("square", "t"):
         poly = square_polygon(2.0) if name == "square" else t_polygon()
-        return planar_object(
+        obj = planar_object(
             name, poly, mass=1.0 if mass is None and density is None else mass, density=density
         )
+        return replace(obj, intake=intake)
     if name in ("square3d", "t3d"):
         poly = square_polygon(2.0) if name == "square3d" else t_polygon()
         mesh = polygon_prism(poly, 1.0)
@@ -95,11 +98,8 @@ def builtin_object(
         mesh = trimesh.creation.torus(0.05, 0.015, major_sections=48, minor_sections=24)
     else:  # cup
         mesh = trimesh.creation.revolve(_cup_profile(), sections=48)
-    if mass is None and density is None:
-        density = 1000.0
     obj = object_from_mesh(mesh, name=name, source=f"builtin:{name}", mass=mass, density=density)
-    obj.notes.clear()
-    return obj
+    return replace(obj, notes=[], intake=intake)
 
 
 def planar_object(

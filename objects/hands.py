@@ -17,10 +17,10 @@ objects with general Jacobians; the planner only asks a hand for fingers.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import MISSING, asdict, dataclass, fields, replace
 
 from cagegrasp.errors import InputError
-from cagegrasp.jsonio import read_json_object
+from cagegrasp.fileio import read_json_object
 
 __all__ = ["HAND_PRESETS", "HandModel", "hand_from_file", "hand_preset"]
 
@@ -59,18 +59,32 @@ class HandModel:
     pad_radius: float = 0.0
 
     def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise InputError(f"hand: name must be a non-empty string, got {self.name!r}")
         if self.kind not in ("parallel", "spread"):
             raise InputError(f"hand {self.name}: kind must be 'parallel' or 'spread'")
+        if isinstance(self.fingers, bool) or not isinstance(self.fingers, int):
+            raise InputError(f"hand {self.name}: fingers must be an integer 1-8")
+        if not 1 <= self.fingers <= 8:
+            raise InputError(f"hand {self.name}: fingers must be an integer 1-8")
         if self.kind == "parallel" and self.fingers != 2:
             raise InputError(f"hand {self.name}: a parallel gripper has 2 fingers")
-        if not (isinstance(self.fingers, int) and 1 <= self.fingers <= 8):
-            raise InputError(f"hand {self.name}: fingers must be an integer 1-8")
         for key in ("tip_radius", "body_radius", "body_length", "pad_radius"):
             v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise InputError(f"hand {self.name}: {key} must be a length >= 0 m, got {v!r}")
-        if self.tau_max is not None and not (math.isfinite(self.tau_max) and self.tau_max >= 0):
-            raise InputError(f"hand {self.name}: tau_max must be >= 0 N or null")
+            if isinstance(v, bool) or not (
+                isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= MAX_HAND_LENGTH_M
+            ):
+                raise InputError(
+                    f"hand {self.name}: {key} must be a length of 0-{MAX_HAND_LENGTH_M:g} m, "
+                    f"got {v!r}"
+                )
+        tau = self.tau_max
+        if tau is not None and (
+            isinstance(tau, bool)
+            or not isinstance(tau, int | float)
+            or not (math.isfinite(tau) and tau >= 0)
+        ):
+            raise InputError(f"hand {self.name}: tau_max must be a number >= 0 N or null")
 
     def with_overrides(self, **kw) -> HandModel:
         """A copy with the given fields replaced (``None`` values are ignored, except for
@@ -84,6 +98,40 @@ class HandModel:
         """JSON form (also the hand file format)."""
         return asdict(self)
 
+    @classmethod
+    def from_dict(cls, data, where: str = "hand") -> HandModel:
+        """A hand from its JSON form: the fields of :class:`HandModel`, optionally starting
+        from ``"preset": NAME`` and overriding some of them.
+
+        Raises
+        ------
+        InputError
+            Unknown keys, a missing field, a value of the wrong type, naming ``where``.
+        """
+        if not isinstance(data, dict):
+            raise InputError(f"{where}: expected a JSON object")
+        data = dict(data)
+        unknown = sorted(set(data) - _HAND_KEYS)
+        if unknown:
+            raise InputError(
+                f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_HAND_KEYS))})"
+            )
+        base = None
+        if "preset" in data:
+            preset = data.pop("preset")
+            if not isinstance(preset, str):
+                raise InputError(f"{where}: preset must be a preset's name, got {preset!r}")
+            base = hand_preset(preset)
+        if base is not None:
+            return replace(base, **data)
+        missing = [k for k in _REQUIRED_HAND_KEYS if k not in data]
+        if missing:
+            raise InputError(f"{where}: missing key {missing[0]!r} (or give a 'preset')")
+        return cls(**data)
+
+
+#: Largest accepted hand length (tip, body, pad), m: beyond it the units are wrong.
+MAX_HAND_LENGTH_M = 10.0
 
 HAND_PRESETS = {
     "parallel": HandModel("parallel", "parallel", 2, 0.004, 0.004, 0.06, 20.0, 0.008),
@@ -96,38 +144,16 @@ def hand_preset(name: str) -> HandModel:
     """A preset hand: ``parallel``, ``three`` or ``four``."""
     try:
         return HAND_PRESETS[name]
-    except KeyError:
+    except (KeyError, TypeError):
         raise InputError(
             f"unknown hand {name!r}: a preset ({', '.join(HAND_PRESETS)}) or a hand JSON file"
         ) from None
 
 
-_HAND_KEYS = {
-    "name",
-    "kind",
-    "fingers",
-    "tip_radius",
-    "body_radius",
-    "body_length",
-    "tau_max",
-    "pad_radius",
-    "preset",
-}
+_HAND_KEYS = {f.name for f in fields(HandModel)} | {"preset"}
+_REQUIRED_HAND_KEYS = tuple(f.name for f in fields(HandModel) if f.default is MISSING)
 
 
 def hand_from_file(path: str) -> HandModel:
-    """A hand from a JSON file: the fields of :class:`HandModel`, optionally starting from
-    ``"preset": NAME`` and overriding some of them."""
-    data = read_json_object(path)
-    unknown = sorted(set(data) - _HAND_KEYS)
-    if unknown:
-        raise InputError(
-            f"{path}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_HAND_KEYS))})"
-        )
-    base = hand_preset(data.pop("preset")) if "preset" in data else None
-    try:
-        if base is not None:
-            return replace(base, **data)
-        return HandModel(**data)
-    except TypeError as exc:
-        raise InputError(f"{path}: {exc}") from None
+    """A hand from a JSON file (the format of :meth:`HandModel.from_dict`)."""
+    return HandModel.from_dict(read_json_object(path, "hand file"), where=path)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from cagegrasp.errors import InputError
 
 __all__ = [
     "UNITS",
+    "Intake",
     "MeshError",
     "ObjectModel",
     "load_mesh",
@@ -37,6 +38,76 @@ MAX_EXTENT_M = 100.0
 
 class MeshError(InputError):
     """A mesh that cannot be used, with what is wrong."""
+
+
+@dataclass(frozen=True)
+class Intake:
+    """The options an object was loaded with: what it takes to rebuild it exactly.
+
+    Attributes
+    ----------
+    units : {"m", "cm", "mm"}
+        Unit of the file's coordinates (mesh files only).
+    scale : float or None
+        Extra factor after ``units`` (mesh files only).
+    mass : float or None
+        kg, as given (overrides ``density``).
+    density : float or None
+        kg/m^3 (kg/m^2 for planar objects), as given; ``None``: the default.
+    repair : bool
+        Whether trimesh repaired the mesh first.
+    """
+
+    units: str = "m"
+    scale: float | None = None
+    mass: float | None = None
+    density: float | None = None
+    repair: bool = False
+
+    def mesh_options(self) -> dict:
+        """The keyword arguments of :func:`load_mesh` these options stand for."""
+        return {
+            "units": self.units,
+            "scale": self.scale,
+            "mass": self.mass,
+            "density": self.density,
+            "repair": self.repair,
+        }
+
+    def to_dict(self) -> dict:
+        """JSON form (the grasps document's ``object.intake``)."""
+        return {
+            "units": self.units,
+            "scale": self.scale,
+            "mass_kg": self.mass,
+            "density_kg_m3": self.density,
+            "repair": self.repair,
+        }
+
+    @classmethod
+    def from_dict(cls, data, where: str = "intake") -> Intake:
+        """The inverse of :meth:`to_dict`, checking every field."""
+        if not isinstance(data, dict):
+            raise InputError(f"{where}: expected an object")
+        allowed = {"units", "scale", "mass_kg", "density_kg_m3", "repair"}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise InputError(f"{where}.{unknown[0]}: unknown key")
+        units = data.get("units", "m")
+        if units not in UNITS:
+            raise InputError(f"{where}.units: one of {', '.join(UNITS)}, got {units!r}")
+        repair = data.get("repair", False)
+        if not isinstance(repair, bool):
+            raise InputError(f"{where}.repair: expected true or false")
+        values = {}
+        for key in ("scale", "mass_kg", "density_kg_m3"):
+            v = data.get(key)
+            if v is not None and (
+                isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+            ):
+                raise InputError(f"{where}.{key}: expected a finite number or null")
+            values[key] = None if v is None else float(v)
+        return cls(units, values["scale"], values["mass_kg"], values["density_kg_m3"], repair)
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +139,8 @@ class ObjectModel:
     polygon : ndarray, shape (V, 2), or None
     notes : list of str
         What intake repaired or assumed.
+    intake : Intake
+        The options it was loaded with.
     """
 
     name: str
@@ -81,11 +154,19 @@ class ObjectModel:
     sha256: str | None = None
     polygon: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
+    intake: Intake = field(default_factory=Intake)
 
     @property
     def size(self) -> float:
         """Largest bounding-box side, m."""
         return float(np.max(self.mesh.extents))
+
+    @property
+    def circumradius(self) -> float:
+        """Largest distance of the object's surface from its COM, m (planar: of the
+        outline)."""
+        points = self.polygon if self.dimension == 2 else self.mesh.vertices
+        return float(np.max(np.linalg.norm(points, axis=1)))
 
     def to_dict(self) -> dict:
         """JSON form (for the grasps document)."""
@@ -93,6 +174,7 @@ class ObjectModel:
             "name": self.name,
             "source": self.source,
             "sha256": self.sha256,
+            "intake": self.intake.to_dict(),
             "dimension": self.dimension,
             "scale_m_per_unit": self.scale,
             "mass_kg": self.mass,
@@ -123,7 +205,8 @@ def load_mesh(
     mass: float | None = None,
     density: float | None = None,
     repair: bool = False,
-):
+    expect_sha256: str | None = None,
+) -> ObjectModel:
     """Load, validate and prepare a mesh file.
 
     Parameters
@@ -141,6 +224,9 @@ def load_mesh(
     repair : bool
         Let trimesh merge vertices, fix winding and normals, and fill small holes before the
         checks (what it repaired is recorded in ``notes``).
+    expect_sha256 : str, optional
+        The file must have this SHA-256 (e.g. the one recorded when a grasps document was
+        planned): a file changed since is refused, not silently taken for the same object.
 
     Returns
     -------
@@ -150,7 +236,8 @@ def load_mesh(
     ------
     MeshError
         Unreadable or empty file, not a triangle mesh, non-finite vertices, degenerate or
-        zero-volume mesh, not watertight, inconsistent winding, absurd scale, bad mass.
+        zero-volume mesh, not watertight, inconsistent winding, absurd scale, bad mass, a
+        SHA-256 other than ``expect_sha256``.
     """
     import trimesh
 
@@ -163,6 +250,12 @@ def load_mesh(
         raise MeshError(f"{path}: unsupported format {ext!r} (STL, OBJ, PLY, OFF, GLB, GLTF)")
     if os.path.getsize(path) == 0:
         raise MeshError(f"{path}: empty file")
+    digest = _sha256(path)
+    if expect_sha256 is not None and digest != expect_sha256:
+        raise MeshError(
+            f"{path}: the file changed since it was planned (SHA-256 {digest[:12]}..., "
+            f"the document records {str(expect_sha256)[:12]}...)"
+        )
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for broken files
@@ -172,19 +265,21 @@ def load_mesh(
     mesh = loaded
     if len(mesh.vertices) == 0 or len(mesh.faces) == 0:
         raise MeshError(f"{path}: no triangles")
-    factor = UNITS[units] * (1.0 if scale is None else float(scale))
-    if not (math.isfinite(factor) and factor > 0):
+    if scale is not None and not (math.isfinite(scale) and scale > 0):
         raise MeshError(f"--scale must be a positive number, got {scale!r}")
-    return object_from_mesh(
+    factor = UNITS[units] * (1.0 if scale is None else float(scale))
+    obj = object_from_mesh(
         mesh,
         name=os.path.basename(path),
         source=os.path.abspath(path),
-        sha256=_sha256(path),
+        sha256=digest,
         scale=factor,
         mass=mass,
         density=density,
         repair=repair,
     )
+    intake = Intake(units, None if scale is None else float(scale), mass, density, repair)
+    return replace(obj, intake=intake)
 
 
 def object_from_mesh(

@@ -1,5 +1,5 @@
-"""The planner: sampler, FCL collision checks, ranking, the paper's examples and the
-``cagegrasp`` command line (the OMPL escape search is to come).
+"""The planner: sampler, FCL collision checks, ranking, the grasps document, the OMPL escape
+search, pictures, the paper's examples and the ``cagegrasp`` command line.
 
 Names are imported on first use (PEP 562), so that ``cagegrasp evaluate`` starts without
 loading what it does not need.
@@ -8,21 +8,34 @@ loading what it does not need.
 from importlib import import_module
 
 _LAZY = {
-    "PaperCase": "cagegrasp.planner.paper",
-    "paper_cases": "cagegrasp.planner.paper",
-    "paper_values": "cagegrasp.planner.paper",
-    "square_case": "cagegrasp.planner.paper",
-    "t_case_2d": "cagegrasp.planner.paper",
-    "t_case_3d": "cagegrasp.planner.paper",
-    "main": "cagegrasp.planner.cli",
-    "plan": "cagegrasp.planner.plan",
-    "PlanResult": "cagegrasp.planner.plan",
-    "write_json_atomic": "cagegrasp.planner.plan",
     "Candidate": "cagegrasp.planner.sampler",
+    "CollisionChecker": "cagegrasp.planner.collision",
+    "DocumentGrasp": "cagegrasp.planner.document",
+    "EscapeProblem": "cagegrasp.planner.escape",
+    "EscapeResult": "cagegrasp.planner.escape",
+    "GraspsDocument": "cagegrasp.planner.document",
+    "PaperCase": "cagegrasp.planner.paper",
+    "PlanResult": "cagegrasp.planner.plan",
+    "PlanSettings": "cagegrasp.planner.plan",
+    "PlannedGrasp": "cagegrasp.planner.plan",
+    "SCHEMA": "cagegrasp.planner.document",
+    "Scene": "cagegrasp.planner.scene",
+    "agreement": "cagegrasp.planner.escape",
     "candidates": "cagegrasp.planner.sampler",
     "edge_midpoints": "cagegrasp.planner.sampler",
+    "escape_search": "cagegrasp.planner.escape",
+    "load_document": "cagegrasp.planner.document",
+    "main": "cagegrasp.planner.cli",
+    "paper_cases": "cagegrasp.planner.paper",
+    "paper_values": "cagegrasp.planner.paper",
+    "plan": "cagegrasp.planner.plan",
+    "plan_document": "cagegrasp.planner.document",
+    "rank_order": "cagegrasp.planner.ranking",
+    "square_case": "cagegrasp.planner.paper",
     "surface_points": "cagegrasp.planner.sampler",
-    "CollisionChecker": "cagegrasp.planner.collision",
+    "t_case_2d": "cagegrasp.planner.paper",
+    "t_case_3d": "cagegrasp.planner.paper",
+    "write_document": "cagegrasp.planner.document",
 }
 
 __all__ = sorted(_LAZY)

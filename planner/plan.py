@@ -1,127 +1,205 @@
-"""The planner's main job: an object and a hand in, a ranked grasp list (a JSON document) out.
+"""The planner's main job: an object and a hand in, ranked grasps out.
 
 Pipeline: sampler (candidate placements) -> FCL checks (rejections counted by reason) ->
-robustness profile per surviving candidate (:func:`cagegrasp.quality.robustness`) -> ranking
--> the ``cagegrasp.grasps/1`` document (README, "Grasps document").
-
-Ranking (paper section 4.1.1): grasps that hold before those that do not; then by
-``z = min_i z_i`` (larger first, blocked-everywhere first of all); ties and near-ties (relative
-difference below :data:`TIE_RTOL`) by the sum of the finite ``z_i``; then by candidate index,
-so the order is total and deterministic.
+robustness profile and Ferrari-Canny epsilon per surviving candidate (in ``jobs`` worker
+processes) -> ranking (:mod:`cagegrasp.planner.ranking`) -> :class:`PlanResult`.  Everything
+stays an object (candidates, :class:`~cagegrasp.quality.Grasp`,
+:class:`~cagegrasp.quality.RobustnessResult`) until :meth:`PlanResult.document` serialises
+it once, as the grasps document of :mod:`cagegrasp.planner.document`.
 """
 
 from __future__ import annotations
 
-import functools
-import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from cagegrasp import __version__
-from cagegrasp.errors import InputError
+from cagegrasp.errors import CagegraspError, InputError
 from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.collision import REJECT_REASONS, CollisionChecker
+from cagegrasp.planner.ranking import rank_order
 from cagegrasp.planner.sampler import Candidate, candidates
-from cagegrasp.quality import Contact, Finger, Grasp, parse_directions, robustness
+from cagegrasp.planner.scene import Scene
+from cagegrasp.planner.workers import map_in_processes
+from cagegrasp.quality import Contact, Finger, Grasp, RobustnessResult, parse_directions
+from cagegrasp.quality import robustness as measure
 from cagegrasp.quality.epsilon import ferrari_canny_epsilon
-from cagegrasp.quality.spec import grasp_to_spec
 
-__all__ = ["SCHEMA", "TIE_RTOL", "PlanResult", "finger_contacts", "plan", "write_json_atomic"]
+__all__ = ["PlanResult", "PlanSettings", "PlannedGrasp", "grasp_of_candidate", "plan"]
 
-SCHEMA = "cagegrasp.grasps/1"
+STATUS_CODES = {"holds": 0, "does_not_hold": 1, "failed": 2}
 
-#: Relative difference of ``z`` under which two grasps count as tied (then the sum decides).
-TIE_RTOL = 1e-6
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """The planning options a document records (with the object, hand and scene).
+
+    Attributes
+    ----------
+    samples : int
+        Candidate placements drawn.
+    seed : int
+        Seed of the ``numpy.random.Generator`` behind every random choice.
+    friction : float
+        Coulomb ``mu``.
+    gravity : tuple of float
+        m/s^2 in the object's (file) axes.
+    directions : str
+        Disturbance directions (``paper``, ``uniform:N``, ``uniform:N:SEED``).
+    top : int
+        Grasps kept in the document.
+    points : str or None
+        Where contacts were restricted to (e.g. ``"edge midpoints"``), or ``None``.
+    """
+
+    samples: int
+    seed: int
+    friction: float
+    gravity: tuple[float, ...]
+    directions: str
+    top: int
+    points: str | None = None
+
+
+@dataclass
+class PlannedGrasp:
+    """One evaluated candidate.
+
+    Attributes
+    ----------
+    candidate_index : int
+        Its index among the sampled candidates.
+    candidate : Candidate
+    grasp : Grasp
+        What the measure evaluated (COM frame, SI).
+    result : RobustnessResult or None
+        ``None`` when the evaluation failed (``error`` says why).
+    epsilon : float or None
+        Ferrari-Canny epsilon (L1), ``None`` when the evaluation failed.
+    error : str or None
+    rank : int
+        1 = best; set by :func:`plan`.
+    escape : dict or None
+        The escape search's report (``plan --escape``), JSON form.
+    """
+
+    candidate_index: int
+    candidate: Candidate
+    grasp: Grasp
+    result: RobustnessResult | None
+    epsilon: float | None
+    error: str | None = None
+    rank: int = 0
+    escape: dict | None = None
+
+    @property
+    def status(self) -> str:
+        """``"holds"``, ``"does_not_hold"`` or ``"failed"``."""
+        if self.result is None:
+            return "failed"
+        return self.result.status
+
+    @property
+    def rank_status(self) -> int:
+        """0 holds, 1 does not hold, 2 failed (the first ranking key)."""
+        return STATUS_CODES[self.status]
+
+    @property
+    def z(self) -> float | None:
+        """``min_i z_i``, N; ``inf`` when every direction is blocked; ``None`` unless it
+        holds."""
+        return None if self.result is None else self.result.min
+
+    @property
+    def sum_finite(self) -> float | None:
+        """Sum of the finite ``z_i``, N."""
+        return None if self.result is None else self.result.sum_finite
 
 
 @dataclass
 class PlanResult:
-    """A planning run: the document (JSON-ready) and wall-clock timings (not in the document,
-    which must be byte-identical for the same inputs and seed)."""
+    """A planning run: inputs, counts, every evaluated grasp in rank order, and wall-clock
+    timings (not in the document, which must be byte-identical for the same inputs and
+    seed).
 
-    document: dict
+    Attributes
+    ----------
+    obj : ObjectModel
+    hand : HandModel
+    scene : Scene
+    settings : PlanSettings
+    candidates : int
+        Placements the sampler produced.
+    rejected : dict
+        Rejections by reason (:data:`~cagegrasp.planner.collision.REJECT_REASONS`).
+    grasps : list of PlannedGrasp
+        Every candidate that passed the checks, ranked.
+    epsilon_length : float
+        The length (m) dividing torques in the epsilon: the object's largest COM distance.
+    timings : dict
+        Seconds per phase.
+    """
+
+    obj: ObjectModel
+    hand: HandModel
+    scene: Scene
+    settings: PlanSettings
+    candidates: int
+    rejected: dict
+    grasps: list[PlannedGrasp]
+    epsilon_length: float
     timings: dict = field(default_factory=dict)
 
+    @property
+    def holding(self) -> int:
+        """Grasps that hold."""
+        return sum(1 for g in self.grasps if g.status == "holds")
 
-def _grasp_of(obj: ObjectModel, hand: HandModel, cand: Candidate, mu, gravity, tau_max):
+    @property
+    def failed(self) -> int:
+        """Candidates whose evaluation failed."""
+        return sum(1 for g in self.grasps if g.status == "failed")
+
+    @property
+    def top(self) -> list[PlannedGrasp]:
+        """The grasps the document keeps."""
+        return self.grasps[: self.settings.top]
+
+    def document(self) -> dict:
+        """The grasps document (JSON-ready; :func:`cagegrasp.planner.document.plan_document`)."""
+        from cagegrasp.planner.document import plan_document
+
+        return plan_document(self)
+
+
+def grasp_of_candidate(
+    obj: ObjectModel, hand: HandModel, cand: Candidate, friction: float, gravity
+) -> Grasp:
+    """The grasp the measure evaluates for a placement: each finger a prismatic joint along
+    its axis with the hand's force limit, the object's weight as the known wrench."""
     fingers = []
-    tau = hand.tau_max if tau_max is None else tau_max
     for k, (n, m) in enumerate(zip(cand.normals, cand.joints, strict=True)):
         contacts = [Contact(p, n) for p in cand.finger_contacts(k)]
-        fingers.append(Finger.prismatic(contacts, joint=m, tau_max=tau, name=f"f{k}"))
+        fingers.append(Finger.prismatic(contacts, joint=m, tau_max=hand.tau_max, name=f"f{k}"))
     g = np.asarray(gravity, dtype=float)
     torque = np.zeros(1 if obj.dimension == 2 else 3)
     wrench = np.concatenate([obj.mass * g, torque])
-    return Grasp(fingers, obj.mass, obj.inertia, wrench, mu)
+    return Grasp(fingers, obj.mass, obj.inertia, wrench, friction)
 
 
-def _evaluate(spec: dict) -> dict:
-    """Worker: the robustness profile of one spec (module level, so processes can run it)."""
-    from cagegrasp.quality.spec import parse_spec
-
-    parsed = parse_spec(spec)
-    result = robustness(parsed.grasp, parsed.directions)
-    out = result.to_dict()
-    for key in ("counts", "timings", "method"):
-        out.pop(key, None)
-    return out
-
-
-def _rank_key(a: dict, b: dict) -> int:
-    if a["holds"] != b["holds"]:
-        return -1 if a["holds"] else 1
-    za, zb = a["_z"], b["_z"]
-    if za is not None and zb is not None:
-        tied = za == zb or (
-            math.isfinite(za)
-            and math.isfinite(zb)
-            and abs(za - zb) <= TIE_RTOL * max(abs(za), abs(zb), 1e-12)
-        )
-        if not tied:
-            return -1 if za > zb else 1
-        sa, sb = a["sum_finite"], b["sum_finite"]
-        if sa != sb:
-            return -1 if sa > sb else 1
-    return -1 if a["candidate"] < b["candidate"] else (1 if a["candidate"] > b["candidate"] else 0)
-
-
-def finger_contacts(grasp: dict) -> list[dict]:
-    """Per finger of a document's grasp (in ``fingers`` order), its first contact: the one
-    the fingertip sphere touches (a pad's further contacts follow it in ``contacts``)."""
-    first: dict = {}
-    for c in grasp["contacts"]:
-        first.setdefault(c["finger"], c)
-    return [first[f["finger"]] for f in grasp["fingers"]]
-
-
-def write_json_atomic(path: str, document: dict) -> None:
-    """Write JSON so that ``path`` holds either the old content or the whole new document."""
-    directory = os.path.dirname(os.path.abspath(path)) or "."
+def _evaluate(job: tuple[Grasp, np.ndarray, float]):
+    """Worker: ``(result, epsilon, None)`` of one grasp, or ``(None, None, error)`` when the
+    measure fails on it (module level, so worker processes can run it)."""
+    grasp, directions, length = job
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".cagegrasp-", suffix=".json", dir=directory)
-    except OSError as exc:
-        raise InputError(f"{path}: cannot write: {exc.strerror}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(document, fh, indent=1, allow_nan=False)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        result = measure(grasp, directions)
+        return result, ferrari_canny_epsilon(grasp, length), None
+    except CagegraspError as exc:
+        return None, None, f"{type(exc).__name__}: {exc}"
 
 
 def plan(
@@ -132,11 +210,11 @@ def plan(
     friction: float = 0.5,
     gravity=None,
     directions: str = "paper",
-    tau_max: float | None = None,
     top: int = 10,
     jobs: int = 1,
-    support_plane: float | None = None,
-    points=None,
+    scene: Scene | None = None,
+    points: tuple[np.ndarray, np.ndarray] | None = None,
+    points_note: str | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
@@ -155,24 +233,31 @@ def plan(
         m/s^2 in the object's (file) axes; default ``(0, 0, -9.81)`` (3D), ``(0, -9.81)``
         (planar).
     directions : str
-        Disturbance directions (``paper``, ``uniform:N``).
-    tau_max : float, optional
-        Override of the hand's joint limit, N.
+        Disturbance directions (``paper``, ``uniform:N``, ``uniform:N:SEED``).
     top : int
-        Grasps kept in the document (all candidates are ranked).
+        Grasps the document keeps (every candidate is ranked).
     jobs : int
         Processes evaluating candidates (the result does not depend on it).
-    support_plane : float, optional
-        Height of a support plane, m, in the object's COM frame.
+    scene : Scene, optional
+        Obstacles (a support plane); default none.
     points : (positions, normals), optional
-        Restrict contacts to these points (COM frame).
+        Restrict contacts to these points (COM frame), shapes (P, d).
+    points_note : str, optional
+        What ``points`` are, for the document (e.g. ``"edge midpoints"``).
     progress : callable(done, total), optional
 
     Returns
     -------
     PlanResult
+
+    Raises
+    ------
+    InputError
+        Bad settings.
     """
     d = obj.dimension
+    scene = scene or Scene()
+    scene.check_dimension(d)
     if gravity is None:
         gravity = [0.0, -9.81] if d == 2 else [0.0, 0.0, -9.81]
     gravity = np.asarray(gravity, dtype=float)
@@ -182,12 +267,15 @@ def plan(
         raise InputError(f"--mu must be >= 0, got {friction!r}")
     if samples < 1 or top < 1 or jobs < 1:
         raise InputError("--samples, --top and --jobs must be >= 1")
-    parse_directions(directions, d)  # validate before any work
+    dirs = parse_directions(directions, d)  # validate before any work
+    settings = PlanSettings(
+        samples, seed, float(friction), tuple(gravity.tolist()), directions, top, points_note
+    )
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     cands = candidates(obj, hand, samples, rng, points=points)
     t1 = time.perf_counter()
-    checker = CollisionChecker(obj, hand, support_plane=support_plane)
+    checker = CollisionChecker(obj, hand, support_plane=scene.support_plane)
     rejected = dict.fromkeys(REJECT_REASONS, 0)
     kept: list[tuple[int, Candidate, Grasp]] = []
     for i, cand in enumerate(cands):
@@ -195,133 +283,33 @@ def plan(
         if reason is not None:
             rejected[reason] += 1
             continue
-        kept.append((i, cand, _grasp_of(obj, hand, cand, friction, gravity, tau_max)))
+        kept.append((i, cand, grasp_of_candidate(obj, hand, cand, friction, gravity)))
     t2 = time.perf_counter()
-    specs = [grasp_to_spec(g, directions) for _, _, g in kept]
-    results = _run(specs, jobs, progress)
+    length = obj.circumradius
+    outcomes = map_in_processes(_evaluate, [(g, dirs, length) for _, _, g in kept], jobs, progress)
     t3 = time.perf_counter()
-    rho = float(np.max(np.linalg.norm(obj.mesh.vertices, axis=1)))
-    if d == 2:
-        rho = float(np.max(np.linalg.norm(obj.polygon, axis=1)))
-    ranked = []
-    for (i, cand, g), res, spec in zip(kept, results, specs, strict=True):
-        z = None
-        if res["holds"]:
-            z = math.inf if res["all_blocked"] else res["min"]
-        entry = {
-            "candidate": i,
-            "_z": z,
-            "holds": res["holds"],
-            "min": res["min"],
-            "all_blocked": res["all_blocked"],
-            "sum_finite": res["sum_finite"],
-            "num_blocked": res["num_blocked"],
-            "weakest": res["weakest"],
-            "gaps": res["gaps"],
-            "epsilon": ferrari_canny_epsilon(g, rho),
-            "contacts": _contacts_out(obj, cand),
-            "fingers": [
-                {
-                    "finger": k,
-                    "joint": cand.joints[k].tolist(),
-                    "tau_max": None
-                    if g.fingers[k].tau_max[0] == math.inf
-                    else float(g.fingers[k].tau_max[0]),
-                }
-                for k in range(len(cand.positions))
-            ],
-            "profile": res["profile"],
-            "spec": spec,
-        }
-        ranked.append(entry)
-    ranked.sort(key=functools.cmp_to_key(_rank_key))
-    for r, entry in enumerate(ranked, start=1):
-        entry["rank"] = r
-        del entry["_z"]
+    planned = [
+        PlannedGrasp(i, cand, g, result, eps, err)
+        for (i, cand, g), (result, eps, err) in zip(kept, outcomes, strict=True)
+    ]
+    ranked = rank_order(planned)
+    for r, pg in enumerate(ranked, start=1):
+        pg.rank = r
     t4 = time.perf_counter()
-    document = {
-        "schema": SCHEMA,
-        "generator": f"cagegrasp {__version__}",
-        "object": obj.to_dict(),
-        "hand": hand.to_dict() | ({"tau_max": tau_max} if tau_max is not None else {}),
-        "gravity_m_s2": gravity.tolist(),
-        "friction": friction,
-        "directions": directions,
-        "seed": seed,
-        "samples": samples,
-        "candidates": len(cands),
-        "rejected": rejected,
-        "evaluated": len(kept),
-        "holding": sum(1 for e in ranked if e["holds"]),
-        "epsilon_torque_length_m": rho,
-        "grasps": [_ordered(e) for e in ranked[:top]],
-    }
     return PlanResult(
-        document,
-        {
+        obj=obj,
+        hand=hand,
+        scene=scene,
+        settings=settings,
+        candidates=len(cands),
+        rejected=rejected,
+        grasps=ranked,
+        epsilon_length=length,
+        timings={
             "sampling_s": t1 - t0,
             "fcl_s": t2 - t1,
-            "lp_s": t3 - t2,
+            "evaluation_s": t3 - t2,
             "ranking_s": t4 - t3,
             "total_s": t4 - t0,
         },
     )
-
-
-def _ordered(entry: dict) -> dict:
-    keys = [
-        "rank",
-        "candidate",
-        "holds",
-        "min",
-        "all_blocked",
-        "sum_finite",
-        "num_blocked",
-        "weakest",
-        "gaps",
-        "epsilon",
-        "contacts",
-        "fingers",
-        "profile",
-        "spec",
-    ]
-    return {k: entry[k] for k in keys}
-
-
-def _contacts_out(obj: ObjectModel, cand: Candidate) -> list[dict]:
-    out = []
-    for k, n in enumerate(cand.normals):
-        for p in cand.finger_contacts(k):
-            p_file = (p / obj.scale) + np.asarray(obj.com_in_file)
-            out.append(
-                {
-                    "finger": k,
-                    "position": p_file.tolist(),
-                    "normal": n.tolist(),
-                    "position_com_m": p.tolist(),
-                }
-            )
-    return out
-
-
-def _run(specs: list[dict], jobs: int, progress) -> list[dict]:
-    total = len(specs)
-    if progress:
-        progress(0, total)
-    if jobs == 1 or total < 2:
-        out = []
-        for k, spec in enumerate(specs, start=1):
-            out.append(_evaluate(spec))
-            if progress:
-                progress(k, total)
-        return out
-    import multiprocessing as mp
-
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context()
-    out = []
-    with ctx.Pool(processes=jobs) as pool:
-        for k, res in enumerate(pool.imap(_evaluate, specs, chunksize=4), start=1):
-            out.append(res)
-            if progress:
-                progress(k, total)
-    return out

@@ -55,7 +55,7 @@ class DirectionResult:
             return False
         if math.isinf(self.value):
             return not math.isinf(self.covered_to)
-        return self.covered_to < self.value - GAP_TOL * max(1.0, abs(self.value))
+        return bool(self.covered_to < self.value - GAP_TOL * max(1.0, abs(self.value)))
 
     def to_dict(self) -> dict:
         """JSON form; ``value`` and ``covered_to`` are ``null`` when blocked or not holding."""
@@ -66,7 +66,7 @@ class DirectionResult:
             "blocked": bool(self.blocked),
             "mode": self.mode,
             "covered_to": _finite_or_none(self.covered_to),
-            "gap": self.gap,
+            "gap": bool(self.gap),
         }
 
 

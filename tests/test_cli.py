@@ -111,3 +111,29 @@ def test_evaluate_imports_stay_light():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.strip() == "[]"
+
+
+@pytest.mark.parametrize("method", ["fast", "enumerate"])
+def test_evaluate_json_stdout_is_json_lines(method):
+    """Nothing but one JSON object per line reaches stdout (no solver banner, no numpy
+    types), from a fresh process, on both solution paths."""
+    spec = json.dumps(GOOD)
+    proc = subprocess.run(
+        [sys.executable, "-m", "cagegrasp", "evaluate", "-", EXAMPLE, "--json", "--method", method],
+        input=spec + "\n" + spec + "\n",
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert len(lines) == 3
+    docs = [json.loads(line) for line in lines]
+    assert [d["spec"] for d in docs] == ["stdin line 1", "stdin line 2", EXAMPLE]
+    assert docs[2]["min"] == pytest.approx(24.23, abs=0.01)
+    assert proc.stderr == ""
+
+
+def test_paper_json_with_enumerate(capsys):
+    assert main(["paper", "--json", "--method", "enumerate"]) == 0
+    docs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert len(docs) == 11 and docs[0]["case"] == "fig1a" and docs[0]["method"] == "enumerate"

@@ -53,20 +53,39 @@ def test_random_sets_cover_the_cases():
     assert 5 <= sum(holds3) <= 25
 
 
-@pytest.mark.parametrize("chunk", range(10))
+@pytest.mark.parametrize(
+    "chunk", [*range(5), *(pytest.param(c, marks=pytest.mark.slow) for c in range(5, 10))]
+)
 def test_random_2d(chunk):
+    """The first 100 grasps in the default run, the other 100 in the slow set."""
     for i in range(chunk * 20, chunk * 20 + 20):
         g = GRASPS_2D[i]
         _assert_same(robustness(g), robustness(g, method="enumerate"), f"2D grasp {i}")
 
 
+#: A few of the 3D grasps for the default run (one holding with a position-controlled finger,
+#: one holding with two force-limited fingers, one that does not hold); the slow set checks
+#: all 30.
+QUICK_3D = (0, 14, 8)
+
+
+def _check_3d(i):
+    g = GRASPS_3D[i]
+    fast = robustness(g, DIRS_3D)
+    ref = robustness(g, DIRS_3D, method="enumerate")
+    _assert_same(fast, ref, f"3D grasp {i}")
+
+
+@pytest.mark.parametrize("i", QUICK_3D)
+def test_random_3d_quick(i):
+    _check_3d(i)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("chunk", range(6))
 def test_random_3d(chunk):
     for i in range(chunk * 5, chunk * 5 + 5):
-        g = GRASPS_3D[i]
-        fast = robustness(g, DIRS_3D)
-        ref = robustness(g, DIRS_3D, method="enumerate")
-        _assert_same(fast, ref, f"3D grasp {i}")
+        _check_3d(i)
 
 
 def test_not_holding_is_not_ranked_by_eq13():

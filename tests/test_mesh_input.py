@@ -30,7 +30,10 @@ CUBE_OBJ = _cube_obj()
 def _bad_files(tmp_path):
     files = {}
     files["empty"] = (_write(tmp_path, "empty.stl", ""), "empty file")
-    files["garbage"] = (_write(tmp_path, "garbage.stl", "solid x\nthis is not stl\n" * 3), "")
+    files["garbage"] = (
+        _write(tmp_path, "garbage.stl", "solid x\nthis is not stl\n" * 3),
+        "no triangles",
+    )
     files["nan"] = (
         _write(tmp_path, "nan.obj", _cube_obj(nan=True)),
         "NaN or infinite",
@@ -44,7 +47,7 @@ def _bad_files(tmp_path):
         "inconsistent face winding",
     )
     flat = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n"
-    files["flat"] = (_write(tmp_path, "flat.obj", flat), "")
+    files["flat"] = (_write(tmp_path, "flat.obj", flat), "zero volume (flat or degenerate)")
     files["scale"] = (_write(tmp_path, "huge.obj", _cube_obj(500.0)), "absurd size")
     files["format"] = (_write(tmp_path, "mesh.xyz3", "1 2 3"), "unsupported format")
     return files
@@ -60,7 +63,7 @@ def test_bad_mesh_cli(tmp_path, capsys, kind):
     assert err.startswith("cagegrasp: error: ")
     assert len(err.strip().splitlines()) == 1
     assert "Traceback" not in err
-    assert message in err
+    assert message and message in err
 
 
 def test_missing_file_and_unknown_builtin(capsys):

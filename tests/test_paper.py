@@ -5,26 +5,41 @@ import math
 import numpy as np
 import pytest
 
-from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_2d, t_case_3d
+from cagegrasp.planner.paper import (
+    SQUARE_CASES,
+    paper_values,
+    square_case,
+    t_case_2d,
+    t_case_3d,
+)
 from cagegrasp.quality import robustness
+
+VALUES = paper_values()  # printed and verified values side by side, with their source
 
 
 @pytest.mark.parametrize("method", ["fast", "enumerate"])
 @pytest.mark.parametrize("key", list(SQUARE_CASES))
-def test_table1_min(key, method, paper_reference):
+def test_table1_min(key, method):
     result = robustness(square_case(key).grasp, "paper", method=method)
     assert result.holds
-    assert result.min == pytest.approx(
-        paper_reference["min"][key], abs=paper_reference["min_tolerance"]
-    )
+    expected = VALUES["cases"][key]["verified_min"]
+    assert result.min == pytest.approx(expected, abs=VALUES["tolerance"]["min"])
     assert not result.gaps
 
 
 @pytest.mark.parametrize("key", ["fig1b", "fig2a"])
-def test_table1_sums(key, paper_reference):
+def test_table1_sums(key):
     result = robustness(square_case(key).grasp)
-    expected = paper_reference["sum_finite"][key]
-    assert result.sum_finite == pytest.approx(expected, abs=paper_reference["sum_tolerance"])
+    expected = VALUES["cases"][key]["verified_sum_finite"]
+    assert result.sum_finite == pytest.approx(expected, abs=VALUES["tolerance"]["sum_finite"])
+    # the paper prints the sum to one decimal
+    assert result.sum_finite == pytest.approx(VALUES["cases"][key]["printed_sum_finite"], abs=0.05)
+
+
+def test_printed_values_differ_from_verified_only_where_noted():
+    for key, v in VALUES["cases"].items():
+        if v.get("verified_min") is not None and abs(v["verified_min"] - v["printed_min"]) > 0.005:
+            assert "note" in v, key
 
 
 def test_table1_ranking_argument():

@@ -25,7 +25,8 @@ def plans():
     out = {}
     for name, hand in CASES:
         obj = builtin_object(name)
-        out[(name, hand)] = (obj, plan(obj, hand_preset(hand), samples=25, seed=3, top=25))
+        res = plan(obj, hand_preset(hand), samples=25, seed=3, top=25)
+        out[(name, hand)] = (obj, res.document())
     return out
 
 
@@ -67,9 +68,9 @@ def _inside(mesh, point) -> bool:
 
 @pytest.mark.parametrize("case", CASES)
 def test_contacts_on_surface_with_inward_normals(plans, case):
-    obj, result = plans[case]
-    assert result.document["grasps"]
-    for g in result.document["grasps"]:
+    obj, doc = plans[case]
+    assert doc["grasps"]
+    for g in doc["grasps"]:
         for c in g["contacts"]:
             p = np.array(c["position_com_m"])
             dist, inward = _surface_distance(obj.mesh, p)
@@ -79,17 +80,13 @@ def test_contacts_on_surface_with_inward_normals(plans, case):
 
 @pytest.mark.parametrize("case", CASES)
 def test_no_finger_penetrates(plans, case):
-    obj, result = plans[case]
+    obj, doc = plans[case]
     hand = hand_preset(case[1])
     shrink = CLEARANCE_FRACTION * obj.size
-    for g in result.document["grasps"]:
+    for g in doc["grasps"]:
         segs = []
-        first = {}
-        for c in g["contacts"]:
-            first.setdefault(c["finger"], c)
         for f in g["fingers"]:
-            c = first[f["finger"]]
-            p, n, m = (np.array(x) for x in (c["position_com_m"], c["normal"], f["joint"]))
+            p, n, m = (np.array(f[k]) for k in ("position_com_m", "normal", "joint"))
             centre = p - hand.tip_radius * n
             segs.append((centre, centre - hand.body_length * m))
             # points of the finger's axis (inside its body) must lie outside the object
@@ -108,8 +105,8 @@ def test_no_finger_penetrates(plans, case):
 
 @pytest.mark.parametrize("case", CASES)
 def test_ranking_sorted_and_specs_reproduce(plans, case):
-    _, result = plans[case]
-    grasps = result.document["grasps"]
+    _, doc = plans[case]
+    grasps = doc["grasps"]
     assert [g["rank"] for g in grasps] == list(range(1, len(grasps) + 1))
     holds = [g["holds"] for g in grasps]
     assert holds == sorted(holds, reverse=True)
@@ -119,7 +116,12 @@ def test_ranking_sorted_and_specs_reproduce(plans, case):
         parsed = parse_spec(g["spec"])
         again = robustness(parsed.grasp, parsed.directions).to_dict()
         assert again["holds"] == g["holds"]
-        assert [p["value"] for p in again["profile"]] == [p["value"] for p in g["profile"]]
+        assert [p["blocked"] for p in again["profile"]] == [p["blocked"] for p in g["profile"]]
+        # the spec's vectors are normalised again on parsing: equal to the LPs' accuracy
+        for a, b in zip(again["profile"], g["profile"], strict=True):
+            assert (a["value"] is None) == (b["value"] is None)
+            if a["value"] is not None:
+                assert a["value"] == pytest.approx(b["value"], rel=1e-9)
 
 
 def test_same_seed_same_bytes_across_jobs(tmp_path):
@@ -146,7 +148,7 @@ def test_same_seed_same_bytes_across_jobs(tmp_path):
     assert main(["plan", "box", "--samples", "12", "--seed", "6", "-o", str(other), "--quiet"]) == 0
     assert other.read_bytes() != outs[0]
     doc = json.loads(outs[0])
-    assert doc["schema"] == "cagegrasp.grasps/1"
+    assert doc["schema"] == "cagegrasp.grasps/2"
     assert doc["object"]["source"] == "builtin:box"
 
 
@@ -157,7 +159,7 @@ def test_paper_square_midpoints_ranking():
     res = plan(
         obj, hand, samples=10, friction=0.3, gravity=[0.0, -9.8], top=10, points=edge_midpoints(obj)
     )
-    grasps = res.document["grasps"]
+    grasps = res.document()["grasps"]
     assert len(grasps) == 4
 
     def edges(g):
@@ -178,17 +180,17 @@ def test_objects_command(capsys):
 
 
 def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
-    from cagegrasp.planner import plan as plan_module
+    from cagegrasp import fileio
 
     path = tmp_path / "grasps.json"
     path.write_text('{"old": true}\n')
 
-    def broken_dump(*args, **kwargs):
+    def broken_fsync(fd):
         raise KeyboardInterrupt  # as if Ctrl-C arrived while writing
 
-    monkeypatch.setattr(plan_module.json, "dump", broken_dump)
+    monkeypatch.setattr(fileio.os, "fsync", broken_fsync)
     with pytest.raises(KeyboardInterrupt):
-        plan_module.write_json_atomic(str(path), {"new": True})
+        fileio.write_json(str(path), {"new": True})
     assert path.read_text() == '{"old": true}\n'
     assert [p.name for p in tmp_path.iterdir()] == ["grasps.json"]
 
@@ -207,7 +209,7 @@ def test_show_rejects_other_json(tmp_path, capsys):
     p = tmp_path / "x.json"
     p.write_text('{"schema": "something else"}')
     assert main(["show", str(p)]) == 2
-    assert "not a cagegrasp.grasps/1 document" in capsys.readouterr().err
+    assert "not a cagegrasp.grasps/2 document" in capsys.readouterr().err
 
 
 def test_hand_file(tmp_path, capsys):

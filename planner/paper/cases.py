@@ -7,8 +7,9 @@
 * 4.2: the same T extruded in 3D, four contacts per finger (Fig. 5(a)-(b)).
 
 Common parameters (section 4): mu = 0.3, tau_max = 40 N, Q_known = (0, -9.8, 0 ...) N.
-The values the paper prints are kept beside the cases, in ``paper_values.json``, only to be
-shown next to the recomputed ones.
+The values the paper prints and the verified ones are kept side by side, with their source,
+in one file, ``values.json`` beside this module (:func:`paper_values`): the printed ones are
+shown next to the recomputed ones, the verified ones are what the tests hold the code to.
 """
 
 from __future__ import annotations
@@ -87,6 +88,17 @@ class PaperCase:
     object_note: str
 
 
+def _planar_grasp(fingers, inertia) -> Grasp:
+    """A planar grasp with the paper's mass, weight and friction."""
+    return Grasp(
+        fingers,
+        mass=PAPER_MASS,
+        inertia=inertia,
+        known_wrench=[0.0, -PAPER_GRAVITY, 0.0],
+        friction=PAPER_FRICTION,
+    )
+
+
 def square_case(key: str) -> PaperCase:
     """A Table 1 case of the square (``fig1a`` ... ``fig2e``)."""
     props = polygon_mass_properties(square_polygon(2.0), PAPER_MASS)
@@ -96,13 +108,7 @@ def square_case(key: str) -> PaperCase:
         fingers.append(
             Finger.prismatic([Contact(p, n, t)], joint=n, tau_max=PAPER_TAU_MAX, name=edge)
         )
-    grasp = Grasp(
-        fingers,
-        mass=PAPER_MASS,
-        inertia=props.inertia,
-        known_wrench=[0.0, -PAPER_GRAVITY, 0.0],
-        friction=PAPER_FRICTION,
-    )
+    grasp = _planar_grasp(fingers, props.inertia)
     note = f"square, side 2 m, M0 = 1 kg, J0 = {props.inertia:.6g} kg m^2"
     return PaperCase(key, SQUARE_TITLES[key], grasp, note)
 
@@ -150,13 +156,7 @@ def t_case_2d(upright: bool) -> PaperCase:
         Finger.prismatic(c, joint=j, tau_max=PAPER_TAU_MAX, name=f"jaw{i + 1}")
         for i, (c, j) in enumerate(_t_contacts(upright, None))
     ]
-    grasp = Grasp(
-        fingers,
-        mass=PAPER_MASS,
-        inertia=props.inertia,
-        known_wrench=[0.0, -PAPER_GRAVITY, 0.0],
-        friction=PAPER_FRICTION,
-    )
+    grasp = _planar_grasp(fingers, props.inertia)
     key, title = (
         ("fig3b", "Fig. 3(b): pinching with support by the gripper")
         if upright
@@ -208,6 +208,59 @@ def paper_cases() -> list[PaperCase]:
 
 
 def paper_values() -> dict:
-    """The values printed in the paper, with their source (for display only)."""
-    text = resources.files("cagegrasp.planner").joinpath("paper_values.json").read_text()
+    """The paper's values, printed and verified side by side, with their source.
+
+    Returns
+    -------
+    dict
+        ``{"source", "parameters", "tolerance": {"min", "sum_finite"}, "cases": {key:
+        {"printed_min", "verified_min", "printed_sum_finite", "verified_sum_finite",
+        "note"}}}`` (keys absent where the paper gives no value).
+    """
+    text = resources.files("cagegrasp.planner.paper").joinpath("values.json").read_text()
     return json.loads(text)
+
+
+#: Finger geometry of the shipped square cases (m): tips of radius 0.05 on bodies 0.5 long.
+SQUARE_CASE_TIP_RADIUS = 0.05
+SQUARE_CASE_BODY = (0.05, 0.5)
+
+
+def square_case_document(key: str) -> dict:
+    """One Table 1 case as a grasps document: what ``cagegrasp plan square --midpoints``
+    writes, restricted to the case's fingers (point fingers at the edge midpoints pushing
+    along the inward normal, tau_max 40 N, mu 0.3, g = 9.8 m/s^2 along -y), with the key
+    ``"case"`` added.  ``benchmarks/cases/square_KEY.grasps.json`` hold these."""
+    from cagegrasp.objects.builtin import builtin_object
+    from cagegrasp.objects.hands import HandModel
+    from cagegrasp.planner.plan import plan
+    from cagegrasp.planner.sampler import edge_midpoints
+
+    obj = builtin_object("square")
+    edges = SQUARE_CASES[key]
+    mid, normal = edge_midpoints(obj)
+    wanted = [np.array(SQUARE_CONTACTS[e][0]) for e in edges]
+    idx = [int(np.argmin(np.linalg.norm(mid - w, axis=1))) for w in wanted]
+    radius, length = SQUARE_CASE_BODY
+    hand = HandModel(
+        f"paper-{len(edges)}",
+        "spread",
+        len(edges),
+        SQUARE_CASE_TIP_RADIUS,
+        radius,
+        length,
+        PAPER_TAU_MAX,
+    )
+    res = plan(
+        obj,
+        hand,
+        samples=1,
+        friction=PAPER_FRICTION,
+        gravity=[0.0, -PAPER_GRAVITY],
+        top=1,
+        points=(mid[idx], normal[idx]),
+        points_note=f"edge midpoints: {', '.join(edges)}",
+    )
+    doc = res.document()
+    doc["case"] = key
+    return doc

@@ -1,230 +1,59 @@
-"""Escape-path search with OMPL: the geometric cross-check of a grasp.
+"""The escape search, worker side: OMPL 2.x planning in SE(2)/SE(3) with FCL validity.
 
-The object moves in SE(2) (planar objects) or SE(3) among the fixed finger bodies of a
-grasp (and a support plane when given).  A state is valid when FCL finds no collision between
-the object, placed at that pose, and the finger bodies shrunk by a stated clearance
+The object moves in SE(2) (planar objects) or SE(3) among the fixed finger bodies of a grasp
+(and the scene's support plane).  A state is valid when FCL finds no collision between the
+object, placed at that pose, and the finger bodies shrunk by a stated clearance
 (:data:`ESCAPE_CLEARANCE_FRACTION` of the object's size: at the grasp pose the fingers touch
 the object, and the shrink makes that start valid without ignoring collisions).  The goal is
 the object's COM farther than a radius from the cage: beyond it the object cannot touch any
-finger.  Each run is one planner call with a time limit; all runs of one search happen in a
-fresh process whose OMPL seed is set before anything else (OMPL takes a seed only then), so the
-same seed gives the same result.
+finger.  Each run first tries deterministic probes, then one planner call with a time limit.
 
 With gravity, the escape energy is the least rise of potential energy along an escape path:
 the validity checker also rejects states whose potential energy exceeds the start's by more
 than a bound, and a bisection on that bound ends on a bracket ``[lo, hi]``: an escape was found
 with ``hi``, none with ``lo``.  A search that finds nothing within its budget is evidence,
 not proof: the result says "no escape found in N runs of T s", never "caged".
+
+Facts about the OMPL 2.x bindings this relies on: states come from ``space.allocState()``;
+validity checkers are plain Python callables; ``si.isValid`` does not check bounds;
+RRTConnect and BIT* need a sampleable goal; ``ompl.util.RNG.setSeed`` only works before any
+planner or sampler exists (the worker sets it first).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import signal
 import statistics
-from dataclasses import asdict, dataclass
+import time
 
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.planner.escape.search import ENERGY_STEPS
 
-__all__ = [
-    "ESCAPE_CLEARANCE_FRACTION",
-    "PLANNERS",
-    "EscapeResult",
-    "agreement",
-    "escape_search",
-]
+__all__ = ["ESCAPE_CLEARANCE_FRACTION", "GOAL_SAMPLES", "OmplEscape", "run_search"]
 
 #: Shrink of the finger bodies for the escape search, as a fraction of the object's size.
 #: Larger than the planner's contact clearance: the planners need room to leave the start.
 ESCAPE_CLEARANCE_FRACTION = 0.01
 
-PLANNERS = ("rrtconnect", "rrt", "rrtstar", "bitstar")
-
-#: Bisection steps of the escape energy.
-ENERGY_STEPS = 7
-
-
-@dataclass
-class EscapeResult:
-    """Outcome of an escape search (JSON form: :meth:`to_dict`).
-
-    Attributes
-    ----------
-    escaped : bool
-        An escape path was found in some run.
-    runs, successes : int
-    time_limit_s : float
-        Per run.
-    success_rate : float
-    median_time_s : float or None
-        Median planning time of the successful runs.
-    path : list of list of float or None
-        The shortest escape path found: object poses (SE(2): x, y, yaw; SE(3): x, y, z and a
-        quaternion x, y, z, w), COM frame of the start, m and rad.
-    min_clearance : float or None
-        Smallest distance between the object and the (shrunk) finger bodies along that path, m.
-    energy : float or None
-        Escape energy, J: ``None`` without ``energy=True`` or when no escape was found.
-    energy_bracket : list of float or None
-        ``[lo, hi]`` the bisection ended on, J.
-    verdict : str
-    """
-
-    escaped: bool
-    runs: int
-    successes: int
-    time_limit_s: float
-    planner: str
-    seed: int
-    success_rate: float
-    median_time_s: float | None
-    path: list | None
-    min_clearance: float | None
-    energy: float | None
-    energy_bracket: list | None
-    goal_radius_m: float
-    clearance_m: float
-    verdict: str
-
-    def to_dict(self) -> dict:
-        """JSON form."""
-        return asdict(self)
+#: Goal states a planner may draw from the goal region (``maxSampleCount``).  BIT* adds every
+#: goal sample to its graph before it plans (and would never stop at 2^30); RRTConnect grows a
+#: tree from each.  64 points spread over the goal sphere are plenty for either.
+GOAL_SAMPLES = 64
 
 
-def escape_search(
-    doc: dict,
-    rank: int = 1,
-    runs: int = 5,
-    time_limit: float = 1.0,
-    seed: int = 0,
-    planner: str = "rrtconnect",
-    energy: bool = False,
-    support_plane: float | None = None,
-) -> EscapeResult:
-    """Search for escape paths of one grasp of a grasps document.
-
-    Runs in a fresh process (see the module docstring); the arguments are checked here.
-
-    Parameters
-    ----------
-    doc : dict
-        A ``cagegrasp.grasps/1`` document.
-    rank : int
-        Which grasp (1 = the best).
-    runs : int
-        Planner calls.
-    time_limit : float
-        Seconds per call.
-    seed : int
-    planner : {"rrtconnect", "rrt", "rrtstar", "bitstar"}
-    energy : bool
-        Also find the escape energy (needs gravity in the document).
-    support_plane : float, optional
-        Height of a support plane, m, COM frame (3D objects).
-    """
-    if planner not in PLANNERS:
-        raise InputError(f"--planner must be one of {', '.join(PLANNERS)}, got {planner!r}")
-    if runs < 1 or not (time_limit > 0 and math.isfinite(time_limit)):
-        raise InputError("--runs must be >= 1 and --time > 0")
-    ranks = [g["rank"] for g in doc["grasps"]]
-    if rank not in ranks:
-        raise InputError(
-            f"no grasp of rank {rank} in the document (ranks {ranks[:1]}..{ranks[-1:]})"
-        )
-    import json
-    import subprocess
-    import sys
-
-    job = {
-        "doc": doc,
-        "rank": rank,
-        "runs": runs,
-        "time_limit": time_limit,
-        "seed": seed,
-        "planner": planner,
-        "energy": energy,
-        "support_plane": support_plane,
-    }
-    proc = subprocess.run(
-        [sys.executable, "-m", "cagegrasp.planner.escape"],
-        input=json.dumps(job),
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    if proc.returncode != 0:
-        lines = (proc.stderr or "escape worker failed").strip().splitlines()
-        raise InputError(f"escape search: {lines[-1] if lines else 'worker failed'}")
-    return EscapeResult(**json.loads(proc.stdout))
-
-
-def agreement(grasp: dict, result: EscapeResult) -> dict:
-    """Whether the robustness measure and the escape search tell the same story.
-
-    The search is geometric, so it is compared with the measure's geometric verdict: the
-    grasp's spec evaluated with every finger position-controlled (``tau_max = inf``) and
-    without friction (with friction, rigid fingers squeezing without bound would block
-    everything), where ``z_i = inf`` means the fingers block direction ``i`` outright.
-    Blocked in every direction: no escape expected.  Some direction free: an escape is usual,
-    but the measure looks at the first motion only and the search is global, so "no escape
-    found" there is listed as a disagreement to look at, not hidden.
-    """
-    from cagegrasp.quality import robustness
-    from cagegrasp.quality.spec import parse_spec
-
-    spec = dict(grasp["spec"])
-    spec["fingers"] = [dict(f, tau_max=None) for f in spec["fingers"]]
-    spec.pop("tau_max", None)
-    spec["friction"] = 0.0
-    parsed = parse_spec(spec)
-    rigid = robustness(parsed.grasp, parsed.directions)
-    blocked = rigid.holds and bool(rigid.blocked.all())
-    if blocked:
-        agree = not result.escaped
-        why = "rigid frictionless fingers block every direction" + (
-            "" if agree else ", yet an escape path exists"
-        )
-    else:
-        agree = result.escaped
-        if rigid.holds:
-            free = int((~rigid.blocked).sum())
-            why = f"rigid frictionless fingers leave {free} of {len(rigid.profile)} directions free"
-        else:
-            why = "rigid frictionless fingers do not hold it"
-        why += (
-            " and an escape exists"
-            if agree
-            else ", yet no escape was found (caged beyond "
-            "the first motion, or the search budget was too small)"
-        )
-    return {"agree": agree, "reason": why, "rigid_blocked_directions": int(rigid.blocked.sum())}
-
-
-# -- the child process ----------------------------------------------------------------------
-def _worker() -> int:
-    """``python -m cagegrasp.planner.escape``: one job as JSON on stdin, the result on stdout."""
-    import json
-    import sys
-
-    job = json.loads(sys.stdin.read())
-    try:
-        out = _job(**job)
-    except InputError as exc:
-        print(str(exc), file=sys.stderr)
-        return 2
-    sys.stdout.write(json.dumps(out, allow_nan=False))
-    return 0
-
-
-def _job(doc, rank, runs, time_limit, seed, planner, energy, support_plane) -> dict:
+def run_search(problem, runs, time_limit, seed, planner, energy, run_limit_s) -> dict:
+    """The whole search of one job (the JSON form of
+    :class:`~cagegrasp.planner.escape.search.EscapeResult`)."""
     from ompl import util as ou
 
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)  # OMPL refuses 0; before any sampler exists
-    problem = _Problem(doc, rank, seed, support_plane)
-    found = [problem.solve(planner, time_limit, math.inf) for _ in range(runs)]
+    search = OmplEscape(problem, seed, run_limit_s)
+    found = [search.solve(planner, time_limit, math.inf) for _ in range(runs)]
     ok = [f for f in found if f is not None]
     best = min(ok, key=lambda f: f["length"]) if ok else None
     result = {
@@ -240,22 +69,22 @@ def _job(doc, rank, runs, time_limit, seed, planner, energy, support_plane) -> d
         "min_clearance": best["clearance"] if best else None,
         "energy": None,
         "energy_bracket": None,
-        "goal_radius_m": problem.goal_radius,
-        "clearance_m": problem.clearance,
+        "goal_radius_m": search.goal_radius,
+        "clearance_m": search.clearance,
         "verdict": (
             f"escape found in {len(ok)} of {runs} runs"
             if ok
             else f"no escape found in {runs} runs of {time_limit:g} s (evidence, not proof)"
         ),
     }
-    if energy and best is not None and problem.weight > 0:
+    if energy and best is not None and search.weight > 0:
         lo, hi = 0.0, max(best["rise"], 0.0)
         tries = max(1, runs // 2)
-        small = 1e-3 * problem.weight * problem.size
+        small = 1e-3 * search.weight * search.size
 
         def attempt(bound):
             for _ in range(tries):
-                f = problem.solve(planner, time_limit, bound)
+                f = search.solve(planner, time_limit, bound)
                 if f is not None:
                     return f
             return None
@@ -279,46 +108,43 @@ def _job(doc, rank, runs, time_limit, seed, planner, energy, support_plane) -> d
     return result
 
 
-class _Problem:
-    """State space, validity checker and goal of one grasp (child process only)."""
+class OmplEscape:
+    """State space, validity checker and goal of one grasp (worker process only).
 
-    def __init__(self, doc, rank, seed, support_plane):
+    Parameters
+    ----------
+    problem : cagegrasp.planner.escape.EscapeProblem
+    seed : int
+        Seed of the goal sampling.
+    run_limit_s : float
+        Hard limit of one :meth:`solve`, s (``SIGALRM`` ends the process beyond it).
+    """
+
+    def __init__(self, problem, seed: int, run_limit_s: float = math.inf):
         import fcl
 
-        from cagegrasp.objects.hands import HandModel
         from cagegrasp.planner.collision import CollisionChecker
-        from cagegrasp.planner.plan import finger_contacts
-        from cagegrasp.planner.sampler import Candidate
-        from cagegrasp.planner.show import object_of_document
 
         self.fcl = fcl
-        obj = object_of_document(doc)
-        grasp = next(g for g in doc["grasps"] if g["rank"] == rank)
-        hand_fields = {k: v for k, v in doc["hand"].items() if k in HandModel.__dataclass_fields__}
-        hand = HandModel(**hand_fields)
-        tips = finger_contacts(grasp)
-        cand = Candidate(
-            np.array([c["position_com_m"] for c in tips]),
-            np.array([c["normal"] for c in tips]),
-            np.array([f["joint"] for f in grasp["fingers"]]),
-        )
+        self.run_limit_s = run_limit_s
+        obj, hand, cand = problem.obj, problem.hand, problem.candidate
+        support_plane = problem.scene.support_plane
         self.size = obj.size
         self.clearance = ESCAPE_CLEARANCE_FRACTION * obj.size
         checker = CollisionChecker(obj, hand, clearance=self.clearance)
         bodies, segments = checker.finger_bodies(cand)
         self.parts = [b for pair in bodies for b in pair if b is not None]
-        if support_plane is not None:
-            self.parts.append(
-                fcl.CollisionObject(
-                    fcl.Halfspace(np.array([0.0, 0.0, 1.0]), support_plane), fcl.Transform()
-                )
-            )
+        # The support plane is tested exactly and analytically: the lowest point of a
+        # polyhedron is a vertex of its convex hull.  (FCL's distance between a BVH and a
+        # Halfspace crashes the process, python-fcl 0.7.)
+        self.plane = support_plane
+        self.hull = np.asarray(obj.mesh.convex_hull.vertices, dtype=float)
         mesh = obj.mesh
         self.object = checker.object  # moved to each state's pose by the validity checker
         self.dimension = obj.dimension
-        g = np.asarray(doc["gravity_m_s2"], dtype=float)
+        g = np.asarray(problem.gravity, dtype=float)
         self.gravity = np.append(g, 0.0) if g.shape == (2,) else g
-        self.mass = float(doc["object"]["mass_kg"])
+        self.mass = float(obj.mass)
         self.weight = self.mass * float(np.linalg.norm(self.gravity))
         reach = max(
             float(np.max(np.linalg.norm(segments[:, 0], axis=1))) + hand.tip_radius,
@@ -342,9 +168,16 @@ class _Problem:
         return _quat_to_matrix(q), np.array([state.getX(), state.getY(), state.getZ()])
 
     def _place(self, state):
+        """Move the object's FCL model to the state's pose; its rotation and translation."""
         rot, t = self._pose(state)
         self.object.setTransform(self.fcl.Transform(rot, t))
-        return t
+        return rot, t
+
+    def plane_gap(self, rot, t) -> float:
+        """Height of the object's lowest point above the support plane, m (inf: none)."""
+        if self.plane is None:
+            return math.inf
+        return float(np.min(self.hull @ rot[2]) + t[2] - self.plane)
 
     def potential(self, t) -> float:
         """Potential energy relative to the start, J."""
@@ -368,8 +201,8 @@ class _Problem:
         si = ob.SpaceInformation(space)
 
         def valid(state) -> bool:
-            t = self._place(state)
-            if self.potential(t) > self.bound:
+            rot, t = self._place(state)
+            if self.potential(t) > self.bound or self.plane_gap(rot, t) < 0:
                 return False
             req = self.fcl.CollisionRequest()
             for part in self.parts:
@@ -402,7 +235,7 @@ class _Problem:
                 problem._sample_goal(state)
 
             def maxSampleCount(self) -> int:
-                return 1 << 30
+                return GOAL_SAMPLES
 
             def couldSample(self) -> bool:
                 return True
@@ -474,10 +307,18 @@ class _Problem:
         return None
 
     def solve(self, planner: str, time_limit: float, bound: float):
-        """One escape attempt: the probes, then one planner call; the escape path found
-        (dict) or ``None``."""
-        import time
+        """One escape attempt under the hard per-run limit: the escape path found (dict) or
+        ``None``."""
+        if math.isfinite(self.run_limit_s):
+            signal.setitimer(signal.ITIMER_REAL, self.run_limit_s)
+        try:
+            return self._solve(planner, time_limit, bound)
+        finally:
+            if math.isfinite(self.run_limit_s):
+                signal.setitimer(signal.ITIMER_REAL, 0.0)
 
+    def _solve(self, planner: str, time_limit: float, bound: float):
+        """The probes, then one planner call."""
         from ompl import geometric as og
 
         self.bound = bound
@@ -525,8 +366,9 @@ class _Problem:
         poses, rise, clearance = [], -math.inf, math.inf
         for k in range(path.getStateCount()):
             st = path.getState(k)
-            t = self._place(st)
+            rot, t = self._place(st)
             rise = max(rise, self.potential(t))
+            clearance = min(clearance, self.plane_gap(rot, t))
             for part in self.parts:
                 res = self.fcl.DistanceResult()
                 clearance = min(
@@ -555,7 +397,3 @@ def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
-
-
-if __name__ == "__main__":
-    raise SystemExit(_worker())

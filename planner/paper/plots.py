@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.planner.figures import pyplot, save_png
 
 __all__ = ["profile_chart", "write_paper_plots"]
 
@@ -34,11 +35,7 @@ def profile_chart(results: Sequence, labels: Sequence[str], title: str, path: st
     str
         ``path``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     k = len(results[0].profile)
     finite = [v for r in results if r.holds for v in r.values if math.isfinite(v)] or [1.0]
     top = 1.15 * max(finite)
@@ -71,9 +68,7 @@ def profile_chart(results: Sequence, labels: Sequence[str], title: str, path: st
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_png(fig, path, "--plots")
 
 
 def write_paper_plots(rows, directory: str) -> list[str]:

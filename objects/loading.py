@@ -1,0 +1,72 @@
+"""One way in for objects: a mesh file or a built-in name, with the intake options, and the
+same object rebuilt later from what a grasps document recorded of it."""
+
+from __future__ import annotations
+
+import os
+
+from cagegrasp.errors import InputError
+from cagegrasp.objects.builtin import DEFAULT_OBJECT, builtin_object
+from cagegrasp.objects.meshes import Intake, MeshError, ObjectModel, load_mesh
+
+__all__ = ["is_mesh_path", "load_object", "object_from_source"]
+
+BUILTIN_PREFIX = "builtin:"
+
+
+def is_mesh_path(name: str) -> bool:
+    """Whether ``name`` means a file (it exists, or it has an extension) rather than a
+    built-in object."""
+    return os.path.exists(name) or bool(os.path.splitext(name)[1])
+
+
+def load_object(name: str | None = None, intake: Intake | None = None) -> ObjectModel:
+    """A mesh file or a built-in object, validated, in its COM frame.
+
+    Parameters
+    ----------
+    name : str, optional
+        A mesh file path (STL, OBJ, PLY, OFF, GLB, GLTF) or a built-in name; default
+        :data:`~cagegrasp.objects.builtin.DEFAULT_OBJECT`.
+    intake : Intake, optional
+        Units, scale, mass or density, repair.  Built-in objects have fixed sizes in metres:
+        units other than ``m`` and a scale are refused for them, not ignored.
+
+    Raises
+    ------
+    InputError, MeshError
+    """
+    intake = intake or Intake()
+    name = name or DEFAULT_OBJECT
+    if is_mesh_path(name):
+        return load_mesh(name, **intake.mesh_options())
+    _builtin_intake_ok(name, intake)
+    return builtin_object(name, mass=intake.mass, density=intake.density)
+
+
+def _builtin_intake_ok(name: str, intake: Intake) -> None:
+    if intake.units != "m" or intake.scale is not None:
+        raise InputError(
+            f"--units and --scale apply to mesh files; the built-in {name!r} has a fixed size "
+            "in metres"
+        )
+    if intake.repair:
+        raise InputError(f"--repair applies to mesh files; the built-in {name!r} needs none")
+
+
+def object_from_source(source: str, intake: Intake, sha256: str | None = None) -> ObjectModel:
+    """Rebuild an object from a recorded ``source`` (``builtin:NAME`` or a file's path) and
+    intake options, exactly as it was planned.
+
+    Raises
+    ------
+    MeshError
+        The file is gone, or changed since (its SHA-256 is not ``sha256``).
+    """
+    if source.startswith(BUILTIN_PREFIX):
+        name = source[len(BUILTIN_PREFIX) :]
+        _builtin_intake_ok(name, intake)
+        return builtin_object(name, mass=intake.mass, density=intake.density)
+    if not os.path.isfile(source):
+        raise MeshError(f"{source}: the object's mesh file is gone (the document refers to it)")
+    return load_mesh(source, **intake.mesh_options(), expect_sha256=sha256)

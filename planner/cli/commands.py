@@ -1,0 +1,363 @@
+"""The commands: thin layers that read arguments, call the library and write results.
+
+Heavy modules are imported inside the commands that need them, so that ``cagegrasp evaluate``
+starts quickly (numpy and HiGHS only).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from collections.abc import Iterator, Sequence
+
+from cagegrasp.errors import CagegraspError, InputError
+from cagegrasp.fileio import json_text, parse_json_text, write_stdout
+from cagegrasp.planner.cli.formatting import (
+    format_escape,
+    format_paper,
+    format_plan,
+    format_result,
+    progress_bar,
+)
+from cagegrasp.planner.cli.parsers import PROG
+
+__all__ = ["COMMANDS"]
+
+
+def _out(text: str = "") -> None:
+    write_stdout(text + "\n")
+
+
+def _err(text: str) -> None:
+    sys.stderr.write(text + "\n")
+    sys.stderr.flush()
+
+
+def _json_line(obj) -> None:
+    write_stdout(json.dumps(obj, allow_nan=False) + "\n")
+
+
+# -- evaluate ---------------------------------------------------------------------------------
+def _stdin_lines() -> Iterator[tuple[int, str | Exception]]:
+    stream = sys.stdin
+    if stream is None:
+        raise InputError("standard input is closed (give SPEC files, or pipe specs into '-')")
+    binary = getattr(stream, "buffer", None)
+    try:
+        source = binary if binary is not None else stream
+        for lineno, raw in enumerate(source, start=1):
+            if isinstance(raw, bytes):
+                try:
+                    raw = raw.decode("utf-8")
+                except UnicodeDecodeError:
+                    yield lineno, InputError("not valid JSON: not UTF-8 text")
+                    continue
+            yield lineno, raw
+    except OSError as exc:  # e.g. stdin closed with <&-
+        raise InputError(f"cannot read standard input: {exc.strerror or exc}") from None
+    except ValueError:  # a closed file object
+        raise InputError("standard input is closed") from None
+
+
+def read_specs(sources: Sequence[str]) -> Iterator[tuple[str, object]]:
+    """Yield ``(label, decoded JSON or the InputError of reading it)`` per spec, in order."""
+    for src in sources:
+        if src == "-":
+            for lineno, line in _stdin_lines():
+                label = f"stdin line {lineno}"
+                if isinstance(line, Exception):
+                    yield label, line
+                    continue
+                if not line.strip():
+                    continue
+                try:
+                    yield label, parse_json_text(line, label)
+                except InputError as exc:
+                    yield label, InputError(str(exc).removeprefix(f"{label}: "))
+            continue
+        try:
+            with open(src, "rb") as fh:
+                data = fh.read()
+        except IsADirectoryError:
+            yield src, InputError("is a directory")
+            continue
+        except OSError as exc:
+            yield src, InputError(f"cannot read: {exc.strerror}")
+            continue
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            yield src, InputError("not valid JSON: not UTF-8 text")
+            continue
+        try:
+            yield src, parse_json_text(text, src)
+        except InputError as exc:
+            yield src, InputError(str(exc).removeprefix(f"{src}: "))
+
+
+def cmd_evaluate(args) -> int:
+    from cagegrasp.quality import parse_directions, robustness
+    from cagegrasp.quality.spec import parse_spec
+
+    status = 0
+    for label, obj in read_specs(args.specs):
+        try:
+            if isinstance(obj, Exception):
+                raise obj
+            spec = parse_spec(obj)
+            dirs = spec.directions
+            if args.directions:
+                dirs = parse_directions(args.directions, spec.grasp.dimension)
+            result = robustness(spec.grasp, dirs, method=args.method)
+        except CagegraspError as exc:
+            _err(f"{PROG}: error: {label}: {exc}")
+            if args.json:
+                _json_line({"spec": label, "error": str(exc)})
+            status = max(status, exc.exit_code)
+            continue
+        if args.json:
+            out = {"spec": label, "name": spec.name}
+            out.update(result.to_dict())
+            _json_line(out)
+        else:
+            _out(format_result(label if spec.name is None else f"{label} ({spec.name})", result))
+            _out()
+    return status
+
+
+# -- objects ----------------------------------------------------------------------------------
+def cmd_objects(args) -> int:
+    from cagegrasp.objects.builtin import DEFAULT_OBJECT, describe_builtins
+
+    for name, desc in describe_builtins():
+        mark = " (default)" if name == DEFAULT_OBJECT else ""
+        _out(f"{name:<10}{desc}{mark}")
+    return 0
+
+
+# -- plan -------------------------------------------------------------------------------------
+def _load_hand(args):
+    from cagegrasp.objects.hands import hand_from_file, hand_preset
+
+    hand = hand_from_file(args.hand) if os.path.exists(args.hand) else hand_preset(args.hand)
+    tau = None
+    if args.tau_max is not None:
+        if args.tau_max == "position":
+            tau = "position"
+        else:
+            try:
+                tau = float(args.tau_max)
+            except ValueError:
+                raise InputError(
+                    f"--tau-max: a number of N or 'position', got {args.tau_max!r}"
+                ) from None
+    return hand.with_overrides(
+        tip_radius=args.tip_radius,
+        body_length=args.finger_length,
+        body_radius=args.finger_radius,
+        tau_max=tau,
+    )
+
+
+def _gravity(text: str | None):
+    if not text:
+        return None
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError(f"--gravity: comma-separated numbers, got {text!r}") from None
+
+
+def escape_report(problem, grasp, directions, runs, time_limit, seed, planner, energy, timings):
+    """An escape search of one grasp with its agreement, JSON form."""
+    from cagegrasp.planner.escape import agreement, escape_search
+
+    res = escape_search(problem, runs, time_limit, seed, planner, energy)
+    out = res.to_dict(timings=timings)
+    out["agreement"] = agreement(grasp, res.escaped, directions).to_dict()
+    return out
+
+
+def cmd_plan(args) -> int:
+    from cagegrasp.fileio import check_output_path
+    from cagegrasp.objects.loading import load_object
+    from cagegrasp.objects.meshes import Intake
+    from cagegrasp.planner.document import write_document
+    from cagegrasp.planner.escape import EscapeProblem
+    from cagegrasp.planner.escape.search import check_settings
+    from cagegrasp.planner.plan import plan
+    from cagegrasp.planner.sampler import edge_midpoints
+    from cagegrasp.planner.scene import Scene
+
+    inputs = [p for p in (args.object, args.hand) if p and os.path.exists(p)]
+    if args.output is not None:
+        check_output_path(args.output, "-o", inputs)
+    if args.escape:
+        check_settings(args.escape_runs, args.escape_time, "rrtconnect")
+    intake = Intake(args.units, args.scale, args.mass, args.density, args.repair)
+    obj = load_object(args.object, intake)
+    hand = _load_hand(args)
+    points = note = None
+    if args.midpoints:
+        if obj.dimension != 2:
+            raise InputError("--midpoints applies to planar objects only")
+        points, note = edge_midpoints(obj), "edge midpoints"
+    interactive = sys.stdout.isatty() and not args.quiet
+    result = plan(
+        obj,
+        hand,
+        samples=args.samples,
+        seed=args.seed,
+        friction=args.mu,
+        gravity=_gravity(args.gravity),
+        directions=args.directions,
+        top=args.top,
+        jobs=args.jobs,
+        scene=Scene(args.support_plane),
+        points=points,
+        points_note=note,
+        progress=progress_bar(sys.stderr) if interactive else None,
+    )
+    if args.escape:
+        for pg in result.top:
+            pg.escape = escape_report(
+                EscapeProblem.from_plan(result, pg),
+                pg.grasp,
+                result.settings.directions,
+                args.escape_runs,
+                args.escape_time,
+                args.seed,
+                "rrtconnect",
+                False,
+                timings=False,
+            )
+    doc = result.document()
+    if args.output:
+        write_document(args.output, doc, inputs)
+    if args.output is None and not sys.stdout.isatty():
+        write_stdout(json_text(doc))
+        return 0
+    if not args.quiet:
+        _out(format_plan(result))
+        if args.output:
+            _out(f"wrote {args.output}")
+    return 0
+
+
+# -- escape -----------------------------------------------------------------------------------
+def cmd_escape(args) -> int:
+    from cagegrasp.planner.document import load_document
+    from cagegrasp.planner.escape import EscapeProblem
+    from cagegrasp.planner.escape.search import check_settings
+
+    check_settings(args.runs, args.time, args.planner)
+    doc = load_document(args.grasps)
+    ranks = doc.ranks if args.all else [args.rank]
+    entries = [doc.grasp(r) for r in ranks]  # every rank checked before any search
+    if not entries:
+        raise InputError(f"{args.grasps}: the document holds no grasps")
+    contradictions = []
+    for g in entries:
+        out = {"rank": g.rank}
+        out.update(
+            escape_report(
+                EscapeProblem.from_document(doc, g.rank),
+                g.grasp,
+                g.directions,
+                args.runs,
+                args.time,
+                args.seed,
+                args.planner,
+                args.energy,
+                timings=True,
+            )
+        )
+        if out["agreement"]["outcome"] == "contradiction":
+            contradictions.append(g.rank)
+        if args.json:
+            _json_line(out)
+        else:
+            _out(format_escape(g.rank, out))
+    if contradictions:
+        _err(
+            f"{PROG}: warning: the measure and the escape search contradict each other at "
+            f"ranks {contradictions} (a bug in one of the two: please report it)"
+        )
+    return 0
+
+
+# -- show -------------------------------------------------------------------------------------
+def cmd_show(args) -> int:
+    from cagegrasp.fileio import check_output_path
+    from cagegrasp.planner.document import load_document
+    from cagegrasp.planner.show import MAX_SHOW_TOP, write_html, write_png
+
+    if args.top > MAX_SHOW_TOP:
+        raise InputError(f"--top: at most {MAX_SHOW_TOP} grasps in one picture, got {args.top}")
+    base = os.path.splitext(args.grasps)[0]
+    png = args.png if args.png is not None else base + ".png"
+    html = args.html if args.html is not None else base + ".html"
+    if not png.lower().endswith(".png"):
+        raise InputError(f"--png {png}: the file name must end in .png")
+    if not html.lower().endswith((".html", ".htm")):
+        raise InputError(f"--html {html}: the file name must end in .html")
+    if os.path.abspath(png) == os.path.abspath(html):
+        raise InputError("--png and --html name the same file")
+    inputs = [args.grasps]
+    check_output_path(png, "--png", inputs)
+    check_output_path(html, "--html", inputs)
+    doc = load_document(args.grasps)
+    write_png(doc, png, top=args.top, inputs=inputs)
+    write_html(doc, html, top=args.top, inputs=inputs)
+    _out(f"wrote {png}")
+    _out(f"wrote {html}")
+    return 0
+
+
+# -- paper ------------------------------------------------------------------------------------
+def cmd_paper(args) -> int:
+    from cagegrasp.planner.paper import paper_cases, paper_values
+    from cagegrasp.quality import robustness
+
+    values = paper_values()
+    rows = []
+    for case in paper_cases():
+        method = args.method if case.grasp.dimension == 2 else "fast"
+        result = robustness(case.grasp, "paper", method=method)
+        rows.append((case, result))
+        if args.json:
+            v = values["cases"].get(case.key, {})
+            out = {
+                "case": case.key,
+                "title": case.title,
+                "object": case.object_note,
+                "paper_min": v.get("printed_min"),
+                "paper_sum_finite": v.get("printed_sum_finite"),
+                "verified_min": v.get("verified_min"),
+                "verified_sum_finite": v.get("verified_sum_finite"),
+                "paper_note": v.get("note"),
+            }
+            out.update(result.to_dict())
+            _json_line(out)
+    if not args.json:
+        _out(format_paper(rows, values))
+    if args.plots:
+        from cagegrasp.planner.paper.plots import write_paper_plots
+
+        for path in write_paper_plots(rows, args.plots):
+            if args.json:
+                _err(f"wrote {path}")
+            else:
+                _out(f"wrote {path}")
+    return 0
+
+
+COMMANDS = {
+    "evaluate": cmd_evaluate,
+    "plan": cmd_plan,
+    "escape": cmd_escape,
+    "objects": cmd_objects,
+    "show": cmd_show,
+    "paper": cmd_paper,
+}

@@ -1,0 +1,151 @@
+"""Readable text of the command line's results (tables), apart from the commands."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+__all__ = [
+    "fmt",
+    "format_escape",
+    "format_paper",
+    "format_plan",
+    "format_result",
+    "progress_bar",
+]
+
+
+def fmt(x: float | None, width: int = 9) -> str:
+    """A value in N: ``-`` when absent, ``blocked`` when infinite."""
+    if x is None:
+        return "-".rjust(width)
+    if math.isinf(x):
+        return "blocked".rjust(width)
+    return f"{x:{width}.3f}"
+
+
+def format_result(title: str, result) -> str:
+    """The profile table of one :class:`~cagegrasp.quality.RobustnessResult`."""
+    lines = [f"{title}: {result.dimension}D, method {result.method}"]
+    if not result.holds:
+        lines.append(
+            "  does not hold: no displacement mode balances the known wrench without a "
+            "disturbance; no robustness values"
+        )
+        return "\n".join(lines)
+    m = result.min
+    w = result.weakest
+    weakest = f"{result.profile[w].label}" if w is not None else "none (all blocked)"
+    lines.append(
+        f"  min z = {fmt(m, 0).strip()} N   sum of finite z = {result.sum_finite:.3f} N   "
+        f"weakest: {weakest}   blocked: {int(result.blocked.sum())}/{len(result.profile)}"
+    )
+    if result.gaps:
+        lines.append(f"  GAPS in directions {result.gaps} (see covered_to)")
+    lines.append(f"  {'direction':<16}{'z_i [N]':>9}  {'mode':<24}{'covered to':>11}")
+    for d in result.profile:
+        lines.append(
+            f"  {d.label:<16}{fmt(d.value)}  {d.mode or '':<24}{fmt(d.covered_to, 11)}"
+            + ("  gap" if d.gap else "")
+        )
+    st = result.stats
+    lines.append(
+        f"  {st.lp_force} force LPs, {st.lp_kinematic} kinematic LPs, "
+        f"{st.time_total_s * 1e3:.1f} ms"
+    )
+    return "\n".join(lines)
+
+
+def format_plan(result) -> str:
+    """The ranked table of a :class:`~cagegrasp.planner.plan.PlanResult`."""
+    o, s, t = result.obj, result.settings, result.timings
+    rej = ", ".join(f"{k} {v}" for k, v in result.rejected.items() if v) or "none"
+    failed = f", {result.failed} failed" if result.failed else ""
+    lines = [
+        f"{o.name}: {o.dimension}D, {o.mass:.4g} kg, {len(o.mesh.faces)} faces; hand "
+        f"{result.hand.name}; mu {s.friction}; seed {s.seed}",
+        f"  {result.candidates} candidates, rejected: {rej}; {len(result.grasps)} evaluated, "
+        f"{result.holding} hold{failed}; {t['total_s']:.2f} s (LPs {t['evaluation_s']:.2f} s)",
+        f"  {'rank':>4} {'min z [N]':>10} {'sum [N]':>10} {'blocked':>8} {'epsilon':>8}  weakest",
+    ]
+    for g in result.top:
+        if g.status == "failed":
+            lines.append(f"  {g.rank:>4} {'evaluation failed':>30}  {g.error}")
+            continue
+        r = g.result
+        if not r.holds:
+            lines.append(f"  {g.rank:>4} {'does not hold':>30}")
+            continue
+        z = "blocked" if math.isinf(r.min) else f"{r.min:.3f}"
+        weak = r.profile[r.weakest].label if r.weakest is not None else "-"
+        esc = ""
+        if g.escape is not None:
+            esc = f"  escape: {g.escape['verdict']} ({g.escape['agreement']['outcome']})"
+        lines.append(
+            f"  {g.rank:>4} {z:>10} {r.sum_finite:>10.2f} {int(r.blocked.sum()):>8} "
+            f"{g.epsilon:>8.4f}  {weak}" + ("  (gaps)" if r.gaps else "") + esc
+        )
+    return "\n".join(lines)
+
+
+def format_escape(rank: int, out: dict) -> str:
+    """One line per escape search (``out``: the JSON form with its ``agreement``)."""
+    energy = (
+        ""
+        if out["energy"] is None
+        else f"; escape energy {out['energy']:.3f} J "
+        + (f"(bracket {out['energy_bracket'][0]:.3f}-{out['energy_bracket'][1]:.3f})")
+    )
+    med = "" if out.get("median_time_s") is None else f", median {out['median_time_s']:.3f} s"
+    agree = out["agreement"]
+    return (
+        f"rank {rank}: {out['verdict']} (success rate {out['success_rate']:.2f}{med})"
+        f"{energy}; {agree['outcome']} - {agree['reason']}"
+    )
+
+
+def format_paper(rows, values) -> str:
+    """The paper's examples recomputed beside the printed values."""
+    out = [
+        "Makita & Makihara, section 4: recomputed beside the printed values "
+        "(mu = 0.3, tau_max = 40 N, Q_known = -9.8 N along y, M0 = 1 kg)",
+        "",
+        f"{'case':<7}{'title':<51}{'min z':>9}{'paper':>8}{'sum finite':>12}{'paper':>8}  blocked",
+    ]
+    notes = []
+    seen_objects = []
+    for case, r in rows:
+        v = values["cases"].get(case.key, {})
+        pm, ps = v.get("printed_min"), v.get("printed_sum_finite")
+        blocked = ",".join(d.label for d in r.profile if d.blocked) or "-"
+        out.append(
+            f"{case.key:<7}{case.title[:50]:<51}{fmt(r.min, 9)}"
+            f"{(f'{pm:.2f}' if pm is not None else '-'):>8}"
+            f"{(f'{r.sum_finite:.2f}' if r.sum_finite is not None else '-'):>12}"
+            f"{(f'{ps:.1f}' if ps is not None else '-'):>8}  {blocked}"
+        )
+        if v.get("note"):
+            notes.append(f"  {case.key}: {v['note']}")
+        if case.object_note not in seen_objects:
+            seen_objects.append(case.object_note)
+    out.append("")
+    out.append("Objects:")
+    out.extend(f"  {o}" for o in seen_objects)
+    out.append("Notes:")
+    out.extend(notes)
+    return "\n".join(out)
+
+
+def progress_bar(stream=None, label: str = "evaluating"):
+    """A callable ``(done, total)`` drawing a progress bar on ``stream`` (stderr)."""
+    stream = stream or sys.stderr
+
+    def show(done: int, total: int) -> None:
+        width = 30
+        filled = width if total == 0 else int(width * done / total)
+        stream.write(f"\r  {label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            stream.write("\n")
+        stream.flush()
+
+    return show

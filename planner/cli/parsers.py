@@ -1,0 +1,204 @@
+"""The command line's argument parsers (``cagegrasp COMMAND --help``)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from cagegrasp import __version__
+
+__all__ = ["PROG", "build_parser"]
+
+PROG = "cagegrasp"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``cagegrasp: error: ...``, exit code 2)."""
+
+    def error(self, message: str):
+        sys.stderr.write(f"{PROG}: error: {message} (see '{self.prog} --help')\n")
+        raise SystemExit(2)
+
+
+def _number(text: str, integer: bool = False) -> float | int:
+    try:
+        return int(text) if integer else float(text)
+    except ValueError:
+        kind = "an integer" if integer else "a number"
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}") from None
+
+
+def _bounded(low: float | None, strict: bool = False, integer: bool = False):
+    """An argparse type: a finite number (an integer), ``> low`` (``strict``) or ``>= low``."""
+
+    def convert(text: str):
+        x = _number(text, integer)
+        if not math.isfinite(x):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+        if low is not None and (x <= low if strict else x < low):
+            kind = "an integer" if integer else "a number"
+            raise argparse.ArgumentTypeError(
+                f"expected {kind} {'>' if strict else '>='} {low:g}, got {text!r}"
+            )
+        return x
+
+    return convert
+
+
+_finite = _bounded(None)
+_positive = _bounded(0.0, strict=True)
+_nonnegative = _bounded(0.0)
+_count = _bounded(1, integer=True)
+_seed = _bounded(0, integer=True)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``cagegrasp`` and its commands."""
+    parser = _Parser(
+        prog=PROG,
+        description="Caging-aware grasp planner: the Makita-Makihara robustness measure.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    _evaluate(sub)
+    _plan(sub)
+    _escape(sub)
+    sub.add_parser("objects", help="list the built-in objects")
+    _show(sub)
+    _paper(sub)
+    return parser
+
+
+def _evaluate(sub) -> None:
+    ev = sub.add_parser(
+        "evaluate",
+        help="robustness profile of given grasps (JSON specs)",
+        description="Robustness profile of each grasp spec (format: README, 'Grasp spec').",
+    )
+    ev.add_argument(
+        "specs",
+        nargs="+",
+        metavar="SPEC",
+        help="a JSON file holding one spec, or '-' for JSON Lines on stdin (one spec per line)",
+    )
+    ev.add_argument("--json", action="store_true", help="one JSON object per spec per line")
+    ev.add_argument(
+        "--method",
+        choices=("fast", "enumerate"),
+        default="fast",
+        help="fast (default) or the literal reference enumeration (slow)",
+    )
+    ev.add_argument(
+        "--directions",
+        metavar="D",
+        help="override the specs' directions: 'paper', 'uniform:N' or 'uniform:N:SEED'",
+    )
+
+
+def _plan(sub) -> None:
+    pl = sub.add_parser(
+        "plan",
+        help="ranked grasps of an object (mesh file or built-in) for a hand",
+        description="Sample finger placements, reject collisions (FCL), rank by robustness; "
+        "write a grasps document (README, 'Grasps document').",
+    )
+    pl.add_argument(
+        "object",
+        nargs="?",
+        help="mesh file (STL, OBJ, PLY, OFF, GLB, GLTF) or built-in name "
+        "(see 'cagegrasp objects'; default: box)",
+    )
+    pl.add_argument("--hand", default="three", help="parallel | three | four | a hand JSON file")
+    pl.add_argument(
+        "--samples", type=_count, default=100, help="candidate placements (default 100)"
+    )
+    pl.add_argument("--top", type=_count, default=10, help="grasps kept in the output (default 10)")
+    pl.add_argument("--seed", type=_seed, default=0, help="seed of every random choice")
+    pl.add_argument("--jobs", type=_count, default=1, help="processes evaluating candidates")
+    pl.add_argument(
+        "--mu", type=_nonnegative, default=0.5, help="friction coefficient (default 0.5)"
+    )
+    pl.add_argument("--tau-max", help="finger force limit, N, or 'position' (default: the hand's)")
+    pl.add_argument("--gravity", help="m/s^2 in the mesh frame, e.g. '0,0,-9.81' (default)")
+    pl.add_argument("--directions", default="paper", help="paper | uniform:N | uniform:N:SEED")
+    pl.add_argument(
+        "--support-plane",
+        type=_finite,
+        metavar="Z",
+        help="a support plane at height Z (m, COM frame; 3D objects) no finger may go below; "
+        "recorded in the document, so escape uses it too",
+    )
+    pl.add_argument("--units", default="m", choices=("m", "cm", "mm"), help="mesh file units")
+    pl.add_argument("--scale", type=_positive, help="extra scale factor for the mesh")
+    pl.add_argument("--mass", type=_positive, help="object mass, kg")
+    pl.add_argument("--density", type=_positive, help="object density, kg/m^3 (default 1000)")
+    pl.add_argument("--repair", action="store_true", help="let trimesh repair the mesh first")
+    pl.add_argument("--tip-radius", type=_nonnegative, help="fingertip radius, m")
+    pl.add_argument("--finger-length", type=_nonnegative, help="finger body length, m")
+    pl.add_argument("--finger-radius", type=_nonnegative, help="finger body radius, m")
+    pl.add_argument(
+        "--midpoints",
+        action="store_true",
+        help="planar objects: contacts only at edge midpoints (the paper's placements)",
+    )
+    pl.add_argument("-o", "--output", help="write the grasps document here (atomically)")
+    pl.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    pl.add_argument(
+        "--escape",
+        action="store_true",
+        help="add the escape search result to each of the top grasps",
+    )
+    pl.add_argument("--escape-runs", type=_count, default=3, help="escape runs per grasp")
+    pl.add_argument("--escape-time", type=_positive, default=1.0, help="seconds per escape run")
+
+
+def _escape(sub) -> None:
+    es = sub.add_parser(
+        "escape",
+        help="escape-path search (OMPL) for grasps of a grasps document",
+        description="Search escape paths of the object among the fixed fingers (SE(2) or "
+        "SE(3), FCL collisions) in the document's scene; with --energy, the escape energy "
+        "under gravity.",
+    )
+    es.add_argument("grasps", metavar="GRASPS.json", help="a grasps document")
+    which = es.add_mutually_exclusive_group()
+    which.add_argument("--rank", type=_count, default=1, help="the grasp to check (default 1)")
+    which.add_argument("--all", action="store_true", help="every grasp of the document")
+    es.add_argument("--runs", type=_count, default=5, help="planner runs (default 5)")
+    es.add_argument("--time", type=_positive, default=1.0, help="seconds per run (default 1)")
+    es.add_argument("--seed", type=_seed, default=0, help="seed (OMPL and goal sampling)")
+    es.add_argument("--energy", action="store_true", help="also find the escape energy (J)")
+    es.add_argument(
+        "--planner", default="rrtconnect", help="rrtconnect (default), rrt, rrtstar, bitstar"
+    )
+    es.add_argument("--json", action="store_true", help="one JSON object per grasp per line")
+
+
+def _show(sub) -> None:
+    sh = sub.add_parser(
+        "show",
+        help="pictures of a grasps document: PNG and HTML",
+        description="Draw the object with the top grasps (contacts, normals, finger bodies) "
+        "and their per-direction profiles.",
+    )
+    sh.add_argument("grasps", metavar="GRASPS.json", help="a document written by 'plan -o'")
+    sh.add_argument("--top", type=_count, default=3, help="grasps drawn (default 3)")
+    sh.add_argument("--png", help="PNG file (default: GRASPS.png beside the document)")
+    sh.add_argument("--html", help="HTML file (default: GRASPS.html beside the document)")
+
+
+def _paper(sub) -> None:
+    pp = sub.add_parser(
+        "paper",
+        help="recompute the paper's numerical examples beside the printed values",
+        description="Table 1, the 2D T of section 4.1.2 and the 3D T of section 4.2.",
+    )
+    pp.add_argument("--plots", metavar="DIR", help="write per-direction bar charts (PNG) here")
+    pp.add_argument("--json", action="store_true", help="one JSON object per case per line")
+    pp.add_argument(
+        "--method",
+        choices=("fast", "enumerate"),
+        default="fast",
+        help="solution path for the planar cases (the 3D T always uses fast)",
+    )

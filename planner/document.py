@@ -1,0 +1,442 @@
+"""The grasps document: the one contract between ``plan`` and every later command.
+
+This module owns it: the schema and its version, the document written from a
+:class:`~cagegrasp.planner.plan.PlanResult` (:func:`plan_document`), writing it
+(:func:`write_document`), and reading it back (:func:`load_document`, :class:`GraspsDocument`)
+with a one-line error for each thing that is wrong, including rebuilding the object exactly as
+it was planned: the same source, the same intake options (units, scale, mass or density,
+repair), and a source file whose SHA-256 is still the recorded one.
+
+The format is documented in the README ("Grasps document").  Positions are given twice: in the
+file's frame and units (``position``) and in the object's COM frame in metres
+(``position_com_m``); normals point into the object.  The document holds no timings or dates:
+the same inputs and seed give the same bytes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from cagegrasp import __version__
+from cagegrasp.errors import InputError, SpecError
+from cagegrasp.fileio import read_json_object, write_json
+from cagegrasp.objects.hands import HandModel
+from cagegrasp.objects.meshes import Intake, ObjectModel
+from cagegrasp.planner.sampler import Candidate
+from cagegrasp.planner.scene import Scene
+from cagegrasp.quality import Grasp
+from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
+
+__all__ = [
+    "SCHEMA",
+    "DocumentGrasp",
+    "GraspsDocument",
+    "load_document",
+    "plan_document",
+    "write_document",
+]
+
+#: Schema name and version of the grasps document.  Version 2 added ``object.intake``,
+#: ``scene``, ``points``, and per grasp ``status`` and ``error``.
+SCHEMA = "cagegrasp.grasps/2"
+
+_GRASP_KEYS = (
+    "rank",
+    "candidate",
+    "status",
+    "error",
+    "holds",
+    "min",
+    "all_blocked",
+    "sum_finite",
+    "num_blocked",
+    "weakest",
+    "gaps",
+    "epsilon",
+    "contacts",
+    "fingers",
+    "profile",
+    "spec",
+)
+
+
+# -- writing ----------------------------------------------------------------------------------
+def plan_document(result) -> dict:
+    """The grasps document of a planning run (JSON-ready dict).
+
+    Parameters
+    ----------
+    result : cagegrasp.planner.plan.PlanResult
+    """
+    s = result.settings
+    return {
+        "schema": SCHEMA,
+        "generator": f"cagegrasp {__version__}",
+        "object": result.obj.to_dict(),
+        "hand": result.hand.to_dict(),
+        "scene": result.scene.to_dict(),
+        "gravity_m_s2": list(s.gravity),
+        "friction": s.friction,
+        "directions": s.directions,
+        "seed": s.seed,
+        "samples": s.samples,
+        "points": s.points,
+        "candidates": result.candidates,
+        "rejected": dict(result.rejected),
+        "evaluated": len(result.grasps),
+        "holding": result.holding,
+        "failed": result.failed,
+        "epsilon_torque_length_m": result.epsilon_length,
+        "grasps": [grasp_entry(result.obj, pg, s.directions) for pg in result.top],
+    }
+
+
+def grasp_entry(obj: ObjectModel, pg, directions: str) -> dict:
+    """The document's entry of one planned grasp (a
+    :class:`~cagegrasp.planner.plan.PlannedGrasp`)."""
+    cand = pg.candidate
+    res = pg.result
+    if res is not None:
+        values = res.to_dict()
+    else:
+        values = {
+            "holds": False,
+            "min": None,
+            "all_blocked": False,
+            "sum_finite": None,
+            "num_blocked": 0,
+            "weakest": None,
+            "gaps": [],
+            "profile": [],
+        }
+    entry = {
+        "rank": pg.rank,
+        "candidate": pg.candidate_index,
+        "status": pg.status,
+        "error": pg.error,
+        "holds": values["holds"],
+        "min": values["min"],
+        "all_blocked": values["all_blocked"],
+        "sum_finite": values["sum_finite"],
+        "num_blocked": values["num_blocked"],
+        "weakest": values["weakest"],
+        "gaps": values["gaps"],
+        "epsilon": pg.epsilon,
+        "contacts": _contacts_out(obj, cand),
+        "fingers": [
+            {
+                "finger": k,
+                "position": _in_file(obj, cand.positions[k]),
+                "position_com_m": cand.positions[k].tolist(),
+                "normal": cand.normals[k].tolist(),
+                "joint": cand.joints[k].tolist(),
+                "tau_max": _finite_or_none(float(f.tau_max[0])),
+            }
+            for k, f in enumerate(pg.grasp.fingers)
+        ],
+        "profile": values["profile"],
+        "spec": grasp_to_spec(pg.grasp, directions),
+    }
+    if pg.escape is not None:
+        entry["escape"] = pg.escape
+    return entry
+
+
+def _finite_or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def _in_file(obj: ObjectModel, p_com: np.ndarray) -> list[float]:
+    """A COM-frame point (m) in the object file's frame and units."""
+    return (p_com / obj.scale + np.asarray(obj.com_in_file, dtype=float)).tolist()
+
+
+def _contacts_out(obj: ObjectModel, cand: Candidate) -> list[dict]:
+    out = []
+    for k, n in enumerate(cand.normals):
+        for p in cand.finger_contacts(k):
+            out.append(
+                {
+                    "finger": k,
+                    "position": _in_file(obj, p),
+                    "normal": n.tolist(),
+                    "position_com_m": p.tolist(),
+                }
+            )
+    return out
+
+
+def write_document(path: str, document: dict, inputs=()) -> str:
+    """Write a grasps document safely (see :mod:`cagegrasp.fileio`); returns ``path``."""
+    return write_json(path, document, "-o", inputs)
+
+
+# -- reading ----------------------------------------------------------------------------------
+def load_document(path: str) -> GraspsDocument:
+    """Read and check a grasps document.
+
+    Raises
+    ------
+    InputError
+        The file cannot be read, is not a grasps document of this version, or a field is
+        missing or of the wrong kind (the message names it, e.g.
+        ``grasps[2].contacts[0].normal``).
+    """
+    return GraspsDocument(read_json_object(path, "grasps document"), where=path)
+
+
+def _fail(where: str, message: str):
+    raise InputError(f"{where}: {message}")
+
+
+def _number(value, where: str, allow_none: bool = False) -> float | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        _fail(where, f"expected a number, got {_show(value)}")
+    try:
+        x = float(value)
+    except OverflowError:
+        _fail(where, "number out of range")
+    if not math.isfinite(x):
+        _fail(where, f"not finite: {value!r}")
+    return x
+
+
+def _integer(value, where: str, low: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        _fail(where, f"expected an integer >= {low}, got {_show(value)}")
+    return value
+
+
+def _vector(value, n: int, where: str) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != n:
+        _fail(where, f"expected a list of {n} numbers, got {_show(value)}")
+    return np.array([_number(x, f"{where}[{i}]") for i, x in enumerate(value)])
+
+
+def _unit(value, n: int, where: str) -> np.ndarray:
+    v = _vector(value, n, where)
+    scale = float(np.max(np.abs(v)))
+    if scale == 0:
+        _fail(where, "zero vector")
+    v = v / scale
+    return v / np.linalg.norm(v)
+
+
+def _field(obj: dict, key: str, where: str):
+    if key not in obj:
+        _fail(where, f"missing key {key!r}")
+    return obj[key]
+
+
+def _show(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+@dataclass(frozen=True)
+class DocumentGrasp:
+    """One grasp of a loaded document.
+
+    Attributes
+    ----------
+    rank : int
+    data : dict
+        The entry as written (profile, values, spec ...).
+    candidate : Candidate
+        The placement: per finger the point its tip touches, the normal there and its joint
+        axis, and its point contacts (a pad's several), COM frame, m.
+    where : str
+        Its place in the file, for messages.
+    """
+
+    rank: int
+    data: dict
+    candidate: Candidate
+    where: str
+
+    @cached_property
+    def parsed(self) -> ParsedSpec:
+        """Its ``spec``, parsed (what the measure evaluated)."""
+        try:
+            return parse_spec(self.data["spec"])
+        except SpecError as exc:
+            raise InputError(f"{self.where}.spec: {exc}") from None
+
+    @property
+    def grasp(self) -> Grasp:
+        """The grasp the measure evaluated."""
+        return self.parsed.grasp
+
+    @property
+    def directions(self) -> np.ndarray:
+        """The disturbance directions it was evaluated on, shape (K, nw)."""
+        return self.parsed.directions
+
+    @property
+    def holds(self) -> bool:
+        return bool(self.data.get("holds"))
+
+
+class GraspsDocument:
+    """A checked grasps document.
+
+    Parameters
+    ----------
+    data : dict
+        The decoded JSON.
+    where : str
+        The file it came from, for messages.
+
+    Raises
+    ------
+    InputError
+        See :func:`load_document`.
+    """
+
+    def __init__(self, data: dict, where: str = "document"):
+        self.where = where
+        if not isinstance(data, dict):
+            _fail(where, "expected a JSON object (a grasps document)")
+        schema = data.get("schema")
+        if schema != SCHEMA:
+            if isinstance(schema, str) and schema.startswith("cagegrasp.grasps/"):
+                _fail(
+                    where,
+                    f"a {schema} document: this cagegrasp reads {SCHEMA}; plan it again",
+                )
+            _fail(where, f"not a {SCHEMA} document")
+        self.data = data
+        o = _field(data, "object", where)
+        if not isinstance(o, dict):
+            _fail(f"{where}: object", "expected an object")
+        self.dimension = o.get("dimension")
+        if self.dimension not in (2, 3) or isinstance(self.dimension, bool):
+            _fail(f"{where}: object.dimension", "expected 2 or 3")
+        source = _field(o, "source", f"{where}: object")
+        if not isinstance(source, str) or not source:
+            _fail(f"{where}: object.source", "expected a path or builtin:NAME")
+        sha = o.get("sha256")
+        if sha is not None and not isinstance(sha, str):
+            _fail(f"{where}: object.sha256", "expected a string or null")
+        self.intake = Intake.from_dict(
+            _field(o, "intake", f"{where}: object"), f"{where}: object.intake"
+        )
+        self.mass = _number(_field(o, "mass_kg", f"{where}: object"), f"{where}: object.mass_kg")
+        self.hand = HandModel.from_dict(_field(data, "hand", where), f"{where}: hand")
+        self.scene = Scene.from_dict(_field(data, "scene", where), f"{where}: scene")
+        d = self.dimension
+        self.gravity = _vector(_field(data, "gravity_m_s2", where), d, f"{where}: gravity_m_s2")
+        grasps = _field(data, "grasps", where)
+        if not isinstance(grasps, list):
+            _fail(f"{where}: grasps", "expected a list")
+        self._grasps: dict[int, DocumentGrasp] = {}
+        for i, g in enumerate(grasps):
+            entry = self._check_grasp(g, f"{where}: grasps[{i}]")
+            if entry.rank in self._grasps:
+                _fail(f"{where}: grasps[{i}].rank", f"rank {entry.rank} appears twice")
+            self._grasps[entry.rank] = entry
+
+    def _check_grasp(self, g, where: str) -> DocumentGrasp:
+        d = self.dimension
+        if not isinstance(g, dict):
+            _fail(where, "expected an object")
+        rank = _integer(_field(g, "rank", where), f"{where}.rank", low=1)
+        fingers = _field(g, "fingers", where)
+        if not isinstance(fingers, list) or not fingers:
+            _fail(f"{where}.fingers", "expected a non-empty list")
+        ids, tips, normals, joints = [], [], [], []
+        for j, f in enumerate(fingers):
+            fw = f"{where}.fingers[{j}]"
+            if not isinstance(f, dict):
+                _fail(fw, "expected an object")
+            ids.append(_integer(_field(f, "finger", fw), f"{fw}.finger"))
+            tips.append(_vector(_field(f, "position_com_m", fw), d, f"{fw}.position_com_m"))
+            normals.append(_unit(_field(f, "normal", fw), d, f"{fw}.normal"))
+            joints.append(_unit(_field(f, "joint", fw), d, f"{fw}.joint"))
+        contacts = _field(g, "contacts", where)
+        if not isinstance(contacts, list) or not contacts:
+            _fail(f"{where}.contacts", "expected a non-empty list")
+        per_finger: dict[int, list] = {k: [] for k in ids}
+        for j, c in enumerate(contacts):
+            cw = f"{where}.contacts[{j}]"
+            if not isinstance(c, dict):
+                _fail(cw, "expected an object")
+            k = _integer(_field(c, "finger", cw), f"{cw}.finger")
+            if k not in per_finger:
+                _fail(f"{cw}.finger", f"no finger {k} in fingers")
+            p = _vector(_field(c, "position_com_m", cw), d, f"{cw}.position_com_m")
+            n = _unit(_field(c, "normal", cw), d, f"{cw}.normal")
+            per_finger[k].append((p, n))
+        for k, pts in per_finger.items():
+            if not pts:
+                _fail(f"{where}.contacts", f"finger {k} has no contact")
+        spec = _field(g, "spec", where)
+        if not isinstance(spec, dict):
+            _fail(f"{where}.spec", "expected an object (a grasp spec)")
+        profile = g.get("profile", [])
+        if not isinstance(profile, list) or not all(isinstance(p, dict) for p in profile):
+            _fail(f"{where}.profile", "expected a list of objects")
+        points = tuple(np.array([p for p, _ in per_finger[k]]) for k in ids)
+        tips_arr = np.array(tips)
+        single = all(
+            len(x) == 1 and np.array_equal(x[0], t) for x, t in zip(points, tips_arr, strict=True)
+        )
+        cand = Candidate(tips_arr, np.array(normals), np.array(joints), None if single else points)
+        return DocumentGrasp(rank, g, cand, where)
+
+    # -- access -------------------------------------------------------------------------------
+    @property
+    def ranks(self) -> list[int]:
+        """Ranks of the grasps in the document, in order."""
+        return sorted(self._grasps)
+
+    def grasp(self, rank: int) -> DocumentGrasp:
+        """The grasp of ``rank``.
+
+        Raises
+        ------
+        InputError
+            No grasp has that rank.
+        """
+        if rank not in self._grasps:
+            ranks = self.ranks
+            have = f"ranks {ranks[0]}-{ranks[-1]}" if ranks else "no grasps"
+            raise InputError(f"{self.where}: no grasp of rank {rank} (the document has {have})")
+        return self._grasps[rank]
+
+    @property
+    def grasps(self) -> list[DocumentGrasp]:
+        """Every grasp, best first."""
+        return [self._grasps[r] for r in self.ranks]
+
+    @cached_property
+    def object(self) -> ObjectModel:
+        """The object, rebuilt exactly as planned (same source, intake options and file
+        contents) in its COM frame.
+
+        Raises
+        ------
+        InputError
+            The source file is gone or changed, or no longer loads as it did.
+        """
+        from cagegrasp.objects.loading import object_from_source
+
+        o = self.data["object"]
+        obj = object_from_source(o["source"], self.intake, o.get("sha256"))
+        if obj.dimension != self.dimension or not math.isclose(obj.mass, self.mass, rel_tol=1e-9):
+            raise InputError(
+                f"{self.where}: the object rebuilt from {o['source']} is not the one planned "
+                f"({obj.dimension}D, {obj.mass:.6g} kg; the document says {self.dimension}D, "
+                f"{self.mass:.6g} kg)"
+            )
+        return obj
+
+    @property
+    def name(self) -> str:
+        return str(self.data["object"].get("name", ""))

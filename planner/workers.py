@@ -1,0 +1,130 @@
+"""Worker processes with a lifecycle: they end with their parent and stay quiet on Ctrl-C.
+
+Two kinds of worker exist: the processes of ``plan --jobs`` (a :mod:`multiprocessing` pool,
+:func:`map_in_processes`) and the escape search's fresh interpreter
+(:mod:`cagegrasp.planner.escape.worker`).  Both call :func:`die_with_parent` first:
+
+* on Linux the kernel sends the worker ``SIGKILL`` when its parent dies, whatever killed the
+  parent (``prctl(PR_SET_PDEATHSIG)``), so a parent killed with ``SIGKILL`` leaves no worker
+  behind;
+* everywhere, a daemon thread also checks once per :data:`PARENT_POLL_S` whether the parent is
+  still there (the worker is re-parented when it dies) and ends the worker if not.
+
+Ctrl-C reaches every process of the terminal's foreground group: workers ignore ``SIGINT`` and
+leave the interruption to the parent, which then terminates them (``SIGTERM``, left at its
+default action in the workers), so an interrupted run prints one line, not a traceback per
+worker.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+
+__all__ = ["PARENT_POLL_S", "die_with_parent", "map_in_processes", "quiet_worker_signals"]
+
+#: How often a worker checks that its parent is alive, s (the fallback where the kernel does
+#: not do it): often enough to end within a second, rare enough to cost nothing.
+PARENT_POLL_S = 0.25
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid: int | None = None) -> None:
+    """End this process when its parent ends.
+
+    Parameters
+    ----------
+    parent_pid : int, optional
+        The parent's pid as the parent knows it; if the process already has another parent
+        (the parent died before this call), it exits at once.  Default: the current parent.
+    """
+    expected = os.getppid() if parent_pid is None else int(parent_pid)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the thread below
+            pass
+    if os.getppid() != expected:
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_POLL_S)
+            if os.getppid() != expected:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="cagegrasp-parent-watch", daemon=True).start()
+
+
+def quiet_worker_signals() -> None:
+    """Ignore Ctrl-C (the parent handles it) and let ``SIGTERM``/``SIGHUP`` end the worker
+    at once (a forked worker inherits the parent's handlers, which would raise instead)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "SIGHUP"):
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
+
+
+def _pool_init(parent_pid: int) -> None:
+    quiet_worker_signals()
+    die_with_parent(parent_pid)
+
+
+def map_in_processes(
+    func: Callable,
+    items: Sequence,
+    jobs: int,
+    progress: Callable[[int, int], None] | None = None,
+    chunksize: int = 4,
+) -> list:
+    """``[func(x) for x in items]``, in ``jobs`` worker processes when ``jobs > 1``.
+
+    The order of the results is the order of ``items`` whatever ``jobs`` is.  ``func`` must be
+    a module-level function (it is sent to the workers by reference); exceptions it raises
+    reach the caller.  On an exception or an interruption the workers are terminated before
+    this returns.
+
+    Parameters
+    ----------
+    func : callable
+    items : sequence
+    jobs : int
+    progress : callable(done, total), optional
+    chunksize : int
+        Items sent to a worker at a time.
+    """
+    total = len(items)
+    if progress:
+        progress(0, total)
+    out: list = []
+    if jobs <= 1 or total < 2:
+        for k, item in enumerate(items, start=1):
+            out.append(func(item))
+            if progress:
+                progress(k, total)
+        return out
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("fork" if "fork" in methods else methods[0])
+    pool = ctx.Pool(processes=min(jobs, total), initializer=_pool_init, initargs=(os.getpid(),))
+    try:
+        for k, res in enumerate(pool.imap(func, items, chunksize=chunksize), start=1):
+            out.append(res)
+            if progress:
+                progress(k, total)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+    return out
