@@ -22,7 +22,7 @@ from cagegrasp.objects.builtin import builtin_object
 from cagegrasp.objects.hands import hand_preset
 from cagegrasp.planner.document import load_document
 from cagegrasp.planner.escape import EscapeProblem, escape_search
-from cagegrasp.planner.plan import plan
+from cagegrasp.planner.planning import plan
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

@@ -19,7 +19,7 @@ from _common import RESULTS, machine, write_results
 
 from cagegrasp.objects.hands import hand_preset
 from cagegrasp.objects.meshes import object_from_mesh
-from cagegrasp.planner.plan import plan
+from cagegrasp.planner.planning import plan
 
 
 def main() -> None:

@@ -16,13 +16,12 @@ Usage: ``python benchmarks/robustness_speed.py [--repeats N] [--out FILE]``
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import statistics
 import time
 
 import numpy as np
+from _common import RESULTS, machine, write_results
 
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
 from cagegrasp.quality import random_grasp, robustness
@@ -63,10 +62,10 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1, help="seed of the random grasps")
     parser.add_argument(
         "--out",
-        default=os.path.join(os.path.dirname(__file__), "results", "robustness_speed.json"),
+        default=os.path.join(RESULTS, "robustness_speed.json"),
     )
     args = parser.parse_args()
-
+    print(f"machine: {machine()}")
     rows = []
     for key in SQUARE_CASES:
         g = square_case(key).grasp
@@ -115,8 +114,24 @@ def main() -> None:
             f"{r['grasp']:<14}{r['method']:<10}{r['contacts']:>3}{r['directions']:>5}"
             f"{r['median_s'] * 1e3:>10.2f}ms{r['lp_force']:>10}{r['lp_kinematic']:>8}  {z}"
         )
+    ratios = {}
+    for group in ("table1", "random3d"):
+        pairs = [
+            (f["median_s"], e["median_s"])
+            for f in rows
+            for e in rows
+            if f["group"] == e["group"] == group
+            and f["grasp"] == e["grasp"]
+            and f["method"] == "fast"
+            and e["method"] == "enumerate"
+        ]
+        if pairs:
+            ratios[group] = statistics.median(e / f for f, e in pairs)
+    summary["enumerate_over_fast"] = ratios
     print()
     for key, e in summary.items():
+        if key == "enumerate_over_fast":
+            continue
         tgt = (
             f"  (target {e['target_s'] * 1e3:.0f} ms: {'met' if e['meets_target'] else 'MISSED'})"
             if "target_s" in e
@@ -126,21 +141,17 @@ def main() -> None:
             f"{key:<20} median {e['median_s'] * 1e3:9.2f} ms  max {e['max_s'] * 1e3:9.2f} ms"
             f"  LPs {e['median_lp_force']:.0f}+{e['median_lp_kinematic']:.0f}{tgt}"
         )
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    print(
+        "enumerate / fast, same grasps, same run: "
+        + ", ".join(f"{k} {v:.0f}x" for k, v in ratios.items())
+    )
     doc = {
         "benchmark": "robustness_speed",
-        "machine": {
-            "python": platform.python_version(),
-            "cpus": os.cpu_count(),
-            "platform": platform.platform(),
-        },
         "repeats": args.repeats,
         "rows": rows,
         "summary": summary,
     }
-    with open(args.out, "w") as fh:
-        json.dump(doc, fh, indent=1)
-    print(f"\nwrote {args.out}")
+    print(f"\nwrote {write_results(args.out, doc)}")
 
 
 if __name__ == "__main__":

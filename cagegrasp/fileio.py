@@ -116,15 +116,14 @@ def check_output_path(path: str, option: str = "-o", inputs: Iterable[str] = ())
         raise InputError(f"{option} {path}: is a directory")
     if os.path.lexists(path) and not os.path.exists(path):
         raise InputError(f"{option} {path}: a broken symbolic link")
-    target = os.path.realpath(path)
-    if os.path.exists(target):
-        st = os.stat(target)
+    if os.path.exists(path):
+        st = os.stat(path)
         if stat.S_ISREG(st.st_mode) and not (st.st_mode & 0o222):
             raise InputError(f"{option} {path}: the file is read-only")
-        if not stat.S_ISREG(st.st_mode) and not os.access(target, os.W_OK):
+        if not stat.S_ISREG(st.st_mode) and not os.access(path, os.W_OK):
             raise InputError(f"{option} {path}: not writable")
         return path
-    directory = os.path.dirname(target) or "."
+    directory = os.path.dirname(os.path.realpath(path)) or "."
     if not os.path.isdir(directory):
         raise InputError(f"{option} {path}: no such directory {directory}")
     if not os.access(directory, os.W_OK):
@@ -143,15 +142,15 @@ def write_bytes(path: str, data: bytes, option: str = "-o", inputs: Iterable[str
         The write failed (nothing is left behind but the old content).
     """
     check_output_path(path, option, inputs)
-    target = os.path.realpath(path)
-    if os.path.exists(target) and not stat.S_ISREG(os.stat(target).st_mode):
+    if os.path.exists(path) and not stat.S_ISREG(os.stat(path).st_mode):
         try:
-            with open(target, "wb") as fh:  # a device or a pipe: write through, no rename
+            with open(path, "wb") as fh:  # a device or a pipe: write through, no rename
                 fh.write(data)
                 fh.flush()
         except OSError as exc:
             raise WriteError(f"{option} {path}: cannot write: {exc.strerror}") from None
         return path
+    target = os.path.realpath(path)  # a link is written through: its target is replaced
     directory = os.path.dirname(target) or "."
     mode = None
     if os.path.exists(target):

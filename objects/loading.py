@@ -7,7 +7,13 @@ import os
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects.builtin import DEFAULT_OBJECT, builtin_object
-from cagegrasp.objects.meshes import Intake, MeshError, ObjectModel, load_mesh
+from cagegrasp.objects.meshes import (
+    DEFAULT_MAX_FACES,
+    Intake,
+    MeshError,
+    ObjectModel,
+    load_mesh,
+)
 
 __all__ = ["is_mesh_path", "load_object", "object_from_source"]
 
@@ -20,7 +26,11 @@ def is_mesh_path(name: str) -> bool:
     return os.path.exists(name) or bool(os.path.splitext(name)[1])
 
 
-def load_object(name: str | None = None, intake: Intake | None = None) -> ObjectModel:
+def load_object(
+    name: str | None = None,
+    intake: Intake | None = None,
+    max_faces: int | None = DEFAULT_MAX_FACES,
+) -> ObjectModel:
     """A mesh file or a built-in object, validated, in its COM frame.
 
     Parameters
@@ -31,6 +41,8 @@ def load_object(name: str | None = None, intake: Intake | None = None) -> Object
     intake : Intake, optional
         Units, scale, mass or density, repair.  Built-in objects have fixed sizes in metres:
         units other than ``m`` and a scale are refused for them, not ignored.
+    max_faces : int or None
+        Mesh files with more faces are refused (``None``: no limit).
 
     Raises
     ------
@@ -39,7 +51,7 @@ def load_object(name: str | None = None, intake: Intake | None = None) -> Object
     intake = intake or Intake()
     name = name or DEFAULT_OBJECT
     if is_mesh_path(name):
-        return load_mesh(name, **intake.mesh_options())
+        return load_mesh(name, **intake.mesh_options(), max_faces=max_faces)
     _builtin_intake_ok(name, intake)
     return builtin_object(name, mass=intake.mass, density=intake.density)
 
@@ -69,4 +81,5 @@ def object_from_source(source: str, intake: Intake, sha256: str | None = None) -
         return builtin_object(name, mass=intake.mass, density=intake.density)
     if not os.path.isfile(source):
         raise MeshError(f"{source}: the object's mesh file is gone (the document refers to it)")
-    return load_mesh(source, **intake.mesh_options(), expect_sha256=sha256)
+    # no face limit: the file was accepted when it was planned
+    return load_mesh(source, **intake.mesh_options(), expect_sha256=sha256, max_faces=None)

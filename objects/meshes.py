@@ -17,6 +17,7 @@ import numpy as np
 from cagegrasp.errors import InputError
 
 __all__ = [
+    "DEFAULT_MAX_FACES",
     "UNITS",
     "Intake",
     "MeshError",
@@ -29,6 +30,12 @@ __all__ = [
 
 #: Length of one file unit, m.
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+#: Faces a mesh file may have by default (``max_faces``, ``--max-faces``).  Sampling casts
+#: rays against every face and FCL builds a BVH of them: a 10,000-face torus plans 500
+#: candidates in seconds, a 1.3-million-face scan took two minutes and 1.4 GB before any grasp.
+#: A grasp planner needs a few thousand faces; simplify larger scans first.
+DEFAULT_MAX_FACES = 200_000
 
 #: Extent (largest bounding-box side, after scaling) accepted for a graspable object, m.
 #: Outside this range the units are almost certainly wrong (a part in mm read as m, say).
@@ -206,6 +213,7 @@ def load_mesh(
     density: float | None = None,
     repair: bool = False,
     expect_sha256: str | None = None,
+    max_faces: int | None = DEFAULT_MAX_FACES,
 ) -> ObjectModel:
     """Load, validate and prepare a mesh file.
 
@@ -227,6 +235,8 @@ def load_mesh(
     expect_sha256 : str, optional
         The file must have this SHA-256 (e.g. the one recorded when a grasps document was
         planned): a file changed since is refused, not silently taken for the same object.
+    max_faces : int or None
+        Refuse meshes with more faces (``None``: no limit).
 
     Returns
     -------
@@ -265,6 +275,11 @@ def load_mesh(
     mesh = loaded
     if len(mesh.vertices) == 0 or len(mesh.faces) == 0:
         raise MeshError(f"{path}: no triangles")
+    if max_faces is not None and len(mesh.faces) > max_faces:
+        raise MeshError(
+            f"{path}: {len(mesh.faces)} faces, more than --max-faces {max_faces}: simplify the "
+            "mesh first (a grasp planner needs a few thousand) or raise --max-faces"
+        )
     if scale is not None and not (math.isfinite(scale) and scale > 0):
         raise MeshError(f"--scale must be a positive number, got {scale!r}")
     factor = UNITS[units] * (1.0 if scale is None else float(scale))

@@ -1,7 +1,7 @@
 """The grasps document: the one contract between ``plan`` and every later command.
 
 This module owns it: the schema and its version, the document written from a
-:class:`~cagegrasp.planner.plan.PlanResult` (:func:`plan_document`), writing it
+:class:`~cagegrasp.planner.planning.PlanResult` (:func:`plan_document`), writing it
 (:func:`write_document`), and reading it back (:func:`load_document`, :class:`GraspsDocument`)
 with a one-line error for each thing that is wrong, including rebuilding the object exactly as
 it was planned: the same source, the same intake options (units, scale, mass or density,
@@ -70,7 +70,7 @@ def plan_document(result) -> dict:
 
     Parameters
     ----------
-    result : cagegrasp.planner.plan.PlanResult
+    result : cagegrasp.planner.planning.PlanResult
     """
     s = result.settings
     return {
@@ -97,7 +97,7 @@ def plan_document(result) -> dict:
 
 def grasp_entry(obj: ObjectModel, pg, directions: str) -> dict:
     """The document's entry of one planned grasp (a
-    :class:`~cagegrasp.planner.plan.PlannedGrasp`)."""
+    :class:`~cagegrasp.planner.planning.PlannedGrasp`)."""
     cand = pg.candidate
     res = pg.result
     if res is not None:

@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.quality.limits import MAX_DIRECTIONS
 
 __all__ = ["direction_label", "paper_directions", "parse_directions", "uniform_directions"]
 
@@ -56,8 +57,12 @@ def uniform_directions(count: int, dimension: int, seed: int = 0) -> np.ndarray:
     l : ndarray, shape (count, nw)
     """
     nw = _nw(dimension)
-    if int(count) != count or count < 1:
-        raise InputError(f"uniform directions: count must be an integer >= 1, got {count!r}")
+    if isinstance(count, bool) or int(count) != count or not 1 <= count <= MAX_DIRECTIONS:
+        raise InputError(
+            f"uniform directions: count must be an integer 1-{MAX_DIRECTIONS}, got {count!r}"
+        )
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise InputError(f"uniform directions: seed must be an integer >= 0, got {seed!r}")
     count = int(count)
     if nw == 3:
         i = np.arange(count) + 0.5
@@ -93,25 +98,32 @@ def parse_directions(value, dimension: int) -> np.ndarray:
                 nums = [int(x) for x in parts[1:]]
             except ValueError:
                 nums = None
-            if nums and nums[0] >= 1:
+            if nums:
                 return uniform_directions(nums[0], dimension, *(nums[1:]))
         raise InputError(
             f"directions: expected 'paper', 'uniform:N', 'uniform:N:SEED' or a list of "
             f"{nw}-vectors, got {value!r}"
         )
+    if isinstance(value, list | tuple) and any(
+        isinstance(x, bool) for row in value if isinstance(row, list | tuple) for x in row
+    ):
+        raise InputError("directions: expected numbers, got true/false")
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(f"directions: expected a list of {nw}-vectors") from None
     if arr.ndim != 2 or arr.shape[1] != nw or arr.shape[0] == 0:
         raise InputError(f"directions: expected a non-empty list of {nw}-vectors, got {arr.shape}")
+    if arr.shape[0] > MAX_DIRECTIONS:
+        raise InputError(f"directions: {arr.shape[0]} is more than the limit of {MAX_DIRECTIONS}")
     if not np.all(np.isfinite(arr)):
         raise InputError("directions: not finite")
-    norms = np.linalg.norm(arr, axis=1)
-    bad = np.flatnonzero(norms < 1e-12)
+    scale = np.abs(arr).max(axis=1)  # divide out the largest component: no overflow
+    bad = np.flatnonzero(scale < 1e-12)
     if bad.size:
         raise InputError(f"directions[{int(bad[0])}]: zero vector")
-    return arr / norms[:, None]
+    arr = arr / scale[:, None]
+    return arr / np.linalg.norm(arr, axis=1, keepdims=True)
 
 
 def direction_label(l_i: np.ndarray) -> str:

@@ -17,9 +17,10 @@ from functools import cached_property
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.quality import limits
 from cagegrasp.quality import tolerances as tol
 
-__all__ = ["Contact", "Finger", "Grasp", "default_tangent", "wrench_dimension"]
+__all__ = ["Contact", "Finger", "Grasp", "default_tangent", "unit_vector", "wrench_dimension"]
 
 
 def wrench_dimension(dimension: int) -> int:
@@ -39,12 +40,26 @@ def _vector(value, dim: int, what: str) -> np.ndarray:
     return arr
 
 
+def unit_vector(arr: np.ndarray) -> np.ndarray | None:
+    """``arr / |arr|`` computed without overflow or underflow (the largest component is
+    divided out first), or ``None`` for a vector shorter than
+    :data:`~cagegrasp.quality.tolerances.MIN_VECTOR_NORM`."""
+    scale = float(np.max(np.abs(arr)))
+    if not scale > 0:
+        return None
+    scaled = arr / scale
+    length = float(np.linalg.norm(scaled))
+    if scale * length < tol.MIN_VECTOR_NORM:
+        return None
+    return scaled / length
+
+
 def _unit(value, dim: int, what: str) -> np.ndarray:
     arr = _vector(value, dim, what)
-    norm = float(np.linalg.norm(arr))
-    if norm < tol.MIN_VECTOR_NORM:
+    out = unit_vector(arr)
+    if out is None:
         raise InputError(f"{what}: zero vector")
-    return arr / norm
+    return out
 
 
 def default_tangent(n: np.ndarray) -> np.ndarray:
@@ -208,6 +223,27 @@ class Finger:
         return int(self.jacobians.shape[2])
 
 
+def _check_magnitudes(fingers, mass, inertia, wrench, mu) -> None:
+    """The physical inputs within :data:`cagegrasp.quality.limits.RANGES` (units)."""
+    count = sum(len(f.contacts) for f in fingers)
+    if count > limits.MAX_CONTACTS:
+        raise InputError(
+            f"grasp: {count} contacts is above the limit of {limits.MAX_CONTACTS} per grasp"
+        )
+    limits.check_range("mass", mass, "grasp: mass")
+    moments = np.atleast_1d(np.linalg.eigvalsh(inertia) if inertia.ndim == 2 else inertia)
+    for j in (float(moments.min()), float(moments.max())):
+        limits.check_range("gyration", math.sqrt(j / mass), "grasp: radius of gyration (m)")
+    reach = max(float(np.abs(c.position).max()) for f in fingers for c in f.contacts)
+    limits.check_range("position", reach, "grasp: contact distance from the COM (m)")
+    limits.check_range("friction", mu, "grasp: friction")
+    limits.check_range("force", float(np.abs(wrench).max()), "grasp: known_wrench (N, N m)")
+    for f in fingers:
+        finite = f.tau_max[np.isfinite(f.tau_max)]
+        if finite.size:
+            limits.check_range("force", float(finite.max()), "finger: tau_max (N)")
+
+
 @dataclass(frozen=True, eq=False)
 class Grasp:
     """A grasp to evaluate: the object's mass properties, the known wrench and the fingers.
@@ -271,6 +307,12 @@ class Grasp:
         edges = 2 if d == 2 else int(self.cone_edges)
         if d == 3 and (edges != self.cone_edges or edges < 3):
             raise InputError(f"grasp: cone_edges must be an integer >= 3, got {self.cone_edges!r}")
+        if edges > limits.MAX_CONE_EDGES:
+            raise InputError(
+                f"grasp: cone_edges {edges} is above the limit of {limits.MAX_CONE_EDGES} "
+                "(more edges only cost time)"
+            )
+        _check_magnitudes(fingers, mass, inertia, q, mu)
         inertia.setflags(write=False)
         q.setflags(write=False)
         for name, value in (

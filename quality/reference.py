@@ -17,13 +17,15 @@ import time
 
 import numpy as np
 
+from cagegrasp.errors import InputError
 from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.intervals import covered_up_to
 from cagegrasp.quality.kinematics import all_modes, is_feasible_literal
+from cagegrasp.quality.limits import MAX_ENUMERATE_MODES, Deadline
 from cagegrasp.quality.lp import LPStatus, solve_dense
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
-from cagegrasp.quality.modes import mode_string, mode_vectors
+from cagegrasp.quality.modes import contact_states, mode_string, mode_vectors
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
 from cagegrasp.quality.tolerances import UPPER_BOUND_RTOL
 
@@ -118,32 +120,59 @@ def solve_eq13_literal(
     return -math.inf
 
 
-def robustness_enumerate(grasp: Grasp, directions="paper") -> RobustnessResult:
+def robustness_enumerate(
+    grasp: Grasp, directions="paper", deadline: Deadline | None = None
+) -> RobustnessResult:
     """Literal evaluation of the measure; same result type and meaning as the fast path.
 
     Parameters
     ----------
     grasp : Grasp
     directions : str or array_like, shape (K, nw)
+    deadline : Deadline, optional
+        Checked at every mode.
 
     Returns
     -------
     RobustnessResult
         With ``raw_values``: eq. 13 per direction without the holding test.
+
+    Raises
+    ------
+    InputError
+        More than :data:`~cagegrasp.quality.limits.MAX_ENUMERATE_MODES` modes.
+    SolverError
+        The deadline passed.
     """
     t_start = time.perf_counter()
     d = grasp.dimension
+    deadline = deadline or Deadline(None)
+    total = len(contact_states(d)) ** grasp.num_contacts
+    if total > MAX_ENUMERATE_MODES:
+        raise InputError(
+            f"the literal path would list {total} modes (more than {MAX_ENUMERATE_MODES}); "
+            "use method 'fast'"
+        )
     dirs = parse_directions(directions, d)
     mats = paper_matrices(grasp)
     modes = all_modes(grasp)
     stats = SolveStats(modes_total=len(modes))
-    feasible = np.array([is_feasible_literal(grasp, mode) for mode in modes], dtype=bool)
+
+    def checked(values):
+        for v in values:
+            deadline.check()
+            yield v
+
+    feasible = np.array([is_feasible_literal(grasp, mode) for mode in checked(modes)], dtype=bool)
     stats.lp_kinematic = len(modes)
     modes = modes[feasible]
     stats.modes_feasible = len(modes)
     t_modes = time.perf_counter()
 
-    holding = np.array([solve_eq13_literal(grasp, mats, mode, None) > -math.inf for mode in modes])
+    holding = np.array(
+        [solve_eq13_literal(grasp, mats, mode, None) > -math.inf for mode in checked(modes)],
+        dtype=bool,
+    )
     stats.modes_holding = int(holding.sum())
     holds = bool(holding.any())
     lp_count = len(modes)
@@ -152,7 +181,7 @@ def robustness_enumerate(grasp: Grasp, directions="paper") -> RobustnessResult:
     raw = np.full(len(dirs), np.nan)
     profile = []
     for i, l_i in enumerate(dirs):
-        hi = np.array([solve_eq13_literal(grasp, mats, mode, l_i) for mode in modes])
+        hi = np.array([solve_eq13_literal(grasp, mats, mode, l_i) for mode in checked(modes)])
         lp_count += len(modes)
         ok = hi > -math.inf
         if ok.any():
@@ -165,7 +194,7 @@ def robustness_enumerate(grasp: Grasp, directions="paper") -> RobustnessResult:
         pick = np.flatnonzero(close & holding)
         winner = int(pick[0]) if pick.size else int(np.flatnonzero(close)[0])
         intervals = []
-        for j in np.flatnonzero(ok):
+        for j in checked(np.flatnonzero(ok)):
             lo = solve_eq13_literal(grasp, mats, modes[j], l_i, maximize=False)
             lp_count += 1
             intervals.append((lo, hi[j]))

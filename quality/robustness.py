@@ -29,6 +29,7 @@ from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.forces import ForceModel
 from cagegrasp.quality.grasp import Grasp
+from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
 from cagegrasp.quality.lp import LPStatus
 from cagegrasp.quality.modes import contact_states, mode_string
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
@@ -43,6 +44,7 @@ def robustness(
     grasp: Grasp,
     directions="paper",
     method: str = "fast",
+    time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
 ) -> RobustnessResult:
     """Robustness profile of a grasp against disturbances in the given directions.
 
@@ -54,20 +56,31 @@ def robustness(
         (normalised on input); see :func:`cagegrasp.quality.parse_directions`.
     method : {"fast", "enumerate"}
         ``"enumerate"`` is the literal reference (every mode, every direction, fresh LPs).
+    time_limit_s : float or None
+        Wall-clock budget of this evaluation, s (default
+        :data:`~cagegrasp.quality.limits.DEFAULT_TIME_LIMIT_S`); ``None``: no limit.
 
     Returns
     -------
     RobustnessResult
+
+    Raises
+    ------
+    InputError
+        Bad arguments (a grasp above the limits of :mod:`cagegrasp.quality.limits`).
+    SolverError
+        Numerical trouble, or the time limit reached (the message says which).
     """
     if not isinstance(grasp, Grasp):
         raise InputError("robustness: grasp must be a cagegrasp.quality.Grasp")
     dirs = parse_directions(directions, grasp.dimension)
+    deadline = Deadline(time_limit_s)
     if method == "fast":
-        return _fast(grasp, dirs)
+        return _fast(grasp, dirs, deadline)
     if method == "enumerate":
         from cagegrasp.quality.reference import robustness_enumerate
 
-        return robustness_enumerate(grasp, dirs)
+        return robustness_enumerate(grasp, dirs, deadline)
     raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
 
 
@@ -77,11 +90,11 @@ def _force_scale(grasp: Grasp) -> float:
     return max(1.0, float(np.abs(grasp.known_wrench).max()), float(finite.sum()))
 
 
-def _fast(grasp: Grasp, dirs: np.ndarray) -> RobustnessResult:
+def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
     t_start = time.perf_counter()
     d = grasp.dimension
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
-    search = ModeSearch(grasp)
+    search = ModeSearch(grasp, deadline)
     force = ForceModel(grasp)
     pair = None
     t_modes = time.perf_counter()

@@ -43,6 +43,7 @@ from cagegrasp.quality.kinematics import (
     ROW_ZERO,
     KinematicModel,
 )
+from cagegrasp.quality.limits import Deadline
 from cagegrasp.quality.lp import LPStatus
 from cagegrasp.quality.modes import (
     FREE,
@@ -135,6 +136,8 @@ class ModeSearch:
     Parameters
     ----------
     grasp : Grasp
+    deadline : Deadline, optional
+        Checked at every node: the search raises a SolverError when it is past.
 
     Attributes
     ----------
@@ -144,8 +147,9 @@ class ModeSearch:
         With its LP count.
     """
 
-    def __init__(self, grasp: Grasp):
+    def __init__(self, grasp: Grasp, deadline: Deadline | None = None):
         self.grasp = grasp
+        self.deadline = deadline or Deadline(None)
         self.dimension = grasp.dimension
         self.num_contacts = grasp.num_contacts
         self.nt = grasp.dimension - 1
@@ -430,6 +434,7 @@ class ModeSearch:
 
         start_nodes = self.nodes
         while heap:
+            self.deadline.check()
             if self.nodes - start_nodes > MAX_NODES:
                 raise SolverError(
                     f"mode search gave up after {MAX_NODES} LPs (a plateau of equal bounds?)"

@@ -32,7 +32,7 @@ import numpy as np
 
 from cagegrasp.errors import InputError, SpecError
 from cagegrasp.quality.directions import parse_directions
-from cagegrasp.quality.grasp import Contact, Finger, Grasp
+from cagegrasp.quality.grasp import Contact, Finger, Grasp, unit_vector
 
 __all__ = ["ParsedSpec", "grasp_to_spec", "parse_spec"]
 
@@ -67,7 +67,10 @@ class ParsedSpec:
 def _number(value, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise SpecError(f"expected a number, got {_show(value)}", where)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        raise SpecError("number out of range", where) from None
     if not math.isfinite(x):
         raise SpecError(f"not finite: {value!r}", where)
     return x
@@ -82,7 +85,7 @@ def _vector(value, n: int, where: str) -> np.ndarray:
 
 
 def _nonzero(vec: np.ndarray, where: str) -> np.ndarray:
-    if float(np.linalg.norm(vec)) < 1e-12:
+    if unit_vector(vec) is None:
         raise SpecError("zero vector", where)
     return vec
 
@@ -135,7 +138,7 @@ def parse_spec(obj) -> ParsedSpec:
         if key not in obj:
             raise SpecError(f"missing key {key!r}", None)
     dim = obj["dimension"]
-    if isinstance(dim, bool) or dim not in (2, 3):
+    if isinstance(dim, bool) or not isinstance(dim, int) or dim not in (2, 3):
         raise SpecError(f"must be 2 or 3, got {_show(dim)}", "dimension")
     nw = 3 if dim == 2 else 6
 

@@ -14,7 +14,7 @@ from cagegrasp.objects.hands import HandModel
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.document import SCHEMA, GraspsDocument, load_document
 from cagegrasp.planner.escape import EscapeProblem, escape_search
-from cagegrasp.planner.plan import plan
+from cagegrasp.planner.planning import plan
 from cagegrasp.planner.scene import Scene
 
 

@@ -10,6 +10,8 @@ import time
 
 import numpy as np
 import pytest
+from proc_utils import alive as _alive
+from proc_utils import children as _children
 
 from cagegrasp.errors import WorkerError
 from cagegrasp.objects.builtin import builtin_object
@@ -25,7 +27,7 @@ from cagegrasp.planner.escape import (
 from cagegrasp.planner.escape import search as search_module
 from cagegrasp.planner.paper import paper_values
 from cagegrasp.planner.paper.cases import SQUARE_CASES, square_case_document
-from cagegrasp.planner.plan import plan
+from cagegrasp.planner.planning import plan
 from cagegrasp.quality import robustness
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -217,30 +219,6 @@ def test_worker_outcomes_map_to_errors():
     with pytest.raises(Exception, match="collides") as info:
         search_module._read_outcome(2, b"", b"the object collides\n", "rrt", 11.0)
     assert info.type.__name__ == "InputError"
-
-
-def _children(pid: int) -> list[int]:
-    out = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as fh:
-                fields = fh.read().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.append(int(entry))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as fh:
-            state = fh.read().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def _start_escape(tmp_path):

@@ -12,7 +12,7 @@ from cagegrasp.objects.builtin import builtin_object
 from cagegrasp.objects.hands import hand_preset
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.collision import CLEARANCE_FRACTION
-from cagegrasp.planner.plan import plan
+from cagegrasp.planner.planning import plan
 from cagegrasp.planner.sampler import _ray_hits, edge_midpoints
 from cagegrasp.quality import robustness
 from cagegrasp.quality.spec import parse_spec

@@ -109,7 +109,7 @@ def cmd_evaluate(args) -> int:
             dirs = spec.directions
             if args.directions:
                 dirs = parse_directions(args.directions, spec.grasp.dimension)
-            result = robustness(spec.grasp, dirs, method=args.method)
+            result = robustness(spec.grasp, dirs, method=args.method, time_limit_s=args.time_limit)
         except CagegraspError as exc:
             _err(f"{PROG}: error: {label}: {exc}")
             if args.json:
@@ -186,7 +186,7 @@ def cmd_plan(args) -> int:
     from cagegrasp.planner.document import write_document
     from cagegrasp.planner.escape import EscapeProblem
     from cagegrasp.planner.escape.search import check_settings
-    from cagegrasp.planner.plan import plan
+    from cagegrasp.planner.planning import plan
     from cagegrasp.planner.sampler import edge_midpoints
     from cagegrasp.planner.scene import Scene
 
@@ -196,7 +196,7 @@ def cmd_plan(args) -> int:
     if args.escape:
         check_settings(args.escape_runs, args.escape_time, "rrtconnect")
     intake = Intake(args.units, args.scale, args.mass, args.density, args.repair)
-    obj = load_object(args.object, intake)
+    obj = load_object(args.object, intake, max_faces=args.max_faces)
     hand = _load_hand(args)
     points = note = None
     if args.midpoints:
@@ -218,6 +218,7 @@ def cmd_plan(args) -> int:
         points=points,
         points_note=note,
         progress=progress_bar(sys.stderr) if interactive else None,
+        time_limit_s=args.time_limit,
     )
     if args.escape:
         for pg in result.top:

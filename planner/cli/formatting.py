@@ -57,7 +57,7 @@ def format_result(title: str, result) -> str:
 
 
 def format_plan(result) -> str:
-    """The ranked table of a :class:`~cagegrasp.planner.plan.PlanResult`."""
+    """The ranked table of a :class:`~cagegrasp.planner.planning.PlanResult`."""
     o, s, t = result.obj, result.settings, result.timings
     rej = ", ".join(f"{k} {v}" for k, v in result.rejected.items() if v) or "none"
     failed = f", {result.failed} failed" if result.failed else ""

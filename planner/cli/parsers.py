@@ -7,6 +7,8 @@ import math
 import sys
 
 from cagegrasp import __version__
+from cagegrasp.objects.meshes import DEFAULT_MAX_FACES
+from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S
 
 __all__ = ["PROG", "build_parser"]
 
@@ -94,6 +96,17 @@ def _evaluate(sub) -> None:
         metavar="D",
         help="override the specs' directions: 'paper', 'uniform:N' or 'uniform:N:SEED'",
     )
+    _time_limit(ev, "per spec")
+
+
+def _time_limit(parser, what: str) -> None:
+    parser.add_argument(
+        "--time-limit",
+        type=_positive,
+        default=DEFAULT_TIME_LIMIT_S,
+        metavar="S",
+        help=f"seconds for the measure {what} (default {DEFAULT_TIME_LIMIT_S:g})",
+    )
 
 
 def _plan(sub) -> None:
@@ -134,6 +147,13 @@ def _plan(sub) -> None:
     pl.add_argument("--mass", type=_positive, help="object mass, kg")
     pl.add_argument("--density", type=_positive, help="object density, kg/m^3 (default 1000)")
     pl.add_argument("--repair", action="store_true", help="let trimesh repair the mesh first")
+    pl.add_argument(
+        "--max-faces",
+        type=_count,
+        default=DEFAULT_MAX_FACES,
+        help=f"refuse meshes with more faces (default {DEFAULT_MAX_FACES})",
+    )
+    _time_limit(pl, "per candidate (one past it is recorded as failed)")
     pl.add_argument("--tip-radius", type=_nonnegative, help="fingertip radius, m")
     pl.add_argument("--finger-length", type=_nonnegative, help="finger body length, m")
     pl.add_argument("--finger-radius", type=_nonnegative, help="finger body radius, m")

@@ -101,8 +101,8 @@ class EscapeProblem:
 
     @classmethod
     def from_plan(cls, result, planned) -> EscapeProblem:
-        """The problem of one :class:`~cagegrasp.planner.plan.PlannedGrasp` of a
-        :class:`~cagegrasp.planner.plan.PlanResult`."""
+        """The problem of one :class:`~cagegrasp.planner.planning.PlannedGrasp` of a
+        :class:`~cagegrasp.planner.planning.PlanResult`."""
         return cls(
             result.obj,
             result.hand,

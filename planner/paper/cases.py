@@ -233,7 +233,7 @@ def square_case_document(key: str) -> dict:
     ``"case"`` added.  ``benchmarks/cases/square_KEY.grasps.json`` hold these."""
     from cagegrasp.objects.builtin import builtin_object
     from cagegrasp.objects.hands import HandModel
-    from cagegrasp.planner.plan import plan
+    from cagegrasp.planner.planning import plan
     from cagegrasp.planner.sampler import edge_midpoints
 
     obj = builtin_object("square")

@@ -10,7 +10,6 @@ it once, as the grasps document of :mod:`cagegrasp.planner.document`.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,10 +27,15 @@ from cagegrasp.planner.workers import map_in_processes
 from cagegrasp.quality import Contact, Finger, Grasp, RobustnessResult, parse_directions
 from cagegrasp.quality import robustness as measure
 from cagegrasp.quality.epsilon import ferrari_canny_epsilon
+from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, check_range
 
 __all__ = ["PlanResult", "PlanSettings", "PlannedGrasp", "grasp_of_candidate", "plan"]
 
 STATUS_CODES = {"holds": 0, "does_not_hold": 1, "failed": 2}
+
+#: Largest ``samples``: at about 150 evaluated candidates per second, 100,000 take over ten
+#: minutes and hold every candidate in memory; larger studies are benchmark suites.
+MAX_SAMPLES = 100_000
 
 
 @dataclass(frozen=True)
@@ -191,12 +195,12 @@ def grasp_of_candidate(
     return Grasp(fingers, obj.mass, obj.inertia, wrench, friction)
 
 
-def _evaluate(job: tuple[Grasp, np.ndarray, float]):
+def _evaluate(job: tuple[Grasp, np.ndarray, float, float | None]):
     """Worker: ``(result, epsilon, None)`` of one grasp, or ``(None, None, error)`` when the
     measure fails on it (module level, so worker processes can run it)."""
-    grasp, directions, length = job
+    grasp, directions, length, time_limit = job
     try:
-        result = measure(grasp, directions)
+        result = measure(grasp, directions, time_limit_s=time_limit)
         return result, ferrari_canny_epsilon(grasp, length), None
     except CagegraspError as exc:
         return None, None, f"{type(exc).__name__}: {exc}"
@@ -216,6 +220,7 @@ def plan(
     points: tuple[np.ndarray, np.ndarray] | None = None,
     points_note: str | None = None,
     progress: Callable[[int, int], None] | None = None,
+    time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
 
@@ -245,6 +250,9 @@ def plan(
     points_note : str, optional
         What ``points`` are, for the document (e.g. ``"edge midpoints"``).
     progress : callable(done, total), optional
+    time_limit_s : float or None
+        Budget of one candidate's evaluation, s: a candidate past it is recorded as failed,
+        and the others go on.
 
     Returns
     -------
@@ -263,10 +271,14 @@ def plan(
     gravity = np.asarray(gravity, dtype=float)
     if gravity.shape != (d,) or not np.all(np.isfinite(gravity)):
         raise InputError(f"--gravity: expected {d} finite numbers (m/s^2), got {gravity.tolist()}")
-    if not (math.isfinite(friction) and friction >= 0):
-        raise InputError(f"--mu must be >= 0, got {friction!r}")
+    check_range("friction", friction, "--mu")
     if samples < 1 or top < 1 or jobs < 1:
         raise InputError("--samples, --top and --jobs must be >= 1")
+    if samples > MAX_SAMPLES:
+        raise InputError(
+            f"--samples {samples} is more than {MAX_SAMPLES} (over ten minutes of LPs; run a "
+            "benchmark suite for larger studies)"
+        )
     dirs = parse_directions(directions, d)  # validate before any work
     settings = PlanSettings(
         samples, seed, float(friction), tuple(gravity.tolist()), directions, top, points_note
@@ -286,7 +298,8 @@ def plan(
         kept.append((i, cand, grasp_of_candidate(obj, hand, cand, friction, gravity)))
     t2 = time.perf_counter()
     length = obj.circumradius
-    outcomes = map_in_processes(_evaluate, [(g, dirs, length) for _, _, g in kept], jobs, progress)
+    jobs_in = [(g, dirs, length, time_limit_s) for _, _, g in kept]
+    outcomes = map_in_processes(_evaluate, jobs_in, jobs, progress)
     t3 = time.perf_counter()
     planned = [
         PlannedGrasp(i, cand, g, result, eps, err)

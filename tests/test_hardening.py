@@ -1,0 +1,355 @@
+"""Defects of a red-team pass (one test each): destructive writes, lost work, tracebacks
+instead of one-line errors, missing limits, silent wrong answers."""
+
+import copy
+import io
+import json
+import os
+import stat
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from test_spec import GOOD, GOOD_3D
+
+from cagegrasp.errors import SolverError
+from cagegrasp.planner.cli import main
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+EXAMPLE = os.path.join(ROOT, "examples", "square_fig1a.json")
+CASE = os.path.join(ROOT, "benchmarks", "cases", "square_fig1b.grasps.json")
+
+
+def _one_line_error(err: str, *parts: str) -> None:
+    assert err.startswith("cagegrasp: error: "), err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+    for p in parts:
+        assert p in err, err
+
+
+def _run(*args, stdin=None, cwd=None, stdout=subprocess.PIPE):
+    return subprocess.run(
+        [sys.executable, "-m", "cagegrasp", *args],
+        input=stdin,
+        stdout=stdout,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=cwd,
+    )
+
+
+# -- 1. writes ---------------------------------------------------------------------------------
+PLAN = ["plan", "box", "--samples", "4", "--quiet"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/null"), reason="needs /dev/null")
+def test_output_to_a_device_writes_through():
+    before = os.stat("/dev/null")
+    assert main([*PLAN, "-o", "/dev/null"]) == 0
+    after = os.stat("/dev/null")
+    assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
+
+
+def test_output_to_dev_stdout_goes_to_the_pipe():
+    proc = _run(*PLAN, "-o", "/dev/stdout")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["schema"] == "cagegrasp.grasps/2"
+    assert os.path.islink("/dev/stdout") or not os.path.isfile("/dev/stdout")
+
+
+def test_output_through_a_link_keeps_the_link_and_the_mode(tmp_path):
+    target = tmp_path / "target.json"
+    target.write_text("{}")
+    os.chmod(target, 0o640)
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    assert main([*PLAN, "-o", str(link)]) == 0
+    assert link.is_symlink()
+    assert json.loads(target.read_text())["schema"] == "cagegrasp.grasps/2"
+    assert stat.S_IMODE(os.stat(target).st_mode) == 0o640
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda d: str(d), "is a directory"),
+        (lambda d: "", "empty path"),
+        (lambda d: str(d / "missing" / "g.json"), "no such directory"),
+        (lambda d: _read_only(d / "ro.json"), "read-only"),
+        (lambda d: _broken_link(d), "broken symbolic link"),
+    ],
+)
+def test_refused_output_paths(tmp_path, capsys, make, message):
+    path = make(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main([*PLAN, "-o", path]) == 2
+    _one_line_error(capsys.readouterr().err, message)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def _read_only(path):
+    path.write_text("{}")
+    os.chmod(path, 0o444)
+    return str(path)
+
+
+def _broken_link(d):
+    link = d / "dangling.json"
+    link.symlink_to(d / "nowhere.json")
+    return str(link)
+
+
+def test_show_never_overwrites_its_input(tmp_path, capsys):
+    doc = tmp_path / "g.json"
+    assert main([*PLAN, "-o", str(doc)]) == 0
+    data = doc.read_bytes()
+    assert main(["show", str(doc), "--html", str(doc)]) == 2
+    _one_line_error(capsys.readouterr().err, "must end in .html")
+    weird = tmp_path / "grasps.png"  # a document named like its default picture
+    weird.write_bytes(data)
+    assert main(["show", str(weird)]) == 2
+    _one_line_error(capsys.readouterr().err, "would overwrite the input")
+    assert weird.read_bytes() == data and doc.read_bytes() == data
+    assert main(["show", str(doc), "--png", str(tmp_path / "no" / "x.png")]) == 2
+    _one_line_error(capsys.readouterr().err, "no such directory")
+    assert main(["show", str(doc), "--png", str(tmp_path / "x.jpg")]) == 2
+    _one_line_error(capsys.readouterr().err, "must end in .png")
+
+
+def test_plan_refuses_to_overwrite_its_mesh(tmp_path, capsys):
+    from test_mesh_input import _cube_obj
+
+    mesh = tmp_path / "cube.obj"
+    mesh.write_text(_cube_obj(0.05))
+    assert main(["plan", str(mesh), "--quiet", "-o", str(mesh)]) == 2
+    _one_line_error(capsys.readouterr().err, "would overwrite the input")
+    assert mesh.read_text() == _cube_obj(0.05)
+
+
+# -- 4. truncated output -------------------------------------------------------------------------
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_disk_is_exit_1():
+    with open("/dev/full", "w") as full:
+        proc = _run(*PLAN[:-1], stdout=full)  # piped JSON onto a full device
+    assert proc.returncode == 1
+    _one_line_error(proc.stderr, "cannot write to standard output", "No space left")
+    proc = _run(*PLAN, "-o", "/dev/full")
+    assert proc.returncode == 1
+    _one_line_error(proc.stderr, "-o /dev/full: cannot write", "No space left")
+
+
+# -- 5. limits -----------------------------------------------------------------------------------
+def _many_contacts_3d(count):
+    rng = np.random.default_rng(0)
+    fingers = []
+    for _ in range(count):
+        n = rng.standard_normal(3)
+        n /= np.linalg.norm(n)
+        fingers.append(
+            {"joint": n.tolist(), "contacts": [{"position": (-n).tolist(), "normal": n.tolist()}]}
+        )
+    spec = copy.deepcopy(GOOD_3D)
+    spec["fingers"] = fingers
+    spec["tau_max"] = 20.0
+    return spec
+
+
+def test_a_long_evaluation_stops_at_its_time_limit(tmp_path):
+    """The paper's 3D T (8 contacts, about 0.2 s) against a 0.01 s budget."""
+    from cagegrasp.planner.paper import t_case_3d
+    from cagegrasp.quality.spec import grasp_to_spec
+
+    p = tmp_path / "t3d.json"
+    p.write_text(json.dumps(grasp_to_spec(t_case_3d(True).grasp)))
+    t0 = time.monotonic()
+    proc = _run("evaluate", str(p), EXAMPLE, "--json", "--time-limit", "0.01")
+    assert time.monotonic() - t0 < 30
+    assert proc.returncode == 1
+    lines = [json.loads(x) for x in proc.stdout.splitlines()]
+    assert "time limit of 0.01 s" in lines[0]["error"] and "--time-limit" in lines[0]["error"]
+    assert lines[1]["min"] == pytest.approx(24.23, abs=0.01)  # the next spec still runs
+    _one_line_error(proc.stderr, "time limit")
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["plan", "box", "--samples", "10000000"], "more than 100000"),
+        (["plan", "box", "--max-faces", "10"], "more than --max-faces 10"),
+        (["show", CASE, "--top", "1467"], "at most 12"),
+        (["escape", CASE, "--time", "1e9"], "--time must be > 0 and <= 3600"),
+        (["escape", CASE, "--runs", "100000"], "--runs must be an integer 1-1000"),
+    ],
+)
+def test_limits_are_one_line_errors(tmp_path, capsys, args, message):
+    if "--max-faces" in args:
+        from test_mesh_input import _cube_obj
+
+        mesh = tmp_path / "cube.obj"
+        mesh.write_text(_cube_obj(0.05))
+        args = ["plan", str(mesh), "--max-faces", "10"]
+    assert main([*args, "--quiet"] if args[0] == "plan" else args) == 2
+    _one_line_error(capsys.readouterr().err, message)
+
+
+def test_cone_edges_and_contacts_are_capped():
+    from cagegrasp import SpecError
+    from cagegrasp.quality.spec import parse_spec
+
+    spec = copy.deepcopy(GOOD_3D)
+    spec["cone_edges"] = 100000
+    with pytest.raises(SpecError, match="cone_edges 100000 is above the limit of 64"):
+        parse_spec(spec)
+    with pytest.raises(SpecError, match="65 contacts is above the limit of 64"):
+        parse_spec(_many_contacts_3d(65))
+
+
+# -- 6. lost work --------------------------------------------------------------------------------
+def test_a_failing_candidate_does_not_lose_the_plan(monkeypatch):
+    from cagegrasp.objects.builtin import builtin_object
+    from cagegrasp.objects.hands import hand_preset
+    from cagegrasp.planner import planning as plan_module
+
+    real = plan_module.measure
+    calls = {"n": 0}
+
+    def flaky(grasp, directions, time_limit_s=None):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise SolverError("numerical trouble (injected)")
+        return real(grasp, directions, time_limit_s=time_limit_s)
+
+    monkeypatch.setattr(plan_module, "measure", flaky)
+    res = plan_module.plan(builtin_object("box"), hand_preset("three"), samples=6, top=6)
+    assert res.failed == 1 and len(res.grasps) == 6
+    last = res.grasps[-1]
+    assert last.status == "failed" and "injected" in last.error
+    doc = res.document()
+    entry = doc["grasps"][-1]
+    assert entry["status"] == "failed" and entry["min"] is None and doc["failed"] == 1
+    assert all(g["status"] != "failed" for g in doc["grasps"][:-1])
+
+
+# -- 7. tracebacks -------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"\xff\xfe{}", "not UTF-8 text"),
+        (b"[" * 100000 + b"]" * 100000, "nested too deeply"),
+        (json.dumps(dict(GOOD, mass=10**400)).encode(), "mass: number out of range"),
+        (json.dumps(dict(GOOD, dimension=2.0)).encode(), "dimension: must be 2 or 3"),
+        (json.dumps(dict(GOOD, directions="uniform:5:-1")).encode(), "seed must be an integer"),
+        (json.dumps(dict(GOOD, directions="uniform:100000000000")).encode(), "count must be"),
+        (json.dumps(dict(GOOD, directions=[[True, 0, 0]])).encode(), "true/false"),
+    ],
+)
+def test_bad_spec_files_are_one_line_errors(tmp_path, capsys, content, message):
+    p = tmp_path / "spec.json"
+    p.write_bytes(content)
+    assert main(["evaluate", str(p)]) == 2
+    _one_line_error(capsys.readouterr().err, message)
+
+
+def test_closed_stdin_is_a_one_line_error():
+    proc = subprocess.run(
+        [sys.executable, "-m", "cagegrasp", "evaluate", "-"],
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0 and proc.stdout == ""  # empty input: nothing to do
+    proc = subprocess.run(
+        f"{sys.executable} -m cagegrasp evaluate - <&-",
+        shell=True,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    _one_line_error(proc.stderr, "standard input is closed")
+
+
+def test_non_utf8_on_stdin(monkeypatch, capsys):
+    class Stdin(io.TextIOWrapper):
+        pass
+
+    raw = io.BytesIO(b"\xff\n" + json.dumps(GOOD).encode() + b"\n")
+    monkeypatch.setattr(sys, "stdin", Stdin(raw, encoding="utf-8"))
+    assert main(["evaluate", "-", "--json"]) == 2
+    cap = capsys.readouterr()
+    lines = [json.loads(x) for x in cap.out.splitlines()]
+    assert "not UTF-8" in lines[0]["error"] and lines[1]["holds"]
+
+
+@pytest.mark.parametrize(
+    ("hand", "message"),
+    [
+        ({"preset": ["three"]}, "preset must be a preset's name"),
+        ({"preset": "three", "fingers": True}, "fingers must be an integer"),
+        ({"preset": "three", "tip_radius": True}, "tip_radius must be a length"),
+        ({"preset": "three", "tau_max": True}, "tau_max must be a number"),
+        ({"name": "x", "kind": "spread"}, "missing key 'fingers'"),
+        ([1, 2], "expected a JSON object"),
+    ],
+)
+def test_bad_hand_files_are_one_line_errors(tmp_path, capsys, hand, message):
+    p = tmp_path / "hand.json"
+    p.write_text(json.dumps(hand))
+    assert main(["plan", "box", "--hand", str(p), "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, message)
+
+
+# -- 9. silent wrong answers ---------------------------------------------------------------------
+def test_huge_vector_components_keep_their_direction(tmp_path):
+    from cagegrasp.quality import robustness
+    from cagegrasp.quality.spec import parse_spec
+
+    scaled = copy.deepcopy(GOOD)
+    for f in scaled["fingers"]:
+        f["joint"] = [1e200 * x for x in f["joint"]]
+        for c in f["contacts"]:
+            c["normal"] = [1e200 * x for x in c["normal"]]
+    a = robustness(parse_spec(GOOD).grasp)
+    b = robustness(parse_spec(scaled).grasp)
+    assert b.min == pytest.approx(a.min, rel=1e-12) and a.min == pytest.approx(24.23, abs=0.01)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (dict(mass=1e-50), "mass 1e-50 is outside the accepted range"),
+        (dict(inertia=1e50), "radius of gyration"),
+        (dict(friction=1e308), "friction 1e+308 is outside"),
+        (dict(known_wrench=[0, -1e300, 0]), "known_wrench"),
+    ],
+)
+def test_absurd_magnitudes_are_refused(tmp_path, capsys, edit, message):
+    p = tmp_path / "spec.json"
+    p.write_text(json.dumps(dict(GOOD, **edit)))
+    assert main(["evaluate", str(p)]) == 2
+    _one_line_error(capsys.readouterr().err, message)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["plan", "box", "--support-plane", "nan"], "expected a finite number"),
+        (["plan", "box", "--scale", "2"], "apply to mesh files"),
+        (["plan", "box", "--units", "mm"], "apply to mesh files"),
+        (["plan", "box", "--mu", "1e308"], "--mu 1e+308 is outside"),
+    ],
+)
+def test_ignored_or_absurd_options_are_refused(capsys, args, message):
+    assert main([*args, "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, message)
+
+
+def test_a_document_with_nan_gravity_is_refused(tmp_path, capsys):
+    doc = json.loads(open(CASE).read())
+    doc["gravity_m_s2"] = [0.0, float("nan")]
+    p = tmp_path / "nan.json"
+    p.write_text(json.dumps(doc))  # Python writes NaN, a reader must refuse it
+    assert main(["escape", str(p), "--runs", "1"]) == 2
+    _one_line_error(capsys.readouterr().err, "gravity_m_s2[1]: not finite")
