@@ -1,17 +1,12 @@
-"""Hand models: point-contact fingertips with a radius, finger bodies for collision checks,
-joint force limits, and where each finger's joint pushes.
+"""Hand models and the one loader for hand names and hand files.
 
-Every finger is the paper's hybrid-controlled prismatic finger: it pushes along one unit axis
-with a joint force ``0 <= tau <= tau_max`` (``tau_max = None``: position-controlled).  Where the
-axis points depends on the hand's ``kind``:
-
-* ``parallel``: two opposed fingers on one closing axis (a parallel-jaw gripper);
-* ``spread``: ``N`` independent fingers, each pushing along the inward normal at its contact.
-
-The finger body is a capsule of ``body_radius`` behind the tip sphere, ``body_length`` long,
-along the joint axis (away from the object).  Lengths in m, forces in N.  A hand with finger
-Jacobians from a URDF (pinocchio) will produce the same :class:`cagegrasp.quality.Finger`
-objects with general Jacobians; the planner only asks a hand for fingers.
+:class:`HandModel` is a hand of ``N`` free point-contact fingertips (``kind: "spread"``): each
+finger is the paper's hybrid-controlled prismatic finger pushing along the inward normal at
+its contact with a joint force ``0 <= tau <= tau_max`` (``tau_max = None``:
+position-controlled), a fingertip sphere of ``tip_radius`` and a capsule body of
+``body_radius`` behind it, ``body_length`` long, along the joint axis.  The parallel-jaw
+gripper is :class:`cagegrasp.objects.gripper.GripperModel` (``kind: "gripper"``).  Lengths in
+m, forces in N.
 """
 
 from __future__ import annotations
@@ -22,7 +17,7 @@ from dataclasses import MISSING, asdict, dataclass, fields, replace
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import read_json_object
 
-__all__ = ["HAND_PRESETS", "HandModel", "hand_from_file", "hand_preset"]
+__all__ = ["HAND_PRESETS", "HandModel", "hand_from_file", "hand_preset", "load_hand"]
 
 
 @dataclass(frozen=True)
@@ -32,9 +27,9 @@ class HandModel:
     Attributes
     ----------
     name : str
-    kind : {"parallel", "spread"}
+    kind : {"spread"}
     fingers : int
-        Number of fingers (2 for ``parallel``).
+        Number of fingers, 1-8.
     tip_radius : float
         Fingertip sphere radius, m.
     body_radius : float
@@ -43,10 +38,6 @@ class HandModel:
         Finger body length behind the tip, m.
     tau_max : float or None
         Joint force limit, N; ``None`` for position control.
-    pad_radius : float
-        Radius of a flat jaw pad, m (0: a point contact).  Where the pad lies on a flat patch
-        of the surface the finger touches at 4 points on that circle (2 in the plane), as the
-        paper's 3D pinch does; elsewhere at the single point.
     """
 
     name: str
@@ -56,20 +47,19 @@ class HandModel:
     body_radius: float
     body_length: float
     tau_max: float | None
-    pad_radius: float = 0.0
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise InputError(f"hand: name must be a non-empty string, got {self.name!r}")
-        if self.kind not in ("parallel", "spread"):
-            raise InputError(f"hand {self.name}: kind must be 'parallel' or 'spread'")
+        if self.kind != "spread":
+            raise InputError(
+                f"hand {self.name}: kind must be 'spread' (free fingertips) or 'gripper'"
+            )
         if isinstance(self.fingers, bool) or not isinstance(self.fingers, int):
             raise InputError(f"hand {self.name}: fingers must be an integer 1-8")
         if not 1 <= self.fingers <= 8:
             raise InputError(f"hand {self.name}: fingers must be an integer 1-8")
-        if self.kind == "parallel" and self.fingers != 2:
-            raise InputError(f"hand {self.name}: a parallel gripper has 2 fingers")
-        for key in ("tip_radius", "body_radius", "body_length", "pad_radius"):
+        for key in ("tip_radius", "body_radius", "body_length"):
             v = getattr(self, key)
             if isinstance(v, bool) or not (
                 isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= MAX_HAND_LENGTH_M
@@ -134,26 +124,52 @@ class HandModel:
 MAX_HAND_LENGTH_M = 10.0
 
 HAND_PRESETS = {
-    "parallel": HandModel("parallel", "parallel", 2, 0.004, 0.004, 0.06, 20.0, 0.008),
     "three": HandModel("three", "spread", 3, 0.006, 0.005, 0.05, 15.0),
     "four": HandModel("four", "spread", 4, 0.006, 0.005, 0.05, 15.0),
 }
 
 
-def hand_preset(name: str) -> HandModel:
-    """A preset hand: ``parallel``, ``three`` or ``four``."""
+def hand_preset(name: str):
+    """A preset hand: ``three`` or ``four`` (free fingertips), ``parallel`` (= ``franka``),
+    ``franka`` or ``wide`` (grippers)."""
+    from cagegrasp.objects.gripper import GRIPPER_PRESETS, gripper_preset
+
+    if name in GRIPPER_PRESETS or name == "parallel":
+        return gripper_preset(name)
     try:
         return HAND_PRESETS[name]
     except (KeyError, TypeError):
-        raise InputError(
-            f"unknown hand {name!r}: a preset ({', '.join(HAND_PRESETS)}) or a hand JSON file"
-        ) from None
+        names = ", ".join(["parallel", *GRIPPER_PRESETS, *HAND_PRESETS])
+        raise InputError(f"unknown hand {name!r}: a preset ({names}) or a hand JSON file") from None
 
 
 _HAND_KEYS = {f.name for f in fields(HandModel)} | {"preset"}
 _REQUIRED_HAND_KEYS = tuple(f.name for f in fields(HandModel) if f.default is MISSING)
 
 
-def hand_from_file(path: str) -> HandModel:
-    """A hand from a JSON file (the format of :meth:`HandModel.from_dict`)."""
-    return HandModel.from_dict(read_json_object(path, "hand file"), where=path)
+def hand_from_dict(data, where: str = "hand"):
+    """A :class:`HandModel` or a :class:`~cagegrasp.objects.gripper.GripperModel` from its
+    JSON form: ``"kind": "gripper"`` (or a gripper ``"preset"``) is a gripper."""
+    from cagegrasp.objects.gripper import GRIPPER_PRESETS, GripperModel
+
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: expected a JSON object")
+    preset = data.get("preset")
+    gripper_preset_named = isinstance(preset, str) and (
+        preset in GRIPPER_PRESETS or preset == "parallel"
+    )
+    if data.get("kind") == "gripper" or gripper_preset_named:
+        return GripperModel.from_dict(data, where)
+    return HandModel.from_dict(data, where)
+
+
+def hand_from_file(path: str):
+    """A hand from a JSON file (:func:`hand_from_dict`)."""
+    return hand_from_dict(read_json_object(path, "hand file"), where=path)
+
+
+def load_hand(name: str):
+    """A hand file (if ``name`` is an existing path) or a preset."""
+    import os
+
+    return hand_from_file(name) if os.path.exists(name) else hand_preset(name)

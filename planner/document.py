@@ -24,10 +24,11 @@ import numpy as np
 from cagegrasp import __version__
 from cagegrasp.errors import InputError, SpecError
 from cagegrasp.fileio import read_json_object, write_json
-from cagegrasp.objects.hands import HandModel
+from cagegrasp.objects.hands import hand_from_dict
 from cagegrasp.objects.meshes import Intake, ObjectModel
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene
+from cagegrasp.planner.transforms import pose_matrix, quaternion_from_matrix
 from cagegrasp.quality import Grasp
 from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
 
@@ -41,7 +42,8 @@ __all__ = [
 ]
 
 #: Schema name and version of the grasps document.  Version 2 added ``object.intake``,
-#: ``scene``, ``points``, and per grasp ``status`` and ``error``.
+#: ``scene`` (the table), ``points``, ``rolls``, ``warnings``, and per grasp ``status``,
+#: ``error`` and, for grippers, the pose, approach, closing axis, width and pre-grasp.
 SCHEMA = "cagegrasp.grasps/2"
 
 _GRASP_KEYS = (
@@ -85,17 +87,19 @@ def plan_document(result) -> dict:
         "seed": s.seed,
         "samples": s.samples,
         "points": s.points,
+        "rolls": s.rolls,
         "candidates": result.candidates,
         "rejected": dict(result.rejected),
         "evaluated": len(result.grasps),
         "holding": result.holding,
         "failed": result.failed,
         "epsilon_torque_length_m": result.epsilon_length,
-        "grasps": [grasp_entry(result.obj, pg, s.directions) for pg in result.top],
+        "warnings": list(result.warnings),
+        "grasps": [grasp_entry(result.obj, result.hand, pg, s.directions) for pg in result.top],
     }
 
 
-def grasp_entry(obj: ObjectModel, pg, directions: str) -> dict:
+def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
     """The document's entry of one planned grasp (a
     :class:`~cagegrasp.planner.planning.PlannedGrasp`)."""
     cand = pg.candidate
@@ -126,6 +130,7 @@ def grasp_entry(obj: ObjectModel, pg, directions: str) -> dict:
         "weakest": values["weakest"],
         "gaps": values["gaps"],
         "epsilon": pg.epsilon,
+        **_gripper_pose(obj, hand, cand),
         "contacts": _contacts_out(obj, cand),
         "fingers": [
             {
@@ -146,6 +151,32 @@ def grasp_entry(obj: ObjectModel, pg, directions: str) -> dict:
     return entry
 
 
+def _pose_out(obj: ObjectModel, rot: np.ndarray, t_com: np.ndarray) -> dict:
+    """A pose in the object file's frame and units: position, quaternion, 4x4 matrix."""
+    position = np.asarray(_in_file(obj, t_com))
+    return {
+        "position": position.tolist(),
+        "quaternion_xyzw": quaternion_from_matrix(rot).tolist(),
+        "matrix": pose_matrix(rot, position).tolist(),
+    }
+
+
+def _gripper_pose(obj: ObjectModel, hand, cand: Candidate) -> dict:
+    """The executable part of a gripper grasp (empty for free fingertips)."""
+    if cand.pose is None:
+        return {}
+    rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
+    back = hand.pregrasp
+    return {
+        "pose": _pose_out(obj, rot, tcp),
+        "pose_com_m": cand.pose.tolist(),
+        "approach": rot[:, 2].tolist(),
+        "closing_axis": rot[:, 1].tolist(),
+        "width_m": cand.width,
+        "pregrasp": {**_pose_out(obj, rot, tcp - back * rot[:, 2]), "distance_m": back},
+    }
+
+
 def _finite_or_none(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
@@ -157,8 +188,8 @@ def _in_file(obj: ObjectModel, p_com: np.ndarray) -> list[float]:
 
 def _contacts_out(obj: ObjectModel, cand: Candidate) -> list[dict]:
     out = []
-    for k, n in enumerate(cand.normals):
-        for p in cand.finger_contacts(k):
+    for k in range(len(cand.joints)):
+        for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True):
             out.append(
                 {
                     "finger": k,
@@ -217,6 +248,12 @@ def _vector(value, n: int, where: str) -> np.ndarray:
     if not isinstance(value, list) or len(value) != n:
         _fail(where, f"expected a list of {n} numbers, got {_show(value)}")
     return np.array([_number(x, f"{where}[{i}]") for i, x in enumerate(value)])
+
+
+def _matrix(value, n: int, where: str) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != n:
+        _fail(where, f"expected a {n}x{n} matrix")
+    return np.array([_vector(row, n, f"{where}[{i}]") for i, row in enumerate(value)])
 
 
 def _unit(value, n: int, where: str) -> np.ndarray:
@@ -328,7 +365,7 @@ class GraspsDocument:
             _field(o, "intake", f"{where}: object"), f"{where}: object.intake"
         )
         self.mass = _number(_field(o, "mass_kg", f"{where}: object"), f"{where}: object.mass_kg")
-        self.hand = HandModel.from_dict(_field(data, "hand", where), f"{where}: hand")
+        self.hand = hand_from_dict(_field(data, "hand", where), f"{where}: hand")
         self.scene = Scene.from_dict(_field(data, "scene", where), f"{where}: scene")
         d = self.dimension
         self.gravity = _vector(_field(data, "gravity_m_s2", where), d, f"{where}: gravity_m_s2")
@@ -383,11 +420,24 @@ class GraspsDocument:
         if not isinstance(profile, list) or not all(isinstance(p, dict) for p in profile):
             _fail(f"{where}.profile", "expected a list of objects")
         points = tuple(np.array([p for p, _ in per_finger[k]]) for k in ids)
+        point_normals = tuple(np.array([n for _, n in per_finger[k]]) for k in ids)
         tips_arr = np.array(tips)
         single = all(
             len(x) == 1 and np.array_equal(x[0], t) for x, t in zip(points, tips_arr, strict=True)
         )
-        cand = Candidate(tips_arr, np.array(normals), np.array(joints), None if single else points)
+        pose = width = None
+        if "pose_com_m" in g:
+            pose = _matrix(g["pose_com_m"], 4, f"{where}.pose_com_m")
+            width = _number(_field(g, "width_m", where), f"{where}.width_m")
+        cand = Candidate(
+            tips_arr,
+            np.array(normals),
+            np.array(joints),
+            None if single else points,
+            None if single else point_normals,
+            pose,
+            width,
+        )
         return DocumentGrasp(rank, g, cand, where)
 
     # -- access -------------------------------------------------------------------------------

@@ -17,11 +17,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cagegrasp.errors import CagegraspError, InputError
+from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
-from cagegrasp.planner.collision import REJECT_REASONS, CollisionChecker
+from cagegrasp.planner.collision import CollisionChecker, reject_reasons
+from cagegrasp.planner.diagnosis import diagnose
+from cagegrasp.planner.gripper_grasps import Closure, gripper_stream
 from cagegrasp.planner.ranking import rank_order
-from cagegrasp.planner.sampler import Candidate, candidates
+from cagegrasp.planner.sampler import Candidate, given_points_stream, spread_stream
 from cagegrasp.planner.scene import Scene
 from cagegrasp.planner.workers import map_in_processes
 from cagegrasp.quality import Contact, Finger, Grasp, RobustnessResult, parse_directions
@@ -37,6 +40,14 @@ STATUS_CODES = {"holds": 0, "does_not_hold": 1, "failed": 2}
 #: minutes and hold every candidate in memory; larger studies are benchmark suites.
 MAX_SAMPLES = 100_000
 
+#: Placements drawn per requested sample at most (``samples`` counts placements that pass the
+#: checks): where fewer than 1 in 50 pass, the hand does not suit the object (or the units are
+#: wrong), and the document says how many were found.
+ATTEMPTS_PER_SAMPLE = 50
+
+#: Approach directions about each antipodal pair's closing axis (gripper), by default.
+DEFAULT_ROLLS = 4
+
 
 @dataclass(frozen=True)
 class PlanSettings:
@@ -45,7 +56,7 @@ class PlanSettings:
     Attributes
     ----------
     samples : int
-        Candidate placements drawn.
+        Candidate placements wanted that pass the collision checks.
     seed : int
         Seed of the ``numpy.random.Generator`` behind every random choice.
     friction : float
@@ -58,6 +69,8 @@ class PlanSettings:
         Grasps kept in the document.
     points : str or None
         Where contacts were restricted to (e.g. ``"edge midpoints"``), or ``None``.
+    rolls : int or None
+        Approach directions per antipodal pair (gripper), ``None`` for other hands.
     """
 
     samples: int
@@ -67,6 +80,7 @@ class PlanSettings:
     directions: str
     top: int
     points: str | None = None
+    rolls: int | None = None
 
 
 @dataclass
@@ -137,7 +151,7 @@ class PlanResult:
     scene : Scene
     settings : PlanSettings
     candidates : int
-        Placements the sampler produced.
+        Placements drawn (those rejected included).
     rejected : dict
         Rejections by reason (:data:`~cagegrasp.planner.collision.REJECT_REASONS`).
     grasps : list of PlannedGrasp
@@ -146,6 +160,8 @@ class PlanResult:
         The length (m) dividing torques in the epsilon: the object's largest COM distance.
     timings : dict
         Seconds per phase.
+    warnings : list of str
+        Why the plan found little, if it did (:func:`cagegrasp.planner.diagnosis.diagnose`).
     """
 
     obj: ObjectModel
@@ -157,6 +173,7 @@ class PlanResult:
     grasps: list[PlannedGrasp]
     epsilon_length: float
     timings: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def holding(self) -> int:
@@ -180,19 +197,38 @@ class PlanResult:
         return plan_document(self)
 
 
-def grasp_of_candidate(
-    obj: ObjectModel, hand: HandModel, cand: Candidate, friction: float, gravity
-) -> Grasp:
+def grasp_of_candidate(obj: ObjectModel, hand, cand: Candidate, friction: float, gravity) -> Grasp:
     """The grasp the measure evaluates for a placement: each finger a prismatic joint along
-    its axis with the hand's force limit, the object's weight as the known wrench."""
+    its axis with the hand's force limit and its point contacts (a pad's patch: several, each
+    with the surface normal there), the object's weight as the known wrench."""
     fingers = []
-    for k, (n, m) in enumerate(zip(cand.normals, cand.joints, strict=True)):
-        contacts = [Contact(p, n) for p in cand.finger_contacts(k)]
+    for k, m in enumerate(cand.joints):
+        contacts = [
+            Contact(p, n)
+            for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
+        ]
         fingers.append(Finger.prismatic(contacts, joint=m, tau_max=hand.tau_max, name=f"f{k}"))
     g = np.asarray(gravity, dtype=float)
     torque = np.zeros(1 if obj.dimension == 2 else 3)
     wrench = np.concatenate([obj.mass * g, torque])
     return Grasp(fingers, obj.mass, obj.inertia, wrench, friction)
+
+
+def _gravity(gravity, d: int, scene: Scene) -> np.ndarray:
+    """The gravity vector: given, or into the table, or the default down."""
+    if gravity is None:
+        if scene.table is not None:
+            return scene.table.gravity()
+        return np.array([0.0, -9.81] if d == 2 else [0.0, 0.0, -9.81])
+    g = np.asarray(gravity, dtype=float)
+    if g.shape != (d,) or not np.all(np.isfinite(g)):
+        raise InputError(f"--gravity: expected {d} finite numbers (m/s^2), got {g.tolist()}")
+    norm = float(np.linalg.norm(g))
+    if scene.table is not None and not (norm > 0 and -(g @ scene.table.normal) > norm * (1 - 1e-9)):
+        raise InputError(
+            "--gravity: with a table, gravity points into it; give --no-table to set another"
+        )
+    return g
 
 
 def _evaluate(job: tuple[Grasp, np.ndarray, float, float | None]):
@@ -206,9 +242,19 @@ def _evaluate(job: tuple[Grasp, np.ndarray, float, float | None]):
         return None, None, f"{type(exc).__name__}: {exc}"
 
 
+def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene):
+    if isinstance(hand, GripperModel):
+        if points is not None:
+            raise InputError("--midpoints applies to free fingertips (--hand three|four)")
+        return gripper_stream(obj, hand, rng, rolls, scene.table)
+    if points is not None:
+        return given_points_stream(hand.fingers, points)
+    return spread_stream(obj, hand.fingers, rng)
+
+
 def plan(
     obj: ObjectModel,
-    hand: HandModel,
+    hand: HandModel | GripperModel,
     samples: int = 100,
     seed: int = 0,
     friction: float = 0.5,
@@ -221,22 +267,25 @@ def plan(
     points_note: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
+    rolls: int = DEFAULT_ROLLS,
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
 
     Parameters
     ----------
     obj : ObjectModel
-    hand : HandModel
+    hand : HandModel or GripperModel
     samples : int
-        Candidate placements to draw.
+        Candidate placements wanted that pass the collision checks; placements are drawn
+        until that many pass or :data:`ATTEMPTS_PER_SAMPLE` per sample were drawn (then the
+        result says how many passed).
     seed : int
         Seed of the ``numpy.random.Generator`` behind every random choice.
     friction : float
         Coulomb ``mu``.
     gravity : array_like, shape (d,), optional
-        m/s^2 in the object's (file) axes; default ``(0, 0, -9.81)`` (3D), ``(0, -9.81)``
-        (planar).
+        m/s^2 in the object's (file) axes; default: into the table when the scene has one,
+        else ``(0, 0, -9.81)`` (3D), ``(0, -9.81)`` (planar).
     directions : str
         Disturbance directions (``paper``, ``uniform:N``, ``uniform:N:SEED``).
     top : int
@@ -244,7 +293,7 @@ def plan(
     jobs : int
         Processes evaluating candidates (the result does not depend on it).
     scene : Scene, optional
-        Obstacles (a support plane); default none.
+        The table; default none (the object floats).
     points : (positions, normals), optional
         Restrict contacts to these points (COM frame), shapes (P, d).
     points_note : str, optional
@@ -253,6 +302,8 @@ def plan(
     time_limit_s : float or None
         Budget of one candidate's evaluation, s: a candidate past it is recorded as failed,
         and the others go on.
+    rolls : int
+        Approach directions about each antipodal pair's closing axis (gripper only).
 
     Returns
     -------
@@ -266,63 +317,79 @@ def plan(
     d = obj.dimension
     scene = scene or Scene()
     scene.check_dimension(d)
-    if gravity is None:
-        gravity = [0.0, -9.81] if d == 2 else [0.0, 0.0, -9.81]
-    gravity = np.asarray(gravity, dtype=float)
-    if gravity.shape != (d,) or not np.all(np.isfinite(gravity)):
-        raise InputError(f"--gravity: expected {d} finite numbers (m/s^2), got {gravity.tolist()}")
+    gravity = _gravity(gravity, d, scene)
     check_range("friction", friction, "--mu")
-    if samples < 1 or top < 1 or jobs < 1:
-        raise InputError("--samples, --top and --jobs must be >= 1")
+    if samples < 1 or top < 1 or jobs < 1 or rolls < 1:
+        raise InputError("--samples, --top, --jobs and --rolls must be >= 1")
     if samples > MAX_SAMPLES:
         raise InputError(
             f"--samples {samples} is more than {MAX_SAMPLES} (over ten minutes of LPs; run a "
             "benchmark suite for larger studies)"
         )
     dirs = parse_directions(directions, d)  # validate before any work
+    is_gripper = isinstance(hand, GripperModel)
     settings = PlanSettings(
-        samples, seed, float(friction), tuple(gravity.tolist()), directions, top, points_note
+        samples,
+        seed,
+        float(friction),
+        tuple(gravity.tolist()),
+        directions,
+        top,
+        points_note,
+        rolls if is_gripper else None,
     )
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    cands = candidates(obj, hand, samples, rng, points=points)
-    t1 = time.perf_counter()
-    checker = CollisionChecker(obj, hand, support_plane=scene.support_plane)
-    rejected = dict.fromkeys(REJECT_REASONS, 0)
+    stream = _stream(obj, hand, rng, points, rolls, scene)
+    checker = CollisionChecker(obj, hand, table=scene.table)
+    rejected = dict.fromkeys(reject_reasons(hand), 0)
     kept: list[tuple[int, Candidate, Grasp]] = []
-    for i, cand in enumerate(cands):
-        reason = checker.check(cand)
+    attempts = 0
+    check_s = 0.0
+    cap = ATTEMPTS_PER_SAMPLE * samples
+    for item in stream:
+        if len(kept) >= samples or attempts >= cap:
+            break
+        attempts += 1
+        if isinstance(item, Closure):
+            rejected[item.reason] += 1
+            continue
+        tc = time.perf_counter()
+        reason = checker.check(item)
+        check_s += time.perf_counter() - tc
         if reason is not None:
             rejected[reason] += 1
             continue
-        kept.append((i, cand, grasp_of_candidate(obj, hand, cand, friction, gravity)))
+        kept.append((attempts - 1, item, grasp_of_candidate(obj, hand, item, friction, gravity)))
     t2 = time.perf_counter()
     length = obj.circumradius
     jobs_in = [(g, dirs, length, time_limit_s) for _, _, g in kept]
     outcomes = map_in_processes(_evaluate, jobs_in, jobs, progress)
     t3 = time.perf_counter()
     planned = [
-        PlannedGrasp(i, cand, g, result, eps, err)
-        for (i, cand, g), (result, eps, err) in zip(kept, outcomes, strict=True)
+        PlannedGrasp(i, cand, g, res, eps, err)
+        for (i, cand, g), (res, eps, err) in zip(kept, outcomes, strict=True)
     ]
     ranked = rank_order(planned)
     for r, pg in enumerate(ranked, start=1):
         pg.rank = r
     t4 = time.perf_counter()
-    return PlanResult(
+    result = PlanResult(
         obj=obj,
         hand=hand,
         scene=scene,
         settings=settings,
-        candidates=len(cands),
+        candidates=attempts,
         rejected=rejected,
         grasps=ranked,
         epsilon_length=length,
         timings={
-            "sampling_s": t1 - t0,
-            "fcl_s": t2 - t1,
+            "sampling_s": t2 - t0 - check_s,
+            "fcl_s": check_s,
             "evaluation_s": t3 - t2,
             "ranking_s": t4 - t3,
             "total_s": t4 - t0,
         },
     )
+    result.warnings = diagnose(result)
+    return result

@@ -1,39 +1,64 @@
-"""Candidate finger placements on an object.
+"""Candidate placements of free fingertips on an object, and the surface sampling every
+hand's sampler uses.
 
 Surface points are drawn area-weighted (3D: triangles; planar: boundary edges, length-weighted)
-with the face (edge) normal pointing into the object.  A parallel gripper's second contact is
-found by casting from the first point along its inward normal to where the ray leaves the
-object (antipodal pairs); ``N`` spread fingers take ``N`` points at least a quarter of the
-object's size apart.  All randomness comes from the ``numpy.random.Generator`` passed in.
+with the face (edge) normal pointing into the object.  ``N`` spread fingers take ``N`` points
+at least a quarter of the object's size apart, each pushing along the inward normal.  The
+parallel-jaw gripper's grasps are in :mod:`cagegrasp.planner.gripper_grasps`.  All randomness
+comes from the ``numpy.random.Generator`` passed in.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
-from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
 
-__all__ = ["Candidate", "candidates", "edge_midpoints", "surface_points"]
+__all__ = [
+    "Candidate",
+    "edge_midpoints",
+    "exit_point",
+    "given_points_stream",
+    "spread_stream",
+    "surface_points",
+]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Candidate:
-    """One placement: per finger a contact position, inward unit normal and joint axis.
+    """One placement of a hand's fingers on the object (COM frame, m).
 
-    Arrays have shape (N, d) in the object's COM frame (m); ``d`` is 2 for planar objects.
-    ``pads`` optionally gives, per finger, all its contact positions (shape (K_i, d), sharing
-    the finger's normal): a flat jaw pad touching a flat face at several points.
+    Attributes
+    ----------
+    positions : ndarray, shape (N, d)
+        Per finger the point its tip (or its pad, first) touches.
+    normals : ndarray, shape (N, d)
+        Inward unit normals there.
+    joints : ndarray, shape (N, d)
+        Per finger the unit direction its prismatic joint pushes.
+    pads : tuple of ndarray (K_i, d), optional
+        Per finger all its point contacts (a pad's patch); default: the one at ``positions``.
+    pad_normals : tuple of ndarray (K_i, d), optional
+        Their inward normals; default: the finger's normal for each.
+    pose : ndarray, shape (4, 4), optional
+        The gripper frame in the COM frame (gripper hands), see
+        :mod:`cagegrasp.objects.gripper`.
+    width : float, optional
+        The gripper's opening at the grasp, m.
     """
 
     positions: np.ndarray
     normals: np.ndarray
     joints: np.ndarray
     pads: tuple[np.ndarray, ...] | None = None
+    pad_normals: tuple[np.ndarray, ...] | None = None
+    pose: np.ndarray | None = None
+    width: float | None = None
 
     def finger_contacts(self, k: int) -> np.ndarray:
         """Contact positions of finger ``k``, shape (K, d)."""
@@ -41,41 +66,11 @@ class Candidate:
             return self.positions[k : k + 1]
         return self.pads[k]
 
-
-def pad_points(obj: ObjectModel, p: np.ndarray, n: np.ndarray, radius: float):
-    """Points of a flat pad of ``radius`` (m) pressed on the surface at ``p`` (inward normal
-    ``n``): 2 points along the edge (planar) or 4 on a circle (3D), kept only if they all lie
-    on the surface with the same normal (a flat patch); else ``None``."""
-    d = len(p)
-    if d == 2:
-        t = np.array([-n[1], n[0]])
-        pts = np.array([p + radius * t, p - radius * t])
-        a, dd, _, inward = _edges(obj.polygon)
-        for q in pts:
-            ok = False
-            for i in range(len(a)):
-                u = float((q - a[i]) @ dd[i]) / float(dd[i] @ dd[i])
-                off = q - (a[i] + u * dd[i])
-                if 0 <= u <= 1 and np.linalg.norm(off) < 1e-9 * obj.size and inward[i] @ n > 0.999:
-                    ok = True
-                    break
-            if not ok:
-                return None
-        return pts
-    axis = np.zeros(3)
-    axis[int(np.argmin(np.abs(n)))] = 1.0
-    t1 = np.cross(n, axis)
-    t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
-    pts = np.array([p + radius * (c * t1 + s * t2) for c, s in ((1, 0), (0, 1), (-1, 0), (0, -1))])
-    h = 1e-3 * obj.size
-    for q in pts:
-        dist, tri = _ray_hits(obj.mesh, q - h * n, n)
-        if tri < 0 or abs(dist - h) > 1e-6 * obj.size:
-            return None
-        if float(-obj.mesh.face_normals[tri] @ n) < 0.999:
-            return None
-    return pts
+    def finger_normals(self, k: int) -> np.ndarray:
+        """Inward normals of finger ``k``'s contacts, shape (K, d)."""
+        if self.pad_normals is not None:
+            return self.pad_normals[k]
+        return np.repeat(self.normals[k : k + 1], len(self.finger_contacts(k)), axis=0)
 
 
 def surface_points(obj: ObjectModel, count: int, rng: np.random.Generator):
@@ -113,7 +108,7 @@ def edge_midpoints(obj: ObjectModel):
     return a + 0.5 * d, inward
 
 
-def _exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
+def exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
     """Where the ray from ``p`` along the inward normal ``n`` leaves the object, with the
     inward normal there; ``None`` if it does not."""
     eps = 1e-6 * obj.size
@@ -158,89 +153,37 @@ def _ray_hits(mesh, origin: np.ndarray, direction: np.ndarray) -> tuple[float, i
     return float(t[k]), k
 
 
-def candidates(
-    obj: ObjectModel,
-    hand: HandModel,
-    count: int,
-    rng: np.random.Generator,
-    points: tuple[np.ndarray, np.ndarray] | None = None,
-) -> list[Candidate]:
-    """Up to ``count`` candidate placements for ``hand`` on ``obj``.
+def given_points_stream(fingers: int, points: tuple[np.ndarray, np.ndarray]) -> Iterator[Candidate]:
+    """Every combination of ``fingers`` of the given points (in order), each finger pushing
+    along its point's inward normal: a finite stream.
 
     Parameters
     ----------
-    points : (positions, normals), optional
-        Restrict contacts to these points (e.g. :func:`edge_midpoints`); spread hands then take
-        every combination of ``N`` of them (at most ``count``), in order.
+    points : (positions, normals)
+        Shapes (P, d), COM frame (e.g. :func:`edge_midpoints`).
     """
-    if points is not None:
-        pos, nor = (np.asarray(x, dtype=float) for x in points)
-        out = []
-        if hand.kind == "parallel":
-            combos = [
-                (i, j)
-                for i, j in itertools.combinations(range(len(pos)), 2)
-                if float(nor[i] @ nor[j]) < -0.5
-            ]
-        else:
-            combos = list(itertools.combinations(range(len(pos)), hand.fingers))
-        for combo in combos[:count]:
-            idx = list(combo)
-            joints = nor[idx]
-            if hand.kind == "parallel":
-                axis = pos[idx[1]] - pos[idx[0]]
-                axis /= np.linalg.norm(axis)
-                joints = np.array([axis, -axis])
-            out.append(_with_pads(obj, hand.pad_radius, Candidate(pos[idx], nor[idx], joints)))
-        return out
-    if hand.kind == "parallel":
-        return _parallel(obj, count, rng, hand.pad_radius)
-    return _spread(obj, hand.fingers, count, rng)
+    pos, nor = (np.asarray(x, dtype=float) for x in points)
+    for combo in itertools.combinations(range(len(pos)), fingers):
+        idx = list(combo)
+        yield Candidate(pos[idx], nor[idx], nor[idx])
 
 
-def _parallel(obj, count, rng, pad=0.0):
-    pts, nor = surface_points(obj, count, rng)
-    out = []
-    for p, n in zip(pts, nor, strict=True):
-        hit = _exit_point(obj, p, n)
-        if hit is None:
-            continue
-        q, nq = hit
-        axis = q - p
-        length = float(np.linalg.norm(axis))
-        if length <= 1e-9:
-            continue
-        axis /= length
-        out.append(
-            _with_pads(
-                obj, pad, Candidate(np.array([p, q]), np.array([n, nq]), np.array([axis, -axis]))
-            )
-        )
-    return out
+#: Surface points drawn at once by the spread sampler.
+SPREAD_BATCH = 256
 
 
-def _with_pads(obj, pad: float, cand: Candidate) -> Candidate:
-    if pad <= 0:
-        return cand
-    pads = []
-    for p, n in zip(cand.positions, cand.normals, strict=True):
-        pts = pad_points(obj, p, n, pad)
-        pads.append(p[None, :] if pts is None else pts)
-    return Candidate(cand.positions, cand.normals, cand.joints, tuple(pads))
-
-
-def _spread(obj, fingers, count, rng):
-    pool_size = max(4 * count, 64)
-    pts, nor = surface_points(obj, pool_size, rng)
+def spread_stream(obj: ObjectModel, fingers: int, rng: np.random.Generator) -> Iterator[Candidate]:
+    """Endless placements of ``fingers`` free fingertips at least a quarter of the object's
+    size apart, each pushing along the inward normal."""
     min_gap = 0.25 * obj.size
-    out = []
-    tries = 0
-    while len(out) < count and tries < 50 * count:
-        tries += 1
-        idx = rng.choice(pool_size, size=fingers, replace=False)
-        p = pts[idx]
-        gaps = [np.linalg.norm(p[i] - p[j]) for i, j in itertools.combinations(range(fingers), 2)]
-        if gaps and min(gaps) < min_gap:
-            continue
-        out.append(Candidate(p, nor[idx], nor[idx]))
-    return out
+    while True:
+        pts, nor = surface_points(obj, SPREAD_BATCH, rng)
+        for _ in range(SPREAD_BATCH // fingers):
+            idx = rng.choice(SPREAD_BATCH, size=fingers, replace=False)
+            p = pts[idx]
+            gaps = [
+                np.linalg.norm(p[i] - p[j]) for i, j in itertools.combinations(range(fingers), 2)
+            ]
+            if gaps and min(gaps) < min_gap:
+                continue
+            yield Candidate(p, nor[idx], nor[idx])

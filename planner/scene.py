@@ -1,6 +1,14 @@
-"""The scene around the object: what besides the hand the object and the fingers must not
-pass through.  Recorded in the grasps document, so that every later command (``escape``,
-``show``) sees the scene the grasps were planned in.
+"""The scene around the object: a table it rests on.
+
+Everything is in the object's COM frame (file axes, metres).  The table is the half-space
+below the plane ``{x : normal . x = height}``; the object rests on it (its lowest point at the
+plane), gravity points along ``-normal``, and no finger, gripper part or contact may go below
+it.  Recorded in the grasps document, so that every later command (``escape``, ``show``) sees
+the scene the grasps were planned in.
+
+Poses (``--pose``): ``stable`` (the default: the most probable stable resting pose of the
+object's convex hull, trimesh's quasi-static analysis), ``K`` (the K-th most probable, 0 the
+first), ``as-is`` (the file's own orientation, ``+z`` up, resting on its lowest point).
 """
 
 from __future__ import annotations
@@ -8,55 +16,183 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from cagegrasp.errors import InputError
 
-__all__ = ["Scene"]
+__all__ = ["GRAVITY_M_S2", "Scene", "Table", "table_for"]
+
+#: Standard gravity, m/s^2.
+GRAVITY_M_S2 = 9.81
+
+
+def _vector3(value, where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: expected 3 numbers") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{where}: expected 3 finite numbers")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Table:
+    """A horizontal support under the object.
+
+    Attributes
+    ----------
+    normal : ndarray, shape (3,)
+        Up, a unit vector in the object's COM frame.
+    height : float
+        The plane is ``normal . x = height`` (m, COM frame): minus the COM's height above it.
+    pose : str
+        How the pose was chosen: ``"stable:K"``, ``"as-is"``.
+    probability : float or None
+        Of the stable pose (trimesh's estimate), ``None`` for ``as-is``.
+    """
+
+    normal: np.ndarray
+    height: float
+    pose: str = "as-is"
+    probability: float | None = None
+
+    def __post_init__(self):
+        n = _vector3(self.normal, "table normal")
+        length = float(np.linalg.norm(n))
+        if not length > 0:
+            raise InputError("table normal: zero vector")
+        h = float(self.height)
+        if not math.isfinite(h):
+            raise InputError(f"table height: not finite: {self.height!r}")
+        object.__setattr__(self, "normal", n / length)
+        object.__setattr__(self, "height", h)
+
+    def heights(self, points: np.ndarray) -> np.ndarray:
+        """Height of points (shape (..., 3), COM frame) above the table, m."""
+        return np.asarray(points, dtype=float) @ self.normal - self.height
+
+    def gravity(self, g: float = GRAVITY_M_S2) -> np.ndarray:
+        """Gravity in the COM frame, m/s^2: ``-g normal``."""
+        return -g * self.normal
+
+    def object_pose(self) -> np.ndarray:
+        """The 4x4 transform taking COM-frame points to the table frame (m): table surface
+        ``z = 0``, ``z`` up, the COM above the table's origin."""
+        z = self.normal
+        axis = np.zeros(3)
+        axis[int(np.argmin(np.abs(z)))] = 1.0
+        x = np.cross(axis, z)
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        out = np.eye(4)
+        out[:3, :3] = np.stack([x, y, z])  # rows: the table axes in the COM frame
+        out[2, 3] = -self.height
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON form."""
+        return {
+            "normal": self.normal.tolist(),
+            "height_m": self.height,
+            "pose": self.pose,
+            "probability": self.probability,
+            "object_pose": self.object_pose().tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data, where: str = "table") -> Table:
+        """The inverse of :meth:`to_dict` (``object_pose`` is derived, not read)."""
+        if not isinstance(data, dict):
+            raise InputError(f"{where}: expected an object")
+        for key in ("normal", "height_m", "pose"):
+            if key not in data:
+                raise InputError(f"{where}: missing key {key!r}")
+        h = data["height_m"]
+        if isinstance(h, bool) or not isinstance(h, int | float):
+            raise InputError(f"{where}.height_m: expected a number")
+        p = data.get("probability")
+        if p is not None and (isinstance(p, bool) or not isinstance(p, int | float)):
+            raise InputError(f"{where}.probability: expected a number or null")
+        if not isinstance(data["pose"], str):
+            raise InputError(f"{where}.pose: expected a string")
+        try:
+            return cls(_vector3(data["normal"], f"{where}.normal"), h, data["pose"], p)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
 
 
 @dataclass(frozen=True)
 class Scene:
-    """Obstacles of the scene, in the object's COM frame.
+    """Obstacles around the object.
 
     Attributes
     ----------
-    support_plane : float or None
-        Height ``z`` (m) of a horizontal support plane with its free side up (3D objects): no
-        finger may reach below it, and the escape search treats it as an obstacle.  ``None``:
-        no plane.
+    table : Table or None
+        ``None``: the object floats (gravity as given).
     """
 
-    support_plane: float | None = None
-
-    def __post_init__(self):
-        z = self.support_plane
-        if z is not None and (
-            isinstance(z, bool) or not isinstance(z, int | float) or not math.isfinite(z)
-        ):
-            raise InputError(f"--support-plane: expected a finite height in m, got {z!r}")
-        if z is not None:
-            object.__setattr__(self, "support_plane", float(z))
+    table: Table | None = None
 
     def check_dimension(self, dimension: int) -> None:
-        """A support plane needs a 3D object (the plane ``z = const`` of a planar problem would
-        be the plane of motion itself)."""
-        if dimension == 2 and self.support_plane is not None:
-            raise InputError("--support-plane applies to 3D objects only")
+        """A table needs a 3D object (a planar problem's plane is the plane of motion)."""
+        if dimension == 2 and self.table is not None:
+            raise InputError("a table applies to 3D objects only")
 
     def to_dict(self) -> dict:
         """JSON form (the grasps document's ``scene``)."""
-        return {"support_plane_z_m": self.support_plane}
+        return {"table": None if self.table is None else self.table.to_dict()}
 
     @classmethod
     def from_dict(cls, data, where: str = "scene") -> Scene:
         """The inverse of :meth:`to_dict`."""
         if not isinstance(data, dict):
             raise InputError(f"{where}: expected an object")
-        unknown = sorted(set(data) - {"support_plane_z_m"})
+        unknown = sorted(set(data) - {"table"})
         if unknown:
             raise InputError(f"{where}.{unknown[0]}: unknown key")
+        t = data.get("table")
+        return cls(None if t is None else Table.from_dict(t, f"{where}.table"))
+
+
+def table_for(obj, pose: str = "stable") -> Table:
+    """The table an object rests on in the given pose.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+        3D.
+    pose : str
+        ``"stable"`` (the most probable stable pose), a number ``K`` (the K-th most probable,
+        0 the first) or ``"as-is"`` (``+z`` of the file up).
+
+    Raises
+    ------
+    InputError
+        A planar object, an unknown pose, or ``K`` beyond the object's stable poses.
+    """
+    if obj.dimension != 3:
+        raise InputError("a table applies to 3D objects only (use --no-table)")
+    vertices = np.asarray(obj.mesh.vertices, dtype=float)
+    if pose == "as-is":
+        up = np.array([0.0, 0.0, 1.0])
+        return Table(up, float((vertices @ up).min()), "as-is", None)
+    if pose == "stable":
+        k = 0
+    else:
         try:
-            return cls(support_plane=data.get("support_plane_z_m"))
-        except InputError:
-            raise InputError(
-                f"{where}.support_plane_z_m: expected a finite number or null"
-            ) from None
+            k = int(pose)
+        except (TypeError, ValueError):
+            raise InputError(f"--pose: 'stable', 'as-is' or a number K, got {pose!r}") from None
+        if k < 0:
+            raise InputError(f"--pose: K must be >= 0, got {k}")
+    transforms, probs = obj.mesh.compute_stable_poses()
+    if k >= len(probs):
+        raise InputError(
+            f"--pose {k}: the object has {len(probs)} stable poses (0-{len(probs) - 1})"
+        )
+    up = np.asarray(transforms[k])[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    up = up / np.linalg.norm(up)
+    up[np.abs(up) < 1e-12] = 0.0  # exact axes stay exact (no 1e-17)
+    up = up + 0.0  # no -0.0
+    return Table(up, float((vertices @ up).min()), f"stable:{k}", float(probs[k]))

@@ -12,10 +12,13 @@ from collections.abc import Iterable
 import numpy as np
 
 from cagegrasp.fileio import write_text
+from cagegrasp.objects.gripper import GripperModel
+from cagegrasp.planner.collision import rotation_z_to
 from cagegrasp.planner.document import DocumentGrasp, GraspsDocument
 from cagegrasp.planner.figures import pyplot, save_png
+from cagegrasp.planner.transforms import pose_matrix
 
-__all__ = ["MAX_SHOW_TOP", "write_html", "write_png"]
+__all__ = ["MAX_SHOW_TOP", "hand_meshes", "write_html", "write_png"]
 
 _COLOURS = ["tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown"]
 
@@ -24,71 +27,141 @@ _COLOURS = ["tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab
 MAX_SHOW_TOP = 12
 
 
-def _fingers(doc: GraspsDocument, grasp: DocumentGrasp):
-    """Per finger: contact, normal, tip centre and body end (COM frame, 3D)."""
-    hand = doc.hand
-    cand = grasp.candidate
+def hand_meshes(hand, cand) -> list:
+    """The hand's parts at a grasp as trimesh meshes (COM frame, 3D): the gripper's palm and
+    fingers (boxes), or each free finger's tip sphere and body capsule."""
+    import trimesh
+
     out = []
+    if isinstance(hand, GripperModel):
+        rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
+        for _, centre, size in hand.boxes(cand.width):
+            box = trimesh.creation.box(size)
+            box.apply_transform(pose_matrix(rot, tcp + rot @ centre))
+            out.append(box)
+        return out
     for p, n, m in zip(cand.positions, cand.normals, cand.joints, strict=True):
         if p.shape == (2,):
             p, n, m = (np.append(x, 0.0) for x in (p, n, m))
         centre = p - hand.tip_radius * n
-        out.append((p, n, centre, centre - hand.body_length * m))
+        tip = trimesh.creation.icosphere(2, max(hand.tip_radius, 1e-4))
+        tip.apply_translation(centre)
+        out.append(tip)
+        if hand.body_length > 0 and hand.body_radius > 0:
+            cap = trimesh.creation.capsule(height=hand.body_length, radius=hand.body_radius)
+            t = pose_matrix(rotation_z_to(-m), centre - 0.5 * hand.body_length * m)
+            cap.apply_transform(t)
+            out.append(cap)
     return out
 
 
+def _table_quad(table, centre: np.ndarray, half: float) -> np.ndarray:
+    """A square of the table plane around the point below ``centre``, shape (4, 3)."""
+    pose = table.object_pose()
+    axes = pose[:3, :3]  # rows: table x, y, z in the COM frame
+    foot = centre - (table.heights(centre)) * table.normal
+    return np.array(
+        [
+            foot + half * (sx * axes[0] + sy * axes[1])
+            for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+        ]
+    )
+
+
+def _grasp_title(g: DocumentGrasp) -> str:
+    d = g.data
+    if d.get("status") == "failed":
+        value = "evaluation failed"
+    elif not d.get("holds"):
+        value = "does not hold"
+    elif d.get("all_blocked"):
+        value = "min z: all blocked"
+    else:
+        value = f"min z {d['min']:.2f} N"
+    width = d.get("width_m")
+    extra = "" if width is None else f", width {width * 1e3:.1f} mm"
+    return f"rank {g.rank}: {value}{extra}"
+
+
+def _panel_3d(ax, doc: GraspsDocument, obj, g: DocumentGrasp, colour: str) -> None:
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    v, f = obj.mesh.vertices, obj.mesh.faces
+    ax.plot_trisurf(v[:, 0], v[:, 1], v[:, 2], triangles=f, color="0.75", alpha=0.3, linewidth=0.0)
+    points = [v]
+    for part in hand_meshes(doc.hand, g.candidate):
+        ax.add_collection3d(
+            Poly3DCollection(part.triangles, facecolor=colour, alpha=0.35, edgecolor="none")
+        )
+        points.append(part.vertices)
+    for k in range(len(g.candidate.joints)):
+        pts = g.candidate.finger_contacts(k)
+        nor = g.candidate.finger_normals(k)
+        ax.scatter(*pts.T, color="k", s=8)
+        for p, n in zip(pts, nor, strict=True):
+            ax.plot(*np.array([p, p + 0.12 * obj.size * n]).T, color="k", lw=0.8)
+    table = doc.scene.table
+    if table is not None:
+        quad = _table_quad(table, np.zeros(3), 0.75 * obj.size)
+        ax.add_collection3d(Poly3DCollection([quad], facecolor="tan", alpha=0.25))
+        points.append(quad)
+    allp = np.vstack(points)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    mid, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x [m]", fontsize=7)
+    ax.set_ylabel("y [m]", fontsize=7)
+    ax.set_zlabel("z [m]", fontsize=7)
+    ax.tick_params(labelsize=6)
+    ax.set_title(_grasp_title(g), fontsize=9)
+
+
+def _panel_2d(ax, doc: GraspsDocument, obj, g: DocumentGrasp, colour: str) -> None:
+    poly = np.vstack([obj.polygon, obj.polygon[:1]])
+    ax.fill(poly[:, 0], poly[:, 1], color="0.85", edgecolor="0.3")
+    hand = doc.hand
+    size = obj.size
+    for p, n, m in zip(g.candidate.positions, g.candidate.normals, g.candidate.joints, strict=True):
+        centre = p - hand.tip_radius * n
+        end = centre - hand.body_length * m
+        ax.plot([centre[0], end[0]], [centre[1], end[1]], color=colour, lw=3)
+        ax.add_patch(_circle(centre, hand.tip_radius, colour))
+        ax.annotate(
+            "", xy=p + 0.15 * size * n, xytext=p, arrowprops={"arrowstyle": "->", "color": "k"}
+        )
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("x [m]", fontsize=7)
+    ax.set_ylabel("y [m]", fontsize=7)
+    ax.set_title(_grasp_title(g), fontsize=9)
+
+
+def _circle(centre, radius, colour):
+    from matplotlib.patches import Circle
+
+    return Circle(tuple(centre[:2]), radius, color=colour, alpha=0.6)
+
+
 def write_png(doc: GraspsDocument, path: str, top: int = 3, inputs: Iterable[str] = ()) -> str:
-    """Object, the top grasps (contacts, normals, finger bodies) and their profiles."""
+    """One panel per top grasp (the object, the hand at the grasp, contacts with their
+    inward normals, the table) and a panel of their per-direction profiles."""
     plt = pyplot()
     obj = doc.object
     grasps = doc.grasps[:top]
-    fig = plt.figure(figsize=(12, 5.5), dpi=110)
-    size = obj.size
-    if obj.dimension == 2:
-        ax = fig.add_subplot(1, 2, 1)
-        poly = np.vstack([obj.polygon, obj.polygon[:1]])
-        ax.fill(poly[:, 0], poly[:, 1], color="0.85", edgecolor="0.3")
-        ax.set_aspect("equal")
-    else:
-        ax = fig.add_subplot(1, 2, 1, projection="3d")
-        v, f = obj.mesh.vertices, obj.mesh.faces
-        ax.plot_trisurf(
-            v[:, 0],
-            v[:, 1],
-            v[:, 2],
-            triangles=f,
-            color="0.8",
-            alpha=0.35,
-            linewidth=0.1,
-            edgecolor="0.5",
-        )
-        lim = 0.75 * size
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_zlim(-lim, lim)
+    panels = len(grasps) + 1
+    cols = min(panels, 3)
+    rows = -(-panels // cols)
+    fig = plt.figure(figsize=(4.6 * cols, 4.2 * rows), dpi=100)
     for k, g in enumerate(grasps):
-        col = _COLOURS[k % len(_COLOURS)]
-        for j, (p, n, centre, end) in enumerate(_fingers(doc, g)):
-            pts = np.array([centre, end])
-            tip = p + 0.15 * size * n
-            label = f"rank {g.rank}" if j == 0 else None
-            if obj.dimension == 2:
-                ax.plot(pts[:, 0], pts[:, 1], color=col, lw=3, label=label)
-                ax.plot(*p[:2], "o", color=col)
-                ax.annotate(
-                    "", xy=tip[:2], xytext=p[:2], arrowprops={"arrowstyle": "->", "color": col}
-                )
-            else:
-                ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], color=col, lw=3, label=label)
-                ax.scatter(*p, color=col, s=20)
-                ax.plot(*np.array([p, tip]).T, color=col, lw=1)
-    ax.set_title(
-        f"{doc.name}: top {len(grasps)} grasps ({doc.hand.name} hand)",
-        fontsize=9,
-    )
-    if grasps:
-        ax.legend(fontsize=7)
-    bx = fig.add_subplot(1, 2, 2)
+        colour = _COLOURS[k % len(_COLOURS)]
+        if obj.dimension == 2:
+            _panel_2d(fig.add_subplot(rows, cols, k + 1), doc, obj, g, colour)
+        else:
+            _panel_3d(fig.add_subplot(rows, cols, k + 1, projection="3d"), doc, obj, g, colour)
+    bx = fig.add_subplot(rows, cols, panels)
     finite = [
         p["value"] for g in grasps for p in g.data["profile"] if p.get("value") is not None
     ] or [1.0]
@@ -106,40 +179,51 @@ def write_png(doc: GraspsDocument, path: str, top: int = 3, inputs: Iterable[str
             color=_COLOURS[k % len(_COLOURS)],
             label=f"rank {g.rank}" + ("" if g.holds else " (does not hold)"),
         )
-    bx.set_xlabel("direction index (paper order)")
-    bx.set_ylabel("z_i [N] (blocked: top of the axis)")
+    bx.set_xlabel("direction index i (paper order)", fontsize=8)
+    bx.set_ylabel("z_i [N] (blocked: top of the axis)", fontsize=8)
     bx.set_title("robustness per direction", fontsize=9)
     if grasps:
         bx.legend(fontsize=7)
+    fig.suptitle(f"{doc.name}: top {len(grasps)} grasps, hand {doc.hand.name}", fontsize=10)
     fig.tight_layout()
     return save_png(fig, path, "--png", inputs)
 
 
 def write_html(doc: GraspsDocument, path: str, top: int = 3, inputs: Iterable[str] = ()) -> str:
-    """A page with the object and the top grasps' finger bodies (trimesh scene export)."""
+    """A page with the object (semi-transparent), the hand of each top grasp in its own
+    colour, the table, and a legend of ranks and values (trimesh's three.js export)."""
+    import html as html_lib
+
     import trimesh
     from trimesh.viewer.notebook import scene_to_html
 
     obj = doc.object
     scene = trimesh.Scene()
     mesh = obj.mesh.copy()
-    mesh.visual.face_colors = [200, 200, 200, 160]
+    mesh.visual.face_colors = [200, 200, 200, 110]
     scene.add_geometry(mesh, node_name="object")
-    hand = doc.hand
-    palette = [[220, 40, 40, 255], [40, 80, 220, 255], [40, 160, 60, 255], [230, 140, 20, 255]]
+    palette = [[220, 40, 40, 200], [40, 80, 220, 200], [40, 160, 60, 200], [230, 140, 20, 200]]
+    names = ["red", "blue", "green", "orange"]
+    legend = []
     for k, g in enumerate(doc.grasps[:top]):
-        for j, (_, _, centre, end) in enumerate(_fingers(doc, g)):
-            length = float(np.linalg.norm(end - centre))
-            radius = max(hand.body_radius, 1e-4)
-            cap = trimesh.creation.capsule(height=max(length, 1e-6), radius=radius)
-            axis = (end - centre) / length if length > 0 else np.array([0.0, 0.0, 1.0])
-            rot = trimesh.geometry.align_vectors([0.0, 0.0, 1.0], axis)
-            rot[:3, 3] = centre
-            cap.apply_transform(rot)
-            tip = trimesh.creation.icosphere(2, max(hand.tip_radius, 1e-4))
-            tip.apply_translation(centre)
-            for part in (cap, tip):
-                part.visual.face_colors = palette[k % len(palette)]
-            scene.add_geometry(cap, node_name=f"rank{g.rank}_finger{j}")
-            scene.add_geometry(tip, node_name=f"rank{g.rank}_tip{j}")
-    return write_text(path, scene_to_html(scene), "--html", inputs)
+        for j, part in enumerate(hand_meshes(doc.hand, g.candidate)):
+            part.visual.face_colors = palette[k % len(palette)]
+            scene.add_geometry(part, node_name=f"rank{g.rank}_part{j}")
+        legend.append(f"{names[k % len(names)]}: {_grasp_title(g)}")
+    table = doc.scene.table
+    if table is not None:
+        slab = trimesh.creation.box((1.5 * obj.size, 1.5 * obj.size, 0.002))
+        to_com = np.linalg.inv(table.object_pose())
+        slab.apply_transform(to_com @ pose_matrix(np.eye(3), [0.0, 0.0, -0.001]))
+        slab.visual.face_colors = [210, 180, 140, 90]
+        scene.add_geometry(slab, node_name="table")
+    page = scene_to_html(scene)
+    items = "".join(f"<li>{html_lib.escape(x)}</li>" for x in legend)
+    header = (
+        '<div style="position:absolute;top:8px;left:8px;z-index:10;background:#fffd;'
+        'font:13px sans-serif;padding:6px 10px;border-radius:4px">'
+        f"<b>{html_lib.escape(doc.name)}</b>, hand {html_lib.escape(doc.hand.name)}<ul>"
+        f"{items}</ul></div>"
+    )
+    page = page.replace("<body>", "<body>" + header, 1) if "<body>" in page else header + page
+    return write_text(path, page, "--html", inputs)

@@ -2,6 +2,7 @@
 options recorded, the object rebuilt as planned, changed sources refused, bad documents
 reported in one line."""
 
+import copy
 import json
 
 import numpy as np
@@ -15,12 +16,13 @@ from cagegrasp.planner.cli import main
 from cagegrasp.planner.document import SCHEMA, GraspsDocument, load_document
 from cagegrasp.planner.escape import EscapeProblem, escape_search
 from cagegrasp.planner.planning import plan
-from cagegrasp.planner.scene import Scene
+from cagegrasp.planner.scene import Scene, Table, table_for
 
 
 def _plan(tmp_path, *args):
     out = tmp_path / "d.json"
-    assert main(["plan", *args, "--samples", "8", "-o", str(out), "--quiet"]) == 0
+    cheap = ["--samples", "6", "--directions", "uniform:6"]
+    assert main(["plan", *args, *cheap, "-o", str(out), "--quiet"]) == 0
     return out
 
 
@@ -74,7 +76,7 @@ def test_changed_or_missing_source_is_refused(tmp_path, capsys):
     assert "mesh file is gone" in capsys.readouterr().err
 
 
-def _side_grasp_doc(support_plane):
+def _side_grasp_doc(table):
     """The box held at the centres of its four side faces (open along z)."""
     obj = builtin_object("box")
     half = np.array([0.05, 0.03, 0.02])
@@ -91,15 +93,16 @@ def _side_grasp_doc(support_plane):
         samples=1,
         top=1,
         points=(np.array(pos), np.array(nor)),
-        scene=Scene(support_plane),
+        scene=Scene(table),
     )
     return GraspsDocument(json.loads(json.dumps(res.document())))
 
 
-def test_support_plane_travels_with_the_document():
+def test_table_travels_with_the_document():
     free = _side_grasp_doc(None)
-    table = _side_grasp_doc(-0.021)  # just below the bottom face
-    assert table.scene.support_plane == -0.021
+    table = _side_grasp_doc(Table([0.0, 0.0, 1.0], -0.021))  # just below the bottom face
+    assert table.scene.table.height == -0.021
+    assert table.scene.table.normal.tolist() == [0.0, 0.0, 1.0]
     down = escape_search(EscapeProblem.from_document(free, 1), runs=1, time_limit=0.3)
     up = escape_search(EscapeProblem.from_document(table, 1), runs=1, time_limit=0.3)
     assert down.escaped and up.escaped
@@ -107,9 +110,21 @@ def test_support_plane_travels_with_the_document():
     assert up.path[-1][2] > 0  # the plane leaves only the way up
 
 
-def test_support_plane_is_refused_for_planar_objects(capsys):
-    assert main(["plan", "square", "--support-plane", "0", "--quiet"]) == 2
-    assert "3D objects only" in capsys.readouterr().err
+def test_a_table_is_refused_for_planar_objects():
+    from cagegrasp.errors import InputError
+    from cagegrasp.objects.hands import hand_preset
+    from cagegrasp.planner.scene import table_for
+
+    square = builtin_object("square")
+    with pytest.raises(InputError, match="3D objects only"):
+        table_for(square)
+    with pytest.raises(InputError, match="3D objects only"):
+        plan(square, hand_preset("three"), scene=Scene(Table([0, 0, 1], -1.0)))
+
+
+@pytest.fixture(scope="module")
+def box_document(tmp_path_factory):
+    return json.loads(_plan(tmp_path_factory.mktemp("box"), "box").read_text())
 
 
 @pytest.mark.parametrize(
@@ -127,14 +142,15 @@ def test_support_plane_is_refused_for_planar_objects(capsys):
             lambda d: d["grasps"][0]["contacts"][0].update(position_com_m=[0, "x", 0]),
             "position_com_m[1]: expected a number",
         ),
-        (lambda d: d["hand"].update(fingers=True), "fingers must be an integer"),
+        (lambda d: d["hand"].update(stroke=True), "stroke must be a length"),
         (lambda d: d["object"]["intake"].update(units="inch"), "intake.units"),
-        (lambda d: d["scene"].update(support_plane_z_m="low"), "support_plane_z_m"),
+        (lambda d: d["scene"]["table"].update(height_m="low"), "table.height_m"),
+        (lambda d: d["grasps"][0].update(pose_com_m=[[1, 0], [0, 1]]), "pose_com_m"),
         (lambda d: d["grasps"][0]["spec"].update(mass=-1), "grasps[0].spec: mass: must be > 0"),
     ],
 )
-def test_bad_documents_are_one_line_errors(tmp_path, capsys, edit, message):
-    doc = json.loads(_plan(tmp_path, "box").read_text())
+def test_bad_documents_are_one_line_errors(box_document, tmp_path, capsys, edit, message):
+    doc = copy.deepcopy(box_document)
     edit(doc)
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(doc))
@@ -145,7 +161,8 @@ def test_bad_documents_are_one_line_errors(tmp_path, capsys, edit, message):
 
 
 def test_document_round_trip_rebuilds_candidates(tmp_path):
-    res = plan(builtin_object("cylinder"), _parallel_pads(), samples=10, seed=1, top=10)
+    obj = builtin_object("cylinder")
+    res = plan(obj, _gripper(), samples=6, seed=1, top=6, scene=Scene(table_for(obj)))
     doc = GraspsDocument(json.loads(json.dumps(res.document())))
     assert doc.ranks == list(range(1, len(res.top) + 1))
     for pg in res.top:
@@ -156,12 +173,17 @@ def test_document_round_trip_rebuilds_candidates(tmp_path):
             np.testing.assert_allclose(
                 g.candidate.finger_contacts(k), pg.candidate.finger_contacts(k)
             )
+            np.testing.assert_allclose(
+                g.candidate.finger_normals(k), pg.candidate.finger_normals(k)
+            )
+        np.testing.assert_allclose(g.candidate.pose, pg.candidate.pose)
+        assert g.candidate.width == pg.candidate.width
     with pytest.raises(InputError, match="no grasp of rank 99"):
         doc.grasp(99)
     assert SCHEMA == doc.data["schema"]
 
 
-def _parallel_pads():
+def _gripper():
     from cagegrasp.objects.hands import hand_preset
 
     return hand_preset("parallel")

@@ -42,7 +42,7 @@ def _run(*args, stdin=None, cwd=None, stdout=subprocess.PIPE):
 
 
 # -- 1. writes ---------------------------------------------------------------------------------
-PLAN = ["plan", "box", "--samples", "4", "--quiet"]
+PLAN = ["plan", "box", "--samples", "4", "--directions", "uniform:4", "--quiet"]
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/null"), reason="needs /dev/null")
@@ -335,7 +335,11 @@ def test_absurd_magnitudes_are_refused(tmp_path, capsys, edit, message):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["plan", "box", "--support-plane", "nan"], "expected a finite number"),
+        (["plan", "box", "--compliance", "nan"], "expected a finite number"),
+        (["plan", "box", "--pose", "99"], "the object has 6 stable poses"),
+        (["plan", "box", "--gravity", "1,0,0"], "with a table, gravity points into it"),
+        (["plan", "box", "--tip-radius", "0.01"], "applies to free fingertips"),
+        (["plan", "box", "--hand", "three", "--compliance", "0.002"], "applies to the gripper"),
         (["plan", "box", "--scale", "2"], "apply to mesh files"),
         (["plan", "box", "--units", "mm"], "apply to mesh files"),
         (["plan", "box", "--mu", "1e308"], "--mu 1e+308 is outside"),

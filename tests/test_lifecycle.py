@@ -13,7 +13,8 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="re
 
 
 def _start_plan(tmp_path, out):
-    cmd = [sys.executable, "-m", "cagegrasp", "plan", "torus", "--samples", "3000"]
+    cmd = [sys.executable, "-m", "cagegrasp", "plan", "torus", "--hand", "three"]
+    cmd += ["--samples", "3000", "--no-table"]
     cmd += ["--jobs", "2", "-o", str(out), "--quiet"]
     proc = subprocess.Popen(
         cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True

@@ -14,10 +14,11 @@ from cagegrasp.planner.cli import main
 from cagegrasp.planner.collision import CLEARANCE_FRACTION
 from cagegrasp.planner.planning import plan
 from cagegrasp.planner.sampler import _ray_hits, edge_midpoints
+from cagegrasp.planner.scene import Scene, table_for
 from cagegrasp.quality import robustness
 from cagegrasp.quality.spec import parse_spec
 
-CASES = [("box", "three"), ("cup", "three"), ("torus", "four"), ("cylinder", "parallel")]
+CASES = [("box", "three"), ("cup", "three"), ("torus", "four"), ("cylinder", "three")]
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +26,8 @@ def plans():
     out = {}
     for name, hand in CASES:
         obj = builtin_object(name)
-        res = plan(obj, hand_preset(hand), samples=25, seed=3, top=25)
+        scene = Scene(table_for(obj)) if name != "torus" else Scene()
+        res = plan(obj, hand_preset(hand), samples=25, seed=3, top=25, scene=scene)
         out[(name, hand)] = (obj, res.document())
     return out
 
@@ -93,6 +95,12 @@ def test_no_finger_penetrates(plans, case):
             for s in np.linspace(0.0, 1.0, 7):
                 q = centre - s * hand.body_length * m
                 assert not _inside(obj.mesh, q), (case, g["rank"], s)
+            table = doc["scene"]["table"]
+            if table is not None:  # no finger below the table (the bodies are shrunk)
+                up, h = np.array(table["normal"]), table["height_m"]
+                end = centre - hand.body_length * m
+                assert centre @ up - h >= hand.tip_radius - shrink - 1e-9
+                assert end @ up - h >= hand.body_radius - shrink - 1e-9
         radius = np.full(25, hand.body_radius)
         radius[0] = hand.tip_radius
         for i in range(len(segs)):  # finger bodies apart from each other (sampled axes)
@@ -132,7 +140,9 @@ def test_same_seed_same_bytes_across_jobs(tmp_path):
             "plan",
             "box",
             "--samples",
-            "12",
+            "6",
+            "--directions",
+            "uniform:4",
             "--seed",
             "5",
             "--jobs",
@@ -145,7 +155,8 @@ def test_same_seed_same_bytes_across_jobs(tmp_path):
         outs.append(path.read_bytes())
     assert outs[0] == outs[1] == outs[2]
     other = tmp_path / "other.json"
-    assert main(["plan", "box", "--samples", "12", "--seed", "6", "-o", str(other), "--quiet"]) == 0
+    args = ["plan", "box", "--samples", "6", "--seed", "6", "--directions", "uniform:4"]
+    assert main([*args, "-o", str(other), "--quiet"]) == 0
     assert other.read_bytes() != outs[0]
     doc = json.loads(outs[0])
     assert doc["schema"] == "cagegrasp.grasps/2"
@@ -197,7 +208,8 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
 
 def test_show_writes_png_and_html(tmp_path):
     out = tmp_path / "g.json"
-    assert main(["plan", "cylinder", "--samples", "8", "-o", str(out), "--quiet"]) == 0
+    args = ["plan", "cylinder", "--samples", "8", "--directions", "uniform:8"]
+    assert main([*args, "-o", str(out), "--quiet"]) == 0
     assert main(["show", str(out), "--top", "2"]) == 0
     png = (tmp_path / "g.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
@@ -216,9 +228,13 @@ def test_hand_file(tmp_path, capsys):
     from cagegrasp.objects.hands import hand_from_file
 
     p = tmp_path / "hand.json"
-    p.write_text('{"preset": "parallel", "pad_radius": 0.01, "tau_max": null}')
+    p.write_text('{"preset": "parallel", "compliance": 0.002, "tau_max": null}')
     hand = hand_from_file(str(p))
-    assert hand.kind == "parallel" and hand.pad_radius == 0.01 and hand.tau_max is None
+    assert hand.kind == "gripper" and hand.compliance == 0.002 and hand.tau_max is None
+    assert hand.stroke == 0.08  # the franka preset
+    p.write_text('{"kind": "gripper", "name": "g", "stroke": 0.05}')
+    assert main(["plan", "box", "--hand", str(p), "--quiet"]) == 2
+    assert "missing key 'finger_length'" in capsys.readouterr().err
     p.write_text('{"preset": "three", "fingres": 3}')
     assert main(["plan", "box", "--hand", str(p), "--quiet"]) == 2
     assert "unknown key 'fingres'" in capsys.readouterr().err

@@ -138,9 +138,10 @@ def cmd_objects(args) -> int:
 
 # -- plan -------------------------------------------------------------------------------------
 def _load_hand(args):
-    from cagegrasp.objects.hands import hand_from_file, hand_preset
+    from cagegrasp.objects.gripper import GripperModel
+    from cagegrasp.objects.hands import load_hand
 
-    hand = hand_from_file(args.hand) if os.path.exists(args.hand) else hand_preset(args.hand)
+    hand = load_hand(args.hand)
     tau = None
     if args.tau_max is not None:
         if args.tau_max == "position":
@@ -152,12 +153,24 @@ def _load_hand(args):
                 raise InputError(
                     f"--tau-max: a number of N or 'position', got {args.tau_max!r}"
                 ) from None
-    return hand.with_overrides(
-        tip_radius=args.tip_radius,
-        body_length=args.finger_length,
-        body_radius=args.finger_radius,
-        tau_max=tau,
-    )
+    fingertip = {
+        "tip_radius": args.tip_radius,
+        "body_length": args.finger_length,
+        "body_radius": args.finger_radius,
+    }
+    gripper = {"compliance": args.compliance, "pregrasp": args.pregrasp}
+    if isinstance(hand, GripperModel):
+        given = [k for k, v in fingertip.items() if v is not None]
+        if given:
+            raise InputError(
+                f"--{given[0].replace('_', '-')}: applies to free fingertips, not to the "
+                f"gripper {hand.name!r}"
+            )
+        return hand.with_overrides(tau_max=tau, **gripper)
+    given = [k for k, v in gripper.items() if v is not None]
+    if given:
+        raise InputError(f"--{given[0]}: applies to the gripper, not to the hand {hand.name!r}")
+    return hand.with_overrides(tau_max=tau, **fingertip)
 
 
 def _gravity(text: str | None):
@@ -188,7 +201,7 @@ def cmd_plan(args) -> int:
     from cagegrasp.planner.escape.search import check_settings
     from cagegrasp.planner.planning import plan
     from cagegrasp.planner.sampler import edge_midpoints
-    from cagegrasp.planner.scene import Scene
+    from cagegrasp.planner.scene import Scene, table_for
 
     inputs = [p for p in (args.object, args.hand) if p and os.path.exists(p)]
     if args.output is not None:
@@ -203,6 +216,9 @@ def cmd_plan(args) -> int:
         if obj.dimension != 2:
             raise InputError("--midpoints applies to planar objects only")
         points, note = edge_midpoints(obj), "edge midpoints"
+    table = None
+    if obj.dimension == 3 and not args.no_table:
+        table = table_for(obj, args.pose)
     interactive = sys.stdout.isatty() and not args.quiet
     result = plan(
         obj,
@@ -214,11 +230,12 @@ def cmd_plan(args) -> int:
         directions=args.directions,
         top=args.top,
         jobs=args.jobs,
-        scene=Scene(args.support_plane),
+        scene=Scene(table),
         points=points,
         points_note=note,
         progress=progress_bar(sys.stderr) if interactive else None,
         time_limit_s=args.time_limit,
+        rolls=args.rolls,
     )
     if args.escape:
         for pg in result.top:

@@ -61,12 +61,15 @@ def format_plan(result) -> str:
     o, s, t = result.obj, result.settings, result.timings
     rej = ", ".join(f"{k} {v}" for k, v in result.rejected.items() if v) or "none"
     failed = f", {result.failed} failed" if result.failed else ""
+    table = result.scene.table
+    where = "floating" if table is None else f"on a table ({table.pose})"
     lines = [
-        f"{o.name}: {o.dimension}D, {o.mass:.4g} kg, {len(o.mesh.faces)} faces; hand "
+        f"{o.name}: {o.dimension}D, {o.mass:.4g} kg, {len(o.mesh.faces)} faces, {where}; hand "
         f"{result.hand.name}; mu {s.friction}; seed {s.seed}",
         f"  {result.candidates} candidates, rejected: {rej}; {len(result.grasps)} evaluated, "
         f"{result.holding} hold{failed}; {t['total_s']:.2f} s (LPs {t['evaluation_s']:.2f} s)",
-        f"  {'rank':>4} {'min z [N]':>10} {'sum [N]':>10} {'blocked':>8} {'epsilon':>8}  weakest",
+        f"  {'rank':>4} {'min z [N]':>10} {'sum [N]':>10} {'blocked':>8} {'epsilon':>8} "
+        f"{'contacts':>8} {'width':>7}  weakest",
     ]
     for g in result.top:
         if g.status == "failed":
@@ -81,10 +84,14 @@ def format_plan(result) -> str:
         esc = ""
         if g.escape is not None:
             esc = f"  escape: {g.escape['verdict']} ({g.escape['agreement']['outcome']})"
+        width = "-" if g.candidate.width is None else f"{g.candidate.width * 1e3:.1f}mm"
         lines.append(
             f"  {g.rank:>4} {z:>10} {r.sum_finite:>10.2f} {int(r.blocked.sum()):>8} "
-            f"{g.epsilon:>8.4f}  {weak}" + ("  (gaps)" if r.gaps else "") + esc
+            f"{g.epsilon:>8.4f} {g.grasp.num_contacts:>8} {width:>7}  {weak}"
+            + ("  (gaps)" if r.gaps else "")
+            + esc
         )
+    lines.extend(f"  warning: {w}" for w in result.warnings)
     return "\n".join(lines)
 
 

@@ -122,7 +122,11 @@ def _plan(sub) -> None:
         help="mesh file (STL, OBJ, PLY, OFF, GLB, GLTF) or built-in name "
         "(see 'cagegrasp objects'; default: box)",
     )
-    pl.add_argument("--hand", default="three", help="parallel | three | four | a hand JSON file")
+    pl.add_argument(
+        "--hand",
+        default="parallel",
+        help="parallel (= franka, default) | franka | wide | three | four | a hand JSON file",
+    )
     pl.add_argument(
         "--samples", type=_count, default=100, help="candidate placements (default 100)"
     )
@@ -136,11 +140,27 @@ def _plan(sub) -> None:
     pl.add_argument("--gravity", help="m/s^2 in the mesh frame, e.g. '0,0,-9.81' (default)")
     pl.add_argument("--directions", default="paper", help="paper | uniform:N | uniform:N:SEED")
     pl.add_argument(
-        "--support-plane",
-        type=_finite,
-        metavar="Z",
-        help="a support plane at height Z (m, COM frame; 3D objects) no finger may go below; "
-        "recorded in the document, so escape uses it too",
+        "--pose",
+        default="stable",
+        help="3D objects rest on a table: 'stable' (default: the most probable stable pose), "
+        "K (the K-th most probable) or 'as-is' (the file's +z up)",
+    )
+    pl.add_argument(
+        "--no-table", action="store_true", help="no table: the object floats (gravity -z)"
+    )
+    pl.add_argument(
+        "--rolls", type=_count, default=4, help="gripper: approaches per antipodal pair (4)"
+    )
+    pl.add_argument(
+        "--compliance",
+        type=_positive,
+        help="gripper: pad compliance depth, m (default 0.001): pad points this close to the "
+        "surface touch it",
+    )
+    pl.add_argument(
+        "--pregrasp",
+        type=_positive,
+        help="gripper: pre-grasp back-off along the approach, m (default 0.05)",
     )
     pl.add_argument("--units", default="m", choices=("m", "cm", "mm"), help="mesh file units")
     pl.add_argument("--scale", type=_positive, help="extra scale factor for the mesh")
@@ -154,9 +174,13 @@ def _plan(sub) -> None:
         help=f"refuse meshes with more faces (default {DEFAULT_MAX_FACES})",
     )
     _time_limit(pl, "per candidate (one past it is recorded as failed)")
-    pl.add_argument("--tip-radius", type=_nonnegative, help="fingertip radius, m")
-    pl.add_argument("--finger-length", type=_nonnegative, help="finger body length, m")
-    pl.add_argument("--finger-radius", type=_nonnegative, help="finger body radius, m")
+    pl.add_argument("--tip-radius", type=_nonnegative, help="free fingertips: fingertip radius, m")
+    pl.add_argument(
+        "--finger-length", type=_nonnegative, help="free fingertips: finger body length, m"
+    )
+    pl.add_argument(
+        "--finger-radius", type=_nonnegative, help="free fingertips: finger body radius, m"
+    )
     pl.add_argument(
         "--midpoints",
         action="store_true",

@@ -32,6 +32,7 @@ import numpy as np
 
 from cagegrasp.errors import InputError
 from cagegrasp.planner.escape.search import ENERGY_STEPS
+from cagegrasp.planner.transforms import matrix_from_quaternion
 
 __all__ = ["ESCAPE_CLEARANCE_FRACTION", "GOAL_SAMPLES", "OmplEscape", "run_search"]
 
@@ -128,16 +129,14 @@ class OmplEscape:
         self.fcl = fcl
         self.run_limit_s = run_limit_s
         obj, hand, cand = problem.obj, problem.hand, problem.candidate
-        support_plane = problem.scene.support_plane
         self.size = obj.size
         self.clearance = ESCAPE_CLEARANCE_FRACTION * obj.size
         checker = CollisionChecker(obj, hand, clearance=self.clearance)
-        bodies, segments = checker.finger_bodies(cand)
-        self.parts = [b for pair in bodies for b in pair if b is not None]
-        # The support plane is tested exactly and analytically: the lowest point of a
-        # polyhedron is a vertex of its convex hull.  (FCL's distance between a BVH and a
-        # Halfspace crashes the process, python-fcl 0.7.)
-        self.plane = support_plane
+        self.parts = checker.bodies(cand)
+        # The table is tested exactly and analytically: the lowest point of a polyhedron is a
+        # vertex of its convex hull.  (FCL's distance between a BVH and a Halfspace crashes
+        # the process, python-fcl 0.7.)
+        self.table = problem.scene.table
         self.hull = np.asarray(obj.mesh.convex_hull.vertices, dtype=float)
         mesh = obj.mesh
         self.object = checker.object  # moved to each state's pose by the validity checker
@@ -146,14 +145,11 @@ class OmplEscape:
         self.gravity = np.append(g, 0.0) if g.shape == (2,) else g
         self.mass = float(obj.mass)
         self.weight = self.mass * float(np.linalg.norm(self.gravity))
-        reach = max(
-            float(np.max(np.linalg.norm(segments[:, 0], axis=1))) + hand.tip_radius,
-            float(np.max(np.linalg.norm(segments[:, 1], axis=1))) + hand.body_radius,
-        )
+        reach = checker.reach(cand)
         circum = float(np.max(np.linalg.norm(mesh.vertices, axis=1)))
         self.goal_radius = reach + circum + 0.05 * obj.size
         self.rng = np.random.default_rng(seed)
-        self.min_feature = max(min(hand.tip_radius, hand.body_radius or hand.tip_radius), 1e-4)
+        self.min_feature = max(checker.thinnest(), 1e-4)
         self.circum = circum
         self._build()
 
@@ -164,8 +160,8 @@ class OmplEscape:
             rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
             return rot, np.array([state.getX(), state.getY(), 0.0])
         r = state.rotation()
-        q = np.array([r.w, r.x, r.y, r.z])
-        return _quat_to_matrix(q), np.array([state.getX(), state.getY(), state.getZ()])
+        q = np.array([r.x, r.y, r.z, r.w])
+        return matrix_from_quaternion(q), np.array([state.getX(), state.getY(), state.getZ()])
 
     def _place(self, state):
         """Move the object's FCL model to the state's pose; its rotation and translation."""
@@ -174,10 +170,11 @@ class OmplEscape:
         return rot, t
 
     def plane_gap(self, rot, t) -> float:
-        """Height of the object's lowest point above the support plane, m (inf: none)."""
-        if self.plane is None:
+        """Height of the object's lowest point above the table, m (inf: none)."""
+        if self.table is None:
             return math.inf
-        return float(np.min(self.hull @ rot[2]) + t[2] - self.plane)
+        n = self.table.normal
+        return float(np.min(self.hull @ (rot.T @ n)) + t @ n - self.table.height)
 
     def potential(self, t) -> float:
         """Potential energy relative to the start, J."""
@@ -386,14 +383,3 @@ class OmplEscape:
             "rise": rise,
             "clearance": clearance,
         }
-
-
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )

@@ -1,0 +1,218 @@
+"""Parallel-jaw grasps: antipodal pairs, rolls about the closing axis, and the closing of the
+pads onto the surface (the contact patches).
+
+For each antipodal pair (a surface point and the point where the ray along its inward normal
+leaves the object) the closing axis is the pair's line, and ``rolls`` approach directions
+are spread around it (the first at a random angle).  At each such pose the pads start fully
+open (``stroke`` apart) and close along the axis, every pad point along its own line
+(:class:`~cagegrasp.planner.raycast.ProjectedMesh`), until each pad first touches; the
+gripper is then centred between the two touches (a parallel gripper's fingers close
+together, so the pose is where both touch at once).  The pad points within ``compliance``
+of the surface are the contact patch: each a point contact with the surface normal there, and
+at most :data:`PATCH_POINTS` of them, the patch's extreme points along the pad's diagonals
+(a pad flat on a face: its four corners).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from cagegrasp.objects.gripper import GripperModel
+from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.planner.collision import box_corners
+from cagegrasp.planner.raycast import ProjectedMesh
+from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
+from cagegrasp.planner.scene import Table
+
+__all__ = ["PAD_GRID", "PATCH_POINTS", "Closure", "close_gripper", "gripper_stream"]
+
+#: Pad points tested per side of the pad (a PAD_GRID x PAD_GRID grid with the corners).
+PAD_GRID = 7
+
+#: Contacts a patch keeps at most: its extreme points along the pad's four diagonals.  More
+#: points describe the patch no better for the measure (its force set depends on the hull) and
+#: cost LP columns.
+PATCH_POINTS = 4
+
+#: Antipodal pairs drawn at once.
+BATCH = 64
+
+
+@dataclass(frozen=True)
+class Closure:
+    """A closing that did not give a grasp: why."""
+
+    reason: str
+
+
+def _across(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors across ``y`` (a fixed choice), ``e1, e2 = y x e1``."""
+    ref = np.zeros(3)
+    ref[int(np.argmin(np.abs(y)))] = 1.0
+    e1 = np.cross(y, ref)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(y, e1)
+
+
+def frame(closing: np.ndarray, angle: float) -> np.ndarray:
+    """The gripper's rotation (columns ``x, y, z``) for closing axis ``y`` and the approach
+    ``z`` at ``angle`` (rad) about it, from a fixed reference direction across ``y``."""
+    y = closing / np.linalg.norm(closing)
+    e1, e2 = _across(y)
+    z = math.cos(angle) * e1 + math.sin(angle) * e2
+    x = np.cross(y, z)
+    return np.column_stack([x, y, z])
+
+
+def top_down_angle(closing: np.ndarray, up: np.ndarray) -> float | None:
+    """The roll angle (as :func:`frame` takes it) whose approach points most downwards, or
+    ``None`` when the closing axis is vertical (every roll is as good)."""
+    y = closing / np.linalg.norm(closing)
+    e1, e2 = _across(y)
+    c1, c2 = float(-up @ e1), float(-up @ e2)
+    if math.hypot(c1, c2) < 1e-6:
+        return None
+    return math.atan2(c2, c1)
+
+
+def _lowest(gripper: GripperModel, cand: Candidate, table: Table) -> float:
+    """Height of the closed gripper's lowest point above the table, m."""
+    rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
+    corners = [box_corners(rot, tcp + rot @ c, size) for _, c, size in gripper.boxes(cand.width)]
+    return float(table.heights(np.vstack(corners)).min())
+
+
+def lifted_closure(obj, gripper, tcp, rot, table: Table | None):
+    """:func:`close_gripper`, and when a table is in the way of a downward approach, again
+    with the gripper backed off along ``-z`` just enough to clear it (by at most half the pad
+    length, so the contact stays on the pad): the grasp a gripper makes as deep as the table
+    lets it."""
+    cand = close_gripper(obj, gripper, tcp, rot)
+    if table is None or isinstance(cand, Closure):
+        return cand
+    low = _lowest(gripper, cand, table)
+    down = -float(rot[:, 2] @ table.normal)
+    if low >= 0 or down < 0.1:
+        return cand
+    back = (-low + 1e-3 * gripper.pad_length) / down
+    if back > 0.5 * gripper.pad_length:
+        return cand
+    return close_gripper(obj, gripper, tcp - back * rot[:, 2], rot)
+
+
+def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base):
+    """The contact patch of one pad: ``(first point, its normal, points, normals)`` or the
+    reason it gives none."""
+    t, idx, entering = pm.first_hits(grid_uv, start, sign)
+    if not np.isfinite(t).any():
+        return "pad_misses_object"
+    if (np.isfinite(t) & ~entering).any():
+        return "wider_than_stroke"  # a pad point starts inside the object: it does not fit
+    travel = float(t.min())
+    near = np.flatnonzero(t <= travel + compliance)
+    y = rot[:, 1]
+    depth = start + sign * t[near]
+    pts = base[near] + depth[:, None] * y
+    nor = -pm.normals[idx[near]]  # inward
+    gx, gz = grid[near, 0], grid[near, 1]
+    keep = []
+    for dx, dz in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
+        k = int(np.argmax(dx * gx + dz * gz))
+        if k not in keep:
+            keep.append(k)
+    first = int(np.argmin(t[near]))
+    return travel, pts[first], nor[first], pts[keep], nor[keep]
+
+
+def close_gripper(
+    obj: ObjectModel, gripper: GripperModel, tcp: np.ndarray, rot: np.ndarray
+) -> Candidate | Closure:
+    """Close the open gripper at pose ``(rot, tcp)`` (COM frame) onto the object.
+
+    Returns
+    -------
+    Candidate or Closure
+        The grasp (pose centred between the touches, width, patches) or why none.
+    """
+    x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
+    grid = gripper.pad_grid(PAD_GRID)
+    cu, cv, cd = float(tcp @ x), float(tcp @ z), float(tcp @ y)
+    grid_uv = grid + np.array([cu, cv])
+    margin = 1e-9 * obj.size
+    window = (
+        cu - 0.5 * gripper.pad_width - margin,
+        cu + 0.5 * gripper.pad_width + margin,
+        cv - 0.5 * gripper.pad_length - margin,
+        cv + 0.5 * gripper.pad_length + margin,
+    )
+    pm = ProjectedMesh(obj.mesh.triangles, obj.mesh.face_normals, y, x, z, window)
+    base = grid_uv[:, :1] * x + grid_uv[:, 1:] * z  # points of the pad's lines at depth 0
+    half = 0.5 * gripper.stroke
+    sides = []
+    for start, sign in ((cd - half, 1.0), (cd + half, -1.0)):
+        out = _patch(pm, grid_uv, grid, start, sign, rot, gripper.compliance, base)
+        if isinstance(out, str):
+            return Closure(out)
+        sides.append(out)
+    (t0, p0, n0, pts0, nor0), (t1, p1, n1, pts1, nor1) = sides
+    width = gripper.stroke - t0 - t1
+    if not width > 0:
+        return Closure("pad_misses_object")
+    touch0, touch1 = cd - half + t0, cd + half - t1
+    centre = tcp + (0.5 * (touch0 + touch1) - cd) * y
+    pose = np.eye(4)
+    pose[:3, :3] = rot
+    pose[:3, 3] = centre
+    return Candidate(
+        positions=np.array([p0, p1]),
+        normals=np.array([n0, n1]),
+        joints=np.array([y, -y]),
+        pads=(pts0, pts1),
+        pad_normals=(nor0, nor1),
+        pose=pose,
+        width=float(width),
+    )
+
+
+def gripper_stream(
+    obj: ObjectModel,
+    gripper: GripperModel,
+    rng: np.random.Generator,
+    rolls: int,
+    table: Table | None = None,
+) -> Iterator[Candidate | Closure]:
+    """Endless candidate grasps (or the reason a drawn pose gives none), ``rolls`` per
+    antipodal pair spread evenly about the closing axis; all randomness from ``rng``.  With a
+    table the first roll is the one approaching most from above (:func:`top_down_angle`),
+    without one it is at a random angle."""
+    if obj.dimension != 3:
+        from cagegrasp.errors import InputError
+
+        raise InputError("the parallel-jaw gripper applies to 3D objects (use --hand three)")
+    while True:
+        pts, nor = surface_points(obj, BATCH, rng)
+        offsets = rng.uniform(0.0, 2 * math.pi, size=BATCH)
+        for p, n, offset in zip(pts, nor, offsets, strict=True):
+            hit = exit_point(obj, p, n)
+            if hit is None:
+                for _ in range(rolls):
+                    yield Closure("pad_misses_object")
+                continue
+            q, _ = hit
+            length = float(np.linalg.norm(q - p))
+            if length > gripper.stroke:
+                for _ in range(rolls):
+                    yield Closure("wider_than_stroke")
+                continue
+            axis = (q - p) / length if length > 0 else n
+            tcp = 0.5 * (p + q)
+            if table is not None:
+                top = top_down_angle(axis, table.normal)
+                offset = offset if top is None else top
+            for k in range(rolls):
+                rot = frame(axis, offset + 2 * math.pi * k / rolls)
+                yield lifted_closure(obj, gripper, tcp, rot, table)

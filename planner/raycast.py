@@ -1,0 +1,90 @@
+"""Where lines parallel to one direction cross a triangle mesh (pure numpy).
+
+A gripper's pads close along one axis: every point of a pad travels along the same line
+direction.  Projecting the mesh's triangles once onto the plane across that direction turns
+each ray cast into a 2D point-in-triangle test on the few triangles under the pad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["ProjectedMesh"]
+
+#: Barycentric slack of the point-in-triangle test: a line through an edge or a vertex counts
+#: for the triangles that share it (the first hit is a minimum, so a double count is harmless).
+BARY_EPS = 1e-12
+
+
+class ProjectedMesh:
+    """A mesh's triangles seen along ``direction``, restricted to a window.
+
+    Parameters
+    ----------
+    triangles : ndarray, shape (F, 3, 3)
+        Vertices, m.
+    normals : ndarray, shape (F, 3)
+        Outward unit face normals.
+    direction : ndarray, shape (3,)
+        Unit direction of the lines.
+    u, v : ndarray, shape (3,)
+        Unit axes across it (``u``, ``v``, ``direction`` orthonormal).
+    window : (u_min, u_max, v_min, v_max)
+        Only lines through this rectangle will be asked for; other triangles are dropped.
+    """
+
+    def __init__(self, triangles, normals, direction, u, v, window):
+        basis = np.stack([u, v, direction], axis=1)  # (3, 3): columns u, v, d
+        proj = triangles @ basis  # (F, 3, 3): (u, v, depth) per vertex
+        lo = proj[:, :, :2].min(axis=1)
+        hi = proj[:, :, :2].max(axis=1)
+        u0, u1, v0, v1 = window
+        keep = (hi[:, 0] >= u0) & (lo[:, 0] <= u1) & (hi[:, 1] >= v0) & (lo[:, 1] <= v1)
+        self.proj = proj[keep]
+        self.normal_along = normals[keep] @ direction  # outward normal . direction
+        self.normals = normals[keep]
+
+    def crossings(self, points_uv: np.ndarray):
+        """Depths (along ``direction``) where the lines through ``points_uv`` (shape (R, 2))
+        cross the triangles: ``depth`` shape (R, F'), ``nan`` where a line misses."""
+        p = self.proj
+        if len(p) == 0:
+            return np.full((len(points_uv), 0), np.nan)
+        a = p[:, 0, :2]
+        e1 = p[:, 1, :2] - a
+        e2 = p[:, 2, :2] - a
+        det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]  # (F',)
+        ok = np.abs(det) > 1e-300  # a triangle seen edge-on is crossed by no line
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        w = points_uv[:, None, :] - a[None]  # (R, F', 2)
+        b1 = (w[..., 0] * e2[:, 1] - w[..., 1] * e2[:, 0]) * inv
+        b2 = (e1[:, 0] * w[..., 1] - e1[:, 1] * w[..., 0]) * inv
+        b0 = 1.0 - b1 - b2
+        inside = ok & (b0 >= -BARY_EPS) & (b1 >= -BARY_EPS) & (b2 >= -BARY_EPS)
+        depth = b0 * p[:, 0, 2] + b1 * p[:, 1, 2] + b2 * p[:, 2, 2]
+        return np.where(inside, depth, np.nan)
+
+    def first_hits(self, points_uv: np.ndarray, start: float, sign: float):
+        """The first crossing of rays starting at depth ``start`` and going along
+        ``sign * direction``.
+
+        Returns
+        -------
+        travel : ndarray, shape (R,)
+            Distance to the first crossing, m (``inf``: none).
+        index : ndarray of int, shape (R,)
+            The crossed triangle (among the kept ones), -1 where none.
+        entering : ndarray of bool, shape (R,)
+            Whether the ray enters the object there (it started outside).
+        """
+        depth = self.crossings(points_uv)
+        travel = sign * (depth - start)
+        travel = np.where(np.isnan(travel) | (travel <= 0), np.inf, travel)
+        if travel.shape[1] == 0:
+            r = len(points_uv)
+            return np.full(r, np.inf), np.full(r, -1), np.zeros(r, dtype=bool)
+        idx = np.argmin(travel, axis=1)
+        t = travel[np.arange(len(points_uv)), idx]
+        hit = np.isfinite(t)
+        entering = hit & (sign * self.normal_along[idx] < 0)
+        return t, np.where(hit, idx, -1), entering

@@ -1,0 +1,192 @@
+"""The parallel-jaw gripper end to end: holding grasps on curved objects on a table, each with
+a pose at which the rebuilt gripper touches the reported contacts without penetrating the
+object or the table (checked here with FCL from the document's own numbers)."""
+
+import json
+import os
+
+import fcl
+import numpy as np
+import pytest
+
+from cagegrasp.objects.gripper import GRIPPER_PRESETS, gripper_preset
+from cagegrasp.planner.cli import main
+from cagegrasp.planner.gripper_grasps import close_gripper, frame
+from cagegrasp.planner.transforms import matrix_from_quaternion
+
+#: Directions of the measure in these tests: holding does not depend on them, and 12 are
+#: enough to exercise the profile.
+DIRS = "uniform:12"
+
+
+def _plan(tmp_path, obj, *extra, samples="10"):
+    out = tmp_path / "g.json"
+    args = ["plan", obj, "--hand", "parallel", "--samples", samples, "--directions", DIRS]
+    assert main([*args, *extra, "-o", str(out), "--quiet"]) == 0
+    return json.loads(out.read_text())
+
+
+def _mesh_bvh(doc):
+    from cagegrasp.planner.document import GraspsDocument
+
+    obj = GraspsDocument(doc).object
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(obj.mesh.vertices), len(obj.mesh.faces))
+    bvh.addSubModel(np.asarray(obj.mesh.vertices), np.asarray(obj.mesh.faces))
+    bvh.endModel()
+    return obj, fcl.CollisionObject(bvh, fcl.Transform())
+
+
+def _check_grasp(doc, g, obj, bvh):
+    """The grasp's pose is consistent, its pads touch its contacts, and the gripper at that
+    pose and width penetrates neither the object nor the table."""
+    hand = gripper_preset(doc["hand"]["name"]).with_overrides(
+        **{k: v for k, v in doc["hand"].items() if k not in ("name", "kind")}
+    )
+    scale = doc["object"]["scale_m_per_unit"]
+    com = np.array(doc["object"]["com_in_file"])
+    pose = g["pose"]
+    m = np.array(pose["matrix"])
+    rot, pos_file = m[:3, :3], m[:3, 3]
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-9)
+    assert np.linalg.det(rot) == pytest.approx(1.0)
+    np.testing.assert_allclose(matrix_from_quaternion(pose["quaternion_xyzw"]), rot, atol=1e-9)
+    np.testing.assert_allclose(pose["position"], pos_file)
+    np.testing.assert_allclose(g["approach"], rot[:, 2], atol=1e-12)
+    np.testing.assert_allclose(g["closing_axis"], rot[:, 1], atol=1e-12)
+    pre = g["pregrasp"]
+    np.testing.assert_allclose(
+        pre["position"], pos_file - pre["distance_m"] / scale * rot[:, 2], atol=1e-12
+    )
+    tcp = (pos_file - com) * scale  # COM frame, m
+    w = g["width_m"]
+    assert 0 < w <= hand.stroke
+    tol = 1e-6 * max(doc["object"]["extents_m"])
+    for f in g["fingers"]:  # where each pad first touches: on the pad's face
+        local = rot.T @ (np.array(f["position_com_m"]) - tcp)
+        side = -1.0 if f["finger"] == 0 else 1.0
+        assert side * local[1] == pytest.approx(0.5 * w, abs=tol)
+    for c in g["contacts"]:
+        local = rot.T @ (np.array(c["position_com_m"]) - tcp)
+        side = -1.0 if c["finger"] == 0 else 1.0
+        gap = side * local[1] - 0.5 * w  # <= 0: inside the pad plane, by at most the compliance
+        assert -hand.compliance - tol <= gap <= tol, (c, gap)
+        assert abs(local[0]) <= 0.5 * hand.pad_width + tol
+        assert abs(local[2]) <= 0.5 * hand.pad_length + tol
+        n = np.array(c["normal"])
+        assert n @ (-side * rot[:, 1]) > 0  # the pad pushes into the surface
+    table = doc["scene"]["table"]
+    allowed = 1e-3 * obj.size + 1e-9  # the planner's contact clearance
+    for name, centre, size in hand.boxes(w):
+        box = fcl.CollisionObject(fcl.Box(*size), fcl.Transform(rot, tcp + rot @ centre))
+        req = fcl.CollisionRequest(enable_contact=True, num_max_contacts=20)
+        res = fcl.CollisionResult()
+        fcl.collide(box, bvh, req, res)
+        depth = max((ct.penetration_depth for ct in res.contacts), default=0.0)
+        assert depth <= allowed, (name, depth)
+        if table is not None:
+            corners = np.array(
+                [
+                    tcp + rot @ (centre + 0.5 * size * np.array([sx, sy, sz]))
+                    for sx in (-1, 1)
+                    for sy in (-1, 1)
+                    for sz in (-1, 1)
+                ]
+            )
+            heights = corners @ np.array(table["normal"]) - table["height_m"]
+            assert heights.min() >= -allowed, (name, heights.min())
+
+
+@pytest.mark.parametrize("name", ["box", "cylinder", "sphere", "torus"])
+def test_holding_grasps_on_builtin_objects(tmp_path, name):
+    doc = _plan(tmp_path, name)
+    assert doc["scene"]["table"]["pose"] == "stable:0"
+    holding = [g for g in doc["grasps"] if g["holds"]]
+    assert holding, doc["warnings"]
+    obj, bvh = _mesh_bvh(doc)
+    for g in holding:
+        _check_grasp(doc, g, obj, bvh)
+        assert len(g["contacts"]) >= 3  # patches, not two point contacts
+
+
+SCANNED = [("bunny.obj", "0.03"), ("duck_vhacd.obj", "0.05"), ("soccerball.obj", "0.06")]
+
+
+@pytest.mark.parametrize(("name", "scale"), SCANNED)
+def test_holding_grasps_on_scanned_meshes(tmp_path, name, scale):
+    data = pytest.importorskip("pybullet_data", reason="the 'meshes' extra (pybullet_data)")
+    path = os.path.join(data.getDataPath(), name)
+    doc = _plan(tmp_path, path, "--scale", scale, "--repair")
+    holding = [g for g in doc["grasps"] if g["holds"]]
+    assert holding, doc["warnings"]
+    obj, bvh = _mesh_bvh(doc)
+    for g in holding[:4]:
+        _check_grasp(doc, g, obj, bvh)
+
+
+def test_a_flat_face_keeps_four_corner_contacts():
+    """A pad pressed flat on the box's face touches at its four corners."""
+    from cagegrasp.objects.builtin import builtin_object
+
+    box = builtin_object("box")
+    g = gripper_preset("franka")
+    cand = close_gripper(box, g, np.zeros(3), frame(np.array([0.0, 1.0, 0.0]), 0.3))
+    assert cand.width == pytest.approx(0.06)
+    for k in range(2):
+        pts = cand.finger_contacts(k)
+        assert len(pts) == 4
+        np.testing.assert_allclose(np.abs(pts[:, 1]), 0.03, atol=1e-12)
+        np.testing.assert_allclose(cand.finger_normals(k), [[0, 1 - 2 * k, 0]] * 4, atol=1e-12)
+
+
+def test_a_curved_patch_grows_with_the_compliance():
+    from cagegrasp.objects.builtin import builtin_object
+
+    sphere = builtin_object("sphere")
+    rot = frame(np.array([1.0, 0.0, 0.0]), 0.0)
+    spans = []
+    for compliance in (0.0002, 0.001, 0.004):
+        g = gripper_preset("wide").with_overrides(compliance=compliance)
+        cand = close_gripper(sphere, g, np.zeros(3), rot)
+        pts = cand.finger_contacts(0)
+        spans.append(float(np.max(np.linalg.norm(pts - pts.mean(axis=0), axis=1))))
+    assert spans[0] < spans[1] < spans[2]
+
+
+def test_wider_than_the_stroke_is_rejected_and_said(tmp_path, capsys):
+    doc = _plan(tmp_path, "square3d", samples="3")
+    assert doc["evaluated"] == 0 and doc["rejected"]["wider_than_stroke"] == doc["candidates"]
+    assert any("nothing fits between the fingers" in w for w in doc["warnings"])
+    assert any("are the units right" in w for w in doc["warnings"])
+
+
+def test_heavy_object_warning(tmp_path):
+    doc = _plan(tmp_path, "box", "--mass", "50", samples="3")
+    assert any("the pinch cannot carry the weight" in w for w in doc["warnings"])
+    assert doc["holding"] == 0
+
+
+def test_samples_count_grasps_that_pass(tmp_path):
+    doc = _plan(tmp_path, "cylinder", samples="7")
+    assert doc["evaluated"] == 7
+    assert doc["candidates"] == 7 + sum(doc["rejected"].values())
+
+
+def test_pose_options_and_no_table(tmp_path):
+    as_is = _plan(tmp_path, "cylinder", "--pose", "as-is", samples="2")
+    assert as_is["scene"]["table"]["pose"] == "as-is"
+    assert as_is["scene"]["table"]["normal"] == [0.0, 0.0, 1.0]
+    other = _plan(tmp_path, "box", "--pose", "2", samples="2")
+    assert other["scene"]["table"]["pose"] == "stable:2"
+    assert other["gravity_m_s2"] == pytest.approx(
+        (-9.81 * np.array(other["scene"]["table"]["normal"])).tolist()
+    )
+    free = _plan(tmp_path, "box", "--no-table", samples="2")
+    assert free["scene"]["table"] is None and free["gravity_m_s2"] == [0.0, 0.0, -9.81]
+
+
+def test_presets_are_consistent():
+    franka = GRIPPER_PRESETS["franka"]
+    assert franka.tcp_depth == pytest.approx(0.1034)  # the Franka Hand's flange-to-TCP
+    assert franka.stroke == 0.08 and GRIPPER_PRESETS["wide"].stroke == 0.14
+    assert gripper_preset("parallel") is franka
