@@ -12,8 +12,25 @@ cagegrasp.planner
 Importing :mod:`cagegrasp` is cheap: the subpackages are imported on first use.
 """
 
-from cagegrasp.errors import CagegraspError, InputError, SolverError, SpecError
+from cagegrasp.errors import (
+    CagegraspError,
+    ExtraMissingError,
+    InputError,
+    SolverError,
+    SpecError,
+    WorkerError,
+    WriteError,
+)
 
 __version__ = "0.1.0"
 
-__all__ = ["CagegraspError", "InputError", "SolverError", "SpecError", "__version__"]
+__all__ = [
+    "CagegraspError",
+    "ExtraMissingError",
+    "InputError",
+    "SolverError",
+    "SpecError",
+    "WorkerError",
+    "WriteError",
+    "__version__",
+]

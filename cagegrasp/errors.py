@@ -8,6 +8,7 @@ disk).  The command line prints every one of them as one line, ``cagegrasp: erro
 
 __all__ = [
     "CagegraspError",
+    "ExtraMissingError",
     "InputError",
     "SolverError",
     "SpecError",
@@ -45,6 +46,13 @@ class SpecError(InputError):
         self.where = where
         self.message = message
         super().__init__(f"{where}: {message}" if where else message)
+
+
+class ExtraMissingError(CagegraspError, ImportError):
+    """An optional dependency a feature needs is not installed (the message names the extra
+    to install); exit code 2, the user can fix it."""
+
+    exit_code = 2
 
 
 class SolverError(CagegraspError, RuntimeError):

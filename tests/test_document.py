@@ -21,8 +21,7 @@ from cagegrasp.planner.scene import Scene, Table, table_for
 
 def _plan(tmp_path, *args):
     out = tmp_path / "d.json"
-    cheap = ["--samples", "6", "--directions", "uniform:6"]
-    assert main(["plan", *args, *cheap, "-o", str(out), "--quiet"]) == 0
+    assert main(["plan", *args, "--samples", "6", "-o", str(out), "--quiet"]) == 0
     return out
 
 

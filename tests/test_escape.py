@@ -185,7 +185,6 @@ def test_plan_with_escape_keeps_documents_identical(tmp_path):
     for k in range(2):
         out = tmp_path / f"g{k}.json"
         args = ["plan", "box", "--samples", "6", "--top", "2", "--escape", "--escape-runs", "1"]
-        args += ["--directions", "uniform:6"]
         args += ["--escape-time", "0.2", "-o", str(out), "--quiet"]
         assert main(args) == 0
         outs.append(out.read_bytes())

@@ -14,9 +14,9 @@ from cagegrasp.planner.cli import main
 from cagegrasp.planner.gripper_grasps import close_gripper, frame
 from cagegrasp.planner.transforms import matrix_from_quaternion
 
-#: Directions of the measure in these tests: holding does not depend on them, and 12 are
-#: enough to exercise the profile.
-DIRS = "uniform:12"
+#: Directions of the measure in these tests (the paper's 76 are cheaper for pad grasps than
+#: fewer random ones: their symmetry lets the mode search stop early).
+DIRS = "paper"
 
 
 def _plan(tmp_path, obj, *extra, samples="10"):
@@ -190,3 +190,70 @@ def test_presets_are_consistent():
     assert franka.tcp_depth == pytest.approx(0.1034)  # the Franka Hand's flange-to-TCP
     assert franka.stroke == 0.08 and GRIPPER_PRESETS["wide"].stroke == 0.14
     assert gripper_preset("parallel") is franka
+
+
+@pytest.fixture(scope="module")
+def box_doc(tmp_path_factory):
+    return _plan(tmp_path_factory.mktemp("export"), "box", samples="5")
+
+
+def _doc_poses_m(doc):
+    s = doc["object"]["scale_m_per_unit"]
+    out = []
+    for g in doc["grasps"]:
+        if g["holds"]:
+            m = np.array(g["pose"]["matrix"])
+            m[:3, 3] *= s
+            out.append((g, m))
+    return out
+
+
+def test_export_graspnet_round_trip(box_doc, tmp_path, capsys):
+    path = tmp_path / "doc.json"
+    path.write_text(json.dumps(box_doc))
+    out = tmp_path / "grasps.npy"
+    assert main(["export", str(path), "--format", "graspnet", "-o", str(out)]) == 0
+    rows = np.load(out)  # a plain numpy.load, as graspnetAPI's GraspGroup().from_npy does
+    poses = _doc_poses_m(box_doc)
+    assert rows.shape == (len(poses), 17)
+    for row, (g, m) in zip(rows, poses, strict=True):
+        score, width, height, depth = row[:4]
+        rot, t = row[4:13].reshape(3, 3), row[13:16]
+        np.testing.assert_allclose(rot[:, 0], m[:3, 2], atol=1e-12)  # x: the approach
+        np.testing.assert_allclose(rot[:, 1], m[:3, 1], atol=1e-12)  # y: the closing axis
+        np.testing.assert_allclose(t, m[:3, 3], atol=1e-12)  # the grasp centre
+        assert width == g["width_m"] and score == pytest.approx(g["min"])
+        assert height == 0.02 and depth == pytest.approx(0.0086) and row[16] == 0
+
+
+def test_export_acronym_round_trip(box_doc, tmp_path):
+    h5py = pytest.importorskip("h5py", reason="the 'export' extra")
+    from cagegrasp.objects.gripper import gripper_preset
+
+    path = tmp_path / "doc.json"
+    path.write_text(json.dumps(box_doc))
+    out = tmp_path / "grasps.h5"
+    assert main(["export", str(path), "--format", "acronym", "-o", str(out)]) == 0
+    with h5py.File(out, "r") as f:  # what ACRONYM's acronym_tools.load_grasps reads
+        transforms = np.array(f["grasps/transforms"])
+        success = np.array(f["grasps/qualities/flex/object_in_gripper"])
+        scale = f["object/scale"][()]
+    poses = _doc_poses_m(box_doc)
+    assert transforms.shape == (len(poses), 4, 4) and success.tolist() == [1] * len(poses)
+    assert scale == box_doc["object"]["scale_m_per_unit"]
+    depth = gripper_preset("franka").tcp_depth
+    for t, (_, m) in zip(transforms, poses, strict=True):
+        np.testing.assert_allclose(t[:3, 2], m[:3, 2], atol=1e-12)  # z: the approach
+        np.testing.assert_allclose(t[:3, 0], m[:3, 1], atol=1e-12)  # x: the closing axis
+        np.testing.assert_allclose(t[:3, 3] + depth * t[:3, 2], m[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(t[:3, :3] @ t[:3, :3].T, np.eye(3), atol=1e-12)
+        assert np.linalg.det(t[:3, :3]) == pytest.approx(1.0)
+
+
+def test_export_refuses_fingertip_documents(tmp_path, capsys):
+    out = tmp_path / "d.json"
+    assert (
+        main(["plan", "box", "--hand", "three", "--samples", "3", "-o", str(out), "--quiet"]) == 0
+    )
+    assert main(["export", str(out), "--format", "graspnet", "-o", str(tmp_path / "x.npy")]) == 2
+    assert "needs a gripper's grasps" in capsys.readouterr().err

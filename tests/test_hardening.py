@@ -42,7 +42,7 @@ def _run(*args, stdin=None, cwd=None, stdout=subprocess.PIPE):
 
 
 # -- 1. writes ---------------------------------------------------------------------------------
-PLAN = ["plan", "box", "--samples", "4", "--directions", "uniform:4", "--quiet"]
+PLAN = ["plan", "box", "--samples", "4", "--quiet"]
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/null"), reason="needs /dev/null")

@@ -141,8 +141,6 @@ def test_same_seed_same_bytes_across_jobs(tmp_path):
             "box",
             "--samples",
             "6",
-            "--directions",
-            "uniform:4",
             "--seed",
             "5",
             "--jobs",
@@ -155,7 +153,7 @@ def test_same_seed_same_bytes_across_jobs(tmp_path):
         outs.append(path.read_bytes())
     assert outs[0] == outs[1] == outs[2]
     other = tmp_path / "other.json"
-    args = ["plan", "box", "--samples", "6", "--seed", "6", "--directions", "uniform:4"]
+    args = ["plan", "box", "--samples", "6", "--seed", "6"]
     assert main([*args, "-o", str(other), "--quiet"]) == 0
     assert other.read_bytes() != outs[0]
     doc = json.loads(outs[0])
@@ -208,7 +206,7 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
 
 def test_show_writes_png_and_html(tmp_path):
     out = tmp_path / "g.json"
-    args = ["plan", "cylinder", "--samples", "8", "--directions", "uniform:8"]
+    args = ["plan", "cylinder", "--samples", "8"]
     assert main([*args, "-o", str(out), "--quiet"]) == 0
     assert main(["show", str(out), "--top", "2"]) == 0
     png = (tmp_path / "g.png").read_bytes()

@@ -333,6 +333,20 @@ def cmd_show(args) -> int:
     return 0
 
 
+# -- export -----------------------------------------------------------------------------------
+def cmd_export(args) -> int:
+    from cagegrasp.fileio import check_output_path
+    from cagegrasp.planner.document import load_document
+    from cagegrasp.planner.export import export_grasps
+
+    inputs = [args.grasps]
+    check_output_path(args.output, "-o", inputs)
+    doc = load_document(args.grasps)
+    count = export_grasps(doc, args.output, args.format, args.all, args.object_id, inputs)
+    _out(f"wrote {count} grasps to {args.output} ({args.format})")
+    return 0
+
+
 # -- paper ------------------------------------------------------------------------------------
 def cmd_paper(args) -> int:
     from cagegrasp.planner.paper import paper_cases, paper_values
@@ -377,5 +391,6 @@ COMMANDS = {
     "escape": cmd_escape,
     "objects": cmd_objects,
     "show": cmd_show,
+    "export": cmd_export,
     "paper": cmd_paper,
 }

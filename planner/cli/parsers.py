@@ -68,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     _escape(sub)
     sub.add_parser("objects", help="list the built-in objects")
     _show(sub)
+    _export(sub)
     _paper(sub)
     return parser
 
@@ -230,6 +231,20 @@ def _show(sub) -> None:
     sh.add_argument("--top", type=_count, default=3, help="grasps drawn (default 3)")
     sh.add_argument("--png", help="PNG file (default: GRASPS.png beside the document)")
     sh.add_argument("--html", help="HTML file (default: GRASPS.html beside the document)")
+
+
+def _export(sub) -> None:
+    ex = sub.add_parser(
+        "export",
+        help="gripper grasps of a document for other tools (graspnet .npy, acronym .h5)",
+        description="Write a document's gripper grasps as graspnetAPI's GraspGroup array "
+        "(.npy) or in ACRONYM's HDF5 layout (README, 'Export').",
+    )
+    ex.add_argument("grasps", metavar="GRASPS.json", help="a grasps document of a gripper")
+    ex.add_argument("--format", required=True, choices=("graspnet", "acronym"))
+    ex.add_argument("-o", "--output", required=True, help="the file to write")
+    ex.add_argument("--all", action="store_true", help="also grasps that do not hold")
+    ex.add_argument("--object-id", type=_seed, default=0, help="graspnet object id (0)")
 
 
 def _paper(sub) -> None:
