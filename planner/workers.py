@@ -27,7 +27,28 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 
-__all__ = ["PARENT_POLL_S", "die_with_parent", "map_in_processes", "quiet_worker_signals"]
+__all__ = [
+    "MAX_DEFAULT_JOBS",
+    "PARENT_POLL_S",
+    "default_jobs",
+    "die_with_parent",
+    "map_in_processes",
+    "quiet_worker_signals",
+]
+
+#: Most worker processes used when the user does not say (each holds its own LP models).
+MAX_DEFAULT_JOBS = 8
+
+
+def default_jobs() -> int:
+    """Worker processes by default: the CPUs this process may use, at most
+    :data:`MAX_DEFAULT_JOBS`."""
+    try:
+        count = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        count = os.cpu_count() or 1
+    return max(1, min(count, MAX_DEFAULT_JOBS))
+
 
 #: How often a worker checks that its parent is alive, s (the fallback where the kernel does
 #: not do it): often enough to end within a second, rare enough to cost nothing.

@@ -202,6 +202,7 @@ def cmd_plan(args) -> int:
     from cagegrasp.planner.planning import plan
     from cagegrasp.planner.sampler import edge_midpoints
     from cagegrasp.planner.scene import Scene, table_for
+    from cagegrasp.planner.workers import default_jobs
 
     inputs = [p for p in (args.object, args.hand) if p and os.path.exists(p)]
     if args.output is not None:
@@ -229,7 +230,7 @@ def cmd_plan(args) -> int:
         gravity=_gravity(args.gravity),
         directions=args.directions,
         top=args.top,
-        jobs=args.jobs,
+        jobs=args.jobs or default_jobs(),
         scene=Scene(table),
         points=points,
         points_note=note,

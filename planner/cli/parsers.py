@@ -133,7 +133,12 @@ def _plan(sub) -> None:
     )
     pl.add_argument("--top", type=_count, default=10, help="grasps kept in the output (default 10)")
     pl.add_argument("--seed", type=_seed, default=0, help="seed of every random choice")
-    pl.add_argument("--jobs", type=_count, default=1, help="processes evaluating candidates")
+    pl.add_argument(
+        "--jobs",
+        type=_count,
+        help="processes evaluating candidates (default: the CPUs, at most 8; the output does "
+        "not depend on it)",
+    )
     pl.add_argument(
         "--mu", type=_nonnegative, default=0.5, help="friction coefficient (default 0.5)"
     )
