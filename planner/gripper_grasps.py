@@ -86,6 +86,20 @@ def _lowest(gripper: GripperModel, cand: Candidate, table: Table) -> float:
     return float(table.heights(np.vstack(corners)).min())
 
 
+def palm_cannot_clear(gripper: GripperModel, tcp, rot, table: Table) -> bool:
+    """Whether the palm is below the table at this pose whatever the closing does: closing
+    moves the gripper along ``y`` by at most half the stroke (centring it between the
+    touches) and backs it off along ``-z`` by at most half the pad length
+    (:func:`lifted_closure`), so a palm lower than that can rise stays below.  A cheap test
+    before the closing."""
+    _, centre, size = gripper.boxes(gripper.stroke)[0]
+    low = float(table.heights(box_corners(rot, tcp + rot @ centre, size)).min())
+    n = table.normal
+    rise = 0.5 * gripper.stroke * abs(float(rot[:, 1] @ n))
+    rise += 0.5 * gripper.pad_length * max(0.0, -float(rot[:, 2] @ n))
+    return low + rise < 0
+
+
 def lifted_closure(obj, gripper, tcp, rot, table: Table | None):
     """:func:`close_gripper`, and when a table is in the way of a downward approach, again
     with the gripper backed off along ``-z`` just enough to clear it (by at most half the pad
@@ -215,4 +229,7 @@ def gripper_stream(
                 offset = offset if top is None else top
             for k in range(rolls):
                 rot = frame(axis, offset + 2 * math.pi * k / rolls)
+                if table is not None and palm_cannot_clear(gripper, tcp, rot, table):
+                    yield Closure("below_table")
+                    continue
                 yield lifted_closure(obj, gripper, tcp, rot, table)

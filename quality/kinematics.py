@@ -49,6 +49,13 @@ ROW_FREE, ROW_ZERO, ROW_GE0, ROW_LE0, ROW_GE1, ROW_LE1 = range(6)
 _ROW_LO = np.array([-INF, 0.0, 0.0, -INF, 1.0, -INF])
 _ROW_HI = np.array([INF, 0.0, INF, 0.0, INF, -1.0])
 
+#: Sign pairs of a 3D contact's sum rows ``s1 (t1 . u) + s2 (t2 . u)``.  A query may ask one of
+#: them to be ``>= 1`` (code ``k + 1`` for ``SUM_SIGNS[k]`` in an extra last column; 0: none):
+#: with both tangent rows held to closed half-lines (``s_m t_m . u >= 0``) this is "the
+#: contact slides, in that quadrant", a convex condition (the conditions are homogeneous, so
+#: "not both zero" is "their signed sum >= 1"), which would otherwise take two queries.
+SUM_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
+
 
 def relative_velocity_rows(grasp: Grasp) -> np.ndarray:
     """Rows mapping ``x = (V, theta_dot)`` to the contact-frame relative velocities.
@@ -97,31 +104,60 @@ class KinematicModel:
         self.grasp = grasp
         self.dimension = grasp.dimension
         m, d = grasp.num_contacts, grasp.dimension
-        rows = relative_velocity_rows(grasp).reshape(m * d, -1)
+        per_contact = relative_velocity_rows(grasp)  # (M, d, ncol)
+        rows = per_contact.reshape(m * d, -1)
+        self.num_sums = len(SUM_SIGNS) if d == 3 else 0
+        full = rows
+        if self.num_sums:
+            sums = np.stack(
+                [s1 * per_contact[:, 1] + s2 * per_contact[:, 2] for s1, s2 in SUM_SIGNS], axis=1
+            )  # (M, 4, ncol)
+            full = np.vstack([rows, sums.reshape(m * self.num_sums, -1)])
         ncol = rows.shape[1]
         nw = grasp.wrench_dimension
         col_lo = np.full(ncol, -np.inf)
         col_hi = np.full(ncol, np.inf)
         fixed = nw + np.flatnonzero(~np.isfinite(grasp.tau_max))
         col_lo[fixed] = col_hi[fixed] = 0.0
-        free = np.full(m * d, np.inf)
-        lp = dense_lp(np.zeros(ncol), rows, -free, free, col_lo, col_hi)
+        free = np.full(len(full), np.inf)
+        lp = dense_lp(np.zeros(ncol), full, -free, free, col_lo, col_hi)
         self._h = new_highs()
         self._h.passModel(lp)
         self._rows = rows
-        self._codes = np.zeros(m * d, dtype=np.int8)
+        self._num_contacts = m
+        self._codes = np.zeros(len(full), dtype=np.int8)
         self._cache: dict[bytes, np.ndarray | None] = {}
         self.lp_count = 0
+
+    @property
+    def code_width(self) -> int:
+        """Columns of a query's codes: ``d``, plus the sum-row column in 3D."""
+        return self.dimension + (1 if self.num_sums else 0)
+
+    def _full_codes(self, codes: np.ndarray) -> np.ndarray:
+        """Row codes of every LP row from a query of shape (M, d) or (M, d + 1)."""
+        m, d = self._num_contacts, self.dimension
+        codes = np.asarray(codes, dtype=np.int8).reshape(m, -1)
+        base = codes[:, :d].reshape(-1)
+        if not self.num_sums:
+            return base
+        sums = np.zeros((m, self.num_sums), dtype=np.int8)
+        if codes.shape[1] > d:
+            which = codes[:, d].astype(int)
+            on = np.flatnonzero(which > 0)
+            sums[on, which[on] - 1] = ROW_GE1
+        return np.concatenate([base, sums.reshape(-1)])
 
     def witness(self, codes: np.ndarray) -> np.ndarray | None:
         """A solution ``x = (V, theta_dot)`` of the row conditions, or ``None`` if infeasible.
 
         Parameters
         ----------
-        codes : ndarray of int, shape (M, d) or (M d,)
-            ``ROW_*`` per row.
+        codes : ndarray of int, shape (M, d) or (M, d + 1)
+            ``ROW_*`` per row; in 3D an optional last column asks one sum row of the contact
+            to be ``>= 1`` (see :data:`SUM_SIGNS`).
         """
-        codes = np.asarray(codes, dtype=np.int8).reshape(-1)
+        codes = self._full_codes(codes)
         key = codes.tobytes()
         if key in self._cache:
             return self._cache[key]

@@ -41,6 +41,7 @@ from cagegrasp.quality.kinematics import (
     ROW_LE0,
     ROW_LE1,
     ROW_ZERO,
+    SUM_SIGNS,
     KinematicModel,
 )
 from cagegrasp.quality.limits import Deadline
@@ -69,6 +70,19 @@ S_ALL = S_POS | S_NEG | S_ZERO
 _MASK_CODE = {
     mask: {code for bit, code in ((S_POS, PLUS), (S_NEG, MINUS), (S_ZERO, FREE)) if mask & bit}
     for mask in range(8)
+}
+
+#: a sign set as a union of sets with at most one strict sign (closed half-lines, strict
+#: half-lines, the point 0), whose products are convex
+_ONE_SIDED_PARTS = {
+    0: (),
+    S_POS: (S_POS,),
+    S_NEG: (S_NEG,),
+    S_ZERO: (S_ZERO,),
+    S_POS | S_ZERO: (S_POS | S_ZERO,),
+    S_NEG | S_ZERO: (S_NEG | S_ZERO,),
+    S_POS | S_NEG: (S_POS, S_NEG),
+    S_ALL: (S_POS | S_ZERO, S_NEG | S_ZERO),
 }
 
 #: convex row condition implied by a sign set (a relaxation for {+, -})
@@ -154,6 +168,7 @@ class ModeSearch:
         self.num_contacts = grasp.num_contacts
         self.nt = grasp.dimension - 1
         self.kinematic = KinematicModel(grasp)
+        self.width = self.kinematic.code_width  # columns of a row-code array
         self.nodes = 0
         states = contact_states(grasp.dimension)
         self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
@@ -198,17 +213,31 @@ class ModeSearch:
 
     def _node_rows(self, node: _Node) -> np.ndarray:
         """Necessary kinematic condition of a node, as row codes (M, d)."""
-        rows = np.zeros((self.num_contacts, self.dimension), dtype=np.int8)
+        rows = np.zeros((self.num_contacts, self.width), dtype=np.int8)
         for l_, (b0, masks) in enumerate(zip(node.b0, node.masks, strict=True)):
             if not b0:
                 rows[l_, 0] = ROW_ZERO
-                rows[l_, 1:] = [_MASK_ROW[m] for m in masks]
+                rows[l_, 1 : self.dimension] = [_MASK_ROW[m] for m in masks]
         return rows
 
     # -- realisation ------------------------------------------------------------------------
     def _pieces(self, masks) -> list[tuple[int, ...]]:
         """Convex pieces of a product of sign sets minus the origin; each piece is a tuple of
-        row codes with at least one strict (``>= 1`` / ``<= -1``) tangent."""
+        row codes (``self.width`` of them) that forces a nonzero slip: a strict
+        (``>= 1`` / ``<= -1``) tangent, or in 3D a sum row (one closed quadrant minus the
+        origin is one convex piece, see :data:`cagegrasp.quality.kinematics.SUM_SIGNS`)."""
+        if self.width > self.dimension:  # 3D: split into closed quadrants, one piece each
+            pieces = []
+            for combo in itertools.product(*(_ONE_SIDED_PARTS[m] for m in masks)):
+                if all(c == S_ZERO for c in combo):
+                    continue
+                rows = tuple(_MASK_ROW[c] for c in combo)
+                if any(r in (ROW_GE1, ROW_LE1) for r in rows):
+                    pieces.append((ROW_ZERO, *rows, 0))
+                else:
+                    signs = tuple(-1 if c & S_NEG else 1 for c in combo)
+                    pieces.append((ROW_ZERO, *rows, SUM_SIGNS.index(signs) + 1))
+            return pieces
         pieces = []
         for first in range(self.nt):  # first tangent with a nonzero sign
             if any(not (masks[j] & S_ZERO) for j in range(first)):
@@ -241,7 +270,7 @@ class ModeSearch:
             pieces_per_contact.append(self._pieces(cons))
             cons_per_contact.append((l_, cons))
         sliding = [l_ for l_, p in enumerate(pieces_per_contact) if p is not None]
-        rows = np.zeros((self.num_contacts, self.dimension), dtype=np.int8)
+        rows = np.zeros((self.num_contacts, self.width), dtype=np.int8)
         if not sliding:
             return np.zeros(self.num_contacts, dtype=int)
         # all first pieces at once (the common case: one piece per contact)
@@ -292,7 +321,7 @@ class ModeSearch:
         return states if visit(0) else None
 
     def _piece_search(self, sliding, pieces_per_contact):
-        rows = np.zeros((self.num_contacts, self.dimension), dtype=np.int8)
+        rows = np.zeros((self.num_contacts, self.width), dtype=np.int8)
 
         def visit(k: int):
             if k == len(sliding):
@@ -304,7 +333,7 @@ class ModeSearch:
                     x = visit(k + 1)
                     if x is not None:
                         return x
-            rows[l_] = ROW_FREE
+            rows[l_] = ROW_FREE  # and no sum row
             return None
 
         x = visit(0)
@@ -328,7 +357,7 @@ class ModeSearch:
                 else:
                     signs.append(1 if v > 0 else -1)
             states[l_] = self._state_index[(True, tuple(signs))]
-        exact = np.isin(rows[sliding, 1:], (ROW_GE1, ROW_LE1, ROW_ZERO)).all()
+        exact = np.isin(rows[sliding, 1 : self.dimension], (ROW_GE1, ROW_LE1, ROW_ZERO)).all()
         if exact or self.kinematic.mode_feasible(states):
             # with only strict or zero tangent rows the witness LP was the mode's own eq. 9
             return states
