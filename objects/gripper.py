@@ -26,11 +26,12 @@ Lengths in m, forces in N.  Each finger is the paper's hybrid-controlled prismat
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING, asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.objects.handspec import HandSpec, check_tau_max
 
 __all__ = ["GRIPPER_PRESETS", "GripperModel", "gripper_preset"]
 
@@ -39,7 +40,7 @@ MAX_GRIPPER_LENGTH_M = 2.0
 
 
 @dataclass(frozen=True)
-class GripperModel:
+class GripperModel(HandSpec):
     """A parallel-jaw gripper (see the module docstring).
 
     Attributes
@@ -99,11 +100,7 @@ class GripperModel:
                     f"gripper {self.name}: {f.name} must be a length of 0-"
                     f"{MAX_GRIPPER_LENGTH_M:g} m, got {v!r}"
                 )
-        tau = self.tau_max
-        if tau is not None and (
-            isinstance(tau, bool) or not isinstance(tau, int | float) or not (tau >= 0)
-        ):
-            raise InputError(f"gripper {self.name}: tau_max must be a number >= 0 N or null")
+        check_tau_max(self.name, self.tau_max)
         if self.pad_length > self.finger_length or self.pad_width > self.finger_width:
             raise InputError(f"gripper {self.name}: the pad is larger than the finger")
         need = self.stroke + 2 * (self.finger_thickness + self.pad_thickness)
@@ -167,48 +164,10 @@ class GripperModel:
         """Largest extent of the open gripper, m (for scale-dependent tolerances)."""
         return max(self.palm_length, self.palm_width, self.tcp_depth + self.tip_z)
 
-    # -- JSON -----------------------------------------------------------------------------------
-    def with_overrides(self, **kw) -> GripperModel:
-        """A copy with the given fields replaced (``None`` values are ignored, except for
-        ``tau_max`` given as ``"position"``, which means position control)."""
-        clean = {k: v for k, v in kw.items() if v is not None}
-        if clean.get("tau_max") == "position":
-            clean["tau_max"] = None
-        return replace(self, **clean)
+    @staticmethod
+    def _preset(name: str) -> GripperModel:
+        return gripper_preset(name)
 
-    def to_dict(self) -> dict:
-        """JSON form (also the hand file format, with ``"kind": "gripper"``)."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data, where: str = "gripper") -> GripperModel:
-        """A gripper from its JSON form, optionally starting from ``"preset": NAME``.
-
-        Raises
-        ------
-        InputError
-        """
-        if not isinstance(data, dict):
-            raise InputError(f"{where}: expected a JSON object")
-        data = dict(data)
-        unknown = sorted(set(data) - _KEYS)
-        if unknown:
-            raise InputError(
-                f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_KEYS))})"
-            )
-        if "preset" in data:
-            preset = data.pop("preset")
-            if not isinstance(preset, str):
-                raise InputError(f"{where}: preset must be a preset's name, got {preset!r}")
-            return replace(gripper_preset(preset), **data)
-        missing = [k for k in _REQUIRED if k not in data]
-        if missing:
-            raise InputError(f"{where}: missing key {missing[0]!r} (or give a 'preset')")
-        return cls(**data)
-
-
-_KEYS = {f.name for f in fields(GripperModel)} | {"preset"}
-_REQUIRED = tuple(f.name for f in fields(GripperModel) if f.default is MISSING)
 
 #: Presets, dimensions approximate from the makers' public data sheets.
 GRIPPER_PRESETS = {

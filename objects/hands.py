@@ -12,16 +12,17 @@ m, forces in N.
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING, asdict, dataclass, fields, replace
+from dataclasses import dataclass
 
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import read_json_object
+from cagegrasp.objects.handspec import HandSpec, check_tau_max
 
 __all__ = ["HAND_PRESETS", "HandModel", "hand_from_file", "hand_preset", "load_hand"]
 
 
 @dataclass(frozen=True)
-class HandModel:
+class HandModel(HandSpec):
     """A hand (see the module docstring).
 
     Attributes
@@ -68,56 +69,11 @@ class HandModel:
                     f"hand {self.name}: {key} must be a length of 0-{MAX_HAND_LENGTH_M:g} m, "
                     f"got {v!r}"
                 )
-        tau = self.tau_max
-        if tau is not None and (
-            isinstance(tau, bool)
-            or not isinstance(tau, int | float)
-            or not (math.isfinite(tau) and tau >= 0)
-        ):
-            raise InputError(f"hand {self.name}: tau_max must be a number >= 0 N or null")
+        check_tau_max(self.name, self.tau_max)
 
-    def with_overrides(self, **kw) -> HandModel:
-        """A copy with the given fields replaced (``None`` values are ignored, except for
-        ``tau_max`` given as ``"position"``, which means position control)."""
-        clean = {k: v for k, v in kw.items() if v is not None}
-        if clean.get("tau_max") == "position":
-            clean["tau_max"] = None
-        return replace(self, **clean)
-
-    def to_dict(self) -> dict:
-        """JSON form (also the hand file format)."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data, where: str = "hand") -> HandModel:
-        """A hand from its JSON form: the fields of :class:`HandModel`, optionally starting
-        from ``"preset": NAME`` and overriding some of them.
-
-        Raises
-        ------
-        InputError
-            Unknown keys, a missing field, a value of the wrong type, naming ``where``.
-        """
-        if not isinstance(data, dict):
-            raise InputError(f"{where}: expected a JSON object")
-        data = dict(data)
-        unknown = sorted(set(data) - _HAND_KEYS)
-        if unknown:
-            raise InputError(
-                f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_HAND_KEYS))})"
-            )
-        base = None
-        if "preset" in data:
-            preset = data.pop("preset")
-            if not isinstance(preset, str):
-                raise InputError(f"{where}: preset must be a preset's name, got {preset!r}")
-            base = hand_preset(preset)
-        if base is not None:
-            return replace(base, **data)
-        missing = [k for k in _REQUIRED_HAND_KEYS if k not in data]
-        if missing:
-            raise InputError(f"{where}: missing key {missing[0]!r} (or give a 'preset')")
-        return cls(**data)
+    @staticmethod
+    def _preset(name: str):
+        return hand_preset(name)
 
 
 #: Largest accepted hand length (tip, body, pad), m: beyond it the units are wrong.
@@ -141,10 +97,6 @@ def hand_preset(name: str):
     except (KeyError, TypeError):
         names = ", ".join(["parallel", *GRIPPER_PRESETS, *HAND_PRESETS])
         raise InputError(f"unknown hand {name!r}: a preset ({names}) or a hand JSON file") from None
-
-
-_HAND_KEYS = {f.name for f in fields(HandModel)} | {"preset"}
-_REQUIRED_HAND_KEYS = tuple(f.name for f in fields(HandModel) if f.default is MISSING)
 
 
 def hand_from_dict(data, where: str = "hand"):

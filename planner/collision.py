@@ -211,13 +211,16 @@ class CollisionChecker:
                 return "below_table"
         return None
 
+    def _boxes_below_table(self, boxes) -> bool:
+        if self.table is None:
+            return False
+        return self._below_table(min(float(self.table.heights(c).min()) for _, c in boxes))
+
     def _check_gripper(self, cand: Candidate) -> str | None:
         g = self.hand
         closed = self.gripper_boxes(cand, cand.width)
-        if self.table is not None:
-            low = min(float(self.table.heights(c).min()) for _, c in closed)
-            if self._below_table(low):
-                return "below_table"
+        if self._boxes_below_table(closed):
+            return "below_table"
         if any(self._hit(b, self.object) for b, _ in closed):
             return "gripper_hits_object"
         # open, from the pre-grasp pose to the grasp, at steps no longer than the thinnest
@@ -226,10 +229,8 @@ class CollisionChecker:
         count = max(1, int(np.ceil(g.pregrasp / step)))
         for back in np.linspace(0.0, g.pregrasp, count + 1):
             boxes = self.gripper_boxes(cand, g.stroke, back)
-            if self.table is not None:
-                low = min(float(self.table.heights(c).min()) for _, c in boxes)
-                if self._below_table(low):
-                    return "below_table"
+            if self._boxes_below_table(boxes):
+                return "below_table"
             if any(self._hit(b, self.object) for b, _ in boxes):
                 return "approach_blocked"
         return None

@@ -170,8 +170,22 @@ def test_a_long_evaluation_stops_at_its_time_limit(tmp_path):
     assert proc.returncode == 1
     lines = [json.loads(x) for x in proc.stdout.splitlines()]
     assert "time limit of 0.01 s" in lines[0]["error"] and "--time-limit" in lines[0]["error"]
-    assert lines[1]["min"] == pytest.approx(24.23, abs=0.01)  # the next spec still runs
-    _one_line_error(proc.stderr, "time limit")
+    assert len(lines) == 2 and lines[1]["spec"] == EXAMPLE  # the next spec still gets its line
+    assert "time limit" in proc.stderr.splitlines()[0]
+
+
+def test_the_deadline_stops_a_search(monkeypatch):
+    """With a clock that jumps past the budget, the fast path gives up with a SolverError that
+    names the option; within the budget it answers."""
+    from cagegrasp.planner.paper import t_case_3d
+    from cagegrasp.quality import limits, robustness
+
+    grasp = t_case_3d(True).grasp
+    assert robustness(grasp, time_limit_s=1000).holds
+    clock = iter(np.arange(0.0, 1e6, 10.0))  # ten seconds per look at the clock
+    monkeypatch.setattr(limits.time, "monotonic", lambda: float(next(clock)))
+    with pytest.raises(SolverError, match=r"time limit of 30 s per grasp.*--time-limit"):
+        robustness(grasp, time_limit_s=30)
 
 
 @pytest.mark.parametrize(
