@@ -75,7 +75,7 @@ def builtin_object(
             f"unknown object {name!r}: not a file, and not a built-in "
             f"({', '.join(BUILTIN_OBJECTS)}; see 'cagegrasp objects')"
         )
-    intake = Intake(mass=mass, density=density)
+    intake = Intake(units="m", mass=mass, density=density)
     if name in ("square", "t"):
         poly = square_polygon(2.0) if name == "square" else t_polygon()
         obj = planar_object(

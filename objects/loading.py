@@ -57,13 +57,15 @@ def load_object(
 
 
 def _builtin_intake_ok(name: str, intake: Intake) -> None:
-    if intake.units != "m" or intake.scale is not None:
+    if intake.units not in ("m", "auto") or intake.scale is not None:
         raise InputError(
             f"--units and --scale apply to mesh files; the built-in {name!r} has a fixed size "
             "in metres"
         )
-    if intake.repair:
-        raise InputError(f"--repair applies to mesh files; the built-in {name!r} needs none")
+    if intake.repair or intake.remesh or intake.body is not None:
+        raise InputError(
+            f"--repair, --remesh and --body apply to mesh files; the built-in {name!r} needs none"
+        )
 
 
 def object_from_source(source: str, intake: Intake, sha256: str | None = None) -> ObjectModel:

@@ -31,6 +31,20 @@ __all__ = [
 #: Length of one file unit, m.
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
+#: ``--units auto``: a file whose extent (in its units, times ``--scale``) is at most 1 is
+#: read as metres, up to 100 as centimetres, beyond as millimetres.  Hand-graspable objects
+#: are a few cm to a few dm across: a 2 "m" mug is centimetres, a 150 "m" one millimetres.
+AUTO_UNIT_LIMITS = ((1.0, "m"), (100.0, "cm"), (float("inf"), "mm"))
+
+
+def guess_units(extent: float) -> str:
+    """The unit ``--units auto`` reads a file of this extent (file units) in."""
+    for limit, unit in AUTO_UNIT_LIMITS:
+        if extent <= limit:
+            return unit
+    return "mm"  # pragma: no cover - the last limit is infinite
+
+
 #: Faces a mesh file may have by default (``max_faces``, ``--max-faces``).  Sampling casts
 #: rays against every face and FCL builds a BVH of them: a 10,000-face torus plans 500
 #: candidates in seconds, a 1.3-million-face scan took two minutes and 1.4 GB before any grasp.
@@ -53,8 +67,8 @@ class Intake:
 
     Attributes
     ----------
-    units : {"m", "cm", "mm"}
-        Unit of the file's coordinates (mesh files only).
+    units : {"auto", "m", "cm", "mm"}
+        Unit of the file's coordinates (mesh files only; ``auto`` guesses it).
     scale : float or None
         Extra factor after ``units`` (mesh files only).
     mass : float or None
@@ -63,13 +77,19 @@ class Intake:
         kg/m^3 (kg/m^2 for planar objects), as given; ``None``: the default.
     repair : bool
         Whether trimesh repaired the mesh first.
+    body : int or None
+        Which of several separate pieces (0 the largest), ``None``: one piece expected.
+    remesh : bool
+        Whether a mesh that repair cannot close is made a solid (voxels, or the hull).
     """
 
-    units: str = "m"
+    units: str = "auto"
     scale: float | None = None
     mass: float | None = None
     density: float | None = None
     repair: bool = False
+    body: int | None = None
+    remesh: bool = False
 
     def mesh_options(self) -> dict:
         """The keyword arguments of :func:`load_mesh` these options stand for."""
@@ -79,6 +99,8 @@ class Intake:
             "mass": self.mass,
             "density": self.density,
             "repair": self.repair,
+            "body": self.body,
+            "remesh": self.remesh,
         }
 
     def to_dict(self) -> dict:
@@ -89,6 +111,8 @@ class Intake:
             "mass_kg": self.mass,
             "density_kg_m3": self.density,
             "repair": self.repair,
+            "body": self.body,
+            "remesh": self.remesh,
         }
 
     @classmethod
@@ -96,16 +120,21 @@ class Intake:
         """The inverse of :meth:`to_dict`, checking every field."""
         if not isinstance(data, dict):
             raise InputError(f"{where}: expected an object")
-        allowed = {"units", "scale", "mass_kg", "density_kg_m3", "repair"}
+        allowed = {"units", "scale", "mass_kg", "density_kg_m3", "repair", "body", "remesh"}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise InputError(f"{where}.{unknown[0]}: unknown key")
         units = data.get("units", "m")
-        if units not in UNITS:
+        if units != "auto" and units not in UNITS:
             raise InputError(f"{where}.units: one of {', '.join(UNITS)}, got {units!r}")
         repair = data.get("repair", False)
-        if not isinstance(repair, bool):
-            raise InputError(f"{where}.repair: expected true or false")
+        remesh = data.get("remesh", False)
+        for key, flag in (("repair", repair), ("remesh", remesh)):
+            if not isinstance(flag, bool):
+                raise InputError(f"{where}.{key}: expected true or false")
+        body = data.get("body")
+        if body is not None and (isinstance(body, bool) or not isinstance(body, int) or body < 0):
+            raise InputError(f"{where}.body: expected an integer >= 0 or null")
         values = {}
         for key in ("scale", "mass_kg", "density_kg_m3"):
             v = data.get(key)
@@ -114,7 +143,15 @@ class Intake:
             ):
                 raise InputError(f"{where}.{key}: expected a finite number or null")
             values[key] = None if v is None else float(v)
-        return cls(units, values["scale"], values["mass_kg"], values["density_kg_m3"], repair)
+        return cls(
+            units,
+            values["scale"],
+            values["mass_kg"],
+            values["density_kg_m3"],
+            repair,
+            body,
+            remesh,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,6 +185,9 @@ class ObjectModel:
         What intake repaired or assumed.
     intake : Intake
         The options it was loaded with.
+    contact_faces : ndarray of bool, shape (F,), or None
+        Faces of ``mesh`` on which contacts may lie (``None``: all): a convex hull that
+        stands in for an open mesh has faces the real object does not.
     """
 
     name: str
@@ -162,6 +202,7 @@ class ObjectModel:
     polygon: np.ndarray | None = None
     notes: list[str] = field(default_factory=list)
     intake: Intake = field(default_factory=Intake)
+    contact_faces: np.ndarray | None = None
 
     @property
     def size(self) -> float:
@@ -207,13 +248,15 @@ def _sha256(path: str) -> str:
 
 def load_mesh(
     path: str,
-    units: str = "m",
+    units: str = "auto",
     scale: float | None = None,
     mass: float | None = None,
     density: float | None = None,
     repair: bool = False,
     expect_sha256: str | None = None,
     max_faces: int | None = DEFAULT_MAX_FACES,
+    body: int | None = None,
+    remesh: bool = False,
 ) -> ObjectModel:
     """Load, validate and prepare a mesh file.
 
@@ -221,8 +264,9 @@ def load_mesh(
     ----------
     path : str
         STL, OBJ, PLY, OFF, GLB or GLTF file.
-    units : {"m", "cm", "mm"}
-        Unit of the file's coordinates.
+    units : {"auto", "m", "cm", "mm"}
+        Unit of the file's coordinates; ``auto`` guesses it from the size
+        (:data:`AUTO_UNIT_LIMITS`) and notes what it read.
     scale : float, optional
         Extra factor applied after ``units`` (e.g. to resize a model).
     mass : float, optional
@@ -237,6 +281,10 @@ def load_mesh(
         planned): a file changed since is refused, not silently taken for the same object.
     max_faces : int or None
         Refuse meshes with more faces (``None``: no limit).
+    body : int, optional
+        Of a mesh made of separate pieces, the one to take (0 the largest).
+    remesh : bool
+        Make a solid of a mesh that repair cannot close (:func:`~.repair.remesh_solid`).
 
     Returns
     -------
@@ -251,8 +299,8 @@ def load_mesh(
     """
     import trimesh
 
-    if units not in UNITS:
-        raise MeshError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+    if units != "auto" and units not in UNITS:
+        raise MeshError(f"--units must be auto or one of {', '.join(UNITS)}, got {units!r}")
     if not os.path.isfile(path):
         raise MeshError(f"{path}: no such file")
     ext = os.path.splitext(path)[1].lower().lstrip(".")
@@ -282,19 +330,31 @@ def load_mesh(
         )
     if scale is not None and not (math.isfinite(scale) and scale > 0):
         raise MeshError(f"--scale must be a positive number, got {scale!r}")
-    factor = UNITS[units] * (1.0 if scale is None else float(scale))
+    extra = 1.0 if scale is None else float(scale)
+    notes = []
+    if units == "auto":
+        with np.errstate(all="ignore"):
+            raw = float(np.max(np.ptp(np.asarray(mesh.vertices, dtype=float), axis=0))) * extra
+        units = guess_units(raw) if math.isfinite(raw) else "m"
+        if units != "m":
+            notes.append(
+                f"--units auto: the file is {raw:.4g} units across, read as {units} "
+                f"({raw * UNITS[units]:.3g} m); give --units m|cm|mm to change it"
+            )
     obj = object_from_mesh(
         mesh,
         name=os.path.basename(path),
         source=os.path.abspath(path),
         sha256=digest,
-        scale=factor,
+        scale=UNITS[units] * extra,
         mass=mass,
         density=density,
         repair=repair,
+        body=body,
+        remesh=remesh,
     )
-    intake = Intake(units, None if scale is None else float(scale), mass, density, repair)
-    return replace(obj, intake=intake)
+    intake = Intake(units, None if scale is None else extra, mass, density, repair, body, remesh)
+    return replace(obj, intake=intake, notes=notes + obj.notes)
 
 
 def object_from_mesh(
@@ -306,6 +366,8 @@ def object_from_mesh(
     mass: float | None = None,
     density: float | None = None,
     repair: bool = False,
+    body: int | None = None,
+    remesh: bool = False,
 ) -> ObjectModel:
     """Validate a trimesh mesh (file units), scale it to metres and move it to its COM frame.
 
@@ -337,38 +399,75 @@ def object_from_mesh(
             density,
             repair,
             notes,
+            body,
+            remesh,
         )
 
 
 def _validated(
-    trimesh, mesh, vertices, faces, where, name, source, sha256, scale, mass, density, repair, notes
+    trimesh,
+    mesh,
+    vertices,
+    faces,
+    where,
+    name,
+    source,
+    sha256,
+    scale,
+    mass,
+    density,
+    repair,
+    notes,
+    body=None,
+    remesh=False,
 ) -> ObjectModel:
+    from cagegrasp.objects.repair import (
+        TOUCH_FRACTION,
+        gap_faces,
+        merge_bodies,
+        mesh_report,
+        remesh_solid,
+        repair_mesh,
+    )
+
     mesh = trimesh.Trimesh(vertices=vertices * scale, faces=faces, process=True)
-    if repair:
-        before = (len(mesh.vertices), mesh.is_watertight, mesh.is_winding_consistent)
-        trimesh.repair.fix_winding(mesh)
-        trimesh.repair.fix_inversion(mesh)
-        trimesh.repair.fill_holes(mesh)
-        trimesh.repair.fix_normals(mesh)
-        after = (len(mesh.vertices), mesh.is_watertight, mesh.is_winding_consistent)
-        if before != after:
-            notes.append(
-                f"repaired: vertices {before[0]} -> {after[0]}, watertight {before[1]} -> "
-                f"{after[1]}, consistent winding {before[2]} -> {after[2]}"
-            )
+    if len(mesh.faces) == 0:
+        raise MeshError(f"{where}: degenerate mesh (no triangle with area)")
+    if repair or remesh:  # --remesh tries the repairs first (the fallback order)
+        mesh, done = repair_mesh(mesh)
+        notes.extend(done)
+    extent0 = float(np.max(mesh.extents))
+    if not (MIN_EXTENT_M <= extent0 <= MAX_EXTENT_M):
+        raise MeshError(
+            f"{where}: absurd size {extent0:.3g} m across (accepted {MIN_EXTENT_M:g}-"
+            f"{MAX_EXTENT_M:g} m); give the file's unit with --units mm|cm|m or --scale"
+        )
+    contact_faces = None
+    report = mesh_report(mesh)
+    mesh, done = merge_bodies(mesh, where, body)
+    if done:
+        notes.extend(done)
+        report = mesh_report(mesh)
+        if report.bodies > 1 and report.watertight:  # parts with small gaps between them
+            gaps = gap_faces(mesh, TOUCH_FRACTION * extent0)
+            if gaps.any():
+                contact_faces = ~gaps
+                notes.append(
+                    f"{int(gaps.sum())} faces across small gaps between the merged bodies take "
+                    "no contacts"
+                )
+    if not (report.watertight and report.winding_consistent):
+        if not remesh:
+            problems = report.problems() or "not closed"
+            hint = "try --remesh" if repair else "try --repair, or --remesh"
+            raise MeshError(f"{where}: not a closed solid: {problems} ({hint})")
+        original = mesh
+        mesh, contact_faces, done = remesh_solid(original, where)
+        notes.extend(done)
     areas = mesh.area_faces
     if len(mesh.faces) == 0 or float(areas.sum()) <= 0:
         raise MeshError(f"{where}: degenerate mesh (no triangle with area)")
     extent = float(np.max(mesh.extents))
-    if not (MIN_EXTENT_M <= extent <= MAX_EXTENT_M):
-        raise MeshError(
-            f"{where}: absurd size {extent:.3g} m across (accepted {MIN_EXTENT_M:g}-"
-            f"{MAX_EXTENT_M:g} m); give the file's unit with --units mm|cm|m or --scale"
-        )
-    if not mesh.is_winding_consistent:
-        raise MeshError(f"{where}: inconsistent face winding (try --repair)")
-    if not mesh.is_watertight:
-        raise MeshError(f"{where}: not watertight, so it has no volume (try --repair)")
     volume = float(mesh.volume)
     if volume < 0:
         mesh.invert()
@@ -401,6 +500,7 @@ def _validated(
         source=source,
         sha256=sha256,
         notes=notes,
+        contact_faces=contact_faces,
     )
 
 

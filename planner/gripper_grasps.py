@@ -163,7 +163,10 @@ def close_gripper(
         cv - 0.5 * gripper.pad_length - margin,
         cv + 0.5 * gripper.pad_length + margin,
     )
-    pm = ProjectedMesh(obj.mesh.triangles, obj.mesh.face_normals, y, x, z, window)
+    tris, normals = obj.mesh.triangles, obj.mesh.face_normals
+    if obj.contact_faces is not None:  # pads touch the real surface only
+        tris, normals = tris[obj.contact_faces], normals[obj.contact_faces]
+    pm = ProjectedMesh(tris, normals, y, x, z, window)
     base = grid_uv[:, :1] * x + grid_uv[:, 1:] * z  # points of the pad's lines at depth 0
     half = 0.5 * gripper.stroke
     sides = []

@@ -11,13 +11,13 @@ comes from the ``numpy.random.Generator`` passed in.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.objects.rays import ray_hit
 
 __all__ = [
     "Candidate",
@@ -79,7 +79,10 @@ def surface_points(obj: ObjectModel, count: int, rng: np.random.Generator):
         return _boundary_points(obj.polygon, count, rng)
     import trimesh
 
-    pts, face = trimesh.sample.sample_surface(obj.mesh, count, seed=rng)
+    weights = None
+    if obj.contact_faces is not None:  # only where the real object has a surface
+        weights = obj.mesh.area_faces * obj.contact_faces
+    pts, face = trimesh.sample.sample_surface(obj.mesh, count, face_weight=weights, seed=rng)
     return np.asarray(pts), -np.asarray(obj.mesh.face_normals[face])
 
 
@@ -133,24 +136,8 @@ def exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
 
 
 def _ray_hits(mesh, origin: np.ndarray, direction: np.ndarray) -> tuple[float, int]:
-    """Nearest triangle hit by a ray (Moller-Trumbore over every face, vectorised)."""
-    tris = mesh.triangles
-    e1 = tris[:, 1] - tris[:, 0]
-    e2 = tris[:, 2] - tris[:, 0]
-    pvec = np.cross(direction, e2)
-    det = np.einsum("ij,ij->i", e1, pvec)
-    ok = np.abs(det) > 1e-15
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tvec = origin - tris[:, 0]
-    u = np.einsum("ij,ij->i", tvec, pvec) * inv
-    qvec = np.cross(tvec, e1)
-    v = (qvec @ direction) * inv
-    t = np.einsum("ij,ij->i", e2, qvec) * inv
-    hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (t > 0)
-    if not hit.any():
-        return math.inf, -1
-    k = int(np.argmin(np.where(hit, t, np.inf)))
-    return float(t[k]), k
+    """Nearest triangle of ``mesh`` hit by a ray: ``(distance, face)``, ``(inf, -1)``."""
+    return ray_hit(mesh.triangles, origin, direction)
 
 
 def given_points_stream(fingers: int, points: tuple[np.ndarray, np.ndarray]) -> Iterator[Candidate]:

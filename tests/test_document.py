@@ -53,6 +53,8 @@ def test_units_and_scale_are_recorded_and_reused(tmp_path, capsys):
         "mass_kg": 0.3,
         "density_kg_m3": None,
         "repair": False,
+        "body": None,
+        "remesh": False,
     }
     loaded = load_document(str(doc))
     assert loaded.object.size == pytest.approx(0.075)

@@ -40,11 +40,11 @@ def _bad_files(tmp_path):
     )
     files["open"] = (
         _write(tmp_path, "open.obj", CUBE_OBJ.rsplit("f 4 1 5", 1)[0]),
-        "not watertight",
+        "not a closed solid: 4 open edges in 1 holes",
     )
     files["winding"] = (
         _write(tmp_path, "winding.obj", CUBE_OBJ.replace("f 1 3 2", "f 1 2 3")),
-        "inconsistent face winding",
+        "inconsistent face winding (try --repair, or --remesh)",
     )
     flat = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n"
     files["flat"] = (_write(tmp_path, "flat.obj", flat), "zero volume (flat or degenerate)")
@@ -58,7 +58,7 @@ def _bad_files(tmp_path):
 )
 def test_bad_mesh_cli(tmp_path, capsys, kind):
     path, message = _bad_files(tmp_path)[kind]
-    assert main(["plan", path, "--samples", "3", "--quiet"]) == 2
+    assert main(["plan", path, "--units", "m", "--samples", "3", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("cagegrasp: error: ")
     assert len(err.strip().splitlines()) == 1

@@ -209,7 +209,9 @@ def cmd_plan(args) -> int:
         check_output_path(args.output, "-o", inputs)
     if args.escape:
         check_settings(args.escape_runs, args.escape_time, "rrtconnect")
-    intake = Intake(args.units, args.scale, args.mass, args.density, args.repair)
+    intake = Intake(
+        args.units, args.scale, args.mass, args.density, args.repair, args.body, args.remesh
+    )
     obj = load_object(args.object, intake, max_faces=args.max_faces)
     hand = _load_hand(args)
     points = note = None

@@ -168,11 +168,32 @@ def _plan(sub) -> None:
         type=_positive,
         help="gripper: pre-grasp back-off along the approach, m (default 0.05)",
     )
-    pl.add_argument("--units", default="m", choices=("m", "cm", "mm"), help="mesh file units")
+    pl.add_argument(
+        "--units",
+        default="auto",
+        choices=("auto", "m", "cm", "mm"),
+        help="mesh file units (default auto: guessed from the size, and said)",
+    )
     pl.add_argument("--scale", type=_positive, help="extra scale factor for the mesh")
     pl.add_argument("--mass", type=_positive, help="object mass, kg")
     pl.add_argument("--density", type=_positive, help="object density, kg/m^3 (default 1000)")
-    pl.add_argument("--repair", action="store_true", help="let trimesh repair the mesh first")
+    pl.add_argument(
+        "--repair",
+        action="store_true",
+        help="repair the mesh first: degenerate and duplicate faces, winding, small holes",
+    )
+    pl.add_argument(
+        "--remesh",
+        action="store_true",
+        help="make a solid of a mesh repair cannot close: voxels (64 across), else the "
+        "convex hull (the 'remesh' extra)",
+    )
+    pl.add_argument(
+        "--body",
+        type=_seed,
+        metavar="K",
+        help="of a mesh of separate pieces, take piece K (0 the largest)",
+    )
     pl.add_argument(
         "--max-faces",
         type=_count,

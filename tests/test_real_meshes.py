@@ -1,0 +1,125 @@
+"""Meshes as they come: several bodies, holes, wrong units; and, with the 'meshes' extra, real
+meshes of pybullet_data."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+import trimesh
+from test_planner import _inside
+
+from cagegrasp.objects.meshes import MeshError, guess_units, load_mesh
+from cagegrasp.planner.cli import main
+
+
+def _export(tmp_path, mesh, name="m.obj"):
+    path = tmp_path / name
+    mesh.export(path)
+    return str(path)
+
+
+def _two_boxes(offset):
+    a = trimesh.creation.box((0.04, 0.04, 0.04))
+    b = trimesh.creation.box((0.04, 0.04, 0.04))
+    b.apply_translation([offset, 0.0, 0.0])
+    return trimesh.util.concatenate([a, b])
+
+
+def test_overlapping_bodies_are_merged_into_their_union(tmp_path):
+    obj = load_mesh(_export(tmp_path, _two_boxes(0.02)), units="m", density=1000)
+    union = 0.04 * 0.04 * 0.06  # two 4 cm cubes overlapping by half
+    assert obj.mass == pytest.approx(1000 * union, rel=1e-6)
+    assert any("merged into one solid" in n for n in obj.notes)
+    assert obj.mesh.is_watertight and len(obj.mesh.split(only_watertight=False)) == 1
+
+
+def test_separate_pieces_are_an_error_unless_one_is_picked(tmp_path):
+    far = _two_boxes(0.5)
+    far.apply_scale(1.0)
+    path = _export(tmp_path, far)
+    with pytest.raises(MeshError, match=r"2 separate pieces .*--body K"):
+        load_mesh(path, units="m")
+    one = load_mesh(path, units="m", body=0, density=1000)
+    assert one.mass == pytest.approx(1000 * 0.04**3, rel=1e-6)
+    with pytest.raises(MeshError, match="--body 5: the mesh has 2 pieces"):
+        load_mesh(path, units="m", body=5)
+
+
+def _open_box(tmp_path):
+    box = trimesh.creation.box((0.05, 0.03, 0.02))
+    box.update_faces(np.arange(len(box.faces)) >= 2)  # one face of the box missing
+    return _export(tmp_path, box, "open.obj")
+
+
+def test_holes_are_counted_and_repaired(tmp_path):
+    path = _open_box(tmp_path)
+    with pytest.raises(MeshError, match=r"not a closed solid: 4 open edges in 1 holes"):
+        load_mesh(path, units="m")
+    obj = load_mesh(path, units="m", repair=True, density=1000)
+    assert obj.mesh.is_watertight
+    assert obj.mass == pytest.approx(1000 * 0.05 * 0.03 * 0.02, rel=1e-6)
+    assert any("4 open edges in 1 holes -> no problems left" in n for n in obj.notes)
+
+
+def test_remesh_tries_the_repairs_first(tmp_path):
+    obj = load_mesh(_open_box(tmp_path), units="m", remesh=True, density=1000)
+    assert obj.mesh.is_watertight
+    assert any("repaired" in n for n in obj.notes) and not any("voxels" in n for n in obj.notes)
+
+
+@pytest.mark.slow
+def test_remesh_by_voxels_when_repair_cannot_close_it(tmp_path):
+    pytest.importorskip("skimage", reason="the 'remesh' extra")
+    # a 3.2 cm brick (the file is in decimetres), non-manifold where repair cannot help
+    obj = load_mesh(_data("lego/lego.obj"), units="m", scale=0.1, remesh=True, density=1000)
+    assert obj.mesh.is_watertight and obj.contact_faces is None
+    assert any("remeshed from voxels (64 cells across" in n for n in obj.notes)
+    assert obj.size == pytest.approx(0.0318, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("extent", "unit"), [(0.3, "m"), (1.0, "m"), (2.0, "cm"), (80.0, "cm"), (150.0, "mm")]
+)
+def test_units_auto_guesses_from_the_size(extent, unit):
+    assert guess_units(extent) == unit
+
+
+def test_units_auto_says_what_it_read(tmp_path):
+    box = trimesh.creation.box((8.0, 6.0, 4.0))  # 8 "m": centimetres
+    obj = load_mesh(_export(tmp_path, box), density=1000)
+    assert obj.size == pytest.approx(0.08) and obj.intake.units == "cm"
+    assert any("read as cm (0.08 m)" in n for n in obj.notes)
+    exact = load_mesh(_export(tmp_path, box), units="m", mass=1.0)
+    assert exact.size == pytest.approx(8.0)
+
+
+# -- real meshes (pybullet_data) ------------------------------------------------------------------
+def _data(name):
+    data = pytest.importorskip("pybullet_data", reason="the 'meshes' extra (pybullet_data)")
+    return os.path.join(data.getDataPath(), name)
+
+
+@pytest.mark.parametrize(
+    ("name", "extra", "note"),
+    [
+        ("random_urdfs/008/008.obj", [], "8 touching or overlapping bodies merged"),
+        ("objects/mug.obj", ["--repair"], "24 open edges in 2 holes -> no problems left"),
+        ("bunny.obj", [], "--units auto: the file is 1.975 units across, read as cm"),
+    ],
+)
+def test_real_meshes_plan_with_no_contact_inside(tmp_path, name, extra, note):
+    out = tmp_path / "g.json"
+    args = ["plan", _data(name), *extra, "--hand", "three", "--samples", "8", "--no-table"]
+    assert main([*args, "-o", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    assert any(note in n for n in doc["object"]["notes"]), doc["object"]["notes"]
+    from cagegrasp.planner.document import GraspsDocument
+
+    obj = GraspsDocument(doc).object
+    eps = 1e-3 * obj.size
+    assert doc["grasps"]
+    for g in doc["grasps"]:
+        for c in g["contacts"]:
+            outside = np.array(c["position_com_m"]) - eps * np.array(c["normal"])
+            assert not _inside(obj.mesh, outside), (name, c)
