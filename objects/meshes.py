@@ -69,8 +69,9 @@ class Intake:
     ----------
     units : {"auto", "m", "cm", "mm"}
         Unit of the file's coordinates (mesh files only; ``auto`` guesses it).
-    scale : float or None
-        Extra factor after ``units`` (mesh files only).
+    scale : float, tuple of 3 floats, or None
+        Extra factor after ``units`` (mesh files only); three factors scale the file's axes
+        separately.
     mass : float or None
         kg, as given (overrides ``density``).
     density : float or None
@@ -84,7 +85,7 @@ class Intake:
     """
 
     units: str = "auto"
-    scale: float | None = None
+    scale: float | tuple[float, float, float] | None = None
     mass: float | None = None
     density: float | None = None
     repair: bool = False
@@ -107,7 +108,7 @@ class Intake:
         """JSON form (the grasps document's ``object.intake``)."""
         return {
             "units": self.units,
-            "scale": self.scale,
+            "scale": list(self.scale) if isinstance(self.scale, tuple) else self.scale,
             "mass_kg": self.mass,
             "density_kg_m3": self.density,
             "repair": self.repair,
@@ -136,6 +137,17 @@ class Intake:
         if body is not None and (isinstance(body, bool) or not isinstance(body, int) or body < 0):
             raise InputError(f"{where}.body: expected an integer >= 0 or null")
         values = {}
+        sc = data.get("scale")
+        if isinstance(sc, list):
+            if len(sc) != 3 or any(
+                isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+                for v in sc
+            ):
+                raise InputError(f"{where}.scale: expected a number, 3 numbers or null")
+            data = {**data, "scale": None}
+            values_scale = tuple(float(v) for v in sc)
+        else:
+            values_scale = None
         for key in ("scale", "mass_kg", "density_kg_m3"):
             v = data.get(key)
             if v is not None and (
@@ -145,7 +157,7 @@ class Intake:
             values[key] = None if v is None else float(v)
         return cls(
             units,
-            values["scale"],
+            values_scale if values_scale is not None else values["scale"],
             values["mass_kg"],
             values["density_kg_m3"],
             repair,
@@ -172,10 +184,9 @@ class ObjectModel:
     inertia : ndarray, shape (3, 3) or ()
         About the COM, kg m^2 (planar: the scalar polar moment).
     com_in_file : ndarray, shape (3,) or (2,)
-        COM in the file's own frame and units (so ``p_file = (p + com_in_file * scale) /
-        scale``).
-    scale : float
-        Metres per file unit.
+        COM in the file's own frame and units (so ``p_file = p / scale + com_in_file``).
+    scale : float or ndarray, shape (3,)
+        Metres per file unit (per axis when the scale is not uniform).
     source : str
         Path, or ``builtin:NAME``.
     sha256 : str or None
@@ -196,7 +207,7 @@ class ObjectModel:
     mass: float
     inertia: np.ndarray
     com_in_file: np.ndarray
-    scale: float = 1.0
+    scale: float | np.ndarray = 1.0
     source: str = ""
     sha256: str | None = None
     polygon: np.ndarray | None = None
@@ -224,7 +235,9 @@ class ObjectModel:
             "sha256": self.sha256,
             "intake": self.intake.to_dict(),
             "dimension": self.dimension,
-            "scale_m_per_unit": self.scale,
+            "scale_m_per_unit": (
+                float(self.scale) if np.ndim(self.scale) == 0 else np.asarray(self.scale).tolist()
+            ),
             "mass_kg": self.mass,
             "inertia_kg_m2": (
                 float(self.inertia)
@@ -328,13 +341,11 @@ def load_mesh(
             f"{path}: {len(mesh.faces)} faces, more than --max-faces {max_faces}: simplify the "
             "mesh first (a grasp planner needs a few thousand) or raise --max-faces"
         )
-    if scale is not None and not (math.isfinite(scale) and scale > 0):
-        raise MeshError(f"--scale must be a positive number, got {scale!r}")
-    extra = 1.0 if scale is None else float(scale)
+    extra = _scale_factors(scale)
     notes = []
     if units == "auto":
         with np.errstate(all="ignore"):
-            raw = float(np.max(np.ptp(np.asarray(mesh.vertices, dtype=float), axis=0))) * extra
+            raw = float(np.max(np.ptp(np.asarray(mesh.vertices, dtype=float), axis=0) * extra))
         units = guess_units(raw) if math.isfinite(raw) else "m"
         if units != "m":
             notes.append(
@@ -353,8 +364,19 @@ def load_mesh(
         body=body,
         remesh=remesh,
     )
-    intake = Intake(units, None if scale is None else extra, mass, density, repair, body, remesh)
+    recorded = None if scale is None else (extra if np.ndim(extra) == 0 else tuple(extra.tolist()))
+    intake = Intake(units, recorded, mass, density, repair, body, remesh)
     return replace(obj, intake=intake, notes=notes + obj.notes)
+
+
+def _scale_factors(scale):
+    """``--scale``: ``None`` (1), a number, or 3 numbers (per axis), each > 0."""
+    if scale is None:
+        return 1.0
+    arr = np.asarray(scale, dtype=float)
+    if arr.shape not in ((), (3,)) or not np.all(np.isfinite(arr)) or not np.all(arr > 0):
+        raise MeshError(f"--scale must be a positive number or 3 of them, got {scale!r}")
+    return float(arr) if arr.shape == () else arr
 
 
 def object_from_mesh(

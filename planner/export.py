@@ -52,7 +52,7 @@ def _gripper_grasps(doc, include_all: bool) -> list:
 def _pose_m(doc, g) -> np.ndarray:
     """The grasp's gripper frame in the file's frame scaled to metres (4x4)."""
     m = np.array(g.data["pose"]["matrix"], dtype=float)
-    m[:3, 3] *= float(doc.data["object"]["scale_m_per_unit"])
+    m[:3, 3] *= np.asarray(doc.data["object"]["scale_m_per_unit"], dtype=float)
     return m
 
 
@@ -118,7 +118,7 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
         f[q + "rank"] = np.array([g.rank for g in grasps], dtype=np.int64)
         f["grasps/widths_m"] = np.array([g.data["width_m"] for g in grasps])
         f["object/file"] = str(o["source"])
-        f["object/scale"] = float(o["scale_m_per_unit"])
+        f["object/scale"] = np.asarray(o["scale_m_per_unit"], dtype=float)
         f["object/mass"] = float(o["mass_kg"])
         f["gripper/type"] = doc.hand.name
     return buf.getvalue()

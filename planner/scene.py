@@ -20,7 +20,20 @@ import numpy as np
 
 from cagegrasp.errors import InputError
 
-__all__ = ["GRAVITY_M_S2", "Scene", "Table", "table_for"]
+__all__ = ["GRAVITY_M_S2", "UP_AXES", "Scene", "Table", "table_for", "up_vector"]
+
+#: ``--up``: the file's axis that points up.
+UP_AXES = ("x", "y", "z", "-x", "-y", "-z")
+
+
+def up_vector(name: str) -> np.ndarray:
+    """The unit vector of an ``--up`` axis name (``"z"``, ``"-y"``, ...)."""
+    if name not in UP_AXES:
+        raise InputError(f"--up must be one of {', '.join(UP_AXES)}, got {name!r}")
+    v = np.zeros(3)
+    v["xyz".index(name[-1])] = -1.0 if name.startswith("-") else 1.0
+    return v
+
 
 #: Standard gravity, m/s^2.
 GRAVITY_M_S2 = 9.81
@@ -74,7 +87,7 @@ class Table:
 
     def gravity(self, g: float = GRAVITY_M_S2) -> np.ndarray:
         """Gravity in the COM frame, m/s^2: ``-g normal``."""
-        return -g * self.normal
+        return -g * self.normal + 0.0  # + 0.0: no -0.0
 
     def object_pose(self) -> np.ndarray:
         """The 4x4 transform taking COM-frame points to the table frame (m): table surface
@@ -155,7 +168,7 @@ class Scene:
         return cls(None if t is None else Table.from_dict(t, f"{where}.table"))
 
 
-def table_for(obj, pose: str = "stable") -> Table:
+def table_for(obj, pose: str = "stable", up: str = "z") -> Table:
     """The table an object rests on in the given pose.
 
     Parameters
@@ -164,7 +177,9 @@ def table_for(obj, pose: str = "stable") -> Table:
         3D.
     pose : str
         ``"stable"`` (the most probable stable pose), a number ``K`` (the K-th most probable,
-        0 the first) or ``"as-is"`` (``+z`` of the file up).
+        0 the first) or ``"as-is"`` (the file's ``up`` axis up).
+    up : str
+        The file's up axis for ``as-is`` (:data:`UP_AXES`).
 
     Raises
     ------
@@ -175,8 +190,8 @@ def table_for(obj, pose: str = "stable") -> Table:
         raise InputError("a table applies to 3D objects only (use --no-table)")
     vertices = np.asarray(obj.mesh.vertices, dtype=float)
     if pose == "as-is":
-        up = np.array([0.0, 0.0, 1.0])
-        return Table(up, float((vertices @ up).min()), "as-is", None)
+        u = up_vector(up)
+        return Table(u, float((vertices @ u).min()), "as-is", None)
     if pose == "stable":
         k = 0
     else:
@@ -191,8 +206,8 @@ def table_for(obj, pose: str = "stable") -> Table:
         raise InputError(
             f"--pose {k}: the object has {len(probs)} stable poses (0-{len(probs) - 1})"
         )
-    up = np.asarray(transforms[k])[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-    up = up / np.linalg.norm(up)
-    up[np.abs(up) < 1e-12] = 0.0  # exact axes stay exact (no 1e-17)
-    up = up + 0.0  # no -0.0
-    return Table(up, float((vertices @ up).min()), f"stable:{k}", float(probs[k]))
+    u = np.asarray(transforms[k])[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    u = u / np.linalg.norm(u)
+    u[np.abs(u) < 1e-12] = 0.0  # exact axes stay exact (no 1e-17)
+    u = u + 0.0  # no -0.0
+    return Table(u, float((vertices @ u).min()), f"stable:{k}", float(probs[k]))

@@ -123,3 +123,46 @@ def test_real_meshes_plan_with_no_contact_inside(tmp_path, name, extra, note):
         for c in g["contacts"]:
             outside = np.array(c["position_com_m"]) - eps * np.array(c["normal"])
             assert not _inside(obj.mesh, outside), (name, c)
+
+
+def test_a_scale_per_axis(tmp_path):
+    box = trimesh.creation.box((8.0, 6.0, 4.0))
+    obj = load_mesh(_export(tmp_path, box), units="cm", scale=(1.0, 2.0, 0.5), density=1000)
+    np.testing.assert_allclose(obj.mesh.extents, [0.08, 0.12, 0.02])
+    assert obj.mass == pytest.approx(1000 * 0.08 * 0.12 * 0.02, rel=1e-6)
+    assert obj.intake.scale == (1.0, 2.0, 0.5)
+    np.testing.assert_allclose(obj.scale, [0.01, 0.02, 0.005])
+
+
+def test_the_up_axis_of_a_y_up_file(tmp_path):
+    """A file exported Y-up: --up y puts +y up, for the table (--pose as-is) and for gravity
+    without a table; the document records both."""
+    path = _export(tmp_path, trimesh.creation.box((0.1, 0.04, 0.06)))
+    out = tmp_path / "g.json"
+    base = ["plan", path, "--units", "m", "--hand", "three", "--samples", "2", "--up", "y"]
+    assert main([*base, "--pose", "as-is", "-o", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["scene"]["table"]["normal"] == [0.0, 1.0, 0.0]
+    assert doc["scene"]["table"]["height_m"] == pytest.approx(-0.02)
+    assert doc["gravity_m_s2"] == [0.0, -9.81, 0.0]
+    assert (
+        main(
+            [
+                "plan",
+                path,
+                "--units",
+                "m",
+                "--hand",
+                "three",
+                "--samples",
+                "2",
+                "--up=-x",
+                "--no-table",
+                "-o",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert json.loads(out.read_text())["gravity_m_s2"] == [9.81, 0.0, 0.0]

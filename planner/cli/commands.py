@@ -201,7 +201,7 @@ def cmd_plan(args) -> int:
     from cagegrasp.planner.escape.search import check_settings
     from cagegrasp.planner.planning import plan
     from cagegrasp.planner.sampler import edge_midpoints
-    from cagegrasp.planner.scene import Scene, table_for
+    from cagegrasp.planner.scene import GRAVITY_M_S2, Scene, table_for, up_vector
     from cagegrasp.planner.workers import default_jobs
 
     inputs = [p for p in (args.object, args.hand) if p and os.path.exists(p)]
@@ -220,8 +220,11 @@ def cmd_plan(args) -> int:
             raise InputError("--midpoints applies to planar objects only")
         points, note = edge_midpoints(obj), "edge midpoints"
     table = None
+    gravity = _gravity(args.gravity)
     if obj.dimension == 3 and not args.no_table:
-        table = table_for(obj, args.pose)
+        table = table_for(obj, args.pose, up=args.up)
+    elif obj.dimension == 3 and gravity is None:
+        gravity = (-GRAVITY_M_S2 * up_vector(args.up) + 0.0).tolist()
     interactive = sys.stdout.isatty() and not args.quiet
     result = plan(
         obj,
@@ -229,7 +232,7 @@ def cmd_plan(args) -> int:
         samples=args.samples,
         seed=args.seed,
         friction=args.mu,
-        gravity=_gravity(args.gravity),
+        gravity=gravity,
         directions=args.directions,
         top=args.top,
         jobs=args.jobs or default_jobs(),

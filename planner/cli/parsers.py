@@ -48,6 +48,15 @@ def _bounded(low: float | None, strict: bool = False, integer: bool = False):
     return convert
 
 
+def _scales(text: str):
+    """``F`` or ``SX,SY,SZ``, each > 0."""
+    parts = text.split(",")
+    if len(parts) not in (1, 3):
+        raise argparse.ArgumentTypeError(f"expected F or SX,SY,SZ, got {text!r}")
+    values = tuple(_bounded(0.0, strict=True)(p) for p in parts)
+    return values[0] if len(values) == 1 else values
+
+
 _finite = _bounded(None)
 _positive = _bounded(0.0, strict=True)
 _nonnegative = _bounded(0.0)
@@ -174,7 +183,18 @@ def _plan(sub) -> None:
         choices=("auto", "m", "cm", "mm"),
         help="mesh file units (default auto: guessed from the size, and said)",
     )
-    pl.add_argument("--scale", type=_positive, help="extra scale factor for the mesh")
+    pl.add_argument(
+        "--scale",
+        type=_scales,
+        help="extra scale factor for the mesh: F, or SX,SY,SZ per file axis",
+    )
+    pl.add_argument(
+        "--up",
+        choices=("x", "y", "z", "-x", "-y", "-z"),
+        default="z",
+        help="the file's up axis, for --pose as-is and --no-table gravity (default z; a "
+        "negative one as --up=-y)",
+    )
     pl.add_argument("--mass", type=_positive, help="object mass, kg")
     pl.add_argument("--density", type=_positive, help="object density, kg/m^3 (default 1000)")
     pl.add_argument(
