@@ -353,6 +353,45 @@ def cmd_export(args) -> int:
     return 0
 
 
+# -- bench and report -------------------------------------------------------------------------
+def _bench_progress(stream):
+    def show(p: dict) -> None:
+        eta = "-" if p["eta_s"] is None else f"{p['eta_s']:.0f} s"
+        stream.write(
+            f"\r  tasks {p['done']}/{p['total']} ({p['skipped']} done before), "
+            f"{p['failed']} failed, {p['rate_per_s'] * 60:.1f}/min, ETA {eta}   "
+        )
+        if p["done"] >= p["total"]:
+            stream.write("\n")
+        stream.flush()
+
+    return show
+
+
+def cmd_bench(args) -> int:
+    from cagegrasp.planner.bench import load_suite
+    from cagegrasp.planner.bench.run import run_suite
+
+    suite = load_suite(args.suite)
+    show = None if args.quiet or not sys.stderr.isatty() else _bench_progress(sys.stderr)
+    summary = run_suite(suite, args.out, args.workers, args.scheduler, show)
+    rate = summary["tasks_per_min"]
+    _out(
+        f"suite {suite.name}: {summary['total']} tasks, {summary['skipped']} done before, "
+        f"{summary['ran']} ran ({summary['ok']} ok, {summary['failed']} failed) in "
+        f"{summary['wall_s']:.1f} s" + ("" if rate is None else f" ({rate:.1f} tasks/min)")
+    )
+    return 0
+
+
+def cmd_report(args) -> int:
+    from cagegrasp.planner.bench.report import write_report
+
+    for path in write_report(args.results, args.output):
+        _out(f"wrote {path}")
+    return 0
+
+
 # -- paper ------------------------------------------------------------------------------------
 def cmd_paper(args) -> int:
     from cagegrasp.planner.paper import paper_cases, paper_values
@@ -398,5 +437,7 @@ COMMANDS = {
     "objects": cmd_objects,
     "show": cmd_show,
     "export": cmd_export,
+    "bench": cmd_bench,
+    "report": cmd_report,
     "paper": cmd_paper,
 }

@@ -78,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("objects", help="list the built-in objects")
     _show(sub)
     _export(sub)
+    _bench(sub)
     _paper(sub)
     return parser
 
@@ -291,6 +292,33 @@ def _export(sub) -> None:
     ex.add_argument("-o", "--output", required=True, help="the file to write")
     ex.add_argument("--all", action="store_true", help="also grasps that do not hold")
     ex.add_argument("--object-id", type=_seed, default=0, help="graspnet object id (0)")
+
+
+def _bench(sub) -> None:
+    be = sub.add_parser(
+        "bench",
+        help="run a benchmark suite (TOML) on Dask, resumable",
+        description="Expand a suite into tasks (object x hand x seed) and run them on a local "
+        "Dask cluster or an existing one; each finished task's result is stored at once, and "
+        "a new run skips what is done (README, 'Benchmark suites').",
+    )
+    be.add_argument("suite", help="a suite file, or a shipped suite: builtin, pybullet")
+    be.add_argument("--out", required=True, metavar="DIR", help="the results folder")
+    where = be.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=_count, default=2, help="local worker processes (default 2)"
+    )
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:8786"
+    )
+    be.add_argument("--quiet", action="store_true", help="no progress line")
+    rp = sub.add_parser(
+        "report",
+        help="HTML page, plots and summary CSV of a suite's results",
+        description="Write index.html, PNGs and summary.csv of the results in DIR.",
+    )
+    rp.add_argument("results", metavar="DIR", help="a folder written by 'cagegrasp bench'")
+    rp.add_argument("-o", "--output", metavar="OUTDIR", help="where to write (default DIR)")
 
 
 def _paper(sub) -> None:

@@ -1,0 +1,270 @@
+"""The report of a suite's results: an HTML page with PNGs (one question per plot) and a
+summary table (also as CSV).
+
+Plots: holding rate per object and hand; best ``min`` per object and hand; the distribution of
+``min`` and of the Ferrari-Canny epsilon over the top grasps that hold; their rank correlation
+(Spearman); escape agreement counts (when the suite searched escapes); time per evaluated
+candidate, per phase and hand; failures by class.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import io
+import math
+import os
+
+import numpy as np
+
+from cagegrasp.errors import InputError
+from cagegrasp.fileio import write_text
+from cagegrasp.planner.bench.store import ResultStore
+from cagegrasp.planner.figures import pyplot, save_png
+
+__all__ = ["summary_rows", "write_report"]
+
+SUMMARY_FIELDS = (
+    "object",
+    "hand",
+    "seed",
+    "status",
+    "error_class",
+    "evaluated",
+    "holding",
+    "holding_rate",
+    "best_min_N",
+    "best_epsilon",
+    "wall_s",
+    "task",
+)
+
+
+def summary_rows(results: list[dict]) -> list[dict]:
+    """One row per task (the summary table), in a stable order."""
+    rows = []
+    for r in results:
+        spec = r["spec"]
+        counts = r.get("counts") or {}
+        holds = [g for g in r.get("top", []) if g["status"] == "holds"]
+        mins = [math.inf if g["all_blocked"] else g["min"] for g in holds]
+        evaluated = counts.get("evaluated")
+        rows.append(
+            {
+                "object": spec["label"],
+                "hand": os.path.basename(spec["hand"]),
+                "seed": spec["seed"],
+                "status": r["status"],
+                "error_class": r.get("error_class") or "",
+                "evaluated": evaluated if evaluated is not None else "",
+                "holding": counts.get("holding", ""),
+                "holding_rate": (round(counts["holding"] / evaluated, 4) if evaluated else ""),
+                "best_min_N": max(mins) if mins else "",
+                "best_epsilon": max((g["epsilon"] for g in holds), default=""),
+                "wall_s": round(r.get("timings", {}).get("wall_s", 0.0), 3),
+                "task": r["task"],
+            }
+        )
+    rows.sort(key=lambda x: (x["object"], x["hand"], x["seed"]))
+    return rows
+
+
+def _grid(rows, value):
+    objects = sorted({r["object"] for r in rows})
+    hands = sorted({r["hand"] for r in rows})
+    grid = np.full((len(objects), len(hands)), np.nan)
+    for r in rows:
+        v = value(r)
+        if v is not None:
+            i, j = objects.index(r["object"]), hands.index(r["hand"])
+            grid[i, j] = v if np.isnan(grid[i, j]) else max(grid[i, j], v)
+    return objects, hands, grid
+
+
+def _heatmap(plt, rows, value, title, label, path):
+    objects, hands, grid = _grid(rows, value)
+    fig, ax = plt.subplots(figsize=(2.0 + 1.1 * len(hands), 1.2 + 0.38 * len(objects)), dpi=100)
+    shown = np.where(np.isfinite(grid), grid, np.nan)
+    im = ax.imshow(shown, aspect="auto", cmap="viridis")
+    ax.set_xticks(range(len(hands)), hands, fontsize=8)
+    ax.set_yticks(range(len(objects)), objects, fontsize=8)
+    for i in range(len(objects)):
+        for j in range(len(hands)):
+            v = grid[i, j]
+            text = "-" if np.isnan(v) else ("inf" if np.isinf(v) else f"{v:.3g}")
+            colour = "k" if np.isnan(v) else "w"
+            ax.text(j, i, text, ha="center", va="center", fontsize=7, color=colour)
+    fig.colorbar(im, ax=ax, label=label)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("hand")
+    ax.set_ylabel("object")
+    fig.tight_layout()
+    return save_png(fig, path, "-o")
+
+
+def _hist(plt, values, title, xlabel, path):
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=100)
+    if values:
+        ax.hist(values, bins=min(30, max(5, len(values) // 3)), color="tab:blue")
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("grasps")
+    fig.tight_layout()
+    return save_png(fig, path, "-o")
+
+
+def write_report(directory: str, outdir: str | None = None) -> list[str]:
+    """Write ``index.html``, the PNGs and ``summary.csv`` of the results in ``directory``
+    (into ``outdir``, default ``directory``); returns the files written.
+
+    Raises
+    ------
+    InputError
+        No results in the folder.
+    """
+    if not os.path.isdir(os.path.join(directory, "results")):
+        raise InputError(f"{directory}: no results folder (run 'cagegrasp bench' first)")
+    results = ResultStore(directory).rows()
+    if not results:
+        raise InputError(f"{directory}: no results yet")
+    outdir = outdir or directory
+    os.makedirs(outdir, exist_ok=True)
+    plt = pyplot()
+    rows = summary_rows(results)
+    written = []
+
+    def out(name):
+        return os.path.join(outdir, name)
+
+    written.append(
+        _heatmap(
+            plt,
+            rows,
+            lambda r: r["holding_rate"] if r["holding_rate"] != "" else None,
+            "How often does a placement hold? (holding / evaluated)",
+            "holding rate",
+            out("holding_rate.png"),
+        )
+    )
+    written.append(
+        _heatmap(
+            plt,
+            rows,
+            lambda r: r["best_min_N"] if r["best_min_N"] != "" else None,
+            "How robust is the best grasp? (best min z_i)",
+            "min z [N]",
+            out("best_min.png"),
+        )
+    )
+    holds = [g for r in results for g in r.get("top", []) if g["status"] == "holds"]
+    finite = [g for g in holds if not g["all_blocked"] and g["min"] is not None]
+    written.append(
+        _hist(
+            plt,
+            [g["min"] for g in finite],
+            "Robustness of the top grasps that hold",
+            "min z_i [N]",
+            out("min_hist.png"),
+        )
+    )
+    written.append(
+        _hist(
+            plt,
+            [g["epsilon"] for g in holds],
+            "Ferrari-Canny epsilon of the top grasps that hold",
+            "epsilon (L1, torque / object radius) [1]",
+            out("epsilon_hist.png"),
+        )
+    )
+    rho = None
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=100)
+    if len(finite) >= 3:
+        from scipy.stats import spearmanr
+
+        rho = float(spearmanr([g["min"] for g in finite], [g["epsilon"] for g in finite])[0])
+        ax.scatter([g["epsilon"] for g in finite], [g["min"] for g in finite], s=10)
+    ax.set_xlabel("Ferrari-Canny epsilon [1]")
+    ax.set_ylabel("min z_i [N]")
+    title = "Do the measure and epsilon rank alike?"
+    ax.set_title(title + ("" if rho is None else f" Spearman rho = {rho:.2f}"), fontsize=9)
+    fig.tight_layout()
+    written.append(save_png(fig, out("rank_correlation.png"), "-o"))
+    outcomes = {}
+    for g in holds:
+        if g.get("escape"):
+            outcomes[g["escape"]["outcome"]] = outcomes.get(g["escape"]["outcome"], 0) + 1
+    if outcomes:
+        fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
+        ax.bar(list(outcomes), list(outcomes.values()), color="tab:green")
+        ax.set_title("Does the escape search agree with the measure?", fontsize=10)
+        ax.set_ylabel("grasps")
+        fig.tight_layout()
+        written.append(save_png(fig, out("escape_agreement.png"), "-o"))
+    phases = ("sampling_s", "fcl_s", "evaluation_s")
+    per_hand: dict[str, np.ndarray] = {}
+    for r in results:
+        ev = (r.get("counts") or {}).get("evaluated")
+        if r["status"] != "ok" or not ev:
+            continue
+        hand = os.path.basename(r["spec"]["hand"])
+        t = np.array([r["timings"].get(p, 0.0) / ev for p in phases])
+        per_hand[hand] = per_hand.get(hand, np.zeros(3)) + t
+    counts = {
+        h: sum(1 for r in results if os.path.basename(r["spec"]["hand"]) == h) for h in per_hand
+    }
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=100)
+    bottom = np.zeros(len(per_hand))
+    names = sorted(per_hand)
+    for k, p in enumerate(phases):
+        vals = np.array([1e3 * per_hand[h][k] / counts[h] for h in names])
+        ax.bar(names, vals, bottom=bottom, label=p.removesuffix("_s"))
+        bottom += vals
+    ax.set_ylabel("ms per evaluated candidate")
+    ax.set_title("Where does the time go? (mean over tasks)", fontsize=10)
+    if names:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    written.append(save_png(fig, out("time_per_candidate.png"), "-o"))
+    failures = {}
+    for r in results:
+        if r["status"] != "ok":
+            failures[r.get("error_class") or "?"] = failures.get(r.get("error_class") or "?", 0) + 1
+    fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
+    ax.bar(list(failures) or ["none"], list(failures.values()) or [0], color="tab:red")
+    ax.set_title("Why did tasks fail?", fontsize=10)
+    ax.set_ylabel("tasks")
+    fig.tight_layout()
+    written.append(save_png(fig, out("failures.png"), "-o"))
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=SUMMARY_FIELDS)
+    w.writeheader()
+    w.writerows(rows)
+    written.append(write_text(out("summary.csv"), buf.getvalue(), "-o"))
+    written.append(write_text(out("index.html"), _page(rows, written, rho, failures), "-o"))
+    return written
+
+
+def _page(rows, files, rho, failures) -> str:
+    images = "".join(
+        f'<figure><img src="{html.escape(os.path.basename(f))}"></figure>'
+        for f in files
+        if f.endswith(".png")
+    )
+    head = "".join(f"<th>{html.escape(k)}</th>" for k in SUMMARY_FIELDS)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(r[k]))}</td>" for k in SUMMARY_FIELDS) + "</tr>"
+        for r in rows
+    )
+    ok = sum(1 for r in rows if r["status"] == "ok")
+    corr = "" if rho is None else f"; Spearman rho (min z vs epsilon) {rho:.2f}"
+    fails = ", ".join(f"{k} {v}" for k, v in failures.items()) or "none"
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>cagegrasp bench</title>"
+        "<style>body{font:14px sans-serif;margin:2em}figure{display:inline-block;margin:1em}"
+        "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;"
+        "padding:2px 6px}</style></head><body>"
+        f"<h1>cagegrasp bench: {len(rows)} tasks</h1>"
+        f"<p>{ok} ok, {len(rows) - ok} failed ({html.escape(fails)}){corr}. "
+        "summary.csv holds this table.</p>"
+        f"{images}<h2>Tasks</h2><table><tr>{head}</tr>{body}</table></body></html>"
+    )

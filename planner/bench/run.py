@@ -1,0 +1,155 @@
+"""Running a suite on Dask (``dask.distributed``): a local cluster of worker processes, or an
+existing cluster by its scheduler's address.
+
+Each pending task is one Dask task (:func:`cagegrasp.planner.bench.task.execute`, retried on
+a lost worker); each result is stored by the driver as it arrives
+(:class:`~cagegrasp.planner.bench.store.ResultStore`), so an interrupted suite loses nothing
+that finished and a new run skips it.  On the local cluster every nanny and worker process
+ends with its parent (a plugin calls :func:`cagegrasp.planner.workers.die_with_parent` in
+each), so killing ``cagegrasp bench`` leaves no process behind.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+
+from cagegrasp.errors import ExtraMissingError, InputError
+from cagegrasp.planner.bench.store import ResultStore
+from cagegrasp.planner.bench.task import execute
+
+__all__ = ["run_suite"]
+
+#: Times Dask runs a task again after its worker was lost.
+RETRIES = 3
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise ExtraMissingError(
+            "cagegrasp bench needs Dask: pip install 'cagegrasp[bench]'"
+        ) from None
+    return distributed
+
+
+def _worker_plugin(distributed):
+    """A worker plugin that ties each worker process to its parent (a local cluster's
+    nannies live in the driver's process, so the parent is ``cagegrasp bench`` itself)."""
+
+    class WorkerLifecycle(distributed.WorkerPlugin):
+        def setup(self, worker):
+            from cagegrasp.planner.workers import die_with_parent
+
+            die_with_parent()
+
+    return WorkerLifecycle()
+
+
+def run_suite(
+    suite,
+    directory: str,
+    workers: int = 2,
+    scheduler: str | None = None,
+    progress: Callable[[dict], None] | None = None,
+) -> dict:
+    """Run every task of ``suite`` that has no result in ``directory`` yet.
+
+    Parameters
+    ----------
+    suite : Suite
+    directory : str
+        The results folder (created if missing).
+    workers : int
+        Worker processes of the local cluster (one thread each).
+    scheduler : str, optional
+        ``tcp://host:8786``: submit to this existing cluster instead.
+    progress : callable(dict), optional
+        Called after every task with ``done, total, failed, skipped, rate_per_s, eta_s``.
+
+    Returns
+    -------
+    dict
+        ``total, skipped, ran, ok, failed, wall_s, tasks_per_min``.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"--workers must be an integer >= 1, got {workers!r}")
+    store = ResultStore(directory)
+    store.write_suite(suite)
+    done = store.done()
+    pending = [t for t in suite.tasks if t.key not in done]
+    summary = {
+        "total": len(suite.tasks),
+        "skipped": len(suite.tasks) - len(pending),
+        "ran": 0,
+        "ok": 0,
+        "failed": 0,
+        "wall_s": 0.0,
+        "tasks_per_min": None,
+    }
+    if not pending:
+        return summary
+    distributed = _distributed()
+    t0 = time.perf_counter()
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                client = distributed.Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        else:
+            cluster = distributed.LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            client = distributed.Client(cluster)
+            client.register_plugin(_worker_plugin(distributed))
+        try:
+            futures = {
+                client.submit(
+                    execute, t.spec, key=f"cagegrasp-task-{t.key}", pure=False, retries=RETRIES
+                ): t
+                for t in pending
+            }
+            for fut in distributed.as_completed(futures):
+                task = futures[fut]
+                try:
+                    result = fut.result()
+                except Exception as exc:  # the task's workers died RETRIES + 1 times
+                    result = {
+                        "status": "failed",
+                        "error_class": "WorkerLost",
+                        "error": f"{type(exc).__name__}: {exc}",
+                        "timings": {},
+                    }
+                store.put(task.key, task.spec, result)
+                summary["ran"] += 1
+                summary["ok" if result.get("status") == "ok" else "failed"] += 1
+                if progress:
+                    elapsed = time.perf_counter() - t0
+                    rate = summary["ran"] / elapsed if elapsed > 0 else 0.0
+                    left = len(pending) - summary["ran"]
+                    progress(
+                        {
+                            "done": summary["skipped"] + summary["ran"],
+                            "total": summary["total"],
+                            "failed": summary["failed"],
+                            "skipped": summary["skipped"],
+                            "rate_per_s": rate,
+                            "eta_s": left / rate if rate > 0 else None,
+                        }
+                    )
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
+    summary["wall_s"] = time.perf_counter() - t0
+    summary["tasks_per_min"] = 60.0 * summary["ran"] / summary["wall_s"]
+    return summary

@@ -1,0 +1,157 @@
+"""One task of a suite: a plan, its counts, its top grasps, its timings.
+
+:func:`execute` (what a Dask worker runs) starts ``python -P -m cagegrasp.planner.bench.task``
+for the task, with the task's time limit: a crash or an overrun of the plan cannot take the
+worker with it, and is recorded as a failed task with its cause.  :func:`run_task` is the plan
+itself (in that process).  Every result is a JSON-ready dict with ``status`` ``"ok"`` or
+``"failed"`` (``error_class``, ``error``); a mesh that fails intake is such a result, not a
+crash of the suite.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+__all__ = ["execute", "run_task"]
+
+#: Time a task process gets to start and to write its result beyond the task's limit, s.
+STARTUP_S = 60.0
+
+
+def run_task(spec: dict) -> dict:
+    """Plan one task (see :class:`~cagegrasp.planner.bench.suite.Task`) in this process."""
+    from cagegrasp.errors import CagegraspError
+    from cagegrasp.objects.hands import load_hand
+    from cagegrasp.objects.loading import load_object
+    from cagegrasp.objects.meshes import Intake
+    from cagegrasp.planner.planning import plan
+    from cagegrasp.planner.scene import Scene, table_for
+
+    t0 = time.perf_counter()
+    out = {"status": "ok", "error_class": None, "error": None}
+    try:
+        options = {"units": "auto", **spec["intake"]}
+        if isinstance(options.get("scale"), list):
+            options["scale"] = tuple(options["scale"])
+        obj = load_object(spec["object"], Intake(**options))
+        hand = load_hand(spec["hand"])
+        s = spec["settings"]
+        table = None
+        if obj.dimension == 3 and s["table"]:
+            table = table_for(obj, s["pose"])
+        t1 = time.perf_counter()
+        res = plan(
+            obj,
+            hand,
+            samples=spec["samples"],
+            seed=spec["seed"],
+            friction=s["friction"],
+            directions=s["directions"],
+            top=spec["top"],
+            scene=Scene(table),
+        )
+        top = []
+        for pg in res.top:
+            entry = {
+                "rank": pg.rank,
+                "status": pg.status,
+                "min": None if pg.z is None or pg.z == float("inf") else pg.z,
+                "all_blocked": pg.z == float("inf"),
+                "sum_finite": pg.sum_finite,
+                "epsilon": pg.epsilon,
+                "contacts": pg.grasp.num_contacts,
+                "escape": None,
+            }
+            if s["escape"] and pg.status == "holds":
+                entry["escape"] = _escape(res, pg, s)
+            top.append(entry)
+        out.update(
+            object={
+                "name": obj.name,
+                "mass_kg": obj.mass,
+                "size_m": obj.size,
+                "faces": len(obj.mesh.faces),
+                "notes": list(obj.notes),
+            },
+            hand=hand.name,
+            counts={
+                "candidates": res.candidates,
+                "rejected": dict(res.rejected),
+                "evaluated": len(res.grasps),
+                "holding": res.holding,
+                "failed": res.failed,
+            },
+            top=top,
+            warnings=list(res.warnings),
+            timings={"intake_s": t1 - t0, **res.timings},
+        )
+    except CagegraspError as exc:
+        out.update(status="failed", error_class=type(exc).__name__, error=str(exc))
+    out.setdefault("timings", {})["wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def _escape(res, pg, s) -> dict:
+    from cagegrasp.planner.escape import EscapeProblem, agreement, escape_search
+
+    found = escape_search(
+        EscapeProblem.from_plan(res, pg), runs=s["escape_runs"], time_limit=s["escape_time"]
+    )
+    verdict = agreement(pg.grasp, found.escaped, res.settings.directions)
+    return {"escaped": found.escaped, "outcome": verdict.outcome}
+
+
+def execute(spec: dict) -> dict:
+    """Run one task in its own process under the task's time limit (what Dask workers run)."""
+    limit = float(spec["time_limit"]) + STARTUP_S
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-P", "-m", "cagegrasp.planner.bench.task", "--parent", str(os.getpid())]
+    try:
+        proc = subprocess.run(
+            cmd, input=json.dumps(spec), capture_output=True, text=True, timeout=limit
+        )
+    except subprocess.TimeoutExpired:
+        return _failed("Timeout", f"the task ran past its limit of {spec['time_limit']} s", t0)
+    if proc.returncode != 0:
+        lines = proc.stderr.strip().splitlines()
+        cause = lines[-1] if lines else f"exit code {proc.returncode}"
+        if proc.returncode < 0:
+            cause = f"killed by signal {-proc.returncode}"
+        return _failed("Crash", cause, t0)
+    try:
+        return json.loads(proc.stdout)
+    except ValueError:
+        return _failed("Crash", "unreadable task output", t0)
+
+
+def _failed(kind: str, message: str, t0: float) -> dict:
+    return {
+        "status": "failed",
+        "error_class": kind,
+        "error": message,
+        "timings": {"wall_s": time.perf_counter() - t0},
+    }
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    from cagegrasp.planner.workers import die_with_parent, quiet_worker_signals
+
+    parser = argparse.ArgumentParser(prog="cagegrasp-bench-task")
+    parser.add_argument("--parent", type=int, required=True)
+    args = parser.parse_args(argv)
+    die_with_parent(args.parent)
+    quiet_worker_signals()
+    spec = json.loads(sys.stdin.read())
+    sys.stdout.write(json.dumps(run_task(spec), allow_nan=False))
+    sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

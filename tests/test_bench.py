@@ -1,0 +1,187 @@
+"""Benchmark suites on Dask: suites as data, results stored once per task, resumable runs, a
+killed worker, a report."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from proc_utils import alive, children
+
+from cagegrasp.errors import InputError
+from cagegrasp.planner.bench import ResultStore, load_suite
+from cagegrasp.planner.cli import main
+
+pytest.importorskip("distributed", reason="the 'bench' extra (dask.distributed)")
+
+SUITE = """
+name = "small"
+seeds = [0, 1]
+samples = 4
+top = 2
+time_limit = 120
+
+[settings]
+table = false
+directions = "uniform:6"
+
+[[objects]]
+names = ["box", "cylinder", "square"]
+
+[[objects]]
+path = "empty.stl"
+
+[[hands]]
+names = ["three"]
+"""
+
+
+@pytest.fixture
+def suite_file(tmp_path):
+    (tmp_path / "empty.stl").write_text("")
+    path = tmp_path / "small.toml"
+    path.write_text(SUITE)
+    return str(path)
+
+
+def _stable(results):
+    """Results without their timings, by task."""
+    return {r["task"]: {k: v for k, v in r.items() if k != "timings"} for r in results}
+
+
+def _run(suite_file, out, *extra):
+    return main(["bench", suite_file, "--out", str(out), "--quiet", *extra])
+
+
+def test_suite_expands_into_tasks(suite_file):
+    suite = load_suite(suite_file)
+    assert len(suite.tasks) == 8  # (3 built-ins + 1 file) x 1 hand x 2 seeds
+    assert len({t.key for t in suite.tasks}) == 8
+    assert load_suite(suite_file).tasks[0].key == suite.tasks[0].key  # stable hashes
+    assert {t.spec["label"] for t in suite.tasks} == {"box", "cylinder", "square", "empty.stl"}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('nme = "x"', "unknown key 'nme'"),
+        ("[[objects]]\nnames = [1]\n[[hands]]\nnames = ['three']", "names: expected a list"),
+        ("[[objects]]\nglob = 'nothing/*.obj'\n[[hands]]\nnames = ['three']", "matches no file"),
+        ("seeds = [-1]\n[[objects]]\nnames = ['box']\n[[hands]]\nnames = ['three']", "seeds"),
+        ("[settings]\nmu = 0.3\n[[objects]]\nnames = ['box']", "settings.mu: unknown key"),
+        ("this is not toml", "not valid TOML"),
+    ],
+)
+def test_bad_suites_are_one_line_errors(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message):
+        load_suite(str(path))
+
+
+def test_shipped_suites_load():
+    assert len(load_suite("builtin").tasks) == 40
+
+
+def test_run_store_resume_and_report(suite_file, tmp_path):
+    out = tmp_path / "res"
+    assert _run(suite_file, out, "--workers", "1") == 0
+    rows = ResultStore(str(out)).rows()
+    assert len(rows) == 8
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert [r["spec"]["label"] for r in failed] == ["empty.stl"] * 2  # a result, not a crash
+    assert failed[0]["error_class"] == "MeshError" and "empty file" in failed[0]["error"]
+    ok = [r for r in rows if r["status"] == "ok"]
+    assert all(r["counts"]["evaluated"] == 4 for r in ok)
+    before = {f: os.stat(out / "results" / f).st_mtime_ns for f in os.listdir(out / "results")}
+    assert _run(suite_file, out, "--workers", "1") == 0  # everything done: nothing runs
+    after = {f: os.stat(out / "results" / f).st_mtime_ns for f in os.listdir(out / "results")}
+    assert before == after
+    assert main(["report", str(out)]) == 0
+    for name in ("index.html", "summary.csv", "holding_rate.png", "min_hist.png"):
+        assert (out / name).stat().st_size > 0
+    lines = (out / "summary.csv").read_text().splitlines()
+    assert len(lines) == 9 and lines[0].startswith("object,hand,seed,status")
+
+
+def _bench_process(suite_file, out, workers):
+    cmd = [sys.executable, "-m", "cagegrasp", "bench", suite_file, "--out", str(out)]
+    cmd += ["--workers", str(workers), "--quiet"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for_results(out, count, proc, timeout=120):
+    deadline = time.monotonic() + timeout
+    folder = out / "results"
+    while time.monotonic() < deadline:
+        if folder.is_dir() and len(os.listdir(folder)) >= count:
+            return
+        if proc.poll() is not None:
+            pytest.fail(f"bench ended early: {proc.stderr.read()}")
+        time.sleep(0.05)
+    proc.kill()
+    pytest.fail("no results appeared")
+
+
+def _workers_of(pid):
+    out = []
+    for kid in children(pid):
+        try:
+            with open(f"/proc/{kid}/cmdline", "rb") as fh:
+                cmdline = fh.read()
+        except OSError:
+            continue
+        if b"spawn_main" in cmdline:
+            out.append(kid)
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_worker_loses_nothing_and_duplicates_nothing(suite_file, tmp_path):
+    reference = tmp_path / "one"
+    assert _run(suite_file, reference, "--workers", "1") == 0
+    out = tmp_path / "two"
+    proc = _bench_process(suite_file, out, 2)
+    _wait_for_results(out, 1, proc)
+    workers = _workers_of(proc.pid)
+    assert len(workers) == 2
+    os.kill(workers[0], signal.SIGKILL)  # Dask reschedules its task on the other worker
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode == 0, err
+    rows = ResultStore(str(out)).rows()
+    assert len(rows) == 8 and len({r["task"] for r in rows}) == 8
+    assert _stable(rows) == _stable(ResultStore(str(reference)).rows())
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_an_interrupted_suite_resumes(suite_file, tmp_path):
+    out = tmp_path / "res"
+    proc = _bench_process(suite_file, out, 2)
+    _wait_for_results(out, 2, proc)
+    workers = _workers_of(proc.pid)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    deadline = time.monotonic() + 10
+    while any(alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(alive(w) for w in workers)  # the cluster went with it
+    first = set(os.listdir(out / "results"))
+    assert 2 <= len(first) < 8
+    assert _run(suite_file, out, "--workers", "2") == 0
+    rows = ResultStore(str(out)).rows()
+    assert len(rows) == 8 and first <= {f"{r['task']}.json" for r in rows}
+
+
+def test_a_task_past_its_limit_is_a_failure(monkeypatch):
+    from cagegrasp.planner.bench import task as task_module
+
+    monkeypatch.setattr(task_module, "STARTUP_S", 0.0)
+    spec = json.loads(json.dumps(load_suite("builtin").tasks[0].spec))
+    spec.update(object="sphere", hand="parallel", samples=50, time_limit=0.3)
+    out = task_module.execute(spec)
+    assert out["status"] == "failed" and out["error_class"] == "Timeout"
+    assert "past its limit of 0.3 s" in out["error"]
