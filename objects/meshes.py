@@ -251,7 +251,8 @@ class ObjectModel:
         }
 
 
-def _sha256(path: str) -> str:
+def file_sha256(path: str) -> str:
+    """SHA-256 of a file's bytes, hex."""
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
@@ -321,7 +322,7 @@ def load_mesh(
         raise MeshError(f"{path}: unsupported format {ext!r} (STL, OBJ, PLY, OFF, GLB, GLTF)")
     if os.path.getsize(path) == 0:
         raise MeshError(f"{path}: empty file")
-    digest = _sha256(path)
+    digest = file_sha256(path)
     if expect_sha256 is not None and digest != expect_sha256:
         raise MeshError(
             f"{path}: the file changed since it was planned (SHA-256 {digest[:12]}..., "

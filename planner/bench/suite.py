@@ -44,6 +44,7 @@ from importlib import resources
 
 from cagegrasp import __version__
 from cagegrasp.errors import InputError
+from cagegrasp.objects.meshes import file_sha256
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
 
@@ -93,20 +94,12 @@ class Suite:
     tasks: list[Task] = field(default_factory=list)
 
 
-def _file_digest(path: str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def task_key(spec: dict) -> str:
     """The hash of a task: its spec, the object file's contents, the cagegrasp version."""
     content = None
     obj = spec["object"]
     if os.path.isabs(obj) and os.path.isfile(obj):
-        content = _file_digest(obj)
+        content = file_sha256(obj)
     blob = json.dumps(
         {"spec": spec, "file": content, "version": __version__}, sort_keys=True
     ).encode()
