@@ -1,0 +1,106 @@
+"""The physics check of the measure (MuJoCo): the fast subset.
+
+The full set (all Table 1 directions, the 3D box grasps, planned grasps) is
+``benchmarks/physics_validation.py``; its figures are in the README.
+"""
+
+import json
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from cagegrasp.errors import ExtraMissingError
+from cagegrasp.planner.paper import square_case, t_case_2d
+from cagegrasp.planner.physics.statics import classify_contacts, coulomb_statics
+from cagegrasp.quality import Contact, Finger, Grasp
+
+mujoco = pytest.importorskip("mujoco")
+
+from cagegrasp.planner.physics import REFERENCE, build_model, check_grasp  # noqa: E402
+
+
+def _pinch_3d(tau=10.0, mu=0.4, half=0.03, mass=0.2):
+    """Two opposed point fingers on a 3D block (no gravity): the analytic case."""
+    fingers = [
+        Finger.prismatic([Contact([0, half, 0], [0, -1, 0], [1, 0, 0])], [0, -1, 0], tau),
+        Finger.prismatic([Contact([0, -half, 0], [0, 1, 0], [1, 0, 0])], [0, 1, 0], tau),
+    ]
+    inertia = np.diag([1.0, 1.0, 1.0]) * mass * half**2
+    return Grasp(fingers, mass=mass, inertia=inertia, known_wrench=np.zeros(6), friction=mu)
+
+
+def test_table1_fig1a_directions_agree():
+    # +x, -y, +mz and a mixed direction of Fig. 1(a); the full 98 are the benchmark
+    dirs = np.array(
+        [[1, 0, 0], [0, -1, 0], [0, 0, 1], np.array([1, -1, 1]) / math.sqrt(3)], dtype=float
+    )
+    check = check_grasp(square_case("fig1a").grasp, directions=dirs, name="fig1a")
+    assert check.holds
+    for d in check.directions:
+        assert d.simulated is not None, d.label
+        assert abs(d.error) <= 0.05, (d.label, d.predicted, d.simulated)
+    s = check.summary()
+    assert s["median_abs_error"] <= 0.02
+    json.dumps(check.to_dict())
+
+
+def test_blocked_direction_holds_three_times_the_largest_finite():
+    # Fig. 3(a): the jaws' hooks block +y; +x is finite
+    dirs = np.array([[0, 1, 0], [1, 0, 0]], dtype=float)
+    check = check_grasp(t_case_2d(False).grasp, directions=dirs)
+    blocked, free = check.directions
+    assert blocked.predicted == math.inf
+    assert blocked.held_to is not None and blocked.held_to >= 3 * free.predicted * 0.999
+    assert check.to_dict()["directions"][0]["blocked"] is True
+    assert check.to_dict()["directions"][0]["predicted"] is None
+
+
+def test_small_object_in_reference_units():
+    # a 3 cm, 0.2 kg pinch is simulated at the paper square's scale and read back in N
+    grasp = _pinch_3d()
+    gm = build_model(grasp)
+    body = gm.model.body("object").id
+    assert gm.model.body_mass[body] == pytest.approx(REFERENCE["mass_kg"])
+    assert gm.size == pytest.approx(REFERENCE["size_m"])
+    check = check_grasp(grasp, directions=np.array([[1, 0, 0, 0, 0, 0.0]]))
+    (d,) = check.directions
+    # two sliding contacts at the force limit: 2 mu tau
+    assert d.predicted == pytest.approx(2 * 0.4 * 10.0, rel=1e-3)
+    assert d.simulated == pytest.approx(8.0, rel=0.05)
+    assert d.contact_states == ["slide", "slide"]
+    assert d.coulomb == pytest.approx(8.0, rel=1e-6)
+
+
+def test_coulomb_statics_against_the_slip_is_exact():
+    grasp = _pinch_3d(tau=5.0, mu=0.5)
+    l_x = np.array([1.0, 0, 0, 0, 0, 0])
+    slip = [np.array([1.0, 0, 0])] * 2
+    assert coulomb_statics(grasp, l_x, ["slide", "slide"], slip) == pytest.approx(5.0)
+    # a slip at 45 degrees to the load: friction against it would push along z too, which
+    # nothing balances, so only zero load holds (the measure's sign-wise friction, eq. 7,
+    # would let it resist along -x alone)
+    diag = [np.array([1.0, 0, 1.0]) / math.sqrt(2)] * 2
+    assert coulomb_statics(grasp, l_x, ["slide", "slide"], diag) == pytest.approx(0.0, abs=1e-9)
+    # one sliding along x, one sticking: the moment about z makes the sticking one carry the
+    # same friction, so 2 mu tau again
+    got = coulomb_statics(grasp, l_x, ["slide", "stick"], [slip[0], None])
+    assert got == pytest.approx(5.0, rel=1e-6)
+    # both free: nothing resists
+    assert coulomb_statics(grasp, l_x, ["free", "free"], [None, None]) in (None, 0.0)
+
+
+def test_classify_contacts():
+    normals = np.array([[0, -1.0, 0], [0, 1.0, 0], [1.0, 0, 0]])
+    motion = np.array([[1e-3, 0, 0], [1e-5, 0, 0], [5e-4, 0, 0]])
+    states, slips = classify_contacts(normals, motion)
+    assert states == ["slide", "stick", "free"]
+    assert np.allclose(slips[0], [1, 0, 0])
+    assert slips[1] is None and slips[2] is None
+
+
+def test_missing_extra_names_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "mujoco", None)
+    with pytest.raises(ExtraMissingError, match=r"cagegrasp\[physics\]"):
+        build_model(square_case("fig1a").grasp)
