@@ -104,3 +104,51 @@ def test_missing_extra_names_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(ExtraMissingError, match=r"cagegrasp\[physics\]"):
         build_model(square_case("fig1a").grasp)
+
+
+# -- the command line -------------------------------------------------------------------------
+def test_validate_spec_json_output_and_plot(tmp_path, capsys):
+    import os
+
+    from cagegrasp.planner.cli import main
+
+    example = os.path.join(
+        os.path.dirname(os.path.dirname(__file__)), "examples", "square_fig1a.json"
+    )
+    out, png = tmp_path / "check.json", tmp_path / "check.png"
+    argv = ["validate", example, "--directions", "uniform:3:1", "--json", "-o", str(out)]
+    assert main(argv + ["--plot", str(png)]) == 0
+    cap = capsys.readouterr()
+    (line,) = cap.out.splitlines()
+    doc = json.loads(line)
+    assert doc["holds"] and len(doc["directions"]) == 3
+    assert doc["summary"]["max_abs_error"] <= 0.05
+    saved = json.loads(out.read_text())
+    assert saved["schema"] == "cagegrasp.physics/1"
+    assert saved["checks"][0]["directions"] == doc["directions"]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_validate_table(capsys):
+    from cagegrasp.planner.cli import main
+
+    assert main(["validate", "paper:fig2e", "--directions", "uniform:2:3"]) == 0
+    out = capsys.readouterr().out
+    assert "2D physics check (MuJoCo)" in out and "median |error|" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["validate", "paper:fig9"], "no such paper case"),
+        (["validate", "/nonexistent/spec.json"], "cannot read"),
+        (["validate", "paper:fig1a", "--plot", "x.jpg"], "must end in .png"),
+        (["validate", "paper:fig1a", "--cone-edges", "2"], "--cone-edges"),
+    ],
+)
+def test_validate_bad_input(argv, message, capsys):
+    from cagegrasp.planner.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err

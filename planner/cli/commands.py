@@ -16,6 +16,7 @@ from cagegrasp.fileio import json_text, parse_json_text, write_stdout
 from cagegrasp.planner.cli.formatting import (
     format_escape,
     format_paper,
+    format_physics,
     format_plan,
     format_result,
     progress_bar,
@@ -430,6 +431,75 @@ def cmd_paper(args) -> int:
     return 0
 
 
+# -- validate ---------------------------------------------------------------------------------
+def _validate_targets(source: str, rank: int, every: bool):
+    """``[(title, grasp, directions)]`` of a spec, a document's grasps or a paper case."""
+    if source.startswith("paper:"):
+        from cagegrasp.planner.paper import paper_cases
+
+        cases = {c.key: c for c in paper_cases()}
+        key = source.removeprefix("paper:")
+        if key not in cases:
+            raise InputError(f"{source}: no such paper case (one of {', '.join(cases)})")
+        return [(f"{key} ({cases[key].title})", cases[key].grasp, "paper")]
+    from cagegrasp.fileio import read_json_object
+
+    data = read_json_object(source, "grasp spec or grasps document")
+    if "schema" in data:
+        from cagegrasp.planner.document import GraspsDocument
+
+        doc = GraspsDocument(data, where=source)
+        ranks = doc.ranks if every else [rank]
+        entries = [doc.grasp(r) for r in ranks]
+        if not entries:
+            raise InputError(f"{source}: the document holds no grasps")
+        return [(f"{source} rank {g.rank}", g.grasp, g.directions) for g in entries]
+    from cagegrasp.quality.spec import parse_spec
+
+    spec = parse_spec(data)
+    title = source if spec.name is None else f"{source} ({spec.name})"
+    return [(title, spec.grasp, spec.directions)]
+
+
+def cmd_validate(args) -> int:
+    from cagegrasp.fileio import check_output_path, write_json
+    from cagegrasp.planner.physics import check_grasp
+
+    inputs = [] if args.source.startswith("paper:") else [args.source]
+    if args.plot is not None:
+        if not args.plot.lower().endswith(".png"):
+            raise InputError(f"--plot {args.plot}: the file name must end in .png")
+        check_output_path(args.plot, "--plot", inputs)
+    if args.output is not None:
+        check_output_path(args.output, "-o", inputs)
+    targets = _validate_targets(args.source, args.rank, args.all)
+    checks, out_docs = [], []
+    for title, grasp, dirs in targets:
+        if args.directions:
+            dirs = args.directions
+        interactive = sys.stderr.isatty() and not args.quiet and not args.json
+        progress = progress_bar(sys.stderr, "simulating") if interactive else None
+        check = check_grasp(grasp, dirs, name=title, cone_edges=args.cone_edges, progress=progress)
+        checks.append(check)
+        doc = {"source": args.source, "title": title}
+        doc.update(check.to_dict())
+        out_docs.append(doc)
+        if args.json:
+            _json_line(doc)
+        else:
+            _out(format_physics(title, check))
+            _out()
+    if args.output is not None:
+        write_json(args.output, {"schema": "cagegrasp.physics/1", "checks": out_docs}, "-o", inputs)
+        (_err if args.json else _out)(f"wrote {args.output}")
+    if args.plot is not None:
+        from cagegrasp.planner.physics.plots import check_chart
+
+        check_chart([c for c in checks if c.holds] or checks, args.plot, "--plot", inputs)
+        (_err if args.json else _out)(f"wrote {args.plot}")
+    return 0
+
+
 COMMANDS = {
     "evaluate": cmd_evaluate,
     "plan": cmd_plan,
@@ -440,4 +510,5 @@ COMMANDS = {
     "bench": cmd_bench,
     "report": cmd_report,
     "paper": cmd_paper,
+    "validate": cmd_validate,
 }

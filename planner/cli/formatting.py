@@ -9,6 +9,7 @@ __all__ = [
     "fmt",
     "format_escape",
     "format_paper",
+    "format_physics",
     "format_plan",
     "format_result",
     "progress_bar",
@@ -156,3 +157,40 @@ def progress_bar(stream=None, label: str = "evaluating"):
         stream.flush()
 
     return show
+
+
+def format_physics(title: str, check) -> str:
+    """The table of one :class:`~cagegrasp.planner.physics.PhysicsCheck`."""
+    lines = [f"{title}: {check.dimension}D physics check (MuJoCo), {check.wall_s:.1f} s"]
+    if not check.holds:
+        lines.append("  does not hold (the measure): nothing to simulate")
+        return "\n".join(lines)
+    s = check.summary()
+    if s["median_abs_error"] is not None:
+        lines.append(
+            f"  median |error| {100 * s['median_abs_error']:.2f} %, "
+            f"max {100 * s['max_abs_error']:.2f} % over {len(check.errors)} finite directions"
+        )
+    if s["blocked"]:
+        lines.append(f"  blocked: {s['blocked_held']}/{s['blocked']} held to 3x the largest z_i")
+    if check.cone_edges is not None:
+        lines.append(f"  measure on a {check.cone_edges}-edge pyramid (MuJoCo's cone is circular)")
+    w = max([16] + [len(d.label) + 2 for d in check.directions])
+    lines.append(f"  {'direction':<{w}}{'z_i [N]':>9}{'sim [N]':>9}{'error':>8}  contacts / note")
+    notes: dict[str, int] = {}
+    for d in check.directions:
+        if d.simulated is not None:
+            sim = fmt(d.simulated)
+        elif d.held_to is not None:
+            sim = f"{'>' + format(d.held_to, '.3f'):>9}"
+        else:
+            sim = fmt(None)
+        err = "" if d.error is None else f"{100 * d.error:+.1f}%"
+        states = " ".join(d.contact_states) if d.contact_states else ""
+        mark = ""
+        if d.note:
+            mark = f" [{notes.setdefault(d.note, len(notes) + 1)}]"
+        lines.append(f"  {d.label:<{w}}{fmt(d.predicted)}{sim}{err:>8}  {states}{mark}")
+    for note, k in notes.items():
+        lines.append(f"  [{k}] {note}")
+    return "\n".join(lines)

@@ -79,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     _show(sub)
     _export(sub)
     _bench(sub)
+    _validate(sub)
     _paper(sub)
     return parser
 
@@ -319,6 +320,39 @@ def _bench(sub) -> None:
     )
     rp.add_argument("results", metavar="DIR", help="a folder written by 'cagegrasp bench'")
     rp.add_argument("-o", "--output", metavar="OUTDIR", help="where to write (default DIR)")
+
+
+def _validate(sub) -> None:
+    va = sub.add_parser(
+        "validate",
+        help="physics check of the measure: break-away per direction in MuJoCo",
+        description="Simulate each direction's break-away wrench (MuJoCo, the 'physics' "
+        "extra) and report it beside the measure's z_i (README, 'Physics check').",
+    )
+    va.add_argument(
+        "source",
+        metavar="SOURCE",
+        help="a grasp spec (JSON), a grasps document, or paper:KEY (fig1a ... fig5b)",
+    )
+    which = va.add_mutually_exclusive_group()
+    which.add_argument("--rank", type=_count, default=1, help="document: the grasp (default 1)")
+    which.add_argument("--all", action="store_true", help="document: every grasp")
+    va.add_argument(
+        "--directions",
+        metavar="D",
+        help="override the directions: 'paper', 'uniform:N' or 'uniform:N:SEED'",
+    )
+    va.add_argument(
+        "--cone-edges",
+        type=_bounded(3, integer=True),
+        default=64,
+        help="3D: friction pyramid edges of the measure compared (default 64: the circular "
+        "cone MuJoCo simulates, to 0.12 %%)",
+    )
+    va.add_argument("--plot", metavar="PNG", help="bars per direction: measure and simulation")
+    va.add_argument("-o", "--output", metavar="JSON", help="write the checks here (JSON)")
+    va.add_argument("--json", action="store_true", help="one JSON object per grasp per line")
+    va.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _paper(sub) -> None:

@@ -406,6 +406,10 @@ def _difference(grasp, l_i, check: DirectionCheck) -> str:
             f"friction and load sharing: the simulated contact pattern holds {coul:.4g} N "
             "with Coulomb friction and the best force distribution"
         )
-    if abs(l_i[grasp.dimension :]).max() > 0:
-        return "second-order geometry: a finite rotation turns the contact normals"
-    return "unexplained by the first-order statics"
+    if coul is None:
+        return (
+            "second order or dynamics: the simulated contact pattern has no first-order "
+            "equilibrium (a finite rotation turns the normals, or the motion was not "
+            "quasi-static)"
+        )
+    return "unbounded in first-order statics: the simulated contact pattern blocks the load"
