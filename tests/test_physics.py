@@ -152,3 +152,28 @@ def test_validate_bad_input(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0], err
+
+
+def test_finger_travel_is_named():
+    # a planned three-finger box grasp (seed 10, rank 3): a pinch along x and a finger pushing
+    # down on top; a load that turns the box about the pinch axis lifts it off the top finger,
+    # whose servo follows only to its set-point, while the measure's finger keeps pushing
+    fingers = [
+        Finger.prismatic([Contact([0.0263, 0.0062, 0.02], [0, 0, -1])], [0, 0, -1], 15.0),
+        Finger.prismatic([Contact([-0.05, -0.0174, -0.0112], [1, 0, 0])], [1, 0, 0], 15.0),
+        Finger.prismatic([Contact([0.05, 0.0052, -0.0089], [-1, 0, 0])], [-1, 0, 0], 15.0),
+    ]
+    grasp = Grasp(
+        fingers,
+        mass=0.24,
+        inertia=np.diag([0.000104, 0.000232, 0.000272]),
+        known_wrench=[0, 0, -2.3544, 0, 0, 0],
+        friction=0.5,
+    )
+    l_i = np.array([0.06, -0.16, -0.12, -0.74, 0.54, 0.35])
+    check = check_grasp(grasp, directions=(l_i / np.linalg.norm(l_i))[None])
+    (d,) = check.directions
+    assert check.settled
+    assert d.error < -0.5
+    assert d.contact_states[0] == "free"
+    assert d.note.startswith("finger travel: contacts [0]")

@@ -50,6 +50,11 @@ PROTOCOL = {
     "chunk_steps": 10,
     # a relative error above this gets a note naming the principled difference
     "note_tolerance": 0.05,
+    # after settling, the contact points may drift at most this fraction of the threshold in
+    # a further ``settle_check_s`` under the known wrench alone: otherwise the grasp did not
+    # settle (the fingers at their set-points do not balance it) and nothing is read
+    "settle_drift_fraction": 0.2,
+    "settle_check_s": 0.5,
 }
 
 
@@ -107,6 +112,9 @@ class PhysicsCheck:
     holds : bool
         The measure's verdict on holding (no values when it does not hold).
     directions : list of DirectionCheck
+    settled : bool
+        Whether the simulated grasp came to rest under the known wrench (every finger at its
+        set-point, pushing up to its limit); when not, no direction is read.
     cone_edges : int or None
         Edges of the friction pyramid the measure is evaluated on (3D; MuJoCo's cone is
         circular); ``None`` in 2D.
@@ -121,6 +129,7 @@ class PhysicsCheck:
     holds: bool
     directions: list[DirectionCheck]
     cone_edges: int | None
+    settled: bool
     wall_s: float
     settings: dict
     protocol: dict
@@ -137,6 +146,7 @@ class PhysicsCheck:
         finite = [d.predicted for d in self.directions if _finite(d.predicted)]
         weakest = [d.simulated for d in self.directions if d.simulated is not None]
         return {
+            "settled": self.settled,
             "directions": len(self.directions),
             "median_abs_error": statistics.median(errs) if errs else None,
             "max_abs_error": max(errs) if errs else None,
@@ -255,6 +265,7 @@ class _Sim:
             while len(readings) < len(stops) and disp > stops[len(readings)]:
                 readings.append(zeta + rate * dt)
                 states.append(self.relative_points())
+                self.stop_q = self.data.qpos[self.finger_qpos].copy()
             if len(readings) == len(stops):
                 break
         self.stop_points = states
@@ -306,7 +317,7 @@ def check_grasp(
             for i, l_i in enumerate(dirs)
         ]
         return PhysicsCheck(
-            name, grasp.dimension, False, checks, edges, time.perf_counter() - t_start, s, p
+            name, grasp.dimension, False, checks, edges, False, time.perf_counter() - t_start, s, p
         )
     sim = _Sim(grasp, s)
     fu = sim.fu
@@ -316,15 +327,50 @@ def check_grasp(
     finite = [d.value for d in result.profile if _finite(d.value)]
     top = max(finite) * fu if finite else sim.gm.force_scale
     settle_steps = round(p["settle_s"] / sim.model.opt.timestep)
+    sim.reset()
+    sim.apply(sim.known)
+    sim.mujoco.mj_step(sim.model, sim.data, nstep=settle_steps)
+    sim.mark()
+    sim.mujoco.mj_step(
+        sim.model, sim.data, nstep=round(p["settle_check_s"] / sim.model.opt.timestep)
+    )
+    drift = sim.displacement()
+    settled = drift <= p["settle_drift_fraction"] * threshold
     checks = []
     for i, (l_i, d) in enumerate(zip(dirs, result.profile, strict=True)):
-        checks.append(
-            _check_direction(grasp, sim, i, l_i, d, p, threshold, rate, chunk, top, settle_steps)
-        )
+        if settled:
+            checks.append(
+                _check_direction(
+                    grasp, sim, i, l_i, d, p, threshold, rate, chunk, top, settle_steps
+                )
+            )
+        else:
+            checks.append(
+                DirectionCheck(
+                    i,
+                    direction_label(l_i),
+                    d.value,
+                    measure_mode=d.mode,
+                    note=(
+                        "did not settle: with every finger pushing up to its limit from its "
+                        f"set-point the object drifts ({drift / threshold:.2g} thresholds in "
+                        f"{p['settle_check_s']:g} s) under the known wrench alone; the "
+                        "measure chooses each finger's force within [0, tau_max]"
+                    ),
+                )
+            )
         if progress is not None:
             progress(i + 1, len(dirs))
     return PhysicsCheck(
-        name, grasp.dimension, True, checks, edges, time.perf_counter() - t_start, s, p
+        name,
+        grasp.dimension,
+        True,
+        checks,
+        edges,
+        settled,
+        time.perf_counter() - t_start,
+        s,
+        p,
     )
 
 
@@ -364,6 +410,13 @@ def _check_direction(grasp, sim, i, l_i, d, p, threshold, rate, chunk, top, sett
         dim = grasp.dimension
         slips = [None if v is None else v[:dim] / np.linalg.norm(v[:dim]) for v in slips]
         check.coulomb = coulomb_statics(grasp, l_i, states, slips)
+        # contacts lost because their finger ran out of travel (reached its set-point)
+        check_travel = [
+            st == "free" and q >= 0.9 * sim.gm.setpoint
+            for st, q in zip(states, sim.stop_q, strict=True)
+        ]
+    else:
+        check_travel = []
     if blocked:
         check.note = (
             "the measure's block needs an unbounded squeeze (position control); "
@@ -372,15 +425,22 @@ def _check_direction(grasp, sim, i, l_i, d, p, threshold, rate, chunk, top, sett
         return check
     check.error = check.simulated / predicted - 1.0
     if abs(check.error) > p["note_tolerance"]:
-        check.note = _difference(grasp, l_i, check)
+        check.note = _difference(grasp, l_i, check, check_travel)
     return check
 
 
-def _difference(grasp, l_i, check: DirectionCheck) -> str:
-    """The principled difference behind a large error, from the statics of the simulated
-    contact pattern (:mod:`cagegrasp.planner.physics.statics`)."""
+def _difference(grasp, l_i, check: DirectionCheck, travel) -> str:
+    """The principled difference behind a large error, from the fingers' travel and the
+    statics of the simulated contact pattern (:mod:`cagegrasp.planner.physics.statics`)."""
     sim, pred, coul = check.simulated, check.predicted, check.coulomb
     tol = PROTOCOL["note_tolerance"]
+    if any(travel):
+        lost = [k for k, t in enumerate(travel) if t]
+        return (
+            f"finger travel: contacts {lost} lost touch when their fingers reached their "
+            "set-points; the measure's finger keeps pushing (within [0, tau_max]) wherever "
+            "the object goes"
+        )
     if check.error > 0:
         return (
             "physics holds more: static friction at contacts the measure's mode leaves "
