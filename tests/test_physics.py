@@ -117,7 +117,7 @@ def test_validate_spec_json_output_and_plot(tmp_path, capsys):
     )
     out, png = tmp_path / "check.json", tmp_path / "check.png"
     argv = ["validate", example, "--directions", "uniform:3:1", "--json", "-o", str(out)]
-    assert main(argv + ["--plot", str(png)]) == 0
+    assert main([*argv, "--plot", str(png)]) == 0
     cap = capsys.readouterr()
     (line,) = cap.out.splitlines()
     doc = json.loads(line)

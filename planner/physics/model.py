@@ -44,7 +44,8 @@ REFERENCE = {"size_m": 1.0, "mass_kg": 1.0, "force_N": 40.0}
 SETTINGS = {
     # <= 1 ms: at 2 ms the stiff finger servos go unstable
     "timestep_s": 0.001,
-    # static friction without creep: at the default 1 it creeps (-71 %), at 100 on slow ramps
+    # static friction without creep: at the default 1 it creeps (-71 %); with the object's
+    # damping below, 100 to 10,000 agree within 0.5 points (benchmarks: sensitivity)
     "impratio": 1000.0,
     # contact time constant: the default 0.02 is too soft (median -19.5 %, worst -70 %)
     "contact_timeconst_s": 0.005,
