@@ -177,3 +177,19 @@ def test_finger_travel_is_named():
     assert d.error < -0.5
     assert d.contact_states[0] == "free"
     assert d.note.startswith("finger travel: contacts [0]")
+
+
+def test_non_prismatic_finger_is_refused():
+    from cagegrasp.errors import InputError
+
+    c = Contact([0, 0.03, 0], [0, -1, 0], [1, 0, 0])
+    two_joints = Finger([c], np.array([[[0, 1], [-1, 0], [0, 0]]], dtype=float), [5.0, 5.0], "f")
+    grasp = Grasp(
+        [two_joints, _pinch_3d().fingers[1]],
+        mass=0.2,
+        inertia=np.eye(3) * 1e-4,
+        known_wrench=np.zeros(6),
+        friction=0.4,
+    )
+    with pytest.raises(InputError, match="f: the physics check models prismatic fingers only"):
+        build_model(grasp)

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cagegrasp.errors import ExtraMissingError
+from cagegrasp.errors import ExtraMissingError, InputError
 
 __all__ = ["REFERENCE", "SETTINGS", "GraspModel", "build_model"]
 
@@ -141,8 +141,34 @@ def _lift(v: np.ndarray) -> np.ndarray:
     return np.append(v, 0.0) if v.shape == (2,) else v
 
 
+def _check_prismatic(grasp) -> None:
+    """The model's fingers slide on one joint: refuse any other finger kinematics."""
+    for i, f in enumerate(grasp.fingers):
+        jac = np.asarray(f.jacobians, dtype=float)
+        name = f.name or f"finger {i}"
+        if (
+            jac.shape[2] != 1
+            or not np.allclose(jac, jac[:1], atol=1e-9)
+            or abs(float(np.linalg.norm(jac[0, :, 0])) - 1.0) > 1e-9
+        ):
+            raise InputError(
+                f"{name}: the physics check models prismatic fingers only (one joint along "
+                f"a unit axis, the same at every contact); this one has {jac.shape[2]} "
+                "joint(s) or another Jacobian"
+            )
+
+
 def build_model(grasp, settings: dict | None = None) -> GraspModel:
-    """The MuJoCo model of a :class:`~cagegrasp.quality.Grasp` (module docstring)."""
+    """The MuJoCo model of a :class:`~cagegrasp.quality.Grasp` (module docstring).
+
+    Raises
+    ------
+    InputError
+        A finger is not prismatic (one joint, the same axis at every contact).
+    ExtraMissingError
+        MuJoCo is not installed.
+    """
+    _check_prismatic(grasp)
     mujoco = _mujoco()
     s = {**SETTINGS, **(settings or {})}
     planar = grasp.dimension == 2
