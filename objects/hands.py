@@ -87,26 +87,35 @@ HAND_PRESETS = {
 
 def hand_preset(name: str):
     """A preset hand: ``three`` or ``four`` (free fingertips), ``parallel`` (= ``franka``),
-    ``franka`` or ``wide`` (grippers)."""
+    ``franka`` or ``wide`` (grippers), ``allegro`` or ``panda`` (URDF hands, the ``robots``
+    extra)."""
     from cagegrasp.objects.gripper import GRIPPER_PRESETS, gripper_preset
+    from cagegrasp.objects.urdf_hand import URDF_HAND_PRESETS, urdf_hand_preset
 
     if name in GRIPPER_PRESETS or name == "parallel":
         return gripper_preset(name)
+    if name in URDF_HAND_PRESETS:
+        return urdf_hand_preset(name)
     try:
         return HAND_PRESETS[name]
     except (KeyError, TypeError):
-        names = ", ".join(["parallel", *GRIPPER_PRESETS, *HAND_PRESETS])
-        raise InputError(f"unknown hand {name!r}: a preset ({names}) or a hand JSON file") from None
+        names = ", ".join(["parallel", *GRIPPER_PRESETS, *HAND_PRESETS, *URDF_HAND_PRESETS])
+        raise InputError(
+            f"unknown hand {name!r}: a preset ({names}), a hand JSON file or a URDF"
+        ) from None
 
 
 def hand_from_dict(data, where: str = "hand"):
     """A :class:`HandModel` or a :class:`~cagegrasp.objects.gripper.GripperModel` from its
     JSON form: ``"kind": "gripper"`` (or a gripper ``"preset"``) is a gripper."""
     from cagegrasp.objects.gripper import GRIPPER_PRESETS, GripperModel
+    from cagegrasp.objects.urdf_hand import URDF_HAND_PRESETS, urdf_hand_from_dict
 
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a JSON object")
     preset = data.get("preset")
+    if data.get("kind") == "urdf" or (isinstance(preset, str) and preset in URDF_HAND_PRESETS):
+        return urdf_hand_from_dict(data, where)
     gripper_preset_named = isinstance(preset, str) and (
         preset in GRIPPER_PRESETS or preset == "parallel"
     )
@@ -116,8 +125,16 @@ def hand_from_dict(data, where: str = "hand"):
 
 
 def hand_from_file(path: str):
-    """A hand from a JSON file (:func:`hand_from_dict`)."""
-    return hand_from_dict(read_json_object(path, "hand file"), where=path)
+    """A hand from a JSON file (:func:`hand_from_dict`; a URDF hand's description takes its
+    relative paths from the file's directory), or a URDF with its description beside it."""
+    from cagegrasp.objects.urdf_hand import urdf_hand_from_file
+
+    if path.lower().endswith(".urdf"):
+        return urdf_hand_from_file(path)
+    data = read_json_object(path, "hand file")
+    if data.get("kind") == "urdf":
+        return urdf_hand_from_file(path)
+    return hand_from_dict(data, where=path)
 
 
 def load_hand(name: str):

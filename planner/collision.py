@@ -8,6 +8,10 @@ behind it along the joint axis.  The parallel-jaw gripper
 checked closed at the grasp width, and open (at the full stroke) along the approach from the
 pre-grasp pose to the grasp.
 
+URDF hands (:class:`~cagegrasp.objects.urdf_hand.UrdfHandModel`) are checked while their
+grasps are made (:mod:`cagegrasp.planner.hand_grasps`); here are their link bodies at a
+grasp, for the escape search.
+
 Touching at the contact is the point of a grasp, so every body is shrunk by a stated
 clearance (:data:`CLEARANCE_FRACTION` of the object's size) before testing: what still
 collides penetrates the object away from the contact.  The table (when the scene has one) is
@@ -47,8 +51,16 @@ GRIPPER_REJECT_REASONS = (
 )
 
 
+def _is_urdf(hand) -> bool:
+    return getattr(hand, "kind", None) == "urdf"
+
+
 def reject_reasons(hand) -> tuple[str, ...]:
     """The rejection reasons a hand's placements can have, in a fixed order."""
+    if _is_urdf(hand):
+        from cagegrasp.planner.hand_grasps import HAND_REJECT_REASONS
+
+        return HAND_REJECT_REASONS
     return GRIPPER_REJECT_REASONS if isinstance(hand, GripperModel) else SPREAD_REJECT_REASONS
 
 
@@ -157,8 +169,18 @@ class CollisionChecker:
             out.append((obj, box_corners(rot, c, shrunk)))
         return out
 
+    def _placer(self):
+        from cagegrasp.planner.hand_grasps import HandPlacer
+
+        if getattr(self, "_hand_placer", None) is None:
+            self._hand_placer = HandPlacer(self.obj, self.hand, self.table)
+        return self._hand_placer
+
     def bodies(self, cand: Candidate) -> list:
-        """The hand's FCL bodies at the grasp (shrunk by the clearance)."""
+        """The hand's FCL bodies at the grasp (shrunk by the clearance; a URDF hand's mesh
+        links as they are)."""
+        if _is_urdf(self.hand):
+            return self._placer().bodies(cand, self.clearance)
         if isinstance(self.hand, GripperModel):
             return [b for b, _ in self.gripper_boxes(cand, cand.width)]
         pairs, _ = self.finger_bodies(cand)
@@ -166,6 +188,8 @@ class CollisionChecker:
 
     def reach(self, cand: Candidate) -> float:
         """Largest distance of the hand's bodies at the grasp from the COM, m."""
+        if _is_urdf(self.hand):
+            return self._placer().reach(cand)
         if isinstance(self.hand, GripperModel):
             corners = np.vstack([c for _, c in self.gripper_boxes(cand, cand.width)])
             return float(np.max(np.linalg.norm(corners, axis=1)))
@@ -178,6 +202,8 @@ class CollisionChecker:
     def thinnest(self) -> float:
         """The thinnest feature of the hand's bodies, m (the escape search's resolution)."""
         h = self.hand
+        if _is_urdf(h):
+            return self._placer().kin.thinnest
         if isinstance(h, GripperModel):
             return min(h.finger_thickness, h.finger_width, h.palm_depth, h.palm_width)
         return min(h.tip_radius, h.body_radius or h.tip_radius)
@@ -186,6 +212,8 @@ class CollisionChecker:
     def check(self, cand: Candidate) -> str | None:
         """``None`` if the placement is collision-free, else the reason (see
         :func:`reject_reasons`)."""
+        if _is_urdf(self.hand):
+            return None  # checked while the grasp was made (planner.hand_grasps)
         if isinstance(self.hand, GripperModel):
             return self._check_gripper(cand)
         return self._check_spread(cand)

@@ -36,6 +36,8 @@ def diagnose(result) -> list[str]:
                     f"mu {s.friction:g} x {hand.tau_max:g} N = {grip:.3g} N by friction "
                     f"({units})"
                 )
+    elif getattr(hand, "kind", None) == "urdf":
+        pass  # joint torques: no simple bound on the grip from the limits alone
     elif hand.tau_max is not None and weight > hand.fingers * hand.tau_max:
         out.append(
             f"the grip cannot balance the weight: a {weight:.3g} N object, {hand.fingers} "

@@ -79,7 +79,7 @@ def plan_document(result) -> dict:
         "schema": SCHEMA,
         "generator": f"cagegrasp {__version__}",
         "object": result.obj.to_dict(),
-        "hand": result.hand.to_dict(),
+        "hand": _hand_out(result.hand),
         "scene": result.scene.to_dict(),
         "gravity_m_s2": list(s.gravity),
         "friction": s.friction,
@@ -99,10 +99,21 @@ def plan_document(result) -> dict:
     }
 
 
+def _hand_out(hand) -> dict:
+    """The hand's JSON form; a URDF hand's with the SHA-256 of the URDF it was planned with."""
+    out = hand.to_dict()
+    if getattr(hand, "kind", None) == "urdf":
+        from cagegrasp.objects.urdf_hand import kinematic_hand
+
+        out["urdf_sha256"] = kinematic_hand(hand).urdf_sha256
+    return out
+
+
 def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
     """The document's entry of one planned grasp (a
     :class:`~cagegrasp.planner.planning.PlannedGrasp`)."""
     cand = pg.candidate
+    is_urdf = getattr(hand, "kind", None) == "urdf"
     res = pg.result
     if res is not None:
         values = res.to_dict()
@@ -130,19 +141,9 @@ def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
         "weakest": values["weakest"],
         "gaps": values["gaps"],
         "epsilon": pg.epsilon,
-        **_gripper_pose(obj, hand, cand),
+        **(_hand_pose(obj, hand, cand) if is_urdf else _gripper_pose(obj, hand, cand)),
         "contacts": _contacts_out(obj, cand),
-        "fingers": [
-            {
-                "finger": k,
-                "position": _in_file(obj, cand.positions[k]),
-                "position_com_m": cand.positions[k].tolist(),
-                "normal": cand.normals[k].tolist(),
-                "joint": cand.joints[k].tolist(),
-                "tau_max": _finite_or_none(float(f.tau_max[0])),
-            }
-            for k, f in enumerate(pg.grasp.fingers)
-        ],
+        "fingers": [_finger_out(obj, hand, cand, k, f) for k, f in enumerate(pg.grasp.fingers)],
         "profile": values["profile"],
         "spec": grasp_to_spec(pg.grasp, directions),
     }
@@ -177,6 +178,48 @@ def _gripper_pose(obj: ObjectModel, hand, cand: Candidate) -> dict:
     }
 
 
+def _finger_out(obj: ObjectModel, hand, cand: Candidate, k: int, finger) -> dict:
+    """One finger of a grasp entry.  ``joint``: a prismatic finger's axis, or for a URDF
+    hand's finger the direction its first contact point moves as the finger closes."""
+    out = {
+        "finger": k,
+        "position": _in_file(obj, cand.positions[k]),
+        "position_com_m": cand.positions[k].tolist(),
+        "normal": cand.normals[k].tolist(),
+        "joint": cand.joints[k].tolist(),
+        "tau_max": _finite_or_none(float(finger.tau_max[0])),
+    }
+    if getattr(hand, "kind", None) == "urdf":
+        chain = hand.chains[cand.finger_ids[k]]
+        out["name"] = chain.name
+        out["joints"] = list(chain.joints)
+        out["tau_max"] = [_finite_or_none(float(t)) for t in finger.tau_max]
+    return out
+
+
+def _hand_pose(obj: ObjectModel, hand, cand) -> dict:
+    """The executable part of a URDF hand's grasp: palm pose, joint configuration and
+    pre-grasp (pre-shape at the backed-off palm pose)."""
+    from cagegrasp.objects.urdf_hand import kinematic_hand
+
+    kin = kinematic_hand(hand)
+    rot, origin = cand.pose[:3, :3], cand.pose[:3, 3]
+    approach = rot @ np.asarray(hand.approach, dtype=float)
+    pre = cand.pregrasp_pose
+    return {
+        "pose": _pose_out(obj, rot, origin),
+        "pose_com_m": cand.pose.tolist(),
+        "approach": approach.tolist(),
+        "joint_names": list(kin.joint_names),
+        "joint_values": cand.configuration.tolist(),
+        "pregrasp": {
+            **_pose_out(obj, pre[:3, :3], pre[:3, 3]),
+            "distance_m": hand.pregrasp,
+            "joint_values": cand.preshape.tolist(),
+        },
+    }
+
+
 def _finite_or_none(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
@@ -187,17 +230,21 @@ def _in_file(obj: ObjectModel, p_com: np.ndarray) -> list[float]:
 
 
 def _contacts_out(obj: ObjectModel, cand: Candidate) -> list[dict]:
+    links = getattr(cand, "contact_links", ())
     out = []
     for k in range(len(cand.joints)):
-        for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True):
-            out.append(
-                {
-                    "finger": k,
-                    "position": _in_file(obj, p),
-                    "normal": n.tolist(),
-                    "position_com_m": p.tolist(),
-                }
-            )
+        for j, (p, n) in enumerate(
+            zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
+        ):
+            entry = {
+                "finger": k,
+                "position": _in_file(obj, p),
+                "normal": n.tolist(),
+                "position_com_m": p.tolist(),
+            }
+            if links:
+                entry["link"] = links[k][j]
+            out.append(entry)
     return out
 
 
@@ -426,6 +473,9 @@ class GraspsDocument:
             len(x) == 1 and np.array_equal(x[0], t) for x, t in zip(points, tips_arr, strict=True)
         )
         pose = width = None
+        if getattr(self.hand, "kind", None) == "urdf":
+            cand = self._hand_candidate(g, where, tips_arr, normals, joints, points, point_normals)
+            return DocumentGrasp(rank, g, cand, where)
         if "pose_com_m" in g:
             pose = _matrix(g["pose_com_m"], 4, f"{where}.pose_com_m")
             width = _number(_field(g, "width_m", where), f"{where}.width_m")
@@ -439,6 +489,54 @@ class GraspsDocument:
             width,
         )
         return DocumentGrasp(rank, g, cand, where)
+
+    def _hand_candidate(self, g, where, tips, normals, joints, points, point_normals):
+        """A URDF hand's grasp: the candidate with its palm pose and joint configuration."""
+        from cagegrasp.objects.urdf_hand import kinematic_hand
+        from cagegrasp.planner.hand_grasps import HandCandidate
+
+        kin = kinematic_hand(self.hand)
+        pose = _matrix(_field(g, "pose_com_m", where), 4, f"{where}.pose_com_m")
+        names = _field(g, "joint_names", where)
+        if names != list(kin.joint_names):
+            _fail(f"{where}.joint_names", f"expected the hand's joints {list(kin.joint_names)}")
+        n = len(names)
+        q = _vector(_field(g, "joint_values", where), n, f"{where}.joint_values")
+        pre = _field(g, "pregrasp", where)
+        if not isinstance(pre, dict):
+            _fail(f"{where}.pregrasp", "expected an object")
+        q0 = _vector(_field(pre, "joint_values", f"{where}.pregrasp"), n, f"{where}.pregrasp")
+        if np.any(q < kin.lower - 1e-9) or np.any(q > kin.upper + 1e-9):
+            _fail(f"{where}.joint_values", "outside the URDF's joint limits")
+        ids = []
+        for j, f in enumerate(g["fingers"]):
+            name = _field(f, "name", f"{where}.fingers[{j}]")
+            chains = [c.name for c in self.hand.chains]
+            if name not in chains:
+                _fail(f"{where}.fingers[{j}].name", f"no finger {name!r} in the hand")
+            ids.append(chains.index(name))
+        links = []
+        per: dict[int, list] = {}
+        for c in g["contacts"]:
+            per.setdefault(c["finger"], []).append(c.get("link"))
+        links = tuple(tuple(per.get(k, ())) for k in range(len(ids)))
+        a = pose[:3, :3] @ np.asarray(self.hand.approach, dtype=float)
+        pre_pose = pose.copy()
+        pre_pose[:3, 3] -= self.hand.pregrasp * a
+        return HandCandidate(
+            tips,
+            np.array(normals),
+            np.array(joints),
+            points,
+            point_normals,
+            pose,
+            None,
+            configuration=q,
+            preshape=q0,
+            pregrasp_pose=pre_pose,
+            finger_ids=tuple(ids),
+            contact_links=links,
+        )
 
     # -- access -------------------------------------------------------------------------------
     @property

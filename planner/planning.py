@@ -20,9 +20,11 @@ from cagegrasp.errors import CagegraspError, InputError
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.objects.urdf_hand import UrdfHandModel
 from cagegrasp.planner.collision import CollisionChecker, reject_reasons
 from cagegrasp.planner.diagnosis import diagnose
 from cagegrasp.planner.gripper_grasps import Closure, gripper_stream
+from cagegrasp.planner.hand_grasps import HandCandidate, hand_stream
 from cagegrasp.planner.ranking import rank_order
 from cagegrasp.planner.sampler import Candidate, given_points_stream, spread_stream
 from cagegrasp.planner.scene import Scene
@@ -70,7 +72,8 @@ class PlanSettings:
     points : str or None
         Where contacts were restricted to (e.g. ``"edge midpoints"``), or ``None``.
     rolls : int or None
-        Approach directions per antipodal pair (gripper), ``None`` for other hands.
+        Approach directions per antipodal pair (gripper) or palm rolls per surface point
+        (URDF hands), ``None`` for free fingertips.
     """
 
     samples: int
@@ -200,9 +203,22 @@ class PlanResult:
 def grasp_of_candidate(obj: ObjectModel, hand, cand: Candidate, friction: float, gravity) -> Grasp:
     """The grasp the measure evaluates for a placement: each finger a prismatic joint along
     its axis with the hand's force limit and its point contacts (a pad's patch: several, each
-    with the surface normal there), the object's weight as the known wrench."""
+    with the surface normal there), the object's weight as the known wrench.  A URDF hand's
+    fingers have their joints: each contact's closing Jacobian (pinocchio, at the contact on
+    its link) and a force limit per joint (eq. 2-3)."""
     fingers = []
-    for k, m in enumerate(cand.joints):
+    if isinstance(cand, HandCandidate):
+        from cagegrasp.objects.urdf_hand import kinematic_hand
+
+        kin = kinematic_hand(hand)
+        for k, i in enumerate(cand.finger_ids):
+            contacts = [
+                Contact(p, n)
+                for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
+            ]
+            name = hand.chains[i].name
+            fingers.append(Finger(contacts, cand.jacobians[k], kin.tau_max[i], name=name))
+    for k, m in enumerate([] if isinstance(cand, HandCandidate) else cand.joints):
         contacts = [
             Contact(p, n)
             for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
@@ -243,6 +259,10 @@ def _evaluate(job: tuple[Grasp, np.ndarray, float, float | None]):
 
 
 def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene):
+    if isinstance(hand, UrdfHandModel):
+        if points is not None:
+            raise InputError("--midpoints applies to free fingertips (--hand three|four)")
+        return hand_stream(obj, hand, rng, rolls, scene.table)
     if isinstance(hand, GripperModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
@@ -303,7 +323,8 @@ def plan(
         Budget of one candidate's evaluation, s: a candidate past it is recorded as failed,
         and the others go on.
     rolls : int
-        Approach directions about each antipodal pair's closing axis (gripper only).
+        Approach directions about each antipodal pair's closing axis (gripper), palm rolls
+        about the approach per surface point (URDF hands).
 
     Returns
     -------
@@ -327,7 +348,7 @@ def plan(
             "benchmark suite for larger studies)"
         )
     dirs = parse_directions(directions, d)  # validate before any work
-    is_gripper = isinstance(hand, GripperModel)
+    is_gripper = isinstance(hand, GripperModel | UrdfHandModel)
     settings = PlanSettings(
         samples,
         seed,

@@ -29,10 +29,13 @@ MAX_SHOW_TOP = 12
 
 def hand_meshes(hand, cand) -> list:
     """The hand's parts at a grasp as trimesh meshes (COM frame, 3D): the gripper's palm and
-    fingers (boxes), or each free finger's tip sphere and body capsule."""
+    fingers (boxes), a URDF hand's link geometry at the grasp's joint configuration (placed by
+    pinocchio's forward kinematics), or each free finger's tip sphere and body capsule."""
     import trimesh
 
     out = []
+    if getattr(hand, "kind", None) == "urdf":
+        return _urdf_meshes(hand, cand)
     if isinstance(hand, GripperModel):
         rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
         for _, centre, size in hand.boxes(cand.width):
@@ -52,6 +55,29 @@ def hand_meshes(hand, cand) -> list:
             t = pose_matrix(rotation_z_to(-m), centre - 0.5 * hand.body_length * m)
             cap.apply_transform(t)
             out.append(cap)
+    return out
+
+
+def _urdf_meshes(hand, cand) -> list:
+    import trimesh
+
+    from cagegrasp.objects.urdf_hand import kinematic_hand
+
+    kin = kinematic_hand(hand)
+    out = []
+    for g, m in zip(kin.geometries, kin.placements(cand.configuration), strict=True):
+        if g.shape == "box":
+            part = trimesh.creation.box(g.size)
+        elif g.shape == "sphere":
+            part = trimesh.creation.icosphere(2, float(g.size[0]))
+        elif g.shape == "cylinder":
+            part = trimesh.creation.cylinder(float(g.size[0]), float(g.size[1]))
+        elif g.shape == "capsule":
+            part = trimesh.creation.capsule(height=float(g.size[1]), radius=float(g.size[0]))
+        else:
+            part = trimesh.Trimesh(g.vertices, g.faces, process=False)
+        part.apply_transform(cand.pose @ m)
+        out.append(part)
     return out
 
 

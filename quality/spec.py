@@ -15,6 +15,11 @@
                   "name": "...",            optional
                   "contacts": [{"position": [..], "normal": [.. inward ..],
                                 "tangent": [..]}]}],   tangent optional
+     -- or, for a finger of L joints (eq. 2), instead of "joint":
+                 {"jacobians": [[[..L..] x d] per contact],  J_k: contact velocity per
+                                                         unit joint motion (closing positive)
+                  "tau_max": [.. L ..] | 40.0 | null,   per joint (null: position-controlled)
+                  "joint_names": [.. L ..], ...}        optional labels
      "directions": "paper" | "uniform:N" | "uniform:N:SEED" | [[..], ..],   optional
      "name": "..."}                    optional label
 
@@ -50,7 +55,7 @@ _TOP_KEYS = {
     "name",
 }
 _REQUIRED = ("dimension", "mass", "inertia", "known_wrench", "friction", "fingers")
-_FINGER_KEYS = {"joint", "tau_max", "contacts", "name"}
+_FINGER_KEYS = {"joint", "jacobians", "joint_names", "tau_max", "contacts", "name"}
 _CONTACT_KEYS = {"position", "normal", "tangent"}
 
 
@@ -183,12 +188,21 @@ def parse_spec(obj) -> ParsedSpec:
     for i, f in enumerate(fingers_obj):
         fw = f"fingers[{i}]"
         _check_keys(f, _FINGER_KEYS, fw)
-        for key in ("joint", "contacts"):
-            if key not in f:
-                raise SpecError(f"missing key {key!r}", fw)
-        joint = _nonzero(_vector(f["joint"], dim, f"{fw}.joint"), f"{fw}.joint")
+        if "contacts" not in f:
+            raise SpecError("missing key 'contacts'", fw)
+        if "joint" not in f and "jacobians" not in f:
+            raise SpecError("missing key 'joint' (a prismatic finger; or 'jacobians')", fw)
+        if "joint" in f and "jacobians" in f:
+            raise SpecError("give 'joint' (a prismatic finger) or 'jacobians', not both", fw)
+        joint = None
+        if "joint" in f:
+            joint = _nonzero(_vector(f["joint"], dim, f"{fw}.joint"), f"{fw}.joint")
         if "tau_max" in f:
-            tau = _tau(f["tau_max"], f"{fw}.tau_max")
+            tau = f["tau_max"]
+            if joint is not None or not isinstance(tau, list):
+                tau = _tau(tau, f"{fw}.tau_max")
+            else:
+                tau = [_tau(t, f"{fw}.tau_max[{j}]") for j, t in enumerate(tau)]
         elif has_default_tau:
             tau = default_tau
         else:
@@ -218,7 +232,10 @@ def parse_spec(obj) -> ParsedSpec:
                 contacts.append(Contact(p, n, t))
             except InputError as exc:
                 raise SpecError(str(exc).removeprefix("contact "), cw) from None
-        fingers.append(Finger.prismatic(contacts, joint=joint, tau_max=tau, name=name))
+        if joint is not None:
+            fingers.append(Finger.prismatic(contacts, joint=joint, tau_max=tau, name=name))
+        else:
+            fingers.append(_jacobian_finger(f, contacts, tau, dim, name, fw))
 
     try:
         directions = parse_directions(obj.get("directions", "paper"), dim)
@@ -234,37 +251,86 @@ def parse_spec(obj) -> ParsedSpec:
     return ParsedSpec(grasp, directions, com, name)
 
 
+def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
+    """A finger of the general form (``jacobians``, per-joint ``tau_max``)."""
+    jac_obj = f["jacobians"]
+    if not isinstance(jac_obj, list) or len(jac_obj) != len(contacts):
+        raise SpecError(
+            f"expected one {dim}xL matrix per contact ({len(contacts)})", f"{fw}.jacobians"
+        )
+    mats = []
+    width = None
+    for j, m in enumerate(jac_obj):
+        jw = f"{fw}.jacobians[{j}]"
+        if not isinstance(m, list) or len(m) != dim:
+            raise SpecError(f"expected a {dim}xL matrix (a list of {dim} rows)", jw)
+        rows = []
+        for r, row in enumerate(m):
+            if not isinstance(row, list) or not row:
+                raise SpecError("expected a non-empty list of numbers", f"{jw}[{r}]")
+            width = len(row) if width is None else width
+            rows.append(_vector(row, width, f"{jw}[{r}]"))
+        mats.append(np.array(rows))
+    jac = np.array(mats)
+    if isinstance(tau, list):
+        if len(tau) != width:
+            raise SpecError(f"expected {width} limits (one per joint)", f"{fw}.tau_max")
+        tau_arr = np.array(tau, dtype=float)
+    else:
+        tau_arr = np.full(width, tau, dtype=float)
+    names = f.get("joint_names")
+    if names is not None and (
+        not isinstance(names, list)
+        or len(names) != width
+        or not all(isinstance(x, str) for x in names)
+    ):
+        raise SpecError(f"expected {width} joint names", f"{fw}.joint_names")
+    try:
+        return Finger(contacts, jac, tau_arr, name)
+    except InputError as exc:
+        raise SpecError(str(exc).removeprefix("finger: "), fw) from None
+
+
 def grasp_to_spec(
     grasp: Grasp,
     directions="paper",
     name: str | None = None,
 ) -> dict:
-    """The spec of a grasp whose fingers are single prismatic joints (COM at the origin).
+    """The spec of a grasp (COM at the origin): a finger of one prismatic joint (every
+    contact's Jacobian the same unit axis) as ``joint``, any other as ``jacobians``.
 
     ``parse_spec(grasp_to_spec(g))`` rebuilds the same grasp.
-
-    Raises
-    ------
-    InputError
-        If a finger has several joints or contacts with different joint axes (not expressible
-        in this spec format).
     """
     fingers = []
-    for i, f in enumerate(grasp.fingers):
-        if f.num_joints != 1 or not np.allclose(f.jacobians, f.jacobians[:1]):
-            raise InputError(f"finger {i}: not a single prismatic joint; no spec form")
-        entry = {
-            "joint": f.jacobians[0, :, 0].tolist(),
-            "tau_max": None if math.isinf(f.tau_max[0]) else float(f.tau_max[0]),
-            "contacts": [
-                {
-                    "position": c.position.tolist(),
-                    "normal": c.normal.tolist(),
-                    "tangent": c.tangent.tolist(),
-                }
-                for c in f.contacts
-            ],
-        }
+    for f in grasp.fingers:
+        axis = f.jacobians[0, :, 0] if f.num_joints == 1 else None
+        prismatic = (
+            axis is not None
+            and abs(float(np.linalg.norm(axis)) - 1.0) < 1e-12
+            and np.array_equal(f.jacobians, np.repeat(f.jacobians[:1], len(f.contacts), axis=0))
+        )
+        if prismatic:
+            entry = {
+                "joint": axis.tolist(),
+                "tau_max": None if math.isinf(f.tau_max[0]) else float(f.tau_max[0]),
+            }
+        else:
+            entry = {
+                "jacobians": f.jacobians.tolist(),
+                "tau_max": [None if math.isinf(t) else float(t) for t in f.tau_max],
+            }
+        entry.update(
+            {
+                "contacts": [
+                    {
+                        "position": c.position.tolist(),
+                        "normal": c.normal.tolist(),
+                        "tangent": c.tangent.tolist(),
+                    }
+                    for c in f.contacts
+                ],
+            }
+        )
         if f.name is not None:
             entry["name"] = f.name
         fingers.append(entry)

@@ -1,0 +1,993 @@
+"""Robot hands from URDF: a hand description, the kinematic model (pinocchio) and the links'
+collision geometry (python-fcl).
+
+A **hand description** (JSON, README "URDF hands") names what the URDF alone does not say::
+
+    {"kind": "urdf",
+     "name": "three_finger",
+     "urdf": "three_finger.urdf",          relative to the description file (or absolute)
+     "package_dirs": ["."],                optional: where package:// paths resolve
+     "palm": "palm",                       the palm link: its frame is the hand's pose
+     "approach": [0, 0, 1],                palm frame: the direction the hand moves to reach
+     "centre": [0, 0, 0.06],               palm frame: the point aimed at the object, m
+     "fingers": [{"name": "f0",
+                  "joints": ["f0_j0", "f0_j1"],   base to tip
+                  "closing": [-1, -1]}],         +1 / -1: the joint's closing direction;
+                                                 0: held at its pre-shape (position control)
+     "preshape": {"f0_j0": 0.3},           optional, rad or m; default: the open limit
+     "closed": {"f0_j0": -1.0},            optional; default: the closing limit
+     "locked": {"arm_joint": 0.0},         optional: other movable joints' values
+     "tau_max": "urdf",                    "urdf" (the URDF effort limits), a number, null
+                                           (position control) or {joint: number | null}
+     "depth": 0.03, "pregrasp": 0.05, "compliance": 0.001}   m, optional
+
+**Sign convention** (paper eq. 2-3): each finger joint's coordinate is taken along its
+closing direction, ``theta_j = closing_j * q_j``.  A contact's Jacobian column for the joint
+is the contact point's velocity per unit of closing motion, so the joint force
+``tau_j = J_j^T f`` of a pushing contact force is positive when the contact pushes the finger
+back open, and the hybrid controller's bound reads ``0 <= tau_j <= tau_max_j``: a joint
+pushes in its closing direction only.  Joints with ``closing = 0`` are position-controlled.
+
+Frames: the palm frame is the palm link's frame; every placement here is in it (m, rad).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from cagegrasp.errors import InputError
+
+__all__ = [
+    "URDF_HAND_PRESETS",
+    "FingerChain",
+    "KinematicHand",
+    "LinkGeometry",
+    "UrdfHandModel",
+    "kinematic_hand",
+    "urdf_hand_from_dict",
+    "urdf_hand_from_file",
+    "urdf_hand_preset",
+]
+
+#: Largest accepted hand length (depth, pregrasp, compliance, centre), m.
+MAX_URDF_HAND_LENGTH_M = 2.0
+
+#: Points sampled on each side of a box face (and per ring of other primitives) for the
+#: contact patches: a 7 x 7 grid finds the corners of a flat contact and resolves a curved one
+#: to a seventh of the link's size.
+SURFACE_GRID = 7
+
+#: Points sampled on a sphere or on a mesh link (a fixed low-discrepancy set, so that the same
+#: hand always gives the same contacts).
+SURFACE_POINTS = 400
+
+_DESCRIPTION_KEYS = {
+    "kind",
+    "name",
+    "urdf",
+    "package_dirs",
+    "palm",
+    "approach",
+    "centre",
+    "fingers",
+    "preshape",
+    "closed",
+    "locked",
+    "tau_max",
+    "depth",
+    "pregrasp",
+    "compliance",
+    "urdf_sha256",
+    "preset",
+}
+_FINGER_KEYS = {"name", "joints", "closing"}
+
+_ERD = "example-robot-data:"
+
+
+def _fail(where: str, message: str):
+    raise InputError(f"{where}: {message}")
+
+
+def _length(value, where: str, low_open: bool = True) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        _fail(where, f"expected a length in m, got {value!r}")
+    v = float(value)
+    if (v <= 0 if low_open else v < 0) or v > MAX_URDF_HAND_LENGTH_M:
+        _fail(where, f"must be a length of 0-{MAX_URDF_HAND_LENGTH_M:g} m, got {value!r}")
+    return v
+
+
+def _vec3(value, where: str, unit: bool = False) -> tuple[float, float, float]:
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        _fail(where, f"expected 3 numbers, got {value!r}")
+    out = []
+    for x in value:
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            _fail(where, f"expected 3 finite numbers, got {value!r}")
+        out.append(float(x))
+    v = np.array(out)
+    if unit:
+        n = float(np.linalg.norm(v))
+        if not n > 0:
+            _fail(where, "zero vector")
+        v = v / n
+    return tuple(float(x) for x in v)
+
+
+def _joint_values(value, where: str) -> dict[str, float]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        _fail(where, "expected an object {joint: value}")
+    out = {}
+    for k, v in value.items():
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            _fail(f"{where}.{k}", f"expected a number (rad or m), got {v!r}")
+        out[str(k)] = float(v)
+    return out
+
+
+@dataclass(frozen=True)
+class FingerChain:
+    """One finger of a URDF hand.
+
+    Attributes
+    ----------
+    name : str
+    joints : tuple of str
+        Its movable joints, base to tip.
+    closing : tuple of int
+        Per joint ``+1`` or ``-1`` (the direction of ``q`` that closes the hand) or ``0`` (held
+        at its pre-shape value, position-controlled).
+    """
+
+    name: str
+    joints: tuple[str, ...]
+    closing: tuple[int, ...]
+
+    @classmethod
+    def from_dict(cls, data, where: str) -> FingerChain:
+        if not isinstance(data, dict):
+            _fail(where, "expected an object")
+        unknown = sorted(set(data) - _FINGER_KEYS)
+        if unknown:
+            _fail(where, f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_FINGER_KEYS))})")
+        name = data.get("name")
+        if not isinstance(name, str) or not name:
+            _fail(f"{where}.name", "expected a non-empty string")
+        joints = data.get("joints")
+        if (
+            not isinstance(joints, list)
+            or not joints
+            or not all(isinstance(j, str) for j in joints)
+        ):
+            _fail(f"{where}.joints", "expected a non-empty list of joint names")
+        closing = data.get("closing")
+        if not isinstance(closing, list) or len(closing) != len(joints):
+            _fail(f"{where}.closing", f"expected {len(joints)} entries of +1, -1 or 0")
+        if any(isinstance(c, bool) or c not in (-1, 0, 1) for c in closing):
+            _fail(f"{where}.closing", f"entries must be +1, -1 or 0, got {closing!r}")
+        if not any(closing):
+            _fail(f"{where}.closing", "no joint closes this finger (all 0)")
+        return cls(name, tuple(joints), tuple(int(c) for c in closing))
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "joints": list(self.joints), "closing": list(self.closing)}
+
+
+@dataclass(frozen=True)
+class UrdfHandModel:
+    """A hand described by a URDF and a hand description (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+    urdf : str
+        Absolute path of the URDF, or ``example-robot-data:RELATIVE`` for a preset's.
+    palm : str
+        The palm link.
+    chains : tuple of FingerChain
+        The fingers (``"fingers"`` in JSON).
+    approach : tuple of 3 floats
+        Palm frame, unit: the direction the hand moves to reach the object.
+    centre : tuple of 3 floats
+        Palm frame, m: the point of the open hand aimed at the object.
+    preshape, closed, locked : dict
+        Joint values (rad or m): the open pre-shape, the end of the closing motion, and the
+        values of movable joints in no finger.  Missing finger joints default to their open
+        and closing limits; missing other joints to 0 clipped into their limits.
+    tau_max : "urdf", float, None or dict
+        Joint force limits (N m revolute, N prismatic): the URDF's ``effort`` limits, one
+        number for every joint, ``None`` (position control), or per joint.
+    depth : float
+        How far past the surface point the centre is aimed at most, m (the sampler aims it
+        midway through the object along the approach, at most this deep).
+    pregrasp : float
+        Back-off of the pre-grasp pose along ``-approach``, m.
+    compliance : float
+        Depth within which link points count as touching, m (the contact patch).
+    package_dirs : tuple of str
+        Where ``package://`` paths resolve.
+    urdf_sha256 : str or None
+        The URDF's SHA-256 as planned (checked when the hand is built from a document).
+    preset : str or None
+        The preset it came from.
+    """
+
+    name: str
+    urdf: str
+    palm: str
+    chains: tuple[FingerChain, ...]
+    approach: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    preshape: dict = field(default_factory=dict)
+    closed: dict = field(default_factory=dict)
+    locked: dict = field(default_factory=dict)
+    tau_max: object = "urdf"
+    depth: float = 0.03
+    pregrasp: float = 0.05
+    compliance: float = 0.001
+    package_dirs: tuple[str, ...] = ()
+    urdf_sha256: str | None = None
+    preset: str | None = None
+    kind: str = "urdf"
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, UrdfHandModel) and self.key == other.key
+
+    @property
+    def key(self) -> str:
+        """A canonical JSON string of the description (cache key)."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @property
+    def fingers(self) -> int:
+        """Number of fingers."""
+        return len(self.chains)
+
+    @property
+    def urdf_path(self) -> str:
+        """The URDF file, resolved (a preset's in the installed example-robot-data)."""
+        if self.urdf.startswith(_ERD):
+            return os.path.join(_erd_share(self.name), self.urdf[len(_ERD) :])
+        return self.urdf
+
+    def with_overrides(self, tau_max=None, **kw):
+        """A copy with ``tau_max`` replaced (``"position"``: position control); other
+        options of the other hands (``tip_radius`` ...) do not apply and are refused."""
+        from dataclasses import replace
+
+        clean = {k: v for k, v in kw.items() if v is not None}
+        if clean:
+            raise InputError(
+                f"hand {self.name}: {', '.join(sorted(clean))} do not apply to a URDF hand "
+                "(edit its description)"
+            )
+        if tau_max is None:
+            return self
+        return replace(self, tau_max=None if tau_max == "position" else float(tau_max))
+
+    def to_dict(self) -> dict:
+        """JSON form (a hand description with the URDF path made absolute)."""
+        out = {
+            "kind": "urdf",
+            "name": self.name,
+            "urdf": self.urdf,
+            "palm": self.palm,
+            "approach": list(self.approach),
+            "centre": list(self.centre),
+            "fingers": [c.to_dict() for c in self.chains],
+            "preshape": dict(self.preshape),
+            "closed": dict(self.closed),
+            "locked": dict(self.locked),
+            "tau_max": self.tau_max,
+            "depth": self.depth,
+            "pregrasp": self.pregrasp,
+            "compliance": self.compliance,
+            "package_dirs": list(self.package_dirs),
+            "urdf_sha256": self.urdf_sha256,
+        }
+        if self.preset is not None:
+            out["preset"] = self.preset
+        return out
+
+    def joint_force_limit(self, joint: str, effort: float) -> float:
+        """The force limit of a closing joint: ``inf`` for position control."""
+        t = self.tau_max
+        if isinstance(t, dict):
+            t = t.get(joint, "urdf")
+        if t == "urdf":
+            if not (math.isfinite(effort) and effort > 0):
+                raise InputError(
+                    f"hand {self.name}: joint {joint} has no effort limit in the URDF; give "
+                    "tau_max in the hand description"
+                )
+            return float(effort)
+        return math.inf if t is None else float(t)
+
+
+def _check_tau(value, where: str):
+    def one(v, w):
+        if v is None or v == "urdf":
+            return v
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, int | float)
+            or not (math.isfinite(v) and v >= 0)
+        ):
+            _fail(w, f'expected "urdf", a number >= 0 (N m or N) or null, got {v!r}')
+        return float(v)
+
+    if isinstance(value, dict):
+        return {str(k): one(v, f"{where}.{k}") for k, v in value.items()}
+    return one(value, where)
+
+
+def urdf_hand_from_dict(data, where: str = "hand", base_dir: str | None = None) -> UrdfHandModel:
+    """A :class:`UrdfHandModel` from its JSON form (a hand description).
+
+    Parameters
+    ----------
+    data : dict
+    where : str
+        For messages.
+    base_dir : str, optional
+        Directory relative ``urdf`` and ``package_dirs`` paths are taken from (the
+        description's); default the working directory.
+
+    Raises
+    ------
+    InputError
+    """
+    if not isinstance(data, dict):
+        _fail(where, "expected a JSON object")
+    unknown = sorted(set(data) - _DESCRIPTION_KEYS)
+    if unknown:
+        _fail(
+            where, f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_DESCRIPTION_KEYS))})"
+        )
+    data = dict(data)
+    if "preset" in data:
+        preset = data.pop("preset")
+        base = urdf_hand_preset(preset).to_dict()
+        base.pop("preset", None)
+        base.update(data)
+        hand = urdf_hand_from_dict(base, where, base_dir)
+        from dataclasses import replace
+
+        return replace(hand, preset=preset)
+    if data.get("kind", "urdf") != "urdf":
+        _fail(f"{where}.kind", "expected 'urdf'")
+    for key in ("name", "urdf", "palm", "fingers"):
+        if key not in data:
+            _fail(where, f"missing key {key!r}")
+    name = data["name"]
+    if not isinstance(name, str) or not name:
+        _fail(f"{where}.name", "expected a non-empty string")
+    base_dir = base_dir or os.getcwd()
+    urdf = data["urdf"]
+    if not isinstance(urdf, str) or not urdf:
+        _fail(f"{where}.urdf", "expected a path")
+    if not urdf.startswith(_ERD):
+        urdf = os.path.abspath(os.path.join(base_dir, urdf))
+        if not os.path.isfile(urdf):
+            _fail(f"{where}.urdf", f"no such file: {urdf}")
+    dirs = data.get("package_dirs", [])
+    if not isinstance(dirs, list) or not all(isinstance(p, str) for p in dirs):
+        _fail(f"{where}.package_dirs", "expected a list of directories")
+    dirs = tuple(os.path.abspath(os.path.join(base_dir, p)) for p in dirs)
+    palm = data["palm"]
+    if not isinstance(palm, str) or not palm:
+        _fail(f"{where}.palm", "expected a link name")
+    fingers = data["fingers"]
+    if not isinstance(fingers, list) or not fingers:
+        _fail(f"{where}.fingers", "expected a non-empty list of fingers")
+    chains = tuple(FingerChain.from_dict(f, f"{where}.fingers[{i}]") for i, f in enumerate(fingers))
+    names = [j for c in chains for j in c.joints]
+    dup = sorted({j for j in names if names.count(j) > 1})
+    if dup:
+        _fail(f"{where}.fingers", f"joint {dup[0]!r} is in more than one finger")
+    sha = data.get("urdf_sha256")
+    if sha is not None and not isinstance(sha, str):
+        _fail(f"{where}.urdf_sha256", "expected a string or null")
+    return UrdfHandModel(
+        name=name,
+        urdf=urdf,
+        palm=palm,
+        chains=chains,
+        approach=_vec3(data.get("approach", [0, 0, 1]), f"{where}.approach", unit=True),
+        centre=_vec3(data.get("centre", [0, 0, 0]), f"{where}.centre"),
+        preshape=_joint_values(data.get("preshape"), f"{where}.preshape"),
+        closed=_joint_values(data.get("closed"), f"{where}.closed"),
+        locked=_joint_values(data.get("locked"), f"{where}.locked"),
+        tau_max=_check_tau(data.get("tau_max", "urdf"), f"{where}.tau_max"),
+        depth=_length(data.get("depth", 0.03), f"{where}.depth", low_open=False),
+        pregrasp=_length(data.get("pregrasp", 0.05), f"{where}.pregrasp"),
+        compliance=_length(data.get("compliance", 0.001), f"{where}.compliance"),
+        package_dirs=dirs,
+        urdf_sha256=sha,
+    )
+
+
+def urdf_hand_from_file(path: str) -> UrdfHandModel:
+    """A hand from a description file (``X.json``), or from a URDF with its description
+    beside it (``X.urdf`` and ``X.hand.json``)."""
+    from cagegrasp.fileio import read_json_object
+
+    if path.lower().endswith(".urdf"):
+        desc = path[: -len(".urdf")] + ".hand.json"
+        if not os.path.isfile(desc):
+            raise InputError(
+                f"{path}: a URDF hand needs its description beside it ({os.path.basename(desc)}: "
+                "palm, fingers, closing directions; README 'URDF hands')"
+            )
+        data = read_json_object(desc, "hand description")
+        data.setdefault("urdf", os.path.basename(path))
+        return urdf_hand_from_dict(data, desc, os.path.dirname(os.path.abspath(desc)))
+    data = read_json_object(path, "hand description")
+    return urdf_hand_from_dict(data, path, os.path.dirname(os.path.abspath(path)))
+
+
+# -- presets (the robots extra) ---------------------------------------------------------------
+
+
+def _erd_share(hand: str) -> str:
+    """The installed example-robot-data's ``share/example-robot-data`` directory."""
+    try:
+        from importlib.metadata import PackageNotFoundError, distribution
+
+        dist = distribution("example-robot-data")
+    except PackageNotFoundError:
+        raise InputError(
+            f"hand {hand} needs the robots extra: pip install 'cagegrasp[robots]'"
+        ) from None
+    share = dist.locate_file("cmeel.prefix/share/example-robot-data")
+    if not os.path.isdir(str(share)):
+        raise InputError(f"hand {hand}: example-robot-data is installed without its robots")
+    return str(share)
+
+
+#: Preset hands whose URDFs come from the ``example-robot-data`` package (``pip install
+#: 'cagegrasp[robots]'``).  The descriptions are ours; the URDFs are read from the package.
+URDF_HAND_PRESETS = {
+    # Wonik Allegro hand (right): 4 fingers, 16 revolute joints, effort 15 (URDF).  The palm's
+    # inner face looks along +x; fingers flex about their y axes (+q closes); the abduction
+    # joints (0, 4, 8) and the thumb's rotation (12) are held at their pre-shape.
+    "allegro": {
+        "kind": "urdf",
+        "name": "allegro",
+        "urdf": _ERD + "robots/allegro_hand_description/urdf/allegro_right_hand.urdf",
+        "palm": "palm_link",
+        "approach": [1, 0, 0],
+        "centre": [0.06, 0.0, 0.07],
+        "fingers": [
+            {
+                "name": "index",
+                "joints": ["joint_0.0", "joint_1.0", "joint_2.0", "joint_3.0"],
+                "closing": [0, 1, 1, 1],
+            },
+            {
+                "name": "middle",
+                "joints": ["joint_4.0", "joint_5.0", "joint_6.0", "joint_7.0"],
+                "closing": [0, 1, 1, 1],
+            },
+            {
+                "name": "ring",
+                "joints": ["joint_8.0", "joint_9.0", "joint_10.0", "joint_11.0"],
+                "closing": [0, 1, 1, 1],
+            },
+            {
+                "name": "thumb",
+                "joints": ["joint_12.0", "joint_13.0", "joint_14.0", "joint_15.0"],
+                "closing": [0, 1, 1, 1],
+            },
+        ],
+        "preshape": {
+            "joint_0.0": 0.0,
+            "joint_1.0": 0.0,
+            "joint_2.0": 0.0,
+            "joint_3.0": 0.0,
+            "joint_4.0": 0.0,
+            "joint_5.0": 0.0,
+            "joint_6.0": 0.0,
+            "joint_7.0": 0.0,
+            "joint_8.0": 0.0,
+            "joint_9.0": 0.0,
+            "joint_10.0": 0.0,
+            "joint_11.0": 0.0,
+            "joint_12.0": 1.3,
+            "joint_13.0": 0.0,
+            "joint_14.0": 0.0,
+            "joint_15.0": 0.0,
+        },
+        "depth": 0.04,
+        "pregrasp": 0.06,
+        "compliance": 0.001,
+        "package_dirs": [],
+    },
+    # Franka Emika Panda hand: 2 prismatic fingers (0-0.04 m each, effort 100 N in the URDF,
+    # the maker's continuous grip force is 70 N) on the arm's URDF; the arm's joints are
+    # locked and only the hand's links are geometry.
+    "panda": {
+        "kind": "urdf",
+        "name": "panda",
+        "urdf": _ERD + "robots/panda_description/urdf/panda.urdf",
+        "palm": "panda_hand",
+        "approach": [0, 0, 1],
+        "centre": [0.0, 0.0, 0.1034],
+        "fingers": [
+            {"name": "left", "joints": ["panda_finger_joint1"], "closing": [-1]},
+            {"name": "right", "joints": ["panda_finger_joint2"], "closing": [-1]},
+        ],
+        "preshape": {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04},
+        "closed": {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        "tau_max": 70.0,
+        "depth": 0.02,
+        "pregrasp": 0.05,
+        "compliance": 0.001,
+        "package_dirs": [],
+    },
+}
+
+
+def urdf_hand_preset(name: str) -> UrdfHandModel:
+    """A preset URDF hand: ``allegro`` or ``panda`` (needs the ``robots`` extra to build)."""
+    try:
+        data = URDF_HAND_PRESETS[name]
+    except (KeyError, TypeError):
+        raise InputError(
+            f"unknown URDF hand preset {name!r} (presets: {', '.join(URDF_HAND_PRESETS)})"
+        ) from None
+    from dataclasses import replace
+
+    return replace(urdf_hand_from_dict(data, f"hand {name}"), preset=name)
+
+
+# -- the kinematic model ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class LinkGeometry:
+    """One collision body of a link.
+
+    Attributes
+    ----------
+    name : str
+        The URDF geometry's name (``LINK_k``).
+    link : str
+        Its link.
+    finger : int
+        The finger moving it, ``-1`` for the palm.
+    joint : int
+        pinocchio joint id of its parent joint (0: fixed to the palm).
+    shape : str
+        ``box``, ``sphere``, ``cylinder``, ``capsule`` or ``mesh``.
+    size : ndarray
+        Box: full sizes (3,); sphere: (radius,); cylinder, capsule: (radius, length); mesh:
+        (scale x, y, z).
+    samples : ndarray, shape (S, 3)
+        Surface points in the geometry's own frame, m.
+    corners : ndarray, shape (C, 3)
+        Points bounding it from below in any direction (box corners, mesh vertices, ...);
+        with ``radius`` the table test.
+    radius : float
+        Added to ``corners`` (sphere, capsule), m.
+    fcl_geometry : object
+        The python-fcl geometry.
+    vertices, faces : ndarray or None
+        A mesh's, for drawing.
+    """
+
+    name: str
+    link: str
+    finger: int
+    joint: int
+    shape: str
+    size: np.ndarray
+    samples: np.ndarray
+    corners: np.ndarray
+    radius: float
+    fcl_geometry: object
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
+
+
+def _fibonacci_sphere(count: int) -> np.ndarray:
+    i = np.arange(count) + 0.5
+    z = 1 - 2 * i / count
+    r = np.sqrt(1 - z * z)
+    phi = math.pi * (1 + 5**0.5) * i
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def _box_samples(size: np.ndarray) -> np.ndarray:
+    g = np.linspace(-0.5, 0.5, SURFACE_GRID)
+    a, b = np.meshgrid(g, g, indexing="ij")
+    a, b = a.ravel(), b.ravel()
+    pts = []
+    for axis in range(3):
+        u, v = [k for k in range(3) if k != axis]
+        for side in (-0.5, 0.5):
+            p = np.zeros((len(a), 3))
+            p[:, axis] = side
+            p[:, u], p[:, v] = a, b
+            pts.append(p)
+    return np.unique(np.vstack(pts), axis=0) * size
+
+
+def _round_samples(radius: float, length: float, caps: str) -> np.ndarray:
+    """A cylinder's (flat caps) or a capsule's (round caps) surface points, axis z."""
+    rings = max(SURFACE_GRID, math.ceil(length / max(radius, 1e-9) * 3))
+    ang = np.linspace(0, 2 * math.pi, 4 * SURFACE_GRID, endpoint=False)
+    zs = np.linspace(-0.5 * length, 0.5 * length, rings)
+    side = np.array([[radius * math.cos(a), radius * math.sin(a), z] for z in zs for a in ang])
+    if caps == "round":
+        s = _fibonacci_sphere(SURFACE_POINTS // 2) * radius
+        ends = np.vstack(
+            [s[s[:, 2] >= 0] + [0, 0, 0.5 * length], s[s[:, 2] < 0] - [0, 0, 0.5 * length]]
+        )
+    else:
+        rr = np.linspace(0, radius, SURFACE_GRID)
+        disc = np.array([[r * math.cos(a), r * math.sin(a)] for r in rr for a in ang])
+        ends = np.vstack(
+            [np.column_stack([disc, np.full(len(disc), z)]) for z in (-0.5 * length, 0.5 * length)]
+        )
+    return np.vstack([side, ends])
+
+
+def _geometry(go, model, hand: UrdfHandModel, finger_of_joint: dict, palm_frames: set):
+    """A :class:`LinkGeometry` of a pinocchio GeometryObject, or ``None`` if it is not part
+    of the hand (a link outside the palm's subtree)."""
+    import fcl
+
+    frame = model.frames[go.parentFrame]
+    if go.parentJoint not in finger_of_joint and frame.name not in palm_frames:
+        return None
+    finger = finger_of_joint.get(go.parentJoint, -1)
+    g = go.geometry
+    kind = type(g).__name__
+    verts = faces = None
+    radius = 0.0
+    if kind == "Box":
+        size = 2.0 * np.asarray(g.halfSide, dtype=float)
+        samples = _box_samples(size)
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        corners = 0.5 * signs * size
+        geom = fcl.Box(*size)
+        shape = "box"
+    elif kind == "Sphere":
+        radius = float(g.radius)
+        size = np.array([radius])
+        samples = _fibonacci_sphere(SURFACE_POINTS) * radius
+        corners = np.zeros((1, 3))
+        geom = fcl.Sphere(radius)
+        shape = "sphere"
+    elif kind in ("Cylinder", "Capsule"):
+        r, length = float(g.radius), 2.0 * float(g.halfLength)
+        size = np.array([r, length])
+        if kind == "Cylinder":
+            samples = _round_samples(r, length, "flat")
+            ang = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+            corners = np.array(
+                [
+                    [r * math.cos(a), r * math.sin(a), z]
+                    for z in (-0.5 * length, 0.5 * length)
+                    for a in ang
+                ]
+            ) / math.cos(math.pi / 16)
+            geom = fcl.Cylinder(r, length)
+            shape = "cylinder"
+        else:
+            samples = _round_samples(r, length, "round")
+            corners = np.array([[0, 0, -0.5 * length], [0, 0, 0.5 * length]])
+            radius = r
+            geom = fcl.Capsule(r, length)
+            shape = "capsule"
+    elif kind in ("BVHModelOBBRSS", "BVHModelOBB", "Convex", "ConvexBase") or go.meshPath:
+        import trimesh
+
+        path = go.meshPath
+        if not path or not os.path.isfile(path):
+            raise InputError(f"hand {hand.name}: link {frame.name}: mesh {path!r} not found")
+        mesh = trimesh.load(path, force="mesh")
+        scale = np.asarray(go.meshScale, dtype=float)
+        verts = np.asarray(mesh.vertices, dtype=float) * scale
+        faces = np.asarray(mesh.faces, dtype=np.int64)
+        size = scale
+        rng = np.random.default_rng(0)
+        m = trimesh.Trimesh(verts, faces, process=False)
+        pts, _ = trimesh.sample.sample_surface(m, SURFACE_POINTS, seed=rng)
+        samples = np.vstack([verts, pts]) if len(verts) <= SURFACE_POINTS else pts
+        corners = verts
+        bvh = fcl.BVHModel()
+        bvh.beginModel(len(verts), len(faces))
+        bvh.addSubModel(verts, faces)
+        bvh.endModel()
+        geom = bvh
+        shape = "mesh"
+    else:
+        raise InputError(
+            f"hand {hand.name}: link {frame.name}: collision geometry {kind} is not supported "
+            "(box, sphere, cylinder, capsule, mesh)"
+        )
+    return LinkGeometry(
+        name=go.name,
+        link=frame.name,
+        finger=finger,
+        joint=int(go.parentJoint),
+        shape=shape,
+        size=size,
+        samples=np.asarray(samples, dtype=float),
+        corners=np.asarray(corners, dtype=float),
+        radius=radius,
+        fcl_geometry=geom,
+        vertices=verts,
+        faces=faces,
+    )
+
+
+class KinematicHand:
+    """A URDF hand's kinematics (pinocchio) and collision geometry (python-fcl).
+
+    Build one with :func:`kinematic_hand` (cached per description).  The configuration
+    vector ``q`` (shape (nq,)) is of the reduced model: the fingers' joints only, in the order
+    of :attr:`joint_names`.
+
+    Parameters
+    ----------
+    hand : UrdfHandModel
+
+    Raises
+    ------
+    InputError
+        Unreadable URDF, unknown links or joints, unsupported joints or geometry, a changed
+        URDF file.
+    """
+
+    def __init__(self, hand: UrdfHandModel):
+        try:
+            import pinocchio as pin
+        except ImportError:  # pragma: no cover - pin is a core dependency
+            raise InputError("URDF hands need pinocchio: pip install pin") from None
+        self._pin = pin
+        self.hand = hand
+        path = hand.urdf_path
+        if not os.path.isfile(path):
+            raise InputError(f"hand {hand.name}: URDF not found: {path}")
+        with open(path, "rb") as fh:
+            self.urdf_sha256 = hashlib.sha256(fh.read()).hexdigest()
+        if hand.urdf_sha256 is not None and hand.urdf_sha256 != self.urdf_sha256:
+            raise InputError(
+                f"hand {hand.name}: {path} changed since the grasps were planned (SHA-256 "
+                "differs); plan again"
+            )
+        dirs = list(hand.package_dirs)
+        if hand.urdf.startswith(_ERD):
+            dirs.append(os.path.dirname(_erd_share(hand.name)))
+        dirs.append(os.path.dirname(os.path.abspath(path)))
+        import warnings
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                full = pin.buildModelFromUrdf(path)
+                geom_full = pin.buildGeomFromUrdf(full, path, pin.GeometryType.COLLISION, dirs)
+        except (RuntimeError, ValueError) as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise InputError(f"hand {hand.name}: cannot read {path}: {first}") from None
+        if not full.existFrame(hand.palm):
+            raise InputError(f"hand {hand.name}: no link {hand.palm!r} in {path}")
+        finger_joints = [j for c in hand.chains for j in c.joints]
+        for j in finger_joints:
+            if not full.existJointName(j):
+                raise InputError(f"hand {hand.name}: no joint {j!r} in {path}")
+            jm = full.joints[full.getJointId(j)]
+            if jm.nq != 1 or jm.nv != 1:
+                raise InputError(
+                    f"hand {hand.name}: joint {j} is not revolute or prismatic "
+                    f"({jm.shortname()}); finger joints must have one degree of freedom"
+                )
+        for key, values in (("preshape", hand.preshape), ("closed", hand.closed)):
+            for j in values:
+                if j not in finger_joints:
+                    raise InputError(f"hand {hand.name}: {key}: {j!r} is not a finger joint")
+        # the palm's subtree (frames), on the full model
+        palm_id = full.getFrameId(hand.palm)
+        sub = set()
+        for fid, fr in enumerate(full.frames):
+            k = fid
+            while True:
+                if k == palm_id:
+                    sub.add(fr.name)
+                    break
+                parent = full.frames[k].parentFrame
+                if parent == k or k == 0:
+                    break
+                k = parent
+        for j in finger_joints:
+            if j not in sub:
+                raise InputError(f"hand {hand.name}: joint {j} is not below the palm {hand.palm}")
+        # lock every other movable joint
+        q_ref = pin.neutral(full)
+        lock = []
+        for jid in range(1, full.njoints):
+            name = full.names[jid]
+            if name in finger_joints:
+                continue
+            jm = full.joints[jid]
+            if jm.nq == 1:
+                lo, hi = full.lowerPositionLimit[jm.idx_q], full.upperPositionLimit[jm.idx_q]
+                v = hand.locked.get(name, 0.0)
+                q_ref[jm.idx_q] = float(np.clip(v, lo, hi)) if lo <= hi else v
+            lock.append(jid)
+        unknown = sorted(set(hand.locked) - {full.names[j] for j in lock})
+        if unknown:
+            raise InputError(f"hand {hand.name}: locked: {unknown[0]!r} is not a movable joint")
+        if lock:
+            model, geom = pin.buildReducedModel(full, geom_full, lock, q_ref)
+        else:
+            model, geom = full, geom_full
+        self.model = model
+        self.data = model.createData()
+        self.geom_model = geom
+        self.geom_data = pin.GeometryData(geom)
+        self.palm_frame = model.getFrameId(hand.palm)
+        # joints, in the reduced model's q order
+        self.joint_names = tuple(model.names[j] for j in range(1, model.njoints))
+        self.joint_ids = {n: model.getJointId(n) for n in self.joint_names}
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        effort = np.array(model.effortLimit, dtype=float)
+        # fingers
+        self.finger_q: list[np.ndarray] = []  # q indices per finger
+        self.finger_v: list[np.ndarray] = []  # v indices per finger
+        self.closing: list[np.ndarray] = []
+        self.tau_max: list[np.ndarray] = []
+        finger_of_joint: dict[int, int] = {}
+        for i, c in enumerate(hand.chains):
+            ids = [self.joint_ids[j] for j in c.joints]
+            self.finger_q.append(np.array([model.joints[j].idx_q for j in ids]))
+            self.finger_v.append(np.array([model.joints[j].idx_v for j in ids]))
+            self.closing.append(np.array(c.closing, dtype=float))
+            taus = []
+            for j, s in zip(c.joints, c.closing, strict=True):
+                v = model.joints[self.joint_ids[j]].idx_v
+                taus.append(math.inf if s == 0 else hand.joint_force_limit(j, float(effort[v])))
+            self.tau_max.append(np.array(taus))
+            for jid in ids:
+                finger_of_joint[jid] = i
+        # joints below a finger joint belong to it too (fixed children were merged)
+        for jid in range(1, model.njoints):
+            k = jid
+            while k > 0 and k not in finger_of_joint:
+                k = model.parents[k]
+            if k > 0:
+                finger_of_joint.setdefault(jid, finger_of_joint[k])
+        self.q_preshape = self._config(hand.preshape, "open")
+        self.q_closed = self._config(hand.closed, "close")
+        for c in hand.chains:
+            for j, s in zip(c.joints, c.closing, strict=True):
+                k = model.joints[self.joint_ids[j]].idx_q
+                if s == 0:
+                    self.q_closed[k] = self.q_preshape[k]
+                elif s * (self.q_closed[k] - self.q_preshape[k]) <= 0:
+                    raise InputError(
+                        f"hand {hand.name}: finger {c.name}: joint {j} does not close from "
+                        f"{self.q_preshape[k]:g} to {self.q_closed[k]:g} in its closing direction "
+                        f"{s:+d}"
+                    )
+        self.geometries: list[LinkGeometry] = []
+        palm_frames = {
+            model.frames[f].name
+            for f in range(len(model.frames))
+            if model.frames[f].name in sub and model.frames[f].parentJoint not in finger_of_joint
+        }
+        for go in geom.geometryObjects:
+            lg = _geometry(go, model, hand, finger_of_joint, palm_frames)
+            if lg is not None:
+                self.geometries.append(lg)
+        self._geom_index = [
+            k
+            for k, go in enumerate(geom.geometryObjects)
+            if any(g.name == go.name for g in self.geometries)
+        ]
+        if not any(g.finger >= 0 for g in self.geometries):
+            raise InputError(f"hand {hand.name}: no finger link has collision geometry")
+        self.thinnest = min(_thinnest(g) for g in self.geometries)
+
+    def _config(self, values: dict, end: str) -> np.ndarray:
+        """A configuration: given values (clipped into the limits, which must hold them),
+        else each finger joint's open (``end="open"``) or closing limit."""
+        q = np.zeros(self.model.nq)
+        for c in self.hand.chains:
+            for j, s in zip(c.joints, c.closing, strict=True):
+                k = self.model.joints[self.joint_ids[j]].idx_q
+                lo, hi = self.lower[k], self.upper[k]
+                if j in values:
+                    v = values[j]
+                    if not lo - 1e-9 <= v <= hi + 1e-9:
+                        raise InputError(
+                            f"hand {self.hand.name}: {j} = {v:g} is outside its limits "
+                            f"[{lo:g}, {hi:g}]"
+                        )
+                    q[k] = min(max(v, lo), hi)
+                elif s == 0:
+                    q[k] = min(max(0.0, lo), hi)
+                else:
+                    opening = -s if end == "open" else s
+                    q[k] = hi if opening > 0 else lo
+        return q
+
+    # -- kinematics ---------------------------------------------------------------------------
+    def placements(self, q: np.ndarray) -> list[np.ndarray]:
+        """Each geometry's pose in the palm frame at ``q``: 4x4 matrices, m."""
+        pin = self._pin
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
+        palm_inv = self.data.oMf[self.palm_frame].inverse()
+        return [(palm_inv * self.geom_data.oMg[k]).homogeneous for k in self._geom_index]
+
+    def contact_jacobian(self, q: np.ndarray, geometry: int, p_palm: np.ndarray) -> np.ndarray:
+        """The closing Jacobian of a point on a finger geometry: the point's velocity (palm
+        frame, m/s) per unit of each of its finger's joint coordinates ``theta = closing * q``
+        (rad/s or m/s), shape (3, L_i).  Columns of joints not moving the point are zero.
+
+        Parameters
+        ----------
+        q : ndarray, shape (nq,)
+            The configuration (:meth:`placements` must have been called with it).
+        geometry : int
+            Index into :attr:`geometries`.
+        p_palm : ndarray, shape (3,)
+            The point, palm frame, m.
+        """
+        pin = self._pin
+        g = self.geometries[geometry]
+        pin.computeJointJacobians(self.model, self.data, q)
+        jac = pin.getJointJacobian(
+            self.model, self.data, g.joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
+        palm = self.data.oMf[self.palm_frame]
+        origin_w = self.data.oMi[g.joint].translation
+        p_w = palm.rotation @ p_palm + palm.translation
+        r = p_w - origin_w
+        lin = jac[:3] + np.cross(jac[3:].T, r).T  # v_p = v_o + w x (p - o), per column
+        lin_palm = palm.rotation.T @ lin
+        cols = self.finger_v[g.finger]
+        return lin_palm[:, cols] * self.closing[g.finger][None, :]
+
+    def joint_values(self, q: np.ndarray) -> dict[str, float]:
+        """``{joint name: value}`` (rad or m) of the finger joints."""
+        return {n: float(q[self.model.joints[self.joint_ids[n]].idx_q]) for n in self.joint_names}
+
+
+def _thinnest(g: LinkGeometry) -> float:
+    if g.shape == "box":
+        return float(g.size.min())
+    if g.shape in ("sphere", "cylinder", "capsule"):
+        return 2.0 * float(g.size[0])
+    ext = g.vertices.max(axis=0) - g.vertices.min(axis=0)
+    return float(ext.min())
+
+
+@lru_cache(maxsize=8)
+def _cached(hand: UrdfHandModel) -> KinematicHand:
+    return KinematicHand(hand)
+
+
+def kinematic_hand(hand: UrdfHandModel) -> KinematicHand:
+    """The :class:`KinematicHand` of a description (built once per process and
+    description)."""
+    return _cached(hand)

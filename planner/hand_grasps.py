@@ -1,0 +1,564 @@
+"""Grasps with a kinematic (URDF) hand: palm poses around the object, the approach, and the
+closing of the fingers in joint space until their links touch.
+
+For each sampled surface point ``p`` (inward normal ``n``) and roll ``psi``:
+
+1. **Palm pose.**  The palm's approach axis is turned onto ``n`` and rolled by ``psi`` about
+   it; the hand's ``centre`` is aimed at ``p + d n``, ``d`` the smaller of the hand's
+   ``depth`` and half the object's chord along ``n`` (the grasp centre midway through the
+   object, as deep as the hand reaches).
+2. **Approach.**  The open hand (pre-shape) starts ``pregrasp`` back along ``-n`` and moves
+   along ``n`` in steps no longer than half its thinnest link, stopping before the first step
+   at which a link would hit the object (a robot's guarded move); a start that already hits
+   it is ``approach_blocked``.
+3. **Closing.**  Each finger closes on its own: its closing joints move together from the
+   pre-shape to the closed configuration in steps that move no link point by more than half
+   the thinnest link; at the step where a link would touch (FCL distance within
+   :data:`TOUCH_FRACTION` of the object's size) or penetrate, a bisection finds the touching
+   configuration; the joints from the finger's base up to that link stop, and the joints
+   beyond it close on (a finger wraps, GraspIt's auto-grasp).  Joint limits bound every
+   motion.
+4. **Contacts.**  Every link within the hand's ``compliance`` of the surface touches on a
+   patch: its surface samples within that depth, each a point contact at its closest point on
+   the object with the inward face normal there, at most :data:`PATCH_POINTS` per link (the
+   patch's convex hull, or its extremes along four diagonals).
+5. **Checks.**  Links of different fingers must not collide; no link may go below the table.
+   Fewer than two touching fingers give no grasp.
+
+Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of the palm frame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.objects.urdf_hand import KinematicHand, UrdfHandModel, kinematic_hand
+from cagegrasp.planner.gripper_grasps import Closure
+from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
+from cagegrasp.planner.scene import Table
+
+__all__ = [
+    "HAND_REJECT_REASONS",
+    "PATCH_POINTS",
+    "TOUCH_FRACTION",
+    "HandCandidate",
+    "HandPlacer",
+    "hand_stream",
+]
+
+#: A link touches when its FCL distance to the object is at most this fraction of the
+#: object's size (1e-3: 0.05 mm on a 5 cm object), well below the compliance (1 mm) that
+#: defines the patch, and far above FCL's distance accuracy.
+TOUCH_FRACTION = 1e-3
+
+#: Bisection steps of the touching configuration: each halves the last closing step (at most
+#: half the thinnest link), so 40 steps resolve it to far below the touch tolerance.
+BISECTION_STEPS = 40
+
+#: Contacts one link's patch keeps at most (the measure's force set depends on the patch's
+#: hull; more points only cost LP columns).
+PATCH_POINTS = 4
+
+#: Surface points drawn at once.
+BATCH = 64
+
+HAND_REJECT_REASONS = (
+    "approach_blocked",
+    "misses_object",
+    "one_finger_touches",
+    "fingers_collide",
+    "below_table",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class HandCandidate(Candidate):
+    """A grasp of a URDF hand (COM frame, m).  The :class:`Candidate` fields hold the
+    touching fingers only: ``positions`` and ``normals`` per finger the first contact,
+    ``joints`` the direction that contact point moves as the finger closes, ``pads`` and
+    ``pad_normals`` every contact, ``pose`` the palm frame.
+
+    Attributes
+    ----------
+    configuration : ndarray, shape (nq,)
+        Joint values at the grasp (rad or m), in the order of ``KinematicHand.joint_names``.
+    preshape : ndarray, shape (nq,)
+        The open pre-shape.
+    pregrasp_pose : ndarray, shape (4, 4)
+        The palm frame backed off ``pregrasp`` along the approach.
+    finger_ids : tuple of int
+        The hand finger of each touching finger.
+    contact_links : tuple of tuple of str
+        Per touching finger the link of each contact.
+    contact_geometries : tuple of tuple of int
+        Per touching finger the geometry (index into ``KinematicHand.geometries``) of each
+        contact.
+    jacobians : tuple of ndarray (K_i, 3, L_i)
+        Per touching finger the closing Jacobian of each contact (COM frame; columns the
+        finger's joints in its chain order, ``theta = closing * q``).
+    """
+
+    configuration: np.ndarray | None = None
+    preshape: np.ndarray | None = None
+    pregrasp_pose: np.ndarray | None = None
+    finger_ids: tuple[int, ...] = ()
+    contact_links: tuple[tuple[str, ...], ...] = ()
+    contact_geometries: tuple[tuple[int, ...], ...] = ()
+    jacobians: tuple[np.ndarray, ...] = ()
+
+
+def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A rotation taking the unit vector ``a`` to the unit vector ``b``."""
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if np.linalg.norm(v) < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # a half turn about any axis across a
+        axis = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        axis /= np.linalg.norm(axis)
+        return 2 * np.outer(axis, axis) - np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
+
+
+def _about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+def palm_pose(hand: UrdfHandModel, p: np.ndarray, n: np.ndarray, roll: float, depth: float):
+    """The palm frame (4x4, COM frame) whose approach is along ``n``, rolled by ``roll``
+    (rad), with the hand's centre at ``p + depth n``."""
+    a = np.asarray(hand.approach, dtype=float)
+    rot = _about(n, roll) @ _rotation_onto(a, n)
+    pose = np.eye(4)
+    pose[:3, :3] = rot
+    pose[:3, 3] = p + depth * n - rot @ np.asarray(hand.centre, dtype=float)
+    return pose
+
+
+def _closest_on_triangles(points: np.ndarray, tris: np.ndarray):
+    """Closest points of ``points`` (S, 3) on the triangles ``tris`` (T, 3, 3): per point
+    ``(distance, closest point, triangle index)`` (Ericson's regions, vectorised)."""
+    from trimesh.triangles import closest_point
+
+    s, t = len(points), len(tris)
+    best_d = np.full(s, np.inf)
+    best_p = np.zeros((s, 3))
+    best_t = np.zeros(s, dtype=int)
+    chunk = max(1, 200_000 // max(s, 1))
+    for start in range(0, t, chunk):
+        sub = tris[start : start + chunk]
+        pts = np.repeat(points, len(sub), axis=0)
+        cp = closest_point(np.tile(sub, (s, 1, 1)), pts).reshape(s, len(sub), 3)
+        d = np.linalg.norm(cp - points[:, None, :], axis=2)
+        k = np.argmin(d, axis=1)
+        dk = d[np.arange(s), k]
+        better = dk < best_d
+        best_d[better] = dk[better]
+        best_p[better] = cp[np.arange(s), k][better]
+        best_t[better] = start + k[better]
+    return best_d, best_p, best_t
+
+
+def _patch_keep(pts: np.ndarray, normal: np.ndarray) -> list[int]:
+    """Indices of at most :data:`PATCH_POINTS` points describing a patch: its convex hull in
+    the tangent plane of ``normal``, or that hull's extremes along four diagonals."""
+    if len(pts) <= 1:
+        return list(range(len(pts)))
+    from cagegrasp.quality.grasp import default_tangent
+
+    t1 = default_tangent(normal)
+    t2 = np.cross(normal, t1)
+    centred = pts - pts.mean(axis=0)
+    uv = np.column_stack([centred @ t1, centred @ t2])
+    cov = uv.T @ uv
+    _, vecs = np.linalg.eigh(cov)
+    uv = uv @ vecs  # principal axes: a rectangle's sides
+    span = float(np.ptp(uv, axis=0).max())
+    if span <= 0:
+        return [0]
+    hull: list[int]
+    try:
+        from scipy.spatial import ConvexHull, QhullError
+
+        try:
+            hull = [int(i) for i in ConvexHull(uv).vertices]
+        except QhullError:  # collinear: the two ends
+            axis = int(np.argmax(np.ptp(uv, axis=0)))
+            hull = [int(np.argmin(uv[:, axis])), int(np.argmax(uv[:, axis]))]
+    except ImportError:  # pragma: no cover - scipy is a core dependency
+        hull = list(range(len(pts)))
+    if len(hull) <= PATCH_POINTS:
+        return sorted(set(hull))
+    keep: list[int] = []
+    for dx, dy in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
+        k = hull[int(np.argmax(dx * uv[hull, 0] + dy * uv[hull, 1]))]
+        if k not in keep:
+            keep.append(k)
+    return sorted(keep)
+
+
+class HandPlacer:
+    """The FCL scene of one object and one URDF hand, and the closing of the hand.
+
+    Parameters
+    ----------
+    obj : ObjectModel
+        3D.
+    hand : UrdfHandModel
+    table : Table, optional
+    """
+
+    def __init__(self, obj: ObjectModel, hand: UrdfHandModel, table: Table | None = None):
+        import fcl
+
+        from cagegrasp.errors import InputError
+
+        if obj.dimension != 3:
+            raise InputError("URDF hands apply to 3D objects (use --hand three for planar ones)")
+        self._fcl = fcl
+        self.obj = obj
+        self.hand = hand
+        self.kin: KinematicHand = kinematic_hand(hand)
+        self.table = table
+        mesh = obj.mesh
+        bvh = fcl.BVHModel()
+        bvh.beginModel(len(mesh.vertices), len(mesh.faces))
+        bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
+        bvh.endModel()
+        self.object = fcl.CollisionObject(bvh, fcl.Transform())
+        tris = np.asarray(mesh.triangles, dtype=float)
+        normals = np.asarray(mesh.face_normals, dtype=float)
+        if obj.contact_faces is not None:  # links touch the real surface only
+            tris, normals = tris[obj.contact_faces], normals[obj.contact_faces]
+        self._tris = tris
+        self._inward = -normals
+        self._tri_lo = tris.min(axis=1)
+        self._tri_hi = tris.max(axis=1)
+        self.touch = TOUCH_FRACTION * obj.size
+        self.step = 0.5 * self.kin.thinnest
+        self._bodies = [
+            fcl.CollisionObject(g.fcl_geometry, fcl.Transform()) for g in self.kin.geometries
+        ]
+        self._reach = self._finger_reach()
+
+    # -- FCL ----------------------------------------------------------------------------------
+    def _place(self, pose: np.ndarray, q: np.ndarray, which=None) -> list[np.ndarray]:
+        """Move the geometries (all, or the indices ``which``) to ``q`` at palm ``pose``;
+        their poses in the COM frame."""
+        fcl = self._fcl
+        poses = [pose @ m for m in self.kin.placements(q)]
+        for k in range(len(poses)) if which is None else which:
+            m = poses[k]
+            self._bodies[k].setTransform(fcl.Transform(m[:3, :3], m[:3, 3]))
+        return poses
+
+    def _hits(self, k: int) -> bool:
+        fcl = self._fcl
+        return (
+            fcl.collide(self._bodies[k], self.object, fcl.CollisionRequest(), fcl.CollisionResult())
+            > 0
+        )
+
+    def _distance(self, k: int) -> float:
+        """FCL distance of geometry ``k`` to the object (<= 0 when they collide), m."""
+        fcl = self._fcl
+        if self._hits(k):
+            return -1.0
+        return float(
+            fcl.distance(self._bodies[k], self.object, fcl.DistanceRequest(), fcl.DistanceResult())
+        )
+
+    def _lowest(self, poses, which) -> float:
+        """Lowest height above the table of the geometries ``which``, m."""
+        low = math.inf
+        for k in which:
+            g = self.kin.geometries[k]
+            pts = g.corners @ poses[k][:3, :3].T + poses[k][:3, 3]
+            low = min(low, float(self.table.heights(pts).min()) - g.radius)
+        return low
+
+    def _finger_reach(self) -> list[np.ndarray]:
+        """Per finger and closing joint a bound on how far a link point moves per unit of
+        the joint (m per rad, 1 for a prismatic joint), at the pre-shape."""
+        kin = self.kin
+        poses = kin.placements(kin.q_preshape)
+        out = []
+        for i in range(len(kin.hand.chains)):
+            pts = [
+                g.samples @ poses[k][:3, :3].T + poses[k][:3, 3]
+                for k, g in enumerate(kin.geometries)
+                if g.finger == i
+            ]
+            pts = np.vstack(pts) if pts else np.zeros((1, 3))
+            palm = kin.data.oMf[kin.palm_frame]
+            reach = []
+            for j in kin.hand.chains[i].joints:
+                jid = kin.joint_ids[j]
+                jm = kin.model.joints[jid]
+                kind = jm.shortname()
+                if "Prismatic" in kind or kind in ("JointModelPX", "JointModelPY", "JointModelPZ"):
+                    reach.append(1.0)
+                    continue
+                o = palm.inverse() * kin.data.oMi[jid]
+                reach.append(float(np.max(np.linalg.norm(pts - o.translation, axis=1))))
+            out.append(np.array(reach))
+        return out
+
+    # -- the grasp ------------------------------------------------------------------------------
+    def approach(self, pose: np.ndarray) -> np.ndarray | Closure:
+        """The guarded approach along the palm pose's approach axis: the pose as far in as
+        the open hand gets without hitting the object (at most ``pose``)."""
+        kin, hand = self.kin, self.hand
+        a = pose[:3, :3] @ np.asarray(hand.approach, dtype=float)
+        count = max(1, math.ceil(hand.pregrasp / self.step))
+        backs = np.linspace(hand.pregrasp, 0.0, count + 1)
+        every = range(len(kin.geometries))
+        last = None
+        for back in backs:
+            p = pose.copy()
+            p[:3, 3] -= back * a
+            poses = self._place(p, kin.q_preshape)
+            if self.table is not None and self._lowest(poses, every) < 0:
+                return Closure("below_table") if last is None else last
+            if any(self._hits(k) for k in every):
+                return Closure("approach_blocked") if last is None else last
+            last = p
+        return last
+
+    def _finger_touching(self, pose, q, finger: int, geoms) -> tuple[bool, bool, list[float]]:
+        """At ``q``: (any of the finger's geometries collides, any touches, distances)."""
+        self._place(pose, q, geoms)
+        dists = [self._distance(k) for k in geoms]
+        collide = any(d < 0 for d in dists)
+        touch = collide or any(d <= self.touch for d in dists)
+        return collide, touch, dists
+
+    def close(self, pose: np.ndarray) -> np.ndarray:
+        """Close every finger at palm ``pose`` (see the module docstring): the configuration
+        at which each finger touches or reaches its closed end, shape (nq,)."""
+        kin = self.kin
+        q = kin.q_preshape.copy()
+        for i in range(len(kin.hand.chains)):
+            geoms = [k for k, g in enumerate(kin.geometries) if g.finger == i]
+            qi = kin.finger_q[i]
+            chain_joints = [kin.joint_ids[j] for j in kin.hand.chains[i].joints]
+            active = np.array(kin.closing[i] != 0)
+            span = kin.q_closed[qi] - kin.q_preshape[qi]
+            motion = float(np.sum(np.abs(span) * self._reach[i] * active))
+            steps = max(1, math.ceil(motion / self.step))
+            delta = span / steps
+            for _ in range(4 * steps):  # each joint needs at most `steps` moves
+                if not active.any():
+                    break
+                q_try = q.copy()
+                q_try[qi] += np.where(active, delta, 0.0)
+                lo = np.minimum(kin.q_preshape[qi], kin.q_closed[qi])
+                hi = np.maximum(kin.q_preshape[qi], kin.q_closed[qi])
+                q_try[qi] = np.clip(q_try[qi], lo, hi)
+                _, touch, _ = self._finger_touching(pose, q_try, i, geoms)
+                if not touch:
+                    q = q_try
+                    active &= ~np.isclose(q[qi], kin.q_closed[qi], rtol=0, atol=1e-12)
+                    continue
+                q, dists = self._bisect(pose, q, q_try, i, geoms)
+                touched = [k for k, d in zip(geoms, dists, strict=True) if d <= 2 * self.touch]
+                # stop the joints from the base up to each touching link
+                for k in touched:
+                    jid = kin.geometries[k].joint
+                    while jid > 0 and jid not in chain_joints:
+                        jid = kin.model.parents[jid]
+                    if jid in chain_joints:
+                        active[: chain_joints.index(jid) + 1] = False
+                if not touched:  # numerically stuck: stop the finger
+                    active[:] = False
+        return q
+
+    def _bisect(self, pose, q_free, q_hit, finger, geoms):
+        """The configuration between ``q_free`` (no touch) and ``q_hit`` (touch or hit) at
+        which the finger touches without penetrating, and its geometries' distances."""
+        lo, hi = 0.0, 1.0
+        best = None
+        for _ in range(BISECTION_STEPS):
+            mid = 0.5 * (lo + hi)
+            q = q_free + mid * (q_hit - q_free)
+            collide, touch, dists = self._finger_touching(pose, q, finger, geoms)
+            if collide:
+                hi = mid
+            elif touch:
+                best = (q, dists)
+                break
+            else:
+                lo = mid
+        if best is None:
+            q = q_free + lo * (q_hit - q_free)
+            _, _, dists = self._finger_touching(pose, q, finger, geoms)
+            best = (q, dists)
+        return best
+
+    def contacts(self, pose: np.ndarray, q: np.ndarray):
+        """The contact patches at ``(pose, q)``: per finger a list of
+        ``(geometry, points (K, 3), inward normals (K, 3))``, COM frame."""
+        kin = self.kin
+        poses = self._place(pose, q)
+        out: list[list] = [[] for _ in kin.hand.chains]
+        reach = self.hand.compliance
+        for k, g in enumerate(kin.geometries):
+            if g.finger < 0:
+                continue
+            d = self._distance(k)
+            if d > reach:
+                continue
+            pts = g.samples @ poses[k][:3, :3].T + poses[k][:3, 3]
+            lo, hi = pts.min(axis=0) - reach, pts.max(axis=0) + reach
+            near = np.all((self._tri_hi >= lo) & (self._tri_lo <= hi), axis=1)
+            if not near.any():
+                continue
+            idx = np.flatnonzero(near)
+            dist, cp, tri = _closest_on_triangles(pts, self._tris[idx])
+            within = np.flatnonzero(dist <= reach)
+            if within.size == 0:
+                continue
+            first = within[int(np.argmin(dist[within]))]
+            normal = self._inward[idx[tri[first]]]
+            keep = _patch_keep(cp[within], normal)
+            order = sorted(keep, key=lambda j: (dist[within[j]], j))
+            sel = within[order]
+            out[g.finger].append((k, cp[sel], self._inward[idx[tri[sel]]]))
+        return out
+
+    def grasp(self, pose: np.ndarray) -> HandCandidate | Closure:
+        """Approach, close, and collect the contacts at a palm pose (COM frame)."""
+        kin, hand = self.kin, self.hand
+        reached = self.approach(pose)
+        if isinstance(reached, Closure):
+            return reached
+        pose = reached
+        q = self.close(pose)
+        poses = self._place(pose, q)
+        every = range(len(kin.geometries))
+        if self.table is not None and self._lowest(poses, every) < 0:
+            return Closure("below_table")
+        # links of different fingers
+        fcl = self._fcl
+        for a in every:
+            for b in every:
+                ga, gb = kin.geometries[a], kin.geometries[b]
+                if a < b and ga.finger >= 0 and gb.finger >= 0 and ga.finger != gb.finger:
+                    res = fcl.CollisionResult()
+                    if (
+                        fcl.collide(self._bodies[a], self._bodies[b], fcl.CollisionRequest(), res)
+                        > 0
+                    ):
+                        return Closure("fingers_collide")
+        patches = self.contacts(pose, q)
+        touching = [i for i, p in enumerate(patches) if p]
+        if not touching:
+            return Closure("misses_object")
+        if len(touching) < 2:
+            return Closure("one_finger_touches")
+        rot = pose[:3, :3]
+        inv = np.linalg.inv(pose)
+        kin.placements(q)  # the kinematic data at q, for the Jacobians
+        positions, normals, joints, pads, pad_normals = [], [], [], [], []
+        links, geoms, jacs = [], [], []
+        for i in touching:
+            pts = np.vstack([p for _, p, _ in patches[i]])
+            nor = np.vstack([n for _, _, n in patches[i]])
+            gk = [k for k, p, _ in patches[i] for _ in p]
+            jac = []
+            for k, p in zip(gk, pts, strict=True):
+                p_palm = inv[:3, :3] @ p + inv[:3, 3]
+                jac.append(rot @ kin.contact_jacobian(q, k, p_palm))
+            jac = np.array(jac)
+            # the first contact's motion when the finger closes (all closing joints at unit rate)
+            v = jac[0] @ (kin.closing[i] != 0).astype(float)
+            norm = float(np.linalg.norm(v))
+            positions.append(pts[0])
+            normals.append(nor[0])
+            joints.append(v / norm if norm > 1e-12 else nor[0])
+            pads.append(pts)
+            pad_normals.append(nor)
+            links.append(tuple(kin.geometries[k].link for k in gk))
+            geoms.append(tuple(gk))
+            jacs.append(jac)
+        pre = pose.copy()
+        pre[:3, 3] -= hand.pregrasp * (rot @ np.asarray(hand.approach, dtype=float))
+        return HandCandidate(
+            positions=np.array(positions),
+            normals=np.array(normals),
+            joints=np.array(joints),
+            pads=tuple(pads),
+            pad_normals=tuple(pad_normals),
+            pose=pose,
+            width=None,
+            configuration=q,
+            preshape=kin.q_preshape.copy(),
+            pregrasp_pose=pre,
+            finger_ids=tuple(touching),
+            contact_links=tuple(links),
+            contact_geometries=tuple(geoms),
+            jacobians=tuple(jacs),
+        )
+
+    def bodies(self, cand: HandCandidate, clearance: float = 0.0) -> list:
+        """The hand's FCL bodies (every link) at the grasp, COM frame (new objects); the
+        primitives shrunk by ``clearance`` (m), meshes as they are."""
+        fcl = self._fcl
+        poses = [cand.pose @ m for m in self.kin.placements(cand.configuration)]
+        out = []
+        for g, m in zip(self.kin.geometries, poses, strict=True):
+            geom = g.fcl_geometry
+            if clearance > 0:
+                if g.shape == "box":
+                    geom = fcl.Box(*np.maximum(g.size - 2 * clearance, 1e-9))
+                elif g.shape == "sphere":
+                    geom = fcl.Sphere(max(g.size[0] - clearance, 1e-9))
+                elif g.shape in ("cylinder", "capsule"):
+                    kind = fcl.Cylinder if g.shape == "cylinder" else fcl.Capsule
+                    geom = kind(
+                        max(g.size[0] - clearance, 1e-9), max(g.size[1] - 2 * clearance, 1e-9)
+                    )
+            out.append(fcl.CollisionObject(geom, fcl.Transform(m[:3, :3], m[:3, 3])))
+        return out
+
+    def reach(self, cand: HandCandidate) -> float:
+        """Largest distance of the hand's link points at the grasp from the COM, m."""
+        poses = [cand.pose @ m for m in self.kin.placements(cand.configuration)]
+        far = 0.0
+        for g, m in zip(self.kin.geometries, poses, strict=True):
+            pts = np.vstack([g.samples, g.corners]) @ m[:3, :3].T + m[:3, 3]
+            far = max(far, float(np.max(np.linalg.norm(pts, axis=1))) + g.radius)
+        return far
+
+
+def hand_stream(
+    obj: ObjectModel,
+    hand: UrdfHandModel,
+    rng: np.random.Generator,
+    rolls: int,
+    table: Table | None = None,
+    placer: HandPlacer | None = None,
+) -> Iterator[HandCandidate | Closure]:
+    """Endless grasps of a URDF hand (or the reason a drawn palm pose gives none): ``rolls``
+    palm rolls per surface point, evenly spread from a random first angle; all randomness
+    from ``rng``."""
+    placer = placer or HandPlacer(obj, hand, table)
+    while True:
+        pts, nor = surface_points(obj, BATCH, rng)
+        offsets = rng.uniform(0.0, 2 * math.pi, size=BATCH)
+        for p, n, offset in zip(pts, nor, offsets, strict=True):
+            hit = exit_point(obj, p, n)
+            chord = float(np.linalg.norm(hit[0] - p)) if hit is not None else 0.0
+            depth = min(hand.depth, 0.5 * chord)
+            for k in range(rolls):
+                pose = palm_pose(hand, p, n, offset + 2 * math.pi * k / rolls, depth)
+                yield placer.grasp(pose)
