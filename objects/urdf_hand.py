@@ -462,15 +462,19 @@ def _erd_share(hand: str) -> str:
 #: 'cagegrasp[robots]'``).  The descriptions are ours; the URDFs are read from the package.
 URDF_HAND_PRESETS = {
     # Wonik Allegro hand (right): 4 fingers, 16 revolute joints, effort 15 (URDF).  The palm's
-    # inner face looks along +x; fingers flex about their y axes (+q closes); the abduction
-    # joints (0, 4, 8) and the thumb's rotation (12) are held at their pre-shape.
+    # inner face looks along +x; the fingers flex about their y axes (+q closes) and their
+    # abduction joints (0, 4, 8) are held straight; the thumb is held in opposition by its
+    # joints 12 and 13 and closes with 14 and 15, from half bent (straight, it would reach
+    # 13 cm past the palm and dig into the table).  The centre is in front of the palm
+    # between the fingers and the thumb; pre-shape and centre were chosen on the box and the
+    # cylinder on a table, where they hold in about 55 % and 90 % of the grasps found.
     "allegro": {
         "kind": "urdf",
         "name": "allegro",
         "urdf": _ERD + "robots/allegro_hand_description/urdf/allegro_right_hand.urdf",
         "palm": "palm_link",
         "approach": [1, 0, 0],
-        "centre": [0.06, 0.0, 0.07],
+        "centre": [0.09, 0.02, 0.02],
         "fingers": [
             {
                 "name": "index",
@@ -490,28 +494,17 @@ URDF_HAND_PRESETS = {
             {
                 "name": "thumb",
                 "joints": ["joint_12.0", "joint_13.0", "joint_14.0", "joint_15.0"],
-                "closing": [0, 1, 1, 1],
+                "closing": [0, 0, 1, 1],
             },
         ],
         "preshape": {
-            "joint_0.0": 0.0,
-            "joint_1.0": 0.0,
-            "joint_2.0": 0.0,
-            "joint_3.0": 0.0,
-            "joint_4.0": 0.0,
-            "joint_5.0": 0.0,
-            "joint_6.0": 0.0,
-            "joint_7.0": 0.0,
-            "joint_8.0": 0.0,
-            "joint_9.0": 0.0,
-            "joint_10.0": 0.0,
-            "joint_11.0": 0.0,
+            **{f"joint_{k}.0": 0.0 for k in range(12)},
             "joint_12.0": 1.3,
-            "joint_13.0": 0.0,
-            "joint_14.0": 0.0,
+            "joint_13.0": 0.3,
+            "joint_14.0": 0.4,
             "joint_15.0": 0.0,
         },
-        "depth": 0.04,
+        "depth": 0.06,
         "pregrasp": 0.06,
         "compliance": 0.001,
         "package_dirs": [],

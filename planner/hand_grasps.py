@@ -8,22 +8,25 @@ For each sampled surface point ``p`` (inward normal ``n``) and roll ``psi``:
    ``depth`` and half the object's chord along ``n`` (the grasp centre midway through the
    object, as deep as the hand reaches).
 2. **Approach.**  The open hand (pre-shape) starts ``pregrasp`` back along ``-n`` and moves
-   along ``n`` in steps no longer than half its thinnest link, stopping before the first step
-   at which a link would hit the object (a robot's guarded move); a start that already hits
-   it is ``approach_blocked``.
+   along ``n`` until it reaches the aimed pose or touches the object or the table (a robot's
+   guarded move); a start that already hits the object is ``approach_blocked``, one below
+   the table ``below_table``.
 3. **Closing.**  Each finger closes on its own: its closing joints move together from the
-   pre-shape to the closed configuration in steps that move no link point by more than half
-   the thinnest link; at the step where a link would touch (FCL distance within
-   :data:`TOUCH_FRACTION` of the object's size) or penetrate, a bisection finds the touching
-   configuration; the joints from the finger's base up to that link stop, and the joints
-   beyond it close on (a finger wraps, GraspIt's auto-grasp).  Joint limits bound every
-   motion.
+   pre-shape towards the closed configuration until a link touches the object or the table
+   (FCL distance within :data:`TOUCH_FRACTION` of the object's size); the joints from the
+   finger's base up to that link stop, and the joints beyond it close on (a finger wraps,
+   GraspIt's auto-grasp).  Joint limits bound every motion.
+
+   Both motions are conservative advancement: each step moves no link point farther than
+   the link's FCL clearance less the touch tolerance (joint speeds bounded by the links'
+   reach from each joint), so no link ever penetrates the object or the table, however thin
+   its parts, and no step size needs choosing.
 4. **Contacts.**  Every link within the hand's ``compliance`` of the surface touches on a
    patch: its surface samples within that depth, each a point contact at its closest point on
    the object with the inward face normal there, at most :data:`PATCH_POINTS` per link (the
    patch's convex hull, or its extremes along four diagonals).
-5. **Checks.**  Links of different fingers must not collide; no link may go below the table.
-   Fewer than two touching fingers give no grasp.
+5. **Checks.**  Fewer than two touching fingers give no grasp; links of different fingers
+   must not collide.  A finger stopped by the table touches the table, not the object.
 
 Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of the palm frame.
 """
@@ -56,9 +59,11 @@ __all__ = [
 #: defines the patch, and far above FCL's distance accuracy.
 TOUCH_FRACTION = 1e-3
 
-#: Bisection steps of the touching configuration: each halves the last closing step (at most
-#: half the thinnest link), so 40 steps resolve it to far below the touch tolerance.
-BISECTION_STEPS = 40
+#: Conservative-advancement steps of one motion at most: each moves the links by their
+#: clearance less the touch tolerance, which shrinks the gap geometrically (by about half per
+#: step with the joint-speed bounds here), so a motion from 10 cm to the 0.05 mm tolerance
+#: takes about 15; the cap only guards against a degenerate bound.
+MAX_ADVANCES = 200
 
 #: Contacts one link's patch keeps at most (the measure's force set depends on the patch's
 #: hull; more points only cost LP columns).
@@ -244,7 +249,9 @@ class HandPlacer:
         self._tri_lo = tris.min(axis=1)
         self._tri_hi = tris.max(axis=1)
         self.touch = TOUCH_FRACTION * obj.size
-        self.step = 0.5 * self.kin.thinnest
+        #: the approach stops this far above the table (m), so that a finger the closing
+        #: lifts off it is not taken for one the table stops
+        self.table_margin = max(hand.compliance, 10 * self.touch)
         self._bodies = [
             fcl.CollisionObject(g.fcl_geometry, fcl.Transform()) for g in self.kin.geometries
         ]
@@ -287,122 +294,132 @@ class HandPlacer:
         return low
 
     def _finger_reach(self) -> list[np.ndarray]:
-        """Per finger and closing joint a bound on how far a link point moves per unit of
-        the joint (m per rad, 1 for a prismatic joint), at the pre-shape."""
+        """Per finger and joint a bound on how fast any point of the links beyond the joint
+        moves per unit of the joint, valid in every configuration: for a revolute joint the
+        largest distance of those points from the joint's origin along the chain (each link's
+        own extent from its joint plus the fixed distances between the joint origins), m per
+        rad; 1 for a prismatic joint."""
         kin = self.kin
         poses = kin.placements(kin.q_preshape)
+        palm_inv = kin.data.oMf[kin.palm_frame].inverse()
         out = []
-        for i in range(len(kin.hand.chains)):
-            pts = [
-                g.samples @ poses[k][:3, :3].T + poses[k][:3, 3]
-                for k, g in enumerate(kin.geometries)
-                if g.finger == i
-            ]
-            pts = np.vstack(pts) if pts else np.zeros((1, 3))
-            palm = kin.data.oMf[kin.palm_frame]
-            reach = []
-            for j in kin.hand.chains[i].joints:
-                jid = kin.joint_ids[j]
-                jm = kin.model.joints[jid]
-                kind = jm.shortname()
+        for i, chain in enumerate(kin.hand.chains):
+            jids = [kin.joint_ids[j] for j in chain.joints]
+            origins = [(palm_inv * kin.data.oMi[j]).translation for j in jids]
+            own = []  # per chain joint: farthest point of the links it carries directly
+            for c, jid in enumerate(jids):
+                far = 0.0
+                for k, g in enumerate(kin.geometries):
+                    if g.finger != i:
+                        continue
+                    owner = g.joint
+                    while owner > 0 and owner not in jids:
+                        owner = kin.model.parents[owner]
+                    if owner != jid:
+                        continue
+                    pts = np.vstack([g.samples, g.corners]) @ poses[k][:3, :3].T + poses[k][:3, 3]
+                    far = max(
+                        far, float(np.max(np.linalg.norm(pts - origins[c], axis=1))) + g.radius
+                    )
+                own.append(far)
+            reach = [0.0] * len(jids)
+            tail = 0.0
+            for c in range(len(jids) - 1, -1, -1):
+                step = (
+                    float(np.linalg.norm(origins[c + 1] - origins[c])) if c + 1 < len(jids) else 0.0
+                )
+                tail = max(own[c], step + tail) if c + 1 < len(jids) else own[c]
+                reach[c] = tail
+            for c, jid in enumerate(jids):
+                kind = kin.model.joints[jid].shortname()
                 if "Prismatic" in kind or kind in ("JointModelPX", "JointModelPY", "JointModelPZ"):
-                    reach.append(1.0)
-                    continue
-                o = palm.inverse() * kin.data.oMi[jid]
-                reach.append(float(np.max(np.linalg.norm(pts - o.translation, axis=1))))
+                    reach[c] = 1.0
             out.append(np.array(reach))
         return out
 
-    # -- the grasp ------------------------------------------------------------------------------
+    def _clearance(self, poses, k: int) -> float:
+        """Geometry ``k``'s distance to the object and to the table, the smaller, m (< 0: it
+        penetrates)."""
+        d = self._distance(k)
+        if self.table is not None:
+            d = min(d, self._lowest(poses, (k,)))
+        return d
+
+    def _moved_by(self, finger: int, active: np.ndarray) -> list[int]:
+        """The finger's geometries that the active joints move."""
+        kin = self.kin
+        jids = [kin.joint_ids[j] for j in kin.hand.chains[finger].joints]
+        first = next((c for c in range(len(jids)) if active[c]), None)
+        if first is None:
+            return []
+        out = []
+        for k, g in enumerate(kin.geometries):
+            if g.finger != finger:
+                continue
+            owner = g.joint
+            while owner > 0 and owner not in jids:
+                owner = kin.model.parents[owner]
+            if owner in jids and jids.index(owner) >= first:
+                out.append(k)
+        return out
+
     def approach(self, pose: np.ndarray) -> np.ndarray | Closure:
-        """The guarded approach along the palm pose's approach axis: the pose as far in as
-        the open hand gets without hitting the object (at most ``pose``)."""
+        """The guarded approach along the palm pose's approach axis, by conservative
+        advancement: from the pre-grasp pose, the open hand moves by its clearance (less the
+        touch tolerance) at a time, so that no link ever penetrates, until it reaches
+        ``pose``, touches the object, or comes within :attr:`table_margin` of the table."""
         kin, hand = self.kin, self.hand
         a = pose[:3, :3] @ np.asarray(hand.approach, dtype=float)
-        count = max(1, math.ceil(hand.pregrasp / self.step))
-        backs = np.linspace(hand.pregrasp, 0.0, count + 1)
         every = range(len(kin.geometries))
-        last = None
-        for back in backs:
+        margin = self.table_margin
+        back = hand.pregrasp
+        for it in range(MAX_ADVANCES):
             p = pose.copy()
             p[:3, 3] -= back * a
             poses = self._place(p, kin.q_preshape)
-            if self.table is not None and self._lowest(poses, every) < 0:
-                return Closure("below_table") if last is None else last
-            if any(self._hits(k) for k in every):
-                return Closure("approach_blocked") if last is None else last
-            last = p
-        return last
-
-    def _finger_touching(self, pose, q, finger: int, geoms) -> tuple[bool, bool, list[float]]:
-        """At ``q``: (any of the finger's geometries collides, any touches, distances)."""
-        self._place(pose, q, geoms)
-        dists = [self._distance(k) for k in geoms]
-        collide = any(d < 0 for d in dists)
-        touch = collide or any(d <= self.touch for d in dists)
-        return collide, touch, dists
+            d_obj = min(self._distance(k) for k in every)
+            d_tab = math.inf if self.table is None else self._lowest(poses, every)
+            if it == 0 and (d_obj < 0 or d_tab < 0):
+                return Closure("below_table" if d_tab < 0 else "approach_blocked")
+            if back <= 0 or d_obj <= 2 * self.touch or d_tab <= margin:
+                return p
+            back = max(0.0, back - min(d_obj - self.touch, d_tab - 0.5 * margin))
+        return p
 
     def close(self, pose: np.ndarray) -> np.ndarray:
-        """Close every finger at palm ``pose`` (see the module docstring): the configuration
-        at which each finger touches or reaches its closed end, shape (nq,)."""
+        """Close every finger at palm ``pose`` by conservative advancement (see the module
+        docstring): the configuration at which each finger touches the object or the table
+        or reaches its closed end, shape (nq,)."""
         kin = self.kin
         q = kin.q_preshape.copy()
         for i in range(len(kin.hand.chains)):
-            geoms = [k for k, g in enumerate(kin.geometries) if g.finger == i]
             qi = kin.finger_q[i]
-            chain_joints = [kin.joint_ids[j] for j in kin.hand.chains[i].joints]
+            jids = [kin.joint_ids[j] for j in kin.hand.chains[i].joints]
             active = np.array(kin.closing[i] != 0)
-            span = kin.q_closed[qi] - kin.q_preshape[qi]
-            motion = float(np.sum(np.abs(span) * self._reach[i] * active))
-            steps = max(1, math.ceil(motion / self.step))
-            delta = span / steps
-            for _ in range(4 * steps):  # each joint needs at most `steps` moves
-                if not active.any():
+            target = kin.q_closed[qi]
+            for _ in range(MAX_ADVANCES):
+                active &= np.abs(target - q[qi]) > 1e-12
+                moving = self._moved_by(i, active)
+                if not active.any() or not moving:
                     break
-                q_try = q.copy()
-                q_try[qi] += np.where(active, delta, 0.0)
-                lo = np.minimum(kin.q_preshape[qi], kin.q_closed[qi])
-                hi = np.maximum(kin.q_preshape[qi], kin.q_closed[qi])
-                q_try[qi] = np.clip(q_try[qi], lo, hi)
-                _, touch, _ = self._finger_touching(pose, q_try, i, geoms)
-                if not touch:
-                    q = q_try
-                    active &= ~np.isclose(q[qi], kin.q_closed[qi], rtol=0, atol=1e-12)
+                poses = self._place(pose, q, moving)
+                clear = {k: self._clearance(poses, k) for k in moving}
+                touched = [k for k, d in clear.items() if d <= 2 * self.touch]
+                if touched:  # stop the joints from the base up to each touching link
+                    for k in touched:
+                        owner = kin.geometries[k].joint
+                        while owner > 0 and owner not in jids:
+                            owner = kin.model.parents[owner]
+                        if owner in jids:
+                            active[: jids.index(owner) + 1] = False
                     continue
-                q, dists = self._bisect(pose, q, q_try, i, geoms)
-                touched = [k for k, d in zip(geoms, dists, strict=True) if d <= 2 * self.touch]
-                # stop the joints from the base up to each touching link
-                for k in touched:
-                    jid = kin.geometries[k].joint
-                    while jid > 0 and jid not in chain_joints:
-                        jid = kin.model.parents[jid]
-                    if jid in chain_joints:
-                        active[: chain_joints.index(jid) + 1] = False
-                if not touched:  # numerically stuck: stop the finger
-                    active[:] = False
+                rest = np.where(active, target - q[qi], 0.0)
+                speed = float(np.sum(np.abs(rest) * self._reach[i]))  # m per unit of lam
+                lam = min(1.0, (min(clear.values()) - self.touch) / speed) if speed > 0 else 1.0
+                q[qi] += lam * rest
+                if lam >= 1.0:
+                    q[qi] = np.where(active, target, q[qi])
         return q
-
-    def _bisect(self, pose, q_free, q_hit, finger, geoms):
-        """The configuration between ``q_free`` (no touch) and ``q_hit`` (touch or hit) at
-        which the finger touches without penetrating, and its geometries' distances."""
-        lo, hi = 0.0, 1.0
-        best = None
-        for _ in range(BISECTION_STEPS):
-            mid = 0.5 * (lo + hi)
-            q = q_free + mid * (q_hit - q_free)
-            collide, touch, dists = self._finger_touching(pose, q, finger, geoms)
-            if collide:
-                hi = mid
-            elif touch:
-                best = (q, dists)
-                break
-            else:
-                lo = mid
-        if best is None:
-            q = q_free + lo * (q_hit - q_free)
-            _, _, dists = self._finger_touching(pose, q, finger, geoms)
-            best = (q, dists)
-        return best
 
     def contacts(self, pose: np.ndarray, q: np.ndarray):
         """The contact patches at ``(pose, q)``: per finger a list of
@@ -447,6 +464,12 @@ class HandPlacer:
         every = range(len(kin.geometries))
         if self.table is not None and self._lowest(poses, every) < 0:
             return Closure("below_table")
+        patches = self.contacts(pose, q)
+        touching = [i for i, p in enumerate(patches) if p]
+        if not touching:
+            return Closure("misses_object")
+        if len(touching) < 2:
+            return Closure("one_finger_touches")
         # links of different fingers
         fcl = self._fcl
         for a in every:
@@ -459,12 +482,6 @@ class HandPlacer:
                         > 0
                     ):
                         return Closure("fingers_collide")
-        patches = self.contacts(pose, q)
-        touching = [i for i, p in enumerate(patches) if p]
-        if not touching:
-            return Closure("misses_object")
-        if len(touching) < 2:
-            return Closure("one_finger_touches")
         rot = pose[:3, :3]
         inv = np.linalg.inv(pose)
         kin.placements(q)  # the kinematic data at q, for the Jacobians
