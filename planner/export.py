@@ -39,6 +39,11 @@ FORMATS = ("graspnet", "acronym")
 
 
 def _gripper_grasps(doc, include_all: bool) -> list:
+    if getattr(doc.hand, "kind", None) == "urdf":
+        raise InputError(
+            f"{doc.where}: graspnet and acronym are parallel-jaw formats; a URDF hand's grasps "
+            "are executable from the document itself (pose, joint_names, joint_values, pregrasp)"
+        )
     if not isinstance(doc.hand, GripperModel):
         raise InputError(
             f"{doc.where}: export needs a gripper's grasps (the hand is {doc.hand.name!r})"

@@ -74,6 +74,7 @@ BATCH = 64
 
 HAND_REJECT_REASONS = (
     "approach_blocked",
+    "hand_penetrates_object",
     "misses_object",
     "one_finger_touches",
     "fingers_collide",
@@ -454,16 +455,35 @@ class HandPlacer:
 
     def grasp(self, pose: np.ndarray) -> HandCandidate | Closure:
         """Approach, close, and collect the contacts at a palm pose (COM frame)."""
-        kin, hand = self.kin, self.hand
         reached = self.approach(pose)
         if isinstance(reached, Closure):
             return reached
-        pose = reached
-        q = self.close(pose)
+        return self.at(reached, self.close(reached))
+
+    def at(self, pose: np.ndarray, q: np.ndarray) -> HandCandidate | Closure:
+        """The grasp of the hand at palm ``pose`` (4x4, COM frame) and configuration ``q``
+        (shape (nq,), in the order of ``KinematicHand.joint_names``): its contacts, their
+        Jacobians and the checks of step 5, without moving the hand.
+
+        Raises
+        ------
+        InputError
+            ``q`` of the wrong shape or outside the joint limits.
+        """
+        from cagegrasp.errors import InputError
+
+        kin, hand = self.kin, self.hand
+        q = np.asarray(q, dtype=float)
+        if q.shape != (kin.model.nq,) or not np.all(np.isfinite(q)):
+            raise InputError(f"configuration: expected {kin.model.nq} finite joint values")
+        if np.any(q < kin.lower - 1e-9) or np.any(q > kin.upper + 1e-9):
+            raise InputError("configuration: outside the URDF's joint limits")
         poses = self._place(pose, q)
         every = range(len(kin.geometries))
         if self.table is not None and self._lowest(poses, every) < 0:
             return Closure("below_table")
+        if any(self._hits(k) for k in every):
+            return Closure("hand_penetrates_object")
         patches = self.contacts(pose, q)
         touching = [i for i, p in enumerate(patches) if p]
         if not touching:
