@@ -187,13 +187,14 @@ def _finger_out(obj: ObjectModel, hand, cand: Candidate, k: int, finger) -> dict
         "position_com_m": cand.positions[k].tolist(),
         "normal": cand.normals[k].tolist(),
         "joint": cand.joints[k].tolist(),
-        "tau_max": _finite_or_none(float(finger.tau_max[0])),
     }
     if getattr(hand, "kind", None) == "urdf":
-        chain = hand.chains[cand.finger_ids[k]]
-        out["name"] = chain.name
-        out["joints"] = list(chain.joints)
+        i = cand.finger_ids[k]
+        out["name"] = "palm" if i < 0 else hand.chains[i].name
+        out["joints"] = [] if i < 0 else list(hand.chains[i].joints)
         out["tau_max"] = [_finite_or_none(float(t)) for t in finger.tau_max]
+    else:
+        out["tau_max"] = _finite_or_none(float(finger.tau_max[0]))
     return out
 
 
@@ -512,6 +513,9 @@ class GraspsDocument:
         for j, f in enumerate(g["fingers"]):
             name = _field(f, "name", f"{where}.fingers[{j}]")
             chains = [c.name for c in self.hand.chains]
+            if name == "palm":
+                ids.append(-1)
+                continue
             if name not in chains:
                 _fail(f"{where}.fingers[{j}].name", f"no finger {name!r} in the hand")
             ids.append(chains.index(name))

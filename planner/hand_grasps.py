@@ -25,8 +25,10 @@ For each sampled surface point ``p`` (inward normal ``n``) and roll ``psi``:
    patch: its surface samples within that depth, each a point contact at its closest point on
    the object with the inward face normal there, at most :data:`PATCH_POINTS` per link (the
    patch's convex hull, or its extremes along four diagonals).
-5. **Checks.**  Fewer than two touching fingers give no grasp; links of different fingers
-   must not collide.  A finger stopped by the table touches the table, not the object.
+5. **Checks.**  Fewer than two touching bodies (fingers and the palm) give no grasp; links of
+   different fingers must not collide.  A finger stopped by the table touches the table, not
+   the object.  Palm contacts are a body without joints (its contacts cannot move: eq. 2
+   with ``L = 0``), listed last as finger ``"palm"``.
 
 Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of the palm frame.
 """
@@ -76,7 +78,7 @@ HAND_REJECT_REASONS = (
     "approach_blocked",
     "hand_penetrates_object",
     "misses_object",
-    "one_finger_touches",
+    "one_body_touches",
     "fingers_collide",
     "below_table",
 )
@@ -98,7 +100,7 @@ class HandCandidate(Candidate):
     pregrasp_pose : ndarray, shape (4, 4)
         The palm frame backed off ``pregrasp`` along the approach.
     finger_ids : tuple of int
-        The hand finger of each touching finger.
+        The hand finger of each touching finger; ``-1`` the palm (last, if it touches).
     contact_links : tuple of tuple of str
         Per touching finger the link of each contact.
     contact_geometries : tuple of tuple of int
@@ -423,15 +425,13 @@ class HandPlacer:
         return q
 
     def contacts(self, pose: np.ndarray, q: np.ndarray):
-        """The contact patches at ``(pose, q)``: per finger a list of
+        """The contact patches at ``(pose, q)``: per finger, and last for the palm, a list of
         ``(geometry, points (K, 3), inward normals (K, 3))``, COM frame."""
         kin = self.kin
         poses = self._place(pose, q)
-        out: list[list] = [[] for _ in kin.hand.chains]
+        out: list[list] = [[] for _ in range(len(kin.hand.chains) + 1)]
         reach = self.hand.compliance
         for k, g in enumerate(kin.geometries):
-            if g.finger < 0:
-                continue
             d = self._distance(k)
             if d > reach:
                 continue
@@ -450,7 +450,7 @@ class HandPlacer:
             keep = _patch_keep(cp[within], normal)
             order = sorted(keep, key=lambda j: (dist[within[j]], j))
             sel = within[order]
-            out[g.finger].append((k, cp[sel], self._inward[idx[tri[sel]]]))
+            out[g.finger].append((k, cp[sel], self._inward[idx[tri[sel]]]))  # palm: out[-1]
         return out
 
     def grasp(self, pose: np.ndarray) -> HandCandidate | Closure:
@@ -485,11 +485,14 @@ class HandPlacer:
         if any(self._hits(k) for k in every):
             return Closure("hand_penetrates_object")
         patches = self.contacts(pose, q)
-        touching = [i for i, p in enumerate(patches) if p]
-        if not touching:
+        fingers = len(kin.hand.chains)
+        touching = [i for i in range(fingers) if patches[i]]
+        if patches[fingers]:
+            touching.append(-1)  # the palm: a rigid contact body without joints
+        if not touching or touching == [-1]:
             return Closure("misses_object")
         if len(touching) < 2:
-            return Closure("one_finger_touches")
+            return Closure("one_body_touches")
         # links of different fingers
         fcl = self._fcl
         for a in every:
@@ -511,13 +514,17 @@ class HandPlacer:
             pts = np.vstack([p for _, p, _ in patches[i]])
             nor = np.vstack([n for _, _, n in patches[i]])
             gk = [k for k, p, _ in patches[i] for _ in p]
-            jac = []
-            for k, p in zip(gk, pts, strict=True):
-                p_palm = inv[:3, :3] @ p + inv[:3, 3]
-                jac.append(rot @ kin.contact_jacobian(q, k, p_palm))
-            jac = np.array(jac)
-            # the first contact's motion when the finger closes (all closing joints at unit rate)
-            v = jac[0] @ (kin.closing[i] != 0).astype(float)
+            if i < 0:  # the palm does not move: no joints, its contacts fixed (eq. 2, L = 0)
+                jac = np.zeros((len(pts), 3, 0))
+                v = np.zeros(3)
+            else:
+                jac = []
+                for k, p in zip(gk, pts, strict=True):
+                    p_palm = inv[:3, :3] @ p + inv[:3, 3]
+                    jac.append(rot @ kin.contact_jacobian(q, k, p_palm))
+                jac = np.array(jac)
+                # the first contact's motion as the finger closes (closing joints at unit rate)
+                v = jac[0] @ (kin.closing[i] != 0).astype(float)
             norm = float(np.linalg.norm(v))
             positions.append(pts[0])
             normals.append(nor[0])

@@ -216,6 +216,9 @@ def grasp_of_candidate(obj: ObjectModel, hand, cand: Candidate, friction: float,
                 Contact(p, n)
                 for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
             ]
+            if i < 0:  # the palm: contacts that cannot move, no joint forces
+                fingers.append(Finger(contacts, cand.jacobians[k], np.zeros(0), name="palm"))
+                continue
             name = hand.chains[i].name
             fingers.append(Finger(contacts, cand.jacobians[k], kin.tau_max[i], name=name))
     for k, m in enumerate([] if isinstance(cand, HandCandidate) else cand.joints):

@@ -19,6 +19,7 @@
                  {"jacobians": [[[..L..] x d] per contact],  J_k: contact velocity per
                                                          unit joint motion (closing positive)
                   "tau_max": [.. L ..] | 40.0 | null,   per joint (null: position-controlled)
+                                   (L = 0, rows [], tau_max []: a body that cannot move, a palm)
                   "joint_names": [.. L ..], ...}        optional labels
      "directions": "paper" | "uniform:N" | "uniform:N:SEED" | [[..], ..],   optional
      "name": "..."}                    optional label
@@ -266,12 +267,12 @@ def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
             raise SpecError(f"expected a {dim}xL matrix (a list of {dim} rows)", jw)
         rows = []
         for r, row in enumerate(m):
-            if not isinstance(row, list) or not row:
-                raise SpecError("expected a non-empty list of numbers", f"{jw}[{r}]")
+            if not isinstance(row, list):  # [] rows: a body without joints (a palm)
+                raise SpecError("expected a list of numbers", f"{jw}[{r}]")
             width = len(row) if width is None else width
             rows.append(_vector(row, width, f"{jw}[{r}]"))
         mats.append(np.array(rows))
-    jac = np.array(mats)
+    jac = np.array(mats).reshape(len(mats), dim, width)
     if isinstance(tau, list):
         if len(tau) != width:
             raise SpecError(f"expected {width} limits (one per joint)", f"{fw}.tau_max")

@@ -312,6 +312,25 @@ def test_urdf_hand_grasps_without_a_table(tmp_path):
     _check_executable(doc)
 
 
+def test_a_palm_contact_is_a_body_that_blocks_motion_into_the_palm(tmp_path):
+    """Aimed with its palm at the object, the hand stops on it (the guarded approach): the
+    palm is a contact body without joints, and the object cannot be pushed into it."""
+    data = _description(centre=[0.0, 0.0, 0.0], urdf=os.path.join(HANDS, "three_finger.urdf"))
+    desc = tmp_path / "palm_first.json"
+    desc.write_text(json.dumps(data))
+    _, doc = _plan(tmp_path, "sphere", str(desc), "--no-table", samples="4")
+    for g in doc["grasps"]:
+        palm = [f for f in g["fingers"] if f["name"] == "palm"]
+        assert palm and palm[0]["joints"] == [] and palm[0]["tau_max"] == []
+        assert any(c["link"] == "palm" for c in g["contacts"])
+        # a push along -approach presses the object into the palm: it cannot move that way
+        parsed = parse_spec(g["spec"])
+        assert parsed.grasp.fingers[-1].num_joints == 0
+        push = np.concatenate([-np.array(g["approach"]), np.zeros(3)])
+        res = robustness(parsed.grasp, push[None, :])
+        assert res.profile[0].blocked, res.profile[0]
+
+
 def test_the_spec_reproduces_each_grasp(tmp_path):
     _, doc = _plan(tmp_path, "box", _hand_file("three_finger"), samples="6")
     for g in doc["grasps"]:
