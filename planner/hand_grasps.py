@@ -255,6 +255,18 @@ class HandPlacer:
         #: the approach stops this far above the table (m), so that a finger the closing
         #: lifts off it is not taken for one the table stops
         self.table_margin = max(hand.compliance, 10 * self.touch)
+        # bounding spheres of the geometries (their own frames) and of the object's AABB,
+        # for cheap lower bounds of the clearance
+        self._centre_local = [
+            0.5 * (g.samples.min(axis=0) + g.samples.max(axis=0)) for g in self.kin.geometries
+        ]
+        self._radius = [
+            float(np.max(np.linalg.norm(np.vstack([g.samples, g.corners]) - c, axis=1))) + g.radius
+            for g, c in zip(self.kin.geometries, self._centre_local, strict=True)
+        ]
+        self._obj_lo = np.asarray(mesh.vertices).min(axis=0)
+        self._obj_hi = np.asarray(mesh.vertices).max(axis=0)
+        self._poses: list[np.ndarray] = []
         self._bodies = [
             fcl.CollisionObject(g.fcl_geometry, fcl.Transform()) for g in self.kin.geometries
         ]
@@ -269,6 +281,7 @@ class HandPlacer:
         for k in range(len(poses)) if which is None else which:
             m = poses[k]
             self._bodies[k].setTransform(fcl.Transform(m[:3, :3], m[:3, 3]))
+        self._poses = poses
         return poses
 
     def _hits(self, k: int) -> bool:
@@ -278,9 +291,19 @@ class HandPlacer:
             > 0
         )
 
-    def _distance(self, k: int) -> float:
-        """FCL distance of geometry ``k`` to the object (<= 0 when they collide), m."""
+    def _distance(self, k: int, bound: bool = False) -> float:
+        """FCL distance of geometry ``k`` (placed by the last :meth:`_place`) to the object
+        (< 0 when they collide), m.  With ``bound``, a lower bound where that is cheaper and
+        still above the touch tolerance: the distance of the geometry's bounding sphere from
+        the object's bounding box (conservative advancement only needs a lower bound)."""
         fcl = self._fcl
+        if bound:
+            m = self._poses[k]
+            c = m[:3, :3] @ self._centre_local[k] + m[:3, 3]
+            gap = np.maximum(np.maximum(self._obj_lo - c, c - self._obj_hi), 0.0)
+            lower = float(np.linalg.norm(gap)) - self._radius[k]
+            if lower > 2 * self.touch:
+                return lower
         if self._hits(k):
             return -1.0
         return float(
@@ -343,7 +366,7 @@ class HandPlacer:
     def _clearance(self, poses, k: int) -> float:
         """Geometry ``k``'s distance to the object and to the table, the smaller, m (< 0: it
         penetrates)."""
-        d = self._distance(k)
+        d = self._distance(k, bound=True)
         if self.table is not None:
             d = min(d, self._lowest(poses, (k,)))
         return d
@@ -380,10 +403,12 @@ class HandPlacer:
             p = pose.copy()
             p[:3, 3] -= back * a
             poses = self._place(p, kin.q_preshape)
-            d_obj = min(self._distance(k) for k in every)
             d_tab = math.inf if self.table is None else self._lowest(poses, every)
-            if it == 0 and (d_obj < 0 or d_tab < 0):
-                return Closure("below_table" if d_tab < 0 else "approach_blocked")
+            if it == 0 and d_tab < 0:
+                return Closure("below_table")
+            d_obj = min(self._distance(k, bound=True) for k in every)
+            if it == 0 and d_obj < 0:
+                return Closure("approach_blocked")
             if back <= 0 or d_obj <= 2 * self.touch or d_tab <= margin:
                 return p
             back = max(0.0, back - min(d_obj - self.touch, d_tab - 0.5 * margin))
@@ -432,7 +457,7 @@ class HandPlacer:
         out: list[list] = [[] for _ in range(len(kin.hand.chains) + 1)]
         reach = self.hand.compliance
         for k, g in enumerate(kin.geometries):
-            d = self._distance(k)
+            d = self._distance(k, bound=True)
             if d > reach:
                 continue
             pts = g.samples @ poses[k][:3, :3].T + poses[k][:3, 3]
@@ -441,6 +466,13 @@ class HandPlacer:
             if not near.any():
                 continue
             idx = np.flatnonzero(near)
+            # only samples within reach of those triangles' box can be within reach of them
+            box_lo = self._tri_lo[idx].min(axis=0) - reach
+            box_hi = self._tri_hi[idx].max(axis=0) + reach
+            close = np.all((pts >= box_lo) & (pts <= box_hi), axis=1)
+            if not close.any():
+                continue
+            pts = pts[close]
             dist, cp, tri = _closest_on_triangles(pts, self._tris[idx])
             within = np.flatnonzero(dist <= reach)
             if within.size == 0:
