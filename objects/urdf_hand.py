@@ -263,9 +263,10 @@ class UrdfHandModel:
             return os.path.join(_erd_share(self.name), self.urdf[len(_ERD) :])
         return self.urdf
 
-    def with_overrides(self, tau_max=None, **kw):
-        """A copy with ``tau_max`` replaced (``"position"``: position control); other
-        options of the other hands (``tip_radius`` ...) do not apply and are refused."""
+    def with_overrides(self, tau_max=None, compliance=None, pregrasp=None, **kw):
+        """A copy with ``tau_max`` (``"position"``: position control), ``compliance`` or
+        ``pregrasp`` (m) replaced; the other hands' options (``tip_radius`` ...) do not apply
+        and are refused."""
         from dataclasses import replace
 
         clean = {k: v for k, v in kw.items() if v is not None}
@@ -274,9 +275,14 @@ class UrdfHandModel:
                 f"hand {self.name}: {', '.join(sorted(clean))} do not apply to a URDF hand "
                 "(edit its description)"
             )
-        if tau_max is None:
-            return self
-        return replace(self, tau_max=None if tau_max == "position" else float(tau_max))
+        out = self
+        if tau_max is not None:
+            out = replace(out, tau_max=None if tau_max == "position" else float(tau_max))
+        if compliance is not None:
+            out = replace(out, compliance=_length(compliance, "--compliance"))
+        if pregrasp is not None:
+            out = replace(out, pregrasp=_length(pregrasp, "--pregrasp"))
+        return out
 
     def to_dict(self) -> dict:
         """JSON form (a hand description with the URDF path made absolute)."""

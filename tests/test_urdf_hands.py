@@ -295,6 +295,15 @@ def test_urdf_hand_grasps_hold_and_are_executable(tmp_path, obj, hand, samples):
     assert all(c["link"] for c in g["contacts"])
 
 
+def test_command_line_overrides_of_a_urdf_hand(tmp_path, capsys):
+    hand = _hand_file("three_finger")
+    _, doc = _plan(tmp_path, "box", hand, "--compliance", "0.002", "--tau-max", "1.5", samples="2")
+    assert doc["hand"]["compliance"] == 0.002 and doc["hand"]["tau_max"] == 1.5
+    assert all(t == 1.5 for g in doc["grasps"] for f in g["fingers"] for t in f["tau_max"])
+    assert main(["plan", "box", "--hand", hand, "--tip-radius", "0.01", "--quiet"]) == 2
+    assert "--tip-radius: applies to free fingertips" in capsys.readouterr().err
+
+
 def test_the_executability_check_catches_a_wrong_pose(tmp_path):
     """The check above fails on a grasp moved 3 mm along its approach (into the object)."""
     _, doc = _plan(tmp_path, "box", _hand_file("three_finger"), samples="3")

@@ -160,6 +160,14 @@ def _load_hand(args):
         "body_radius": args.finger_radius,
     }
     gripper = {"compliance": args.compliance, "pregrasp": args.pregrasp}
+    if getattr(hand, "kind", None) == "urdf":
+        given = [k for k, v in fingertip.items() if v is not None]
+        if given:
+            raise InputError(
+                f"--{given[0].replace('_', '-')}: applies to free fingertips, not to the URDF "
+                f"hand {hand.name!r} (its links come from the URDF)"
+            )
+        return hand.with_overrides(tau_max=tau, **gripper)
     if isinstance(hand, GripperModel):
         given = [k for k, v in fingertip.items() if v is not None]
         if given:

@@ -137,7 +137,8 @@ def _plan(sub) -> None:
     pl.add_argument(
         "--hand",
         default="parallel",
-        help="parallel (= franka, default) | franka | wide | three | four | a hand JSON file",
+        help="parallel (= franka, default) | franka | wide | three | four | allegro | panda "
+        "(URDF hands, the robots extra) | a hand JSON file | a URDF with NAME.hand.json beside it",
     )
     pl.add_argument(
         "--samples", type=_count, default=100, help="candidate placements (default 100)"
@@ -153,7 +154,11 @@ def _plan(sub) -> None:
     pl.add_argument(
         "--mu", type=_nonnegative, default=0.5, help="friction coefficient (default 0.5)"
     )
-    pl.add_argument("--tau-max", help="finger force limit, N, or 'position' (default: the hand's)")
+    pl.add_argument(
+        "--tau-max",
+        help="finger force limit, N (a URDF hand: every joint, N m or N), or 'position' "
+        "(default: the hand's)",
+    )
     pl.add_argument("--gravity", help="m/s^2 in the mesh frame, e.g. '0,0,-9.81' (default)")
     pl.add_argument("--directions", default="paper", help="paper | uniform:N | uniform:N:SEED")
     pl.add_argument(
@@ -171,13 +176,13 @@ def _plan(sub) -> None:
     pl.add_argument(
         "--compliance",
         type=_positive,
-        help="gripper: pad compliance depth, m (default 0.001): pad points this close to the "
-        "surface touch it",
+        help="gripper and URDF hands: compliance depth, m (default 0.001): pad or link points "
+        "this close to the surface touch it",
     )
     pl.add_argument(
         "--pregrasp",
         type=_positive,
-        help="gripper: pre-grasp back-off along the approach, m (default 0.05)",
+        help="gripper and URDF hands: pre-grasp back-off along the approach, m (default 0.05)",
     )
     pl.add_argument(
         "--units",
