@@ -30,18 +30,25 @@ TARGETS_S = {"table1": 0.005, "random3d": 0.050, "t3d": 1.0}
 
 
 def _time(grasp, method, repeats):
-    times = []
+    times, lp_times = [], []
     result = None
     for _ in range(repeats):
         t0 = time.perf_counter()
         result = robustness(grasp, "paper", method=method)
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), result
+        lp_times.append(result.stats.time_lp_s)
+    lp = statistics.median(lp_times) if method == "fast" else None
+    return statistics.median(times), lp, result
 
 
 def _row(name, grasp, method, repeats):
-    median, r = _time(grasp, method, repeats)
+    median, lp_s, r = _time(grasp, method, repeats)
+    lps = r.stats.lp_force + r.stats.lp_kinematic
     return {
+        "highs_s": lp_s,
+        "python_us_per_lp": None if lp_s is None else 1e6 * (median - lp_s) / max(lps, 1),
+        "highs_us_per_lp": None if lp_s is None else 1e6 * lp_s / max(lps, 1),
+        "nodes": r.stats.nodes,
         "grasp": name,
         "method": method,
         "contacts": grasp.num_contacts,
@@ -51,6 +58,35 @@ def _row(name, grasp, method, repeats):
         "lp_kinematic": r.stats.lp_kinematic,
         "holds": r.holds,
         "min": r.min,
+    }
+
+
+def _through_evaluate(repeats: int) -> dict:
+    """Table 1 as 140 specs (the 7 grasps x 20) on one ``cagegrasp evaluate --json -``: wall
+    time per grasp after subtracting the command's start (an empty input), median of
+    ``repeats``."""
+    import json
+    import subprocess
+    import sys
+
+    from cagegrasp.quality.spec import grasp_to_spec
+
+    specs = [grasp_to_spec(square_case(k).grasp, "paper") for k in SQUARE_CASES] * 20
+    text = "".join(json.dumps(s) + "\n" for s in specs)
+    cmd = [sys.executable, "-m", "cagegrasp", "evaluate", "--json", "-"]
+
+    def run(stdin: str) -> float:
+        t0 = time.perf_counter()
+        subprocess.run(cmd, input=stdin, text=True, capture_output=True, check=False)
+        return time.perf_counter() - t0
+
+    start = statistics.median(run("") for _ in range(repeats))
+    total = statistics.median(run(text) for _ in range(repeats))
+    return {
+        "specs": len(specs),
+        "start_s": start,
+        "total_s": total,
+        "per_grasp_s": (total - start) / len(specs),
     }
 
 
@@ -100,6 +136,15 @@ def main() -> None:
                 "median_lp_kinematic": statistics.median(r["lp_kinematic"] for r in sel),
             }
             if method == "fast":
+                entry["median_highs_s"] = statistics.median(r["highs_s"] for r in sel)
+                entry["median_highs_us_per_lp"] = statistics.median(
+                    r["highs_us_per_lp"] for r in sel
+                )
+                entry["median_python_us_per_lp"] = statistics.median(
+                    r["python_us_per_lp"] for r in sel
+                )
+                entry["median_nodes"] = statistics.median(r["nodes"] for r in sel)
+            if method == "fast":
                 entry["target_s"] = TARGETS_S[group]
                 entry["meets_target"] = med <= TARGETS_S[group]
             summary[f"{group}/{method}"] = entry
@@ -141,6 +186,19 @@ def main() -> None:
             f"{key:<20} median {e['median_s'] * 1e3:9.2f} ms  max {e['max_s'] * 1e3:9.2f} ms"
             f"  LPs {e['median_lp_force']:.0f}+{e['median_lp_kinematic']:.0f}{tgt}"
         )
+        if "median_highs_s" in e:
+            print(
+                f"{'':<20} profile: HiGHS {e['median_highs_s'] * 1e3:.2f} ms "
+                f"({e['median_highs_us_per_lp']:.0f} us per LP), Python around it "
+                f"{e['median_python_us_per_lp']:.0f} us per LP, {e['median_nodes']:.0f} nodes"
+            )
+    cli = _through_evaluate(max(1, args.repeats // 5))
+    summary["table1/evaluate"] = cli
+    print(
+        f"table1 through `cagegrasp evaluate --json -` (140 specs, one process, start "
+        f"{cli['start_s'] * 1e3:.0f} ms subtracted): {cli['per_grasp_s'] * 1e3:.2f} ms per grasp "
+        f"(in-process fast, same run: {summary['table1/fast']['median_s'] * 1e3:.2f} ms)"
+    )
     print(
         "enumerate / fast, same grasps, same run: "
         + ", ".join(f"{k} {v:.0f}x" for k, v in ratios.items())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from functools import lru_cache
 
 import numpy as np
 
@@ -129,6 +130,14 @@ def parse_directions(value, dimension: int) -> np.ndarray:
 def direction_label(l_i: np.ndarray) -> str:
     """A short readable name: ``+x``, ``-mz``, or the rounded components."""
     l_i = np.asarray(l_i, dtype=float)
+    return _label(l_i.tobytes(), l_i.shape[0])
+
+
+@lru_cache(maxsize=4096)
+def _label(raw: bytes, n: int) -> str:
+    """:func:`direction_label` of a direction given by its bytes (cached: the same few
+    directions are labelled for every grasp)."""
+    l_i = np.frombuffer(raw, dtype=float, count=n)
     names = _AXIS_NAMES[l_i.shape[0]]
     nz = np.flatnonzero(np.abs(l_i) > 1e-12)
     if nz.size == 1 and abs(abs(l_i[nz[0]]) - 1.0) < 1e-12:

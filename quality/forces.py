@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.lp import INF, LPResult, dense_lp, new_highs, read_result
+from cagegrasp.quality.lp import INF, LPClock, LPResult, dense_lp, new_highs, read_result
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
 from cagegrasp.quality.modes import FREE, code_bounds
 
@@ -116,6 +116,7 @@ class ForceModel:
         self._direction = np.full(nw, np.nan)
         self._zeta_bounds = [(0.0, np.inf)] * self.copies
         self.lp_count = 0
+        self.clock = LPClock()
 
     def _zeta_col(self, copy: int) -> int:
         return copy * self._ncol1
@@ -166,7 +167,7 @@ class ForceModel:
     def solve(self, want_x: bool = False) -> LPResult:
         """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns."""
         self.lp_count += 1
-        return read_result(self._h, want_x=want_x, sense=-self._sense)
+        return read_result(self._h, want_x=want_x, sense=-self._sense, clock=self.clock)
 
     def solve_least_force(self, zeta: float) -> np.ndarray | None:
         """Columns of a solution with the last copy's ``zeta`` held at ``zeta`` and the least
@@ -182,7 +183,7 @@ class ForceModel:
         self._h.changeColCost(col, 0.0)
         self._h.changeColsCost(len(k_cols), k_cols, np.ones(len(k_cols)))
         self.lp_count += 1
-        res = read_result(self._h, want_x=True)
+        res = read_result(self._h, want_x=True, clock=self.clock)
         self._h.changeColsCost(len(k_cols), k_cols, np.zeros(len(k_cols)))
         self._h.changeColCost(col, -self._sense)
         self._h.changeColBounds(col, lower, INF if upper == np.inf else upper)

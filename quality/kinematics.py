@@ -25,7 +25,15 @@ import itertools
 import numpy as np
 
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.lp import INF, LPStatus, dense_lp, new_highs, read_result, solve_dense
+from cagegrasp.quality.lp import (
+    INF,
+    LPClock,
+    LPStatus,
+    dense_lp,
+    new_highs,
+    read_result,
+    solve_dense,
+)
 from cagegrasp.quality.mechanics import point_velocity_matrix
 from cagegrasp.quality.modes import contact_states, mode_vectors
 
@@ -128,6 +136,7 @@ class KinematicModel:
         self._codes = np.zeros(len(full), dtype=np.int8)
         self._cache: dict[bytes, np.ndarray | None] = {}
         self.lp_count = 0
+        self.clock = LPClock()
 
     @property
     def code_width(self) -> int:
@@ -171,7 +180,7 @@ class KinematicModel:
                 self._h.changeRowsBounds(len(idx), idx, _ROW_LO[sel], _ROW_HI[sel])
                 self._codes = codes.copy()
             self.lp_count += 1
-            res = read_result(self._h, want_x=True)
+            res = read_result(self._h, want_x=True, clock=self.clock)
             x = res.x if res.status == LPStatus.OPTIMAL else None
         self._cache[key] = x
         return x

@@ -6,6 +6,7 @@ thread) and the reading of HiGHS's model status are decided once.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +20,16 @@ except ImportError:  # pragma: no cover - other highspy layouts
     from highspy import Highs as _HighsClass
 import highspy
 
-__all__ = ["INF", "LPResult", "LPStatus", "dense_lp", "new_highs", "read_result", "solve_dense"]
+__all__ = [
+    "INF",
+    "LPClock",
+    "LPResult",
+    "LPStatus",
+    "dense_lp",
+    "new_highs",
+    "read_result",
+    "solve_dense",
+]
 
 INF = float(highspy.kHighsInf)
 _MS = highspy.HighsModelStatus
@@ -43,6 +53,27 @@ class LPResult:
     status: str
     value: float | None = None
     x: np.ndarray | None = None
+
+
+class LPClock:
+    """Seconds spent inside HiGHS (``run``, fallbacks included) and the runs, accumulated
+    over the LPs of one model: the measure's profile splits its time into this and the Python
+    around it."""
+
+    __slots__ = ("runs", "seconds")
+
+    def __init__(self):
+        self.seconds = 0.0
+        self.runs = 0
+
+    def run(self, h) -> None:
+        t0 = time.perf_counter()
+        h.run()
+        self.seconds += time.perf_counter() - t0
+        self.runs += 1
+
+
+_NO_CLOCK = LPClock()  # for callers that do not keep one
 
 
 def new_highs():
@@ -73,7 +104,9 @@ _FALLBACKS = ({}, {"simplex_strategy": 4}, {"presolve": "on"})
 _DEFAULTS = {"simplex_strategy": 1, "presolve": "off"}
 
 
-def read_result(h, want_x: bool = False, sense: float = 1.0) -> LPResult:
+def read_result(
+    h, want_x: bool = False, sense: float = 1.0, clock: LPClock | None = None
+) -> LPResult:
     """Run ``h`` and read its outcome.
 
     Parameters
@@ -85,6 +118,8 @@ def read_result(h, want_x: bool = False, sense: float = 1.0) -> LPResult:
     sense : float
         Multiplier applied to the objective value (``-1`` when a maximisation was posed as
         minimising the negated objective).
+    clock : LPClock, optional
+        Accumulates the time inside HiGHS.
 
     Raises
     ------
@@ -92,14 +127,15 @@ def read_result(h, want_x: bool = False, sense: float = 1.0) -> LPResult:
         If HiGHS ends in any state other than optimal, infeasible or unbounded, even after the
         fallbacks of ``_FALLBACKS``.
     """
-    h.run()
+    clock = clock or _NO_CLOCK
+    clock.run(h)
     status = h.getModelStatus()
     if status not in _DECIDED:
         for options in _FALLBACKS:
             h.clearSolver()
             for key, value in options.items():
                 h.setOptionValue(key, value)
-            h.run()
+            clock.run(h)
             status = h.getModelStatus()
             for key in options:
                 h.setOptionValue(key, _DEFAULTS[key])

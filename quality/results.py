@@ -77,7 +77,8 @@ class SolveStats:
     ``modes_total`` is ``S^M``; ``modes_feasible`` and ``modes_holding`` are counted by the
     ``enumerate`` path only (the fast path never lists modes), ``nodes`` (partial modes whose LP
     was solved) by the fast path only.  ``time_modes_s`` is model set-up (fast) or the
-    feasibility of every mode (enumerate).
+    feasibility of every mode (enumerate).  ``time_lp_s`` is the time inside HiGHS (fast path;
+    the rest of ``time_total_s`` is Python around it).
     """
 
     modes_total: int = 0
@@ -90,6 +91,7 @@ class SolveStats:
     time_holds_s: float = 0.0
     time_directions_s: float = 0.0
     time_total_s: float = 0.0
+    time_lp_s: float | None = None
 
     def set_times(self, start: float, modes: float, holds: float, end: float) -> None:
         """Fill the timings from ``time.perf_counter()`` marks."""
@@ -114,6 +116,7 @@ class SolveStats:
                 "holds_s": self.time_holds_s,
                 "directions_s": self.time_directions_s,
                 "total_s": self.time_total_s,
+                "lp_s": self.time_lp_s,
             },
         }
 

@@ -110,7 +110,8 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
     pool: list[np.ndarray] = [] if holding_mode is None else [holding_mode]  # modes that hold
     if holds:
         cap = _CAP_FACTOR * _force_scale(grasp)
-        for l_i in dirs:
+        order = direction_tour(dirs)
+        for l_i in dirs[order]:
             force.set_direction(l_i)
             out, cap = _maximize(search, force, cap, lower=0.0)
             if out.value == -math.inf:
@@ -145,11 +146,19 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
                     covered_to=covered,
                 )
             )
+        back = np.empty(len(order), dtype=int)
+        back[order] = np.arange(len(order))
+        profile = [profile[k] for k in back]
     else:
         profile = [DirectionResult(direction=l_i, value=None) for l_i in dirs]
     stats.nodes = search.nodes
     stats.lp_kinematic = search.kinematic.lp_count
     stats.lp_force = force.lp_count + (pair.lp_count if pair is not None else 0)
+    stats.time_lp_s = (
+        force.clock.seconds
+        + search.kinematic.clock.seconds
+        + (pair.clock.seconds if pair is not None else 0.0)
+    )
     stats.set_times(t_start, t_modes, t_holds, time.perf_counter())
     return RobustnessResult(
         holds=holds,
@@ -159,6 +168,25 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
         method="fast",
         stats=stats,
     )
+
+
+def direction_tour(dirs: np.ndarray) -> np.ndarray:
+    """An order of the directions (indices, shape (K,)) in which each is a nearest neighbour
+    of the one before among those left (greedy, from the first): each direction's LPs then
+    start from a neighbour's basis and its winning mode, which are most often right again.
+    The profile is reported in the given order; the answers do not depend on it."""
+    k = len(dirs)
+    left = np.ones(k, dtype=bool)
+    order = np.empty(k, dtype=int)
+    cur = 0
+    for i in range(k):
+        order[i] = cur
+        left[cur] = False
+        if i + 1 < k:
+            d = dirs @ dirs[cur]
+            d[~left] = -np.inf
+            cur = int(np.argmax(d))
+    return order
 
 
 #: zeta <= cap keeps every LP of the search bounded; cap = factor x the grasp's force scale.

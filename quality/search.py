@@ -97,6 +97,12 @@ _MASK_ROW = {
 }
 
 
+#: row codes that pin a tangent's sign exactly (strict or zero): a witness with only these is
+#: the mode's own eq. 9 (a lookup table over the int8 codes, cheaper than ``np.isin``)
+_EXACT_ROW = np.zeros(256, dtype=bool)
+_EXACT_ROW[[ROW_GE1, ROW_LE1, ROW_ZERO]] = True
+
+
 def _join(codes: set[int]) -> int:
     if FREE in codes or (PLUS in codes and MINUS in codes):
         return FREE
@@ -357,7 +363,7 @@ class ModeSearch:
                 else:
                     signs.append(1 if v > 0 else -1)
             states[l_] = self._state_index[(True, tuple(signs))]
-        exact = np.isin(rows[sliding, 1 : self.dimension], (ROW_GE1, ROW_LE1, ROW_ZERO)).all()
+        exact = bool(_EXACT_ROW[rows[sliding, 1 : self.dimension]].all())
         if exact or self.kinematic.mode_feasible(states):
             # with only strict or zero tangent rows the witness LP was the mode's own eq. 9
             return states
