@@ -157,7 +157,14 @@ def test_a_killed_worker_loses_nothing_and_duplicates_nothing(suite_file, tmp_pa
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_an_interrupted_suite_resumes(suite_file, tmp_path):
+def test_an_interrupted_suite_resumes(tmp_path):
+    # tasks of about a second each, so that the interrupt finds the suite still running
+    (tmp_path / "empty.stl").write_text("")
+    suite_file = tmp_path / "slower.toml"
+    suite_file.write_text(
+        SUITE.replace("samples = 4", "samples = 40").replace('"uniform:6"', '"paper"')
+    )
+    suite_file = str(suite_file)
     out = tmp_path / "res"
     proc = _bench_process(suite_file, out, 2)
     _wait_for_results(out, 2, proc)
