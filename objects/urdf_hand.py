@@ -777,13 +777,16 @@ class KinematicHand:
         dirs.append(os.path.dirname(os.path.abspath(path)))
         import warnings
 
+        native: list[str] = []
         try:
-            with warnings.catch_warnings():
+            with warnings.catch_warnings(), _native_output(native):
                 warnings.simplefilter("ignore")
                 full = pin.buildModelFromUrdf(path)
                 geom_full = pin.buildGeomFromUrdf(full, path, pin.GeometryType.COLLISION, dirs)
-        except (RuntimeError, ValueError) as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        except (RuntimeError, ValueError, TypeError) as exc:
+            # urdfdom and pinocchio say what is wrong on stderr; the exception often does not
+            said = _first_line("".join(native))
+            first = said or _first_line(str(exc)) or type(exc).__name__
             raise InputError(f"hand {hand.name}: cannot read {path}: {first}") from None
         if not full.existFrame(hand.palm):
             raise InputError(f"hand {hand.name}: no link {hand.palm!r} in {path}")
@@ -792,6 +795,11 @@ class KinematicHand:
             if not full.existJointName(j):
                 raise InputError(f"hand {hand.name}: no joint {j!r} in {path}")
             jm = full.joints[full.getJointId(j)]
+            if "RUB" in jm.shortname():
+                raise InputError(
+                    f"hand {hand.name}: joint {j} is continuous (no limits): a finger joint needs "
+                    "limits (URDF type revolute with <limit lower upper>)"
+                )
             if jm.nq != 1 or jm.nv != 1:
                 raise InputError(
                     f"hand {hand.name}: joint {j} is not revolute or prismatic "
@@ -970,6 +978,48 @@ class KinematicHand:
     def joint_values(self, q: np.ndarray) -> dict[str, float]:
         """``{joint name: value}`` (rad or m) of the finger joints."""
         return {n: float(q[self.model.joints[self.joint_ids[n]].idx_q]) for n in self.joint_names}
+
+
+class _native_output:
+    """Capture what native code (urdfdom, pinocchio) writes to file descriptors 1 and 2
+    while the block runs, into ``out`` (one string, appended on exit): library code does not
+    print, and the text names the problem better than the exception does."""
+
+    def __init__(self, out: list[str]):
+        self.out = out
+
+    def __enter__(self):
+        import sys
+        import tempfile
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self._tmp = tempfile.TemporaryFile()
+        self._saved = [os.dup(1), os.dup(2)]
+        os.dup2(self._tmp.fileno(), 1)
+        os.dup2(self._tmp.fileno(), 2)
+        return self
+
+    def __exit__(self, *exc):
+        for fd, saved in zip((1, 2), self._saved, strict=True):
+            os.dup2(saved, fd)
+            os.close(saved)
+        self._tmp.seek(0)
+        self.out.append(self._tmp.read().decode("utf-8", errors="replace"))
+        self._tmp.close()
+        return False
+
+
+def _first_line(text: str) -> str:
+    """The first non-empty line of a native message, without its ``Error:`` or ``Caught:``
+    prefix and with its whitespace collapsed."""
+    for line in text.splitlines():
+        line = " ".join(line.split())
+        for prefix in ("Caught:", "Error:"):
+            line = line.removeprefix(prefix).strip()
+        if line:
+            return line
+    return ""
 
 
 def _thinnest(g: LinkGeometry) -> float:

@@ -112,6 +112,35 @@ def test_descriptions_that_do_not_fit_the_urdf_are_refused(changes, match):
         kinematic_hand(hand)
 
 
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda text: "<robot", "XML_ERROR_PARSING_ELEMENT"),
+        (
+            lambda text: text.replace(
+                '<sphere radius="0.007"/>', '<mesh filename="package://nowhere/tip.stl"/>', 1
+            ),
+            "Mesh package://nowhere/tip.stl could not be found",
+        ),
+        (
+            lambda text: text.replace('type="revolute"', 'type="continuous"', 1),
+            "joint f0_j0 is continuous",
+        ),
+    ],
+)
+def test_a_broken_urdf_is_one_line_and_nothing_else(tmp_path, capfd, edit, match):
+    """urdfdom and pinocchio print their diagnostics from C++; the user sees one line."""
+    with open(os.path.join(HANDS, "three_finger.urdf")) as fh:
+        (tmp_path / "h.urdf").write_text(edit(fh.read()))
+    desc = _description(urdf="h.urdf")
+    (tmp_path / "h.hand.json").write_text(json.dumps(desc))
+    assert main(["plan", "box", "--hand", str(tmp_path / "h.urdf"), "--samples", "2"]) == 2
+    out, err = capfd.readouterr()
+    assert out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and match in lines[0], err
+
+
 def test_a_urdf_without_its_description_is_refused(tmp_path):
     urdf = tmp_path / "lone.urdf"
     shutil.copy(os.path.join(HANDS, "three_finger.urdf"), urdf)
