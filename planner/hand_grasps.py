@@ -616,18 +616,12 @@ class HandPlacer:
         return far
 
 
-def hand_stream(
-    obj: ObjectModel,
-    hand: UrdfHandModel,
-    rng: np.random.Generator,
-    rolls: int,
-    table: Table | None = None,
-    placer: HandPlacer | None = None,
-) -> Iterator[HandCandidate | Closure]:
-    """Endless grasps of a URDF hand (or the reason a drawn palm pose gives none): ``rolls``
-    palm rolls per surface point, evenly spread from a random first angle; all randomness
-    from ``rng``."""
-    placer = placer or HandPlacer(obj, hand, table)
+def palm_poses(
+    obj: ObjectModel, hand: UrdfHandModel, rng: np.random.Generator, rolls: int
+) -> Iterator[np.ndarray]:
+    """Endless palm poses (4x4, COM frame): ``rolls`` palm rolls per sampled surface point,
+    evenly spread from a random first angle, the centre aimed ``min(depth, chord / 2)`` in;
+    all randomness from ``rng`` (drawn :data:`BATCH` points at a time)."""
     while True:
         pts, nor = surface_points(obj, BATCH, rng)
         offsets = rng.uniform(0.0, 2 * math.pi, size=BATCH)
@@ -636,5 +630,54 @@ def hand_stream(
             chord = float(np.linalg.norm(hit[0] - p)) if hit is not None else 0.0
             depth = min(hand.depth, 0.5 * chord)
             for k in range(rolls):
-                pose = palm_pose(hand, p, n, offset + 2 * math.pi * k / rolls, depth)
-                yield placer.grasp(pose)
+                yield palm_pose(hand, p, n, offset + 2 * math.pi * k / rolls, depth)
+
+
+def hand_stream(
+    obj: ObjectModel,
+    hand: UrdfHandModel,
+    rng: np.random.Generator,
+    rolls: int,
+    table: Table | None = None,
+    placer: HandPlacer | None = None,
+    jobs: int = 1,
+) -> Iterator[HandCandidate | Closure]:
+    """Endless grasps of a URDF hand (or the reason a drawn palm pose gives none), one per
+    pose of :func:`palm_poses`, in that order.  With ``jobs > 1`` the poses are closed in
+    worker processes, :data:`ROUND_PER_JOB` per worker at a time (the parent draws them, so
+    the stream is the same whatever ``jobs``)."""
+    placer = placer or HandPlacer(obj, hand, table)
+    poses = palm_poses(obj, hand, rng, rolls)
+    if jobs <= 1 or not _can_fork():
+        for pose in poses:
+            yield placer.grasp(pose)
+        return
+    from cagegrasp.planner.workers import map_in_processes
+
+    global _WORKER_PLACER
+    while True:
+        batch = [next(poses) for _ in range(ROUND_PER_JOB * jobs)]
+        _WORKER_PLACER = placer  # inherited by the forked workers
+        try:
+            out = map_in_processes(_close_in_worker, batch, jobs, chunksize=ROUND_PER_JOB // 4)
+        finally:
+            _WORKER_PLACER = None
+        yield from out
+
+
+#: Poses each worker closes per round of a parallel :func:`hand_stream` (a round forks the
+#: workers anew; 64 poses take about 0.3 s, far more than the fork).
+ROUND_PER_JOB = 64
+
+_WORKER_PLACER: HandPlacer | None = None
+
+
+def _can_fork() -> bool:
+    import multiprocessing as mp
+
+    return "fork" in mp.get_all_start_methods()
+
+
+def _close_in_worker(pose: np.ndarray):
+    """Worker: the grasp at one palm pose (the placer comes with the fork)."""
+    return _WORKER_PLACER.grasp(pose)

@@ -261,11 +261,11 @@ def _evaluate(job: tuple[Grasp, np.ndarray, float, float | None]):
         return None, None, f"{type(exc).__name__}: {exc}"
 
 
-def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene):
+def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene, jobs: int = 1):
     if isinstance(hand, UrdfHandModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
-        return hand_stream(obj, hand, rng, rolls, scene.table)
+        return hand_stream(obj, hand, rng, rolls, scene.table, jobs=jobs)
     if isinstance(hand, GripperModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
@@ -314,7 +314,8 @@ def plan(
     top : int
         Grasps the document keeps (every candidate is ranked).
     jobs : int
-        Processes evaluating candidates (the result does not depend on it).
+        Processes evaluating candidates, and closing a URDF hand's poses (the result does not
+        depend on it).
     scene : Scene, optional
         The table; default none (the object floats).
     points : (positions, normals), optional
@@ -364,15 +365,17 @@ def plan(
     )
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    stream = _stream(obj, hand, rng, points, rolls, scene)
+    stream = _stream(obj, hand, rng, points, rolls, scene, jobs)
     checker = CollisionChecker(obj, hand, table=scene.table)
     rejected = dict.fromkeys(reject_reasons(hand), 0)
     kept: list[tuple[int, Candidate, Grasp]] = []
     attempts = 0
     check_s = 0.0
     cap = ATTEMPTS_PER_SAMPLE * samples
-    for item in stream:
-        if len(kept) >= samples or attempts >= cap:
+    items = iter(stream)
+    while len(kept) < samples and attempts < cap:
+        item = next(items, None)  # pulled only when needed: a parallel stream works in rounds
+        if item is None:  # a finite stream (given points) ran out
             break
         attempts += 1
         if isinstance(item, Closure):
