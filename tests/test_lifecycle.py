@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from proc_utils import alive, children
@@ -12,8 +13,14 @@ from proc_utils import alive, children
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 
 
-def _start_plan(tmp_path, out):
-    cmd = [sys.executable, "-m", "cagegrasp", "plan", "torus", "--hand", "three"]
+URDF_HAND = str(Path(__file__).parent / "data" / "hands" / "three_finger.hand.json")
+
+#: (object, hand): free fingertips (workers evaluate), a URDF hand (workers close poses too)
+PLANS = [("torus", "three"), ("box", URDF_HAND)]
+
+
+def _start_plan(tmp_path, out, obj="torus", hand="three"):
+    cmd = [sys.executable, "-m", "cagegrasp", "plan", obj, "--hand", hand]
     cmd += ["--samples", "3000", "--no-table"]
     cmd += ["--jobs", "2", "-o", str(out), "--quiet"]
     proc = subprocess.Popen(
@@ -39,18 +46,23 @@ def _gone(pids, within=5.0):
     return not any(alive(p) for p in pids)
 
 
-def test_killing_plan_leaves_no_worker(tmp_path):
-    proc, workers = _start_plan(tmp_path, tmp_path / "g.json")
+@pytest.mark.parametrize(("obj", "hand"), PLANS)
+def test_killing_plan_leaves_no_worker(tmp_path, obj, hand):
+    proc, workers = _start_plan(tmp_path, tmp_path / "g.json", obj, hand)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert _gone(workers)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
-def test_a_stopped_plan_is_quiet_and_keeps_the_old_file(tmp_path, sig):
+@pytest.mark.parametrize(
+    ("sig", "obj", "hand"),
+    [(s, *PLANS[0]) for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)]
+    + [(signal.SIGINT, *PLANS[1])],
+)
+def test_a_stopped_plan_is_quiet_and_keeps_the_old_file(tmp_path, sig, obj, hand):
     out = tmp_path / "g.json"
     out.write_text('{"old": true}\n')
-    proc, workers = _start_plan(tmp_path, out)
+    proc, workers = _start_plan(tmp_path, out, obj, hand)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 128 + sig
