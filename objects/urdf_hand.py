@@ -570,6 +570,9 @@ class LinkGeometry:
         The finger moving it, ``-1`` for the palm.
     joint : int
         pinocchio joint id of its parent joint (0: fixed to the palm).
+    carrier : int
+        Index, in its finger's chain, of the last chain joint it moves with (the chain joint
+        at or above ``joint``); ``-1`` for the palm.
     shape : str
         ``box``, ``sphere``, ``cylinder``, ``capsule`` or ``mesh``.
     size : ndarray
@@ -592,6 +595,7 @@ class LinkGeometry:
     link: str
     finger: int
     joint: int
+    carrier: int
     shape: str
     size: np.ndarray
     samples: np.ndarray
@@ -645,7 +649,9 @@ def _round_samples(radius: float, length: float, caps: str) -> np.ndarray:
     return np.vstack([side, ends])
 
 
-def _geometry(go, model, hand: UrdfHandModel, finger_of_joint: dict, palm_frames: set):
+def _geometry(
+    go, model, hand: UrdfHandModel, finger_of_joint: dict, palm_frames: set, chain_ids: list
+):
     """A :class:`LinkGeometry` of a pinocchio GeometryObject, or ``None`` if it is not part
     of the hand (a link outside the palm's subtree)."""
     import fcl
@@ -720,11 +726,18 @@ def _geometry(go, model, hand: UrdfHandModel, finger_of_joint: dict, palm_frames
             f"hand {hand.name}: link {frame.name}: collision geometry {kind} is not supported "
             "(box, sphere, cylinder, capsule, mesh)"
         )
+    carrier = -1
+    if finger >= 0:
+        owner = int(go.parentJoint)
+        while owner > 0 and owner not in chain_ids[finger]:
+            owner = model.parents[owner]
+        carrier = chain_ids[finger].index(owner)
     return LinkGeometry(
         name=go.name,
         link=frame.name,
         finger=finger,
         joint=int(go.parentJoint),
+        carrier=carrier,
         shape=shape,
         size=size,
         samples=np.asarray(samples, dtype=float),
@@ -860,6 +873,7 @@ class KinematicHand:
         self.finger_q: list[np.ndarray] = []  # q indices per finger
         self.finger_v: list[np.ndarray] = []  # v indices per finger
         self.closing: list[np.ndarray] = []
+        self.prismatic: list[np.ndarray] = []  # per finger joint: prismatic (else revolute)
         self.tau_max: list[np.ndarray] = []
         finger_of_joint: dict[int, int] = {}
         for i, c in enumerate(hand.chains):
@@ -867,6 +881,7 @@ class KinematicHand:
             self.finger_q.append(np.array([model.joints[j].idx_q for j in ids]))
             self.finger_v.append(np.array([model.joints[j].idx_v for j in ids]))
             self.closing.append(np.array(c.closing, dtype=float))
+            self.prismatic.append(np.array([_is_prismatic(model.joints[j]) for j in ids]))
             taus = []
             for j, s in zip(c.joints, c.closing, strict=True):
                 v = model.joints[self.joint_ids[j]].idx_v
@@ -900,8 +915,9 @@ class KinematicHand:
             for f in range(len(model.frames))
             if model.frames[f].name in sub and model.frames[f].parentJoint not in finger_of_joint
         }
+        chain_ids = [[self.joint_ids[j] for j in c.joints] for c in hand.chains]
         for go in geom.geometryObjects:
-            lg = _geometry(go, model, hand, finger_of_joint, palm_frames)
+            lg = _geometry(go, model, hand, finger_of_joint, palm_frames, chain_ids)
             if lg is not None:
                 self.geometries.append(lg)
         self._geom_index = [
@@ -978,6 +994,12 @@ class KinematicHand:
     def joint_values(self, q: np.ndarray) -> dict[str, float]:
         """``{joint name: value}`` (rad or m) of the finger joints."""
         return {n: float(q[self.model.joints[self.joint_ids[n]].idx_q]) for n in self.joint_names}
+
+
+def _is_prismatic(joint_model) -> bool:
+    """Whether a one-degree-of-freedom pinocchio joint is prismatic (else revolute)."""
+    kind = joint_model.shortname()
+    return "Prismatic" in kind or kind in ("JointModelPX", "JointModelPY", "JointModelPZ")
 
 
 class _native_output:

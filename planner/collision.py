@@ -34,6 +34,7 @@ __all__ = [
     "GRIPPER_REJECT_REASONS",
     "SPREAD_REJECT_REASONS",
     "CollisionChecker",
+    "object_bvh",
     "reject_reasons",
 ]
 
@@ -62,6 +63,18 @@ def reject_reasons(hand) -> tuple[str, ...]:
 
         return HAND_REJECT_REASONS
     return GRIPPER_REJECT_REASONS if isinstance(hand, GripperModel) else SPREAD_REJECT_REASONS
+
+
+def object_bvh(obj: ObjectModel):
+    """The object's FCL collision object: a BVH of its mesh, in the COM frame."""
+    import fcl
+
+    mesh = obj.mesh
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(mesh.vertices), len(mesh.faces))
+    bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
+    bvh.endModel()
+    return fcl.CollisionObject(bvh, fcl.Transform())
 
 
 def rotation_z_to(axis: np.ndarray) -> np.ndarray:
@@ -109,13 +122,8 @@ class CollisionChecker:
         self.obj = obj
         self.hand = hand
         self.table = table
-        mesh = obj.mesh
-        bvh = fcl.BVHModel()
-        bvh.beginModel(len(mesh.vertices), len(mesh.faces))
-        bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
-        bvh.endModel()
         #: the object's FCL model (BVH of its mesh, COM frame)
-        self.object = fcl.CollisionObject(bvh, fcl.Transform())
+        self.object = object_bvh(obj)
         self.clearance = CLEARANCE_FRACTION * obj.size if clearance is None else float(clearance)
 
     # -- bodies -------------------------------------------------------------------------------

@@ -43,9 +43,11 @@ import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.urdf_hand import KinematicHand, UrdfHandModel, kinematic_hand
+from cagegrasp.planner.collision import object_bvh
 from cagegrasp.planner.gripper_grasps import Closure
 from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
 from cagegrasp.planner.scene import Table
+from cagegrasp.planner.transforms import rotation_about, rotation_onto
 
 __all__ = [
     "HAND_REJECT_REASONS",
@@ -120,32 +122,11 @@ class HandCandidate(Candidate):
     jacobians: tuple[np.ndarray, ...] = ()
 
 
-def _rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A rotation taking the unit vector ``a`` to the unit vector ``b``."""
-    v = np.cross(a, b)
-    c = float(a @ b)
-    if np.linalg.norm(v) < 1e-12:
-        if c > 0:
-            return np.eye(3)
-        # a half turn about any axis across a
-        axis = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
-        axis /= np.linalg.norm(axis)
-        return 2 * np.outer(axis, axis) - np.eye(3)
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
-
-
-def _about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
-
-
 def palm_pose(hand: UrdfHandModel, p: np.ndarray, n: np.ndarray, roll: float, depth: float):
     """The palm frame (4x4, COM frame) whose approach is along ``n``, rolled by ``roll``
     (rad), with the hand's centre at ``p + depth n``."""
     a = np.asarray(hand.approach, dtype=float)
-    rot = _about(n, roll) @ _rotation_onto(a, n)
+    rot = rotation_about(n, roll) @ rotation_onto(a, n)
     pose = np.eye(4)
     pose[:3, :3] = rot
     pose[:3, 3] = p + depth * n - rot @ np.asarray(hand.centre, dtype=float)
@@ -238,11 +219,7 @@ class HandPlacer:
         self.kin: KinematicHand = kinematic_hand(hand)
         self.table = table
         mesh = obj.mesh
-        bvh = fcl.BVHModel()
-        bvh.beginModel(len(mesh.vertices), len(mesh.faces))
-        bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
-        bvh.endModel()
-        self.object = fcl.CollisionObject(bvh, fcl.Transform())
+        self.object = object_bvh(obj)
         tris = np.asarray(mesh.triangles, dtype=float)
         normals = np.asarray(mesh.face_normals, dtype=float)
         if obj.contact_faces is not None:  # links touch the real surface only
@@ -332,35 +309,17 @@ class HandPlacer:
         for i, chain in enumerate(kin.hand.chains):
             jids = [kin.joint_ids[j] for j in chain.joints]
             origins = [(palm_inv * kin.data.oMi[j]).translation for j in jids]
-            own = []  # per chain joint: farthest point of the links it carries directly
-            for c, jid in enumerate(jids):
-                far = 0.0
-                for k, g in enumerate(kin.geometries):
-                    if g.finger != i:
-                        continue
-                    owner = g.joint
-                    while owner > 0 and owner not in jids:
-                        owner = kin.model.parents[owner]
-                    if owner != jid:
-                        continue
+            own = [0.0] * len(jids)  # per chain joint: farthest point of the links it carries
+            for k, g in enumerate(kin.geometries):
+                if g.finger == i:
                     pts = np.vstack([g.samples, g.corners]) @ poses[k][:3, :3].T + poses[k][:3, 3]
-                    far = max(
-                        far, float(np.max(np.linalg.norm(pts - origins[c], axis=1))) + g.radius
-                    )
-                own.append(far)
-            reach = [0.0] * len(jids)
-            tail = 0.0
-            for c in range(len(jids) - 1, -1, -1):
-                step = (
-                    float(np.linalg.norm(origins[c + 1] - origins[c])) if c + 1 < len(jids) else 0.0
-                )
-                tail = max(own[c], step + tail) if c + 1 < len(jids) else own[c]
-                reach[c] = tail
-            for c, jid in enumerate(jids):
-                kind = kin.model.joints[jid].shortname()
-                if "Prismatic" in kind or kind in ("JointModelPX", "JointModelPY", "JointModelPZ"):
-                    reach[c] = 1.0
-            out.append(np.array(reach))
+                    far = float(np.max(np.linalg.norm(pts - origins[g.carrier], axis=1)))
+                    own[g.carrier] = max(own[g.carrier], far + g.radius)
+            reach = list(own)
+            for c in range(len(jids) - 2, -1, -1):  # the links beyond, through the joints
+                step = float(np.linalg.norm(origins[c + 1] - origins[c]))
+                reach[c] = max(own[c], step + reach[c + 1])
+            out.append(np.where(kin.prismatic[i], 1.0, np.array(reach)))
         return out
 
     def _clearance(self, poses, k: int) -> float:
@@ -373,21 +332,14 @@ class HandPlacer:
 
     def _moved_by(self, finger: int, active: np.ndarray) -> list[int]:
         """The finger's geometries that the active joints move."""
-        kin = self.kin
-        jids = [kin.joint_ids[j] for j in kin.hand.chains[finger].joints]
-        first = next((c for c in range(len(jids)) if active[c]), None)
-        if first is None:
+        if not active.any():
             return []
-        out = []
-        for k, g in enumerate(kin.geometries):
-            if g.finger != finger:
-                continue
-            owner = g.joint
-            while owner > 0 and owner not in jids:
-                owner = kin.model.parents[owner]
-            if owner in jids and jids.index(owner) >= first:
-                out.append(k)
-        return out
+        first = int(np.argmax(active))
+        return [
+            k
+            for k, g in enumerate(self.kin.geometries)
+            if g.finger == finger and g.carrier >= first
+        ]
 
     def approach(self, pose: np.ndarray) -> np.ndarray | Closure:
         """The guarded approach along the palm pose's approach axis, by conservative
@@ -422,7 +374,6 @@ class HandPlacer:
         q = kin.q_preshape.copy()
         for i in range(len(kin.hand.chains)):
             qi = kin.finger_q[i]
-            jids = [kin.joint_ids[j] for j in kin.hand.chains[i].joints]
             active = np.array(kin.closing[i] != 0)
             target = kin.q_closed[qi]
             for _ in range(MAX_ADVANCES):
@@ -435,11 +386,7 @@ class HandPlacer:
                 touched = [k for k, d in clear.items() if d <= 2 * self.touch]
                 if touched:  # stop the joints from the base up to each touching link
                     for k in touched:
-                        owner = kin.geometries[k].joint
-                        while owner > 0 and owner not in jids:
-                            owner = kin.model.parents[owner]
-                        if owner in jids:
-                            active[: jids.index(owner) + 1] = False
+                        active[: kin.geometries[k].carrier + 1] = False
                     continue
                 rest = np.where(active, target - q[qi], 0.0)
                 speed = float(np.sum(np.abs(rest) * self._reach[i]))  # m per unit of lam

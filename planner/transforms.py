@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["matrix_from_quaternion", "pose_matrix", "quaternion_from_matrix"]
+__all__ = [
+    "matrix_from_quaternion",
+    "pose_matrix",
+    "quaternion_from_matrix",
+    "rotation_about",
+    "rotation_onto",
+]
 
 
 def quaternion_from_matrix(rot: np.ndarray) -> np.ndarray:
@@ -55,3 +63,24 @@ def pose_matrix(rot: np.ndarray, translation: np.ndarray) -> np.ndarray:
     out[:3, :3] = rot
     out[:3, 3] = translation
     return out
+
+
+def rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A rotation taking the unit vector ``a`` to the unit vector ``b``."""
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if np.linalg.norm(v) < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # a half turn about any axis across a
+        axis = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        axis /= np.linalg.norm(axis)
+        return 2 * np.outer(axis, axis) - np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
+
+
+def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k

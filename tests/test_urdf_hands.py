@@ -28,8 +28,9 @@ from cagegrasp.objects.urdf_hand import (
 )
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.gripper_grasps import close_gripper
-from cagegrasp.planner.hand_grasps import HandCandidate, HandPlacer, _rotation_onto
+from cagegrasp.planner.hand_grasps import HandCandidate, HandPlacer
 from cagegrasp.planner.planning import grasp_of_candidate
+from cagegrasp.planner.transforms import rotation_onto
 from cagegrasp.quality import parse_directions, robustness
 from cagegrasp.quality.spec import parse_spec
 
@@ -286,7 +287,7 @@ def _check_executable(doc):
                 hit = fcl.collide(body, target, fcl.CollisionRequest(), fcl.CollisionResult())
                 assert hit == 0, (g["rank"], link)
                 if table is not None:  # a slab below the table plane
-                    rot = _rotation_onto(np.array([0.0, 0.0, 1.0]), table.normal)
+                    rot = rotation_onto(np.array([0.0, 0.0, 1.0]), table.normal)
                     centre = (table.height - 0.5 - 1e-6) * table.normal
                     slab = fcl.CollisionObject(fcl.Box(10.0, 10.0, 1.0), fcl.Transform(rot, centre))
                     below = fcl.collide(body, slab, fcl.CollisionRequest(), fcl.CollisionResult())
