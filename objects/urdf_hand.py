@@ -991,10 +991,6 @@ class KinematicHand:
         cols = self.finger_v[g.finger]
         return lin_palm[:, cols] * self.closing[g.finger][None, :]
 
-    def joint_values(self, q: np.ndarray) -> dict[str, float]:
-        """``{joint name: value}`` (rad or m) of the finger joints."""
-        return {n: float(q[self.model.joints[self.joint_ids[n]].idx_q]) for n in self.joint_names}
-
 
 def _is_prismatic(joint_model) -> bool:
     """Whether a one-degree-of-freedom pinocchio joint is prismatic (else revolute)."""
