@@ -64,13 +64,15 @@ def format_plan(result) -> str:
     failed = f", {result.failed} failed" if result.failed else ""
     table = result.scene.table
     where = "floating" if table is None else f"on a table ({table.pose})"
+    urdf = getattr(result.hand, "kind", None) == "urdf"
+    extra = "touching" if urdf else "width"  # a URDF hand: its touching fingers (P: palm)
     lines = [
         f"{o.name}: {o.dimension}D, {o.mass:.4g} kg, {len(o.mesh.faces)} faces, {where}; hand "
         f"{result.hand.name}; mu {s.friction}; seed {s.seed}",
         f"  {result.candidates} candidates, rejected: {rej}; {len(result.grasps)} evaluated, "
         f"{result.holding} hold{failed}; {t['total_s']:.2f} s (LPs {t['evaluation_s']:.2f} s)",
         f"  {'rank':>4} {'min z [N]':>10} {'sum [N]':>10} {'blocked':>8} {'epsilon':>8} "
-        f"{'contacts':>8} {'width':>7}  weakest",
+        f"{'contacts':>8} {extra:>8}  weakest",
     ]
     for g in result.top:
         if g.status == "failed":
@@ -85,10 +87,14 @@ def format_plan(result) -> str:
         esc = ""
         if g.escape is not None:
             esc = f"  escape: {g.escape['verdict']} ({g.escape['agreement']['outcome']})"
-        width = "-" if g.candidate.width is None else f"{g.candidate.width * 1e3:.1f}mm"
+        if urdf:
+            ids = g.candidate.finger_ids
+            width = f"{sum(i >= 0 for i in ids)}" + ("+P" if -1 in ids else "")
+        else:
+            width = "-" if g.candidate.width is None else f"{g.candidate.width * 1e3:.1f}mm"
         lines.append(
             f"  {g.rank:>4} {z:>10} {r.sum_finite:>10.2f} {int(r.blocked.sum()):>8} "
-            f"{g.epsilon:>8.4f} {g.grasp.num_contacts:>8} {width:>7}  {weak}"
+            f"{g.epsilon:>8.4f} {g.grasp.num_contacts:>8} {width:>8}  {weak}"
             + ("  (gaps)" if r.gaps else "")
             + esc
         )
