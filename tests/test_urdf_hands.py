@@ -370,6 +370,16 @@ def test_a_palm_contact_is_a_body_that_blocks_motion_into_the_palm(tmp_path):
         assert res.profile[0].blocked, res.profile[0]
 
 
+def _same_values(ours, theirs):
+    """Profiles equal to 1e-9 relative (the spec's unit vectors are normalised again on
+    reading, which moves the LPs' last bits), blocked directions exactly."""
+    assert [p["blocked"] for p in ours] == [p["blocked"] for p in theirs]
+    for a, b in zip(ours, theirs, strict=True):
+        assert (a["value"] is None) == (b["value"] is None)
+        if a["value"] is not None:
+            assert a["value"] == pytest.approx(b["value"], rel=1e-9, abs=1e-9)
+
+
 def test_the_spec_reproduces_each_grasp(tmp_path):
     _, doc = _plan(tmp_path, "box", _hand_file("three_finger"), samples="6")
     for g in doc["grasps"]:
@@ -377,8 +387,7 @@ def test_the_spec_reproduces_each_grasp(tmp_path):
         assert any("jacobians" in f for f in g["spec"]["fingers"])
         res = robustness(parsed.grasp, parsed.directions)
         assert res.status == g["status"]
-        values = [p["value"] for p in res.to_dict()["profile"]]
-        assert values == [p["value"] for p in g["profile"]]
+        _same_values(res.to_dict()["profile"], g["profile"])
 
 
 def test_the_document_does_not_depend_on_jobs(tmp_path):
@@ -548,3 +557,19 @@ def test_allegro_holds_a_scanned_mesh(tmp_path):
     _, doc = _plan(tmp_path, duck, "allegro", "--scale", "5", samples="10")
     assert doc["holding"] >= 1
     _check_executable(doc)
+
+
+@needs_robots
+@pytest.mark.slow
+@pytest.mark.parametrize("obj", ["sphere", "torus", "cup", "l"])
+def test_allegro_on_every_builtin_shape_is_executable_and_reproducible(tmp_path, obj):
+    """The slow cross-check: Allegro grasps of the other built-in shapes, planned in two
+    processes, are executable (independent rebuild) and their specs give their profiles."""
+    _, doc = _plan(tmp_path, obj, "allegro", "--jobs", "2", samples="12")
+    assert doc["grasps"], doc["warnings"]
+    _check_executable(doc)
+    for g in doc["grasps"]:
+        parsed = parse_spec(g["spec"])
+        res = robustness(parsed.grasp, parsed.directions)
+        assert res.status == g["status"]
+        _same_values(res.to_dict()["profile"], g["profile"])
