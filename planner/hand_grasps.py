@@ -56,6 +56,8 @@ __all__ = [
     "HandCandidate",
     "HandPlacer",
     "hand_stream",
+    "palm_pose",
+    "palm_poses",
 ]
 
 #: A link touches when its FCL distance to the object is at most this fraction of the
