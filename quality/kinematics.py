@@ -81,6 +81,9 @@ def relative_velocity_rows(grasp: Grasp) -> np.ndarray:
     )
 
 
+_MISS = object()
+
+
 def mode_row_codes(states, dimension: int) -> np.ndarray:
     """Row conditions of an exact mode, shape (M, d): ``b = 0`` free; ``b = 1``: ``n . u = 0``
     and ``s (t . u) >= 1`` (``= 0`` where ``s = 0``)."""
@@ -135,6 +138,7 @@ class KinematicModel:
         self._num_contacts = m
         self._codes = np.zeros(len(full), dtype=np.int8)
         self._cache: dict[bytes, np.ndarray | None] = {}
+        self._query_cache: dict[tuple, np.ndarray | None] = {}  # by the query as given
         self.lp_count = 0
         self.clock = LPClock()
 
@@ -166,9 +170,15 @@ class KinematicModel:
             ``ROW_*`` per row; in 3D an optional last column asks one sum row of the contact
             to be ``>= 1`` (see :data:`SUM_SIGNS`).
         """
-        codes = self._full_codes(codes)
+        raw = np.asarray(codes, dtype=np.int8)
+        hit = self._query_cache.get((raw.shape, raw.tobytes()), _MISS)
+        if hit is not _MISS:  # the same query as before: no expansion needed
+            return hit
+        query = (raw.shape, raw.tobytes())
+        codes = self._full_codes(raw)
         key = codes.tobytes()
         if key in self._cache:
+            self._query_cache[query] = self._cache[key]
             return self._cache[key]
         if not codes.any():
             x = np.zeros(self._rows.shape[1])
@@ -183,6 +193,7 @@ class KinematicModel:
             res = read_result(self._h, want_x=True, clock=self.clock)
             x = res.x if res.status == LPStatus.OPTIMAL else None
         self._cache[key] = x
+        self._query_cache[query] = x
         return x
 
     def is_feasible(self, codes: np.ndarray) -> bool:

@@ -127,7 +127,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
                 holding_cache[key] = lo_w <= tol.GAP_TOL
             if holding_cache[key]:
                 covered = value
-                if not any(np.array_equal(out.states, p) for p in pool):
+                if key not in (tuple(p.tolist()) for p in pool):
                     pool.insert(0, out.states)
                     del pool[_POOL_SIZE:]
             else:

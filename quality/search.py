@@ -181,6 +181,7 @@ class ModeSearch:
         self._state_codes = mode_codes(np.arange(len(states)), grasp.dimension)
         self._node_codes: dict = {}
         self._node_ok: dict = {}
+        self._pieces_cache: dict = {}
 
     # -- domains ------------------------------------------------------------------------------
     def _root(self) -> _Node:
@@ -232,6 +233,15 @@ class ModeSearch:
         row codes (``self.width`` of them) that forces a nonzero slip: a strict
         (``>= 1`` / ``<= -1``) tangent, or in 3D a sum row (one closed quadrant minus the
         origin is one convex piece, see :data:`cagegrasp.quality.kinematics.SUM_SIGNS`)."""
+        key = tuple(masks)
+        hit = self._pieces_cache.get(key)
+        if hit is not None:
+            return hit
+        hit = self._pieces_cache[key] = self._pieces_of(key)
+        return hit
+
+    def _pieces_of(self, masks) -> list[tuple[int, ...]]:
+        """:meth:`_pieces`, computed."""
         if self.width > self.dimension:  # 3D: split into closed quadrants, one piece each
             pieces = []
             for combo in itertools.product(*(_ONE_SIDED_PARTS[m] for m in masks)):
