@@ -124,9 +124,11 @@ class ForceModel:
     def set_direction(self, l_i: np.ndarray) -> None:
         """Use direction ``l_i`` (shape (nw,), unit); the zeta columns become ``R^(-1/2) l_i``."""
         col = self.scaling @ np.asarray(l_i, dtype=float)
-        for i in np.flatnonzero(col != self._direction):
+        values = col.tolist()
+        change = self._h.changeCoeff
+        for i in np.flatnonzero(col != self._direction).tolist():
             for c in range(self.copies):
-                self._h.changeCoeff(c * self._nrow1 + int(i), self._zeta_col(c), float(col[i]))
+                change(c * self._nrow1 + i, c * self._ncol1, values[i])
         self._direction = col
 
     def set_codes(self, codes: np.ndarray) -> None:

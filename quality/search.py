@@ -356,19 +356,20 @@ class ModeSearch:
         return x, rows.copy()
 
     def _mode_from_witness(self, x, rows, sliding) -> np.ndarray | None:
-        vel = self.kinematic.velocities(x)
-        scale = max(1.0, float(np.abs(vel).max()))
+        vel_arr = self.kinematic.velocities(x)
+        tiny = 1e-7 * max(1.0, float(np.abs(vel_arr).max()))
+        vel, codes = vel_arr.tolist(), rows.tolist()  # Python scalars: cheaper per element
         states = np.zeros(self.num_contacts, dtype=int)
         for l_ in sliding:
             signs = []
             for m in range(self.nt):
-                code = rows[l_, 1 + m]
-                v = vel[l_, 1 + m]
+                code = codes[l_][1 + m]
+                v = vel[l_][1 + m]
                 if code == ROW_GE1:
                     signs.append(1)
                 elif code == ROW_LE1:
                     signs.append(-1)
-                elif code == ROW_ZERO or abs(v) <= 1e-7 * scale:
+                elif code == ROW_ZERO or abs(v) <= tiny:
                     signs.append(0)
                 else:
                     signs.append(1 if v > 0 else -1)
