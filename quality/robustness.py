@@ -31,7 +31,7 @@ from cagegrasp.quality.forces import ForceModel
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
 from cagegrasp.quality.lp import LPStatus
-from cagegrasp.quality.modes import contact_states, mode_string
+from cagegrasp.quality.modes import code_bounds, contact_states, mode_string
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
 from cagegrasp.quality.search import ModeSearch
 
@@ -108,6 +108,8 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
     profile: list[DirectionResult] = []
     holding_cache: dict[tuple[int, ...], bool] = {}
     pool: list[np.ndarray] = [] if holding_mode is None else [holding_mode]  # modes that hold
+    # row bounds of the modes known to hold (for the dominance test of the gap check)
+    held = [] if holding_mode is None else [code_bounds(search.codes(holding_mode))]
     if holds:
         cap = _CAP_FACTOR * _force_scale(grasp)
         order = direction_tour(dirs)
@@ -123,8 +125,16 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
             key = tuple(out.states.tolist())
             lo_w = None
             if key not in holding_cache:
-                lo_w = _lower_end(search, force, out.states, cap)
-                holding_cache[key] = lo_w <= tol.GAP_TOL
+                lo, hi = code_bounds(search.codes(out.states))
+                if any((lo <= h_lo).all() and (hi >= h_hi).all() for h_lo, h_hi in held):
+                    # its friction rows are looser than those of a mode that holds: the same
+                    # forces at zeta = 0 satisfy it too, so it holds (no LP needed)
+                    holding_cache[key] = True
+                else:
+                    lo_w = _lower_end(search, force, out.states, cap)
+                    holding_cache[key] = lo_w <= tol.GAP_TOL
+                if holding_cache[key]:
+                    held.append((lo, hi))
             if holding_cache[key]:
                 covered = value
                 if key not in (tuple(p.tolist()) for p in pool):
