@@ -257,14 +257,11 @@ class _Rebuilt:
 
 
 def _object_bvh(doc):
+    from cagegrasp.planner.collision import object_bvh
     from cagegrasp.planner.document import GraspsDocument
 
-    obj = GraspsDocument(doc).object
-    bvh = fcl.BVHModel()
-    bvh.beginModel(len(obj.mesh.vertices), len(obj.mesh.faces))
-    bvh.addSubModel(np.asarray(obj.mesh.vertices), np.asarray(obj.mesh.faces))
-    bvh.endModel()
-    return obj, fcl.CollisionObject(bvh, fcl.Transform())
+    obj = GraspsDocument(doc).object  # rebuilt from the document, as a user would
+    return obj, object_bvh(obj)
 
 
 def _check_executable(doc):

@@ -160,20 +160,17 @@ def _load_hand(args):
         "body_radius": args.finger_radius,
     }
     gripper = {"compliance": args.compliance, "pregrasp": args.pregrasp}
-    if getattr(hand, "kind", None) == "urdf":
+    urdf = getattr(hand, "kind", None) == "urdf"
+    if urdf or isinstance(hand, GripperModel):  # pads or links: compliance and pre-grasp
         given = [k for k, v in fingertip.items() if v is not None]
         if given:
-            raise InputError(
-                f"--{given[0].replace('_', '-')}: applies to free fingertips, not to the URDF "
-                f"hand {hand.name!r} (its links come from the URDF)"
+            what = (
+                f"URDF hand {hand.name!r} (its links come from the URDF)"
+                if urdf
+                else f"gripper {hand.name!r}"
             )
-        return hand.with_overrides(tau_max=tau, **gripper)
-    if isinstance(hand, GripperModel):
-        given = [k for k, v in fingertip.items() if v is not None]
-        if given:
             raise InputError(
-                f"--{given[0].replace('_', '-')}: applies to free fingertips, not to the "
-                f"gripper {hand.name!r}"
+                f"--{given[0].replace('_', '-')}: applies to free fingertips, not to the {what}"
             )
         return hand.with_overrides(tau_max=tau, **gripper)
     given = [k for k, v in gripper.items() if v is not None]
