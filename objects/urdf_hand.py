@@ -483,25 +483,11 @@ URDF_HAND_PRESETS = {
         "centre": [0.09, 0.02, 0.02],
         "fingers": [
             {
-                "name": "index",
-                "joints": ["joint_0.0", "joint_1.0", "joint_2.0", "joint_3.0"],
-                "closing": [0, 1, 1, 1],
-            },
-            {
-                "name": "middle",
-                "joints": ["joint_4.0", "joint_5.0", "joint_6.0", "joint_7.0"],
-                "closing": [0, 1, 1, 1],
-            },
-            {
-                "name": "ring",
-                "joints": ["joint_8.0", "joint_9.0", "joint_10.0", "joint_11.0"],
-                "closing": [0, 1, 1, 1],
-            },
-            {
-                "name": "thumb",
-                "joints": ["joint_12.0", "joint_13.0", "joint_14.0", "joint_15.0"],
-                "closing": [0, 0, 1, 1],
-            },
+                "name": name,
+                "joints": [f"joint_{4 * i + j}.0" for j in range(4)],
+                "closing": [0, 0, 1, 1] if name == "thumb" else [0, 1, 1, 1],
+            }
+            for i, name in enumerate(("index", "middle", "ring", "thumb"))
         ],
         "preshape": {
             **{f"joint_{k}.0": 0.0 for k in range(12)},
