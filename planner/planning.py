@@ -1,9 +1,10 @@
 """The planner's main job: an object and a hand in, ranked grasps out.
 
 Pipeline: sampler (candidate placements) -> FCL checks (rejections counted by reason) ->
-robustness profile and Ferrari-Canny epsilon per surviving candidate (in ``jobs`` worker
-processes) -> ranking (:mod:`cagegrasp.planner.ranking`) -> :class:`PlanResult`.  Everything
-stays an object (candidates, :class:`~cagegrasp.quality.Grasp`,
+robustness profile per surviving candidate (in ``jobs`` worker processes, while sampling goes
+on) -> ranking (:mod:`cagegrasp.planner.ranking`) -> :class:`PlanResult`.  The Ferrari-Canny
+epsilon is computed on demand, for the grasps a caller reads it of.  Everything stays an
+object (candidates, :class:`~cagegrasp.quality.Grasp`,
 :class:`~cagegrasp.quality.RobustnessResult`) until :meth:`PlanResult.document` serialises
 it once, as the grasps document of :mod:`cagegrasp.planner.document`.
 """
@@ -28,7 +29,7 @@ from cagegrasp.planner.hand_grasps import HandCandidate, hand_stream
 from cagegrasp.planner.ranking import rank_order
 from cagegrasp.planner.sampler import Candidate, given_points_stream, spread_stream
 from cagegrasp.planner.scene import Scene
-from cagegrasp.planner.workers import map_in_processes
+from cagegrasp.planner.workers import OrderedPool, map_in_processes
 from cagegrasp.quality import Contact, Finger, Grasp, RobustnessResult, parse_directions
 from cagegrasp.quality import robustness as measure
 from cagegrasp.quality.epsilon import ferrari_canny_epsilon
@@ -99,23 +100,36 @@ class PlannedGrasp:
         What the measure evaluated (COM frame, SI).
     result : RobustnessResult or None
         ``None`` when the evaluation failed (``error`` says why).
-    epsilon : float or None
-        Ferrari-Canny epsilon (L1), ``None`` when the evaluation failed.
     error : str or None
     rank : int
         1 = best; set by :func:`plan`.
     escape : dict or None
         The escape search's report (``plan --escape``), JSON form.
+    epsilon_length : float
+        The length dividing torques in :attr:`epsilon`, m.
     """
 
     candidate_index: int
     candidate: Candidate
     grasp: Grasp
     result: RobustnessResult | None
-    epsilon: float | None
     error: str | None = None
     rank: int = 0
     escape: dict | None = None
+    epsilon_length: float = 1.0
+    _epsilon: float | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def epsilon(self) -> float | None:
+        """Ferrari-Canny epsilon (L1, torques divided by :attr:`epsilon_length`); ``None``
+        when the evaluation failed.  Computed on first use: ranking does not read it, and a
+        6D convex hull per candidate would cost a quarter of a plan (only the grasps kept in
+        the document are asked for it)."""
+        if self.result is None:
+            return None
+        if self._epsilon is None:
+            self._epsilon = ferrari_canny_epsilon(self.grasp, self.epsilon_length)
+        return self._epsilon
 
     @property
     def status(self) -> str:
@@ -162,7 +176,9 @@ class PlanResult:
     epsilon_length : float
         The length (m) dividing torques in the epsilon: the object's largest COM distance.
     timings : dict
-        Seconds per phase.
+        Wall-clock seconds: ``sampling_s`` (drawing and closing placements, FCL checks
+        excluded), ``fcl_s``, ``evaluation_s`` (the measure; with ``jobs > 1`` it overlaps
+        sampling and counts only the wait after sampling ended), ``ranking_s``, ``total_s``.
     warnings : list of str
         Why the plan found little, if it did (:func:`cagegrasp.planner.diagnosis.diagnose`).
     """
@@ -250,15 +266,14 @@ def _gravity(gravity, d: int, scene: Scene) -> np.ndarray:
     return g
 
 
-def _evaluate(job: tuple[Grasp, np.ndarray, float, float | None]):
-    """Worker: ``(result, epsilon, None)`` of one grasp, or ``(None, None, error)`` when the
-    measure fails on it (module level, so worker processes can run it)."""
-    grasp, directions, length, time_limit = job
+def _evaluate(job: tuple[Grasp, np.ndarray, float | None]):
+    """Worker: ``(result, None)`` of one grasp, or ``(None, error)`` when the measure fails on
+    it (module level, so worker processes can run it)."""
+    grasp, directions, time_limit = job
     try:
-        result = measure(grasp, directions, time_limit_s=time_limit)
-        return result, ferrari_canny_epsilon(grasp, length), None
+        return measure(grasp, directions, time_limit_s=time_limit), None
     except CagegraspError as exc:
-        return None, None, f"{type(exc).__name__}: {exc}"
+        return None, f"{type(exc).__name__}: {exc}"
 
 
 def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene, jobs: int = 1):
@@ -373,29 +388,39 @@ def plan(
     check_s = 0.0
     cap = ATTEMPTS_PER_SAMPLE * samples
     items = iter(stream)
-    while len(kept) < samples and attempts < cap:
-        item = next(items, None)  # pulled only when needed: a parallel stream works in rounds
-        if item is None:  # a finite stream (given points) ran out
-            break
-        attempts += 1
-        if isinstance(item, Closure):
-            rejected[item.reason] += 1
-            continue
-        tc = time.perf_counter()
-        reason = checker.check(item)
-        check_s += time.perf_counter() - tc
-        if reason is not None:
-            rejected[reason] += 1
-            continue
-        kept.append((attempts - 1, item, grasp_of_candidate(obj, hand, item, friction, gravity)))
-    t2 = time.perf_counter()
-    length = obj.circumradius
-    jobs_in = [(g, dirs, length, time_limit_s) for _, _, g in kept]
-    outcomes = map_in_processes(_evaluate, jobs_in, jobs, progress)
+    # Candidates are evaluated while sampling goes on, except when the stream itself forks
+    # workers (a URDF hand with jobs > 1): then after it, so that no fork meets a live pool.
+    overlap = jobs > 1 and not isinstance(hand, UrdfHandModel)
+    with OrderedPool(_evaluate, jobs if overlap else 1) as pool:
+        while len(kept) < samples and attempts < cap:
+            item = next(items, None)  # pulled only when needed: a parallel stream works in rounds
+            if item is None:  # a finite stream (given points) ran out
+                break
+            attempts += 1
+            if isinstance(item, Closure):
+                rejected[item.reason] += 1
+                continue
+            tc = time.perf_counter()
+            reason = checker.check(item)
+            check_s += time.perf_counter() - tc
+            if reason is not None:
+                rejected[reason] += 1
+                continue
+            grasp = grasp_of_candidate(obj, hand, item, friction, gravity)
+            kept.append((attempts - 1, item, grasp))
+            if overlap:
+                pool.submit((grasp, dirs, time_limit_s))
+        t2 = time.perf_counter()
+        if overlap:
+            outcomes = pool.results(progress)
+    if not overlap:
+        jobs_in = [(g, dirs, time_limit_s) for _, _, g in kept]
+        outcomes = map_in_processes(_evaluate, jobs_in, jobs, progress)
     t3 = time.perf_counter()
+    length = obj.circumradius
     planned = [
-        PlannedGrasp(i, cand, g, res, eps, err)
-        for (i, cand, g), (res, eps, err) in zip(kept, outcomes, strict=True)
+        PlannedGrasp(i, cand, g, res, err, epsilon_length=length)
+        for (i, cand, g), (res, err) in zip(kept, outcomes, strict=True)
     ]
     ranked = rank_order(planned)
     for r, pg in enumerate(ranked, start=1):

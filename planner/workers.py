@@ -30,6 +30,7 @@ from collections.abc import Callable, Sequence
 __all__ = [
     "MAX_DEFAULT_JOBS",
     "PARENT_POLL_S",
+    "OrderedPool",
     "default_jobs",
     "die_with_parent",
     "map_in_processes",
@@ -99,6 +100,91 @@ def _pool_init(parent_pid: int) -> None:
     die_with_parent(parent_pid)
 
 
+def _run_chunk(func: Callable, chunk: list) -> list:
+    return [func(x) for x in chunk]
+
+
+class OrderedPool:
+    """Items given one at a time, ``func`` of each in ``jobs`` worker processes (or here, when
+    ``jobs <= 1``), the results in the order given.
+
+    Work starts as items arrive (in chunks of ``chunksize``), so a producer that is still
+    making items overlaps the evaluation of the first ones.  Use it as a context manager: on
+    leaving (an exception or an interruption included) the workers are terminated.
+
+    Parameters
+    ----------
+    func : callable
+        A module-level function (sent to the workers by reference); exceptions it raises
+        reach :meth:`results`.
+    jobs : int
+    chunksize : int
+        Items sent to a worker at a time.
+    """
+
+    def __init__(self, func: Callable, jobs: int, chunksize: int = 4):
+        self.func = func
+        self.jobs = int(jobs)
+        self.chunksize = max(1, int(chunksize))
+        self._items: list = []  # the serial path, or the chunk not yet sent
+        self._futures: list = []  # (AsyncResult, chunk length)
+        self._pool = None
+        self.count = 0
+
+    def __enter__(self) -> OrderedPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            if exc[0] is None:
+                self._pool.close()
+            else:
+                self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def submit(self, item) -> None:
+        """Queue ``item``; with workers, a full chunk goes out at once."""
+        self._items.append(item)
+        self.count += 1
+        if self.jobs > 1 and len(self._items) >= self.chunksize:
+            self._send()
+
+    def _send(self) -> None:
+        if self._pool is None:
+            import multiprocessing as mp
+
+            methods = mp.get_all_start_methods()
+            ctx = mp.get_context("fork" if "fork" in methods else methods[0])
+            self._pool = ctx.Pool(
+                processes=self.jobs, initializer=_pool_init, initargs=(os.getpid(),)
+            )
+        chunk, self._items = self._items, []
+        self._futures.append((self._pool.apply_async(_run_chunk, (self.func, chunk)), len(chunk)))
+
+    def results(self, progress: Callable[[int, int], None] | None = None) -> list:
+        """Every result, in the order the items were given (waits for the workers)."""
+        total = self.count
+        if progress:
+            progress(0, total)
+        out: list = []
+        if self._pool is None and (self.jobs <= 1 or total < 2):
+            for k, item in enumerate(self._items, start=1):
+                out.append(self.func(item))
+                if progress:
+                    progress(k, total)
+            self._items = []
+            return out
+        if self._items:
+            self._send()
+        for future, _ in self._futures:
+            out.extend(future.get())
+            if progress:
+                progress(len(out), total)
+        self._futures = []
+        return out
+
+
 def map_in_processes(
     func: Callable,
     items: Sequence,
@@ -122,30 +208,7 @@ def map_in_processes(
     chunksize : int
         Items sent to a worker at a time.
     """
-    total = len(items)
-    if progress:
-        progress(0, total)
-    out: list = []
-    if jobs <= 1 or total < 2:
-        for k, item in enumerate(items, start=1):
-            out.append(func(item))
-            if progress:
-                progress(k, total)
-        return out
-    import multiprocessing as mp
-
-    methods = mp.get_all_start_methods()
-    ctx = mp.get_context("fork" if "fork" in methods else methods[0])
-    pool = ctx.Pool(processes=min(jobs, total), initializer=_pool_init, initargs=(os.getpid(),))
-    try:
-        for k, res in enumerate(pool.imap(func, items, chunksize=chunksize), start=1):
-            out.append(res)
-            if progress:
-                progress(k, total)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
-    return out
+    with OrderedPool(func, min(jobs, max(len(items), 1)), chunksize) as pool:
+        for item in items:
+            pool.submit(item)
+        return pool.results(progress)

@@ -145,7 +145,12 @@ class KinematicModel:
     @property
     def code_width(self) -> int:
         """Columns of a query's codes: ``d``, plus the sum-row column in 3D."""
-        return self.dimension + (1 if self.num_sums else 0)
+        return self.code_width_of(self.dimension)
+
+    @staticmethod
+    def code_width_of(dimension: int) -> int:
+        """:attr:`code_width` of a model of the given dimension (2 or 3)."""
+        return dimension + (1 if dimension == 3 else 0)
 
     def _full_codes(self, codes: np.ndarray) -> np.ndarray:
         """Row codes of every LP row from a query of shape (M, d) or (M, d + 1)."""

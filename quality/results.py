@@ -156,6 +156,21 @@ class RobustnessResult:
         """``"holds"`` or ``"does_not_hold"``."""
         return "holds" if self.holds else "does_not_hold"
 
+    def __reduce__(self):
+        """Pickle the profile as columns (one direction array, not one per entry): results
+        travel back from ``plan --jobs`` workers, and 76 small arrays per grasp made the
+        pickle five times larger and as slow to load as a grasp's evaluation."""
+        dirs = self.directions
+        same = len(self.profile) == len(dirs) and all(
+            p.direction is dirs[i] or np.array_equal(p.direction, dirs[i])
+            for i, p in enumerate(self.profile)
+        )
+        if not same:  # profile directions not the rows of ``directions``: pickle as is
+            return (_rebuild_plain, (self.__dict__.copy(),))
+        columns = [(p.value, p.blocked, p.mode, p.covered_to) for p in self.profile]
+        head = (self.holds, self.dimension, dirs, self.method, self.stats, self.raw_values)
+        return (_rebuild_columns, (head, columns))
+
     @property
     def values(self) -> np.ndarray | None:
         """``z_i`` per direction, shape (K,), ``inf`` where blocked; ``None`` if not holding."""
@@ -222,6 +237,19 @@ class RobustnessResult:
         }
         out.update(self.stats.to_dict())
         return out
+
+
+def _rebuild_columns(head, columns) -> RobustnessResult:
+    holds, dimension, dirs, method, stats, raw = head
+    profile = tuple(
+        DirectionResult(dirs[i], value, blocked, mode, covered)
+        for i, (value, blocked, mode, covered) in enumerate(columns)
+    )
+    return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw)
+
+
+def _rebuild_plain(state: dict) -> RobustnessResult:
+    return RobustnessResult(**state)
 
 
 def _finite_or_none(x: float | None) -> float | None:

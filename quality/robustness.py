@@ -90,13 +90,58 @@ def _force_scale(grasp: Grasp) -> float:
     return max(1.0, float(np.abs(grasp.known_wrench).max()), float(finite.sum()))
 
 
+class _Models:
+    """The persistent force models of one evaluation, each built on first use.
+
+    ``force`` runs the search; ``low`` the lower ends of winning modes (always minimising);
+    ``probe`` the gap check's holding modes; ``pair`` the two-copy sweep.  Keeping them apart
+    lets each re-solve from a basis of the same kind of LP: ``force`` then sees mostly
+    direction changes (its search ends at the root or near it), ``probe`` most often the same
+    holding mode again, and neither pays for the other's mode changes.
+    """
+
+    def __init__(self, grasp: Grasp):
+        self.grasp = grasp
+        self.force = ForceModel(grasp)
+        self._low: ForceModel | None = None
+        self._probe: ForceModel | None = None
+        self._pair: ForceModel | None = None
+        self.direction: np.ndarray | None = None
+
+    def _ready(self, model: ForceModel) -> ForceModel:
+        model.set_direction(self.direction)
+        return model
+
+    @property
+    def low(self) -> ForceModel:
+        if self._low is None:
+            self._low = ForceModel(self.grasp)
+            self._low.set_sense(maximize=False)
+        return self._ready(self._low)
+
+    @property
+    def probe(self) -> ForceModel:
+        if self._probe is None:
+            self._probe = ForceModel(self.grasp)
+        return self._ready(self._probe)
+
+    @property
+    def pair(self) -> ForceModel:
+        if self._pair is None:
+            self._pair = ForceModel(self.grasp, copies=2)
+        return self._ready(self._pair)
+
+    def all(self) -> list[ForceModel]:
+        return [m for m in (self.force, self._low, self._probe, self._pair) if m is not None]
+
+
 def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
     t_start = time.perf_counter()
     d = grasp.dimension
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     search = ModeSearch(grasp, deadline)
-    force = ForceModel(grasp)
-    pair = None
+    models = _Models(grasp)
+    force = models.force
     t_modes = time.perf_counter()
 
     force.set_direction(dirs[0])
@@ -114,6 +159,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
         cap = _CAP_FACTOR * _force_scale(grasp)
         order = direction_tour(dirs)
         for l_i in dirs[order]:
+            models.direction = l_i
             force.set_direction(l_i)
             out, cap = _maximize(search, force, cap, lower=0.0)
             if out.value == -math.inf:
@@ -131,7 +177,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
                     # forces at zeta = 0 satisfy it too, so it holds (no LP needed)
                     holding_cache[key] = True
                 else:
-                    lo_w = _lower_end(search, force, out.states, cap)
+                    lo_w = _lower_end(search, models.low, out.states, cap)
                     holding_cache[key] = lo_w <= tol.GAP_TOL
                 if holding_cache[key]:
                     held.append((lo, hi))
@@ -142,11 +188,8 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
                     del pool[_POOL_SIZE:]
             else:
                 if lo_w is None:
-                    lo_w = _lower_end(search, force, out.states, cap)
-                if pair is None:
-                    pair = ForceModel(grasp, copies=2)
-                pair.set_direction(l_i)
-                covered, cap = _sweep(search, pair, force, lo_w, value, cap, pool)
+                    lo_w = _lower_end(search, models.low, out.states, cap)
+                covered, cap = _sweep(search, models, lo_w, value, cap, pool)
             profile.append(
                 DirectionResult(
                     direction=l_i,
@@ -162,13 +205,9 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
     else:
         profile = [DirectionResult(direction=l_i, value=None) for l_i in dirs]
     stats.nodes = search.nodes
-    stats.lp_kinematic = search.kinematic.lp_count
-    stats.lp_force = force.lp_count + (pair.lp_count if pair is not None else 0)
-    stats.time_lp_s = (
-        force.clock.seconds
-        + search.kinematic.clock.seconds
-        + (pair.clock.seconds if pair is not None else 0.0)
-    )
+    stats.lp_kinematic = search.kinematic_lp_count
+    stats.lp_force = sum(m.lp_count for m in models.all())
+    stats.time_lp_s = sum(m.clock.seconds for m in models.all()) + search.kinematic_lp_seconds
     stats.set_times(t_start, t_modes, t_holds, time.perf_counter())
     return RobustnessResult(
         holds=holds,
@@ -215,20 +254,18 @@ def _maximize(search: ModeSearch, force: ForceModel, cap: float, lower: float):
         cap *= _CAP_FACTOR
 
 
-def _lower_end(search, force, states, cap) -> float:
+def _lower_end(search, low_model, states, cap) -> float:
     """Smallest admissible ``zeta`` of one mode in the current direction (its interval's
-    lower end; 0 exactly when the mode holds)."""
-    force.set_zeta_bounds(0.0, cap)
-    force.set_codes(search.codes(states))
-    force.set_sense(maximize=False)
-    low = force.solve()
-    force.set_sense(maximize=True)
+    lower end; 0 exactly when the mode holds); ``low_model`` minimises ``zeta``."""
+    low_model.set_zeta_bounds(0.0, cap)
+    low_model.set_codes(search.codes(states))
+    low = low_model.solve()
     if low.status != LPStatus.OPTIMAL:
         raise SolverError("lower end of the winning mode's interval not found")
     return low.value if low.value > 0 else 0.0
 
 
-def _sweep(search, pair, force, lo_w, value, cap, pool):
+def _sweep(search, models, lo_w, value, cap, pool):
     """How far from 0 the modes' intervals reach without a gap.
 
     The winner covers ``[lo_w, value]``.  First a cheap sufficient test: modes known to hold
@@ -237,14 +274,17 @@ def _sweep(search, pair, force, lo_w, value, cap, pool):
     reach joins ``lo_w`` (no gap) or stalls (a gap just above ``c``).
     """
     joined = lo_w - tol.GAP_TOL * max(1.0, abs(lo_w))
+    probe = models.probe if pool else None
     for i, mode in enumerate(pool[:_POOL_TRIES]):
-        force.set_codes(search.codes(mode))
-        res = force.solve()
+        probe.set_zeta_bounds(0.0, cap)
+        probe.set_codes(search.codes(mode))
+        res = probe.solve()
         if res.status == LPStatus.UNBOUNDED or (
             res.status == LPStatus.OPTIMAL and res.value >= joined
         ):
             pool.insert(0, pool.pop(i))  # move to front: neighbouring directions reuse it
             return value, cap
+    pair = models.pair
     c = 0.0
     while True:
         pair.set_zeta_bounds(c, c, copy=0)

@@ -103,6 +103,9 @@ _EXACT_ROW = np.zeros(256, dtype=bool)
 _EXACT_ROW[[ROW_GE1, ROW_LE1, ROW_ZERO]] = True
 
 
+_MISS = object()
+
+
 def _join(codes: set[int]) -> int:
     if FREE in codes or (PLUS in codes and MINUS in codes):
         return FREE
@@ -164,7 +167,8 @@ class ModeSearch:
     nodes : int
         Force LPs solved for nodes and leaves.
     kinematic : KinematicModel
-        With its LP count.
+        With its LP count; built on first use (a grasp whose root LP is infeasible never
+        needs it).
     """
 
     def __init__(self, grasp: Grasp, deadline: Deadline | None = None):
@@ -173,8 +177,9 @@ class ModeSearch:
         self.dimension = grasp.dimension
         self.num_contacts = grasp.num_contacts
         self.nt = grasp.dimension - 1
-        self.kinematic = KinematicModel(grasp)
-        self.width = self.kinematic.code_width  # columns of a row-code array
+        self._kinematic: KinematicModel | None = None
+        # columns of a row-code array: d, plus the sum-row column in 3D
+        self.width = KinematicModel.code_width_of(grasp.dimension)
         self.nodes = 0
         states = contact_states(grasp.dimension)
         self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
@@ -182,6 +187,24 @@ class ModeSearch:
         self._node_codes: dict = {}
         self._node_ok: dict = {}
         self._pieces_cache: dict = {}
+        self._realise_cache: dict = {}
+
+    @property
+    def kinematic(self) -> KinematicModel:
+        """The grasp's kinematic model (built on first use)."""
+        if self._kinematic is None:
+            self._kinematic = KinematicModel(self.grasp)
+        return self._kinematic
+
+    @property
+    def kinematic_lp_count(self) -> int:
+        """Kinematic LPs solved so far (0 if the model was never needed)."""
+        return 0 if self._kinematic is None else self._kinematic.lp_count
+
+    @property
+    def kinematic_lp_seconds(self) -> float:
+        """Seconds inside HiGHS for the kinematic LPs."""
+        return 0.0 if self._kinematic is None else self._kinematic.clock.seconds
 
     # -- domains ------------------------------------------------------------------------------
     def _root(self) -> _Node:
@@ -272,7 +295,22 @@ class ModeSearch:
 
     def _realise(self, node: _Node, consistent) -> np.ndarray | None:
         """A feasible mode of the node whose force set contains the node's optimal forces
-        (given by :func:`_consistent`), or ``None``."""
+        (given by :func:`_consistent`), or ``None``.
+
+        The answer depends only on the node and the consistency pattern (the kinematic
+        queries are cached per grasp), and the same pair recurs from one direction to the
+        next, so it is cached: a repeat costs a dictionary lookup."""
+        key = (node.b0, node.masks, tuple(consistent[0]), tuple(map(tuple, consistent[1])))
+        hit = self._realise_cache.get(key, _MISS)
+        if hit is _MISS:
+            hit = self._realise_new(node, consistent)
+            if hit is not None:
+                hit.flags.writeable = False  # shared by every direction that finds it
+            self._realise_cache[key] = hit
+        return hit
+
+    def _realise_new(self, node: _Node, consistent) -> np.ndarray | None:
+        """:meth:`_realise`, computed."""
         b0_ok, cons_all = consistent
         pieces_per_contact = []
         cons_per_contact = []
