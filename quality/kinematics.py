@@ -24,6 +24,7 @@ import itertools
 
 import numpy as np
 
+from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import (
     INF,
@@ -97,6 +98,10 @@ def mode_row_codes(states, dimension: int) -> np.ndarray:
     return out
 
 
+#: Earlier witnesses a kinematic model tries before it solves a new query (the newest kept).
+_WITNESSES = 32
+
+
 class KinematicModel:
     """One HiGHS model of eq. 9 for a grasp; every query only changes row bounds.
 
@@ -135,6 +140,8 @@ class KinematicModel:
         self._h = new_highs()
         self._h.passModel(lp)
         self._rows = rows
+        self._full = full
+        self._witnesses = np.zeros((ncol, 0))  # earlier witnesses, one per column
         self._num_contacts = m
         self._codes = np.zeros(len(full), dtype=np.int8)
         self._cache: dict[bytes, np.ndarray | None] = {}
@@ -187,6 +194,8 @@ class KinematicModel:
             return self._cache[key]
         if not codes.any():
             x = np.zeros(self._rows.shape[1])
+        elif (x := self._earlier_witness(codes)) is not None:
+            pass
         else:
             changed = np.flatnonzero(codes != self._codes)
             if changed.size:
@@ -197,9 +206,26 @@ class KinematicModel:
             self.lp_count += 1
             res = read_result(self._h, want_x=True, clock=self.clock)
             x = res.x if res.status == LPStatus.OPTIMAL else None
+            if x is not None:
+                self._witnesses = np.hstack([x[:, None], self._witnesses[:, : _WITNESSES - 1]])
         self._cache[key] = x
         self._query_cache[query] = x
         return x
+
+    def _earlier_witness(self, codes: np.ndarray) -> np.ndarray | None:
+        """An earlier witness (the newest first) that meets the row conditions ``codes`` to
+        the LP's own feasibility tolerance, or ``None``: it proves the query feasible as well
+        as a new LP would, for the price of a matrix product.  Neighbouring queries of one
+        search share witnesses often (about half of them on the benchmark grasps)."""
+        if not self._witnesses.shape[1]:
+            return None
+        v = self._full @ self._witnesses  # (rows, k)
+        slack = tol.LP_FEASIBILITY_TOL
+        ok = ((v >= _ROW_LO[codes][:, None] - slack) & (v <= _ROW_HI[codes][:, None] + slack)).all(
+            axis=0
+        )
+        hit = np.flatnonzero(ok)
+        return self._witnesses[:, hit[0]].copy() if hit.size else None
 
     def is_feasible(self, codes: np.ndarray) -> bool:
         """Whether the row conditions ``codes`` (``ROW_*``, shape (M, d)) can be met."""
