@@ -114,6 +114,8 @@ class KinematicModel:
     ----------
     lp_count : int
         LPs solved so far (cache hits excluded).
+    max_witnesses : int
+        Earlier witnesses kept and tried before a new query is solved (0: none).
     """
 
     def __init__(self, grasp: Grasp):
@@ -142,6 +144,7 @@ class KinematicModel:
         self._rows = rows
         self._full = full
         self._witnesses = np.zeros((ncol, 0))  # earlier witnesses, one per column
+        self.max_witnesses = _WITNESSES
         self._num_contacts = m
         self._codes = np.zeros(len(full), dtype=np.int8)
         self._cache: dict[bytes, np.ndarray | None] = {}
@@ -206,8 +209,9 @@ class KinematicModel:
             self.lp_count += 1
             res = read_result(self._h, want_x=True, clock=self.clock)
             x = res.x if res.status == LPStatus.OPTIMAL else None
-            if x is not None:
-                self._witnesses = np.hstack([x[:, None], self._witnesses[:, : _WITNESSES - 1]])
+            if x is not None and self.max_witnesses > 0:
+                kept = self._witnesses[:, : self.max_witnesses - 1]
+                self._witnesses = np.hstack([x[:, None], kept])
         self._cache[key] = x
         self._query_cache[query] = x
         return x

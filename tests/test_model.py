@@ -20,6 +20,7 @@ from cagegrasp.quality import (
     mode_string,
     paper_directions,
     parse_directions,
+    random_grasp,
     robustness,
     uniform_directions,
 )
@@ -126,3 +127,30 @@ def test_bad_grasp_inputs():
         Grasp([Finger.prismatic([Contact([0, -1], [0, 1])], [0, 1], 1)], -1, 1, [0, 0, 0], 0.3)
     with pytest.raises(InputError, match="method must be one of"):
         robustness(square_case("fig1a").grasp, method="magic")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_kinematic_queries_reuse_witnesses_and_stay_exact(seed):
+    """Random row conditions on a random 3D grasp (the kinds the search asks: normal rows
+    zero or free, tangent rows free, closed or strict half-lines): a model that answers from
+    earlier witnesses decides each like one that solves every query, with fewer LPs, and each
+    witness it returns meets the conditions."""
+    import cagegrasp.quality.kinematics as kin
+
+    rng = np.random.default_rng(seed)
+    grasp = random_grasp(rng, 3, 3)
+    reusing = kin.KinematicModel(grasp)
+    solving = kin.KinematicModel(grasp)
+    solving.max_witnesses = 0
+    tangent_codes = [kin.ROW_FREE, kin.ROW_GE0, kin.ROW_LE0, kin.ROW_GE1, kin.ROW_LE1]
+    for _ in range(200):
+        codes = np.zeros((3, 3), dtype=np.int8)
+        codes[:, 0] = rng.choice([kin.ROW_FREE, kin.ROW_ZERO], size=3)
+        codes[:, 1:] = rng.choice(tangent_codes, size=(3, 2), p=[0.4, 0.2, 0.2, 0.1, 0.1])
+        x = reusing.witness(codes)
+        assert (x is None) == (solving.witness(codes) is None)
+        if x is not None:
+            v = reusing.velocities(x).reshape(-1)
+            lo, hi = kin._ROW_LO[codes.reshape(-1)], kin._ROW_HI[codes.reshape(-1)]
+            assert np.all(v >= lo - 1e-9) and np.all(v <= hi + 1e-9)
+    assert reusing.lp_count < solving.lp_count
