@@ -504,8 +504,18 @@ class ModeSearch:
         if first is None:
             return best
         counter = itertools.count()
-        # (-bound, needs_lp, depth, seq, node, bound, g)
-        heap = [(-first[0], False, 0, next(counter), root, first[0], first[1])]
+
+        def key(bound: float, needs_lp: bool, depth: int) -> tuple:
+            # Best bound first.  With a finite target any mode reaching it will do: the nodes
+            # that may reach it come first, deepest first (a dive finds a realisable mode in
+            # far fewer LPs than raising the best bound level by level); the others after,
+            # best bound first, in case none reaches it.
+            if bound >= target:
+                return (0, depth, -bound, needs_lp, next(counter))
+            return (1, 0, -bound, needs_lp, depth, next(counter))
+
+        # (key, node, bound, g, needs_lp, depth); depth is minus the node's depth
+        heap = [(key(first[0], False, 0), root, first[0], first[1], False, 0)]
 
         def beats(bound: float) -> bool:
             if first_only:
@@ -523,7 +533,7 @@ class ModeSearch:
                 raise SolverError(
                     f"mode search gave up after {MAX_NODES} LPs (a plateau of equal bounds?)"
                 )
-            _, needs_lp, depth, _, node, bound, g = heapq.heappop(heap)
+            _, node, bound, g, needs_lp, depth = heapq.heappop(heap)
             if best.value == math.inf or not beats(bound):
                 if first_only:
                     break
@@ -533,7 +543,7 @@ class ModeSearch:
                     continue
                 out = self._solve(force, self.node_codes(node), cap)
                 if out is not None and beats(out[0]):
-                    heapq.heappush(heap, (-out[0], False, depth, next(counter), node, *out))
+                    heapq.heappush(heap, (key(out[0], False, depth), node, *out, False, depth))
                 continue
             eps = tol.MODE_MEMBERSHIP_TOL * max(1.0, float(np.abs(g).max(initial=0.0)))
             consistent = _consistent(g, eps)
@@ -545,7 +555,8 @@ class ModeSearch:
                         best.value, best.states = value, states
                     continue
             for child in self._children(node, g, consistent):
-                heapq.heappush(heap, (-bound, True, depth - 1, next(counter), child, bound, None))
+                entry = (key(bound, True, depth - 1), child, bound, None, True, depth - 1)
+                heapq.heappush(heap, entry)
         return best
 
     def _leaf_value(
