@@ -7,8 +7,10 @@ candidate, 500 candidates:
 * ``parallel``: the default gripper (Franka-like), the torus on a table in its stable pose,
   4 rolls per antipodal pair (500 candidates that pass the collision checks).
 
-Targets on the 2-core machine: ``three`` 500 candidates in <= 60 s with ``--jobs 2``;
-``parallel`` at most twice the ``three`` figure (issue 8).
+Targets on the 2-core machine: ``three`` 500 candidates in <= 1.5 s with ``--jobs 2``
+(issue 13; it was 60 s in issue 8); ``parallel`` at most twice the ``three`` figure (issue 8).
+With ``--jobs`` > 1 the candidates are evaluated while sampling goes on, so ``evaluation``
+is the wait after sampling ended.
 
 Usage: ``python benchmarks/plan_speed.py [--samples N] [--jobs J ...] [--hands H ...]
 [--repeats R] [--out FILE]``
@@ -28,6 +30,9 @@ from cagegrasp.objects.hands import hand_preset
 from cagegrasp.objects.meshes import object_from_mesh
 from cagegrasp.planner.planning import plan
 from cagegrasp.planner.scene import Scene, table_for
+
+#: Wall time of 500 ``three`` candidates on the torus with ``--jobs 2``, s (issue 13).
+THREE_JOBS2_TARGET_S = 1.5
 
 
 def main() -> None:
@@ -77,6 +82,9 @@ def main() -> None:
                 f"evaluation {split['evaluation_s']:.2f} s"
             )
     by = {(r["hand"], r["jobs"]): r["wall_s_median"] for r in rows}
+    if ("three", 2) in by:
+        met = "met" if by[("three", 2)] <= THREE_JOBS2_TARGET_S else "MISSED"
+        print(f"three, jobs 2: {by[('three', 2)]:.2f} s (target {THREE_JOBS2_TARGET_S} s: {met})")
     for jobs in args.jobs:
         if ("three", jobs) in by and ("parallel", jobs) in by:
             ratio = by[("parallel", jobs)] / by[("three", jobs)]

@@ -6,9 +6,13 @@ Per grasp: the median wall time over repeated evaluations, and the LPs solved.  
   enumerate;
 * ``random3d``: seeded random 3D grasps with 3 contacts that hold (76 directions), fast;
   enumerate on the first few only (``--enumerate-3d``, each takes seconds);
-* ``t3d``: the paper's 3D T with 8 contacts (76 directions), fast only.
+* ``t3d``: the paper's 3D T with 8 contacts (76 directions), fast only;
+* ``pads``: the grasps the default parallel gripper plans on the built-in box, cylinder and
+  cup on their tables (12 candidates each, seed 0; two pads of 4 contacts, 76 directions),
+  fast only (``9^8`` modes).
 
-Targets (2-core machine): Table 1 <= 5 ms median, 3D 3-contact <= 50 ms, 3D 8-contact <= 1 s.
+Targets (2-core machine, issue 13): Table 1 <= 2 ms median, 3D 3-contact <= 15 ms, the 3D T
+<= 0.1 s, pad grasps <= 50 ms.
 
 Usage: ``python benchmarks/robustness_speed.py [--repeats N] [--out FILE]``
 """
@@ -26,7 +30,23 @@ from _common import RESULTS, machine, write_results
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
 from cagegrasp.quality import random_grasp, robustness
 
-TARGETS_S = {"table1": 0.005, "random3d": 0.050, "t3d": 1.0}
+TARGETS_S = {"table1": 0.002, "random3d": 0.015, "t3d": 0.1, "pads": 0.050}
+
+
+def pad_grasps() -> list[tuple[str, object]]:
+    """``(name, grasp)`` of the ``pads`` group (see the module docstring)."""
+    from cagegrasp.objects.builtin import builtin_object
+    from cagegrasp.objects.hands import hand_preset
+    from cagegrasp.planner.planning import plan
+    from cagegrasp.planner.scene import Scene, table_for
+
+    out = []
+    for name in ("box", "cylinder", "cup"):
+        obj = builtin_object(name)
+        res = plan(obj, hand_preset("parallel"), samples=12, seed=0, scene=Scene(table_for(obj)))
+        ranked = sorted(res.grasps, key=lambda pg: pg.candidate_index)
+        out += [(f"{name}-{k}", pg.grasp) for k, pg in enumerate(ranked) if pg.status == "holds"]
+    return out
 
 
 def _time(grasp, method, repeats):
@@ -120,9 +140,11 @@ def main() -> None:
         rows.append(
             dict(_row(case.key, case.grasp, "fast", max(1, args.repeats // 2)), group="t3d")
         )
+    for name, g in pad_grasps():
+        rows.append(dict(_row(name, g, "fast", max(1, args.repeats // 5)), group="pads"))
 
     summary = {}
-    for group in ("table1", "random3d", "t3d"):
+    for group in ("table1", "random3d", "t3d", "pads"):
         for method in ("fast", "enumerate"):
             sel = [r for r in rows if r["group"] == group and r["method"] == method]
             if not sel:
@@ -132,6 +154,7 @@ def main() -> None:
                 "grasps": len(sel),
                 "median_s": med,
                 "max_s": max(r["median_s"] for r in sel),
+                "mean_s": statistics.fmean(r["median_s"] for r in sel),
                 "median_lp_force": statistics.median(r["lp_force"] for r in sel),
                 "median_lp_kinematic": statistics.median(r["lp_kinematic"] for r in sel),
             }
@@ -183,7 +206,8 @@ def main() -> None:
             else ""
         )
         print(
-            f"{key:<20} median {e['median_s'] * 1e3:9.2f} ms  max {e['max_s'] * 1e3:9.2f} ms"
+            f"{key:<20} median {e['median_s'] * 1e3:9.2f} ms  mean {e['mean_s'] * 1e3:9.2f} ms"
+            f"  max {e['max_s'] * 1e3:9.2f} ms"
             f"  LPs {e['median_lp_force']:.0f}+{e['median_lp_kinematic']:.0f}{tgt}"
         )
         if "median_highs_s" in e:

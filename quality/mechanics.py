@@ -73,7 +73,13 @@ def wrench_of_forces(p: np.ndarray, f: np.ndarray) -> np.ndarray:
     if p.shape[1] == 2:
         mz = pb[..., 0] * f[..., 1] - pb[..., 1] * f[..., 0]
         return np.concatenate([f, mz[..., None]], axis=-1)
-    return np.concatenate([f, np.cross(np.broadcast_to(pb, f.shape), f)], axis=-1)
+    out = np.empty((*f.shape[:-1], 6))
+    out[..., :3] = f
+    # p x f written out: numpy's cross costs several times more on these small arrays
+    out[..., 3] = pb[..., 1] * f[..., 2] - pb[..., 2] * f[..., 1]
+    out[..., 4] = pb[..., 2] * f[..., 0] - pb[..., 0] * f[..., 2]
+    out[..., 5] = pb[..., 0] * f[..., 1] - pb[..., 1] * f[..., 0]
+    return out
 
 
 def point_velocity_matrix(p: np.ndarray) -> np.ndarray:
@@ -131,8 +137,20 @@ def disturbance_scaling(mass: float, inertia: np.ndarray | float, dimension: int
     """
     if dimension == 2:
         return np.diag([1.0, 1.0, float(np.sqrt(float(inertia) / mass))])
-    vals, vecs = np.linalg.eigh(np.asarray(inertia, dtype=float) / mass)
-    root = (vecs * np.sqrt(vals)) @ vecs.T
-    s = np.eye(6)
-    s[3:, 3:] = root
-    return s
+    j = np.asarray(inertia, dtype=float)
+    key = (float(mass), j.tobytes())
+    hit = _SCALING_CACHE.get(key)
+    if hit is None:
+        vals, vecs = np.linalg.eigh(j / mass)
+        root = (vecs * np.sqrt(vals)) @ vecs.T
+        hit = np.eye(6)
+        hit[3:, 3:] = root
+        hit.setflags(write=False)
+        if len(_SCALING_CACHE) >= 64:  # the grasps of one object share it: a few suffice
+            _SCALING_CACHE.clear()
+        _SCALING_CACHE[key] = hit
+    return hit.copy()
+
+
+#: 3D scalings by (mass, inertia bytes): a plan evaluates hundreds of grasps of one object.
+_SCALING_CACHE: dict[tuple[float, bytes], np.ndarray] = {}

@@ -161,9 +161,8 @@ class RobustnessResult:
         travel back from ``plan --jobs`` workers, and 76 small arrays per grasp made the
         pickle five times larger and as slow to load as a grasp's evaluation."""
         dirs = self.directions
-        same = len(self.profile) == len(dirs) and all(
-            p.direction is dirs[i] or np.array_equal(p.direction, dirs[i])
-            for i, p in enumerate(self.profile)
+        same = len(self.profile) == len(dirs) and np.array_equal(
+            np.array([p.direction for p in self.profile]).reshape(np.shape(dirs)), dirs
         )
         if not same:  # profile directions not the rows of ``directions``: pickle as is
             return (_rebuild_plain, (self.__dict__.copy(),))
@@ -241,6 +240,9 @@ class RobustnessResult:
 
 def _rebuild_columns(head, columns) -> RobustnessResult:
     holds, dimension, dirs, method, stats, raw = head
+    if not holds and all(c == (None, False, None, None) for c in columns):
+        profile = not_holding_profile(dirs)
+        return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw)
     profile = tuple(
         DirectionResult(dirs[i], value, blocked, mode, covered)
         for i, (value, blocked, mode, covered) in enumerate(columns)
@@ -250,6 +252,25 @@ def _rebuild_columns(head, columns) -> RobustnessResult:
 
 def _rebuild_plain(state: dict) -> RobustnessResult:
     return RobustnessResult(**state)
+
+
+def not_holding_profile(dirs: np.ndarray) -> tuple[DirectionResult, ...]:
+    """The profile of a grasp that does not hold (every value ``None``), shared by the grasps
+    evaluated on the same directions: most planned candidates do not hold, and building 76
+    frozen entries each time cost a fifth of their evaluation."""
+    key = dirs.tobytes()
+    hit = _NOT_HOLDING.get(key)
+    if hit is None:
+        rows = np.array(dirs, dtype=float)
+        rows.setflags(write=False)
+        hit = tuple(DirectionResult(direction=l_i, value=None) for l_i in rows)
+        if len(_NOT_HOLDING) >= 8:
+            _NOT_HOLDING.clear()
+        _NOT_HOLDING[key] = hit
+    return hit
+
+
+_NOT_HOLDING: dict[bytes, tuple[DirectionResult, ...]] = {}
 
 
 def _finite_or_none(x: float | None) -> float | None:

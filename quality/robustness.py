@@ -32,7 +32,12 @@ from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
 from cagegrasp.quality.lp import LPStatus
 from cagegrasp.quality.modes import code_bounds, contact_states, mode_string
-from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
+from cagegrasp.quality.results import (
+    DirectionResult,
+    RobustnessResult,
+    SolveStats,
+    not_holding_profile,
+)
 from cagegrasp.quality.search import ModeSearch
 
 __all__ = ["METHODS", "robustness"]
@@ -203,7 +208,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
         back[order] = np.arange(len(order))
         profile = [profile[k] for k in back]
     else:
-        profile = [DirectionResult(direction=l_i, value=None) for l_i in dirs]
+        profile = not_holding_profile(dirs)
     stats.nodes = search.nodes
     stats.lp_kinematic = search.kinematic_lp_count
     stats.lp_force = sum(m.lp_count for m in models.all())
