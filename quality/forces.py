@@ -81,10 +81,10 @@ class ForceModel:
         LPs solved so far.
     """
 
-    def __init__(self, grasp: Grasp, copies: int = 1):
+    def __init__(self, grasp: Grasp, copies: int = 1, _like: ForceModel | None = None):
         self.grasp = grasp
         self.copies = int(copies)
-        mats = force_lp_matrices(grasp)
+        mats = _like.matrices if _like is not None else force_lp_matrices(grasp)
         self.matrices = mats
         self.scaling = mats["scaling"]
         nw = grasp.wrench_dimension
@@ -106,7 +106,11 @@ class ForceModel:
         ncol = ncol1 * self.copies
         cost = np.zeros(ncol)
         cost[self._zeta_col(self.copies - 1)] = -1.0  # minimise -zeta of the last copy
-        lp = dense_lp(cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
+        if _like is not None and _like.copies == self.copies:
+            lp = _like._lp  # the same LP as first built: only the solver state is new
+        else:
+            lp = dense_lp(cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
+        self._lp = lp
         self._h = new_highs()
         self._h.passModel(lp)
         self._tan_rows = (nw + nb + np.arange(nt_rows)).astype(np.int32)
@@ -117,6 +121,12 @@ class ForceModel:
         self._zeta_bounds = [(0.0, np.inf)] * self.copies
         self.lp_count = 0
         self.clock = LPClock()
+
+    def like(self, copies: int = 1) -> ForceModel:
+        """A new model of the same grasp, as first built (every mode free, no direction),
+        sharing this one's matrices (and its LP when ``copies`` agree): cheaper than building
+        it from the grasp."""
+        return ForceModel(self.grasp, copies, _like=self)
 
     def _zeta_col(self, copy: int) -> int:
         return copy * self._ncol1

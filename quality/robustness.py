@@ -120,20 +120,20 @@ class _Models:
     @property
     def low(self) -> ForceModel:
         if self._low is None:
-            self._low = ForceModel(self.grasp)
+            self._low = self.force.like()
             self._low.set_sense(maximize=False)
         return self._ready(self._low)
 
     @property
     def probe(self) -> ForceModel:
         if self._probe is None:
-            self._probe = ForceModel(self.grasp)
+            self._probe = self.force.like()
         return self._ready(self._probe)
 
     @property
     def pair(self) -> ForceModel:
         if self._pair is None:
-            self._pair = ForceModel(self.grasp, copies=2)
+            self._pair = self.force.like(copies=2)
         return self._ready(self._pair)
 
     def all(self) -> list[ForceModel]:
@@ -157,6 +157,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
 
     profile: list[DirectionResult] = []
     holding_cache: dict[tuple[int, ...], bool] = {}
+    mode_names: dict[tuple[int, ...], str] = {}
     pool: list[np.ndarray] = [] if holding_mode is None else [holding_mode]  # modes that hold
     # row bounds of the modes known to hold (for the dominance test of the gap check)
     held = [] if holding_mode is None else [code_bounds(search.codes(holding_mode))]
@@ -188,7 +189,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
                     held.append((lo, hi))
             if holding_cache[key]:
                 covered = value
-                if key not in (tuple(p.tolist()) for p in pool):
+                if not any(np.array_equal(p, out.states) for p in pool):
                     pool.insert(0, out.states)
                     del pool[_POOL_SIZE:]
             else:
@@ -200,7 +201,7 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
                     direction=l_i,
                     value=value,
                     blocked=value == math.inf,
-                    mode=mode_string(out.states, d),
+                    mode=mode_names.get(key) or mode_names.setdefault(key, mode_string(key, d)),
                     covered_to=covered,
                 )
             )

@@ -121,18 +121,27 @@ def _slides(masks) -> bool:
     return all(masks) and any(m & (S_POS | S_NEG) for m in masks)
 
 
-def _consistent(g: np.ndarray, eps: float) -> tuple[list[bool], list[list[int]]]:
+def _consistent(g: np.ndarray, eps: float) -> tuple[tuple[bool, ...], tuple[tuple[int, ...], ...]]:
     """Per contact: whether ``b = 0`` holds the forces ``g`` (shape (copies, M, d-1)), and per
-    tangent the slip signs whose friction constraint holds them."""
-    small = (np.abs(g) <= eps).all(axis=0)
-    nonneg = (g >= -eps).all(axis=0)
-    nonpos = (g <= eps).all(axis=0)
-    cons = np.where(
-        small,
-        S_ALL,
-        np.where(nonneg, S_NEG | S_ZERO, np.where(nonpos, S_POS | S_ZERO, S_ZERO)),
-    )
-    return small.all(axis=1).tolist(), cons.tolist()
+    tangent the slip signs whose friction constraint holds them.  Plain Python over the few
+    numbers (a handful of numpy calls on arrays this small cost several times more)."""
+    copies = g.tolist()
+    b0_ok, cons = [], []
+    for l_ in range(len(copies[0])):
+        tangents = []
+        for m in range(len(copies[0][l_])):
+            values = [c[l_][m] for c in copies]
+            if all(-eps <= v <= eps for v in values):
+                tangents.append(S_ALL)
+            elif all(v >= -eps for v in values):
+                tangents.append(S_NEG | S_ZERO)
+            elif all(v <= eps for v in values):
+                tangents.append(S_POS | S_ZERO)
+            else:
+                tangents.append(S_ZERO)
+        cons.append(tuple(tangents))
+        b0_ok.append(all(t == S_ALL for t in tangents))
+    return tuple(b0_ok), tuple(cons)
 
 
 class SearchOutcome:
@@ -188,6 +197,7 @@ class ModeSearch:
         self._node_ok: dict = {}
         self._pieces_cache: dict = {}
         self._realise_cache: dict = {}
+        self._leaf_bounds: dict = {}
 
     @property
     def kinematic(self) -> KinematicModel:
@@ -300,7 +310,7 @@ class ModeSearch:
         The answer depends only on the node and the consistency pattern (the kinematic
         queries are cached per grasp), and the same pair recurs from one direction to the
         next, so it is cached: a repeat costs a dictionary lookup."""
-        key = (node.b0, node.masks, tuple(consistent[0]), tuple(map(tuple, consistent[1])))
+        key = (node.b0, node.masks, *consistent)
         hit = self._realise_cache.get(key, _MISS)
         if hit is _MISS:
             hit = self._realise_new(node, consistent)
@@ -565,8 +575,12 @@ class ModeSearch:
         """The exact optimum of a realised mode.  When the node's optimum satisfies the mode's
         constraints to the LP's own feasibility tolerance it is the mode's optimum too (the
         mode lies inside the node), and no LP is needed."""
-        codes = self.codes(states)
-        lo, hi = code_bounds(codes)
+        key = states.tobytes()
+        hit = self._leaf_bounds.get(key)
+        if hit is None:
+            codes = self.codes(states)
+            hit = self._leaf_bounds[key] = (codes, *code_bounds(codes))
+        codes, lo, hi = hit
         gf = g.reshape(g.shape[0], -1)
         slack = tol.LP_FEASIBILITY_TOL * max(1.0, float(np.abs(gf).max(initial=0.0)))
         if bound < cap * (1.0 - tol.UPPER_BOUND_RTOL) and bool(
