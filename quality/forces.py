@@ -24,7 +24,15 @@ from __future__ import annotations
 import numpy as np
 
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.lp import INF, LPClock, LPResult, dense_lp, new_highs, read_result
+from cagegrasp.quality.lp import (
+    INF,
+    LPClock,
+    LPResult,
+    dense_lp,
+    new_highs,
+    read_result,
+    release_highs,
+)
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
 from cagegrasp.quality.modes import FREE, code_bounds
 
@@ -127,6 +135,12 @@ class ForceModel:
         sharing this one's matrices (and its LP when ``copies`` agree): cheaper than building
         it from the grasp."""
         return ForceModel(self.grasp, copies, _like=self)
+
+    def release(self) -> None:
+        """Give the HiGHS instance back for reuse (:func:`~cagegrasp.quality.lp.release_highs`);
+        the model cannot be solved after this."""
+        release_highs(self._h)
+        self._h = None
 
     def _zeta_col(self, copy: int) -> int:
         return copy * self._ncol1

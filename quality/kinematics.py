@@ -33,6 +33,7 @@ from cagegrasp.quality.lp import (
     dense_lp,
     new_highs,
     read_result,
+    release_highs,
     solve_dense,
 )
 from cagegrasp.quality.mechanics import point_velocity_matrix
@@ -151,6 +152,12 @@ class KinematicModel:
         self._query_cache: dict[tuple, np.ndarray | None] = {}  # by the query as given
         self.lp_count = 0
         self.clock = LPClock()
+
+    def release(self) -> None:
+        """Give the HiGHS instance back for reuse (:func:`~cagegrasp.quality.lp.release_highs`);
+        the model cannot be queried after this (cached answers excepted)."""
+        release_highs(self._h)
+        self._h = None
 
     @property
     def code_width(self) -> int:

@@ -28,6 +28,7 @@ __all__ = [
     "dense_lp",
     "new_highs",
     "read_result",
+    "release_highs",
     "solve_dense",
 ]
 
@@ -77,12 +78,16 @@ _NO_CLOCK = LPClock()  # for callers that do not keep one
 
 
 def new_highs():
-    """A silent HiGHS instance with the project's options: simplex, no presolve, one thread.
+    """A silent HiGHS instance with the project's options: simplex, no presolve, one thread;
+    one given back by :func:`release_highs` when there is one (constructing an instance costs
+    more than a warm re-solve; the caller passes it a model, which clears any earlier state).
 
     Presolve is off because the LPs are tiny and are re-solved many times after small
     changes (presolve would discard the warm basis), and because without it HiGHS tells an
     unbounded LP from an infeasible one directly.
     """
+    if _FREE:
+        return _FREE.pop()
     h = _HighsClass()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")
@@ -95,6 +100,19 @@ def new_highs():
     h.setOptionValue("primal_feasibility_tolerance", tol.LP_FEASIBILITY_TOL)
     h.setOptionValue("dual_feasibility_tolerance", tol.LP_FEASIBILITY_TOL)
     return h
+
+
+#: Instances given back by :func:`release_highs`, at most :data:`_FREE_MAX` (per process).
+_FREE: list = []
+_FREE_MAX = 16
+
+
+def release_highs(h) -> None:
+    """Give back an instance from :func:`new_highs` that its owner no longer uses (its model
+    and basis are replaced by the next owner's ``passModel``; the options are the project's,
+    as every change of them is undone where it is made)."""
+    if h is not None and len(_FREE) < _FREE_MAX:
+        _FREE.append(h)
 
 
 #: What to try, in order, when HiGHS ends in a state other than optimal / infeasible /

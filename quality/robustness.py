@@ -136,16 +136,31 @@ class _Models:
             self._pair = self.force.like(copies=2)
         return self._ready(self._pair)
 
+    def release(self) -> None:
+        """Give every model's HiGHS instance back for reuse (the evaluation is over)."""
+        for m in self.all():
+            m.release()
+
     def all(self) -> list[ForceModel]:
         return [m for m in (self.force, self._low, self._probe, self._pair) if m is not None]
 
 
 def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
     t_start = time.perf_counter()
-    d = grasp.dimension
-    stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     search = ModeSearch(grasp, deadline)
     models = _Models(grasp)
+    try:
+        return _fast_with(grasp, dirs, search, models, t_start)
+    finally:  # the HiGHS instances go to the next evaluation, whatever happened
+        models.release()
+        search.release()
+
+
+def _fast_with(
+    grasp: Grasp, dirs: np.ndarray, search: ModeSearch, models: _Models, t_start: float
+) -> RobustnessResult:
+    d = grasp.dimension
+    stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     force = models.force
     t_modes = time.perf_counter()
 

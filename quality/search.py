@@ -206,6 +206,11 @@ class ModeSearch:
             self._kinematic = KinematicModel(self.grasp)
         return self._kinematic
 
+    def release(self) -> None:
+        """Give the kinematic model's HiGHS instance back for reuse (the search is over)."""
+        if self._kinematic is not None:
+            self._kinematic.release()
+
     @property
     def kinematic_lp_count(self) -> int:
         """Kinematic LPs solved so far (0 if the model was never needed)."""

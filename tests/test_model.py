@@ -154,3 +154,27 @@ def test_kinematic_queries_reuse_witnesses_and_stay_exact(seed):
             lo, hi = kin._ROW_LO[codes.reshape(-1)], kin._ROW_HI[codes.reshape(-1)]
             assert np.all(v >= lo - 1e-9) and np.all(v <= hi + 1e-9)
     assert reusing.lp_count < solving.lp_count
+
+
+def test_reused_highs_instances_give_the_same_answers(monkeypatch):
+    """HiGHS instances go back to a pool after each evaluation and serve the next: the
+    answers (values, modes, counts) are those of fresh instances, in any order."""
+    import cagegrasp.quality.lp as lp
+
+    rng = np.random.default_rng(7)
+    grasps = [random_grasp(rng, 3, 3) for _ in range(4)] + [square_case("fig2a").grasp]
+
+    def answers(order):
+        out = {}
+        for k in order:
+            r = robustness(grasps[k], "paper")
+            out[k] = (r.to_dict()["profile"], r.stats.lp_force, r.stats.lp_kinematic)
+        return out
+
+    pooled = answers(range(len(grasps)))
+    assert lp._FREE  # instances came back
+    backwards = answers(reversed(range(len(grasps))))
+    monkeypatch.setattr(lp, "_FREE_MAX", 0)
+    monkeypatch.setattr(lp, "_FREE", [])
+    fresh = answers(range(len(grasps)))
+    assert pooled == fresh == backwards
