@@ -28,6 +28,7 @@ from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Table
+from cagegrasp.quality.mechanics import cross3
 
 __all__ = [
     "CLEARANCE_FRACTION",
@@ -80,7 +81,7 @@ def object_bvh(obj: ObjectModel):
 def rotation_z_to(axis: np.ndarray) -> np.ndarray:
     """A rotation taking +z to the unit vector ``axis``."""
     z = np.array([0.0, 0.0, 1.0])
-    v = np.cross(z, axis)
+    v = cross3(z, axis)
     c = float(z @ axis)
     if np.linalg.norm(v) < 1e-12:
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])

@@ -221,7 +221,8 @@ def grasp_of_candidate(obj: ObjectModel, hand, cand: Candidate, friction: float,
     its axis with the hand's force limit and its point contacts (a pad's patch: several, each
     with the surface normal there), the object's weight as the known wrench.  A URDF hand's
     fingers have their joints: each contact's closing Jacobian (pinocchio, at the contact on
-    its link) and a force limit per joint (eq. 2-3)."""
+    its link) and a force limit per joint (eq. 2-3).  Of ``obj`` only ``dimension``,
+    ``mass`` (kg) and ``inertia`` (kg m^2, about the COM) are read."""
     fingers = []
     if isinstance(cand, HandCandidate):
         from cagegrasp.objects.urdf_hand import kinematic_hand
@@ -274,6 +275,23 @@ def _evaluate(job: tuple[Grasp, np.ndarray, float | None]):
         return measure(grasp, directions, time_limit_s=time_limit), None
     except CagegraspError as exc:
         return None, f"{type(exc).__name__}: {exc}"
+
+
+@dataclass(frozen=True)
+class _Body:
+    """What :func:`grasp_of_candidate` reads of an object (sent to workers instead of it)."""
+
+    dimension: int
+    mass: float
+    inertia: np.ndarray | float
+
+
+def _build_and_evaluate(job):
+    """Worker: ``(grasp, result, None)`` or ``(grasp, None, error)`` for a candidate (free
+    fingertips or the gripper; the grasp is built here, off the sampling process)."""
+    body, hand, cand, friction, gravity, directions, time_limit = job
+    grasp = grasp_of_candidate(body, hand, cand, friction, gravity)
+    return (grasp, *_evaluate((grasp, directions, time_limit)))
 
 
 def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene, jobs: int = 1):
@@ -391,7 +409,8 @@ def plan(
     # Candidates are evaluated while sampling goes on, except when the stream itself forks
     # workers (a URDF hand with jobs > 1): then after it, so that no fork meets a live pool.
     overlap = jobs > 1 and not isinstance(hand, UrdfHandModel)
-    with OrderedPool(_evaluate, jobs if overlap else 1) as pool:
+    body = _Body(obj.dimension, obj.mass, obj.inertia)
+    with OrderedPool(_build_and_evaluate, jobs if overlap else 1) as pool:
         while len(kept) < samples and attempts < cap:
             item = next(items, None)  # pulled only when needed: a parallel stream works in rounds
             if item is None:  # a finite stream (given points) ran out
@@ -406,13 +425,17 @@ def plan(
             if reason is not None:
                 rejected[reason] += 1
                 continue
-            grasp = grasp_of_candidate(obj, hand, item, friction, gravity)
-            kept.append((attempts - 1, item, grasp))
-            if overlap:
-                pool.submit((grasp, dirs, time_limit_s))
+            if overlap:  # the worker builds the grasp too: the parent only samples
+                kept.append((attempts - 1, item, None))
+                pool.submit((body, hand, item, friction, gravity, dirs, time_limit_s))
+            else:
+                grasp = grasp_of_candidate(obj, hand, item, friction, gravity)
+                kept.append((attempts - 1, item, grasp))
         t2 = time.perf_counter()
         if overlap:
-            outcomes = pool.results(progress)
+            built = pool.results(progress)
+            kept = [(i, c, g) for (i, c, _), (g, _, _) in zip(kept, built, strict=True)]
+            outcomes = [(res, err) for _, res, err in built]
     if not overlap:
         jobs_in = [(g, dirs, time_limit_s) for _, _, g in kept]
         outcomes = map_in_processes(_evaluate, jobs_in, jobs, progress)

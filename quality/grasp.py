@@ -19,6 +19,7 @@ import numpy as np
 from cagegrasp.errors import InputError
 from cagegrasp.quality import limits
 from cagegrasp.quality import tolerances as tol
+from cagegrasp.quality.mechanics import cross3
 
 __all__ = ["Contact", "Finger", "Grasp", "default_tangent", "unit_vector", "wrench_dimension"]
 
@@ -81,7 +82,7 @@ def default_tangent(n: np.ndarray) -> np.ndarray:
         return np.array([-n[1], n[0]])
     axis = np.zeros(3)
     axis[int(np.argmin(np.abs(n)))] = 1.0
-    t = np.cross(n, axis)
+    t = cross3(n, axis)
     return t / np.linalg.norm(t)
 
 
@@ -120,7 +121,7 @@ class Contact:
                 raise InputError("contact tangent: parallel to the normal")
             t = t - (t @ n) * n
             t = t / np.linalg.norm(t)
-        ts = t[None, :] if d == 2 else np.stack([t, np.cross(n, t)])
+        ts = t[None, :] if d == 2 else np.stack([t, cross3(n, t)])
         for name, value in (("position", p), ("normal", n), ("tangent", t), ("tangents", ts)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "cross3",
     "disturbance_scaling",
     "friction_edges",
     "point_velocity_matrix",
@@ -50,6 +51,14 @@ def friction_edges(n: np.ndarray, t: np.ndarray, mu: float, num_edges: int) -> n
         dirs = dirs + np.sin(ang)[None, :, None] * t[:, 1, None, :]
         c = n[:, None, :] + mu * dirs
     return c / np.linalg.norm(c, axis=-1, keepdims=True)
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors, shape (3,): the same operations as ``numpy.cross``, written
+    out (that costs ten times more on one pair of vectors)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def wrench_of_forces(p: np.ndarray, f: np.ndarray) -> np.ndarray:
