@@ -39,12 +39,15 @@ def test_results_come_in_the_order_given(jobs, chunksize):
 
 
 def test_a_worker_error_reaches_the_caller_and_the_workers_end():
+    linux = sys.platform.startswith("linux")
+    before = set(children(os.getpid())) if linux else set()
     with pytest.raises(InputError, match="thirteen"):
         with OrderedPool(_square_or_fail, 2, 2) as pool:
             for x in range(20):
                 pool.submit(x)
-            workers = children(os.getpid()) if sys.platform.startswith("linux") else []
+            workers = set(children(os.getpid())) - before if linux else set()
             pool.results()
+    assert not linux or len(workers) == 2
     assert not any(alive(p) for p in workers)
     assert map_in_processes(_square_or_fail, [3], 4)[0][0] == 9  # one item: no pool
 
