@@ -107,7 +107,6 @@ class ForceModel:
         a1[nw : nw + nb, 1:] = mats["torque"]
         a1[nw + nb :, 1:] = mats["tangential"]
         a1[:nw, 0] = 1.0  # entries of the zeta column, set per direction
-        a = np.kron(np.eye(self.copies), a1)
         q = grasp.known_wrench
         row_lo = np.tile(np.concatenate([-q, np.zeros(nb), np.full(nt_rows, -INF)]), self.copies)
         row_hi = np.tile(np.concatenate([-q, mats["tau_max"], np.full(nt_rows, INF)]), self.copies)
@@ -117,6 +116,7 @@ class ForceModel:
         if _like is not None and _like.copies == self.copies:
             lp = _like._lp  # the same LP as first built: only the solver state is new
         else:
+            a = np.kron(np.eye(self.copies), a1)
             lp = dense_lp(cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
         self._lp = lp
         self._h = new_highs()

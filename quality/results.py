@@ -160,10 +160,12 @@ class RobustnessResult:
         """Pickle the profile as columns (one direction array, not one per entry): results
         travel back from ``plan --jobs`` workers, and 76 small arrays per grasp made the
         pickle five times larger and as slow to load as a grasp's evaluation."""
-        dirs = self.directions
-        same = len(self.profile) == len(dirs) and np.array_equal(
-            np.array([p.direction for p in self.profile]).reshape(np.shape(dirs)), dirs
+        dirs = np.asarray(self.directions)
+        same = len(self.profile) == len(dirs) and all(
+            np.shape(p.direction) == dirs.shape[1:] for p in self.profile
         )
+        if same and len(dirs):
+            same = np.array_equal(np.array([p.direction for p in self.profile]), dirs)
         if not same:  # profile directions not the rows of ``directions``: pickle as is
             return (_rebuild_plain, (self.__dict__.copy(),))
         columns = [(p.value, p.blocked, p.mode, p.covered_to) for p in self.profile]
@@ -258,7 +260,7 @@ def not_holding_profile(dirs: np.ndarray) -> tuple[DirectionResult, ...]:
     """The profile of a grasp that does not hold (every value ``None``), shared by the grasps
     evaluated on the same directions: most planned candidates do not hold, and building 76
     frozen entries each time cost a fifth of their evaluation."""
-    key = dirs.tobytes()
+    key = (np.shape(dirs), np.asarray(dirs, dtype=float).tobytes())
     hit = _NOT_HOLDING.get(key)
     if hit is None:
         rows = np.array(dirs, dtype=float)
@@ -270,7 +272,7 @@ def not_holding_profile(dirs: np.ndarray) -> tuple[DirectionResult, ...]:
     return hit
 
 
-_NOT_HOLDING: dict[bytes, tuple[DirectionResult, ...]] = {}
+_NOT_HOLDING: dict[tuple, tuple[DirectionResult, ...]] = {}
 
 
 def _finite_or_none(x: float | None) -> float | None:

@@ -79,3 +79,14 @@ def test_epsilon_is_computed_on_demand_and_is_the_plain_function():
             assert pg.epsilon is None
             continue
         assert pg.epsilon == ferrari_canny_epsilon(pg.grasp, obj.circumradius)
+
+
+def test_a_result_whose_profile_is_not_its_directions_pickles_as_is():
+    from cagegrasp.quality.results import DirectionResult, RobustnessResult
+
+    dirs = np.eye(3)
+    profile = (DirectionResult(np.array([0.0, 1.0, 0.0]), 2.0, mode=". .", covered_to=2.0),)
+    r = RobustnessResult(True, 2, dirs, profile, "fast")
+    back = pickle.loads(pickle.dumps(r))
+    assert back.to_dict() == r.to_dict()
+    assert np.array_equal(back.profile[0].direction, [0.0, 1.0, 0.0])
