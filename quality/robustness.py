@@ -166,8 +166,12 @@ def _fast_with(
 
     force.set_direction(dirs[0])
     force.set_zeta_bounds(0.0, 0.0)
-    holding_mode = search.find_feasible(force)
+    found = search.find_feasible(force)
+    holding_mode = found.states
     holds = holding_mode is not None
+    # tangential forces of solutions at zeta = 0 (they balance the known wrench within the
+    # joint limits whatever the mode): a mode whose friction rows admit one of them holds
+    at_rest = [] if found.forces is None else [found.forces[0]]
     t_holds = time.perf_counter()
 
     profile: list[DirectionResult] = []
@@ -197,9 +201,14 @@ def _fast_with(
                     # its friction rows are looser than those of a mode that holds: the same
                     # forces at zeta = 0 satisfy it too, so it holds (no LP needed)
                     holding_cache[key] = True
+                elif _admits_any(lo, hi, at_rest):
+                    holding_cache[key] = True  # a force distribution at rest fits it
                 else:
-                    lo_w = _lower_end(search, models.low, out.states, cap)
+                    lo_w, rest = _lower_end(search, models.low, out.states, cap, at_rest=True)
                     holding_cache[key] = lo_w <= tol.GAP_TOL
+                    if rest is not None:
+                        at_rest.append(rest)
+                        del at_rest[:-_AT_REST_SIZE]
                 if holding_cache[key]:
                     held.append((lo, hi))
             if holding_cache[key]:
@@ -209,7 +218,7 @@ def _fast_with(
                     del pool[_POOL_SIZE:]
             else:
                 if lo_w is None:
-                    lo_w = _lower_end(search, models.low, out.states, cap)
+                    lo_w, _ = _lower_end(search, models.low, out.states, cap)
                 covered, cap = _sweep(search, models, lo_w, value, cap, pool)
             profile.append(
                 DirectionResult(
@@ -275,15 +284,32 @@ def _maximize(search: ModeSearch, force: ForceModel, cap: float, lower: float):
         cap *= _CAP_FACTOR
 
 
-def _lower_end(search, low_model, states, cap) -> float:
+def _lower_end(search, low_model, states, cap, at_rest: bool = False):
     """Smallest admissible ``zeta`` of one mode in the current direction (its interval's
-    lower end; 0 exactly when the mode holds); ``low_model`` minimises ``zeta``."""
+    lower end; 0 exactly when the mode holds); ``low_model`` minimises ``zeta``.
+
+    Returns ``(lower end, forces)``: with ``at_rest``, the tangential forces of the solution
+    (shape (M (d-1),)) when it is at ``zeta = 0`` to the LP's tolerance, else ``None``."""
     low_model.set_zeta_bounds(0.0, cap)
     low_model.set_codes(search.codes(states))
-    low = low_model.solve()
+    low = low_model.solve(want_x=at_rest)
     if low.status != LPStatus.OPTIMAL:
         raise SolverError("lower end of the winning mode's interval not found")
-    return low.value if low.value > 0 else 0.0
+    rest = None
+    if at_rest and low.value <= tol.LP_FEASIBILITY_TOL:
+        rest = low_model.tangential_forces(low.x)[0]
+    return (low.value if low.value > 0 else 0.0), rest
+
+
+def _admits_any(lo: np.ndarray, hi: np.ndarray, at_rest: list[np.ndarray]) -> bool:
+    """Whether a mode's tangential bounds ``lo``, ``hi`` (shape (M (d-1),)) admit one of the
+    force distributions ``at_rest`` to the LP's feasibility tolerance: then that solution at
+    ``zeta = 0`` is one of the mode's, and the mode holds."""
+    for t in at_rest:
+        slack = tol.LP_FEASIBILITY_TOL * max(1.0, float(np.abs(t).max(initial=0.0)))
+        if bool(((t >= lo - slack) & (t <= hi + slack)).all()):
+            return True
+    return False
 
 
 def _sweep(search, models, lo_w, value, cap, pool):
@@ -321,6 +347,9 @@ def _sweep(search, models, lo_w, value, cap, pool):
             return c, cap
         c = reach
 
+
+#: Force distributions at rest kept for the holding test of new winning modes.
+_AT_REST_SIZE = 16
 
 #: Holding modes tried in the gap check before the two-copy search, and kept at most.
 _POOL_TRIES = 8

@@ -145,13 +145,16 @@ def _consistent(g: np.ndarray, eps: float) -> tuple[tuple[bool, ...], tuple[tupl
 
 
 class SearchOutcome:
-    """Result of a search: ``value`` (``-inf`` if no mode is feasible), ``states`` (M,)."""
+    """Result of a search: ``value`` (``-inf`` if no mode is feasible), ``states`` (M,), and
+    ``forces``, the tangential forces ``T^T C k`` of an optimum of that mode's LP, shape
+    (copies, M (d-1)) (``None`` when the search did not keep them)."""
 
-    __slots__ = ("states", "value")
+    __slots__ = ("forces", "states", "value")
 
-    def __init__(self, value: float, states: np.ndarray | None):
+    def __init__(self, value: float, states: np.ndarray | None, forces=None):
         self.value = value
         self.states = states
+        self.forces = forces
 
 
 class _Node:
@@ -506,9 +509,10 @@ class ModeSearch:
         """
         return self._best_first(force, cap, target, first_only=False)
 
-    def find_feasible(self, force: ForceModel) -> np.ndarray | None:
-        """Some mode whose LP in ``force`` is feasible (used with ``zeta = 0``), or ``None``."""
-        return self._best_first(force, math.inf, math.inf, first_only=True).states
+    def find_feasible(self, force: ForceModel) -> SearchOutcome:
+        """Some mode whose LP in ``force`` is feasible (used with ``zeta = 0``): ``states``
+        ``None`` when there is none."""
+        return self._best_first(force, math.inf, math.inf, first_only=True)
 
     def _best_first(
         self, force: ForceModel, cap: float, target: float, first_only: bool
@@ -564,10 +568,10 @@ class ModeSearch:
             consistent = _consistent(g, eps)
             states = self._realise(node, consistent)
             if states is not None:
-                value = self._leaf_value(force, states, cap, bound, g)
+                value, forces = self._leaf_value(force, states, cap, bound, g)
                 if value is not None:
                     if value > best.value or best.states is None:
-                        best.value, best.states = value, states
+                        best.value, best.states, best.forces = value, states, forces
                     continue
             for child in self._children(node, g, consistent):
                 entry = (key(bound, True, depth - 1), child, bound, None, True, depth - 1)
@@ -576,10 +580,11 @@ class ModeSearch:
 
     def _leaf_value(
         self, force: ForceModel, states: np.ndarray, cap: float, bound: float, g: np.ndarray
-    ) -> float | None:
-        """The exact optimum of a realised mode.  When the node's optimum satisfies the mode's
-        constraints to the LP's own feasibility tolerance it is the mode's optimum too (the
-        mode lies inside the node), and no LP is needed."""
+    ) -> tuple[float | None, np.ndarray | None]:
+        """The exact optimum of a realised mode, and the tangential forces of an optimum
+        (shape (copies, M (d-1)); ``None`` where unbounded).  When the node's optimum
+        satisfies the mode's constraints to the LP's own feasibility tolerance it is the
+        mode's optimum too (the mode lies inside the node), and no LP is needed."""
         key = states.tobytes()
         hit = self._leaf_bounds.get(key)
         if hit is None:
@@ -591,10 +596,10 @@ class ModeSearch:
         if bound < cap * (1.0 - tol.UPPER_BOUND_RTOL) and bool(
             ((gf >= lo - slack) & (gf <= hi + slack)).all()
         ):
-            return bound if bound > 0 else 0.0
+            return (bound if bound > 0 else 0.0), gf
         out = self._solve(force, codes)
         if out is None:
-            return None
+            return None, None
         value = out[0] if out[0] > 0 else 0.0  # zeta >= 0: clear -0.0 and rounding negatives
         if value >= cap * (1.0 - tol.UPPER_BOUND_RTOL):
             lower = force.zeta_bounds()[0]
@@ -602,8 +607,8 @@ class ModeSearch:
             res = force.solve()
             force.set_zeta_bounds(lower, cap)
             if res.status == LPStatus.UNBOUNDED:
-                return math.inf
+                return math.inf, None
             if res.status == LPStatus.OPTIMAL:
-                return res.value
-            return None
-        return value
+                return res.value, None
+            return None, None
+        return value, out[1].reshape(out[1].shape[0], -1)
