@@ -172,6 +172,10 @@ def _fast_with(
     # tangential forces of solutions at zeta = 0 (they balance the known wrench within the
     # joint limits whatever the mode): a mode whose friction rows admit one of them holds
     at_rest = [] if found.forces is None else [found.forces[0]]
+    # per holding mode, one of them that it admits (for the segment test of the gap check)
+    rest_of: dict[tuple[int, ...], np.ndarray] = {}
+    if holds and at_rest:
+        rest_of[tuple(holding_mode.tolist())] = at_rest[0]
     t_holds = time.perf_counter()
 
     profile: list[DirectionResult] = []
@@ -197,18 +201,20 @@ def _fast_with(
             lo_w = None
             if key not in holding_cache:
                 lo, hi = code_bounds(search.codes(out.states))
-                if any((lo <= h_lo).all() and (hi >= h_hi).all() for h_lo, h_hi in held):
+                if (rest := _admitted(lo, hi, at_rest)) is not None:
+                    holding_cache[key] = True  # a force distribution at rest fits it
+                    rest_of[key] = rest
+                elif any((lo <= h_lo).all() and (hi >= h_hi).all() for h_lo, h_hi in held):
                     # its friction rows are looser than those of a mode that holds: the same
                     # forces at zeta = 0 satisfy it too, so it holds (no LP needed)
                     holding_cache[key] = True
-                elif _admits_any(lo, hi, at_rest):
-                    holding_cache[key] = True  # a force distribution at rest fits it
                 else:
                     lo_w, rest = _lower_end(search, models.low, out.states, cap, at_rest=True)
                     holding_cache[key] = lo_w <= tol.GAP_TOL
                     if rest is not None:
                         at_rest.append(rest)
                         del at_rest[:-_AT_REST_SIZE]
+                        rest_of[key] = rest
                 if holding_cache[key]:
                     held.append((lo, hi))
             if holding_cache[key]:
@@ -216,6 +222,8 @@ def _fast_with(
                 if not any(np.array_equal(p, out.states) for p in pool):
                     pool.insert(0, out.states)
                     del pool[_POOL_SIZE:]
+            elif out.forces is not None and _segment_covers(search, out, pool, rest_of):
+                covered = value  # a holding mode meets the winner on a segment of solutions
             else:
                 if lo_w is None:
                     lo_w, _ = _lower_end(search, models.low, out.states, cap)
@@ -301,15 +309,73 @@ def _lower_end(search, low_model, states, cap, at_rest: bool = False):
     return (low.value if low.value > 0 else 0.0), rest
 
 
-def _admits_any(lo: np.ndarray, hi: np.ndarray, at_rest: list[np.ndarray]) -> bool:
-    """Whether a mode's tangential bounds ``lo``, ``hi`` (shape (M (d-1),)) admit one of the
-    force distributions ``at_rest`` to the LP's feasibility tolerance: then that solution at
-    ``zeta = 0`` is one of the mode's, and the mode holds."""
+def _admitted(lo: np.ndarray, hi: np.ndarray, at_rest: list[np.ndarray]) -> np.ndarray | None:
+    """One of the force distributions ``at_rest`` that a mode's tangential bounds ``lo``,
+    ``hi`` (shape (M (d-1),)) admit to the LP's feasibility tolerance, or ``None``: that
+    solution at ``zeta = 0`` is then one of the mode's, and the mode holds."""
     for t in at_rest:
         slack = tol.LP_FEASIBILITY_TOL * max(1.0, float(np.abs(t).max(initial=0.0)))
         if bool(((t >= lo - slack) & (t <= hi + slack)).all()):
-            return True
+            return t
+    return None
+
+
+def _segment_covers(search, out, pool, rest_of) -> bool:
+    """A sufficient test, without an LP, that a holding mode's interval meets the winner's.
+
+    The winner's optimum (``zeta = z``, tangential forces ``t1``) and a holding mode's
+    solution at rest (``zeta = 0``, ``t0``) both satisfy the rows that do not depend on the
+    mode (equilibrium in this direction, joint limits, ``k >= 0``), and so does every point
+    between them: ``zeta = lam z`` with forces ``t0 + lam (t1 - t0)``.  The values of ``lam``
+    whose forces a mode's friction rows admit form an interval; where the holding mode's
+    interval reaches the winner's, the holding mode admits some ``lam z`` that the winner
+    admits too, so the two intervals of ``zeta`` join and cover ``[0, z]``.  The holding
+    modes of the pool are tried in order; the one that works moves to the front.
+    """
+    if not math.isfinite(out.value):
+        return False
+    t1 = out.forces[0]
+    w_lo, w_hi = (b.tolist() for b in code_bounds(search.codes(out.states)))
+    t1_list = t1.tolist()
+    tried = 0
+    for i, mode in enumerate(pool[:_POOL_TRIES]):
+        t0 = rest_of.get(tuple(mode.tolist()))
+        if t0 is None:
+            continue
+        slack = tol.LP_FEASIBILITY_TOL * max(
+            1.0, float(np.abs(t0).max(initial=0.0)), float(np.abs(t1).max(initial=0.0))
+        )
+        t0_list = t0.tolist()
+        w_from, w_to = _segment_part(t0_list, t1_list, w_lo, w_hi, slack)
+        if w_from <= w_to:
+            h_lo, h_hi = (b.tolist() for b in code_bounds(search.codes(mode)))
+            h_from, h_to = _segment_part(t0_list, t1_list, h_lo, h_hi, slack)
+            if max(h_from, w_from) <= min(h_to, w_to):
+                pool.insert(0, pool.pop(i))
+                return True
+        tried += 1
+        if tried == _SEGMENT_TRIES:
+            break
     return False
+
+
+def _segment_part(t0: list, t1: list, lo: list, hi: list, slack: float) -> tuple[float, float]:
+    """``(from, to)``: the ``lam`` in ``[0, 1]`` with ``t0 + lam (t1 - t0)`` inside the bounds
+    ``lo``, ``hi`` (lists of floats, one per tangential row) up to ``slack``; ``from > to``
+    when there is none.  Plain Python: a few rows, called once or twice per direction."""
+    start, stop = 0.0, 1.0
+    for a, b, low, high in zip(t0, t1, lo, hi, strict=True):
+        d = b - a
+        below, above = low - slack - a, high + slack - a  # bounds on lam d
+        if d > 0:
+            start, stop = max(start, below / d), min(stop, above / d)
+        elif d < 0:
+            start, stop = max(start, above / d), min(stop, below / d)
+        elif below > 0 or above < 0:
+            return 1.0, 0.0
+        if start > stop:
+            break
+    return start, stop
 
 
 def _sweep(search, models, lo_w, value, cap, pool):
@@ -347,6 +413,10 @@ def _sweep(search, models, lo_w, value, cap, pool):
             return c, cap
         c = reach
 
+
+#: Holding modes (with a solution at rest) the segment test of the gap check tries: it
+#: succeeds with the first or second or not at all, most often.
+_SEGMENT_TRIES = 2
 
 #: Force distributions at rest kept for the holding test of new winning modes.
 _AT_REST_SIZE = 16

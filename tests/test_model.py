@@ -1,6 +1,7 @@
 """Building blocks: directions, friction cones, scaling, modes, kinematic feasibility."""
 
 import itertools
+import math
 
 import numpy as np
 import pytest
@@ -178,3 +179,19 @@ def test_reused_highs_instances_give_the_same_answers(monkeypatch):
     monkeypatch.setattr(lp, "_FREE", [])
     fresh = answers(range(len(grasps)))
     assert pooled == fresh == backwards
+
+
+def test_segment_part_of_the_gap_check():
+    """The ``lam`` in [0, 1] for which ``t0 + lam (t1 - t0)`` lies in a box: the interval the
+    gap check's segment test intersects for the winner and a holding mode."""
+    import importlib
+
+    part = importlib.import_module("cagegrasp.quality.robustness")._segment_part
+    inf = math.inf
+    assert part([0.0], [2.0], [-inf], [1.0], 0.0) == (0.0, 0.5)
+    assert part([0.0, 1.0], [2.0, -1.0], [-inf, 0.0], [inf, inf], 0.0) == (0.0, 0.5)
+    lo, hi = part([-1.0], [1.0], [0.0], [inf], 0.0)  # a force that must change sign first
+    assert (lo, hi) == (0.5, 1.0)
+    lo, hi = part([1.0, 0.0], [1.0, 1.0], [-inf, -inf], [0.0, inf], 0.0)  # flat row outside
+    assert lo > hi
+    assert part([1.0], [1.0], [-inf], [0.0], 1.5) == (0.0, 1.0)  # within the slack
