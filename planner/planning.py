@@ -11,6 +11,7 @@ it once, as the grasps document of :mod:`cagegrasp.planner.document`.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -410,7 +411,8 @@ def plan(
     # workers (a URDF hand with jobs > 1): then after it, so that no fork meets a live pool.
     overlap = jobs > 1 and not isinstance(hand, UrdfHandModel)
     body = _Body(obj.dimension, obj.mass, obj.inertia)
-    with OrderedPool(_build_and_evaluate, jobs if overlap else 1) as pool:
+    pool = OrderedPool(_build_and_evaluate, jobs) if overlap else None
+    with pool or contextlib.nullcontext():
         while len(kept) < samples and attempts < cap:
             item = next(items, None)  # pulled only when needed: a parallel stream works in rounds
             if item is None:  # a finite stream (given points) ran out

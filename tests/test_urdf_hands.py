@@ -13,6 +13,7 @@ import math
 import os
 import shutil
 import warnings
+from dataclasses import replace
 
 import fcl
 import numpy as np
@@ -20,7 +21,7 @@ import pytest
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects import builtin_object
-from cagegrasp.objects.gripper import GripperModel
+from cagegrasp.objects.gripper import GRIPPER_PRESETS, GripperModel
 from cagegrasp.objects.urdf_hand import (
     kinematic_hand,
     urdf_hand_from_dict,
@@ -472,19 +473,7 @@ def _same_profile_as_builtin(hand, gripper: GripperModel, tcp_palm, joint_value)
 def test_prismatic_urdf_hand_equals_the_builtin_gripper():
     hand = urdf_hand_from_file(_hand_file("prismatic_jaw"))
     # the jaws' pad boxes: inner faces 0.02 x 0.026 m at y = -+q, centred 0.033 m ahead
-    gripper = GripperModel(
-        "same",
-        stroke=0.08,
-        finger_length=0.046,
-        finger_width=0.02,
-        finger_thickness=0.012,
-        palm_depth=0.066,
-        palm_width=0.06,
-        palm_length=0.2,
-        pad_length=0.026,
-        pad_width=0.02,
-        tau_max=70.0,
-    )
+    gripper = replace(GRIPPER_PRESETS["franka"], name="same", pad_length=0.026, pad_width=0.02)
     _same_profile_as_builtin(hand, gripper, np.array([0.0, 0.0, 0.033]), lambda w: 0.5 * w)
 
 
@@ -495,18 +484,12 @@ def test_panda_from_urdf_equals_the_builtin_gripper():
     hand = urdf_hand_preset("panda")
     # the rubber tips of the Panda URDF: 17.5 mm (x) by 18.5 mm (z), centred 0.10365 m in
     # front of panda_hand, inner faces 0.02 mm inside y = +-q
-    gripper = GripperModel(
-        "panda-tips",
-        stroke=0.08,
-        finger_length=0.046,
+    gripper = replace(
+        GRIPPER_PRESETS["franka"],
+        name="panda-tips",
         finger_width=0.0175,
-        finger_thickness=0.012,
-        palm_depth=0.066,
-        palm_width=0.06,
-        palm_length=0.2,
         pad_length=0.0185,
         pad_width=0.0175,
-        tau_max=70.0,
     )
     tcp = np.array([0.0, 0.0, 0.0584 + 0.04525])
     _same_profile_as_builtin(hand, gripper, tcp, lambda w: 0.5 * w + 0.00002)
