@@ -190,6 +190,14 @@ class ForceModel:
             self._h.changeColCost(self._zeta_col(self.copies - 1), -sense)
             self._sense = sense
 
+    def basis(self):
+        """The simplex basis of the last solve (a ``highspy.HighsBasis``)."""
+        return self._h.getBasis()
+
+    def set_basis(self, basis) -> None:
+        """Start the next solve from ``basis`` (one of :meth:`basis`)."""
+        self._h.setBasis(basis)
+
     def solve(self, want_x: bool = False) -> LPResult:
         """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns."""
         self.lp_count += 1

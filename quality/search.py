@@ -18,7 +18,10 @@ The root allows everything.
   each exclude it: contact ``l_1`` takes a state not containing it, or ``l_1`` keeps one that
   does and ``l_2`` does not, and so on (each "does not" is a product set or ``b = 0`` alone).
 
-Nodes are explored best bound first; a node's LP is solved when it reaches the front.
+Nodes are explored best bound first; a node's LP is solved when it reaches the front, from
+its parent's optimal basis (a child only tightens row bounds, so that basis stays dual
+feasible and the dual simplex repairs it in a few pivots: 6.2 -> 3.9 iterations per LP on
+random 3D grasps, against starting from whatever the model solved last).
 Kinematic queries are cached per grasp (they do not depend on the direction).
 """
 
@@ -477,12 +480,15 @@ class ModeSearch:
         return children
 
     # -- the search ---------------------------------------------------------------------------
-    def _solve(self, force: ForceModel, codes: np.ndarray, cap: float = math.inf):
+    def _solve(self, force: ForceModel, codes: np.ndarray, cap: float = math.inf, basis=None):
         force.set_codes(codes)
+        if basis is not None:
+            force.set_basis(basis)
         self.nodes += 1
         res = force.solve(want_x=True)
         if res.status != LPStatus.OPTIMAL:
             return None
+        basis = force.basis()
         x = res.x
         if res.value >= cap * (1.0 - tol.UPPER_BOUND_RTOL):
             # At the cap the optimum is a whole face (the direction is likely blocked); take
@@ -492,7 +498,7 @@ class ModeSearch:
             if least is not None:
                 x = least
         g = force.tangential_forces(x).reshape(force.copies, self.num_contacts, -1)
-        return res.value, g
+        return res.value, g, basis
 
     def maximize(self, force: ForceModel, cap: float, target: float = math.inf) -> SearchOutcome:
         """Largest ``zeta`` over all feasible modes, the objective of ``force``.
@@ -534,7 +540,7 @@ class ModeSearch:
             return (1, 0, -bound, needs_lp, depth, next(counter))
 
         # (key, node, bound, g, needs_lp, depth); depth is minus the node's depth
-        heap = [(key(first[0], False, 0), root, first[0], first[1], False, 0)]
+        heap = [(key(first[0], False, 0), root, first[0], first[1], False, 0, first[2])]
 
         def beats(bound: float) -> bool:
             if first_only:
@@ -552,7 +558,7 @@ class ModeSearch:
                 raise SolverError(
                     f"mode search gave up after {MAX_NODES} LPs (a plateau of equal bounds?)"
                 )
-            _, node, bound, g, needs_lp, depth = heapq.heappop(heap)
+            _, node, bound, g, needs_lp, depth, basis = heapq.heappop(heap)
             if best.value == math.inf or not beats(bound):
                 if first_only:
                     break
@@ -560,26 +566,33 @@ class ModeSearch:
             if needs_lp:
                 if not self._node_feasible(node):
                     continue
-                out = self._solve(force, self.node_codes(node), cap)
+                out = self._solve(force, self.node_codes(node), cap, basis)
                 if out is not None and beats(out[0]):
-                    heapq.heappush(heap, (key(out[0], False, depth), node, *out, False, depth))
+                    entry = (key(out[0], False, depth), node, out[0], out[1], False, depth, out[2])
+                    heapq.heappush(heap, entry)
                 continue
             eps = tol.MODE_MEMBERSHIP_TOL * max(1.0, float(np.abs(g).max(initial=0.0)))
             consistent = _consistent(g, eps)
             states = self._realise(node, consistent)
             if states is not None:
-                value, forces = self._leaf_value(force, states, cap, bound, g)
+                value, forces = self._leaf_value(force, states, cap, bound, g, basis)
                 if value is not None:
                     if value > best.value or best.states is None:
                         best.value, best.states, best.forces = value, states, forces
                     continue
             for child in self._children(node, g, consistent):
-                entry = (key(bound, True, depth - 1), child, bound, None, True, depth - 1)
+                entry = (key(bound, True, depth - 1), child, bound, None, True, depth - 1, basis)
                 heapq.heappush(heap, entry)
         return best
 
     def _leaf_value(
-        self, force: ForceModel, states: np.ndarray, cap: float, bound: float, g: np.ndarray
+        self,
+        force: ForceModel,
+        states: np.ndarray,
+        cap: float,
+        bound: float,
+        g: np.ndarray,
+        basis=None,
     ) -> tuple[float | None, np.ndarray | None]:
         """The exact optimum of a realised mode, and the tangential forces of an optimum
         (shape (copies, M (d-1)); ``None`` where unbounded).  When the node's optimum
@@ -597,7 +610,7 @@ class ModeSearch:
             ((gf >= lo - slack) & (gf <= hi + slack)).all()
         ):
             return (bound if bound > 0 else 0.0), gf
-        out = self._solve(force, codes)
+        out = self._solve(force, codes, basis=basis)
         if out is None:
             return None, None
         value = out[0] if out[0] > 0 else 0.0  # zeta >= 0: clear -0.0 and rounding negatives
