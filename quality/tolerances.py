@@ -22,6 +22,17 @@ INERTIA_SYMMETRY_RTOL = 1e-8
 #: accurate to ~1e-8 relative, well inside the 1e-6 agreement required between solution paths.
 LP_FEASIBILITY_TOL = 1e-9
 
+#: A kinematic infeasibility certificate (a dual ray ``y`` of an earlier query, with
+#: ``A^T y = 0`` on the free columns) refutes a new query when its bound ``L(y)`` (the least
+#: ``y . s`` over the row bounds) exceeds this times ``|y|_1``.  The queries' only nonzero
+#: bounds are the ``>= 1`` rows, so a real refutation has ``L(y)`` of order ``|y|_1``; 1e-6
+#: leaves a margin of a thousand over the rays' rounding (``|A^T y|`` at most 1e-9 ``|y|_1``).
+CERTIFICATE_MARGIN = 1e-6
+
+#: Largest ``|A^T y|_inf / |y|_1`` (free columns, ``A`` of unit-scale rows) for which a dual ray
+#: of HiGHS is kept as a certificate.
+CERTIFICATE_RESIDUAL = 1e-9
+
 #: Simplex iterations allowed per LP.  The LPs have at most a few hundred columns and need tens
 #: of iterations; a run past this limit is numerical trouble, and is solved again from scratch.
 LP_ITERATION_LIMIT = 20000

@@ -157,6 +157,36 @@ def test_kinematic_queries_reuse_witnesses_and_stay_exact(seed):
     assert reusing.lp_count < solving.lp_count
 
 
+def test_kinematic_queries_reuse_certificates_and_stay_exact():
+    """Infeasible row conditions refuted by an earlier query's dual ray: a model that keeps
+    them decides every query like one that solves each (no witnesses, no certificates), and
+    some queries are refuted without an LP (random 3D grasps with 5 contacts)."""
+    import cagegrasp.quality.kinematics as kin
+
+    tangent_codes = [kin.ROW_FREE, kin.ROW_ZERO, kin.ROW_GE0, kin.ROW_LE0, kin.ROW_GE1, kin.ROW_LE1]
+    refuted = infeasible = 0
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        grasp = random_grasp(rng, 3, 5)
+        reusing = kin.KinematicModel(grasp)
+        reusing.max_witnesses = 0  # every answer is an LP or a certificate
+        solving = kin.KinematicModel(grasp)
+        solving.max_witnesses = solving.max_certificates = 0
+        for _ in range(300):
+            codes = np.zeros((5, 3), dtype=np.int8)
+            codes[:, 0] = rng.choice([kin.ROW_FREE, kin.ROW_ZERO], size=5, p=[0.3, 0.7])
+            codes[:, 1:] = rng.choice(
+                tangent_codes, size=(5, 2), p=[0.2, 0.1, 0.1, 0.1, 0.25, 0.25]
+            )
+            feasible = solving.witness(codes) is not None
+            assert (reusing.witness(codes) is not None) == feasible
+            infeasible += not feasible
+        assert reusing.lp_count + reusing.refuted == solving.lp_count
+        refuted += reusing.refuted
+    assert infeasible > 100
+    assert refuted > 20
+
+
 def test_reused_highs_instances_give_the_same_answers(monkeypatch):
     """HiGHS instances go back to a pool after each evaluation and serve the next: the
     answers (values, modes, counts) are those of fresh instances, in any order."""
