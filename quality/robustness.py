@@ -12,8 +12,10 @@ and ``z = min_i z_i``.  The fast path gives the same answers as the literal enum
    mode and cached for the grasp;
 3. whether the grasp holds (``zeta = 0`` feasible for some mode) is decided once;
 4. a direction whose best mode holds is covered from 0 (the mode's interval of admissible
-   ``zeta`` contains 0); only otherwise does the gap check sweep, with a two-copy LP that asks
-   for the largest ``zeta`` of a mode that also admits the current one;
+   ``zeta`` contains 0); otherwise sufficient tests without LPs or with few (see
+   :func:`_segment_covers` and :func:`_sweep`) come first, and only then does the gap check
+   sweep, with a two-copy LP that asks for the largest ``zeta`` of a mode that also admits
+   the current one;
 5. one HiGHS model per grasp is re-solved with changed bounds and coefficients (warm start).
 """
 
@@ -227,7 +229,7 @@ def _fast_with(
             else:
                 if lo_w is None:
                     lo_w, _ = _lower_end(search, models.low, out.states, cap)
-                covered, cap = _sweep(search, models, lo_w, value, cap, pool)
+                covered, cap = _sweep(search, models, lo_w, value, cap, pool, at_rest)
             profile.append(
                 DirectionResult(
                     direction=l_i,
@@ -378,13 +380,18 @@ def _segment_part(t0: list, t1: list, lo: list, hi: list, slack: float) -> tuple
     return start, stop
 
 
-def _sweep(search, models, lo_w, value, cap, pool):
+def _sweep(search, models, lo_w, value, cap, pool, at_rest):
     """How far from 0 the modes' intervals reach without a gap.
 
-    The winner covers ``[lo_w, value]``.  First a cheap sufficient test: modes known to hold
-    (their intervals start at 0) whose maximum reaches ``lo_w``.  Otherwise, from ``c = 0``,
-    the two-copy LP finds the largest ``zeta`` of a mode that also admits ``c``, until the
-    reach joins ``lo_w`` (no gap) or stalls (a gap just above ``c``).
+    The winner covers ``[lo_w, value]``.  First two sufficient tests: modes known to hold
+    (their intervals start at 0) whose maximum reaches ``lo_w``; then a search among the
+    modes that admit the newest force distribution at rest (``at_rest``: all of them hold,
+    and they form one node of the search tree) for one whose maximum reaches ``lo_w``.
+    Otherwise, from ``c = 0``, the two-copy LP finds the largest ``zeta`` of a mode that also
+    admits ``c``, until the reach joins ``lo_w`` (no gap) or stalls (a gap just above ``c``);
+    the holding mode it finds at ``c = 0`` joins the pool, and its forces at rest
+    ``at_rest``.  On the benchmark's hardest pad grasps the search among modes at rest
+    replaces two-copy searches of hundreds of nodes with tens of nodes.
     """
     joined = lo_w - tol.GAP_TOL * max(1.0, abs(lo_w))
     probe = models.probe if pool else None
@@ -397,6 +404,14 @@ def _sweep(search, models, lo_w, value, cap, pool):
         ):
             pool.insert(0, pool.pop(i))  # move to front: neighbouring directions reuse it
             return value, cap
+    for t0 in at_rest[::-1][:_ADMITTING_TRIES]:  # the newest first
+        probe = models.probe
+        probe.set_zeta_bounds(0.0, cap)
+        out = search.reach_admitting(probe, cap, joined, t0)
+        if out.states is not None:  # a mode that holds (it admits t0) reaches lo_w
+            pool.insert(0, out.states)
+            del pool[_POOL_SIZE:]
+            return value, cap
     pair = models.pair
     c = 0.0
     while True:
@@ -407,6 +422,9 @@ def _sweep(search, models, lo_w, value, cap, pool):
         if c == 0.0 and out.states is not None:  # a mode that holds: worth trying again
             pool.insert(0, out.states)
             del pool[_POOL_SIZE:]
+            if out.forces is not None:  # and its forces at rest (the first copy's)
+                at_rest.append(out.forces[0])
+                del at_rest[:-_AT_REST_SIZE]
         if reach >= joined:
             return value, cap
         if reach <= c + tol.GAP_TOL * max(1.0, abs(c)):
@@ -417,6 +435,10 @@ def _sweep(search, models, lo_w, value, cap, pool):
 #: Holding modes (with a solution at rest) the segment test of the gap check tries: it
 #: succeeds with the first or second or not at all, most often.
 _SEGMENT_TRIES = 2
+
+#: Force distributions at rest whose modes the gap check searches before the two-copy search
+#: (the newest; on random 3D grasps a second try fails far more often than it succeeds).
+_ADMITTING_TRIES = 1
 
 #: Force distributions at rest kept for the holding test of new winning modes.
 _AT_REST_SIZE = 16

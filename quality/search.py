@@ -515,18 +515,44 @@ class ModeSearch:
         """
         return self._best_first(force, cap, target, first_only=False)
 
+    def reach_admitting(
+        self, force: ForceModel, cap: float, target: float, t: np.ndarray
+    ) -> SearchOutcome:
+        """Some mode whose friction constraints admit the tangential forces ``t`` (shape
+        (M (d-1),), N) and whose optimum in ``force`` reaches ``target``: ``states`` ``None``
+        when there is none (the search never looks below ``target``).  With ``t`` a solution
+        at ``zeta = 0`` every such mode holds."""
+        return self._best_first(
+            force, cap, target, first_only=False, root=self._admitting(t), floor=target
+        )
+
+    def _admitting(self, t: np.ndarray) -> _Node:
+        """The modes whose friction constraints hold the tangential forces ``t`` (shape
+        (M (d-1),)), as a node: at each contact ``b = 0`` if its forces are zero, and per
+        tangent the slip signs that oppose them (all of them where it is zero)."""
+        g = np.asarray(t, dtype=float).reshape(1, self.num_contacts, self.nt)
+        eps = tol.LP_FEASIBILITY_TOL * max(1.0, float(np.abs(g).max(initial=0.0)))
+        b0_ok, cons = _consistent(g, eps)
+        return _Node(b0_ok, cons)
+
     def find_feasible(self, force: ForceModel) -> SearchOutcome:
         """Some mode whose LP in ``force`` is feasible (used with ``zeta = 0``): ``states``
         ``None`` when there is none."""
         return self._best_first(force, math.inf, math.inf, first_only=True)
 
     def _best_first(
-        self, force: ForceModel, cap: float, target: float, first_only: bool
+        self,
+        force: ForceModel,
+        cap: float,
+        target: float,
+        first_only: bool,
+        root: _Node | None = None,
+        floor: float = -math.inf,
     ) -> SearchOutcome:
         best = SearchOutcome(-math.inf, None)
-        root = self._root()
+        root = root or self._root()
         first = self._solve(force, self.node_codes(root), cap)
-        if first is None:
+        if first is None or first[0] < floor:
             return best
         counter = itertools.count()
 
@@ -545,6 +571,8 @@ class ModeSearch:
         def beats(bound: float) -> bool:
             if first_only:
                 return best.states is None
+            if bound < floor:
+                return False
             if best.value >= target:
                 return False
             if best.value == -math.inf:

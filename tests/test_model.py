@@ -225,3 +225,52 @@ def test_segment_part_of_the_gap_check():
     lo, hi = part([1.0, 0.0], [1.0, 1.0], [-inf, -inf], [0.0, inf], 0.0)  # flat row outside
     assert lo > hi
     assert part([1.0], [1.0], [-inf], [0.0], 1.5) == (0.0, 1.0)  # within the slack
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_search_among_modes_admitting_forces_at_rest(seed):
+    """The gap check's search among the modes that admit a force distribution at rest: the
+    mode it returns admits those forces, holds, and reaches the target in the direction;
+    with a target above every mode's maximum it returns none, and it agrees with the plain
+    enumeration of the modes that admit them."""
+    from cagegrasp.quality.forces import ForceModel
+    from cagegrasp.quality.modes import code_bounds
+    from cagegrasp.quality.search import ModeSearch
+
+    rng = np.random.default_rng(seed)
+    grasp = random_grasp(rng, 3, 3)
+    while not robustness(grasp, "uniform:4").holds:
+        grasp = random_grasp(rng, 3, 3)
+    search = ModeSearch(grasp)
+    force = ForceModel(grasp)
+    force.set_direction(paper_directions(3)[0])
+    force.set_zeta_bounds(0.0, 0.0)
+    t0 = search.find_feasible(force).forces[0]
+    direction = paper_directions(3)[rng.integers(76)]
+    force.set_direction(direction)
+    cap = 1e6
+    force.set_zeta_bounds(0.0, cap)
+
+    # literal: every feasible mode admitting t0, its maximum in the direction
+    best = -math.inf
+    check = ForceModel(grasp)
+    check.set_direction(direction)
+    for states in feasible_modes(grasp):
+        lo, hi = code_bounds(search.codes(states))
+        if not (np.all(t0 >= lo - 1e-9) and np.all(t0 <= hi + 1e-9)):
+            continue
+        check.set_codes(search.codes(states))
+        check.set_zeta_bounds(0.0, cap)
+        res = check.solve()
+        if res.status == "optimal":
+            best = max(best, res.value)
+    assert best > -math.inf  # the mode found at rest admits t0
+
+    found = search.reach_admitting(force, cap, 0.5 * best, t0)
+    lo, hi = code_bounds(search.codes(found.states))
+    assert np.all(t0 >= lo - 1e-9) and np.all(t0 <= hi + 1e-9)
+    assert found.value >= 0.5 * best
+    check.set_codes(search.codes(found.states))
+    check.set_zeta_bounds(0.0, 0.0)
+    assert check.solve().status == "optimal"  # it holds
+    assert search.reach_admitting(force, cap, best * (1 + 1e-6) + 1e-6, t0).states is None
