@@ -130,6 +130,15 @@ def _consistent(g: np.ndarray, eps: float) -> tuple[tuple[bool, ...], tuple[tupl
     numbers (a handful of numpy calls on arrays this small cost several times more)."""
     copies = g.tolist()
     b0_ok, cons = [], []
+    if len(copies) == 1:  # the common case, without the per-copy lists
+        for row in copies[0]:
+            tangents = tuple(
+                S_ALL if -eps <= v <= eps else (S_NEG | S_ZERO) if v > 0 else (S_POS | S_ZERO)
+                for v in row
+            )
+            cons.append(tangents)
+            b0_ok.append(all(t == S_ALL for t in tangents))
+        return tuple(b0_ok), tuple(cons)
     for l_ in range(len(copies[0])):
         tangents = []
         for m in range(len(copies[0][l_])):

@@ -274,3 +274,14 @@ def test_search_among_modes_admitting_forces_at_rest(seed):
     check.set_zeta_bounds(0.0, 0.0)
     assert check.solve().status == "optimal"  # it holds
     assert search.reach_admitting(force, cap, best * (1 + 1e-6) + 1e-6, t0).states is None
+
+
+def test_consistency_pattern_of_one_copy_equals_the_general_path():
+    """The search's sign pattern of one copy of forces (its fast path) equals that of the
+    general path given the same forces twice, zeros within the tolerance included."""
+    from cagegrasp.quality.search import _consistent
+
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        g = rng.normal(size=(1, 8, 2)) * rng.choice([0.0, 1e-9, 1.0], size=(1, 8, 2))
+        assert _consistent(g, 1e-7) == _consistent(np.concatenate([g, g]), 1e-7)
