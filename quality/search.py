@@ -12,8 +12,11 @@ The root allows everything.
 * *Realisation*: given the node's optimal forces, each contact's states that contain them form
   again a product set (friction opposes slip, tangent by tangent).  Whether some feasible mode
   lies in that product is decided by a few kinematic LPs: a product of sign sets minus the
-  origin splits into a handful of convex pieces.  If one exists, that mode attains the node's
-  bound: a leaf, found without listing modes.
+  origin splits into a handful of convex pieces.  Contacts of several pieces are first
+  relaxed to their closed sign sets (one cone): if that cannot be met, nothing can, and a
+  witness that slips at each of them realises the node without trying the pieces (on pad
+  grasps on the torus, a quarter fewer kinematic LPs).  If one exists, that mode attains the
+  node's bound: a leaf, found without listing modes.
 * Otherwise no mode of the node contains the optimum, and the node splits into children that
   each exclude it: contact ``l_1`` takes a state not containing it, or ``l_1`` keeps one that
   does and ``l_2`` does not, and so on (each "does not" is a product set or ``b = 0`` alone).
@@ -362,7 +365,11 @@ class ModeSearch:
             rows[l_] = pieces_per_contact[l_][0]
         x = self.kinematic.witness(rows)
         if x is None and any(len(pieces_per_contact[l_]) > 1 for l_ in sliding):
-            x, rows = self._piece_search(sliding, pieces_per_contact)
+            x, rows = self._relaxed_witness(rows, sliding, pieces_per_contact, cons_per_contact)
+            if x is False:  # not even the relaxation can be met: no piece combination can
+                return None
+            if x is None:
+                x, rows = self._piece_search(sliding, pieces_per_contact)
         if x is None:
             return None
         states = self._mode_from_witness(x, rows, sliding)
@@ -403,6 +410,40 @@ class ModeSearch:
             return False
 
         return states if visit(0) else None
+
+    def _relaxed_witness(self, rows, sliding, pieces_per_contact, cons_per_contact):
+        """The contacts of several pieces relaxed to their closed sign sets (slip allowed to
+        vanish; one convex cone each), the others kept at their one piece.  Returns
+        ``(False, None)`` when that cannot be met (then no combination of pieces can), a
+        witness and its rows when it gives every relaxed contact a slip in its sign sets (a
+        realisation, without the piece search), else ``(None, None)``."""
+        relaxed = rows.copy()
+        multi = {}
+        for l_, cons in cons_per_contact:
+            if len(pieces_per_contact[l_]) > 1:
+                relaxed[l_] = (ROW_ZERO, *(_MASK_ROW[c] for c in cons)) + (0,) * (
+                    self.width - self.dimension
+                )
+                multi[l_] = cons
+        x = self.kinematic.witness(relaxed)
+        if x is None:
+            return False, None
+        vel = self.kinematic.velocities(x)
+        tiny = 1e-7 * max(1.0, float(np.abs(vel).max()))
+        for l_, cons in multi.items():
+            slipping = False
+            for m, mask in enumerate(cons):
+                v = float(vel[l_, 1 + m])
+                if abs(v) <= tiny:
+                    if not mask & S_ZERO:
+                        return None, None
+                elif not mask & (S_POS if v > 0 else S_NEG):
+                    return None, None
+                else:
+                    slipping = True
+            if not slipping:
+                return None, None
+        return x, relaxed
 
     def _piece_search(self, sliding, pieces_per_contact):
         rows = np.zeros((self.num_contacts, self.width), dtype=np.int8)

@@ -285,3 +285,46 @@ def test_consistency_pattern_of_one_copy_equals_the_general_path():
     for _ in range(500):
         g = rng.normal(size=(1, 8, 2)) * rng.choice([0.0, 1e-9, 1.0], size=(1, 8, 2))
         assert _consistent(g, 1e-7) == _consistent(np.concatenate([g, g]), 1e-7)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_realisation_of_nodes_matches_the_feasible_modes(seed):
+    """The search's realisation (a feasible mode inside a node whose friction holds given
+    forces: one LP for one convex piece per contact, the relaxation of contacts of several
+    pieces, then the piece search) finds one exactly when the list of feasible modes has
+    one, and the mode it returns is feasible and inside (random 3D nodes, 4 contacts,
+    forces with exact zeros, which make contacts of several pieces)."""
+    from cagegrasp.quality.modes import contact_states
+    from cagegrasp.quality.search import S_ALL, S_NEG, S_POS, S_ZERO, ModeSearch, _consistent
+    from cagegrasp.quality.search import _Node as Node
+
+    rng = np.random.default_rng(seed)
+    grasp = random_grasp(rng, 3, 4)
+    feasible = {tuple(m) for m in feasible_modes(grasp).tolist()}
+    states = contact_states(3)
+    bit = {1: S_POS, -1: S_NEG, 0: S_ZERO}
+    search = ModeSearch(grasp)
+    found = 0
+    for _ in range(150):
+        b0 = tuple(bool(v) for v in rng.random(4) < 0.3)
+        masks = tuple(tuple(int(v) for v in rng.integers(1, S_ALL + 1, size=2)) for _ in range(4))
+        g = rng.choice([-1.0, 0.0, 1.0], size=(1, 4, 2), p=[0.35, 0.3, 0.35])
+        b0_ok, cons = _consistent(g, 1e-9)
+
+        def inside(mode, b0=b0, masks=masks, b0_ok=b0_ok, cons=cons):
+            for l_, st in enumerate(mode):
+                displaced, signs = states[st]
+                if not displaced:
+                    if not (b0[l_] and b0_ok[l_]):
+                        return False
+                elif not all(bit[s] & masks[l_][m] & cons[l_][m] for m, s in enumerate(signs)):
+                    return False
+            return True
+
+        expected = any(inside(mode) for mode in feasible)
+        got = search._realise(Node(b0, masks), (b0_ok, cons))
+        assert (got is not None) == expected
+        if got is not None:
+            assert tuple(got.tolist()) in feasible and inside(tuple(got.tolist()))
+            found += 1
+    assert 10 < found < 140
