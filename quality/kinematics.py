@@ -58,6 +58,11 @@ __all__ = [
 ROW_FREE, ROW_ZERO, ROW_GE0, ROW_LE0, ROW_GE1, ROW_LE1 = range(6)
 _ROW_LO = np.array([-INF, 0.0, 0.0, -INF, 1.0, -INF])
 _ROW_HI = np.array([INF, 0.0, INF, 0.0, INF, -1.0])
+# the same with the infinite bounds as 0, and where they are infinite
+_LO_FINITE = np.where(np.isfinite(_ROW_LO), _ROW_LO, 0.0)
+_HI_FINITE = np.where(np.isfinite(_ROW_HI), _ROW_HI, 0.0)
+_LO_INF = (~np.isfinite(_ROW_LO)).astype(float)
+_HI_INF = (~np.isfinite(_ROW_HI)).astype(float)
 
 #: Sign pairs of a 3D contact's sum rows ``s1 (t1 . u) + s2 (t2 . u)``.  A query may ask one of
 #: them to be ``>= 1`` (code ``k + 1`` for ``SUM_SIGNS[k]`` in an extra last column; 0: none):
@@ -65,6 +70,10 @@ _ROW_HI = np.array([INF, 0.0, INF, 0.0, INF, -1.0])
 #: contact slides, in that quadrant", a convex condition (the conditions are homogeneous, so
 #: "not both zero" is "their signed sum >= 1"), which would otherwise take two queries.
 SUM_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
+
+#: The sum rows' codes of a contact from its query's last column (0: none, k: SUM_SIGNS[k-1]).
+_SUM_ROWS = np.zeros((len(SUM_SIGNS) + 1, len(SUM_SIGNS)), dtype=np.int8)
+_SUM_ROWS[np.arange(1, len(SUM_SIGNS) + 1), np.arange(len(SUM_SIGNS))] = ROW_GE1
 
 
 def relative_velocity_rows(grasp: Grasp) -> np.ndarray:
@@ -154,9 +163,15 @@ class KinematicModel:
         self._rows = rows
         self._full = full
         self._witnesses = np.zeros((ncol, 0))  # earlier witnesses, one per column
+        # meets[c, r, j]: witness j meets row code c on row r (to the LP's tolerance)
+        self._meets = np.zeros((len(_ROW_LO), len(full), 0), dtype=bool)
+        self._row_index = np.arange(len(full))
         self.max_witnesses = _WITNESSES
-        self._free_cols = col_lo < col_hi
+        self._full_free = full[:, col_lo < col_hi]
         self._certificates = np.zeros((0, len(full)))  # earlier dual rays, one per row
+        # their positive and negative parts, and where each is nonzero
+        self._cert_parts = (np.zeros((0, len(full))),) * 4
+        self._cert_margins = np.zeros(0)
         self.max_certificates = _CERTIFICATES
         self.refuted = 0  # queries refuted by an earlier certificate
         self._num_contacts = m
@@ -189,12 +204,9 @@ class KinematicModel:
         base = codes[:, :d].reshape(-1)
         if not self.num_sums:
             return base
-        sums = np.zeros((m, self.num_sums), dtype=np.int8)
-        if codes.shape[1] > d:
-            which = codes[:, d].astype(int)
-            on = np.flatnonzero(which > 0)
-            sums[on, which[on] - 1] = ROW_GE1
-        return np.concatenate([base, sums.reshape(-1)])
+        if codes.shape[1] == d:
+            return np.concatenate([base, np.zeros(m * self.num_sums, dtype=np.int8)])
+        return np.concatenate([base, _SUM_ROWS[codes[:, d]].reshape(-1)])
 
     def witness(self, codes: np.ndarray) -> np.ndarray | None:
         """A solution ``x = (V, theta_dot)`` of the row conditions, or ``None`` if infeasible.
@@ -233,36 +245,47 @@ class KinematicModel:
             res = read_result(self._h, want_x=True, clock=self.clock)
             x = res.x if res.status == LPStatus.OPTIMAL else None
             if x is not None and self.max_witnesses > 0:
-                kept = self._witnesses[:, : self.max_witnesses - 1]
-                self._witnesses = np.hstack([x[:, None], kept])
+                self._keep_witness(x)
             elif res.status == LPStatus.INFEASIBLE and self.max_certificates > 0:
                 self._keep_certificate(codes)
         self._cache[key] = x
         self._query_cache[query] = x
         return x
 
+    def _keep_witness(self, x: np.ndarray) -> None:
+        """Keep a new witness (the newest first, at most :attr:`max_witnesses`), with the
+        row codes it meets."""
+        v = self._full @ x
+        slack = tol.LP_FEASIBILITY_TOL
+        meets = (v[None, :] >= _ROW_LO[:, None] - slack) & (v[None, :] <= _ROW_HI[:, None] + slack)
+        keep = self.max_witnesses - 1
+        self._witnesses = np.hstack([x[:, None], self._witnesses[:, :keep]])
+        self._meets = np.concatenate([meets[:, :, None], self._meets[:, :, :keep]], axis=2)
+
     def _earlier_witness(self, codes: np.ndarray) -> np.ndarray | None:
         """An earlier witness (the newest first) that meets the row conditions ``codes`` to
         the LP's own feasibility tolerance, or ``None``: it proves the query feasible as well
-        as a new LP would, for the price of a matrix product.  Neighbouring queries of one
-        search share witnesses often (about half of them on the benchmark grasps)."""
+        as a new LP would, for the price of a table lookup (which codes each witness meets
+        on each row is kept with it).  Neighbouring queries of one search share witnesses
+        often (about half of them on the benchmark grasps)."""
         if not self._witnesses.shape[1]:
             return None
-        v = self._full @ self._witnesses  # (rows, k)
-        slack = tol.LP_FEASIBILITY_TOL
-        ok = ((v >= _ROW_LO[codes][:, None] - slack) & (v <= _ROW_HI[codes][:, None] + slack)).all(
-            axis=0
-        )
+        ok = self._meets[codes, self._row_index].all(axis=0)  # (k,)
         hit = np.flatnonzero(ok)
         return self._witnesses[:, hit[0]].copy() if hit.size else None
 
     def _bound_of(self, y: np.ndarray, codes: np.ndarray) -> np.ndarray:
         """``L(y) = min y . s`` over ``s`` within the row bounds of ``codes``, per row of ``y``
         (shape (k, rows)): ``-inf`` where a row of ``y`` meets an infinite bound."""
-        lo, hi = _ROW_LO[codes], _ROW_HI[codes]
-        with np.errstate(invalid="ignore"):
-            terms = np.where(y > 0.0, y * lo, np.where(y < 0.0, y * hi, 0.0))
-        return terms.sum(axis=1)
+        return self._bounds_of(_parts(y), codes)
+
+    @staticmethod
+    def _bounds_of(parts, codes: np.ndarray) -> np.ndarray:
+        """:meth:`_bound_of` from the parts of ``y`` (see :func:`_parts`)."""
+        pos, neg, pos_on, neg_on = parts
+        bound = pos @ _LO_FINITE[codes] + neg @ _HI_FINITE[codes]
+        unbounded = pos_on @ _LO_INF[codes] + neg_on @ _HI_INF[codes]
+        return np.where(unbounded > 0.0, -np.inf, bound)
 
     def _refuted(self, codes: np.ndarray) -> bool:
         """Whether an earlier certificate proves the row conditions ``codes`` infeasible.
@@ -274,9 +297,8 @@ class KinematicModel:
         """
         if not self._certificates.shape[0]:
             return False
-        y = self._certificates
-        bound = self._bound_of(y, codes)
-        return bool((bound > tol.CERTIFICATE_MARGIN * np.abs(y).sum(axis=1)).any())
+        bound = self._bounds_of(self._cert_parts, codes)
+        return bool((bound > self._cert_margins).any())
 
     def _keep_certificate(self, codes: np.ndarray) -> None:
         """Keep HiGHS's dual ray of the query just found infeasible, signed so that it refutes
@@ -288,14 +310,14 @@ class KinematicModel:
         size = float(np.abs(y).sum())
         if not size or not np.isfinite(size):
             return
-        if float(np.abs(y @ self._full[:, self._free_cols]).max(initial=0.0)) > (
-            tol.CERTIFICATE_RESIDUAL * size
-        ):
+        if float(np.abs(y @ self._full_free).max(initial=0.0)) > tol.CERTIFICATE_RESIDUAL * size:
             return
         for signed in (y, -y):
             if self._bound_of(signed, codes)[0] > tol.CERTIFICATE_MARGIN * size:
-                kept = self._certificates[: self.max_certificates - 1]
-                self._certificates = np.vstack([signed, kept])
+                keep = self.max_certificates - 1
+                self._certificates = np.vstack([signed, self._certificates[:keep]])
+                self._cert_parts = _parts(self._certificates)
+                self._cert_margins = tol.CERTIFICATE_MARGIN * np.abs(self._certificates).sum(axis=1)
                 return
 
     def is_feasible(self, codes: np.ndarray) -> bool:
@@ -309,6 +331,17 @@ class KinematicModel:
     def mode_feasible(self, states) -> bool:
         """Eq. 9 for one mode (state indices, shape (M,))."""
         return self.is_feasible(mode_row_codes(states, self.dimension))
+
+
+def _parts(y: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(max(y, 0), min(y, 0), y > 0, y < 0)`` of certificates ``y`` (shape (k, rows)), the
+    last two as floats: what :meth:`KinematicModel._bounds_of` multiplies."""
+    return (
+        np.maximum(y, 0.0),
+        np.minimum(y, 0.0),
+        (y > 0.0).astype(float),
+        (y < 0.0).astype(float),
+    )
 
 
 def feasible_modes(grasp: Grasp, model: KinematicModel | None = None) -> np.ndarray:
