@@ -302,11 +302,14 @@ class KinematicModel:
 
     def _keep_certificate(self, codes: np.ndarray) -> None:
         """Keep HiGHS's dual ray of the query just found infeasible, signed so that it refutes
-        it, if it is one to the tolerances."""
+        it, if it is one to the tolerances (entries at rounding level dropped first, then the
+        ray checked again: :data:`~cagegrasp.quality.tolerances.CERTIFICATE_ROUNDING`)."""
         _, has_ray, ray = self._h.getDualRay()
         if not has_ray:
             return
         y = np.asarray(ray, dtype=float)[None, :]
+        # entries at rounding level (on rows whose bound is infinite they would void it)
+        y[np.abs(y) <= tol.CERTIFICATE_ROUNDING * np.abs(y).max(initial=0.0)] = 0.0
         size = float(np.abs(y).sum())
         if not size or not np.isfinite(size):
             return

@@ -29,6 +29,11 @@ LP_FEASIBILITY_TOL = 1e-9
 #: leaves a margin of a thousand over the rays' rounding (``|A^T y|`` at most 1e-9 ``|y|_1``).
 CERTIFICATE_MARGIN = 1e-6
 
+#: Entries of a dual ray below this times its largest are rounding (seen: 1e-14 on rows
+#: whose bound is infinite, where any nonzero entry voids the certificate); they are set to
+#: zero before the ray is checked, so the check still decides whether it is kept.
+CERTIFICATE_ROUNDING = 1e-12
+
 #: Largest ``|A^T y|_inf / |y|_1`` (free columns, ``A`` of unit-scale rows) for which a dual ray
 #: of HiGHS is kept as a certificate.
 CERTIFICATE_RESIDUAL = 1e-9
