@@ -24,9 +24,10 @@ import numpy as np
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.collision import box_corners
-from cagegrasp.planner.raycast import ProjectedMesh
+from cagegrasp.planner.raycast import contact_surface
 from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
 from cagegrasp.planner.scene import Table
+from cagegrasp.quality.mechanics import cross3
 
 __all__ = ["PAD_GRID", "PATCH_POINTS", "Closure", "close_gripper", "gripper_stream"]
 
@@ -53,9 +54,9 @@ def _across(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors across ``y`` (a fixed choice), ``e1, e2 = y x e1``."""
     ref = np.zeros(3)
     ref[int(np.argmin(np.abs(y)))] = 1.0
-    e1 = np.cross(y, ref)
+    e1 = cross3(y, ref)
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(y, e1)
+    return e1, cross3(y, e1)
 
 
 def frame(closing: np.ndarray, angle: float) -> np.ndarray:
@@ -64,7 +65,7 @@ def frame(closing: np.ndarray, angle: float) -> np.ndarray:
     y = closing / np.linalg.norm(closing)
     e1, e2 = _across(y)
     z = math.cos(angle) * e1 + math.sin(angle) * e2
-    x = np.cross(y, z)
+    x = cross3(y, z)
     return np.column_stack([x, y, z])
 
 
@@ -163,10 +164,7 @@ def close_gripper(
         cv - 0.5 * gripper.pad_length - margin,
         cv + 0.5 * gripper.pad_length + margin,
     )
-    tris, normals = obj.mesh.triangles, obj.mesh.face_normals
-    if obj.contact_faces is not None:  # pads touch the real surface only
-        tris, normals = tris[obj.contact_faces], normals[obj.contact_faces]
-    pm = ProjectedMesh(tris, normals, y, x, z, window)
+    pm = contact_surface(obj).projected(y, x, z, window)  # its contact faces only
     base = grid_uv[:, :1] * x + grid_uv[:, 1:] * z  # points of the pad's lines at depth 0
     half = 0.5 * gripper.stroke
     sides = []

@@ -7,9 +7,11 @@ each ray cast into a 2D point-in-triangle test on the few triangles under the pa
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
-__all__ = ["ProjectedMesh"]
+__all__ = ["ContactSurface", "ProjectedMesh", "contact_surface"]
 
 #: Barycentric slack of the point-in-triangle test: a line through an edge or a vertex counts
 #: for the triangles that share it (the first hit is a minimum, so a double count is harmless).
@@ -88,3 +90,58 @@ class ProjectedMesh:
         hit = np.isfinite(t)
         entering = hit & (sign * self.normal_along[idx] < 0)
         return t, np.where(hit, idx, -1), entering
+
+
+class ContactSurface:
+    """The triangles a pad may touch, with what a window test needs, kept per object.
+
+    Parameters
+    ----------
+    triangles : ndarray, shape (F, 3, 3)
+        Vertices, m.
+    normals : ndarray, shape (F, 3)
+        Outward unit face normals.
+    """
+
+    def __init__(self, triangles: np.ndarray, normals: np.ndarray):
+        self.triangles = np.ascontiguousarray(triangles)
+        self.normals = np.ascontiguousarray(normals)
+        self.centroids = self.triangles.mean(axis=1)  # (F, 3)
+        # distance from the centroid to the farthest vertex, m: a projection onto a unit
+        # axis moves a vertex from its centroid's projection by at most this
+        self.radii = np.linalg.norm(self.triangles - self.centroids[:, None], axis=2).max(axis=1)
+
+    def projected(self, direction, u, v, window) -> ProjectedMesh:
+        """:class:`ProjectedMesh` of these triangles: the same triangles in the same order
+        as from all of them, after a cheap test that drops, from the centroids' projections
+        alone, triangles that lie wholly outside the window (a conservative test: the exact
+        one follows)."""
+        u0, u1, v0, v1 = window
+        cu = self.centroids @ u
+        cv = self.centroids @ v
+        r = self.radii
+        near = np.flatnonzero((cu + r >= u0) & (cu - r <= u1) & (cv + r >= v0) & (cv - r <= v1))
+        return ProjectedMesh(self.triangles[near], self.normals[near], direction, u, v, window)
+
+
+_SURFACES: dict[int, tuple] = {}  # id(mesh) -> (weakref to it, surface, contact_faces)
+
+
+def contact_surface(obj) -> ContactSurface:
+    """The :class:`ContactSurface` of an object (its ``contact_faces`` when it has them),
+    built on first use and kept while the object's mesh lives."""
+    mesh = obj.mesh
+    hit = _SURFACES.get(id(mesh))
+    if hit is not None and hit[0]() is mesh and hit[2] is obj.contact_faces:
+        return hit[1]
+    tris, normals = mesh.triangles, mesh.face_normals
+    if obj.contact_faces is not None:  # pads touch the real surface only
+        tris, normals = tris[obj.contact_faces], normals[obj.contact_faces]
+    surface = ContactSurface(tris, normals)
+    key = id(mesh)
+    _SURFACES[key] = (
+        weakref.ref(mesh, lambda _ref, key=key: _SURFACES.pop(key, None)),
+        surface,
+        obj.contact_faces,
+    )
+    return surface

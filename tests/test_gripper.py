@@ -257,3 +257,32 @@ def test_export_refuses_fingertip_documents(tmp_path, capsys):
     )
     assert main(["export", str(out), "--format", "graspnet", "-o", str(tmp_path / "x.npy")]) == 2
     assert "needs a gripper's grasps" in capsys.readouterr().err
+
+
+def test_contact_surface_window_keeps_what_the_full_projection_keeps():
+    """The per-object surface's cheap window test (centroids and radii) drops no triangle the
+    exact test keeps: the projected triangles, their order and the hits are those of the
+    projection of every triangle, on random closing axes and windows."""
+    import trimesh
+
+    from cagegrasp.planner.raycast import ContactSurface, ProjectedMesh
+
+    mesh = trimesh.creation.torus(0.05, 0.02, major_sections=40, minor_sections=20)
+    tris, normals = mesh.triangles, mesh.face_normals
+    surface = ContactSurface(tris, normals)
+    rng = np.random.default_rng(0)
+    seen = 0
+    for _ in range(50):
+        rot = frame(rng.normal(size=3), rng.uniform(0, 2 * np.pi))
+        x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
+        cu, cv = rng.uniform(-0.07, 0.07, size=2)
+        w, h = rng.uniform(0.001, 0.03, size=2)
+        window = (cu - w, cu + w, cv - h, cv + h)
+        full = ProjectedMesh(tris, normals, y, x, z, window)
+        fast = surface.projected(y, x, z, window)
+        np.testing.assert_array_equal(fast.proj, full.proj)
+        np.testing.assert_array_equal(fast.normals, full.normals)
+        uv = np.column_stack([rng.uniform(cu - w, cu + w, 9), rng.uniform(cv - h, cv + h, 9)])
+        np.testing.assert_array_equal(fast.crossings(uv), full.crossings(uv))
+        seen += len(full.proj) > 0
+    assert seen > 20
