@@ -92,7 +92,7 @@ def parse_directions(value, dimension: int) -> np.ndarray:
     nw = _nw(dimension)
     if isinstance(value, str):
         if value == "paper":
-            return paper_directions(dimension)
+            return _paper_read_only(dimension)
         parts = value.split(":")
         if parts[0] == "uniform" and len(parts) in (2, 3):
             try:
@@ -125,6 +125,15 @@ def parse_directions(value, dimension: int) -> np.ndarray:
         raise InputError(f"directions[{int(bad[0])}]: zero vector")
     arr = arr / scale[:, None]
     return arr / np.linalg.norm(arr, axis=1, keepdims=True)
+
+
+@lru_cache(maxsize=2)
+def _paper_read_only(dimension: int) -> np.ndarray:
+    """:func:`paper_directions`, computed once per dimension and read-only (every grasp of
+    a plan asks for them)."""
+    out = paper_directions(dimension)
+    out.flags.writeable = False
+    return out
 
 
 def direction_label(l_i: np.ndarray) -> str:

@@ -116,7 +116,7 @@ class ForceModel:
         if _like is not None and _like.copies == self.copies:
             lp = _like._lp  # the same LP as first built: only the solver state is new
         else:
-            a = np.kron(np.eye(self.copies), a1)
+            a = a1 if self.copies == 1 else np.kron(np.eye(self.copies), a1)
             lp = dense_lp(cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
         self._lp = lp
         self._h = new_highs()
