@@ -221,6 +221,7 @@ def _fast_with(
                     held.append((lo, hi))
             if holding_cache[key]:
                 covered = value
+                search.prefer(out.states)
                 if not any(np.array_equal(p, out.states) for p in pool):
                     pool.insert(0, out.states)
                     del pool[_POOL_SIZE:]

@@ -111,6 +111,9 @@ _EXACT_ROW[[ROW_GE1, ROW_LE1, ROW_ZERO]] = True
 
 _MISS = object()
 
+#: Preferred modes (:meth:`ModeSearch.prefer`) tried before a node's kinematic realisation.
+_PREFERRED = 8
+
 
 def _join(codes: set[int]) -> int:
     if FREE in codes or (PLUS in codes and MINUS in codes):
@@ -210,6 +213,11 @@ class ModeSearch:
         self.nodes = 0
         states = contact_states(grasp.dimension)
         self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
+        sign_bit = {1: S_POS, -1: S_NEG, 0: S_ZERO}
+        self._state_bits = [
+            tuple(sign_bit[x] for x in signs) if disp else None for disp, signs in states
+        ]
+        self._preferred: list = []
         self._state_codes = mode_codes(np.arange(len(states)), grasp.dimension)
         self._node_codes: dict = {}
         self._node_ok: dict = {}
@@ -336,11 +344,41 @@ class ModeSearch:
         key = (node.b0, node.masks, *consistent)
         hit = self._realise_cache.get(key, _MISS)
         if hit is _MISS:
-            hit = self._realise_new(node, consistent)
-            if hit is not None:
-                hit.flags.writeable = False  # shared by every direction that finds it
+            hit = self._preferred_in(node, consistent)
+            if hit is None:
+                hit = self._realise_new(node, consistent)
+                if hit is not None:
+                    hit.flags.writeable = False  # shared by every direction that finds it
             self._realise_cache[key] = hit
         return hit
+
+    def prefer(self, states: np.ndarray) -> None:
+        """A feasible mode (state indices, shape (M,)) to try first when realising a node: the
+        measure passes the modes it found to hold, so that a node they realise needs no gap
+        check and no kinematic query (the newest :data:`_PREFERRED` are kept)."""
+        states = np.array(states, dtype=int)
+        states.flags.writeable = False
+        bits = tuple(self._state_bits[st] for st in states.tolist())
+        self._preferred = [p for p in self._preferred if p[1] != bits]
+        self._preferred.insert(0, (states, bits))
+        del self._preferred[_PREFERRED:]
+
+    def _preferred_in(self, node: _Node, consistent) -> np.ndarray | None:
+        """A preferred mode that lies in the node and whose friction holds the forces of the
+        pattern (which depends on their signs only): it realises the node."""
+        b0_ok, cons_all = consistent
+        for states, bits in self._preferred:
+            for l_, b in enumerate(bits):
+                if b is None:
+                    if not (node.b0[l_] and b0_ok[l_]):
+                        break
+                elif not all(
+                    x & mk & c for x, mk, c in zip(b, node.masks[l_], cons_all[l_], strict=True)
+                ):
+                    break
+            else:
+                return states
+        return None
 
     def _realise_new(self, node: _Node, consistent) -> np.ndarray | None:
         """:meth:`_realise`, computed."""

@@ -290,10 +290,11 @@ def test_consistency_pattern_of_one_copy_equals_the_general_path():
 @pytest.mark.parametrize("seed", range(3))
 def test_realisation_of_nodes_matches_the_feasible_modes(seed):
     """The search's realisation (a feasible mode inside a node whose friction holds given
-    forces: one LP for one convex piece per contact, the relaxation of contacts of several
-    pieces, then the piece search) finds one exactly when the list of feasible modes has
-    one, and the mode it returns is feasible and inside (random 3D nodes, 4 contacts,
-    forces with exact zeros, which make contacts of several pieces)."""
+    forces: a preferred mode that fits, one LP for one convex piece per contact, the
+    relaxation of contacts of several pieces, then the piece search) finds one exactly when
+    the list of feasible modes has one, and the mode it returns is feasible and inside
+    (random 3D nodes, 4 contacts, forces with exact zeros, which make contacts of several
+    pieces)."""
     from cagegrasp.quality.modes import contact_states
     from cagegrasp.quality.search import S_ALL, S_NEG, S_POS, S_ZERO, ModeSearch, _consistent
     from cagegrasp.quality.search import _Node as Node
@@ -305,7 +306,10 @@ def test_realisation_of_nodes_matches_the_feasible_modes(seed):
     bit = {1: S_POS, -1: S_NEG, 0: S_ZERO}
     search = ModeSearch(grasp)
     found = 0
-    for _ in range(150):
+    listed = sorted(feasible)
+    for k in range(150):
+        if k % 10 == 5:  # preferred modes (the measure passes those that hold) come first
+            search.prefer(np.array(listed[rng.integers(len(listed))]))
         b0 = tuple(bool(v) for v in rng.random(4) < 0.3)
         masks = tuple(tuple(int(v) for v in rng.integers(1, S_ALL + 1, size=2)) for _ in range(4))
         g = rng.choice([-1.0, 0.0, 1.0], size=(1, 4, 2), p=[0.35, 0.3, 0.35])
@@ -327,4 +331,10 @@ def test_realisation_of_nodes_matches_the_feasible_modes(seed):
         if got is not None:
             assert tuple(got.tolist()) in feasible and inside(tuple(got.tolist()))
             found += 1
+            # the same forces in the whole mode space: a preferred mode that fits answers
+            search.prefer(got)
+            anywhere = ((True,) * 4, ((S_ALL, S_ALL),) * 4)
+            again = search._realise(Node(*anywhere), (b0_ok, cons))
+            assert again is not None and tuple(again.tolist()) in feasible
+            assert inside(tuple(again.tolist()), b0=anywhere[0], masks=anywhere[1])
     assert 10 < found < 140
