@@ -406,7 +406,7 @@ def _sweep(search, models, lo_w, value, cap, pool, at_rest):
             pool.insert(0, pool.pop(i))  # move to front: neighbouring directions reuse it
             return value, cap
     for t0 in at_rest[::-1][:_ADMITTING_TRIES]:  # the newest first
-        probe = models.probe
+        probe = models.probe  # (ready for this direction)
         probe.set_zeta_bounds(0.0, cap)
         out = search.reach_admitting(probe, cap, joined, t0)
         if out.states is not None:  # a mode that holds (it admits t0) reaches lo_w

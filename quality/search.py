@@ -653,7 +653,8 @@ class ModeSearch:
                 return (0, depth, -bound, needs_lp, next(counter))
             return (1, 0, -bound, needs_lp, depth, next(counter))
 
-        # (key, node, bound, g, needs_lp, depth); depth is minus the node's depth
+        # (key, node, bound, g, needs_lp, depth, basis): depth is minus the node's depth, basis
+        # the optimal basis of the node (of its parent until its own LP is solved)
         heap = [(key(first[0], False, 0), root, first[0], first[1], False, 0, first[2])]
 
         def beats(bound: float) -> bool:
