@@ -129,7 +129,8 @@ _SURFACES: dict[int, tuple] = {}  # id(mesh) -> (weakref to it, surface, contact
 
 def contact_surface(obj) -> ContactSurface:
     """The :class:`ContactSurface` of an object (its ``contact_faces`` when it has them),
-    built on first use and kept while the object's mesh lives."""
+    built on first use and kept while the object's mesh lives.  An object's mesh is fixed at
+    intake (nothing changes it afterwards), so the mesh and the contact faces identify it."""
     mesh = obj.mesh
     hit = _SURFACES.get(id(mesh))
     if hit is not None and hit[0]() is mesh and hit[2] is obj.contact_faces:
