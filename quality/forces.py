@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cagegrasp.quality.cuts import WrenchCuts
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import (
     INF,
@@ -129,6 +130,16 @@ class ForceModel:
         self._zeta_bounds = [(0.0, np.inf)] * self.copies
         self.lp_count = 0
         self.clock = LPClock()
+        # The dual bounds of the grasp's one-copy LPs (they do not depend on the direction,
+        # the sense or the bounds on zeta), shared with the models made alike.  They bound a
+        # two-copy model's objective too (its last copy alone is the one-copy LP), which
+        # adds none of its own.
+        if _like is not None and _like.cuts is not None:
+            self.cuts = _like.cuts
+        elif self.copies == 1:
+            self.cuts = WrenchCuts(q, mats["tau_max"], nt_rows)
+        else:
+            self.cuts = None
 
     def like(self, copies: int = 1) -> ForceModel:
         """A new model of the same grasp, as first built (every mode free, no direction),
@@ -198,10 +209,25 @@ class ForceModel:
         """Start the next solve from ``basis`` (one of :meth:`basis`)."""
         self._h.setBasis(basis)
 
-    def solve(self, want_x: bool = False) -> LPResult:
-        """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns."""
+    def solve(self, want_x: bool = False, keep_cut: bool = False) -> LPResult:
+        """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns.  With
+        ``keep_cut`` (one copy only) an optimum's duals become a cut of :attr:`cuts`."""
         self.lp_count += 1
-        return read_result(self._h, want_x=want_x, sense=-self._sense, clock=self.clock)
+        want_duals = keep_cut and self.copies == 1 and self.cuts is not None
+        res = read_result(
+            self._h, want_x=want_x, sense=-self._sense, clock=self.clock, want_duals=want_duals
+        )
+        if want_duals and res.row_dual is not None:
+            self.cuts.add(res.row_dual, res.col_dual[1:])
+        return res
+
+    def cut_bound(self, forbidden) -> float:
+        """Upper bound on ``zeta`` (N) in the current direction for a node, from the cuts
+        alone: ``forbidden`` from ``cuts.forbidden(codes)`` (``inf`` with no cuts; see
+        :mod:`cagegrasp.quality.cuts`)."""
+        if self.cuts is None:
+            return np.inf
+        return self.cuts.bound(self._direction, forbidden)
 
     def solve_least_force(self, zeta: float) -> np.ndarray | None:
         """Columns of a solution with the last copy's ``zeta`` held at ``zeta`` and the least

@@ -48,12 +48,16 @@ class LPStatus:
 class LPResult:
     """Outcome of one LP: ``status`` (:class:`LPStatus`), objective ``value`` and solution ``x``.
 
-    ``value`` and ``x`` are ``None`` unless the status is optimal.
+    ``value`` and ``x`` are ``None`` unless the status is optimal; ``row_dual`` and
+    ``col_dual`` (lists, as HiGHS gives them, with its signs: ``col_dual = c - A^T row_dual``
+    of the minimisation posed) only when asked for.
     """
 
     status: str
     value: float | None = None
     x: np.ndarray | None = None
+    row_dual: list | None = None
+    col_dual: list | None = None
 
 
 class LPClock:
@@ -123,7 +127,11 @@ _DEFAULTS = {"simplex_strategy": 1, "presolve": "off"}
 
 
 def read_result(
-    h, want_x: bool = False, sense: float = 1.0, clock: LPClock | None = None
+    h,
+    want_x: bool = False,
+    sense: float = 1.0,
+    clock: LPClock | None = None,
+    want_duals: bool = False,
 ) -> LPResult:
     """Run ``h`` and read its outcome.
 
@@ -138,6 +146,8 @@ def read_result(
         minimising the negated objective).
     clock : LPClock, optional
         Accumulates the time inside HiGHS.
+    want_duals : bool
+        Also return the row and column duals of an optimum.
 
     Raises
     ------
@@ -163,8 +173,13 @@ def read_result(
             raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)}")
         h.clearSolver()  # the next solve starts clean too
     if status == _MS.kOptimal:
+        value = sense * float(h.getObjectiveValue())
+        if want_duals:
+            sol = h.getSolution()
+            x = np.array(sol.col_value) if want_x else None
+            return LPResult(LPStatus.OPTIMAL, value, x, sol.row_dual, sol.col_dual)
         x = np.array(h.getSolution().col_value) if want_x else None
-        return LPResult(LPStatus.OPTIMAL, sense * float(h.getObjectiveValue()), x)
+        return LPResult(LPStatus.OPTIMAL, value, x)
     if status == _MS.kInfeasible:
         return LPResult(LPStatus.INFEASIBLE)
     if status == _MS.kUnbounded:

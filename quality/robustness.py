@@ -397,6 +397,8 @@ def _sweep(search, models, lo_w, value, cap, pool, at_rest):
     joined = lo_w - tol.GAP_TOL * max(1.0, abs(lo_w))
     probe = models.probe if pool else None
     for i, mode in enumerate(pool[:_POOL_TRIES]):
+        if search.mode_cut_bound(probe, mode) < joined:
+            continue  # the cuts of earlier LPs keep it below lo_w
         probe.set_zeta_bounds(0.0, cap)
         probe.set_codes(search.codes(mode))
         res = probe.solve()

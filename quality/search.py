@@ -111,6 +111,10 @@ _EXACT_ROW[[ROW_GE1, ROW_LE1, ROW_ZERO]] = True
 
 _MISS = object()
 
+#: Whether the search keeps the duals of its LPs as cuts and bounds nodes with them before
+#: their LPs (:mod:`cagegrasp.quality.cuts`); off only to compare against (tests).
+USE_CUTS = True
+
 #: Preferred modes (:meth:`ModeSearch.prefer`) tried before a node's kinematic realisation.
 _PREFERRED = 8
 
@@ -162,6 +166,10 @@ def _consistent(g: np.ndarray, eps: float) -> tuple[tuple[bool, ...], tuple[tupl
     return tuple(b0_ok), tuple(cons)
 
 
+def _with_margin(bound: float) -> float:
+    return bound + tol.CUT_MARGIN * max(1.0, abs(bound)) if bound != math.inf else bound
+
+
 class SearchOutcome:
     """Result of a search: ``value`` (``-inf`` if no mode is feasible), ``states`` (M,), and
     ``forces``, the tangential forces ``T^T C k`` of an optimum of that mode's LP, shape
@@ -211,6 +219,8 @@ class ModeSearch:
         # columns of a row-code array: d, plus the sum-row column in 3D
         self.width = KinematicModel.code_width_of(grasp.dimension)
         self.nodes = 0
+        self.cut_tests = 0
+        self.cut_prunes = 0
         states = contact_states(grasp.dimension)
         self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
         sign_bit = {1: S_POS, -1: S_NEG, 0: S_ZERO}
@@ -221,6 +231,8 @@ class ModeSearch:
         self._state_codes = mode_codes(np.arange(len(states)), grasp.dimension)
         self._node_codes: dict = {}
         self._node_ok: dict = {}
+        self._node_forbid: dict = {}
+        self._mode_forbid: dict = {}
         self._pieces_cache: dict = {}
         self._realise_cache: dict = {}
         self._leaf_bounds: dict = {}
@@ -259,6 +271,28 @@ class ModeSearch:
         if hit is None:
             hit = self._node_codes[key] = self._join_codes(node)
         return hit
+
+    def cut_bound(self, force: ForceModel, node: _Node) -> float:
+        """An upper bound on ``zeta`` over the node's modes in ``force``'s current direction
+        from the cuts of earlier LPs alone (:mod:`cagegrasp.quality.cuts`), with the margin
+        :data:`~cagegrasp.quality.tolerances.CUT_MARGIN` added; ``inf`` without cuts."""
+        if force.cuts is None or not USE_CUTS:
+            return math.inf
+        key = (node.b0, node.masks)
+        forbidden = self._node_forbid.get(key)
+        if forbidden is None:
+            forbidden = self._node_forbid[key] = force.cuts.forbidden(self.node_codes(node))
+        return _with_margin(force.cut_bound(forbidden))
+
+    def mode_cut_bound(self, force: ForceModel, states: np.ndarray) -> float:
+        """:meth:`cut_bound` of one mode (state indices, shape (M,))."""
+        if force.cuts is None or not USE_CUTS:
+            return math.inf
+        key = states.tobytes()
+        forbidden = self._mode_forbid.get(key)
+        if forbidden is None:
+            forbidden = self._mode_forbid[key] = force.cuts.forbidden(self.codes(states))
+        return _with_margin(force.cut_bound(forbidden))
 
     def _node_feasible(self, node: _Node) -> bool:
         key = (node.b0, node.masks)
@@ -573,7 +607,7 @@ class ModeSearch:
         if basis is not None:
             force.set_basis(basis)
         self.nodes += 1
-        res = force.solve(want_x=True)
+        res = force.solve(want_x=True, keep_cut=USE_CUTS)
         if res.status != LPStatus.OPTIMAL:
             return None
         basis = force.basis()
@@ -639,6 +673,8 @@ class ModeSearch:
     ) -> SearchOutcome:
         best = SearchOutcome(-math.inf, None)
         root = root or self._root()
+        if floor > -math.inf and self.cut_bound(force, root) < floor:
+            return best  # the cuts of earlier LPs keep every mode of the root below the floor
         first = self._solve(force, self.node_codes(root), cap)
         if first is None or first[0] < floor:
             return best
@@ -681,6 +717,16 @@ class ModeSearch:
                     break
                 continue
             if needs_lp:
+                if needs_lp is True:
+                    cut = self.cut_bound(force, node)
+                    if cut < bound:
+                        self.cut_tests += 1
+                        if not beats(cut):
+                            self.cut_prunes += 1
+                            continue
+                        entry = (key(cut, True, depth), node, cut, None, 2, depth, basis)
+                        heapq.heappush(heap, entry)
+                        continue
                 if not self._node_feasible(node):
                     continue
                 out = self._solve(force, self.node_codes(node), cap, basis)

@@ -56,3 +56,8 @@ UPPER_BOUND_RTOL = 1e-9
 #: Relative (and, for values near zero, absolute, in N) tolerance of the gap check: intervals of
 #: admissible disturbance magnitudes that overlap or touch within this count as joined.
 GAP_TOL = 1e-7
+
+#: Relative margin added to a node's bound from the cuts of earlier LPs
+#: (:mod:`cagegrasp.quality.cuts`) before it prunes: the cuts hold up to the LPs' feasibility
+#: and dual tolerances (1e-9, times force scales of order 1-100), a hundred times below this.
+CUT_MARGIN = 1e-7

@@ -338,3 +338,152 @@ def test_realisation_of_nodes_matches_the_feasible_modes(seed):
             assert again is not None and tuple(again.tolist()) in feasible
             assert inside(tuple(again.tolist()), b0=anywhere[0], masks=anywhere[1])
     assert 10 < found < 140
+
+
+def _literal_cut_bound(rows, zmins, q, tau, nt, column, codes):
+    """The cut bound of :mod:`cagegrasp.quality.cuts`, written out: every cut whose reduced
+    costs are dual feasible and whose tangential duals' signs the codes allow."""
+    from cagegrasp.quality.modes import code_bounds
+
+    lo, hi = code_bounds(codes)
+    nw, nb = len(q), len(tau)
+    best = math.inf
+    for y, zmin in zip(rows, zmins, strict=True):
+        scale = max(1.0, np.abs(y).max())
+        if zmin < -1e-9 * scale:
+            continue
+        y_tan = y[nw + nb :]
+        tiny = 1e-12 * scale
+        if np.any((y_tan > tiny) & ~np.isfinite(lo)) or np.any((y_tan < -tiny) & ~np.isfinite(hi)):
+            continue
+        ys = y[:nw] @ column
+        if ys < 0:
+            b = -(y[:nw] @ q) + np.minimum(y[nw : nw + nb], 0.0) @ tau
+            best = min(best, b / ys)
+    return best
+
+
+def test_cut_store_equals_its_literal_bound():
+    """The cut store (one or two cuts taken in by plain Python, more at once with numpy,
+    the older half dropped when full) gives the bound of the literal formula over the cuts
+    it keeps."""
+    from cagegrasp.quality.cuts import WrenchCuts
+    from cagegrasp.quality.modes import FREE, MINUS, PLUS, ZERO
+
+    rng = np.random.default_rng(3)
+    nw, nb, nt, r = 6, 2, 6, 12
+    q, tau = rng.normal(size=nw), rng.uniform(5, 20, size=nb)
+    store = WrenchCuts(q, tau, nt, capacity=16)
+    rows, zmins = [], []
+    for batch in (1, 2, 5, 1, 9, 3, 1, 7):
+        for _ in range(batch):
+            y = rng.normal(size=nw + nb + nt) * rng.choice([0.0, 1e-14, 1.0], size=nw + nb + nt)
+            z = np.abs(rng.normal(size=r)) - rng.choice([0.0, 1e-3], p=[0.9, 0.1])
+            store.add(y.tolist(), z.tolist())
+            rows.append(y)
+            zmins.append(z.min())
+        for _ in range(5):
+            codes = rng.choice([ZERO, PLUS, MINUS, FREE], size=nt).astype(np.int8)
+            column = rng.normal(size=nw)
+            got = store.bound(column, store.forbidden(codes))
+            # the store keeps at most 16: the newest since its last drop of the older half
+            kept = len(store)
+            valid = [i for i in range(len(rows)) if zmins[i] >= -1e-9 * max(1, abs(rows[i]).max())]
+            keep = valid[len(valid) - kept :]
+            want = _literal_cut_bound(
+                [rows[i] for i in keep], [zmins[i] for i in keep], q, tau, nt, column, codes
+            )
+            assert got == pytest.approx(want, rel=1e-12) or got == want == math.inf
+    for taken_in in (1, 3):  # each cut alone, by the plain-Python path and the numpy one
+        for _ in range(20):
+            y = rng.normal(size=nw + nb + nt)
+            y[nw + nb :] *= rng.choice([0.0, 1.0], size=nt)
+            column = -np.sign(y[:nw]) * rng.uniform(0.1, 1.0, size=nw)  # y_eq . s < 0
+            alone = WrenchCuts(q, tau, nt)
+            for _ in range(taken_in):
+                alone.add(y.tolist(), [0.0] * r)
+            codes = np.full(nt, ZERO, dtype=np.int8)
+            want = _literal_cut_bound([y], [0.0], q, tau, nt, column, codes)
+            assert want < math.inf
+            assert alone.bound(column, alone.forbidden(codes)) == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_force_lp_cuts_bound_every_mode_and_are_tight_at_their_own_direction(seed):
+    """The duals of optimal force LPs, kept as cuts, bound the optimum of every mode they
+    apply to in every direction (checked by solving each), and at an LP's own direction and
+    codes the bound is that LP's optimum (3D grasps with joint limits and gravity)."""
+    from cagegrasp.quality.forces import ForceModel
+    from cagegrasp.quality.modes import FREE, MINUS, PLUS, ZERO
+
+    rng = np.random.default_rng(seed)
+    grasp = random_grasp(rng, 3, 3)
+    while not robustness(grasp, "uniform:4").holds:
+        grasp = random_grasp(rng, 3, 3)
+    dirs = parse_directions("paper", 3)
+    model = ForceModel(grasp)
+    check = ForceModel(grasp)
+    nt = grasp.num_contacts * 2
+    cap = 1e6
+    for model_ in (model, check):
+        model_.set_zeta_bounds(0.0, cap)
+    own = []
+    for _ in range(24):
+        codes = rng.choice([ZERO, PLUS, MINUS, FREE], size=nt, p=[0.05, 0.1, 0.1, 0.75])
+        codes = codes.astype(np.int8)
+        model.set_direction(dirs[rng.integers(len(dirs))])
+        model.set_codes(codes)
+        res = model.solve(keep_cut=True)
+        if res.status == "optimal" and res.value < cap * 0.5:
+            own.append((model._direction.copy(), codes, res.value))
+    assert len(model.cuts) > 0
+    cuts = model.cuts
+    for column, codes, value in own:  # tight at its own LP
+        assert cuts.bound(column, cuts.forbidden(codes)) == pytest.approx(value, rel=1e-7)
+    bounded = 0
+    for _ in range(100):
+        codes = rng.choice([ZERO, PLUS, MINUS, FREE], size=nt, p=[0.1, 0.25, 0.25, 0.4])
+        codes = codes.astype(np.int8)
+        direction = dirs[rng.integers(len(dirs))]
+        check.set_direction(direction)
+        check.set_codes(codes)
+        res = check.solve()
+        bound = cuts.bound(check._direction, cuts.forbidden(codes))
+        if res.status == "optimal":
+            assert res.value <= bound * (1 + 1e-7) + 1e-7
+            bounded += bound < math.inf
+        else:
+            assert res.status == "infeasible"
+    assert bounded > 10
+
+
+def test_search_with_cuts_gives_the_answers_of_the_search_without(monkeypatch):
+    """The cuts only order and prune the search's nodes: the profile (values and covered
+    reach) is the one without them, with fewer force LPs over the set (random 3D grasps of 3
+    and 4 contacts, a square case of the paper)."""
+    import cagegrasp.quality.search as search_module
+
+    rng = np.random.default_rng(11)
+    grasps = []
+    while len(grasps) < 5:
+        g = random_grasp(rng, 3, 3 + len(grasps) // 4)
+        if robustness(g, "uniform:4").holds:
+            grasps.append(g)
+    grasps += [square_case("fig2a").grasp, square_case("fig2e").grasp]
+
+    def profiles():
+        out, lps = [], 0
+        for g in grasps:
+            r = robustness(g, "paper")
+            out.append([(p.value, p.covered_to) for p in r.profile])
+            lps += r.stats.lp_force
+        return out, lps
+
+    with_cuts, lps_with = profiles()
+    monkeypatch.setattr(search_module, "USE_CUTS", False)
+    without, lps_without = profiles()
+    for a, b in zip(with_cuts, without, strict=True):
+        for (va, ca), (vb, cb) in zip(a, b, strict=True):
+            assert va == pytest.approx(vb, rel=1e-9, abs=1e-9)
+            assert ca == pytest.approx(cb, rel=1e-9, abs=1e-9)
+    assert lps_with < lps_without
