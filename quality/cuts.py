@@ -83,7 +83,9 @@ class WrenchCuts:
         # signs needed: 2 bits per tangential row, one Python integer per cut; held as an
         # int64 array too where they fit (31 rows or fewer), else as object integers
         self._need = np.zeros(capacity, dtype=np.int64 if self._nt <= 31 else object)
-        self._col: list[float] | None = None  # the direction column of the ratios
+        self._col = None  # the direction column of the ratios, as given
+        self._col_list: list[float] | None = None  # and as a list
+        self._y_list: list[list[float]] = []  # y_eq per cut, as lists
         self._ratio = np.full(capacity, np.inf)  # B / (y_eq . s) where y_eq . s < 0, else inf
         self._rated = 0  # cuts with a ratio for self._col
         self.capacity = capacity
@@ -128,6 +130,7 @@ class WrenchCuts:
             self._tau_arr
         )
         self._need[lo:hi] = (need.astype(np.int64) << self._shifts).sum(axis=1)
+        self._y_list[lo:] = y_eq.tolist()
         self._size = hi
 
     def _absorb_one(self, row_dual, col_dual_k) -> None:
@@ -153,6 +156,7 @@ class WrenchCuts:
         i = self._size
         self._need[i] = need
         self._y[i] = y_eq
+        self._y_list[i:] = [y_eq]
         self._b[i] = b
         self._size = i + 1
 
@@ -161,8 +165,8 @@ class WrenchCuts:
         n = self._size
         for arr in (self._need, self._y, self._b):
             arr[:keep] = arr[n - keep : n].copy()
+        del self._y_list[: n - keep]
         self._size = keep
-        self._col = None
         self._rated = 0
 
     def forbidden(self, codes: np.ndarray) -> int:
@@ -173,27 +177,31 @@ class WrenchCuts:
             out |= _FORBIDS[code] << (2 * bit)
         return out
 
-    def bound(self, column: np.ndarray, forbidden: int) -> float:
+    def bound(self, column, forbidden: int) -> float:
         """The least upper bound on ``zeta`` the cuts give for the ``zeta`` column
-        ``column`` (shape (nw,), ``R^(-1/2) l``) and a node's :meth:`forbidden` signs;
-        ``inf`` when none applies.  Valid up to the LPs' tolerance: the caller keeps a
-        margin."""
+        ``column`` (a list or array of nw floats, ``R^(-1/2) l``) and a node's
+        :meth:`forbidden` signs; ``inf`` when none applies.  Valid up to the LPs' tolerance:
+        the caller keeps a margin."""
+        if column is not self._col:
+            col = column if isinstance(column, list) else column.tolist()
+            if col != self._col_list:
+                self._rated = 0
+            self._col = column
+            self._col_list = col
         if self._pending:
             self._absorb()
         n = self._size
         if n == 0:
             return np.inf
-        col = column.tolist()
-        if col != self._col:
-            self._col = col
-            self._rated = 0
         lo = self._rated
         if lo < n:
-            if n - lo == 1:  # the common case: the cut of the LP just solved
-                ys = sum(a * c for a, c in zip(self._y[lo].tolist(), col, strict=True))
-                self._ratio[lo] = self._b[lo] / ys if ys < 0.0 else np.inf
+            if n - lo <= 2:  # the common case: the cut of the LP just solved
+                col = self._col_list
+                for i in range(lo, n):
+                    ys = sum(a * c for a, c in zip(self._y_list[i], col, strict=True))
+                    self._ratio[i] = self._b[i] / ys if ys < 0.0 else np.inf
             else:
-                ys = self._y[lo:n] @ column
+                ys = self._y[lo:n] @ np.asarray(self._col_list)
                 neg = ys < 0.0
                 self._ratio[lo:n] = np.inf
                 self._ratio[lo:n][neg] = self._b[lo:n][neg] / ys[neg]

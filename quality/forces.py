@@ -127,6 +127,7 @@ class ForceModel:
         self._sense = 1.0  # +1: maximise zeta, -1: minimise zeta
         self._codes = np.full(nt_rows, FREE, dtype=np.int8)
         self._direction = np.full(nw, np.nan)
+        self._direction_list = self._direction.tolist()
         self._zeta_bounds = [(0.0, np.inf)] * self.copies
         self.lp_count = 0
         self.clock = LPClock()
@@ -165,6 +166,7 @@ class ForceModel:
             for c in range(self.copies):
                 change(c * self._nrow1 + i, c * self._ncol1, values[i])
         self._direction = col
+        self._direction_list = values
 
     def set_codes(self, codes: np.ndarray) -> None:
         """Use a mode, given by its force codes (shape (M, d-1) or (M (d-1),))."""
@@ -227,7 +229,7 @@ class ForceModel:
         :mod:`cagegrasp.quality.cuts`)."""
         if self.cuts is None:
             return np.inf
-        return self.cuts.bound(self._direction, forbidden)
+        return self.cuts.bound(self._direction_list, forbidden)
 
     def solve_least_force(self, zeta: float) -> np.ndarray | None:
         """Columns of a solution with the last copy's ``zeta`` held at ``zeta`` and the least

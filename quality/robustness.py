@@ -401,7 +401,7 @@ def _sweep(search, models, lo_w, value, cap, pool, at_rest):
             continue  # the cuts of earlier LPs keep it below lo_w
         probe.set_zeta_bounds(0.0, cap)
         probe.set_codes(search.codes(mode))
-        res = probe.solve()
+        res = probe.solve(keep_cut=True)
         if res.status == LPStatus.UNBOUNDED or (
             res.status == LPStatus.OPTIMAL and res.value >= joined
         ):
