@@ -40,6 +40,8 @@ _ALLOWS = {
     MINUS: _NEED_LOWER,  # >= 0
     FREE: 0,
 }
+_MIN = np.minimum.reduce  # (np.min's Python wrapper costs as much again)
+
 _FORBIDS = {code: ~allows & (_NEED_LOWER | _NEED_UPPER) for code, allows in _ALLOWS.items()}
 
 
@@ -47,10 +49,12 @@ class WrenchCuts:
     """The cuts of one grasp's force LPs (see the module docstring), at most ``capacity``
     (when full, the older half is dropped).
 
-    A cut is kept as ``(y_eq, B, signs needed)``; per direction the ratios
-    ``B / (y_eq . s)`` are kept, so a node's bound is a mask and a minimum.  Cuts are taken
-    in when a bound is asked for: one or two in plain Python over the LP's few duals (numpy
-    calls on rows this short cost more), more at once with numpy.
+    A cut is kept as ``(y_eq, B, signs needed)``, the signs as 2 bits per tangential row of
+    one integer.  Cuts are taken in, all at once, when a bound is first asked for in a new
+    direction, and the ratios ``B / (y_eq . s)`` are then computed for that direction: a
+    node's bound is a mask and a minimum.  So an LP's cut serves the directions after its
+    own (in its own direction the LP's bound is known already; the search's nodes of one
+    direction rarely bound each other).
 
     Parameters
     ----------
@@ -70,112 +74,88 @@ class WrenchCuts:
         num_tangential: int,
         capacity: int = 512,
     ):
-        self._q = [float(v) for v in known_wrench]
-        self._tau = [float(v) for v in tau_max]
+        self._q = np.asarray(known_wrench, dtype=float)
+        self._tau = np.asarray(tau_max, dtype=float)
         self._nw, self._nb, self._nt = len(self._q), len(self._tau), int(num_tangential)
-        self._q_arr = np.asarray(known_wrench, dtype=float)
-        self._tau_arr = np.asarray(tau_max, dtype=float)
         self._shifts = (2 * np.arange(self._nt)).astype(np.int64)
-        self._pending: list = []  # duals not yet taken in
+        self._pending: list = []  # (row duals, edge reduced costs) not yet taken in
         self._size = 0
         self._y = np.zeros((capacity, self._nw))  # y_eq per cut
         self._b = np.zeros(capacity)
-        # signs needed: 2 bits per tangential row, one Python integer per cut; held as an
-        # int64 array too where they fit (31 rows or fewer), else as object integers
+        # signs needed: int64 bits where they fit (31 tangential rows or fewer), else
+        # Python integers
         self._need = np.zeros(capacity, dtype=np.int64 if self._nt <= 31 else object)
+        self._ratio = np.full(capacity, np.inf)  # B / (y_eq . s) where y_eq . s < 0, else inf
         self._col = None  # the direction column of the ratios, as given
         self._col_list: list[float] | None = None  # and as a list
-        self._y_list: list[list[float]] = []  # y_eq per cut, as lists
-        self._ratio = np.full(capacity, np.inf)  # B / (y_eq . s) where y_eq . s < 0, else inf
-        self._rated = 0  # cuts with a ratio for self._col
+        self._need_now = self._need[:0]  # views of the cuts taken in
+        self._ratio_now = self._ratio[:0]
         self.capacity = capacity
 
     def __len__(self) -> int:
-        self._absorb()
+        """Cuts taken in (those of the LPs before the current direction's first bound)."""
         return self._size
 
     def add(self, row_dual, col_dual_k) -> None:
         """Keep the cut of an optimal LP's duals: ``row_dual`` (sequence, nw + L_b + M (d-1)
         values), ``col_dual_k`` the reduced costs of the edge columns (sequence of r).  Not
-        kept when a reduced cost is negative beyond the LP tolerance (not dual feasible).
-        The cut is taken in when bounds are next asked for (many LPs, most often, end a
-        search before any is: then they are taken in together)."""
+        kept when a reduced cost is negative beyond the LP tolerance (not dual feasible)."""
         self._pending.append((row_dual, col_dual_k))
 
-    def _absorb(self) -> None:
+    def _take_in(self) -> None:
+        """Turn the pending duals into cuts, all at once."""
         pending = self._pending
-        if len(pending) <= 2 or self._nt > 31:
-            for row_dual, col_dual_k in pending:
-                self._absorb_one(row_dual, col_dual_k)
-            pending.clear()
-            return
-        rows = np.array([p[0] for p in pending])
+        rows = np.array([p[0] for p in pending], dtype=float)
         zmin = np.array([min(p[1], default=0.0) for p in pending])
         pending.clear()
-        nw, nb = self._nw, self._nb
         scale = np.maximum(1.0, np.abs(rows).max(axis=1))
-        rows = rows[zmin >= -tol.LP_FEASIBILITY_TOL * scale]
-        scale = np.maximum(1.0, np.abs(rows).max(axis=1))
-        if len(rows) > self.capacity // 2:
-            rows, scale = rows[-(self.capacity // 2) :], scale[-(self.capacity // 2) :]
+        valid = zmin >= -tol.LP_FEASIBILITY_TOL * scale
+        rows, scale = rows[valid], scale[valid]
+        half = self.capacity // 2
+        if len(rows) > half:
+            rows, scale = rows[-half:], scale[-half:]
         if self._size + len(rows) > self.capacity:
-            self._drop_half()
+            keep = half
+            n = self._size
+            for arr in (self._need, self._y, self._b):
+                arr[:keep] = arr[n - keep : n].copy()
+            self._size = keep
+        nw, nb = self._nw, self._nb
         y_eq = rows[:, :nw]
         y_tan = rows[:, nw + nb :]
         tiny = (tol.CERTIFICATE_ROUNDING * scale)[:, None]
         need = np.where(y_tan > tiny, _NEED_LOWER, 0) | np.where(y_tan < -tiny, _NEED_UPPER, 0)
         lo, hi = self._size, self._size + len(rows)
         self._y[lo:hi] = y_eq
-        self._b[lo:hi] = -(y_eq @ self._q_arr) + np.minimum(rows[:, nw : nw + nb], 0.0) @ (
-            self._tau_arr
-        )
-        self._need[lo:hi] = (need.astype(np.int64) << self._shifts).sum(axis=1)
-        self._y_list[lo:] = y_eq.tolist()
+        self._b[lo:hi] = -(y_eq @ self._q) + np.minimum(rows[:, nw : nw + nb], 0.0) @ self._tau
+        if self._need.dtype == object:
+            self._need[lo:hi] = [sum(int(v) << (2 * j) for j, v in enumerate(r)) for r in need]
+        else:
+            self._need[lo:hi] = (need.astype(np.int64) << self._shifts).sum(axis=1)
         self._size = hi
 
-    def _absorb_one(self, row_dual, col_dual_k) -> None:
-        scale = max(1.0, max(row_dual), -min(row_dual))
-        if col_dual_k and min(col_dual_k) < -tol.LP_FEASIBILITY_TOL * scale:
-            return
-        if self._size == self.capacity:
-            self._drop_half()
-        nw, nb = self._nw, self._nb
-        y_eq = row_dual[:nw]
-        b = -sum(a * q for a, q in zip(y_eq, self._q, strict=True))
-        for a, t in zip(row_dual[nw : nw + nb], self._tau, strict=True):
-            if a < 0.0:
-                b += a * t
-        tiny = tol.CERTIFICATE_ROUNDING * scale
-        need, bit = 0, 0
-        for a in row_dual[nw + nb :]:
-            if a > tiny:
-                need |= _NEED_LOWER << bit
-            elif a < -tiny:
-                need |= _NEED_UPPER << bit
-            bit += 2
-        i = self._size
-        self._need[i] = need
-        self._y[i] = y_eq
-        self._y_list[i:] = [y_eq]
-        self._b[i] = b
-        self._size = i + 1
-
-    def _drop_half(self) -> None:
-        keep = self.capacity // 2
-        n = self._size
-        for arr in (self._need, self._y, self._b):
-            arr[:keep] = arr[n - keep : n].copy()
-        del self._y_list[: n - keep]
-        self._size = keep
-        self._rated = 0
-
-    def forbidden(self, codes: np.ndarray) -> int:
-        """The signs a node of tangential codes ``codes`` (shape (M (d-1),)) forbids, as the
-        integer :meth:`bound` takes."""
+    @staticmethod
+    def forbidden(codes) -> int:
+        """The signs that tangential codes ``codes`` (sequence of M (d-1), or of any length
+        for the rows from 0 on) forbid, as the integer :meth:`bound` takes (shift it left by
+        2 bits per row to place it further on)."""
         out = 0
-        for bit, code in enumerate(np.asarray(codes).tolist()):
+        for bit, code in enumerate(codes.tolist() if isinstance(codes, np.ndarray) else codes):
             out |= _FORBIDS[code] << (2 * bit)
         return out
+
+    def _rate(self, col: list[float]) -> None:
+        """Take in the pending cuts and compute every cut's ratio for the column ``col``."""
+        if self._pending:
+            self._take_in()
+        n = self._size
+        ys = self._y[:n] @ np.asarray(col, dtype=float)
+        neg = ys < 0.0
+        ratio = self._ratio[:n]
+        ratio[:] = np.inf
+        ratio[neg] = self._b[:n][neg] / ys[neg]
+        self._need_now = self._need[:n]
+        self._ratio_now = ratio
 
     def bound(self, column, forbidden: int) -> float:
         """The least upper bound on ``zeta`` the cuts give for the ``zeta`` column
@@ -185,26 +165,10 @@ class WrenchCuts:
         if column is not self._col:
             col = column if isinstance(column, list) else column.tolist()
             if col != self._col_list:
-                self._rated = 0
+                self._rate(col)
+                self._col_list = col
             self._col = column
-            self._col_list = col
-        if self._pending:
-            self._absorb()
-        n = self._size
-        if n == 0:
+        if not self._ratio_now.size:
             return np.inf
-        lo = self._rated
-        if lo < n:
-            if n - lo <= 2:  # the common case: the cut of the LP just solved
-                col = self._col_list
-                for i in range(lo, n):
-                    ys = sum(a * c for a, c in zip(self._y_list[i], col, strict=True))
-                    self._ratio[i] = self._b[i] / ys if ys < 0.0 else np.inf
-            else:
-                ys = self._y[lo:n] @ np.asarray(self._col_list)
-                neg = ys < 0.0
-                self._ratio[lo:n] = np.inf
-                self._ratio[lo:n][neg] = self._b[lo:n][neg] / ys[neg]
-            self._rated = n
-        ok = (self._need[:n] & forbidden) == 0
-        return float(np.min(self._ratio[:n], where=ok, initial=np.inf))
+        ok = (self._need_now & forbidden) == 0
+        return float(_MIN(self._ratio_now, where=ok, initial=np.inf))

@@ -223,13 +223,12 @@ class ForceModel:
             self.cuts.add(res.row_dual, res.col_dual[1:])
         return res
 
-    def cut_bound(self, forbidden) -> float:
-        """Upper bound on ``zeta`` (N) in the current direction for a node, from the cuts
-        alone: ``forbidden`` from ``cuts.forbidden(codes)`` (``inf`` with no cuts; see
-        :mod:`cagegrasp.quality.cuts`)."""
-        if self.cuts is None:
-            return np.inf
-        return self.cuts.bound(self._direction_list, forbidden)
+    @property
+    def direction_list(self) -> list[float]:
+        """The current ``zeta`` column ``R^(-1/2) l`` as a list (the same object until the
+        direction changes: what :meth:`WrenchCuts.bound
+        <cagegrasp.quality.cuts.WrenchCuts.bound>` takes)."""
+        return self._direction_list
 
     def solve_least_force(self, zeta: float) -> np.ndarray | None:
         """Columns of a solution with the last copy's ``zeta`` held at ``zeta`` and the least

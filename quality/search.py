@@ -219,8 +219,8 @@ class ModeSearch:
         # columns of a row-code array: d, plus the sum-row column in 3D
         self.width = KinematicModel.code_width_of(grasp.dimension)
         self.nodes = 0
-        self.cut_tests = 0
-        self.cut_prunes = 0
+        self.cut_tests = 0  # nodes bounded by the cuts before their LPs
+        self.cut_hits = 0  # of which the cuts' bound was below the parent's
         states = contact_states(grasp.dimension)
         self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
         sign_bit = {1: S_POS, -1: S_NEG, 0: S_ZERO}
@@ -232,6 +232,8 @@ class ModeSearch:
         self._node_codes: dict = {}
         self._node_ok: dict = {}
         self._node_forbid: dict = {}
+        self._contact_code_cache: dict = {}
+        self._contact_forbid: dict = {}
         self._mode_forbid: dict = {}
         self._pieces_cache: dict = {}
         self._realise_cache: dict = {}
@@ -276,13 +278,22 @@ class ModeSearch:
         """An upper bound on ``zeta`` over the node's modes in ``force``'s current direction
         from the cuts of earlier LPs alone (:mod:`cagegrasp.quality.cuts`), with the margin
         :data:`~cagegrasp.quality.tolerances.CUT_MARGIN` added; ``inf`` without cuts."""
-        if force.cuts is None or not USE_CUTS:
+        cuts = force.cuts
+        if cuts is None or not USE_CUTS:
             return math.inf
         key = (node.b0, node.masks)
         forbidden = self._node_forbid.get(key)
         if forbidden is None:
-            forbidden = self._node_forbid[key] = force.cuts.forbidden(self.node_codes(node))
-        return _with_margin(force.cut_bound(forbidden))
+            forbidden, shift = 0, 0
+            for ckey in zip(node.b0, node.masks, strict=True):
+                bits = self._contact_forbid.get(ckey)
+                if bits is None:
+                    bits = self._contact_forbid[ckey] = cuts.forbidden(self._contact_codes(*ckey))
+                forbidden |= bits << shift
+                shift += 2 * self.nt
+            self._node_forbid[key] = forbidden
+        bound = cuts.bound(force.direction_list, forbidden)
+        return bound + tol.CUT_MARGIN * max(1.0, abs(bound)) if bound != math.inf else bound
 
     def mode_cut_bound(self, force: ForceModel, states: np.ndarray) -> float:
         """:meth:`cut_bound` of one mode (state indices, shape (M,))."""
@@ -292,7 +303,7 @@ class ModeSearch:
         forbidden = self._mode_forbid.get(key)
         if forbidden is None:
             forbidden = self._mode_forbid[key] = force.cuts.forbidden(self.codes(states))
-        return _with_margin(force.cut_bound(forbidden))
+        return _with_margin(force.cuts.bound(force.direction_list, forbidden))
 
     def _node_feasible(self, node: _Node) -> bool:
         key = (node.b0, node.masks)
@@ -304,13 +315,23 @@ class ModeSearch:
     def _join_codes(self, node: _Node) -> np.ndarray:
         out = []
         for b0, masks in zip(node.b0, node.masks, strict=True):
+            out += self._contact_codes(b0, masks)
+        return np.array(out, dtype=np.int8)
+
+    def _contact_codes(self, b0: bool, masks: tuple[int, ...]) -> list[int]:
+        """Force codes of one contact's domain (join over it); cached."""
+        key = (b0, masks)
+        hit = self._contact_code_cache.get(key)
+        if hit is None:
+            hit = []
             slides = _slides(masks)
             for mask in masks:
                 codes = set(_MASK_CODE[mask]) if slides else set()
                 if b0:
                     codes.add(ZERO)
-                out.append(_join(codes))
-        return np.array(out, dtype=np.int8)
+                hit.append(_join(codes))
+            self._contact_code_cache[key] = hit
+        return hit
 
     def codes(self, states: np.ndarray) -> np.ndarray:
         """Force codes of an exact mode, shape (M (d-1),)."""
@@ -717,12 +738,12 @@ class ModeSearch:
                     break
                 continue
             if needs_lp:
-                if needs_lp is True:
+                if needs_lp is True and force.cuts is not None:
                     cut = self.cut_bound(force, node)
+                    self.cut_tests += 1
                     if cut < bound:
-                        self.cut_tests += 1
+                        self.cut_hits += 1
                         if not beats(cut):
-                            self.cut_prunes += 1
                             continue
                         entry = (key(cut, True, depth), node, cut, None, 2, depth, basis)
                         heapq.heappush(heap, entry)

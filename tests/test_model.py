@@ -436,7 +436,7 @@ def test_force_lp_cuts_bound_every_mode_and_are_tight_at_their_own_direction(see
         res = model.solve(keep_cut=True)
         if res.status == "optimal" and res.value < cap * 0.5:
             own.append((model._direction.copy(), codes, res.value))
-    assert len(model.cuts) > 0
+    assert len(own) > 5
     cuts = model.cuts
     for column, codes, value in own:  # tight at its own LP
         assert cuts.bound(column, cuts.forbidden(codes)) == pytest.approx(value, rel=1e-7)
