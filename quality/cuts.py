@@ -50,11 +50,10 @@ class WrenchCuts:
     (when full, the older half is dropped).
 
     A cut is kept as ``(y_eq, B, signs needed)``, the signs as 2 bits per tangential row of
-    one integer.  Cuts are taken in, all at once, when a bound is first asked for in a new
-    direction, and the ratios ``B / (y_eq . s)`` are then computed for that direction: a
-    node's bound is a mask and a minimum.  So an LP's cut serves the directions after its
-    own (in its own direction the LP's bound is known already; the search's nodes of one
-    direction rarely bound each other).
+    one integer.  The LPs' duals are taken in, all at once with numpy, when a bound is next
+    asked for, and the ratios ``B / (y_eq . s)`` are then computed for the direction: a
+    node's bound is a mask and a minimum.  Many LPs (most directions end at the root) pass
+    before one is.
 
     Parameters
     ----------
@@ -100,17 +99,17 @@ class WrenchCuts:
         """Keep the cut of an optimal LP's duals: ``row_dual`` (sequence, nw + L_b + M (d-1)
         values), ``col_dual_k`` the reduced costs of the edge columns (sequence of r).  Not
         kept when a reduced cost is negative beyond the LP tolerance (not dual feasible)."""
-        self._pending.append((row_dual, col_dual_k))
+        if col_dual_k:
+            scale = max(1.0, max(row_dual), -min(row_dual))
+            if min(col_dual_k) < -tol.LP_FEASIBILITY_TOL * scale:
+                return
+        self._pending.append(row_dual)
 
     def _take_in(self) -> None:
         """Turn the pending duals into cuts, all at once."""
-        pending = self._pending
-        rows = np.array([p[0] for p in pending], dtype=float)
-        zmin = np.array([min(p[1], default=0.0) for p in pending])
-        pending.clear()
+        rows = np.array(self._pending, dtype=float)
+        self._pending.clear()
         scale = np.maximum(1.0, np.abs(rows).max(axis=1))
-        valid = zmin >= -tol.LP_FEASIBILITY_TOL * scale
-        rows, scale = rows[valid], scale[valid]
         half = self.capacity // 2
         if len(rows) > half:
             rows, scale = rows[-half:], scale[-half:]
@@ -168,6 +167,8 @@ class WrenchCuts:
                 self._rate(col)
                 self._col_list = col
             self._col = column
+        elif self._pending:  # this direction's LPs since its last bound
+            self._rate(self._col_list)
         if not self._ratio_now.size:
             return np.inf
         ok = (self._need_now & forbidden) == 0
