@@ -90,6 +90,9 @@ class WrenchCuts:
         self._need_now = self._need[:0]  # views of the cuts taken in
         self._ratio_now = self._ratio[:0]
         self.capacity = capacity
+        #: Whether LPs' duals are being kept: set by the search when it first bounds a node,
+        #: so that a grasp whose searches never branch (Table 1's) pays nothing for the cuts.
+        self.keeping = False
 
     def __len__(self) -> int:
         """Cuts taken in (those of the LPs before the current direction's first bound)."""

@@ -215,7 +215,7 @@ class ForceModel:
         """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns.  With
         ``keep_cut`` (one copy only) an optimum's duals become a cut of :attr:`cuts`."""
         self.lp_count += 1
-        want_duals = keep_cut and self.copies == 1 and self.cuts is not None
+        want_duals = keep_cut and self.copies == 1 and self.cuts is not None and self.cuts.keeping
         res = read_result(
             self._h, want_x=want_x, sense=-self._sense, clock=self.clock, want_duals=want_duals
         )

@@ -281,6 +281,7 @@ class ModeSearch:
         cuts = force.cuts
         if cuts is None or not USE_CUTS:
             return math.inf
+        cuts.keeping = True
         key = (node.b0, node.masks)
         forbidden = self._node_forbid.get(key)
         if forbidden is None:
