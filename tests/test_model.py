@@ -427,6 +427,8 @@ def test_force_lp_cuts_bound_every_mode_and_are_tight_at_their_own_direction(see
     cap = 1e6
     for model_ in (model, check):
         model_.set_zeta_bounds(0.0, cap)
+    assert not model.cuts.keeping  # until a search first bounds a node with them
+    model.cuts.keeping = True
     own = []
     for _ in range(24):
         codes = rng.choice([ZERO, PLUS, MINUS, FREE], size=nt, p=[0.05, 0.1, 0.1, 0.75])
