@@ -222,7 +222,8 @@ def _fast_with(
             if holding_cache[key]:
                 covered = value
                 search.prefer(out.states)
-                if not any(np.array_equal(p, out.states) for p in pool):
+                states_bytes = out.states.tobytes()  # (pool entries: int arrays of shape (M,))
+                if not any(p.tobytes() == states_bytes for p in pool):
                     pool.insert(0, out.states)
                     del pool[_POOL_SIZE:]
             elif out.forces is not None and _segment_covers(search, out, pool, rest_of):
