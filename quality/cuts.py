@@ -77,7 +77,7 @@ class WrenchCuts:
         self._tau = np.asarray(tau_max, dtype=float)
         self._nw, self._nb, self._nt = len(self._q), len(self._tau), int(num_tangential)
         self._shifts = (2 * np.arange(self._nt)).astype(np.int64)
-        self._pending: list = []  # (row duals, edge reduced costs) not yet taken in
+        self._pending: list = []  # row duals not yet taken in
         self._size = 0
         self._y = np.zeros((capacity, self._nw))  # y_eq per cut
         self._b = np.zeros(capacity)
@@ -95,7 +95,7 @@ class WrenchCuts:
         self.keeping = False
 
     def __len__(self) -> int:
-        """Cuts taken in (those of the LPs before the current direction's first bound)."""
+        """Cuts taken in so far (an LP's duals are taken in at the next bound)."""
         return self._size
 
     def add(self, row_dual, col_dual_k) -> None:
@@ -164,15 +164,18 @@ class WrenchCuts:
         ``column`` (a list or array of nw floats, ``R^(-1/2) l``) and a node's
         :meth:`forbidden` signs; ``inf`` when none applies.  Valid up to the LPs' tolerance:
         the caller keeps a margin."""
+        stale = False
         if column is not self._col:
             col = column if isinstance(column, list) else column.tolist()
             if col != self._col_list:
-                self._rate(col)
                 self._col_list = col
+                stale = True
             self._col = column
-        elif self._pending:  # this direction's LPs since its last bound
+        if stale or self._pending:  # a new direction, or this one's LPs since its last bound
             self._rate(self._col_list)
         if not self._ratio_now.size:
             return np.inf
         ok = (self._need_now & forbidden) == 0
+        if ok.dtype != bool:  # Python integers (more than 31 tangential rows)
+            ok = ok.astype(bool)
         return float(_MIN(self._ratio_now, where=ok, initial=np.inf))

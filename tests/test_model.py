@@ -363,15 +363,16 @@ def _literal_cut_bound(rows, zmins, q, tau, nt, column, codes):
     return best
 
 
-def test_cut_store_equals_its_literal_bound():
-    """The cut store (one or two cuts taken in by plain Python, more at once with numpy,
-    the older half dropped when full) gives the bound of the literal formula over the cuts
-    it keeps."""
+@pytest.mark.parametrize("nt", [6, 34])
+def test_cut_store_equals_its_literal_bound(nt):
+    """The cut store (the duals taken in at the next bound, the older half dropped when
+    full; the signs as int64 bits, or as Python integers past 31 tangential rows) gives the
+    bound of the literal formula over the cuts it keeps."""
     from cagegrasp.quality.cuts import WrenchCuts
     from cagegrasp.quality.modes import FREE, MINUS, PLUS, ZERO
 
     rng = np.random.default_rng(3)
-    nw, nb, nt, r = 6, 2, 6, 12
+    nw, nb, r = 6, 2, 12
     q, tau = rng.normal(size=nw), rng.uniform(5, 20, size=nb)
     store = WrenchCuts(q, tau, nt, capacity=16)
     rows, zmins = [], []
@@ -394,7 +395,7 @@ def test_cut_store_equals_its_literal_bound():
                 [rows[i] for i in keep], [zmins[i] for i in keep], q, tau, nt, column, codes
             )
             assert got == pytest.approx(want, rel=1e-12) or got == want == math.inf
-    for taken_in in (1, 3):  # each cut alone, by the plain-Python path and the numpy one
+    for taken_in in (1, 3):  # each cut alone, kept once or three times
         for _ in range(20):
             y = rng.normal(size=nw + nb + nt)
             y[nw + nb :] *= rng.choice([0.0, 1.0], size=nt)
