@@ -13,9 +13,11 @@ equilibrium rows.  Hence ``zeta (y_eq . s) >= B(y)``: where ``y_eq . s < 0``,
 
     zeta <= B(y) / (y_eq . s)
 
-for *every* direction, and for every node of the mode search whose tangential rows allow the
-signs of ``y`` (their bounds are 0 where finite, so they add nothing to ``B``; only the
-equilibrium rows, ``= -Q_known``, and the joint rows, ``[0, tau_max]``, do).  At the LP's own
+for *every* direction (used where ``-y_eq . s`` is at least
+:data:`~cagegrasp.quality.tolerances.CUT_MIN_COSINE` times ``|y_eq| |s|``), and for every
+node of the mode search whose tangential rows allow the signs of ``y`` (their bounds are 0
+where finite, so they add nothing to ``B``; only the equilibrium rows, ``= -Q_known``, and
+the joint rows, ``[0, tau_max]``, do).  At the LP's own
 direction the cut is tight (``y_eq . s = -1``, ``B = -zeta*``).
 
 A node's LP is solved only to bound it; the cuts of earlier LPs bound it for free, so a node
@@ -80,6 +82,7 @@ class WrenchCuts:
         self._pending: list = []  # row duals not yet taken in
         self._size = 0
         self._y = np.zeros((capacity, self._nw))  # y_eq per cut
+        self._y_norm = np.zeros(capacity)  # its norm
         self._b = np.zeros(capacity)
         # signs needed: int64 bits where they fit (31 tangential rows or fewer), else
         # Python integers
@@ -119,7 +122,7 @@ class WrenchCuts:
         if self._size + len(rows) > self.capacity:
             keep = half
             n = self._size
-            for arr in (self._need, self._y, self._b):
+            for arr in (self._need, self._y, self._y_norm, self._b):
                 arr[:keep] = arr[n - keep : n].copy()
             self._size = keep
         nw, nb = self._nw, self._nb
@@ -129,6 +132,7 @@ class WrenchCuts:
         need = np.where(y_tan > tiny, _NEED_LOWER, 0) | np.where(y_tan < -tiny, _NEED_UPPER, 0)
         lo, hi = self._size, self._size + len(rows)
         self._y[lo:hi] = y_eq
+        self._y_norm[lo:hi] = np.sqrt((y_eq * y_eq).sum(axis=1))
         self._b[lo:hi] = -(y_eq @ self._q) + np.minimum(rows[:, nw : nw + nb], 0.0) @ self._tau
         if self._need.dtype == object:
             self._need[lo:hi] = [sum(int(v) << (2 * j) for j, v in enumerate(r)) for r in need]
@@ -151,8 +155,11 @@ class WrenchCuts:
         if self._pending:
             self._take_in()
         n = self._size
-        ys = self._y[:n] @ np.asarray(col, dtype=float)
-        neg = ys < 0.0
+        column = np.asarray(col, dtype=float)
+        ys = self._y[:n] @ column
+        # only cuts the direction meets at an angle: near a right angle the ratio divides the
+        # LPs' rounding by a vanishing y_eq . s (see tol.CUT_MIN_COSINE)
+        neg = ys < -tol.CUT_MIN_COSINE * self._y_norm[:n] * float(np.sqrt(column @ column))
         ratio = self._ratio[:n]
         ratio[:] = np.inf
         ratio[neg] = self._b[:n][neg] / ys[neg]

@@ -58,6 +58,15 @@ UPPER_BOUND_RTOL = 1e-9
 GAP_TOL = 1e-7
 
 #: Relative margin added to a node's bound from the cuts of earlier LPs
-#: (:mod:`cagegrasp.quality.cuts`) before it prunes: the cuts hold up to the LPs' feasibility
-#: and dual tolerances (1e-9, times force scales of order 1-100), a hundred times below this.
-CUT_MARGIN = 1e-7
+#: (:mod:`cagegrasp.quality.cuts`) before it prunes or orders the node.  The cuts hold up to
+#: the LPs' feasibility and dual tolerances (1e-9, relative), which a cut's ratio amplifies by
+#: at most ``1 / CUT_MIN_COSINE``; this covers that.  A larger margin only leaves more nodes
+#: to their own LPs: it never changes an answer.
+CUT_MARGIN = 1e-6
+
+#: Least cosine between a cut's ``-y_eq`` and a direction's ``zeta`` column for the cut to
+#: bound that direction (:mod:`cagegrasp.quality.cuts`): the bound ``B / (y_eq . s)``
+#: divides the LPs' rounding by ``y_eq . s``, which vanishes where the direction runs along
+#: the cut.  At 1e-3 the benchmark's grasps keep every useful cut (the same LP counts as with
+#: none left out).
+CUT_MIN_COSINE = 1e-3

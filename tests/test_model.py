@@ -343,6 +343,7 @@ def test_realisation_of_nodes_matches_the_feasible_modes(seed):
 def _literal_cut_bound(rows, zmins, q, tau, nt, column, codes):
     """The cut bound of :mod:`cagegrasp.quality.cuts`, written out: every cut whose reduced
     costs are dual feasible and whose tangential duals' signs the codes allow."""
+    from cagegrasp.quality import tolerances as tol
     from cagegrasp.quality.modes import code_bounds
 
     lo, hi = code_bounds(codes)
@@ -357,7 +358,7 @@ def _literal_cut_bound(rows, zmins, q, tau, nt, column, codes):
         if np.any((y_tan > tiny) & ~np.isfinite(lo)) or np.any((y_tan < -tiny) & ~np.isfinite(hi)):
             continue
         ys = y[:nw] @ column
-        if ys < 0:
+        if ys < -tol.CUT_MIN_COSINE * np.linalg.norm(y[:nw]) * np.linalg.norm(column):
             b = -(y[:nw] @ q) + np.minimum(y[nw : nw + nb], 0.0) @ tau
             best = min(best, b / ys)
     return best
