@@ -69,6 +69,7 @@ def _row(name, grasp, method, repeats):
         "python_us_per_lp": None if lp_s is None else 1e6 * (median - lp_s) / max(lps, 1),
         "highs_us_per_lp": None if lp_s is None else 1e6 * lp_s / max(lps, 1),
         "nodes": r.stats.nodes,
+        "nodes_cut": r.stats.nodes_cut,
         "grasp": name,
         "method": method,
         "contacts": grasp.num_contacts,
@@ -167,6 +168,7 @@ def main() -> None:
                     r["python_us_per_lp"] for r in sel
                 )
                 entry["median_nodes"] = statistics.median(r["nodes"] for r in sel)
+                entry["median_nodes_cut"] = statistics.median(r["nodes_cut"] for r in sel)
             if method == "fast":
                 entry["target_s"] = TARGETS_S[group]
                 entry["meets_target"] = med <= TARGETS_S[group]
@@ -215,6 +217,7 @@ def main() -> None:
                 f"{'':<20} profile: HiGHS {e['median_highs_s'] * 1e3:.2f} ms "
                 f"({e['median_highs_us_per_lp']:.0f} us per LP), Python around it "
                 f"{e['median_python_us_per_lp']:.0f} us per LP, {e['median_nodes']:.0f} nodes"
+                f"; cuts bounded {e['median_nodes_cut']:.0f} nodes below their parent's bound"
             )
     cli = _through_evaluate(max(1, args.repeats // 5))
     summary["table1/evaluate"] = cli

@@ -76,15 +76,18 @@ class SolveStats:
 
     ``modes_total`` is ``S^M``; ``modes_feasible`` and ``modes_holding`` are counted by the
     ``enumerate`` path only (the fast path never lists modes), ``nodes`` (partial modes whose LP
-    was solved) by the fast path only.  ``time_modes_s`` is model set-up (fast) or the
-    feasibility of every mode (enumerate).  ``time_lp_s`` is the time inside HiGHS (fast path;
-    the rest of ``time_total_s`` is Python around it).
+    was solved) and ``nodes_cut`` (nodes that the cuts of earlier LPs bounded below their
+    parent's bound before their own LP, :mod:`cagegrasp.quality.cuts`) by the fast path
+    only.  ``time_modes_s`` is model set-up (fast) or the feasibility of every mode
+    (enumerate).  ``time_lp_s`` is the time inside HiGHS (fast path; the rest of
+    ``time_total_s`` is Python around it).
     """
 
     modes_total: int = 0
     modes_feasible: int | None = None
     modes_holding: int | None = None
     nodes: int | None = None
+    nodes_cut: int | None = None
     lp_kinematic: int = 0
     lp_force: int = 0
     time_modes_s: float = 0.0
@@ -108,6 +111,7 @@ class SolveStats:
                 "modes_feasible": self.modes_feasible,
                 "modes_holding": self.modes_holding,
                 "search_nodes": self.nodes,
+                "search_nodes_cut": self.nodes_cut,
                 "lp_kinematic": self.lp_kinematic,
                 "lp_force": self.lp_force,
             },

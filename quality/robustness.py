@@ -247,6 +247,7 @@ def _fast_with(
     else:
         profile = not_holding_profile(dirs)
     stats.nodes = search.nodes
+    stats.nodes_cut = search.cut_hits
     stats.lp_kinematic = search.kinematic_lp_count
     stats.lp_force = sum(m.lp_count for m in models.all())
     stats.time_lp_s = sum(m.clock.seconds for m in models.all()) + search.kinematic_lp_seconds

@@ -476,16 +476,18 @@ def test_search_with_cuts_gives_the_answers_of_the_search_without(monkeypatch):
     grasps += [square_case("fig2a").grasp, square_case("fig2e").grasp]
 
     def profiles():
-        out, lps = [], 0
+        out, lps, cut = [], 0, 0
         for g in grasps:
             r = robustness(g, "paper")
             out.append([(p.value, p.covered_to) for p in r.profile])
             lps += r.stats.lp_force
-        return out, lps
+            cut += r.stats.to_dict()["counts"]["search_nodes_cut"]
+        return out, lps, cut
 
-    with_cuts, lps_with = profiles()
+    with_cuts, lps_with, cut_with = profiles()
     monkeypatch.setattr(search_module, "USE_CUTS", False)
-    without, lps_without = profiles()
+    without, lps_without, cut_without = profiles()
+    assert cut_with > 0 and cut_without == 0
     for a, b in zip(with_cuts, without, strict=True):
         for (va, ca), (vb, cb) in zip(a, b, strict=True):
             assert va == pytest.approx(vb, rel=1e-9, abs=1e-9)
