@@ -167,6 +167,7 @@ def _consistent(g: np.ndarray, eps: float) -> tuple[tuple[bool, ...], tuple[tupl
 
 
 def _with_margin(bound: float) -> float:
+    """A bound from the cuts with :data:`~cagegrasp.quality.tolerances.CUT_MARGIN` added."""
     return bound + tol.CUT_MARGIN * max(1.0, abs(bound)) if bound != math.inf else bound
 
 
@@ -204,6 +205,9 @@ class ModeSearch:
     ----------
     nodes : int
         Force LPs solved for nodes and leaves.
+    cut_hits : int
+        Nodes the cuts of earlier LPs bounded below their parent's bound before their own LP
+        (:mod:`cagegrasp.quality.cuts`).
     kinematic : KinematicModel
         With its LP count; built on first use (a grasp whose root LP is infeasible never
         needs it).
@@ -219,8 +223,7 @@ class ModeSearch:
         # columns of a row-code array: d, plus the sum-row column in 3D
         self.width = KinematicModel.code_width_of(grasp.dimension)
         self.nodes = 0
-        self.cut_tests = 0  # nodes bounded by the cuts before their LPs
-        self.cut_hits = 0  # of which the cuts' bound was below the parent's
+        self.cut_hits = 0  # nodes the cuts bounded below their parent's bound before their LP
         states = contact_states(grasp.dimension)
         self._state_index = {(True, s): i for i, (disp, s) in enumerate(states) if disp}
         sign_bit = {1: S_POS, -1: S_NEG, 0: S_ZERO}
@@ -293,8 +296,7 @@ class ModeSearch:
                 forbidden |= bits << shift
                 shift += 2 * self.nt
             self._node_forbid[key] = forbidden
-        bound = cuts.bound(force.direction_list, forbidden)
-        return bound + tol.CUT_MARGIN * max(1.0, abs(bound)) if bound != math.inf else bound
+        return _with_margin(cuts.bound(force.direction_list, forbidden))
 
     def mode_cut_bound(self, force: ForceModel, states: np.ndarray) -> float:
         """:meth:`cut_bound` of one mode (state indices, shape (M,))."""
@@ -711,8 +713,9 @@ class ModeSearch:
                 return (0, depth, -bound, needs_lp, next(counter))
             return (1, 0, -bound, needs_lp, depth, next(counter))
 
-        # (key, node, bound, g, needs_lp, depth, basis): depth is minus the node's depth, basis
-        # the optimal basis of the node (of its parent until its own LP is solved)
+        # (key, node, bound, g, needs_lp, depth, basis): needs_lp is False once the node's LP
+        # is solved, True before, 2 once the cuts have bounded it too; depth is minus the
+        # node's depth, basis the optimal basis of the node (of its parent until its own LP)
         heap = [(key(first[0], False, 0), root, first[0], first[1], False, 0, first[2])]
 
         def beats(bound: float) -> bool:
@@ -741,7 +744,6 @@ class ModeSearch:
             if needs_lp:
                 if needs_lp is True and force.cuts is not None:
                     cut = self.cut_bound(force, node)
-                    self.cut_tests += 1
                     if cut < bound:
                         self.cut_hits += 1
                         if not beats(cut):
