@@ -129,6 +129,7 @@ class ForceModel:
         self._direction = np.full(nw, np.nan)
         self._direction_list = self._direction.tolist()
         self._zeta_bounds = [(0.0, np.inf)] * self.copies
+        self._k_cols = None  # (count, columns, ones, zeros) of solve_least_force
         self.lp_count = 0
         self.clock = LPClock()
         # The dual bounds of the grasp's one-copy LPs (they do not depend on the direction,
@@ -236,16 +237,17 @@ class ForceModel:
         share a bound (used where the optimum sits at the cap).  Model state is restored."""
         col = self._zeta_col(self.copies - 1)
         lower, upper = self._zeta_bounds[-1]
-        k_cols = np.array(
-            [c * self._ncol1 + 1 + j for c in range(self.copies) for j in range(self._r)],
-            dtype=np.int32,
-        )
+        if self._k_cols is None:  # the edge columns of every copy, with costs 1 and 0
+            k_cols = np.arange(self.copies)[:, None] * self._ncol1 + 1 + np.arange(self._r)
+            k_cols = k_cols.reshape(-1).astype(np.int32)
+            self._k_cols = (len(k_cols), k_cols, np.ones(len(k_cols)), np.zeros(len(k_cols)))
+        n_k, k_cols, ones, zeros = self._k_cols
         self._h.changeColBounds(col, zeta, zeta)
         self._h.changeColCost(col, 0.0)
-        self._h.changeColsCost(len(k_cols), k_cols, np.ones(len(k_cols)))
+        self._h.changeColsCost(n_k, k_cols, ones)
         self.lp_count += 1
         res = read_result(self._h, want_x=True, clock=self.clock)
-        self._h.changeColsCost(len(k_cols), k_cols, np.zeros(len(k_cols)))
+        self._h.changeColsCost(n_k, k_cols, zeros)
         self._h.changeColCost(col, -self._sense)
         self._h.changeColBounds(col, lower, INF if upper == np.inf else upper)
         return res.x
