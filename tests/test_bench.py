@@ -113,11 +113,17 @@ def _bench_process(suite_file, out, workers):
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _result_files(folder) -> set[str]:
+    """The stored results in ``folder`` (not the temporary file of a write under way,
+    ``.cagegrasp-*.tmp``, which an atomic write leaves there until its rename)."""
+    return {f for f in os.listdir(folder) if f.endswith(".json")}
+
+
 def _wait_for_results(out, count, proc, timeout=120):
     deadline = time.monotonic() + timeout
     folder = out / "results"
     while time.monotonic() < deadline:
-        if folder.is_dir() and len(os.listdir(folder)) >= count:
+        if folder.is_dir() and len(_result_files(folder)) >= count:
             return
         if proc.poll() is not None:
             pytest.fail(f"bench ended early: {proc.stderr.read()}")
@@ -176,7 +182,7 @@ def test_an_interrupted_suite_resumes(tmp_path):
     while any(alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(alive(w) for w in workers)  # the cluster went with it
-    first = set(os.listdir(out / "results"))
+    first = _result_files(out / "results")
     assert 2 <= len(first) < 8
     assert _run(suite_file, out, "--workers", "2") == 0
     rows = ResultStore(str(out)).rows()

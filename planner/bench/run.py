@@ -106,6 +106,10 @@ def run_suite(
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,
+                # the scheduler's HTTP server (health, metrics) starts even without the
+                # dashboard, on 8787 unless told otherwise: a free port instead, so that two
+                # suites at once do not clash (and warn)
+                scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
                 silence_logs=logging.ERROR,
             )
             client = distributed.Client(cluster)
