@@ -6,6 +6,9 @@ catch the whole family at once.  Each class carries the exit code the command li
 disk).  The command line prints every one of them as one line, ``cagegrasp: error: ...``.
 """
 
+import os
+import traceback
+
 __all__ = [
     "CagegraspError",
     "ExtraMissingError",
@@ -14,6 +17,8 @@ __all__ = [
     "SpecError",
     "WorkerError",
     "WriteError",
+    "error_class",
+    "one_line_error",
 ]
 
 
@@ -66,3 +71,47 @@ class WorkerError(CagegraspError, RuntimeError):
 
 class WriteError(CagegraspError):
     """Output could not be written completely (disk full, I/O error, closed stream)."""
+
+
+#: Longest one-line reason :func:`one_line_error` gives (a document and a table line stay
+#: readable; the exception's class and first words say what happened).
+MAX_REASON_CHARS = 300
+
+
+def one_line_error(exc: BaseException) -> str:
+    """The one-line reason a failed candidate, task or spec records.
+
+    A :class:`CagegraspError` is ``"Class: message"``.  Anything else is a bug: the line says
+    so and names where it was raised (``file:line`` of the innermost frame), so a report can
+    be acted on without the traceback.
+
+    Parameters
+    ----------
+    exc : BaseException
+
+    Returns
+    -------
+    str
+        One line (newlines folded to spaces), at most :data:`MAX_REASON_CHARS` characters.
+    """
+    text = " ".join(str(exc).split()) or repr(exc)
+    if isinstance(exc, CagegraspError):
+        out = f"{type(exc).__name__}: {text}"
+    else:
+        frames = traceback.extract_tb(exc.__traceback__)
+        where = ""
+        if frames:
+            last = frames[-1]
+            parts = os.path.normpath(last.filename).split(os.sep)
+            where = f" at {'/'.join(parts[-2:])}:{last.lineno}"
+        out = f"internal error {type(exc).__name__}: {text}{where} (please report it)"
+    if len(out) > MAX_REASON_CHARS:
+        out = out[: MAX_REASON_CHARS - 3] + "..."
+    return out
+
+
+def error_class(reason: str) -> str:
+    """The class name in a reason of :func:`one_line_error` (``"KeyError"``,
+    ``"SolverError"``): what failures are counted by."""
+    head = reason.removeprefix("internal error ")
+    return head.split(":", 1)[0].strip() or "Error"

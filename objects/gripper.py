@@ -32,6 +32,7 @@ import numpy as np
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects.handspec import HandSpec, check_tau_max
+from cagegrasp.objects.units import Graspable
 
 __all__ = ["GRIPPER_PRESETS", "GripperModel", "gripper_preset"]
 
@@ -163,6 +164,18 @@ class GripperModel(HandSpec):
     def size(self) -> float:
         """Largest extent of the open gripper, m (for scale-dependent tolerances)."""
         return max(self.palm_length, self.palm_width, self.tcp_depth + self.tip_z)
+
+    def graspable(self, friction: float) -> Graspable:
+        """What this gripper can plausibly grasp (``--units auto``, the plan's warnings): an
+        object whose narrowest side fits the stroke, at least half a pad (or 5 mm) across,
+        at most as heavy as the pinch carries by friction (``2 mu tau_max``)."""
+        return Graspable(
+            what=f"the {self.name}'s {self.stroke * 1e3:.3g} mm stroke",
+            max_width_m=self.stroke,
+            min_size_m=max(0.005, 0.5 * self.pad_width),
+            typical_m=self.stroke,
+            max_weight_n=None if self.tau_max is None else 2.0 * friction * self.tau_max,
+        )
 
     @staticmethod
     def _preset(name: str) -> GripperModel:

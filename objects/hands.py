@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import read_json_object
 from cagegrasp.objects.handspec import HandSpec, check_tau_max
+from cagegrasp.objects.units import Graspable
 
 __all__ = ["HAND_PRESETS", "HandModel", "hand_from_file", "hand_preset", "load_hand"]
 
@@ -71,9 +72,32 @@ class HandModel(HandSpec):
                 )
         check_tau_max(self.name, self.tau_max)
 
+    def graspable(self, friction: float) -> Graspable:
+        """What these fingertips can plausibly grasp (``--units auto``, the plan's
+        warnings): at least two fingertips across (4 tip radii), at most
+        :data:`MAX_SPREAD_OBJECT_M` across its narrowest side (free fingertips have no
+        stroke), at most as heavy as the fingers push together (``fingers x tau_max``).
+        ``friction`` is not used (the bound counts the normal forces only)."""
+        return Graspable(
+            what=f"{self.fingers} fingertips of {self.tip_radius * 1e3:.3g} mm radius",
+            max_width_m=MAX_SPREAD_OBJECT_M,
+            min_size_m=4.0 * self.tip_radius,
+            typical_m=TYPICAL_SPREAD_OBJECT_M,
+            max_weight_n=None if self.tau_max is None else self.fingers * self.tau_max,
+        )
+
     @staticmethod
     def _preset(name: str):
         return hand_preset(name)
+
+
+#: Narrowest side of an object free fingertips plausibly grasp, at most, m: a hand's fingers
+#: span a few decimetres (a human hand 0.2 m); beyond, the file's units are the likelier error.
+MAX_SPREAD_OBJECT_M = 0.3
+
+#: A typical object's size for free fingertips, m (of several unit readings that fit, the
+#: nearest to it wins).
+TYPICAL_SPREAD_OBJECT_M = 0.1
 
 
 #: Largest accepted hand length (tip, body, pad), m: beyond it the units are wrong.

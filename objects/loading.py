@@ -14,6 +14,7 @@ from cagegrasp.objects.meshes import (
     ObjectModel,
     load_mesh,
 )
+from cagegrasp.objects.units import Graspable, UnitReading
 
 __all__ = ["is_mesh_path", "load_object", "object_from_source"]
 
@@ -30,6 +31,7 @@ def load_object(
     name: str | None = None,
     intake: Intake | None = None,
     max_faces: int | None = DEFAULT_MAX_FACES,
+    graspable: Graspable | None = None,
 ) -> ObjectModel:
     """A mesh file or a built-in object, validated, in its COM frame.
 
@@ -43,6 +45,9 @@ def load_object(
         units other than ``m`` and a scale are refused for them, not ignored.
     max_faces : int or None
         Mesh files with more faces are refused (``None``: no limit).
+    graspable : Graspable, optional
+        What the hand in use can grasp: ``units="auto"`` prefers the reading of a mesh file
+        that suits it (:mod:`cagegrasp.objects.units`).
 
     Raises
     ------
@@ -51,7 +56,7 @@ def load_object(
     intake = intake or Intake()
     name = name or DEFAULT_OBJECT
     if is_mesh_path(name):
-        return load_mesh(name, **intake.mesh_options(), max_faces=max_faces)
+        return load_mesh(name, **intake.mesh_options(), max_faces=max_faces, graspable=graspable)
     _builtin_intake_ok(name, intake)
     return builtin_object(name, mass=intake.mass, density=intake.density)
 
@@ -68,9 +73,15 @@ def _builtin_intake_ok(name: str, intake: Intake) -> None:
         )
 
 
-def object_from_source(source: str, intake: Intake, sha256: str | None = None) -> ObjectModel:
+def object_from_source(
+    source: str,
+    intake: Intake,
+    sha256: str | None = None,
+    units_read: UnitReading | None = None,
+) -> ObjectModel:
     """Rebuild an object from a recorded ``source`` (``builtin:NAME`` or a file's path) and
-    intake options, exactly as it was planned.
+    intake options, exactly as it was planned (``units_read``: the units it was read in, which
+    ``--units auto`` decided with the hand of the plan).
 
     Raises
     ------
@@ -84,4 +95,10 @@ def object_from_source(source: str, intake: Intake, sha256: str | None = None) -
     if not os.path.isfile(source):
         raise MeshError(f"{source}: the object's mesh file is gone (the document refers to it)")
     # no face limit: the file was accepted when it was planned
-    return load_mesh(source, **intake.mesh_options(), expect_sha256=sha256, max_faces=None)
+    return load_mesh(
+        source,
+        **intake.mesh_options(),
+        expect_sha256=sha256,
+        max_faces=None,
+        units_read=units_read,
+    )

@@ -2,7 +2,8 @@
 intake, mass properties, and the move into the centre-of-mass frame.
 
 Units: the file's coordinates times ``scale`` are metres (``units`` gives the factor: mm, cm,
-m); mass in kg, density in kg/m^3, inertia in kg m^2 about the COM, in the file's axes.
+m, in; ``auto`` reads it off the file and the hand, :mod:`cagegrasp.objects.units`); mass in kg,
+density in kg/m^3, inertia in kg m^2 about the COM, in the file's axes.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
 
 __all__ = [
     "DEFAULT_MAX_FACES",
@@ -27,23 +29,6 @@ __all__ = [
     "polygon_prism",
     "triangulate_polygon",
 ]
-
-#: Length of one file unit, m.
-UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-
-#: ``--units auto``: a file whose extent (in its units, times ``--scale``) is at most 1 is
-#: read as metres, up to 100 as centimetres, beyond as millimetres.  Hand-graspable objects
-#: are a few cm to a few dm across: a 2 "m" mug is centimetres, a 150 "m" one millimetres.
-AUTO_UNIT_LIMITS = ((1.0, "m"), (100.0, "cm"), (float("inf"), "mm"))
-
-
-def guess_units(extent: float) -> str:
-    """The unit ``--units auto`` reads a file of this extent (file units) in."""
-    for limit, unit in AUTO_UNIT_LIMITS:
-        if extent <= limit:
-            return unit
-    return "mm"  # pragma: no cover - the last limit is infinite
-
 
 #: Faces a mesh file may have by default (``max_faces``, ``--max-faces``).  Sampling casts
 #: rays against every face and FCL builds a BVH of them: a 10,000-face torus plans 500
@@ -67,8 +52,9 @@ class Intake:
 
     Attributes
     ----------
-    units : {"auto", "m", "cm", "mm"}
-        Unit of the file's coordinates (mesh files only; ``auto`` guesses it).
+    units : {"auto", "m", "cm", "mm", "in"}
+        Unit of the file's coordinates (mesh files only; ``auto`` reads it off the file, the
+        hand and the format).
     scale : float, tuple of 3 floats, or None
         Extra factor after ``units`` (mesh files only); three factors scale the file's axes
         separately.
@@ -199,6 +185,8 @@ class ObjectModel:
     contact_faces : ndarray of bool, shape (F,), or None
         Faces of ``mesh`` on which contacts may lie (``None``: all): a convex hull that
         stands in for an open mesh has faces the real object does not.
+    units : UnitReading or None
+        How a mesh file's coordinates were read (``None``: a built-in, in metres).
     """
 
     name: str
@@ -214,6 +202,7 @@ class ObjectModel:
     notes: list[str] = field(default_factory=list)
     intake: Intake = field(default_factory=Intake)
     contact_faces: np.ndarray | None = None
+    units: UnitReading | None = None
 
     @property
     def size(self) -> float:
@@ -244,6 +233,7 @@ class ObjectModel:
                 if self.dimension == 2
                 else (np.asarray(self.inertia) + 0.0).tolist()
             ),
+            "units": None if self.units is None else self.units.to_dict(),
             "com_in_file": np.asarray(self.com_in_file).tolist(),
             "extents_m": np.asarray(self.mesh.extents).tolist(),
             "faces": len(self.mesh.faces),
@@ -271,6 +261,8 @@ def load_mesh(
     max_faces: int | None = DEFAULT_MAX_FACES,
     body: int | None = None,
     remesh: bool = False,
+    graspable: Graspable | None = None,
+    units_read: UnitReading | None = None,
 ) -> ObjectModel:
     """Load, validate and prepare a mesh file.
 
@@ -278,9 +270,10 @@ def load_mesh(
     ----------
     path : str
         STL, OBJ, PLY, OFF, GLB or GLTF file.
-    units : {"auto", "m", "cm", "mm"}
-        Unit of the file's coordinates; ``auto`` guesses it from the size
-        (:data:`AUTO_UNIT_LIMITS`) and notes what it read.
+    units : {"auto", "m", "cm", "mm", "in"}
+        Unit of the file's coordinates; ``auto`` reads it off the file, the hand and the
+        format (:func:`~cagegrasp.objects.units.read_units`), and says how in the object's
+        ``units``.
     scale : float, optional
         Extra factor applied after ``units`` (e.g. to resize a model).
     mass : float, optional
@@ -299,6 +292,11 @@ def load_mesh(
         Of a mesh made of separate pieces, the one to take (0 the largest).
     remesh : bool
         Make a solid of a mesh that repair cannot close (:func:`~.repair.remesh_solid`).
+    graspable : Graspable, optional
+        What the hand in use can grasp (``--units auto`` prefers a reading that suits it).
+    units_read : UnitReading, optional
+        A reading decided before (a grasps document's): used as it is, so that an object is
+        rebuilt in the units it was planned in, whatever hand rebuilds it.
 
     Returns
     -------
@@ -343,16 +341,14 @@ def load_mesh(
             "mesh first (a grasp planner needs a few thousand) or raise --max-faces"
         )
     extra = _scale_factors(scale)
-    notes = []
-    if units == "auto":
-        with np.errstate(all="ignore"):
-            raw = float(np.max(np.ptp(np.asarray(mesh.vertices, dtype=float), axis=0) * extra))
-        units = guess_units(raw) if math.isfinite(raw) else "m"
-        if units != "m":
-            notes.append(
-                f"--units auto: the file is {raw:.4g} units across, read as {units} "
-                f"({raw * UNITS[units]:.3g} m); give --units m|cm|mm to change it"
-            )
+    vertices = np.asarray(mesh.vertices, dtype=float)
+    if not np.all(np.isfinite(vertices)):
+        bad = int((~np.isfinite(vertices)).any(axis=1).sum())
+        raise MeshError(f"{path}: {bad} vertices with NaN or infinite coordinates")
+    if units_read is None:
+        units_read = read_units(path, vertices, units, extra, graspable, mass, density)
+    given_units = units
+    units = units_read.unit
     obj = object_from_mesh(
         mesh,
         name=os.path.basename(path),
@@ -366,8 +362,8 @@ def load_mesh(
         remesh=remesh,
     )
     recorded = None if scale is None else (extra if np.ndim(extra) == 0 else tuple(extra.tolist()))
-    intake = Intake(units, recorded, mass, density, repair, body, remesh)
-    return replace(obj, intake=intake, notes=notes + obj.notes)
+    intake = Intake(given_units, recorded, mass, density, repair, body, remesh)
+    return replace(obj, intake=intake, units=units_read)
 
 
 def _scale_factors(scale):

@@ -43,6 +43,7 @@ from functools import lru_cache
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.objects.units import Graspable
 
 __all__ = [
     "URDF_HAND_PRESETS",
@@ -307,6 +308,19 @@ class UrdfHandModel:
         if self.preset is not None:
             out["preset"] = self.preset
         return out
+
+    def graspable(self, friction: float) -> Graspable:
+        """What this hand can plausibly grasp (``--units auto``, the plan's warnings): an
+        object whose narrowest side fits the open hand's span (:meth:`KinematicHand.open_span`),
+        at least a tenth of it (or 5 mm) across.  Joint torques give no simple bound on the
+        weight: none is set.  ``friction`` is not used."""
+        span = kinematic_hand(self).open_span()
+        return Graspable(
+            what=f"the {self.name}'s {span * 1e3:.3g} mm open span",
+            max_width_m=span,
+            min_size_m=max(0.005, 0.1 * span),
+            typical_m=span,
+        )
 
     def joint_force_limit(self, joint: str, effort: float) -> float:
         """The force limit of a closing joint: ``inf`` for position control."""
@@ -937,6 +951,28 @@ class KinematicHand:
                     opening = -s if end == "open" else s
                     q[k] = hi if opening > 0 else lo
         return q
+
+    def open_span(self) -> float:
+        """How wide the open hand is, m: the largest distance, across the approach (on the
+        plane normal to it), between the distal links of two fingers at the pre-shape (each
+        finger's geometry moved by its last chain joint and reaching farthest along the
+        approach; the centroid of its surface samples).  A one-finger hand: 0."""
+        a = np.asarray(self.hand.approach, dtype=float)
+        a = a / np.linalg.norm(a)
+        across = np.eye(3) - np.outer(a, a)
+        tips: dict[int, tuple] = {}
+        for g, m in zip(self.geometries, self.placements(self.q_preshape), strict=True):
+            if g.finger < 0:
+                continue
+            p = g.samples @ m[:3, :3].T + m[:3, 3]
+            key = (g.carrier, float((p @ a).max()))
+            if g.finger not in tips or key > tips[g.finger][0]:
+                tips[g.finger] = (key, (p @ across).mean(axis=0))
+        c = [v[1] for v in tips.values()]
+        return max(
+            (float(np.linalg.norm(x - y)) for k, x in enumerate(c) for y in c[k + 1 :]),
+            default=0.0,
+        )
 
     # -- kinematics ---------------------------------------------------------------------------
     def placements(self, q: np.ndarray) -> list[np.ndarray]:

@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from cagegrasp import errors
 from cagegrasp.objects.gripper import GripperModel
 
 __all__ = ["diagnose"]
+
+#: The project's own error classes: a failure of another class is a bug.
+_OUR_ERRORS = frozenset(n for n in errors.__all__ if n[:1].isupper())
 
 
 def diagnose(result) -> list[str]:
@@ -49,6 +53,16 @@ def diagnose(result) -> list[str]:
             f"only {len(result.grasps)} of {s.samples} placements passed the collision checks "
             f"in {result.candidates} attempts (rejected: {rej})"
         )
+    if result.failures:
+        why = ", ".join(f"{k} {v}" for k, v in result.failures.items())
+        classes = {k.split(": ", 1)[-1] for k in result.failures}
+        if classes - _OUR_ERRORS:
+            what = "an internal error: please report it with the command line"
+        elif "SolverError" in classes:
+            what = "a solver failed or ran past --time-limit (a larger one may let them finish)"
+        else:
+            what = "see each grasp's error"
+        out.append(f"{result.failed} candidates failed ({why}), the others are ranked: {what}")
     if result.grasps and result.holding == 0:
         pinch = isinstance(hand, GripperModel) and all(
             all(len(g.candidate.finger_contacts(k)) == 1 for k in range(2)) for g in result.grasps

@@ -26,6 +26,7 @@ from cagegrasp.errors import InputError, SpecError
 from cagegrasp.fileio import read_json_object, write_json
 from cagegrasp.objects.hands import hand_from_dict
 from cagegrasp.objects.meshes import Intake, ObjectModel
+from cagegrasp.objects.units import UnitReading
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene
 from cagegrasp.planner.transforms import pose_matrix, quaternion_from_matrix
@@ -44,7 +45,9 @@ __all__ = [
 #: Schema name and version of the grasps document.  Version 2 added ``object.intake``,
 #: ``scene`` (the table), ``points``, ``rolls``, ``warnings``, and per grasp ``status``,
 #: ``error`` and, for grippers, the pose, approach, closing axis, width and pre-grasp.
-SCHEMA = "cagegrasp.grasps/2"
+#: Version 3 added ``object.units`` (how ``--units`` was decided: ``auto`` reads the hand too,
+#: so a document rebuilds its object in the recorded unit) and ``failures``.
+SCHEMA = "cagegrasp.grasps/3"
 
 _GRASP_KEYS = (
     "rank",
@@ -93,6 +96,7 @@ def plan_document(result) -> dict:
         "evaluated": len(result.grasps),
         "holding": result.holding,
         "failed": result.failed,
+        "failures": dict(result.failures),
         "epsilon_torque_length_m": result.epsilon_length,
         "warnings": list(result.warnings),
         "grasps": [grasp_entry(result.obj, result.hand, pg, s.directions) for pg in result.top],
@@ -413,6 +417,12 @@ class GraspsDocument:
             _field(o, "intake", f"{where}: object"), f"{where}: object.intake"
         )
         self.mass = _number(_field(o, "mass_kg", f"{where}: object"), f"{where}: object.mass_kg")
+        units = _field(o, "units", f"{where}: object")
+        self.units = (
+            None if units is None else UnitReading.from_dict(units, f"{where}: object.units")
+        )
+        if self.units is None and not source.startswith("builtin:"):
+            _fail(f"{where}: object.units", "a mesh file's document must say its units")
         self.hand = hand_from_dict(_field(data, "hand", where), f"{where}: hand")
         self.scene = Scene.from_dict(_field(data, "scene", where), f"{where}: scene")
         d = self.dimension
@@ -580,7 +590,7 @@ class GraspsDocument:
         from cagegrasp.objects.loading import object_from_source
 
         o = self.data["object"]
-        obj = object_from_source(o["source"], self.intake, o.get("sha256"))
+        obj = object_from_source(o["source"], self.intake, o.get("sha256"), self.units)
         if obj.dimension != self.dimension or not math.isclose(obj.mass, self.mass, rel_tol=1e-9):
             raise InputError(
                 f"{self.where}: the object rebuilt from {o['source']} is not the one planned "

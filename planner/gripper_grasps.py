@@ -45,9 +45,26 @@ BATCH = 64
 
 @dataclass(frozen=True)
 class Closure:
-    """A closing that did not give a grasp: why."""
+    """A closing that did not give a grasp: why.
+
+    Attributes
+    ----------
+    reason : str
+        A rejection reason (:func:`~cagegrasp.planner.collision.reject_reasons`), or
+        ``"failed"`` when closing raised (``error`` says what: one line of
+        :func:`~cagegrasp.errors.one_line_error`).
+    error : str or None
+    """
 
     reason: str
+    error: str | None = None
+
+    @classmethod
+    def failure(cls, exc: BaseException) -> Closure:
+        """The closing of one candidate raised ``exc``: a failed candidate, not a lost plan."""
+        from cagegrasp.errors import one_line_error
+
+        return cls("failed", one_line_error(exc))
 
 
 def _across(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -230,7 +247,11 @@ def gripper_stream(
                 offset = offset if top is None else top
             for k in range(rolls):
                 rot = frame(axis, offset + 2 * math.pi * k / rolls)
-                if table is not None and palm_cannot_clear(gripper, tcp, rot, table):
-                    yield Closure("below_table")
-                    continue
-                yield lifted_closure(obj, gripper, tcp, rot, table)
+                try:
+                    if table is not None and palm_cannot_clear(gripper, tcp, rot, table):
+                        yield Closure("below_table")
+                        continue
+                    closed = lifted_closure(obj, gripper, tcp, rot, table)
+                except Exception as exc:  # one candidate's bug must not end the plan
+                    closed = Closure.failure(exc)
+                yield closed

@@ -599,7 +599,7 @@ def hand_stream(
     poses = palm_poses(obj, hand, rng, rolls)
     if jobs <= 1 or not _can_fork():
         for pose in poses:
-            yield placer.grasp(pose)
+            yield _close(placer, pose)
         return
     from cagegrasp.planner.workers import map_in_processes
 
@@ -627,6 +627,15 @@ def _can_fork() -> bool:
     return "fork" in mp.get_all_start_methods()
 
 
+def _close(placer: HandPlacer, pose: np.ndarray) -> HandCandidate | Closure:
+    """The grasp at one palm pose, or the failure of its closing (one pose's bug must not end
+    the plan)."""
+    try:
+        return placer.grasp(pose)
+    except Exception as exc:
+        return Closure.failure(exc)
+
+
 def _close_in_worker(pose: np.ndarray):
     """Worker: the grasp at one palm pose (the placer comes with the fork)."""
-    return _WORKER_PLACER.grasp(pose)
+    return _close(_WORKER_PLACER, pose)

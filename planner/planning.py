@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cagegrasp.errors import CagegraspError, InputError
+from cagegrasp.errors import InputError, error_class, one_line_error
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
@@ -182,6 +182,11 @@ class PlanResult:
         sampling and counts only the wait after sampling ended), ``ranking_s``, ``total_s``.
     warnings : list of str
         Why the plan found little, if it did (:func:`cagegrasp.planner.diagnosis.diagnose`).
+    failures : dict
+        Candidates that failed, by ``"<stage>: <error class>"`` (:data:`FAILURE_STAGES`):
+        an exception while closing, checking, building or evaluating one candidate is that
+        candidate's failure (its one-line reason in :attr:`PlannedGrasp.error` when it was
+        evaluated), and the plan goes on.
     """
 
     obj: ObjectModel
@@ -194,6 +199,7 @@ class PlanResult:
     epsilon_length: float
     timings: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    failures: dict = field(default_factory=dict)
 
     @property
     def holding(self) -> int:
@@ -202,8 +208,9 @@ class PlanResult:
 
     @property
     def failed(self) -> int:
-        """Candidates whose evaluation failed."""
-        return sum(1 for g in self.grasps if g.status == "failed")
+        """Candidates that failed at any stage (closing, checks, building the grasp, its
+        evaluation): the sum of :attr:`failures`."""
+        return sum(self.failures.values())
 
     @property
     def top(self) -> list[PlannedGrasp]:
@@ -270,12 +277,13 @@ def _gravity(gravity, d: int, scene: Scene) -> np.ndarray:
 
 def _evaluate(job: tuple[Grasp, np.ndarray, float | None]):
     """Worker: ``(result, None)`` of one grasp, or ``(None, error)`` when the measure fails on
-    it (module level, so worker processes can run it)."""
+    it, whatever it raised (module level, so worker processes can run it): one candidate's
+    failure is that candidate's, never the plan's."""
     grasp, directions, time_limit = job
     try:
         return measure(grasp, directions, time_limit_s=time_limit), None
-    except CagegraspError as exc:
-        return None, f"{type(exc).__name__}: {exc}"
+    except Exception as exc:
+        return None, one_line_error(exc)
 
 
 @dataclass(frozen=True)
@@ -289,10 +297,24 @@ class _Body:
 
 def _build_and_evaluate(job):
     """Worker: ``(grasp, result, None)`` or ``(grasp, None, error)`` for a candidate (free
-    fingertips or the gripper; the grasp is built here, off the sampling process)."""
+    fingertips or the gripper; the grasp is built here, off the sampling process);
+    ``(None, None, error)`` when building the grasp failed."""
     body, hand, cand, friction, gravity, directions, time_limit = job
-    grasp = grasp_of_candidate(body, hand, cand, friction, gravity)
+    try:
+        grasp = grasp_of_candidate(body, hand, cand, friction, gravity)
+    except Exception as exc:
+        return None, None, one_line_error(exc)
     return (grasp, *_evaluate((grasp, directions, time_limit)))
+
+
+#: The stages of one candidate at which a failure is counted (the keys of
+#: :attr:`PlanResult.failures` are ``"<stage>: <error class>"``).
+FAILURE_STAGES = ("closing", "collision check", "grasp", "evaluation")
+
+
+def _count_failure(failures: dict, stage: str, reason: str) -> None:
+    key = f"{stage}: {error_class(reason)}"
+    failures[key] = failures.get(key, 0) + 1
 
 
 def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene, jobs: int = 1):
@@ -403,6 +425,7 @@ def plan(
     checker = CollisionChecker(obj, hand, table=scene.table)
     rejected = dict.fromkeys(reject_reasons(hand), 0)
     kept: list[tuple[int, Candidate, Grasp]] = []
+    failures: dict[str, int] = {}
     attempts = 0
     check_s = 0.0
     cap = ATTEMPTS_PER_SAMPLE * samples
@@ -419,26 +442,48 @@ def plan(
                 break
             attempts += 1
             if isinstance(item, Closure):
-                rejected[item.reason] += 1
+                if item.error is not None:
+                    _count_failure(failures, "closing", item.error)
+                else:
+                    rejected[item.reason] += 1
                 continue
             tc = time.perf_counter()
-            reason = checker.check(item)
-            check_s += time.perf_counter() - tc
+            try:
+                reason = checker.check(item)
+            except Exception as exc:  # one candidate's bug must not end the plan
+                _count_failure(failures, "collision check", one_line_error(exc))
+                continue
+            finally:
+                check_s += time.perf_counter() - tc
             if reason is not None:
                 rejected[reason] += 1
                 continue
             if overlap:  # the worker builds the grasp too: the parent only samples
                 kept.append((attempts - 1, item, None))
                 pool.submit((body, hand, item, friction, gravity, dirs, time_limit_s))
-            else:
+                continue
+            try:
                 grasp = grasp_of_candidate(obj, hand, item, friction, gravity)
-                kept.append((attempts - 1, item, grasp))
+            except Exception as exc:  # counted below, as a worker's would be: it passed
+                grasp = one_line_error(exc)  # the checks, so it counts towards ``samples``
+            kept.append((attempts - 1, item, grasp))
         t2 = time.perf_counter()
         if overlap:
             built = pool.results(progress)
-            kept = [(i, c, g) for (i, c, _), (g, _, _) in zip(kept, built, strict=True)]
-            outcomes = [(res, err) for _, res, err in built]
+            outcomes = []
+            pairs = []
+            for (i, c, _), (g, res, err) in zip(kept, built, strict=True):
+                if g is None:  # building the grasp failed in the worker
+                    _count_failure(failures, "grasp", err)
+                    continue
+                pairs.append((i, c, g))
+                outcomes.append((res, err))
+            kept = pairs
     if not overlap:
+        for _, _, g in kept:
+            if isinstance(g, str):  # building the grasp failed
+                _count_failure(failures, "grasp", g)
+        kept = [k for k in kept if not isinstance(k[2], str)]
         jobs_in = [(g, dirs, time_limit_s) for _, _, g in kept]
         outcomes = map_in_processes(_evaluate, jobs_in, jobs, progress)
     t3 = time.perf_counter()
@@ -447,6 +492,9 @@ def plan(
         PlannedGrasp(i, cand, g, res, err, epsilon_length=length)
         for (i, cand, g), (res, err) in zip(kept, outcomes, strict=True)
     ]
+    for pg in planned:
+        if pg.error is not None:
+            _count_failure(failures, "evaluation", pg.error)
     ranked = rank_order(planned)
     for r, pg in enumerate(ranked, start=1):
         pg.rank = r
@@ -460,6 +508,7 @@ def plan(
         rejected=rejected,
         grasps=ranked,
         epsilon_length=length,
+        failures=dict(sorted(failures.items())),
         timings={
             "sampling_s": t2 - t0 - check_s,
             "fcl_s": check_s,

@@ -565,6 +565,7 @@ class ModeSearch:
         tiny = 1e-7 * max(1.0, float(np.abs(vel_arr).max()))
         vel, codes = vel_arr.tolist(), rows.tolist()  # Python scalars: cheaper per element
         states = np.zeros(self.num_contacts, dtype=int)
+        rounded = False  # a sign taken from a slip below ``tiny``: the mode must be checked
         for l_ in sliding:
             signs = []
             for m in range(self.nt):
@@ -578,8 +579,20 @@ class ModeSearch:
                     signs.append(0)
                 else:
                     signs.append(1 if v > 0 else -1)
+            if not any(signs):
+                # Every slip of this contact is below ``tiny``, which is relative to the
+                # witness's largest velocity: a witness LP without an objective can put other
+                # contacts at 1e9 while this one slips at the 1 its rows ask for (seen on
+                # planned bunny grasps).  The rows still ask for a slip, so the largest
+                # component the codes allow gives the sign, and eq. 9 decides below.
+                free = [m for m in range(self.nt) if codes[l_][1 + m] != ROW_ZERO]
+                m = max(free, key=lambda j: abs(vel[l_][1 + j]), default=None)
+                if m is None or vel[l_][1 + m] == 0.0:
+                    return None  # no slip at all: not a realisation of this contact
+                signs[m] = 1 if vel[l_][1 + m] > 0 else -1
+                rounded = True
             states[l_] = self._state_index[(True, tuple(signs))]
-        exact = bool(_EXACT_ROW[rows[sliding, 1 : self.dimension]].all())
+        exact = not rounded and bool(_EXACT_ROW[rows[sliding, 1 : self.dimension]].all())
         if exact or self.kinematic.mode_feasible(states):
             # with only strict or zero tangent rows the witness LP was the mode's own eq. 9
             return states

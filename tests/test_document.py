@@ -66,6 +66,7 @@ def test_changed_or_missing_source_is_refused(tmp_path, capsys):
     mesh = tmp_path / "cube.obj"
     mesh.write_text(_cube_obj(0.05))
     doc = _plan(tmp_path, str(mesh))
+    assert "cagegrasp: read as m:" in capsys.readouterr().err  # the guess, said
     mesh.write_text(_cube_obj(0.06))
     for cmd in (["show", str(doc)], ["escape", str(doc), "--runs", "1", "--time", "0.1"]):
         assert main(cmd) == 2

@@ -56,7 +56,7 @@ def test_output_to_a_device_writes_through():
 def test_output_to_dev_stdout_goes_to_the_pipe():
     proc = _run(*PLAN, "-o", "/dev/stdout")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["schema"] == "cagegrasp.grasps/2"
+    assert json.loads(proc.stdout)["schema"] == "cagegrasp.grasps/3"
     assert os.path.islink("/dev/stdout") or not os.path.isfile("/dev/stdout")
 
 
@@ -68,7 +68,7 @@ def test_output_through_a_link_keeps_the_link_and_the_mode(tmp_path):
     link.symlink_to(target)
     assert main([*PLAN, "-o", str(link)]) == 0
     assert link.is_symlink()
-    assert json.loads(target.read_text())["schema"] == "cagegrasp.grasps/2"
+    assert json.loads(target.read_text())["schema"] == "cagegrasp.grasps/3"
     assert stat.S_IMODE(os.stat(target).st_mode) == 0o640
 
 

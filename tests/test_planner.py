@@ -157,7 +157,7 @@ def test_same_seed_same_bytes_across_jobs(tmp_path):
     assert main([*args, "-o", str(other), "--quiet"]) == 0
     assert other.read_bytes() != outs[0]
     doc = json.loads(outs[0])
-    assert doc["schema"] == "cagegrasp.grasps/2"
+    assert doc["schema"] == "cagegrasp.grasps/3"
     assert doc["object"]["source"] == "builtin:box"
 
 
@@ -219,7 +219,7 @@ def test_show_rejects_other_json(tmp_path, capsys):
     p = tmp_path / "x.json"
     p.write_text('{"schema": "something else"}')
     assert main(["show", str(p)]) == 2
-    assert "not a cagegrasp.grasps/2 document" in capsys.readouterr().err
+    assert "not a cagegrasp.grasps/3 document" in capsys.readouterr().err
 
 
 def test_hand_file(tmp_path, capsys):

@@ -9,7 +9,8 @@ import pytest
 import trimesh
 from test_planner import _inside
 
-from cagegrasp.objects.meshes import MeshError, guess_units, load_mesh
+from cagegrasp.objects.meshes import MeshError, load_mesh
+from cagegrasp.objects.units import size_rule
 from cagegrasp.planner.cli import main
 
 
@@ -81,15 +82,19 @@ def test_remesh_by_voxels_when_repair_cannot_close_it(tmp_path):
 @pytest.mark.parametrize(
     ("extent", "unit"), [(0.3, "m"), (1.0, "m"), (2.0, "cm"), (80.0, "cm"), (150.0, "mm")]
 )
-def test_units_auto_guesses_from_the_size(extent, unit):
-    assert guess_units(extent) == unit
+def test_units_auto_without_a_hand_falls_back_on_the_size(extent, unit):
+    assert size_rule(extent) == unit
 
 
 def test_units_auto_says_what_it_read(tmp_path):
-    box = trimesh.creation.box((8.0, 6.0, 4.0))  # 8 "m": centimetres
+    box = trimesh.creation.box((8.0, 6.0, 4.0))  # 8 "m" in an OBJ, no hand: centimetres
     obj = load_mesh(_export(tmp_path, box), density=1000)
-    assert obj.size == pytest.approx(0.08) and obj.intake.units == "cm"
-    assert any("read as cm (0.08 m)" in n for n in obj.notes)
+    assert obj.size == pytest.approx(0.08) and obj.intake.units == "auto"
+    assert (obj.units.unit, obj.units.basis) == ("cm", "size")
+    assert obj.units.message().startswith(
+        "read as cm: 4 x 6 x 8 units -> 40 x 60 x 80 mm (OBJ; fits a hand-sized object "
+        "(5 mm to 0.5 m) best (so would mm, in)); --units to override"
+    )
     exact = load_mesh(_export(tmp_path, box), units="m", mass=1.0)
     assert exact.size == pytest.approx(8.0)
 
@@ -105,7 +110,7 @@ def _data(name):
     [
         ("random_urdfs/008/008.obj", [], "8 touching or overlapping bodies merged"),
         ("objects/mug.obj", ["--repair"], "24 open edges in 2 holes -> no problems left"),
-        ("bunny.obj", [], "--units auto: the file is 1.975 units across, read as cm"),
+        ("bunny.obj", ["--units", "cm"], "density 1000 kg/m^3 assumed"),
     ],
 )
 def test_real_meshes_plan_with_no_contact_inside(tmp_path, name, extra, note):

@@ -37,9 +37,11 @@ def run_task(spec: dict) -> dict:
         options = {"units": "auto", **spec["intake"]}
         if isinstance(options.get("scale"), list):
             options["scale"] = tuple(options["scale"])
-        obj = load_object(spec["object"], Intake(**options))
         hand = load_hand(spec["hand"])
         s = spec["settings"]
+        obj = load_object(
+            spec["object"], Intake(**options), graspable=hand.graspable(s["friction"])
+        )
         table = None
         if obj.dimension == 3 and s["table"]:
             table = table_for(obj, s["pose"])
@@ -76,6 +78,7 @@ def run_task(spec: dict) -> dict:
                 "size_m": obj.size,
                 "faces": len(obj.mesh.faces),
                 "notes": list(obj.notes),
+                "units": None if obj.units is None else obj.units.to_dict(),
             },
             hand=hand.name,
             counts={
@@ -84,6 +87,7 @@ def run_task(spec: dict) -> dict:
                 "evaluated": len(res.grasps),
                 "holding": res.holding,
                 "failed": res.failed,
+                "failures": dict(res.failures),
             },
             top=top,
             warnings=list(res.warnings),

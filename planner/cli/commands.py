@@ -218,8 +218,12 @@ def cmd_plan(args) -> int:
     intake = Intake(
         args.units, args.scale, args.mass, args.density, args.repair, args.body, args.remesh
     )
-    obj = load_object(args.object, intake, max_faces=args.max_faces)
     hand = _load_hand(args)
+    obj = load_object(
+        args.object, intake, max_faces=args.max_faces, graspable=hand.graspable(args.mu)
+    )
+    if obj.units is not None and obj.units.guessed:
+        _err(f"{PROG}: {obj.units.message()}")
     points = note = None
     if args.midpoints:
         if obj.dimension != 2:

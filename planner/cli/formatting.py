@@ -61,7 +61,10 @@ def format_plan(result) -> str:
     """The ranked table of a :class:`~cagegrasp.planner.planning.PlanResult`."""
     o, s, t = result.obj, result.settings, result.timings
     rej = ", ".join(f"{k} {v}" for k, v in result.rejected.items() if v) or "none"
-    failed = f", {result.failed} failed" if result.failed else ""
+    failed = ""
+    if result.failed:
+        why = ", ".join(f"{k} {v}" for k, v in result.failures.items())
+        failed = f", {result.failed} failed ({why})"
     table = result.scene.table
     where = "floating" if table is None else f"on a table ({table.pose})"
     urdf = getattr(result.hand, "kind", None) == "urdf"

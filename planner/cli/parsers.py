@@ -187,8 +187,11 @@ def _plan(sub) -> None:
     pl.add_argument(
         "--units",
         default="auto",
-        choices=("auto", "m", "cm", "mm"),
-        help="mesh file units (default auto: guessed from the size, and said)",
+        choices=("auto", "m", "cm", "mm", "in"),
+        help=(
+            "mesh file units (default auto: what the file says, else the reading that suits "
+            "the hand, else the format's convention; said on stderr)"
+        ),
     )
     pl.add_argument(
         "--scale",
