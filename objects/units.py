@@ -23,7 +23,8 @@ Without a hand (the API's ``load_mesh`` called alone) a hand-sized object
 
 Sizes are those of the mesh's oriented bounding box (a rod lying diagonally in its file is as
 thin as it is); weights use the convex hull's volume (an upper bound: the file may not be a
-closed solid yet) at the density given (1000 kg/m^3 by default) or the mass given.
+closed solid yet) at the density given (1000 kg/m^3 by default) or the mass given.  Both come
+from a hull of bounded size (:mod:`cagegrasp.objects.hulls`).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ __all__ = [
     "Graspable",
     "UnitReading",
     "declared_unit",
+    "oriented_extents",
     "read_units",
     "size_rule",
 ]
@@ -291,24 +293,24 @@ def _writer_convention(path: str, ext: str) -> tuple[str, str] | None:
     return None
 
 
-def _oriented_extents(vertices: np.ndarray) -> np.ndarray:
-    """Sides of the mesh's minimum-volume oriented bounding box, ascending (file units)."""
+def oriented_extents(hull: np.ndarray) -> np.ndarray:
+    """Sides of the minimum-volume oriented bounding box of points (e.g. of
+    :func:`~cagegrasp.objects.hulls.hull_points`), ascending, in their units."""
     import trimesh
 
-    v = np.unique(np.asarray(vertices, dtype=float), axis=0)
     try:
-        _, ext = trimesh.bounds.oriented_bounds(v)
+        _, ext = trimesh.bounds.oriented_bounds(hull)
     except Exception:  # flat or degenerate point sets: the axis-aligned box says enough
-        ext = np.ptp(v, axis=0)
+        ext = np.ptp(hull, axis=0)
     return np.sort(np.asarray(ext, dtype=float))
 
 
-def _hull_volume(vertices: np.ndarray) -> float | None:
-    """Volume of the vertices' convex hull (file units^3), ``None`` if it has none."""
+def _hull_volume(hull: np.ndarray) -> float | None:
+    """Volume of the convex hull of points, ``None`` if it has none."""
     from scipy.spatial import ConvexHull, QhullError
 
     try:
-        return float(ConvexHull(np.unique(np.asarray(vertices, dtype=float), axis=0)).volume)
+        return float(ConvexHull(hull).volume)
     except (QhullError, ValueError):
         return None
 
@@ -345,8 +347,10 @@ def read_units(
     -------
     UnitReading
     """
-    v = np.asarray(vertices, dtype=float) * np.asarray(scale, dtype=float)
-    extents = tuple(float(x) for x in _oriented_extents(v))
+    from cagegrasp.objects.hulls import hull_points
+
+    hull = hull_points(np.asarray(vertices, dtype=float) * np.asarray(scale, dtype=float))
+    extents = tuple(float(x) for x in oriented_extents(hull))
     if given != "auto":
         return UnitReading(given, "given", "--units", extents)
     said = declared_unit(path)
@@ -357,7 +361,7 @@ def read_units(
     basis = "hand"
     if graspable is None:
         graspable, basis = HAND_SIZED, "size"
-    volume = _hull_volume(v)
+    volume = _hull_volume(hull)
     rho = 1000.0 if density is None else float(density)
 
     def weight(u: str) -> float | None:

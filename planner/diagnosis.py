@@ -1,9 +1,18 @@
-"""Why a plan found little: one line per reason, for the table and the document.
+"""Why a plan found little: one line per reason, each naming the dominant cause and a next step.
 
-The checks look for the usual causes: an object too big for the gripper or too heavy for the
-hand (most often a unit mistake: centimetres read as metres), pads that touch at single points
-(two point contacts cannot resist a torque about the line through them), and a sampler that
-could not find the placements asked for.
+Every warning is a claim about this plan, so each is drawn from what the plan saw, not from a
+rule of thumb alone:
+
+* **placements** that did not pass: the most frequent rejection (its share of the attempts)
+  and what to change for it (:data:`REJECTION_ADVICE`); a hand too small or too large for the
+  object (:meth:`~cagegrasp.objects.units.Graspable.misfit`, usually a unit mistake) is named
+  only when no placement passed (a dumbbell whose ends are wider than the stroke has a bar
+  that fits: sizes alone would say "nothing fits", falsely);
+* **the sampler's time budget** (``--sample-time``) when it ended sampling;
+* **nothing holds**: one line with the cause (the weight beyond what the grip carries, pads
+  touching at single points, an object that does not suit the hand) or, failing one, what the
+  contacts lacked;
+* **failures**: candidates whose closing or evaluation raised, by stage and class.
 """
 
 from __future__ import annotations
@@ -13,46 +22,109 @@ import numpy as np
 from cagegrasp import errors
 from cagegrasp.objects.gripper import GripperModel
 
-__all__ = ["diagnose"]
+__all__ = ["REJECTION_ADVICE", "diagnose", "dominant_rejection"]
 
 #: The project's own error classes: a failure of another class is a bug.
 _OUR_ERRORS = frozenset(n for n in errors.__all__ if n[:1].isupper())
 
+#: What each rejection means and what to try: a concrete next step per reason.
+REJECTION_ADVICE = {
+    "below_table": (
+        "the hand would go below the table to reach it in this pose: try another --pose "
+        "(1, 2, ...), --pose as-is with --up, or --no-table"
+    ),
+    "wider_than_stroke": "wider than the stroke where sampled: a wider hand (--hand wide)",
+    "pad_misses_object": "the pads miss the object: more --samples or a smaller hand",
+    "gripper_hits_object": (
+        "the palm or fingers hit the object: more --rolls, or a hand with longer fingers"
+    ),
+    "approach_blocked": "the way in from the pre-grasp is blocked: a smaller --pregrasp",
+    "finger_penetrates_object": (
+        "the fingertips are too big for its features: a smaller --tip-radius or --finger-radius"
+    ),
+    "fingers_collide": "the fingers hit each other: fewer fingers (--hand three) or thinner ones",
+    "misses_object": (
+        "the fingers close without touching it: the object is small for the hand (check "
+        "--units) or try more --rolls"
+    ),
+    "one_body_touches": (
+        "only one finger (or the palm) touches: the object is small for the hand (check "
+        "--units) or try more --rolls"
+    ),
+    "hand_penetrates_object": "the hand starts inside the object: a larger --pregrasp",
+}
+
+
+def dominant_rejection(rejected: dict) -> tuple[str, int] | None:
+    """The most frequent rejection reason and its count, or ``None`` if none."""
+    counts = [(n, k) for k, n in rejected.items() if n]
+    if not counts:
+        return None
+    n, k = max(counts)
+    return k, n
+
+
+def _sizes(obj) -> np.ndarray:
+    """The object's oriented-bounding-box sides, m, ascending (3D) or its extents (2D)."""
+    from cagegrasp.objects.hulls import hull_points
+    from cagegrasp.objects.units import oriented_extents
+
+    if obj.dimension != 3:
+        return np.sort(np.asarray(obj.mesh.extents, dtype=float))
+    return oriented_extents(hull_points(obj.mesh.vertices))
+
+
+def _misfit(result) -> str | None:
+    """Why the object does not suit the hand by size or weight, with the hint for units."""
+    graspable = getattr(result.hand, "graspable", None)
+    if graspable is None or result.obj.dimension != 3:
+        return None
+    weight = result.obj.mass * float(np.linalg.norm(result.settings.gravity))
+    why = graspable(result.settings.friction).misfit(_sizes(result.obj), weight)
+    if why is None:
+        return None
+    if result.obj.units is None:  # a built-in: its size is what it is
+        return f"the object is {why}: another hand (--hand)"
+    return f"the object is {why}: are the units right? ({_units(result)}; --units)"
+
+
+def _units(result) -> str:
+    u = result.obj.units
+    return "a built-in, in metres" if u is None else f"read as {u.unit} ({u.basis})"
+
 
 def diagnose(result) -> list[str]:
-    """Warnings about a :class:`~cagegrasp.planner.planning.PlanResult` (may be empty)."""
-    obj, hand, s = result.obj, result.hand, result.settings
+    """Warnings about a :class:`~cagegrasp.planner.planning.PlanResult` (may be empty), each
+    true of this plan and naming its dominant cause with a next step."""
+    s = result.settings
     out = []
-    weight = obj.mass * float(np.linalg.norm(s.gravity))
-    units = f"{obj.mass:.4g} kg, {max(obj.mesh.extents):.3g} m across - are the units right?"
-    if isinstance(hand, GripperModel):
-        narrow = float(np.min(obj.mesh.extents))
-        if narrow > hand.stroke:
-            out.append(
-                f"the object is {narrow:.3g} m across at its narrowest, the gripper opens "
-                f"{hand.stroke:.3g} m: nothing fits between the fingers ({units})"
-            )
-        if hand.tau_max is not None:
-            grip = 2.0 * s.friction * hand.tau_max
-            if weight > grip:
-                out.append(
-                    f"the pinch cannot carry the weight: a {weight:.3g} N object, at most 2 x "
-                    f"mu {s.friction:g} x {hand.tau_max:g} N = {grip:.3g} N by friction "
-                    f"({units})"
-                )
-    elif getattr(hand, "kind", None) == "urdf":
-        pass  # joint torques: no simple bound on the grip from the limits alone
-    elif hand.tau_max is not None and weight > hand.fingers * hand.tau_max:
-        out.append(
-            f"the grip cannot balance the weight: a {weight:.3g} N object, {hand.fingers} "
-            f"fingers x {hand.tau_max:g} N ({units})"
+    passed = len(result.grasps) + sum(
+        n for k, n in result.failures.items() if k.startswith(("grasp", "evaluation"))
+    )
+    short = passed < s.samples and s.points is None
+    dom = dominant_rejection(result.rejected)
+    if short or result.sampling_stopped:
+        head = (
+            f"sampling stopped at --sample-time {s.sample_time_s:g} s: "
+            if result.sampling_stopped
+            else ""
         )
-    if len(result.grasps) < s.samples and s.points is None:
-        rej = ", ".join(f"{k} {v}" for k, v in result.rejected.items() if v) or "none"
-        out.append(
-            f"only {len(result.grasps)} of {s.samples} placements passed the collision checks "
-            f"in {result.candidates} attempts (rejected: {rej})"
+        line = (
+            f"{head}only {passed} of {s.samples} placements passed the checks in "
+            f"{result.candidates} attempts"
         )
+        if dom is not None:
+            reason, n = dom
+            share = 100.0 * n / max(result.candidates, 1)
+            line += f"; {share:.0f} % rejected as {reason}: {REJECTION_ADVICE.get(reason, '')}"
+        misfit = _misfit(result) if passed == 0 else None  # else some part of it fits
+        if misfit is not None:
+            line += f"; {misfit}"
+        if result.sampling_stopped:
+            line += " (or a larger --sample-time)"
+        out.append(line)
+    if result.grasps and result.holding == 0:
+        out.append(_nothing_holds(result))
     if result.failures:
         why = ", ".join(f"{k} {v}" for k, v in result.failures.items())
         classes = {k.split(": ", 1)[-1] for k in result.failures}
@@ -63,15 +135,37 @@ def diagnose(result) -> list[str]:
         else:
             what = "see each grasp's error"
         out.append(f"{result.failed} candidates failed ({why}), the others are ranked: {what}")
-    if result.grasps and result.holding == 0:
-        pinch = isinstance(hand, GripperModel) and all(
-            all(len(g.candidate.finger_contacts(k)) == 1 for k in range(2)) for g in result.grasps
-        )
-        if pinch:
-            out.append(
-                "no grasp holds: every pinch touched at one point per pad, and two point "
-                "contacts cannot resist a torque about the jaw axis (try a larger --compliance)"
-            )
-        else:
-            out.append(f"no grasp holds among the {len(result.grasps)} evaluated")
     return out
+
+
+def _nothing_holds(result) -> str:
+    """The one line of a plan where no evaluated grasp holds: why, and what to try."""
+    obj, hand, s = result.obj, result.hand, result.settings
+    head = f"no grasp holds among the {len(result.grasps)} evaluated: "
+    weight = obj.mass * float(np.linalg.norm(s.gravity))
+    tau = getattr(hand, "tau_max", None)
+    carry = None
+    if isinstance(hand, GripperModel) and tau is not None:
+        carry = (2.0 * s.friction * tau, f"2 x mu {s.friction:g} x {tau:g} N")
+    elif getattr(hand, "kind", None) == "spread" and tau is not None:
+        carry = (hand.fingers * tau, f"{hand.fingers} fingers x {tau:g} N")
+    if carry is not None and weight > carry[0]:
+        return (
+            head + f"a {weight:.3g} N object, the grip carries at most {carry[1]} = "
+            f"{carry[0]:.3g} N: a stronger hand (--tau-max), a lighter object (--mass, "
+            f"--density), or check the units ({_units(result)})"
+        )
+    misfit = _misfit(result)
+    if misfit is not None:
+        return head + misfit
+    if isinstance(hand, GripperModel) and all(
+        all(len(g.candidate.finger_contacts(k)) == 1 for k in range(2)) for g in result.grasps
+    ):
+        return (
+            head + "every pinch touched at one point per pad, and two point contacts cannot "
+            "resist a torque about the jaw axis: a larger --compliance (a softer pad)"
+        )
+    return (
+        head + f"the contacts found cannot balance its {weight:.3g} N weight with mu "
+        f"{s.friction:g}: more --samples, another hand, or --mu if the surfaces allow it"
+    )

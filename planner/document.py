@@ -91,6 +91,8 @@ def plan_document(result) -> dict:
         "samples": s.samples,
         "points": s.points,
         "rolls": s.rolls,
+        "sample_time_s": s.sample_time_s,
+        "sampling_stopped": result.sampling_stopped,
         "candidates": result.candidates,
         "rejected": dict(result.rejected),
         "evaluated": len(result.grasps),

@@ -36,6 +36,7 @@ Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of th
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -590,11 +591,13 @@ def hand_stream(
     table: Table | None = None,
     placer: HandPlacer | None = None,
     jobs: int = 1,
+    deadline: float | None = None,
 ) -> Iterator[HandCandidate | Closure]:
     """Endless grasps of a URDF hand (or the reason a drawn palm pose gives none), one per
     pose of :func:`palm_poses`, in that order.  With ``jobs > 1`` the poses are closed in
     worker processes, :data:`ROUND_PER_JOB` per worker at a time (the parent draws them, so
-    the stream is the same whatever ``jobs``)."""
+    the stream is the same whatever ``jobs``).  With ``jobs > 1`` and a ``deadline``
+    (``time.perf_counter()`` seconds) the stream ends before a round that would start past it."""
     placer = placer or HandPlacer(obj, hand, table)
     poses = palm_poses(obj, hand, rng, rolls)
     if jobs <= 1 or not _can_fork():
@@ -604,7 +607,7 @@ def hand_stream(
     from cagegrasp.planner.workers import map_in_processes
 
     global _WORKER_PLACER
-    while True:
+    while deadline is None or time.perf_counter() <= deadline:
         batch = [next(poses) for _ in range(ROUND_PER_JOB * jobs)]
         _WORKER_PLACER = placer  # inherited by the forked workers
         try:

@@ -12,6 +12,7 @@ it once, as the grasps document of :mod:`cagegrasp.planner.document`.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,6 +24,7 @@ from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.urdf_hand import UrdfHandModel
+from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.planner.collision import CollisionChecker, reject_reasons
 from cagegrasp.planner.diagnosis import diagnose
 from cagegrasp.planner.gripper_grasps import Closure, gripper_stream
@@ -76,6 +78,8 @@ class PlanSettings:
     rolls : int or None
         Approach directions per antipodal pair (gripper) or palm rolls per surface point
         (URDF hands), ``None`` for free fingertips.
+    sample_time_s : float or None
+        The sampler's time budget, s (``None``: none).
     """
 
     samples: int
@@ -86,6 +90,7 @@ class PlanSettings:
     top: int
     points: str | None = None
     rolls: int | None = None
+    sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S
 
 
 @dataclass
@@ -187,6 +192,8 @@ class PlanResult:
         an exception while closing, checking, building or evaluating one candidate is that
         candidate's failure (its one-line reason in :attr:`PlannedGrasp.error` when it was
         evaluated), and the plan goes on.
+    sampling_stopped : bool
+        Whether the sampler's time budget ended sampling before ``samples`` placements passed.
     """
 
     obj: ObjectModel
@@ -200,6 +207,7 @@ class PlanResult:
     timings: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     failures: dict = field(default_factory=dict)
+    sampling_stopped: bool = False
 
     @property
     def holding(self) -> int:
@@ -317,11 +325,13 @@ def _count_failure(failures: dict, stage: str, reason: str) -> None:
     failures[key] = failures.get(key, 0) + 1
 
 
-def _stream(obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene, jobs: int = 1):
+def _stream(
+    obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene, jobs: int = 1, deadline=None
+):
     if isinstance(hand, UrdfHandModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
-        return hand_stream(obj, hand, rng, rolls, scene.table, jobs=jobs)
+        return hand_stream(obj, hand, rng, rolls, scene.table, jobs=jobs, deadline=deadline)
     if isinstance(hand, GripperModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
@@ -344,9 +354,10 @@ def plan(
     scene: Scene | None = None,
     points: tuple[np.ndarray, np.ndarray] | None = None,
     points_note: str | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[str, int, int | None, str], None] | None = None,
     time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
     rolls: int = DEFAULT_ROLLS,
+    sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S,
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
 
@@ -378,13 +389,19 @@ def plan(
         Restrict contacts to these points (COM frame), shapes (P, d).
     points_note : str, optional
         What ``points`` are, for the document (e.g. ``"edge midpoints"``).
-    progress : callable(done, total), optional
+    progress : callable(stage, done, total, detail), optional
+        Told how sampling (``"sampling"``: placements passed of ``samples``) and evaluation
+        (``"evaluating"``: candidates evaluated) go, as often as they move
+        (:class:`~cagegrasp.planner.cli.progress.Progress` keeps it to a few lines).
     time_limit_s : float or None
         Budget of one candidate's evaluation, s: a candidate past it is recorded as failed,
         and the others go on.
     rolls : int
         Approach directions about each antipodal pair's closing axis (gripper), palm rolls
         about the approach per surface point (URDF hands).
+    sample_time_s : float or None
+        The sampler's time budget, s (``None``: none): past it, sampling ends with the
+        placements found so far, and a warning names the most frequent rejection.
 
     Returns
     -------
@@ -402,6 +419,12 @@ def plan(
     check_range("friction", friction, "--mu")
     if samples < 1 or top < 1 or jobs < 1 or rolls < 1:
         raise InputError("--samples, --top, --jobs and --rolls must be >= 1")
+    if sample_time_s is not None and not (
+        isinstance(sample_time_s, int | float)
+        and math.isfinite(sample_time_s)
+        and sample_time_s > 0
+    ):
+        raise InputError(f"--sample-time: a positive number of seconds, got {sample_time_s!r}")
     if samples > MAX_SAMPLES:
         raise InputError(
             f"--samples {samples} is more than {MAX_SAMPLES} (over ten minutes of LPs; run a "
@@ -418,10 +441,15 @@ def plan(
         top,
         points_note,
         rolls if is_gripper else None,
+        None if sample_time_s is None else float(sample_time_s),
     )
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    stream = _stream(obj, hand, rng, points, rolls, scene, jobs)
+    deadline = math.inf if sample_time_s is None else t0 + sample_time_s
+    stream = _stream(obj, hand, rng, points, rolls, scene, jobs, deadline)
+    # a URDF hand closing in workers makes its poses in rounds: the stream ends itself at the
+    # deadline (between rounds), so that a round made is not thrown away
+    rounds = isinstance(hand, UrdfHandModel) and jobs > 1
     checker = CollisionChecker(obj, hand, table=scene.table)
     rejected = dict.fromkeys(reject_reasons(hand), 0)
     kept: list[tuple[int, Candidate, Grasp]] = []
@@ -435,10 +463,17 @@ def plan(
     overlap = jobs > 1 and not isinstance(hand, UrdfHandModel)
     body = _Body(obj.dimension, obj.mass, obj.inertia)
     pool = OrderedPool(_build_and_evaluate, jobs) if overlap else None
+    stopped = False
     with pool or contextlib.nullcontext():
         while len(kept) < samples and attempts < cap:
+            if progress is not None:
+                progress("sampling", len(kept), samples, f"passed, {attempts} drawn")
+            if not rounds and time.perf_counter() > deadline:
+                stopped = True
+                break
             item = next(items, None)  # pulled only when needed: a parallel stream works in rounds
-            if item is None:  # a finite stream (given points) ran out
+            if item is None:  # a finite stream (given points) ran out, or its rounds ended
+                stopped = time.perf_counter() > deadline
                 break
             attempts += 1
             if isinstance(item, Closure):
@@ -468,8 +503,15 @@ def plan(
                 grasp = one_line_error(exc)  # the checks, so it counts towards ``samples``
             kept.append((attempts - 1, item, grasp))
         t2 = time.perf_counter()
+        evaluating = None
+        if progress is not None:
+            progress("sampling", len(kept), samples, f"passed, {attempts} drawn")
+
+            def evaluating(done: int, total: int) -> None:
+                progress("evaluating", done, total, "candidates")
+
         if overlap:
-            built = pool.results(progress)
+            built = pool.results(evaluating)
             outcomes = []
             pairs = []
             for (i, c, _), (g, res, err) in zip(kept, built, strict=True):
@@ -485,7 +527,7 @@ def plan(
                 _count_failure(failures, "grasp", g)
         kept = [k for k in kept if not isinstance(k[2], str)]
         jobs_in = [(g, dirs, time_limit_s) for _, _, g in kept]
-        outcomes = map_in_processes(_evaluate, jobs_in, jobs, progress)
+        outcomes = map_in_processes(_evaluate, jobs_in, jobs, evaluating)
     t3 = time.perf_counter()
     length = obj.circumradius
     planned = [
@@ -509,6 +551,7 @@ def plan(
         grasps=ranked,
         epsilon_length=length,
         failures=dict(sorted(failures.items())),
+        sampling_stopped=stopped,
         timings={
             "sampling_s": t2 - t0 - check_s,
             "fcl_s": check_s,

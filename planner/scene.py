@@ -201,7 +201,12 @@ def table_for(obj, pose: str = "stable", up: str = "z") -> Table:
             raise InputError(f"--pose: 'stable', 'as-is' or a number K, got {pose!r}") from None
         if k < 0:
             raise InputError(f"--pose: K must be >= 0, got {k}")
-    transforms, probs = obj.mesh.compute_stable_poses()
+    # the quasi-static estimate needs the outline only: a hull of bounded size (a fine mesh's
+    # hull of 40,000 faces took 110 s), resting about the object's own COM (the origin)
+    from cagegrasp.objects.hulls import outline_hull
+
+    hull = outline_hull(obj.mesh)
+    transforms, probs = hull.compute_stable_poses(center_mass=np.zeros(3))
     if k >= len(probs):
         raise InputError(
             f"--pose {k}: the object has {len(probs)} stable poses (0-{len(probs) - 1})"

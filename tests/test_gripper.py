@@ -156,13 +156,21 @@ def test_a_curved_patch_grows_with_the_compliance():
 def test_wider_than_the_stroke_is_rejected_and_said(tmp_path, capsys):
     doc = _plan(tmp_path, "square3d", samples="3")
     assert doc["evaluated"] == 0 and doc["rejected"]["wider_than_stroke"] == doc["candidates"]
-    assert any("nothing fits between the fingers" in w for w in doc["warnings"])
-    assert any("are the units right" in w for w in doc["warnings"])
+    assert any(
+        "100 % rejected as wider_than_stroke" in w
+        and "1 m at its narrowest, wider than the franka's 80 mm stroke" in w
+        for w in doc["warnings"]
+    )
+    assert len(doc["warnings"]) == 1  # one cause, one line
 
 
 def test_heavy_object_warning(tmp_path):
     doc = _plan(tmp_path, "box", "--mass", "50", samples="3")
-    assert any("the pinch cannot carry the weight" in w for w in doc["warnings"])
+    assert any(
+        "no grasp holds among the 3 evaluated: a 490 N object, the grip carries at most "
+        "2 x mu 0.5 x 70 N = 70 N" in w
+        for w in doc["warnings"]
+    )
     assert doc["holding"] == 0
 
 

@@ -19,7 +19,6 @@ from cagegrasp.planner.cli.formatting import (
     format_physics,
     format_plan,
     format_result,
-    progress_bar,
 )
 from cagegrasp.planner.cli.parsers import PROG
 
@@ -198,10 +197,23 @@ def escape_report(problem, grasp, directions, runs, time_limit, seed, planner, e
     return out
 
 
+def _missing_inputs(args) -> None:
+    """Refuse a mesh or hand file that is not there before the heavy imports (trimesh,
+    pinocchio: seconds on a cold start)."""
+    obj = args.object
+    if obj and os.path.splitext(obj)[1] and not os.path.exists(obj):
+        raise InputError(f"{obj}: no such file")
+    hand = args.hand
+    if hand and hand.lower().endswith((".json", ".urdf")) and not os.path.exists(hand):
+        raise InputError(f"--hand {hand}: no such file")
+
+
 def cmd_plan(args) -> int:
+    _missing_inputs(args)
     from cagegrasp.fileio import check_output_path
     from cagegrasp.objects.loading import load_object
     from cagegrasp.objects.meshes import Intake
+    from cagegrasp.planner.cli.progress import progress_for
     from cagegrasp.planner.document import write_document
     from cagegrasp.planner.escape import EscapeProblem
     from cagegrasp.planner.escape.search import check_settings
@@ -218,65 +230,74 @@ def cmd_plan(args) -> int:
     intake = Intake(
         args.units, args.scale, args.mass, args.density, args.repair, args.body, args.remesh
     )
-    hand = _load_hand(args)
-    obj = load_object(
-        args.object, intake, max_faces=args.max_faces, graspable=hand.graspable(args.mu)
-    )
-    if obj.units is not None and obj.units.guessed:
-        _err(f"{PROG}: {obj.units.message()}")
-    points = note = None
-    if args.midpoints:
-        if obj.dimension != 2:
-            raise InputError("--midpoints applies to planar objects only")
-        points, note = edge_midpoints(obj), "edge midpoints"
-    table = None
-    gravity = _gravity(args.gravity)
-    if obj.dimension == 3 and not args.no_table:
-        table = table_for(obj, args.pose, up=args.up)
-    elif obj.dimension == 3 and gravity is None:
-        gravity = (-GRAVITY_M_S2 * up_vector(args.up) + 0.0).tolist()
-    interactive = sys.stdout.isatty() and not args.quiet
-    result = plan(
-        obj,
-        hand,
-        samples=args.samples,
-        seed=args.seed,
-        friction=args.mu,
-        gravity=gravity,
-        directions=args.directions,
-        top=args.top,
-        jobs=args.jobs or default_jobs(),
-        scene=Scene(table),
-        points=points,
-        points_note=note,
-        progress=progress_bar(sys.stderr) if interactive else None,
-        time_limit_s=args.time_limit,
-        rolls=args.rolls,
-    )
-    if args.escape:
-        for pg in result.top:
-            pg.escape = escape_report(
-                EscapeProblem.from_plan(result, pg),
-                pg.grasp,
-                result.settings.directions,
-                args.escape_runs,
-                args.escape_time,
-                args.seed,
-                "rrtconnect",
-                False,
-                timings=False,
-            )
-    doc = result.document()
-    if args.output:
-        write_document(args.output, doc, inputs)
-    if args.output is None and not sys.stdout.isatty():
-        write_stdout(json_text(doc))
-        return 0
-    if not args.quiet:
-        _out(format_plan(result))
+    progress = progress_for(args.quiet)
+    try:
+        with progress.step(f"loading the hand {args.hand}"):
+            hand = _load_hand(args)
+            graspable = hand.graspable(args.mu)
+        with progress.step(f"reading {args.object or 'the default object'}"):
+            obj = load_object(args.object, intake, max_faces=args.max_faces, graspable=graspable)
+        if obj.units is not None and obj.units.guessed:
+            _err(f"{PROG}: {obj.units.message()}")
+        points = note = None
+        if args.midpoints:
+            if obj.dimension != 2:
+                raise InputError("--midpoints applies to planar objects only")
+            points, note = edge_midpoints(obj), "edge midpoints"
+        table = None
+        gravity = _gravity(args.gravity)
+        if obj.dimension == 3 and not args.no_table:
+            with progress.step("finding its resting pose on the table"):
+                table = table_for(obj, args.pose, up=args.up)
+        elif obj.dimension == 3 and gravity is None:
+            gravity = (-GRAVITY_M_S2 * up_vector(args.up) + 0.0).tolist()
+        result = plan(
+            obj,
+            hand,
+            samples=args.samples,
+            seed=args.seed,
+            friction=args.mu,
+            gravity=gravity,
+            directions=args.directions,
+            top=args.top,
+            jobs=args.jobs or default_jobs(),
+            scene=Scene(table),
+            points=points,
+            points_note=note,
+            progress=progress,
+            time_limit_s=args.time_limit,
+            rolls=args.rolls,
+            sample_time_s=args.sample_time,
+        )
+        progress.end()
+        if args.escape:
+            for pg in result.top:
+                with progress.step(f"escape search of rank {pg.rank}"):
+                    pg.escape = escape_report(
+                        EscapeProblem.from_plan(result, pg),
+                        pg.grasp,
+                        result.settings.directions,
+                        args.escape_runs,
+                        args.escape_time,
+                        args.seed,
+                        "rrtconnect",
+                        False,
+                        timings=False,
+                    )
+        doc = result.document()
         if args.output:
-            _out(f"wrote {args.output}")
-    return 0
+            write_document(args.output, doc, inputs)
+        if args.output is None and not sys.stdout.isatty():
+            write_stdout(json_text(doc))
+        elif not args.quiet:
+            _out(format_plan(result))
+            if args.output:
+                _out(f"wrote {args.output}")
+        for line in result.warnings:  # after the table, on stderr: also when piped or quiet
+            _err(f"{PROG}: warning: {line}")
+        return 0
+    finally:
+        progress.close()
 
 
 # -- escape -----------------------------------------------------------------------------------
@@ -324,6 +345,7 @@ def cmd_escape(args) -> int:
 # -- show -------------------------------------------------------------------------------------
 def cmd_show(args) -> int:
     from cagegrasp.fileio import check_output_path
+    from cagegrasp.planner.cli.progress import progress_for
     from cagegrasp.planner.document import load_document
     from cagegrasp.planner.show import MAX_SHOW_TOP, write_html, write_png
 
@@ -342,8 +364,13 @@ def cmd_show(args) -> int:
     check_output_path(png, "--png", inputs)
     check_output_path(html, "--html", inputs)
     doc = load_document(args.grasps)
-    write_png(doc, png, top=args.top, inputs=inputs)
-    write_html(doc, html, top=args.top, inputs=inputs)
+    with progress_for(args.quiet) as progress:
+        with progress.step("rebuilding the object"):
+            doc.object  # noqa: B018 - the mesh intake, timed as its own step
+        with progress.step(f"drawing {png}"):
+            write_png(doc, png, top=args.top, inputs=inputs)
+        with progress.step(f"writing {html}"):
+            write_html(doc, html, top=args.top, inputs=inputs)
     _out(f"wrote {png}")
     _out(f"wrote {html}")
     return 0
@@ -364,16 +391,16 @@ def cmd_export(args) -> int:
 
 
 # -- bench and report -------------------------------------------------------------------------
-def _bench_progress(stream):
+def _bench_progress(progress):
     def show(p: dict) -> None:
         eta = "-" if p["eta_s"] is None else f"{p['eta_s']:.0f} s"
-        stream.write(
-            f"\r  tasks {p['done']}/{p['total']} ({p['skipped']} done before), "
-            f"{p['failed']} failed, {p['rate_per_s'] * 60:.1f}/min, ETA {eta}   "
+        progress(
+            "tasks",
+            p["done"],
+            p["total"],
+            f"({p['skipped']} done before), {p['failed']} failed, "
+            f"{p['rate_per_s'] * 60:.1f}/min, ETA {eta}",
         )
-        if p["done"] >= p["total"]:
-            stream.write("\n")
-        stream.flush()
 
     return show
 
@@ -381,10 +408,13 @@ def _bench_progress(stream):
 def cmd_bench(args) -> int:
     from cagegrasp.planner.bench import load_suite
     from cagegrasp.planner.bench.run import run_suite
+    from cagegrasp.planner.cli.progress import progress_for
 
     suite = load_suite(args.suite)
-    show = None if args.quiet or not sys.stderr.isatty() else _bench_progress(sys.stderr)
-    summary = run_suite(suite, args.out, args.workers, args.scheduler, show)
+    with progress_for(args.quiet) as progress:
+        summary = run_suite(
+            suite, args.out, args.workers, args.scheduler, _bench_progress(progress)
+        )
     rate = summary["tasks_per_min"]
     _out(
         f"suite {suite.name}: {summary['total']} tasks, {summary['skipped']} done before, "
@@ -472,6 +502,7 @@ def _validate_targets(source: str, rank: int, every: bool):
 
 def cmd_validate(args) -> int:
     from cagegrasp.fileio import check_output_path, write_json
+    from cagegrasp.planner.cli.progress import progress_for
     from cagegrasp.planner.physics import check_grasp
 
     inputs = [] if args.source.startswith("paper:") else [args.source]
@@ -483,21 +514,27 @@ def cmd_validate(args) -> int:
         check_output_path(args.output, "-o", inputs)
     targets = _validate_targets(args.source, args.rank, args.all)
     checks, out_docs = [], []
-    for title, grasp, dirs in targets:
-        if args.directions:
-            dirs = args.directions
-        interactive = sys.stderr.isatty() and not args.quiet and not args.json
-        progress = progress_bar(sys.stderr, "simulating") if interactive else None
-        check = check_grasp(grasp, dirs, name=title, cone_edges=args.cone_edges, progress=progress)
-        checks.append(check)
-        doc = {"source": args.source, "title": title}
-        doc.update(check.to_dict())
-        out_docs.append(doc)
-        if args.json:
-            _json_line(doc)
-        else:
-            _out(format_physics(title, check))
-            _out()
+    with progress_for(args.quiet) as reporter:
+        for title, grasp, dirs in targets:
+            check = check_grasp(
+                grasp,
+                args.directions or dirs,
+                name=title,
+                cone_edges=args.cone_edges,
+                progress=lambda done, total, t=title: reporter(
+                    f"simulating {t}", done, total, "directions"
+                ),
+            )
+            reporter.end()
+            checks.append(check)
+            doc = {"source": args.source, "title": title}
+            doc.update(check.to_dict())
+            out_docs.append(doc)
+            if args.json:
+                _json_line(doc)
+            else:
+                _out(format_physics(title, check))
+                _out()
     if args.output is not None:
         write_json(args.output, {"schema": "cagegrasp.physics/1", "checks": out_docs}, "-o", inputs)
         (_err if args.json else _out)(f"wrote {args.output}")

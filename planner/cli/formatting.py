@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 
 __all__ = [
     "fmt",
@@ -12,7 +11,6 @@ __all__ = [
     "format_physics",
     "format_plan",
     "format_result",
-    "progress_bar",
 ]
 
 
@@ -101,7 +99,6 @@ def format_plan(result) -> str:
             + ("  (gaps)" if r.gaps else "")
             + esc
         )
-    lines.extend(f"  warning: {w}" for w in result.warnings)
     return "\n".join(lines)
 
 
@@ -151,21 +148,6 @@ def format_paper(rows, values) -> str:
     out.append("Notes:")
     out.extend(notes)
     return "\n".join(out)
-
-
-def progress_bar(stream=None, label: str = "evaluating"):
-    """A callable ``(done, total)`` drawing a progress bar on ``stream`` (stderr)."""
-    stream = stream or sys.stderr
-
-    def show(done: int, total: int) -> None:
-        width = 30
-        filled = width if total == 0 else int(width * done / total)
-        stream.write(f"\r  {label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
-        if done >= total:
-            stream.write("\n")
-        stream.flush()
-
-    return show
 
 
 def format_physics(title: str, check) -> str:

@@ -8,6 +8,7 @@ import sys
 
 from cagegrasp import __version__
 from cagegrasp.objects.meshes import DEFAULT_MAX_FACES
+from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S
 
 __all__ = ["PROG", "build_parser"]
@@ -231,6 +232,16 @@ def _plan(sub) -> None:
         help=f"refuse meshes with more faces (default {DEFAULT_MAX_FACES})",
     )
     _time_limit(pl, "per candidate (one past it is recorded as failed)")
+    pl.add_argument(
+        "--sample-time",
+        type=_positive,
+        default=DEFAULT_SAMPLE_TIME_S,
+        metavar="S",
+        help=(
+            f"seconds the sampler may take (default {DEFAULT_SAMPLE_TIME_S:g}); past it the "
+            "plan goes on with the placements found, and says why there were few"
+        ),
+    )
     pl.add_argument("--tip-radius", type=_nonnegative, help="free fingertips: fingertip radius, m")
     pl.add_argument(
         "--finger-length", type=_nonnegative, help="free fingertips: finger body length, m"
@@ -287,6 +298,7 @@ def _show(sub) -> None:
     sh.add_argument("--top", type=_count, default=3, help="grasps drawn (default 3)")
     sh.add_argument("--png", help="PNG file (default: GRASPS.png beside the document)")
     sh.add_argument("--html", help="HTML file (default: GRASPS.html beside the document)")
+    sh.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def _export(sub) -> None:
