@@ -595,8 +595,8 @@ def hand_stream(
 ) -> Iterator[HandCandidate | Closure]:
     """Endless grasps of a URDF hand (or the reason a drawn palm pose gives none), one per
     pose of :func:`palm_poses`, in that order.  With ``jobs > 1`` the poses are closed in
-    worker processes, :data:`ROUND_PER_JOB` per worker at a time (the parent draws them, so
-    the stream is the same whatever ``jobs``).  With ``jobs > 1`` and a ``deadline``
+    worker processes, in rounds growing to :data:`ROUND_PER_JOB` per worker (the parent draws
+    them, so the stream is the same whatever ``jobs``).  With ``jobs > 1`` and a ``deadline``
     (``time.perf_counter()`` seconds) the stream ends before a round that would start past it."""
     placer = placer or HandPlacer(obj, hand, table)
     poses = palm_poses(obj, hand, rng, rolls)
@@ -607,19 +607,26 @@ def hand_stream(
     from cagegrasp.planner.workers import map_in_processes
 
     global _WORKER_PLACER
+    per_job = FIRST_ROUND_PER_JOB
     while deadline is None or time.perf_counter() <= deadline:
-        batch = [next(poses) for _ in range(ROUND_PER_JOB * jobs)]
+        batch = [next(poses) for _ in range(per_job * jobs)]
         _WORKER_PLACER = placer  # inherited by the forked workers
         try:
-            out = map_in_processes(_close_in_worker, batch, jobs, chunksize=ROUND_PER_JOB // 4)
+            out = map_in_processes(_close_in_worker, batch, jobs, chunksize=max(1, per_job // 4))
         finally:
             _WORKER_PLACER = None
         yield from out
+        per_job = min(2 * per_job, ROUND_PER_JOB)
 
 
-#: Poses each worker closes per round of a parallel :func:`hand_stream` (a round forks the
-#: workers anew; 64 poses take about 0.3 s, far more than the fork).
+#: Poses each worker closes per round of a parallel :func:`hand_stream` at most (a round forks
+#: the workers anew; 64 poses take about 0.3 s, far more than the fork).
 ROUND_PER_JOB = 64
+
+#: Poses per worker in the first round; each round doubles it up to :data:`ROUND_PER_JOB`, so a
+#: plan that needs a few grasps does not close a hundred poses first (the poses closed are
+#: the same whatever the rounds: the parent draws them in order).
+FIRST_ROUND_PER_JOB = 8
 
 _WORKER_PLACER: HandPlacer | None = None
 

@@ -145,6 +145,7 @@ def _workers_of(pid):
     return out
 
 
+@pytest.mark.slow  # a real cluster killed and resumed: 20-35 s; .ci/run runs it
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_a_killed_worker_loses_nothing_and_duplicates_nothing(suite_file, tmp_path):
     reference = tmp_path / "one"
@@ -162,6 +163,7 @@ def test_a_killed_worker_loses_nothing_and_duplicates_nothing(suite_file, tmp_pa
     assert _stable(rows) == _stable(ResultStore(str(reference)).rows())
 
 
+@pytest.mark.slow  # a real cluster killed and resumed: 20-35 s; .ci/run runs it
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_an_interrupted_suite_resumes(tmp_path):
     # tasks of about a second each, so that the interrupt finds the suite still running

@@ -355,7 +355,9 @@ def test_a_palm_contact_is_a_body_that_blocks_motion_into_the_palm(tmp_path):
     data = _description(centre=[0.0, 0.0, 0.0], urdf=os.path.join(HANDS, "three_finger.urdf"))
     desc = tmp_path / "palm_first.json"
     desc.write_text(json.dumps(data))
-    _, doc = _plan(tmp_path, "sphere", str(desc), "--no-table", samples="4")
+    _, doc = _plan(
+        tmp_path, "sphere", str(desc), "--no-table", "--directions", "uniform:6", samples="4"
+    )
     for g in doc["grasps"]:
         palm = [f for f in g["fingers"] if f["name"] == "palm"]
         assert palm and palm[0]["joints"] == [] and palm[0]["tau_max"] == []

@@ -15,7 +15,6 @@ from cagegrasp.planner.cli import main
 from cagegrasp.planner.cli import progress as progress_mod
 from cagegrasp.planner.cli.progress import Progress
 from cagegrasp.planner.planning import plan
-from cagegrasp.planner.scene import Scene, table_for
 
 HANDS = pathlib.Path(__file__).parent / "data" / "hands"
 
@@ -82,16 +81,10 @@ def test_nothing_holds_is_one_stderr_line_with_its_cause(tmp_path, capsys):
 
 
 def test_the_sampling_budget_ends_sampling_and_says_so():
-    obj = builtin_object("box")
     res = plan(
-        obj,
-        hand_preset("parallel"),
-        samples=1000,
-        seed=1,
-        scene=Scene(table_for(obj)),
-        sample_time_s=0.2,
+        builtin_object("torus"), hand_preset("three"), samples=100_000, seed=1, sample_time_s=0.2
     )
-    assert res.sampling_stopped and 0 < len(res.grasps) < 1000
+    assert res.sampling_stopped and 0 < len(res.grasps) < 100_000
     doc = res.document()
     assert doc["sampling_stopped"] is True and doc["sample_time_s"] == 0.2
     assert any(
