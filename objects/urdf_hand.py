@@ -26,7 +26,10 @@ closing direction, ``theta_j = closing_j * q_j``.  A contact's Jacobian column f
 is the contact point's velocity per unit of closing motion, so the joint force
 ``tau_j = J_j^T f`` of a pushing contact force is positive when the contact pushes the finger
 back open, and the hybrid controller's bound reads ``0 <= tau_j <= tau_max_j``: a joint
-pushes in its closing direction only.  Joints with ``closing = 0`` are position-controlled.
+pushes in its closing direction only.  Joints with ``closing = 0`` are *held* at the pre-shape:
+position-controlled by a motor with the same force limit, ``-tau_max_j <= tau_j <= tau_max_j``
+(their Jacobian columns along ``+q``), and they do not move in the measure's kinematic test;
+without a limit (``tau_max`` null, or no effort in the URDF) they are rigid.
 
 Frames: the palm frame is the palm link's frame; every placement here is in it (m, rad).
 """
@@ -316,7 +319,7 @@ class UrdfHandModel:
         weight: none is set.  ``friction`` is not used."""
         span = kinematic_hand(self).open_span()
         return Graspable(
-            what=f"the {self.name}'s {span * 1e3:.3g} mm open span",
+            what=f"the {self.name}'s {span * 1e3:.4g} mm open span",
             max_width_m=span,
             min_size_m=max(0.005, 0.1 * span),
             typical_m=span,
@@ -875,6 +878,8 @@ class KinematicHand:
         self.closing: list[np.ndarray] = []
         self.prismatic: list[np.ndarray] = []  # per finger joint: prismatic (else revolute)
         self.tau_max: list[np.ndarray] = []
+        self.tau_min: list[np.ndarray] = []  # -tau_max for held joints, else 0
+        self.column_sign: list[np.ndarray] = []  # of the Jacobian columns: closing, or +1 held
         finger_of_joint: dict[int, int] = {}
         for i, c in enumerate(hand.chains):
             ids = [self.joint_ids[j] for j in c.joints]
@@ -885,8 +890,17 @@ class KinematicHand:
             taus = []
             for j, s in zip(c.joints, c.closing, strict=True):
                 v = model.joints[self.joint_ids[j]].idx_v
-                taus.append(math.inf if s == 0 else hand.joint_force_limit(j, float(effort[v])))
-            self.tau_max.append(np.array(taus))
+                try:
+                    taus.append(hand.joint_force_limit(j, float(effort[v])))
+                except InputError:
+                    if s != 0:  # a closing joint needs its limit
+                        raise
+                    taus.append(math.inf)  # a held joint without one: rigid
+            tau_arr = np.array(taus)
+            held = (np.array(c.closing) == 0) & np.isfinite(tau_arr)
+            self.tau_max.append(tau_arr)
+            self.tau_min.append(np.where(held, -tau_arr, 0.0))
+            self.column_sign.append(np.where(np.array(c.closing) == 0, 1.0, c.closing))
             for jid in ids:
                 finger_of_joint[jid] = i
         # joints below a finger joint belong to it too (fixed children were merged)
@@ -1011,7 +1025,7 @@ class KinematicHand:
         lin = jac[:3] + np.cross(jac[3:].T, r).T  # v_p = v_o + w x (p - o), per column
         lin_palm = palm.rotation.T @ lin
         cols = self.finger_v[g.finger]
-        return lin_palm[:, cols] * self.closing[g.finger][None, :]
+        return lin_palm[:, cols] * self.column_sign[g.finger][None, :]
 
 
 def _is_prismatic(joint_model) -> bool:

@@ -199,6 +199,7 @@ def _finger_out(obj: ObjectModel, hand, cand: Candidate, k: int, finger) -> dict
         out["name"] = "palm" if i < 0 else hand.chains[i].name
         out["joints"] = [] if i < 0 else list(hand.chains[i].joints)
         out["tau_max"] = [_finite_or_none(float(t)) for t in finger.tau_max]
+        out["tau_min"] = [float(t) for t in finger.tau_min]
     else:
         out["tau_max"] = _finite_or_none(float(finger.tau_max[0]))
     return out

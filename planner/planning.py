@@ -253,7 +253,11 @@ def grasp_of_candidate(obj: ObjectModel, hand, cand: Candidate, friction: float,
                 fingers.append(Finger(contacts, cand.jacobians[k], np.zeros(0), name="palm"))
                 continue
             name = hand.chains[i].name
-            fingers.append(Finger(contacts, cand.jacobians[k], kin.tau_max[i], name=name))
+            fingers.append(
+                Finger(
+                    contacts, cand.jacobians[k], kin.tau_max[i], name=name, tau_min=kin.tau_min[i]
+                )
+            )
     for k, m in enumerate([] if isinstance(cand, HandCandidate) else cand.joints):
         contacts = [
             Contact(p, n)

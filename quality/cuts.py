@@ -17,7 +17,7 @@ for *every* direction (used where ``-y_eq . s`` is at least
 :data:`~cagegrasp.quality.tolerances.CUT_MIN_COSINE` times ``|y_eq| |s|``), and for every
 node of the mode search whose tangential rows allow the signs of ``y`` (their bounds are 0
 where finite, so they add nothing to ``B``; only the equilibrium rows, ``= -Q_known``, and
-the joint rows, ``[0, tau_max]``, do).  At the LP's own
+the joint rows, ``[tau_min, tau_max]``, do).  At the LP's own
 direction the cut is tight (``y_eq . s = -1``, ``B = -zeta*``).
 
 A node's LP is solved only to bound it; the cuts of earlier LPs bound it for free, so a node
@@ -62,10 +62,12 @@ class WrenchCuts:
     known_wrench : ndarray, shape (nw,)
         ``Q_known`` (the equilibrium rows are ``= -Q_known``), N and N m.
     tau_max : ndarray, shape (L_b,)
-        Limits of the force-limited joints (rows ``[0, tau_max]``), N m or N.
+        Limits of the force-limited joints (rows ``[tau_min, tau_max]``), N m or N.
     num_tangential : int
         Tangential rows, ``M (d - 1)``.
     capacity : int
+    tau_min : ndarray, shape (L_b,), optional
+        Their lower limits (default 0; negative for held joints).
     """
 
     def __init__(
@@ -74,9 +76,13 @@ class WrenchCuts:
         tau_max: np.ndarray,
         num_tangential: int,
         capacity: int = 512,
+        tau_min: np.ndarray | None = None,
     ):
         self._q = np.asarray(known_wrench, dtype=float)
         self._tau = np.asarray(tau_max, dtype=float)
+        self._tau_lo = (
+            np.zeros_like(self._tau) if tau_min is None else np.asarray(tau_min, dtype=float)
+        )
         self._nw, self._nb, self._nt = len(self._q), len(self._tau), int(num_tangential)
         self._shifts = (2 * np.arange(self._nt)).astype(np.int64)
         self._pending: list = []  # row duals not yet taken in
@@ -133,7 +139,12 @@ class WrenchCuts:
         lo, hi = self._size, self._size + len(rows)
         self._y[lo:hi] = y_eq
         self._y_norm[lo:hi] = np.sqrt((y_eq * y_eq).sum(axis=1))
-        self._b[lo:hi] = -(y_eq @ self._q) + np.minimum(rows[:, nw : nw + nb], 0.0) @ self._tau
+        y_tau = rows[:, nw : nw + nb]
+        self._b[lo:hi] = (
+            -(y_eq @ self._q)
+            + np.minimum(y_tau, 0.0) @ self._tau
+            + np.maximum(y_tau, 0.0) @ self._tau_lo
+        )
         if self._need.dtype == object:
             self._need[lo:hi] = [sum(int(v) << (2 * j) for j, v in enumerate(r)) for r in need]
         else:

@@ -5,14 +5,15 @@ For a direction ``l_i`` and a displacement mode ``(B, S)`` the LP is::
     maximize    zeta
     over        zeta >= 0,  k >= 0  (k in R^r, r = M E)
     subject to  zeta (R^(1/2))^-1 l_i + Q_known + W C k = 0        (nw rows: equilibrium)
-                0 <= J_j^T C k <= tau_max_j    for every force-limited joint j
+                tau_min_j <= J_j^T C k <= tau_max_j    for every force-limited joint j
                 t_lm . C_l k = 0               where b_l = 0          (eq. 8)
                 s_lm t_lm . C_l k <= 0         where s_lm = +-1       (eq. 7)
                 (t_lm . C_l k free             where b_l = 1, s_lm = 0)
 
 with ``C`` the friction-pyramid edges, ``W`` the contact wrench map about the COM, ``J`` the
 finger Jacobians (``tau = J^T C k``, paper eq. 10) and ``R = diag(I, M0 J0^-1)``.
-Position-controlled joints (``tau_max = inf``) have no row.  The LP is unbounded when the
+Position-controlled joints (``tau_max = inf``) have no row; ``tau_min_j`` is 0 but for a held
+joint (:class:`~cagegrasp.quality.grasp.Finger`).  The LP is unbounded when the
 fingers block the direction outright (``z_i = inf``).
 
 The model is built once per grasp; a direction changes only the ``zeta`` column, a mode only
@@ -50,6 +51,7 @@ def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
         ``wrench`` : (nw, r) ``W C``;
         ``torque`` : (L_b, r) ``J_j^T C`` for the force-limited joints;
         ``tau_max`` : (L_b,) their limits, N;
+        ``tau_min`` : (L_b,) their lower limits, N (0 but for held joints);
         ``tangential`` : (M (d-1), r) ``T^T C`` (row ``l (d-1) + m`` is ``t_lm . C_l``);
         ``scaling`` : (nw, nw) ``(R^(1/2))^-1``.
     """
@@ -68,6 +70,7 @@ def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
         "wrench": wrench,
         "torque": jproj[bounded],
         "tau_max": grasp.tau_max[bounded],
+        "tau_min": grasp.tau_min[bounded],
         "tangential": tangential,
         "scaling": disturbance_scaling(grasp.mass, grasp.inertia, d),
     }
@@ -109,7 +112,7 @@ class ForceModel:
         a1[nw + nb :, 1:] = mats["tangential"]
         a1[:nw, 0] = 1.0  # entries of the zeta column, set per direction
         q = grasp.known_wrench
-        row_lo = np.tile(np.concatenate([-q, np.zeros(nb), np.full(nt_rows, -INF)]), self.copies)
+        row_lo = np.tile(np.concatenate([-q, mats["tau_min"], np.full(nt_rows, -INF)]), self.copies)
         row_hi = np.tile(np.concatenate([-q, mats["tau_max"], np.full(nt_rows, INF)]), self.copies)
         ncol = ncol1 * self.copies
         cost = np.zeros(ncol)
@@ -139,7 +142,7 @@ class ForceModel:
         if _like is not None and _like.cuts is not None:
             self.cuts = _like.cuts
         elif self.copies == 1:
-            self.cuts = WrenchCuts(q, mats["tau_max"], nt_rows)
+            self.cuts = WrenchCuts(q, mats["tau_max"], nt_rows, tau_min=mats["tau_min"])
         else:
             self.cuts = None
 

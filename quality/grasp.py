@@ -137,9 +137,14 @@ class Finger:
     """A finger: its contacts and its joints.
 
     The finger's joint forces are ``tau = sum_k J_k^T f_k`` over its contacts (paper eq. 2), with
-    ``0 <= tau_j <= tau_max_j`` for each force-limited (hybrid-controlled) joint.  A joint with
-    ``tau_max = inf`` is position-controlled: it has no force row, and it does not move in the
-    kinematic feasibility test of the displacement modes (it behaves like the environment).
+    ``tau_min_j <= tau_j <= tau_max_j`` for each force-limited joint.  Three kinds of joint:
+
+    * *force-controlled* (hybrid, the paper's): ``tau_min = 0``, ``0 <= tau <= tau_max``; it
+      moves freely in the kinematic test of the displacement modes (eq. 9);
+    * *held* (position-controlled with a torque limit, a real motor holding a pre-shape):
+      ``tau_min < 0``, ``tau_min <= tau <= tau_max``; it does not move in eq. 9;
+    * *rigid* (position-controlled without limit): ``tau_max = inf``; no force row, and it does
+      not move in eq. 9 (it behaves like the environment).
 
     Parameters
     ----------
@@ -153,12 +158,16 @@ class Finger:
         Joint force limits, N (N m for a revolute joint); ``inf`` for position control.
     name : str, optional
         Label used in output.
+    tau_min : array_like, shape (L_i,), optional
+        Lower joint force limits, <= 0 (default 0: force-controlled); a negative one makes the
+        joint *held* (its ``tau_max`` must then be finite).
     """
 
     contacts: tuple[Contact, ...]
     jacobians: np.ndarray
     tau_max: np.ndarray
     name: str | None = None
+    tau_min: np.ndarray | None = None
 
     def __post_init__(self):
         contacts = tuple(self.contacts)
@@ -184,11 +193,27 @@ class Finger:
             raise InputError("finger: jacobians not finite")
         if np.any(np.isnan(tau)) or np.any(tau < 0):
             raise InputError(f"finger: tau_max must be >= 0 (inf: position control), got {tau}")
+        if self.tau_min is None:
+            low = np.zeros_like(tau)
+        else:
+            try:
+                low = np.atleast_1d(np.asarray(self.tau_min, dtype=float))
+            except (TypeError, ValueError):
+                raise InputError("finger: tau_min must be numeric") from None
+            if low.shape != tau.shape:
+                raise InputError(f"finger: tau_min must have {tau.size} entries, got {low.shape}")
+            if not np.all(np.isfinite(low)) or np.any(low > 0):
+                raise InputError(f"finger: tau_min must be finite and <= 0, got {low}")
+            if np.any((low < 0) & ~np.isfinite(tau)):
+                raise InputError("finger: a held joint (tau_min < 0) needs a finite tau_max")
+            low = low + 0.0  # no -0.0
         jac.setflags(write=False)
         tau.setflags(write=False)
+        low.setflags(write=False)
         object.__setattr__(self, "contacts", contacts)
         object.__setattr__(self, "jacobians", jac)
         object.__setattr__(self, "tau_max", tau)
+        object.__setattr__(self, "tau_min", low)
 
     @classmethod
     def prismatic(
@@ -243,6 +268,8 @@ def _check_magnitudes(fingers, mass, inertia, wrench, mu) -> None:
         finite = f.tau_max[np.isfinite(f.tau_max)]
         if finite.size:
             limits.check_range("force", float(finite.max()), "finger: tau_max (N)")
+        if np.any(f.tau_min < 0):
+            limits.check_range("force", float(-f.tau_min.min()), "finger: tau_min (N)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -392,3 +419,15 @@ class Grasp:
     def tau_max(self) -> np.ndarray:
         """Joint force limits, shape (L,), ``inf`` for position-controlled joints."""
         return np.concatenate([f.tau_max for f in self.fingers])
+
+    @cached_property
+    def tau_min(self) -> np.ndarray:
+        """Lower joint force limits, shape (L,): 0 for force-controlled joints, negative for
+        held ones (see :class:`Finger`)."""
+        return np.concatenate([f.tau_min for f in self.fingers])
+
+    @cached_property
+    def held(self) -> np.ndarray:
+        """Joints that do not move in eq. 9, shape (L,) of bool: the rigid ones (``tau_max =
+        inf``) and the held ones (``tau_min < 0``)."""
+        return ~np.isfinite(self.tau_max) | (self.tau_min < 0)

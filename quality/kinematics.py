@@ -11,8 +11,9 @@ purely tangential, with the tangential components of the mode's signs:
     t_lm . u_l = s_lm q_lm,  q_lm >= 1    where s_lm = +-1,
     t_lm . u_l = 0                        where s_lm = 0.
 
-Contacts with ``b_l = 0`` impose nothing.  Position-controlled joints (``tau_max = inf``) do not
-move: their ``theta_dot`` is fixed at 0.  The conditions are homogeneous in ``(V, theta_dot)``,
+Contacts with ``b_l = 0`` impose nothing.  Position-controlled joints (rigid, ``tau_max = inf``,
+or held, ``tau_min < 0``: :attr:`~cagegrasp.quality.grasp.Grasp.held`) do not move: their
+``theta_dot`` is fixed at 0.  The conditions are homogeneous in ``(V, theta_dot)``,
 so ``t . u = s q, q >= 1`` is the same as ``s (t . u) >= 1``: the persistent model
 (:class:`KinematicModel`) states every condition as bounds on the rows ``n . u`` and
 ``t . u``, and :func:`is_feasible_literal` builds eq. 9 literally for the reference path.
@@ -154,7 +155,7 @@ class KinematicModel:
         nw = grasp.wrench_dimension
         col_lo = np.full(ncol, -np.inf)
         col_hi = np.full(ncol, np.inf)
-        fixed = nw + np.flatnonzero(~np.isfinite(grasp.tau_max))
+        fixed = nw + np.flatnonzero(grasp.held)
         col_lo[fixed] = col_hi[fixed] = 0.0
         free = np.full(len(full), np.inf)
         lp = dense_lp(np.zeros(ncol), full, -free, free, col_lo, col_hi)
@@ -399,7 +400,7 @@ def is_feasible_literal(grasp: Grasp, states) -> bool:
     ncol = nw + nj + m * nt
     col_lo = np.concatenate([np.full(nw + nj, -np.inf), np.ones(m * nt)])
     col_hi = np.full(ncol, np.inf)
-    fixed = nw + np.flatnonzero(~np.isfinite(grasp.tau_max))
+    fixed = nw + np.flatnonzero(grasp.held)
     col_lo[fixed] = col_hi[fixed] = 0.0
     c = np.concatenate([np.zeros(nw + nj), np.ones(m * nt)])
     res = solve_dense(c, a, np.zeros(m * d), np.zeros(m * d), col_lo, col_hi, maximize=True)

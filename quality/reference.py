@@ -72,7 +72,7 @@ def solve_eq13_literal(
     Unknowns ``(zeta, k, tau_b)`` with ``tau_b`` the force-limited joints::
 
         zeta R^(-1/2) l_i + W C k = -Q_known
-        J_b^T C k - tau_b = 0,          0 <= tau_b <= tau_max
+        J_b^T C k - tau_b = 0,          tau_min <= tau_b <= tau_max
         T^T (I - B) C k = 0
         S T^T C k <= 0
         k >= 0, zeta >= 0
@@ -107,7 +107,7 @@ def solve_eq13_literal(
     q = grasp.known_wrench
     row_lo = np.concatenate([-q, np.zeros(nb), np.zeros(m * nt), np.full(m * nt, -np.inf)])
     row_hi = np.concatenate([-q, np.zeros(nb), np.zeros(m * nt), np.zeros(m * nt)])
-    col_lo = np.zeros(1 + r + nb)
+    col_lo = np.concatenate([np.zeros(1 + r), grasp.tau_min[bounded]])
     col_hi = np.concatenate([[np.inf if l_i is not None else 0.0], np.full(r, np.inf)])
     col_hi = np.concatenate([col_hi, grasp.tau_max[bounded]])
     cost = np.zeros(1 + r + nb)

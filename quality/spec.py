@@ -20,6 +20,8 @@
                                                          unit joint motion (closing positive)
                   "tau_max": [.. L ..] | 40.0 | null,   per joint (null: position-controlled)
                                    (L = 0, rows [], tau_max []: a body that cannot move, a palm)
+                  "tau_min": [.. L ..],     optional, <= 0 (default 0); < 0: a held joint,
+                                            position-controlled within [tau_min, tau_max]
                   "joint_names": [.. L ..], ...}        optional labels
      "directions": "paper" | "uniform:N" | "uniform:N:SEED" | [[..], ..],   optional
      "name": "..."}                    optional label
@@ -56,7 +58,7 @@ _TOP_KEYS = {
     "name",
 }
 _REQUIRED = ("dimension", "mass", "inertia", "known_wrench", "friction", "fingers")
-_FINGER_KEYS = {"joint", "jacobians", "joint_names", "tau_max", "contacts", "name"}
+_FINGER_KEYS = {"joint", "jacobians", "joint_names", "tau_max", "tau_min", "contacts", "name"}
 _CONTACT_KEYS = {"position", "normal", "tangent"}
 
 
@@ -198,6 +200,8 @@ def parse_spec(obj) -> ParsedSpec:
         joint = None
         if "joint" in f:
             joint = _nonzero(_vector(f["joint"], dim, f"{fw}.joint"), f"{fw}.joint")
+            if "tau_min" in f:
+                raise SpecError("applies to 'jacobians' fingers (held joints)", f"{fw}.tau_min")
         if "tau_max" in f:
             tau = f["tau_max"]
             if joint is not None or not isinstance(tau, list):
@@ -279,6 +283,12 @@ def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
         tau_arr = np.array(tau, dtype=float)
     else:
         tau_arr = np.full(width, tau, dtype=float)
+    tau_min = None
+    if "tau_min" in f:
+        low = f["tau_min"]
+        if not isinstance(low, list) or len(low) != width:
+            raise SpecError(f"expected {width} numbers (one per joint)", f"{fw}.tau_min")
+        tau_min = np.array([_number(x, f"{fw}.tau_min[{j}]") for j, x in enumerate(low)])
     names = f.get("joint_names")
     if names is not None and (
         not isinstance(names, list)
@@ -287,7 +297,7 @@ def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
     ):
         raise SpecError(f"expected {width} joint names", f"{fw}.joint_names")
     try:
-        return Finger(contacts, jac, tau_arr, name)
+        return Finger(contacts, jac, tau_arr, name, tau_min=tau_min)
     except InputError as exc:
         raise SpecError(str(exc).removeprefix("finger: "), fw) from None
 
@@ -309,6 +319,7 @@ def grasp_to_spec(
             axis is not None
             and abs(float(np.linalg.norm(axis)) - 1.0) < 1e-12
             and np.array_equal(f.jacobians, np.repeat(f.jacobians[:1], len(f.contacts), axis=0))
+            and not np.any(f.tau_min < 0)
         )
         if prismatic:
             entry = {
@@ -320,6 +331,8 @@ def grasp_to_spec(
                 "jacobians": f.jacobians.tolist(),
                 "tau_max": [None if math.isinf(t) else float(t) for t in f.tau_max],
             }
+            if np.any(f.tau_min < 0):
+                entry["tau_min"] = f.tau_min.tolist()
         entry.update(
             {
                 "contacts": [

@@ -188,16 +188,20 @@ def test_contact_jacobians_match_finite_differences(name):
                 np.testing.assert_allclose(jac[:, c], numeric, atol=1e-6)
 
 
-def test_force_limits_default_to_the_urdf_effort_and_closing_zero_is_position_control():
+def test_force_limits_default_to_the_urdf_effort_and_closing_zero_is_held():
     kin = kinematic_hand(urdf_hand_from_file(_hand_file("three_finger")))
     assert [list(t) for t in kin.tau_max] == [[2.0, 2.0, 2.0], [2.0, 2.0], [2.0, 2.0]]
+    assert [list(t) for t in kin.tau_min] == [[0.0, 0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]
     data = _description()
     data["fingers"][1]["closing"] = [0, -1]
-    data["tau_max"] = {"f0_j0": 1.5, "f2_j1": None}
+    data["fingers"][2]["closing"] = [0, -1]
+    data["tau_max"] = {"f0_j0": 1.5, "f2_j1": None, "f2_j0": None}
     kin = kinematic_hand(urdf_hand_from_dict(data, "hand", HANDS))
     assert list(kin.tau_max[0]) == [1.5, 2.0, 2.0]
-    assert list(kin.tau_max[1]) == [math.inf, 2.0]
-    assert list(kin.tau_max[2]) == [2.0, math.inf]
+    # held at the pre-shape by its motor: the URDF's effort, both ways
+    assert list(kin.tau_max[1]) == [2.0, 2.0] and list(kin.tau_min[1]) == [-2.0, 0.0]
+    # held without a limit: rigid
+    assert list(kin.tau_max[2]) == [math.inf, math.inf] and list(kin.tau_min[2]) == [0.0, 0.0]
 
 
 # -- planning: the grasps are executable ----------------------------------------------------------

@@ -91,7 +91,7 @@ def coulomb_statics(grasp, l_i: np.ndarray, states, slips) -> float | None:
                     f_l = C_l k_l,  k_l >= 0                    (stick: inside the cone)
                     f_l = a_l (n_l - mu s_l),  a_l >= 0          (slide: Coulomb, on the cone)
                     f_l = 0                                     (free)
-                    0 <= tau_j = sum_l J_jl^T f_l <= tau_max_j   (each finger joint)
+                    tau_min_j <= tau_j = sum_l J_jl^T f_l <= tau_max_j   (each joint)
 
     Parameters
     ----------
@@ -140,7 +140,7 @@ def coulomb_statics(grasp, l_i: np.ndarray, states, slips) -> float | None:
                     if k == start + m:
                         row[v] = f.jacobians[m, :, j] @ cols[v]
             rows.append(row[None])
-            lower.append([0.0])
+            lower.append([float(f.tau_min[j])])
             upper.append([float(f.tau_max[j])])
         start += len(f.contacts)
     c = np.zeros(nv)
