@@ -912,6 +912,16 @@ class KinematicHand:
                 finger_of_joint.setdefault(jid, finger_of_joint[k])
         self.q_preshape = self._config(hand.preshape, "open")
         self.q_closed = self._config(hand.closed, "close")
+        self.couplings = self._couplings(path, finger_joints)
+        for cp in self.couplings:  # a follower is where its leader puts it, open and closed
+            for q in (self.q_preshape, self.q_closed):
+                q[cp.follower_q] = cp.multiplier * q[cp.leader_q] + cp.offset
+                lo, hi = self.lower[cp.follower_q], self.upper[cp.follower_q]
+                if not lo - 1e-9 <= q[cp.follower_q] <= hi + 1e-9:
+                    raise InputError(
+                        f"hand {hand.name}: the mimic joint {cp.follower} would be at "
+                        f"{q[cp.follower_q]:g}, outside its limits [{lo:g}, {hi:g}]"
+                    )
         for c in hand.chains:
             for j, s in zip(c.joints, c.closing, strict=True):
                 k = model.joints[self.joint_ids[j]].idx_q
@@ -942,6 +952,49 @@ class KinematicHand:
         if not any(g.finger >= 0 for g in self.geometries):
             raise InputError(f"hand {hand.name}: no finger link has collision geometry")
         self.thinnest = min(_thinnest(g) for g in self.geometries)
+
+    def _couplings(self, path: str, finger_joints: list[str]) -> list[Coupling]:
+        """The URDF's ``<mimic>`` joints among the fingers' joints: a follower moves as
+        ``q_f = multiplier * q_l + offset`` of its leader, a joint of another finger, both
+        closing together."""
+        hand = self.hand
+        out = []
+        chain_of = {j: i for i, c in enumerate(hand.chains) for j in c.joints}
+        closing = {j: s for c in hand.chains for j, s in zip(c.joints, c.closing, strict=True)}
+        mimics = urdf_mimics(path)
+        for follower, (leader, mult, offset) in mimics.items():
+            if follower not in chain_of:
+                continue  # a joint outside the fingers (locked with the arm)
+            where = f"hand {hand.name}: joint {follower} mimics {leader}"
+            if leader not in chain_of:
+                raise InputError(f"{where}, which is not a finger joint (list it in a finger)")
+            if chain_of[leader] == chain_of[follower]:
+                raise InputError(f"{where} of the same finger: not supported")
+            if leader in mimics:
+                raise InputError(f"{where}, itself a mimic joint: not supported")
+            if closing[leader] * closing[follower] * mult <= 0:
+                raise InputError(
+                    f"{where} (multiplier {mult:g}): the two must close together (give both "
+                    "a closing direction that the multiplier maps one onto the other)"
+                )
+            jl, jf = self.joint_ids[leader], self.joint_ids[follower]
+            out.append(
+                Coupling(
+                    follower=follower,
+                    leader=leader,
+                    multiplier=float(mult),
+                    offset=float(offset),
+                    follower_q=int(self.model.joints[jf].idx_q),
+                    leader_q=int(self.model.joints[jl].idx_q),
+                    follower_finger=chain_of[follower],
+                    leader_finger=chain_of[leader],
+                    prismatic=bool(
+                        _is_prismatic(self.model.joints[jf])
+                        and _is_prismatic(self.model.joints[jl])
+                    ),
+                )
+            )
+        return out
 
     def _config(self, values: dict, end: str) -> np.ndarray:
         """A configuration: given values (clipped into the limits, which must hold them),
@@ -1026,6 +1079,67 @@ class KinematicHand:
         lin_palm = palm.rotation.T @ lin
         cols = self.finger_v[g.finger]
         return lin_palm[:, cols] * self.column_sign[g.finger][None, :]
+
+
+@dataclass(frozen=True)
+class Coupling:
+    """A finger joint that mimics another finger's (URDF ``<mimic>``).
+
+    Attributes
+    ----------
+    follower, leader : str
+        Joint names: ``q_follower = multiplier * q_leader + offset``.
+    multiplier, offset : float
+    follower_q, leader_q : int
+        Their indices in ``q``.
+    follower_finger, leader_finger : int
+        Their fingers.
+    prismatic : bool
+        Both joints prismatic (a parallel gripper's jaws): the closing centres the palm
+        between the touches, as a parallel gripper does.
+    """
+
+    follower: str
+    leader: str
+    multiplier: float
+    offset: float
+    follower_q: int
+    leader_q: int
+    follower_finger: int
+    leader_finger: int
+    prismatic: bool
+
+
+def urdf_mimics(path: str) -> dict[str, tuple[str, float, float]]:
+    """The ``<mimic>`` elements of a URDF: follower joint -> (leader, multiplier, offset).
+
+    Raises
+    ------
+    InputError
+        An XML the reader refuses (pinocchio read it first, so this is rare).
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise InputError(f"cannot read the <mimic> joints of {path}: {exc}") from None
+    out = {}
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is None or joint.get("name") is None or mimic.get("joint") is None:
+            continue
+        try:
+            mult = float(mimic.get("multiplier", "1"))
+            offset = float(mimic.get("offset", "0"))
+        except ValueError:
+            raise InputError(
+                f"{path}: joint {joint.get('name')}: <mimic> multiplier and offset must be numbers"
+            ) from None
+        if not (math.isfinite(mult) and math.isfinite(offset)):
+            raise InputError(f"{path}: joint {joint.get('name')}: <mimic> values not finite")
+        out[joint.get("name")] = (mimic.get("joint"), mult, offset)
+    return out
 
 
 def _is_prismatic(joint_model) -> bool:

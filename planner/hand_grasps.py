@@ -440,7 +440,75 @@ class HandPlacer:
         reached = self.approach(pose)
         if isinstance(reached, Closure):
             return reached
-        return self.at(reached, self.close(reached))
+        q = self.close(reached)
+        if self.kin.couplings:
+            reached, q = self.couple(reached, q)
+        return self.at(reached, q)
+
+    def couple(self, pose: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Honour the URDF's mimic joints (:attr:`KinematicHand.couplings`) in a closing made
+        finger by finger: the pose and configuration at which each follower is where its leader
+        puts it (``q_f = multiplier q_l + offset``), a robot's coupled fingers.
+
+        Each pair closed on its own by ``t_l`` and ``t_f`` (closing travel, rad or m).  Coupled,
+        the pair travels together: for two prismatic jaws closing towards each other the palm
+        moves along the leader's axis by ``s = (k t_l - t_f) / (1 + k)`` (``k`` the travel
+        ratio) so that both touch, as a parallel gripper centres itself between the touches,
+        and the fingers close again from there; other couplings stop where the first of the two
+        touches (the other one cannot go on without its leader).  Every follower then takes the
+        smaller of the two travels, so that neither link goes further than its own closing found
+        free."""
+        kin = self.kin
+        pre = kin.q_preshape
+        for cp in kin.couplings:
+            lead, fol = self._travels(cp, q)
+            k = cp.multiplier * self._sign(cp.follower) * self._sign(cp.leader)
+            if not cp.prismatic:
+                continue
+            axis_l = self._axis(cp.leader_finger, cp.leader, q)
+            axis_f = self._axis(cp.follower_finger, cp.follower, q)
+            if axis_l is None or axis_f is None or float(axis_l @ axis_f) > -0.99:
+                continue  # not two jaws closing towards each other: no centring
+            shift = (k * lead - fol) / (1.0 + k)
+            pose = pose.copy()
+            pose[:3, 3] += pose[:3, :3] @ (shift * axis_l)
+        if any(cp.prismatic for cp in kin.couplings):
+            q = self.close(pose)  # again from the centred palm
+        q = q.copy()
+        for cp in kin.couplings:
+            lead, fol = self._travels(cp, q)
+            k = cp.multiplier * self._sign(cp.follower) * self._sign(cp.leader)
+            t = min(lead, fol / k)
+            q[cp.leader_q] = pre[cp.leader_q] + self._sign(cp.leader) * t
+            q[cp.follower_q] = cp.multiplier * q[cp.leader_q] + cp.offset
+        return pose, q
+
+    def _sign(self, joint: str) -> float:
+        """A finger joint's closing direction, +-1."""
+        for c in self.kin.hand.chains:
+            if joint in c.joints:
+                return float(c.closing[c.joints.index(joint)])
+        raise KeyError(joint)  # pragma: no cover - couplings are between finger joints
+
+    def _travels(self, cp, q: np.ndarray) -> tuple[float, float]:
+        """How far leader and follower closed from the pre-shape (>= 0)."""
+        pre = self.kin.q_preshape
+        lead = self._sign(cp.leader) * (q[cp.leader_q] - pre[cp.leader_q])
+        fol = self._sign(cp.follower) * (q[cp.follower_q] - pre[cp.follower_q])
+        return max(0.0, float(lead)), max(0.0, float(fol))
+
+    def _axis(self, finger: int, joint: str, q: np.ndarray) -> np.ndarray | None:
+        """The palm-frame direction a prismatic joint's link moves as it closes (unit)."""
+        kin = self.kin
+        chain = kin.hand.chains[finger]
+        col = chain.joints.index(joint)
+        for k, g in enumerate(kin.geometries):
+            if g.finger == finger and g.carrier >= col:
+                kin.placements(q)
+                v = kin.contact_jacobian(q, k, np.zeros(3))[:, col]
+                n = float(np.linalg.norm(v))
+                return v / n if n > 1e-12 else None
+        return None
 
     def at(self, pose: np.ndarray, q: np.ndarray) -> HandCandidate | Closure:
         """The grasp of the hand at palm ``pose`` (4x4, COM frame) and configuration ``q``

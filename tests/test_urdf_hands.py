@@ -559,3 +559,55 @@ def test_allegro_on_every_builtin_shape_is_executable_and_reproducible(tmp_path,
         res = robustness(parsed.grasp, parsed.directions)
         assert res.status == g["status"]
         _same_values(res.to_dict()["profile"], g["profile"])
+
+
+# -- mimic joints (issue 22) --------------------------------------------------------------------
+def _joints_of(g) -> dict:
+    return dict(zip(g["joint_names"], g["joint_values"], strict=True))
+
+
+def test_a_mimic_jaw_closes_with_its_leader_and_the_grasp_is_executable(tmp_path):
+    """The second jaw mimics the first (one motor): every grasp has q1 = q0 exactly, the palm
+    centred between the touches, both jaws touching, and the links where the document says."""
+    _, doc = _plan(tmp_path, "box", _hand_file("mimic_jaw"), samples="8")
+    assert doc["holding"] >= 1
+    for g in doc["grasps"]:
+        q = _joints_of(g)
+        assert q["slide1"] == q["slide0"]
+        assert g["pregrasp"]["joint_values"][0] == g["pregrasp"]["joint_values"][1]
+    for g in doc["grasps"]:
+        if g["status"] == "holds":
+            assert {c["link"] for c in g["contacts"]} == {"jaw0", "jaw1"}
+    _check_executable(doc)
+
+
+@needs_robots
+def test_the_panda_fingers_take_values_a_robot_can(tmp_path):
+    _, doc = _plan(tmp_path, "box", "panda", samples="6")
+    assert doc["grasps"]
+    for g in doc["grasps"]:
+        q = _joints_of(g)
+        assert q["panda_finger_joint2"] == q["panda_finger_joint1"]  # its URDF's <mimic>
+
+
+@pytest.mark.parametrize(
+    ("mimic", "closing", "match"),
+    [
+        ('<mimic joint="slide0" multiplier="-1"/>', [-1, -1], "must close together"),
+        ('<mimic joint="slide0" multiplier="x"/>', [-1, -1], r"multiplier value \(x\) is not a"),
+        ('<mimic joint="palm"/>', [-1, -1], "mimics palm, which is not a finger joint"),
+    ],
+)
+def test_a_mimic_the_closing_cannot_honour_is_refused(tmp_path, mimic, closing, match):
+    urdf = tmp_path / "m.urdf"
+    text = open(os.path.join(HANDS, "prismatic_jaw.urdf")).read()
+    text = text.replace(
+        'velocity="1"/></joint>\n</robot>', f'velocity="1"/>{mimic}</joint>\n</robot>'
+    )
+    urdf.write_text(text)
+    data = json.load(open(_hand_file("prismatic_jaw")))
+    data["urdf"] = str(urdf)
+    for f, c in zip(data["fingers"], closing, strict=True):
+        f["closing"] = [c]
+    with pytest.raises(InputError, match=match):
+        kinematic_hand(urdf_hand_from_dict(data, "hand", str(tmp_path)))
