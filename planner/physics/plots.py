@@ -30,7 +30,7 @@ def check_chart(checks: Sequence, path: str, option: str = "--plot", inputs=()) 
     checks = list(checks)
     k_max = max(len(c.directions) for c in checks)
     fig, axes = plt.subplots(
-        len(checks), 1, figsize=(max(6.0, 0.3 * k_max + 2), 3.2 * len(checks)), dpi=120
+        len(checks), 1, figsize=(max(6.0, 0.3 * k_max + 2) + 1.6, 3.2 * len(checks)), dpi=120
     )
     axes = np.atleast_1d(axes)
     for ax, check in zip(axes, checks, strict=True):
@@ -68,10 +68,11 @@ def check_chart(checks: Sequence, path: str, option: str = "--plot", inputs=()) 
             else f": median |error| {100 * s['median_abs_error']:.2g} %, "
             f"max {100 * s['max_abs_error']:.2g} %"
         )
-        ax.set_title(f"{check.name}{err}", fontsize=9)
+        ax.set_title(f"{check.name}{err}", fontsize=9, loc="left")
         ax.set_ylim(0, top * 1.1)
         ax.set_ylabel("load [N]")
-        ax.legend(fontsize=7)
+        # right of the panel: never over the bars or the title
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
     return save_png(fig, path, option, inputs)
 
