@@ -42,6 +42,11 @@ MIN_EXTENT_M = 1e-4
 MAX_EXTENT_M = 100.0
 
 
+#: A mesh whose volume is below this fraction of its extent cubed bounds no solid (a sheet,
+#: or a hole "filled" by faces lying on the surface): 1e-9 is a 5 cm part 0.05 nm thick.
+ZERO_VOLUME_FRACTION = 1e-9
+
+
 class MeshError(InputError):
     """A mesh that cannot be used, with what is wrong."""
 
@@ -463,6 +468,12 @@ def _validated(
         )
     contact_faces = None
     report = mesh_report(mesh)
+    if remesh and not report.watertight:
+        # open surfaces (a sheet, a scan's shell, broken parts): one solid of all of it first,
+        # then its pieces (a sheet has no volume to weigh pieces by, or to merge)
+        mesh, contact_faces, done = remesh_solid(mesh, where)
+        notes.extend(done)
+        report = mesh_report(mesh)
     mesh, done = merge_bodies(mesh, where, body)
     if done:
         notes.extend(done)
@@ -475,8 +486,14 @@ def _validated(
                     f"{int(gaps.sum())} faces across small gaps between the merged bodies take "
                     "no contacts"
                 )
-    if not (report.watertight and report.winding_consistent):
+    flat = abs(float(mesh.volume)) <= ZERO_VOLUME_FRACTION * extent0**3
+    if not (report.watertight and report.winding_consistent) or flat:
         if not remesh:
+            if report.watertight and report.winding_consistent:  # closed, but on nothing
+                raise MeshError(
+                    f"{where}: zero volume: a surface that bounds no solid (--remesh thickens "
+                    "it into one)"
+                )
             problems = report.problems() or "not closed"
             hint = "try --remesh" if repair else "try --repair, or --remesh"
             raise MeshError(f"{where}: not a closed solid: {problems} ({hint})")
@@ -492,8 +509,9 @@ def _validated(
         mesh.invert()
         volume = -volume
         notes.append("faces pointed inwards: inverted")
-    if volume <= 1e-12 * extent**3:
-        raise MeshError(f"{where}: zero volume (flat or degenerate)")
+    if volume <= ZERO_VOLUME_FRACTION * extent**3:
+        hint = "" if remesh else " (--remesh thickens a surface into a solid)"
+        raise MeshError(f"{where}: zero volume (flat or degenerate){hint}")
     if mass is not None:
         if not (math.isfinite(mass) and mass > 0):
             raise MeshError(f"--mass must be a positive number of kg, got {mass!r}")

@@ -278,9 +278,11 @@ def merge_bodies(mesh, where: str, body: int | None = None):
         order = np.argsort(volumes)[::-1]
         if body is None:
             listed = ", ".join(f"{volumes[k] * 1e6:.3g}" for k in order[:6])
+            open_ = not all(b.is_volume for b in bodies)
             raise MeshError(
                 f"{where}: {len(groups)} separate pieces (volumes {listed} cm^3, largest "
                 "first): pick one with --body K (0 the largest)"
+                + ("; some are open surfaces: --remesh makes solids of them" if open_ else "")
             )
         if not 0 <= body < len(groups):
             raise MeshError(
@@ -346,10 +348,14 @@ def remesh_solid(mesh, where: str, cells: int = REMESH_CELLS):
     except Exception:  # voxelisation fails on some degenerate inputs: fall through
         solid = None
     if solid is not None and solid.is_watertight and solid.volume > 0:
+        median, worst = surface_distance(solid, mesh)
+        shell = abs(float(mesh.volume)) <= 1e-9 * size**3 or not mesh.is_watertight
+        how = "a surface thickened into a solid" if shell else "remeshed"
         note = (
-            f"remeshed from voxels ({cells} cells across, {pitch * 1e3:.3g} mm each; the "
-            f"surface within about {0.5 * pitch * 1e3:.2g} mm of the file's): volume "
-            f"{float(solid.volume) * 1e6:.4g} cm^3, convex hull {hull_volume * 1e6:.4g} cm^3"
+            f"{how} from voxels ({cells} cells across, {pitch * 1e3:.3g} mm each): the "
+            f"surface {median * 1e3:.2g} mm from the file's (median), {worst * 1e3:.2g} mm at "
+            f"most (measured); volume {float(solid.volume) * 1e6:.4g} cm^3, convex hull "
+            f"{hull_volume * 1e6:.4g} cm^3"
         )
         return solid, None, [note]
     hull = mesh.convex_hull
@@ -362,6 +368,37 @@ def remesh_solid(mesh, where: str, cells: int = REMESH_CELLS):
         "surface"
     )
     return hull, mask, [note]
+
+
+#: Vertices of a remeshed surface whose distance to the file's is measured, at most (evenly
+#: thinned beyond; a thinned sample misses the farthest vertices, at a sheet's rim say, so
+#: the cap is high: 14 us a vertex, a 64-cell remesh has a few tens of thousands): the note
+#: states the median and the largest.
+DISTANCE_SAMPLES = 200_000
+
+
+def surface_distance(new, original) -> tuple[float, float]:
+    """How far a remeshed surface lies from the original one, m: the median and the largest
+    distance (FCL) from its vertices (at most :data:`DISTANCE_SAMPLES`) to the original mesh."""
+    import fcl
+
+    bvh = fcl.BVHModel()
+    bvh.beginModel(len(original.vertices), len(original.faces))
+    bvh.addSubModel(
+        np.asarray(original.vertices, dtype=float), np.asarray(original.faces, dtype=int)
+    )
+    bvh.endModel()
+    target = fcl.CollisionObject(bvh, fcl.Transform())
+    verts = np.asarray(new.vertices, dtype=float)
+    step = max(1, len(verts) // DISTANCE_SAMPLES)
+    point = fcl.CollisionObject(fcl.Sphere(1e-12), fcl.Transform())
+    dist = []
+    for v in verts[::step]:
+        point.setTranslation(v)
+        dist.append(
+            max(0.0, fcl.distance(point, target, fcl.DistanceRequest(), fcl.DistanceResult()))
+        )
+    return float(np.median(dist)), float(np.max(dist))
 
 
 def _on_surface(hull, original, tol: float) -> np.ndarray:

@@ -47,7 +47,10 @@ def _bad_files(tmp_path):
         "inconsistent face winding (try --repair, or --remesh)",
     )
     flat = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n"
-    files["flat"] = (_write(tmp_path, "flat.obj", flat), "zero volume (flat or degenerate)")
+    files["flat"] = (
+        _write(tmp_path, "flat.obj", flat),
+        "zero volume: a surface that bounds no solid (--remesh",
+    )
     files["scale"] = (_write(tmp_path, "huge.obj", _cube_obj(500.0)), "absurd size")
     files["format"] = (_write(tmp_path, "mesh.xyz3", "1 2 3"), "unsupported format")
     return files

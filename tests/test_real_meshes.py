@@ -171,3 +171,45 @@ def test_the_up_axis_of_a_y_up_file(tmp_path):
         == 0
     )
     assert json.loads(out.read_text())["gravity_m_s2"] == [9.81, 0.0, 0.0]
+
+
+# -- surfaces that bound no volume (issue 22, item 10) --------------------------------------------
+def _two_sheets(tmp_path):
+    a = trimesh.Trimesh(
+        vertices=[[0, 0, 0], [50, 0, 0], [50, 50, 0], [0, 50, 0]], faces=[[0, 1, 2], [0, 2, 3]]
+    )
+    b = a.copy()
+    b.apply_translation([0, 0, 20])
+    return _export(tmp_path, trimesh.util.concatenate([a, b]), "sheets.stl")
+
+
+def test_two_open_sheets_lead_somewhere(tmp_path):
+    path = _two_sheets(tmp_path)
+    with pytest.raises(MeshError, match="open surfaces: --remesh makes solids of them"):
+        load_mesh(path, units="mm")
+    with pytest.raises(MeshError, match=r"zero volume: a surface that bounds no solid \(--remesh"):
+        load_mesh(path, units="mm", body=0, repair=True)
+    # --remesh thickens them; their pieces then have volumes to choose by
+    with pytest.raises(MeshError, match=r"2 separate pieces \(volumes 1\.\d+, 1\.\d+ cm\^3"):
+        load_mesh(path, units="mm", remesh=True)
+    obj = load_mesh(path, units="mm", remesh=True, body=0)
+    assert obj.mesh.is_watertight and obj.mesh.volume > 0
+    assert any("a surface thickened into a solid" in n for n in obj.notes)
+
+
+def test_the_remesh_note_states_the_distance_it_measured(tmp_path):
+    """The note's largest distance is the surface's: every vertex of the remeshed solid is
+    within it (2 % slack for the thinned sample) of the file's surface."""
+    import re
+
+    from cagegrasp.objects.repair import surface_distance
+
+    path = _two_sheets(tmp_path)
+    obj = load_mesh(path, units="mm", remesh=True, body=0)
+    note = next(n for n in obj.notes if "from voxels" in n)
+    stated = float(re.search(r"([\d.]+) mm at most \(measured\)", note).group(1)) * 1e-3
+    original = trimesh.load(path, force="mesh")
+    original.apply_scale(1e-3)
+    original.apply_translation(-obj.com_in_file * 1e-3)  # the COM frame, m
+    _, worst = surface_distance(obj.mesh, original)
+    assert worst <= stated * 1.02 + 1e-6
