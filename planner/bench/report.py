@@ -30,14 +30,58 @@ SUMMARY_FIELDS = (
     "seed",
     "status",
     "error_class",
+    "requested",
     "evaluated",
     "holding",
     "holding_rate",
     "best_min_N",
     "best_epsilon",
+    "rejected",
+    "warnings",
     "wall_s",
     "task",
 )
+
+#: Rejection reasons a task's row names, most frequent first.
+TOP_REJECTIONS = 3
+
+
+def _rejections(counts: dict) -> str:
+    """``"below_table 81 %, wider_than_stroke 12 %"``: the most frequent rejections, as shares
+    of the placements drawn."""
+    drawn = counts.get("candidates") or 0
+    rejected = sorted(
+        ((n, k) for k, n in (counts.get("rejected") or {}).items() if n), reverse=True
+    )[:TOP_REJECTIONS]
+    if not drawn or not rejected:
+        return ""
+
+    def share(n: int) -> str:
+        pct = 100.0 * n / drawn
+        return "<1 %" if pct < 0.5 else f"{pct:.0f} %"
+
+    return ", ".join(f"{k} {share(n)}" for n, k in rejected)
+
+
+def _held_of(rows: list[dict]) -> str:
+    """``"3/5 of 20"``: grasps that hold / evaluated, of the placements requested (summed over
+    the cell's seeds)."""
+    done = [r for r in rows if r["evaluated"] != ""]
+    if not done:
+        return "-"
+    held = sum(int(r["holding"] or 0) for r in done)
+    evaluated = sum(int(r["evaluated"]) for r in done)
+    asked = sum(int(r["requested"] or 0) for r in done)
+    return f"{held}/{evaluated} of {asked}"
+
+
+def _figure(x, digits: int = 3) -> str:
+    """A number for the page: 3 significant digits, ``inf`` as such, blanks kept."""
+    if x == "" or x is None:
+        return ""
+    if isinstance(x, float):
+        return "inf" if math.isinf(x) else f"{x:.{digits}g}"
+    return str(x)
 
 
 def summary_rows(results: list[dict]) -> list[dict]:
@@ -56,11 +100,14 @@ def summary_rows(results: list[dict]) -> list[dict]:
                 "seed": spec["seed"],
                 "status": r["status"],
                 "error_class": r.get("error_class") or "",
+                "requested": spec.get("samples", ""),
                 "evaluated": evaluated if evaluated is not None else "",
                 "holding": counts.get("holding", ""),
                 "holding_rate": (round(counts["holding"] / evaluated, 4) if evaluated else ""),
                 "best_min_N": max(mins) if mins else "",
                 "best_epsilon": max((g["epsilon"] for g in holds), default=""),
+                "rejected": _rejections(counts),
+                "warnings": " | ".join(r.get("warnings") or []),
                 "wall_s": round(r.get("timings", {}).get("wall_s", 0.0), 3),
                 "task": r["task"],
             }
@@ -81,9 +128,17 @@ def _grid(rows, value):
     return objects, hands, grid
 
 
-def _heatmap(plt, rows, value, title, label, path):
+def _heatmap(plt, rows, value, title, label, path, text=None):
+    """A grid of objects x hands coloured by ``value(row)`` (the largest over a cell's seeds);
+    each cell says ``text(rows of the cell)`` (default the value, 3 significant digits)."""
+    import textwrap
+
     objects, hands, grid = _grid(rows, value)
-    fig, ax = plt.subplots(figsize=(2.0 + 1.1 * len(hands), 1.2 + 0.38 * len(objects)), dpi=100)
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault((r["object"], r["hand"]), []).append(r)
+    cells = {} if text is None else {key: text(rs) for key, rs in groups.items()}
+    fig, ax = plt.subplots(figsize=(2.6 + 1.3 * len(hands), 1.4 + 0.4 * len(objects)), dpi=100)
     shown = np.where(np.isfinite(grid), grid, np.nan)
     im = ax.imshow(shown, aspect="auto", cmap="viridis")
     ax.set_xticks(range(len(hands)), hands, fontsize=8)
@@ -91,11 +146,14 @@ def _heatmap(plt, rows, value, title, label, path):
     for i in range(len(objects)):
         for j in range(len(hands)):
             v = grid[i, j]
-            text = "-" if np.isnan(v) else ("inf" if np.isinf(v) else f"{v:.3g}")
+            shown_text = cells.get((objects[i], hands[j]))
+            if shown_text is None:
+                shown_text = "-" if np.isnan(v) else ("inf" if np.isinf(v) else f"{v:.3g}")
             colour = "k" if np.isnan(v) else "w"
-            ax.text(j, i, text, ha="center", va="center", fontsize=7, color=colour)
+            ax.text(j, i, shown_text, ha="center", va="center", fontsize=7, color=colour)
     fig.colorbar(im, ax=ax, label=label)
-    ax.set_title(title, fontsize=10)
+    width = max(30, int(12 * (2.6 + 1.3 * len(hands))))  # characters that fit at 9 pt
+    ax.set_title("\n".join(textwrap.wrap(title, width)), fontsize=9)
     ax.set_xlabel("hand")
     ax.set_ylabel("object")
     fig.tight_layout()
@@ -141,9 +199,10 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
             plt,
             rows,
             lambda r: r["holding_rate"] if r["holding_rate"] != "" else None,
-            "How often does a placement hold? (holding / evaluated)",
-            "holding rate",
+            "How often does a placement hold? (cells: holding / evaluated, of requested)",
+            "holding / evaluated",
             out("holding_rate.png"),
+            text=_held_of,
         )
     )
     written.append(
@@ -229,12 +288,13 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
     for r in results:
         if r["status"] != "ok":
             failures[r.get("error_class") or "?"] = failures.get(r.get("error_class") or "?", 0) + 1
-    fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
-    ax.bar(list(failures) or ["none"], list(failures.values()) or [0], color="tab:red")
-    ax.set_title("Why did tasks fail?", fontsize=10)
-    ax.set_ylabel("tasks")
-    fig.tight_layout()
-    written.append(save_png(fig, out("failures.png"), "-o"))
+    if failures:  # no empty plot when nothing failed
+        fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
+        ax.bar(list(failures), list(failures.values()), color="tab:red")
+        ax.set_title("Why did tasks fail?", fontsize=10)
+        ax.set_ylabel("tasks")
+        fig.tight_layout()
+        written.append(save_png(fig, out("failures.png"), "-o"))
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=SUMMARY_FIELDS)
     w.writeheader()
@@ -252,7 +312,7 @@ def _page(rows, files, rho, failures) -> str:
     )
     head = "".join(f"<th>{html.escape(k)}</th>" for k in SUMMARY_FIELDS)
     body = "".join(
-        "<tr>" + "".join(f"<td>{html.escape(str(r[k]))}</td>" for k in SUMMARY_FIELDS) + "</tr>"
+        "<tr>" + "".join(f"<td>{html.escape(_figure(r[k]))}</td>" for k in SUMMARY_FIELDS) + "</tr>"
         for r in rows
     )
     ok = sum(1 for r in rows if r["status"] == "ok")
