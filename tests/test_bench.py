@@ -105,6 +105,29 @@ def test_run_store_resume_and_report(suite_file, tmp_path):
         assert (out / name).stat().st_size > 0
     lines = (out / "summary.csv").read_text().splitlines()
     assert len(lines) == 9 and lines[0].startswith("object,hand,seed,status")
+    assert (out / "failures.png").exists()  # two tasks failed
+    import csv
+
+    table = list(csv.DictReader(lines))
+    done = [r for r in table if r["status"] == "ok"]
+    assert all(r["requested"] == "4" and r["evaluated"] == "4" for r in done)
+    page = (out / "index.html").read_text()
+    assert "<th>rejected</th>" in page and "<th>warnings</th>" in page
+
+
+def test_a_report_with_no_failure_has_no_failures_plot(tmp_path):
+    from cagegrasp.planner.bench.report import write_report
+
+    suite = tmp_path / "s.toml"
+    suite.write_text(
+        'name = "tiny"\nsamples = 2\ntop = 2\n[[objects]]\nnames = ["box"]\n'
+        '[[hands]]\nnames = ["three"]\n'
+    )
+    out = tmp_path / "res"
+    assert _run(str(suite), out, "--workers", "1") == 0
+    written = write_report(str(out))
+    assert not any(w.endswith("failures.png") for w in written)
+    assert not (out / "failures.png").exists()
 
 
 def _bench_process(suite_file, out, workers):
@@ -200,3 +223,11 @@ def test_a_task_past_its_limit_is_a_failure(monkeypatch):
     out = task_module.execute(spec)
     assert out["status"] == "failed" and out["error_class"] == "Timeout"
     assert "past its limit of 0.3 s" in out["error"]
+
+
+def test_a_task_row_names_its_rejections_as_shares():
+    from cagegrasp.planner.bench.report import _rejections
+
+    counts = {"candidates": 200, "rejected": {"below_table": 150, "a": 0, "b": 1, "c": 40}}
+    assert _rejections(counts) == "below_table 75 %, c 20 %, b <1 %"
+    assert _rejections({"candidates": 0, "rejected": {}}) == ""
