@@ -58,7 +58,7 @@ def _rejections(counts: dict) -> str:
 
     def share(n: int) -> str:
         pct = 100.0 * n / drawn
-        return "<1 %" if pct < 0.5 else f"{pct:.0f} %"
+        return "<1 %" if pct < 1.0 else f"{pct:.0f} %"
 
     return ", ".join(f"{k} {share(n)}" for n, k in rejected)
 
