@@ -22,7 +22,7 @@ import numpy as np
 
 from cagegrasp.errors import ExtraMissingError
 from cagegrasp.objects.meshes import MeshError
-from cagegrasp.objects.rays import ray_hit
+from cagegrasp.objects.rays import RayCaster
 
 __all__ = [
     "REMESH_CELLS",
@@ -311,11 +311,11 @@ def merge_bodies(mesh, where: str, body: int | None = None):
 def gap_faces(mesh, gap: float) -> np.ndarray:
     """Per face whether it looks, across less than ``gap``, at another part of the mesh: a
     face of a small gap between bodies that belong together, where no finger can reach."""
-    tris = mesh.triangles
+    caster = RayCaster(mesh.triangles)
     out = np.zeros(len(mesh.faces), dtype=bool)
     tiny = 1e-9 * float(np.max(mesh.extents))
     for k, (c, n) in enumerate(zip(mesh.triangles_center, mesh.face_normals, strict=True)):
-        t, _ = ray_hit(tris, c + tiny * n, n)
+        t, _ = caster.hit(c + tiny * n, n)
         out[k] = t <= gap
     return out
 
@@ -404,9 +404,9 @@ def surface_distance(new, original) -> tuple[float, float]:
 def _on_surface(hull, original, tol: float) -> np.ndarray:
     """Per hull face whether its centre lies on the original surface (within ``tol``): a ray
     from just outside, against the face normal, meets the original surface right there."""
-    tris = original.triangles
+    caster = RayCaster(original.triangles)
     out = np.zeros(len(hull.faces), dtype=bool)
     for k, (c, n) in enumerate(zip(hull.triangles_center, hull.face_normals, strict=True)):
-        t, _ = ray_hit(tris, c + 10 * tol * n, -n)
+        t, _ = caster.hit(c + 10 * tol * n, -n)
         out[k] = abs(t - 10 * tol) <= tol
     return out

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
-from cagegrasp.objects.rays import ray_hit
+from cagegrasp.objects.rays import ray_caster
 
 __all__ = [
     "Candidate",
@@ -137,7 +137,7 @@ def exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
 
 def _ray_hits(mesh, origin: np.ndarray, direction: np.ndarray) -> tuple[float, int]:
     """Nearest triangle of ``mesh`` hit by a ray: ``(distance, face)``, ``(inf, -1)``."""
-    return ray_hit(mesh.triangles, origin, direction)
+    return ray_caster(mesh).hit(origin, direction)
 
 
 def given_points_stream(fingers: int, points: tuple[np.ndarray, np.ndarray]) -> Iterator[Candidate]:
