@@ -117,6 +117,7 @@ def test_run_store_resume_and_report(suite_file, tmp_path):
 
 def test_a_report_with_no_failure_has_no_failures_plot(tmp_path):
     from cagegrasp.planner.bench.report import write_report
+    from cagegrasp.planner.bench.task import run_task
 
     suite = tmp_path / "s.toml"
     suite.write_text(
@@ -124,7 +125,11 @@ def test_a_report_with_no_failure_has_no_failures_plot(tmp_path):
         '[[hands]]\nnames = ["three"]\n'
     )
     out = tmp_path / "res"
-    assert _run(str(suite), out, "--workers", "1") == 0
+    store = ResultStore(str(out))  # the tasks run here: the report is what is tested
+    tasks = load_suite(str(suite))
+    store.write_suite(tasks)
+    for task in tasks.tasks:
+        store.put(task.key, task.spec, run_task(task.spec))
     written = write_report(str(out))
     assert not any(w.endswith("failures.png") for w in written)
     assert not (out / "failures.png").exists()

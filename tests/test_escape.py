@@ -180,6 +180,7 @@ def test_escape_cli_bad_rank(capsys):
     assert "no grasp of rank 5" in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow  # two plans with escape searches: 10 s
 def test_plan_with_escape_keeps_documents_identical(tmp_path):
     outs = []
     for k in range(2):

@@ -109,7 +109,11 @@ def test_holding_grasps_on_builtin_objects(tmp_path, name):
         assert len(g["contacts"]) >= 3  # patches, not two point contacts
 
 
-SCANNED = [("bunny.obj", "0.03"), ("duck_vhacd.obj", "0.05"), ("soccerball.obj", "0.06")]
+SCANNED = [
+    ("bunny.obj", "0.03"),
+    ("duck_vhacd.obj", "0.05"),
+    pytest.param("soccerball.obj", "0.06", marks=pytest.mark.slow),  # 10 s
+]
 
 
 @pytest.mark.parametrize(("name", "scale"), SCANNED)
