@@ -224,7 +224,7 @@ def test_worker_outcomes_map_to_errors():
 
 def _start_escape(tmp_path):
     cmd = [sys.executable, "-m", "cagegrasp", "escape", _path("fig2e")]
-    cmd += ["--runs", "3", "--time", "5", "--planner", "rrt"]
+    cmd += ["--runs", "3", "--time", "5", "--planner", "rrt", "--quiet"]
     proc = subprocess.Popen(
         cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )

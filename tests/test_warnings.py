@@ -184,3 +184,14 @@ def test_a_missing_mesh_is_refused_before_the_heavy_imports(capsys):
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.stdout.strip() == "2 []"
     assert proc.stderr.strip() == "cagegrasp: error: /no/such/part.stl: no such file"
+
+
+def test_a_step_that_fails_is_not_said_done():
+    out, clock = io.StringIO(), Clock()
+    p = Progress(out, live=False, clock=clock, heartbeat=False)
+    with pytest.raises(RuntimeError), p.step("reading part.stl"):
+        clock.t = 3.0
+        p._report_locked(force=False)  # what the heartbeat would say
+        raise RuntimeError("broken")
+    p.close()
+    assert out.getvalue().splitlines() == ["cagegrasp: reading part.stl: (3 s)"]

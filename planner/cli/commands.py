@@ -313,27 +313,32 @@ def cmd_escape(args) -> int:
     if not entries:
         raise InputError(f"{args.grasps}: the document holds no grasps")
     contradictions = []
+    from cagegrasp.planner.cli.progress import progress_for
+
+    progress = progress_for(args.quiet)
     for g in entries:
         out = {"rank": g.rank}
-        out.update(
-            escape_report(
-                EscapeProblem.from_document(doc, g.rank),
-                g.grasp,
-                g.directions,
-                args.runs,
-                args.time,
-                args.seed,
-                args.planner,
-                args.energy,
-                timings=True,
+        with progress.step(f"escape search of rank {g.rank}"):
+            out.update(
+                escape_report(
+                    EscapeProblem.from_document(doc, g.rank),
+                    g.grasp,
+                    g.directions,
+                    args.runs,
+                    args.time,
+                    args.seed,
+                    args.planner,
+                    args.energy,
+                    timings=True,
+                )
             )
-        )
         if out["agreement"]["outcome"] == "contradiction":
             contradictions.append(g.rank)
         if args.json:
             _json_line(out)
         else:
             _out(format_escape(g.rank, out))
+    progress.close()
     if contradictions:
         _err(
             f"{PROG}: warning: the measure and the escape search contradict each other at "

@@ -285,6 +285,7 @@ def _escape(sub) -> None:
         "--planner", default="rrtconnect", help="rrtconnect (default), rrt, rrtstar, bitstar"
     )
     es.add_argument("--json", action="store_true", help="one JSON object per grasp per line")
+    es.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def _show(sub) -> None:

@@ -117,8 +117,11 @@ class Progress:
             self._begin_locked(stage)
         try:
             yield
-        finally:
-            self.end()
+        except BaseException:
+            with self._lock:  # it did not get done: no "done" line
+                self._end_locked(done=False)
+            raise
+        self.end()
 
     def end(self) -> None:
         """End the current step (its last line, if it said anything)."""
@@ -146,11 +149,14 @@ class Progress:
         self._last = self._start
         self._printed = False
 
-    def _end_locked(self) -> None:
+    def _end_locked(self, done: bool = True) -> None:
         if self._stage is None:
             return
         elapsed = self.clock() - self._start
-        if self.live and self._printed:
+        if not done:
+            if self.live and self._printed:
+                self._write("\n")  # the error's line below the step's, not over it
+        elif self.live and self._printed:
             self._write(f"\r\033[K  {self._line(elapsed)}\n")
         elif not self.live and self._printed:
             done = f"{self._text}, " if self._text else ""
