@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MAX_HULL_POINTS", "hull_points", "outline_hull"]
+__all__ = ["MAX_HULL_POINTS", "hull_points", "outline_hull", "sphere_directions"]
 
 #: Hull vertices kept at most (see the module docstring for the error this allows).
 MAX_HULL_POINTS = 1000
@@ -48,15 +48,16 @@ def hull_points(points: np.ndarray, max_points: int = MAX_HULL_POINTS) -> np.nda
             return p
     # support points: the extreme vertex along each of max_points directions spread evenly
     # on the sphere, in blocks (a (N, block) matrix at a time)
-    dirs = _sphere_directions(max_points)
+    dirs = sphere_directions(max_points)
     keep = set()
     for start in range(0, max_points, 128):
         keep.update(np.argmax(dirs[start : start + 128] @ p.T, axis=1).tolist())
     return p[sorted(keep)]
 
 
-def _sphere_directions(count: int) -> np.ndarray:
-    """``count`` unit vectors spread evenly on the sphere (a Fibonacci lattice)."""
+def sphere_directions(count: int) -> np.ndarray:
+    """``count`` unit vectors spread evenly on the sphere (a Fibonacci lattice), shape
+    (count, 3)."""
     i = np.arange(count) + 0.5
     z = 1.0 - 2.0 * i / count
     r = np.sqrt(1.0 - z * z)

@@ -31,22 +31,26 @@ def ray_hit(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray) ->
     (t, k)
         ``(inf, -1)`` when the ray misses.
     """
-    e1 = triangles[:, 1] - triangles[:, 0]
-    e2 = triangles[:, 2] - triangles[:, 0]
+    v0 = triangles[:, 0]
+    t = _distances(v0, triangles[:, 1] - v0, triangles[:, 2] - v0, origin, direction)
+    k = int(np.argmin(t))
+    return (math.inf, -1) if math.isinf(t[k]) else (float(t[k]), k)
+
+
+def _distances(v0, e1, e2, origin, direction) -> np.ndarray:
+    """Moller-Trumbore: the distance along the ray to each triangle ``(v0, v0 + e1, v0 + e2)``
+    (shapes (F, 3)), ``inf`` where it misses."""
     p = np.cross(direction, e2)
     det = np.einsum("ij,ij->i", e1, p)
     ok = np.abs(det) > 1e-15
     inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = origin - triangles[:, 0]
+    s = origin - v0
     u = np.einsum("ij,ij->i", s, p) * inv
     q = np.cross(s, e1)
     v = (q @ direction) * inv
     t = np.einsum("ij,ij->i", e2, q) * inv
     hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (t > 0)
-    if not hit.any():
-        return math.inf, -1
-    k = int(np.argmin(np.where(hit, t, np.inf)))
-    return float(t[k]), k
+    return np.where(hit, t, np.inf)
 
 
 #: Faces per cluster of a :class:`RayCaster` (a box test per cluster, then its faces).
@@ -138,20 +142,10 @@ class RayCaster:
             return math.inf, -1
         else:
             v0, e1, e2, index = self._v0[sel], self._e1[sel], self._e2[sel], self._index[sel]
-        p = np.cross(direction, e2)
-        det = np.einsum("ij,ij->i", e1, p)
-        ok = np.abs(det) > 1e-15
-        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-        s = origin - v0
-        u = np.einsum("ij,ij->i", s, p) * inv
-        q = np.cross(s, e1)
-        v = (q @ direction) * inv
-        t = np.einsum("ij,ij->i", e2, q) * inv
-        hit = ok & (u >= -1e-12) & (v >= -1e-12) & (u + v <= 1 + 1e-12) & (t > 0)
-        if not hit.any():
-            return math.inf, -1
-        t = np.where(hit, t, np.inf)
+        t = _distances(v0, e1, e2, origin, direction)
         best = float(t.min())
+        if math.isinf(best):
+            return math.inf, -1
         k = int(index[t == best].min())  # ties: the smallest face index, as ray_hit
         return best, k
 

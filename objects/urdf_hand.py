@@ -46,6 +46,7 @@ from functools import lru_cache
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.objects.hulls import sphere_directions
 from cagegrasp.objects.units import Graspable
 
 __all__ = [
@@ -609,14 +610,6 @@ class LinkGeometry:
     faces: np.ndarray | None = None
 
 
-def _fibonacci_sphere(count: int) -> np.ndarray:
-    i = np.arange(count) + 0.5
-    z = 1 - 2 * i / count
-    r = np.sqrt(1 - z * z)
-    phi = math.pi * (1 + 5**0.5) * i
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
-
-
 def _box_samples(size: np.ndarray) -> np.ndarray:
     g = np.linspace(-0.5, 0.5, SURFACE_GRID)
     a, b = np.meshgrid(g, g, indexing="ij")
@@ -639,7 +632,7 @@ def _round_samples(radius: float, length: float, caps: str) -> np.ndarray:
     zs = np.linspace(-0.5 * length, 0.5 * length, rings)
     side = np.array([[radius * math.cos(a), radius * math.sin(a), z] for z in zs for a in ang])
     if caps == "round":
-        s = _fibonacci_sphere(SURFACE_POINTS // 2) * radius
+        s = sphere_directions(SURFACE_POINTS // 2) * radius
         ends = np.vstack(
             [s[s[:, 2] >= 0] + [0, 0, 0.5 * length], s[s[:, 2] < 0] - [0, 0, 0.5 * length]]
         )
@@ -677,7 +670,7 @@ def _geometry(
     elif kind == "Sphere":
         radius = float(g.radius)
         size = np.array([radius])
-        samples = _fibonacci_sphere(SURFACE_POINTS) * radius
+        samples = sphere_directions(SURFACE_POINTS) * radius
         corners = np.zeros((1, 3))
         geom = fcl.Sphere(radius)
         shape = "sphere"
