@@ -342,14 +342,16 @@ def remesh_solid(mesh, where: str, cells: int = REMESH_CELLS):
             "--remesh needs scikit-image: pip install 'cagegrasp[remesh]'"
         ) from None
     try:
-        vox = mesh.voxelized(pitch).fill()
+        surface = mesh.voxelized(pitch)
+        vox = surface.fill()
         solid = vox.marching_cubes
         solid.apply_transform(vox.transform)
     except Exception:  # voxelisation fails on some degenerate inputs: fall through
         solid = None
     if solid is not None and solid.is_watertight and solid.volume > 0:
         median, worst = surface_distance(solid, mesh)
-        shell = abs(float(mesh.volume)) <= 1e-9 * size**3 or not mesh.is_watertight
+        # filling added (almost) nothing: the surface encloses no volume, it was thickened
+        shell = vox.filled_count <= SHELL_FILL_RATIO * surface.filled_count
         how = "a surface thickened into a solid" if shell else "remeshed"
         note = (
             f"{how} from voxels ({cells} cells across, {pitch * 1e3:.3g} mm each): the "
@@ -369,6 +371,10 @@ def remesh_solid(mesh, where: str, cells: int = REMESH_CELLS):
     )
     return hull, mask, [note]
 
+
+#: A voxelised surface whose filling adds less than this fraction of its own cells encloses
+#: no volume (a sheet, an open shell): the remesh thickens it rather than fills it.
+SHELL_FILL_RATIO = 1.05
 
 #: Vertices of a remeshed surface whose distance to the file's is measured, at most (evenly
 #: thinned beyond; a thinned sample misses the farthest vertices, at a sheet's rim say, so

@@ -129,6 +129,7 @@ def test_open_top_escapes_only_by_lifting():
     assert one_a.energy > one_b.energy + 5.0
 
 
+@pytest.mark.slow  # two escape searches of 3 runs: 7 s
 def test_same_seed_same_result():
     a = _search("fig1a", runs=2, time_limit=0.5, seed=4, energy=True).to_dict(timings=False)
     b = _search("fig1a", runs=2, time_limit=0.5, seed=4, energy=True).to_dict(timings=False)

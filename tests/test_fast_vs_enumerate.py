@@ -66,7 +66,7 @@ def test_random_2d(chunk):
 #: A few of the 3D grasps for the default run (one holding with a position-controlled finger,
 #: one holding with two force-limited fingers, one that does not hold); the slow set checks
 #: all 30.
-QUICK_3D = (0, 14, 8)
+QUICK_3D = (0, 8, pytest.param(14, marks=pytest.mark.slow))
 
 
 def _check_3d(i):

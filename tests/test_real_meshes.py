@@ -75,7 +75,10 @@ def test_remesh_by_voxels_when_repair_cannot_close_it(tmp_path):
     # a 3.2 cm brick (the file is in decimetres), non-manifold where repair cannot help
     obj = load_mesh(_data("lego/lego.obj"), units="m", scale=0.1, remesh=True, density=1000)
     assert obj.mesh.is_watertight and obj.contact_faces is None
-    assert any("remeshed from voxels (64 cells across" in n for n in obj.notes)
+    # the brick is open below: a shell, thickened (its volume well under its hull's)
+    assert any(
+        "a surface thickened into a solid from voxels (64 cells across" in n for n in obj.notes
+    )
     assert obj.size == pytest.approx(0.0318, rel=0.05)
 
 
