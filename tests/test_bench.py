@@ -236,3 +236,52 @@ def test_a_task_row_names_its_rejections_as_shares():
     counts = {"candidates": 200, "rejected": {"below_table": 150, "a": 0, "b": 1, "c": 40}}
     assert _rejections(counts) == "below_table 75 %, c 20 %, b <1 %"
     assert _rejections({"candidates": 0, "rejected": {}}) == ""
+
+
+def _listening(pids) -> list[str]:
+    """Local addresses ("hex-ip:port" as /proc/net shows them) of the TCP sockets the
+    processes ``pids`` listen on."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                try:
+                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
+                except OSError:
+                    continue
+                if target.startswith("socket:["):
+                    inodes.add(target[8:-1])
+        except OSError:
+            continue
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as fh:
+            for line in fh.readlines()[1:]:
+                parts = line.split()
+                if parts[3] == "0A" and parts[9] in inodes:  # 0A: LISTEN
+                    out.append(parts[1])
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_local_cluster_listens_on_loopback_only(suite_file, tmp_path):
+    proc = _bench_process(suite_file, tmp_path / "res", 2)
+    try:
+        seen = []
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and proc.poll() is None:
+            tree = [proc.pid]
+            for pid in list(tree):
+                tree.extend(children(pid))
+            for pid in list(tree):
+                tree.extend(c for c in children(pid) if c not in tree)
+            seen = _listening(tree)
+            if len(seen) >= 3:  # the scheduler, its HTTP server, workers
+                break
+            time.sleep(0.2)
+        assert len(seen) >= 3, seen
+        loopback = ("0100007F:", "00000000000000000000000001000000:")  # 127.0.0.1, ::1
+        assert all(a.startswith(loopback) for a in seen), seen
+    finally:
+        proc.kill()
+        proc.communicate()

@@ -25,6 +25,9 @@ __all__ = ["run_suite"]
 RETRIES = 3
 
 
+#: Where the local cluster's servers listen: loopback only (issue 27).
+LOOPBACK = "127.0.0.1"
+
 def _distributed():
     try:
         import distributed
@@ -105,11 +108,14 @@ def run_suite(
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=True,
+                # every server of the local cluster on loopback: the scheduler, the workers,
+                # their nannies (a suite runs the project's code on what it receives)
+                host=LOOPBACK,
                 dashboard_address=None,
                 # the scheduler's HTTP server (health, metrics) starts even without the
-                # dashboard, on 8787 unless told otherwise: a free port instead, so that two
-                # suites at once do not clash (and warn)
-                scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"},
+                # dashboard, on 8787 unless told otherwise: a free port of loopback instead, so
+                # that two suites at once do not clash (and warn), and nothing listens outside
+                scheduler_kwargs={"dashboard": False, "dashboard_address": f"{LOOPBACK}:0"},
                 silence_logs=logging.ERROR,
             )
             client = distributed.Client(cluster)
