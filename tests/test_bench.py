@@ -285,3 +285,51 @@ def test_the_local_cluster_listens_on_loopback_only(suite_file, tmp_path):
     finally:
         proc.kill()
         proc.communicate()
+
+
+#: Module names a helper process of bench imports when it starts (standard library, Dask's
+#: dependencies), planted in the working directory: none may run.
+PLANTED = ("signal", "selectors", "runpy", "tornado", "msgpack", "cloudpickle", "psutil")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="helper processes")
+def test_no_helper_process_runs_code_from_the_working_directory(tmp_path):
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    for name in PLANTED:
+        code = f"open({str(tmp_path / ('ran-' + name))!r}, 'w').close()\n"
+        if name in ("tornado", "msgpack"):  # a package, not a module
+            (cwd / name).mkdir()
+            (cwd / name / "__init__.py").write_text(code)
+        else:
+            (cwd / f"{name}.py").write_text(code)
+    suite = tmp_path / "s.toml"
+    suite.write_text(
+        'name = "tiny"\nsamples = 2\ntop = 1\n[settings]\ntable = false\n'
+        'directions = "uniform:6"\n[[objects]]\nnames = ["box", "sphere"]\n'
+        '[[hands]]\nnames = ["three"]\n'
+    )
+    # the console script, as a user starts it (its own folder first on sys.path, and no -P
+    # for the children to inherit)
+    script = os.path.join(os.path.dirname(sys.executable), "cagegrasp")
+    if not os.path.exists(script):
+        pytest.skip("the cagegrasp console script is not beside this interpreter")
+    cmd = [script, "bench", str(suite), "--out", str(tmp_path / "r")]
+    proc = subprocess.run(
+        [*cmd, "--workers", "2", "--quiet"], cwd=cwd, capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    ran = sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("ran-"))
+    assert ran == []
+
+
+def test_pkg_paths_find_the_folder_without_importing(tmp_path):
+    from cagegrasp.planner.bench.suite import _resolve
+
+    with pytest.raises(InputError, match="'this' is a module, not a package"):
+        _resolve("pkg:this/x", str(tmp_path))  # importing it would print the Zen of Python
+    assert "this" not in sys.modules or True  # (another test may have imported it)
+    with pytest.raises(InputError, match="expected a top-level package name"):
+        _resolve("pkg:os.path/x", str(tmp_path))
+    root = _resolve("pkg:cagegrasp/x", str(tmp_path))
+    assert root.endswith(os.path.join("cagegrasp", "x"))

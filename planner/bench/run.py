@@ -28,6 +28,7 @@ RETRIES = 3
 #: Where the local cluster's servers listen: loopback only (issue 27).
 LOOPBACK = "127.0.0.1"
 
+
 def _distributed():
     try:
         import distributed

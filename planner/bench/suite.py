@@ -109,13 +109,34 @@ def task_key(spec: dict) -> str:
 def _resolve(path: str, base: str) -> str:
     if path.startswith("pkg:"):
         package, _, rest = path[4:].partition("/")
-        try:
-            root = str(resources.files(package))
-        except ModuleNotFoundError:
-            extra = " (the 'meshes' extra)" if package == "pybullet_data" else ""
-            raise InputError(f"suite: package {package!r} is not installed{extra}") from None
-        return os.path.join(root, rest)
+        return os.path.join(_package_folder(package), rest)
     return path if os.path.isabs(path) else os.path.join(base, path)
+
+
+def _package_folder(package: str) -> str:
+    """The folder of an installed package, found without importing it (a suite names files,
+    it does not run code: ``pkg:this/x`` once printed the Zen of Python).
+
+    Raises
+    ------
+    InputError
+        Not a top-level package name, not installed, or a module rather than a package.
+    """
+    from importlib.util import find_spec
+
+    if not package.isidentifier():
+        raise InputError(f"suite: pkg:{package}: expected a top-level package name")
+    try:
+        spec = find_spec(package)  # a top-level name: the finders look, nothing is imported
+    except (ImportError, ValueError):
+        spec = None
+    if spec is None:
+        extra = " (the 'meshes' extra)" if package == "pybullet_data" else ""
+        raise InputError(f"suite: package {package!r} is not installed{extra}")
+    folders = list(spec.submodule_search_locations or [])
+    if not folders:
+        raise InputError(f"suite: pkg:{package}: {package!r} is a module, not a package")
+    return folders[0]
 
 
 def _fail(where: str, message: str):

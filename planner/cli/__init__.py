@@ -62,8 +62,17 @@ def _silence_stdout() -> None:
         pass
 
 
+def isolate_children() -> None:
+    """Every Python process started from here on (multiprocessing's resource tracker and
+    spawned workers, Dask's nannies and workers: ``python -c ...``) starts without the working
+    directory on ``sys.path`` (``PYTHONSAFEPATH``, Python 3.11's ``-P``), so that a
+    ``signal.py`` lying there is not run as the standard library's."""
+    os.environ["PYTHONSAFEPATH"] = "1"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
+    isolate_children()
     from cagegrasp.planner.cli.commands import COMMANDS
 
     parser = build_parser()
