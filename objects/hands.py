@@ -19,7 +19,14 @@ from cagegrasp.fileio import read_json_object
 from cagegrasp.objects.handspec import HandSpec, check_tau_max
 from cagegrasp.objects.units import Graspable
 
-__all__ = ["HAND_PRESETS", "HandModel", "hand_from_file", "hand_preset", "load_hand"]
+__all__ = [
+    "HAND_PRESETS",
+    "HandModel",
+    "hand_files",
+    "hand_from_file",
+    "hand_preset",
+    "load_hand",
+]
 
 
 @dataclass(frozen=True)
@@ -159,6 +166,23 @@ def hand_from_file(path: str):
     if data.get("kind") == "urdf":
         return urdf_hand_from_file(path)
     return hand_from_dict(data, where=path)
+
+
+def hand_files(hand, given: str | None = None) -> list[str]:
+    """The files a hand was read from: the hand file given (a description or a URDF), and for
+    a URDF hand its URDF and every mesh it names.  No output may replace one of them."""
+    import os
+
+    out = [os.path.abspath(given)] if given and os.path.isfile(given) else []
+    if given and given.lower().endswith(".urdf"):  # its description beside it was read too
+        desc = given[: -len(".urdf")] + ".hand.json"
+        if os.path.isfile(desc):
+            out.append(os.path.abspath(desc))
+    if getattr(hand, "kind", None) == "urdf":
+        from cagegrasp.objects.urdf_hand import kinematic_hand
+
+        out += kinematic_hand(hand).files
+    return out
 
 
 def load_hand(name: str):

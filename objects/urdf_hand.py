@@ -799,6 +799,9 @@ class KinematicHand:
             raise InputError(f"hand {hand.name}: cannot read {path}: {first}") from None
         if not full.existFrame(hand.palm):
             raise InputError(f"hand {hand.name}: no link {hand.palm!r} in {path}")
+        #: every file the hand was read from: the URDF and the meshes it names
+        meshes = {os.path.abspath(go.meshPath) for go in geom_full.geometryObjects if go.meshPath}
+        self.files = [os.path.abspath(path), *sorted(meshes)]
         finger_joints = [j for c in hand.chains for j in c.joints]
         for j in finger_joints:
             if not full.existJointName(j):

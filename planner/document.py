@@ -602,6 +602,15 @@ class GraspsDocument:
             )
         return obj
 
+    def input_files(self) -> list[str]:
+        """The files this document was made from and is rebuilt from: the object's mesh (not
+        for a built-in) and a URDF hand's URDF and meshes.  No output may replace one."""
+        from cagegrasp.objects.hands import hand_files
+
+        source = self.data["object"]["source"]
+        out = [] if source.startswith("builtin:") else [source]
+        return out + hand_files(self.hand)
+
     @property
     def name(self) -> str:
         return str(self.data["object"].get("name", ""))

@@ -371,3 +371,70 @@ def test_a_document_with_nan_gravity_is_refused(tmp_path, capsys):
     p.write_text(json.dumps(doc))  # Python writes NaN, a reader must refuse it
     assert main(["escape", str(p), "--runs", "1"]) == 2
     _one_line_error(capsys.readouterr().err, "gravity_m_s2[1]: not finite")
+
+
+# -- outputs onto inputs, read through a hand or a document (issue 27, item 2) --------------------
+@pytest.fixture
+def hand_folder(tmp_path):
+    import shutil
+
+    from test_units import _write
+
+    here = os.path.join(os.path.dirname(__file__), "data", "hands")
+    for name in ("prismatic_jaw.urdf", "prismatic_jaw.hand.json"):
+        shutil.copy(os.path.join(here, name), tmp_path / name)
+    mesh = _write(tmp_path, (0.02, 0.03, 0.04), "mm", "stl", name="part")
+    return tmp_path, mesh
+
+
+def _digests(folder) -> dict:
+    import hashlib
+
+    return {
+        p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in folder.iterdir() if p.is_file()
+    }
+
+
+@pytest.mark.parametrize(
+    ("hand", "output"),
+    [
+        ("prismatic_jaw.hand.json", "prismatic_jaw.urdf"),  # the URDF a description names
+        ("prismatic_jaw.urdf", "prismatic_jaw.hand.json"),  # the description beside a URDF
+    ],
+)
+def test_plan_never_writes_onto_a_hand_file(hand_folder, capsys, hand, output):
+    folder, mesh = hand_folder
+    before = _digests(folder)
+    args = ["plan", mesh, "--hand", str(folder / hand), "--samples", "2", "--quiet"]
+    assert main([*args, "-o", str(folder / output)]) == 2
+    assert "would overwrite the input" in capsys.readouterr().err
+    assert _digests(folder) == before
+
+
+def test_document_commands_never_write_onto_the_documents_mesh(hand_folder, capsys):
+    folder, mesh = hand_folder
+    doc = folder / "g.json"
+    assert main(["plan", mesh, "--samples", "2", "-o", str(doc), "--quiet"]) == 0
+    capsys.readouterr()
+    before = _digests(folder)
+    for cmd in (
+        ["export", str(doc), "--format", "graspnet", "-o", mesh],
+        ["validate", str(doc), "-o", mesh, "--quiet"],
+    ):
+        assert main(cmd) == 2, cmd
+        err = capsys.readouterr().err
+        assert f"would overwrite the input {mesh}" in err, (cmd, err)
+    assert _digests(folder) == before
+
+
+def test_a_urdf_hands_document_never_writes_onto_its_urdf(hand_folder, capsys):
+    folder, mesh = hand_folder
+    doc = folder / "g.json"
+    hand = str(folder / "prismatic_jaw.hand.json")
+    assert main(["plan", mesh, "--hand", hand, "--samples", "2", "-o", str(doc), "--quiet"]) == 0
+    capsys.readouterr()
+    before = _digests(folder)
+    urdf = str(folder / "prismatic_jaw.urdf")
+    assert main(["validate", str(doc), "-o", urdf, "--quiet"]) == 2
+    assert f"would overwrite the input {urdf}" in capsys.readouterr().err
+    assert _digests(folder) == before

@@ -211,6 +211,7 @@ def _missing_inputs(args) -> None:
 def cmd_plan(args) -> int:
     _missing_inputs(args)
     from cagegrasp.fileio import check_output_path
+    from cagegrasp.objects.hands import hand_files
     from cagegrasp.objects.loading import load_object
     from cagegrasp.objects.meshes import Intake
     from cagegrasp.planner.cli.progress import progress_for
@@ -235,6 +236,9 @@ def cmd_plan(args) -> int:
         with progress.step(f"loading the hand {args.hand}"):
             hand = _load_hand(args)
             graspable = hand.graspable(args.mu)
+        inputs += hand_files(hand, args.hand)  # a URDF and its meshes are inputs too
+        if args.output is not None:
+            check_output_path(args.output, "-o", inputs)
         with progress.step(f"reading {args.object or 'the default object'}"):
             obj = load_object(args.object, intake, max_faces=args.max_faces, graspable=graspable)
         if obj.units is not None and obj.units.guessed:
@@ -369,6 +373,9 @@ def cmd_show(args) -> int:
     check_output_path(png, "--png", inputs)
     check_output_path(html, "--html", inputs)
     doc = load_document(args.grasps)
+    inputs += doc.input_files()
+    check_output_path(png, "--png", inputs)
+    check_output_path(html, "--html", inputs)
     with progress_for(args.quiet) as progress:
         with progress.step("rebuilding the object"):
             doc.object  # noqa: B018 - the mesh intake, timed as its own step
@@ -390,6 +397,8 @@ def cmd_export(args) -> int:
     inputs = [args.grasps]
     check_output_path(args.output, "-o", inputs)
     doc = load_document(args.grasps)
+    inputs += doc.input_files()  # its mesh and hand files: the document is rebuilt from them
+    check_output_path(args.output, "-o", inputs)
     count = export_grasps(doc, args.output, args.format, args.all, args.object_id, inputs)
     _out(f"wrote {count} grasps to {args.output} ({args.format})")
     return 0
@@ -477,7 +486,8 @@ def cmd_paper(args) -> int:
 
 # -- validate ---------------------------------------------------------------------------------
 def _validate_targets(source: str, rank: int, every: bool):
-    """``[(title, grasp, directions)]`` of a spec, a document's grasps or a paper case."""
+    """``([(title, grasp, directions)], inputs)`` of a spec, a document's grasps or a paper
+    case; ``inputs``: the files a document was made from (its mesh, a URDF hand's files)."""
     if source.startswith("paper:"):
         from cagegrasp.planner.paper import paper_cases
 
@@ -485,7 +495,7 @@ def _validate_targets(source: str, rank: int, every: bool):
         key = source.removeprefix("paper:")
         if key not in cases:
             raise InputError(f"{source}: no such paper case (one of {', '.join(cases)})")
-        return [(f"{key} ({cases[key].title})", cases[key].grasp, "paper")]
+        return [(f"{key} ({cases[key].title})", cases[key].grasp, "paper")], []
     from cagegrasp.fileio import read_json_object
 
     data = read_json_object(source, "grasp spec or grasps document")
@@ -497,12 +507,13 @@ def _validate_targets(source: str, rank: int, every: bool):
         entries = [doc.grasp(r) for r in ranks]
         if not entries:
             raise InputError(f"{source}: the document holds no grasps")
-        return [(f"{source} rank {g.rank}", g.grasp, g.directions) for g in entries]
+        targets = [(f"{source} rank {g.rank}", g.grasp, g.directions) for g in entries]
+        return targets, doc.input_files()
     from cagegrasp.quality.spec import parse_spec
 
     spec = parse_spec(data)
     title = source if spec.name is None else f"{source} ({spec.name})"
-    return [(title, spec.grasp, spec.directions)]
+    return [(title, spec.grasp, spec.directions)], []
 
 
 def cmd_validate(args) -> int:
@@ -517,7 +528,11 @@ def cmd_validate(args) -> int:
         check_output_path(args.plot, "--plot", inputs)
     if args.output is not None:
         check_output_path(args.output, "-o", inputs)
-    targets = _validate_targets(args.source, args.rank, args.all)
+    targets, more = _validate_targets(args.source, args.rank, args.all)
+    inputs += more  # a document's mesh and hand files: no output may replace them
+    for path, option in ((args.plot, "--plot"), (args.output, "-o")):
+        if path is not None:
+            check_output_path(path, option, inputs)
     checks, out_docs = [], []
     with progress_for(args.quiet) as reporter:
         for title, grasp, dirs in targets:
