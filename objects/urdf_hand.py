@@ -773,13 +773,6 @@ class KinematicHand:
         path = hand.urdf_path
         if not os.path.isfile(path):
             raise InputError(f"hand {hand.name}: URDF not found: {path}")
-        with open(path, "rb") as fh:
-            self.urdf_sha256 = hashlib.sha256(fh.read()).hexdigest()
-        if hand.urdf_sha256 is not None and hand.urdf_sha256 != self.urdf_sha256:
-            raise InputError(
-                f"hand {hand.name}: {path} changed since the grasps were planned (SHA-256 "
-                "differs); plan again"
-            )
         dirs = list(hand.package_dirs)
         if hand.urdf.startswith(_ERD):
             dirs.append(os.path.dirname(_erd_share(hand.name)))
@@ -800,8 +793,20 @@ class KinematicHand:
         if not full.existFrame(hand.palm):
             raise InputError(f"hand {hand.name}: no link {hand.palm!r} in {path}")
         #: every file the hand was read from: the URDF and the meshes it names
-        meshes = {os.path.abspath(go.meshPath) for go in geom_full.geometryObjects if go.meshPath}
+        meshes = {  # pinocchio names primitives too ("BOX"): files only
+            os.path.abspath(go.meshPath)
+            for go in geom_full.geometryObjects
+            if go.meshPath and os.path.isfile(go.meshPath)
+        }
         self.files = [os.path.abspath(path), *sorted(meshes)]
+        #: the hand's recorded hash: of the URDF alone when it names no mesh, else of the URDF
+        #: and every mesh it names (a mesh changed since is a hand changed since)
+        self.urdf_sha256 = files_sha256(self.files)
+        if hand.urdf_sha256 is not None and hand.urdf_sha256 != self.urdf_sha256:
+            raise InputError(
+                f"hand {hand.name}: {path} or a mesh it names changed since the grasps were "
+                "planned (SHA-256 differs); plan again"
+            )
         finger_joints = [j for c in hand.chains for j in c.joints]
         for j in finger_joints:
             if not full.existJointName(j):
@@ -1104,6 +1109,21 @@ class Coupling:
     follower_finger: int
     leader_finger: int
     prismatic: bool
+
+
+def files_sha256(paths: list[str]) -> str:
+    """SHA-256 of one file's bytes, or of several files: of their names (base names, so a
+    copied folder keeps its hash) and their own SHA-256s, in order."""
+    digests = []
+    for p in paths:
+        with open(p, "rb") as fh:
+            digests.append(hashlib.sha256(fh.read()).hexdigest())
+    if len(paths) == 1:
+        return digests[0]
+    joint = hashlib.sha256()
+    for p, d in zip(paths, digests, strict=True):
+        joint.update(f"{os.path.basename(p)}\0{d}\n".encode())
+    return joint.hexdigest()
 
 
 def urdf_mimics(path: str) -> dict[str, tuple[str, float, float]]:

@@ -416,6 +416,11 @@ class GraspsDocument:
         sha = o.get("sha256")
         if sha is not None and not isinstance(sha, str):
             _fail(f"{where}: object.sha256", "expected a string or null")
+        if sha is None and not source.startswith("builtin:"):
+            _fail(
+                f"{where}: object.sha256",
+                "a mesh file's document must carry the file's SHA-256 (null only for built-ins)",
+            )
         self.intake = Intake.from_dict(
             _field(o, "intake", f"{where}: object"), f"{where}: object.intake"
         )

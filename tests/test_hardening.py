@@ -438,3 +438,42 @@ def test_a_urdf_hands_document_never_writes_onto_its_urdf(hand_folder, capsys):
     assert main(["validate", str(doc), "-o", urdf, "--quiet"]) == 2
     assert f"would overwrite the input {urdf}" in capsys.readouterr().err
     assert _digests(folder) == before
+
+
+# -- integrity that cannot be switched off (issue 27, item 3) -------------------------------------
+def test_a_mesh_documents_hash_cannot_be_null(hand_folder, capsys):
+    folder, mesh = hand_folder
+    doc = folder / "g.json"
+    assert main(["plan", mesh, "--samples", "2", "-o", str(doc), "--quiet"]) == 0
+    data = json.loads(doc.read_text())
+    data["object"]["sha256"] = None
+    doc.write_text(json.dumps(data))
+    capsys.readouterr()
+    assert main(["show", str(doc), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "object.sha256: a mesh file's document must carry the file's SHA-256" in err
+
+
+def test_a_link_mesh_changed_since_planning_is_refused(tmp_path, capsys):
+    """A URDF hand whose jaw is a mesh: the recorded hash covers the mesh, so editing it makes
+    the document's hand another hand."""
+    import shutil
+
+    import trimesh
+
+    here = os.path.join(os.path.dirname(__file__), "data", "hands")
+    urdf = open(os.path.join(here, "prismatic_jaw.urdf")).read()
+    pad = '<geometry><box size="0.02 0.012 0.026"/></geometry>'
+    assert urdf.count(pad) == 2
+    urdf = urdf.replace(pad, '<geometry><mesh filename="pad.stl"/></geometry>')
+    (tmp_path / "prismatic_jaw.urdf").write_text(urdf)
+    shutil.copy(os.path.join(here, "prismatic_jaw.hand.json"), tmp_path)
+    trimesh.creation.box((0.02, 0.012, 0.026)).export(tmp_path / "pad.stl")
+    doc = tmp_path / "g.json"
+    hand = str(tmp_path / "prismatic_jaw.hand.json")
+    assert main(["plan", "box", "--hand", hand, "--samples", "2", "-o", str(doc), "--quiet"]) == 0
+    capsys.readouterr()
+    trimesh.creation.box((0.02, 0.014, 0.026)).export(tmp_path / "pad.stl")  # a thicker pad
+    assert main(["escape", str(doc), "--runs", "1", "--time", "0.1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "or a mesh it names changed since the grasps were planned" in err
