@@ -660,6 +660,19 @@ def _geometry(
     kind = type(g).__name__
     verts = faces = None
     radius = 0.0
+    dims = {
+        "Box": lambda: 2.0 * np.asarray(g.halfSide, dtype=float),
+        "Sphere": lambda: np.array([g.radius], dtype=float),
+        "Cylinder": lambda: np.array([g.radius, 2.0 * g.halfLength], dtype=float),
+        "Capsule": lambda: np.array([g.radius, 2.0 * g.halfLength], dtype=float),
+    }.get(kind)
+    if dims is not None:
+        d = dims()
+        if not (np.all(np.isfinite(d)) and np.all(d > 0)):
+            raise InputError(
+                f"hand {hand.name}: link {frame.name}: {kind.lower()} of sizes "
+                f"{np.round(d, 6).tolist()}: every size must be a positive finite length"
+            )
     if kind == "Box":
         size = 2.0 * np.asarray(g.halfSide, dtype=float)
         samples = _box_samples(size)
@@ -790,6 +803,11 @@ class KinematicHand:
             said = _first_line("".join(native))
             first = said or _first_line(str(exc)) or type(exc).__name__
             raise InputError(f"hand {hand.name}: cannot read {path}: {first}") from None
+        said = "".join(native)
+        if "Error:" in said:  # urdfdom skipped a part it could not parse (a link's collision
+            # element with a size of "nan", say) and went on: refused, not planned without it
+            err = said[said.index("Error:") :]
+            raise InputError(f"hand {hand.name}: cannot read {path}: {_first_line(err)}")
         if not full.existFrame(hand.palm):
             raise InputError(f"hand {hand.name}: no link {hand.palm!r} in {path}")
         #: every file the hand was read from: the URDF and the meshes it names
@@ -953,6 +971,16 @@ class KinematicHand:
         if not any(g.finger >= 0 for g in self.geometries):
             raise InputError(f"hand {hand.name}: no finger link has collision geometry")
         self.thinnest = min(_thinnest(g) for g in self.geometries)
+        # a joint that moves nothing (a zero axis) would "hold" any load: refused
+        pin.computeJointJacobians(model, self.data, self.q_preshape)
+        jac = np.asarray(self.data.J)
+        for c, vs in zip(hand.chains, self.finger_v, strict=True):
+            for j, v in zip(c.joints, vs, strict=True):
+                if not np.all(np.isfinite(jac[:, v])) or np.linalg.norm(jac[:, v]) < 1e-9:
+                    raise InputError(
+                        f"hand {hand.name}: joint {j} does not move (a zero or invalid axis in "
+                        f"{os.path.basename(path)})"
+                    )
 
     def _couplings(self, path: str, finger_joints: list[str]) -> list[Coupling]:
         """The URDF's ``<mimic>`` joints among the fingers' joints: a follower moves as

@@ -320,6 +320,43 @@ def _unit(value, n: int, where: str) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+def _rigid(value, where: str) -> np.ndarray:
+    """A 4x4 rigid transform: finite, a rotation (orthonormal, determinant 1, to 1e-6) and a
+    last row of (0, 0, 0, 1)."""
+    m = _matrix(value, 4, where)
+    rot = m[:3, :3]
+    if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+        _fail(where, "not a rigid transform (its 3x3 block is no rotation)")
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12):
+        _fail(where, "not a rigid transform (its last row must be 0, 0, 0, 1)")
+    return m
+
+
+#: The grasp status values and whether each holds.
+_STATUS = {"holds": True, "does_not_hold": False, "failed": False}
+
+
+def _check_values(g: dict, where: str) -> None:
+    """The values of a grasp entry that export and the pictures read: ``status``, ``holds``,
+    ``all_blocked`` (booleans that agree), ``min``, ``sum_finite`` (null or a number >= 0),
+    ``epsilon`` (null or a number)."""
+    status = g.get("status", "holds" if g.get("holds") else "does_not_hold")
+    if status not in _STATUS:
+        _fail(f"{where}.status", f"one of {', '.join(_STATUS)}, got {_show(status)}")
+    for key in ("holds", "all_blocked"):
+        if key in g and not isinstance(g[key], bool):
+            _fail(f"{where}.{key}", f"expected true or false, got {_show(g[key])}")
+    if "holds" in g and g["holds"] != _STATUS[status]:
+        _fail(f"{where}.holds", f"{g['holds']} disagrees with the status {status!r}")
+    for key in ("min", "sum_finite"):
+        v = _number(g.get(key), f"{where}.{key}", allow_none=True)
+        if v is not None and v < 0:
+            _fail(f"{where}.{key}", f"expected a number >= 0 N, got {v:g}")
+    _number(g.get("epsilon"), f"{where}.epsilon", allow_none=True)
+    if g.get("holds") and not g.get("all_blocked") and g.get("min") is None:
+        _fail(f"{where}.min", "a grasp that holds, not all blocked, needs its min")
+
+
 def _field(obj: dict, key: str, where: str):
     if key not in obj:
         _fail(where, f"missing key {key!r}")
@@ -425,6 +462,12 @@ class GraspsDocument:
             _field(o, "intake", f"{where}: object"), f"{where}: object.intake"
         )
         self.mass = _number(_field(o, "mass_kg", f"{where}: object"), f"{where}: object.mass_kg")
+        scale = o.get("scale_m_per_unit", 1.0)
+        scales = scale if isinstance(scale, list) and len(scale) == 3 else [scale]
+        for x in scales:
+            v = _number(x, f"{where}: object.scale_m_per_unit")
+            if not v > 0:
+                _fail(f"{where}: object.scale_m_per_unit", f"expected > 0, got {v:g}")
         units = _field(o, "units", f"{where}: object")
         self.units = (
             None if units is None else UnitReading.from_dict(units, f"{where}: object.units")
@@ -482,6 +525,7 @@ class GraspsDocument:
         spec = _field(g, "spec", where)
         if not isinstance(spec, dict):
             _fail(f"{where}.spec", "expected an object (a grasp spec)")
+        _check_values(g, where)
         profile = g.get("profile", [])
         if not isinstance(profile, list) or not all(isinstance(p, dict) for p in profile):
             _fail(f"{where}.profile", "expected a list of objects")
@@ -496,8 +540,16 @@ class GraspsDocument:
             cand = self._hand_candidate(g, where, tips_arr, normals, joints, points, point_normals)
             return DocumentGrasp(rank, g, cand, where)
         if "pose_com_m" in g:
-            pose = _matrix(g["pose_com_m"], 4, f"{where}.pose_com_m")
+            pose = _rigid(g["pose_com_m"], f"{where}.pose_com_m")
+            _rigid(
+                _field(_field(g, "pose", where), "matrix", f"{where}.pose"), f"{where}.pose.matrix"
+            )
             width = _number(_field(g, "width_m", where), f"{where}.width_m")
+            stroke = getattr(self.hand, "stroke", None)
+            if not (0.0 <= width and (stroke is None or width <= stroke * (1 + 1e-6))):
+                _fail(
+                    f"{where}.width_m", f"{width:g} m is not an opening of the hand (0-{stroke} m)"
+                )
         cand = Candidate(
             tips_arr,
             np.array(normals),

@@ -477,3 +477,62 @@ def test_a_link_mesh_changed_since_planning_is_refused(tmp_path, capsys):
     assert main(["escape", str(doc), "--runs", "1", "--time", "0.1", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "or a mesh it names changed since the grasps were planned" in err
+
+
+# -- unchecked fields (issue 27, item 4) ----------------------------------------------------------
+@pytest.fixture(scope="module")
+def box_doc(tmp_path_factory):
+    path = tmp_path_factory.mktemp("export") / "g.json"
+    assert main(["plan", "box", "--samples", "3", "-o", str(path), "--quiet"]) == 0
+    return json.loads(path.read_text())
+
+
+@pytest.mark.parametrize(
+    ("tamper", "match"),
+    [
+        (lambda g: g["pose"]["matrix"][0].__setitem__(3, float("nan")), "pose.matrix"),
+        (lambda g: g["pose_com_m"][1].__setitem__(1, 2.0), "not a rigid transform"),
+        (lambda g: g.__setitem__("width_m", -5.0), "width_m: -5 m is not an opening"),
+        (lambda g: g.__setitem__("width_m", 1e300), "width_m: 1e\\+300 m is not an opening"),
+        (lambda g: g.__setitem__("holds", "yes"), "holds: expected true or false"),
+        (lambda g: g.__setitem__("min", -3.0), "min: expected a number >= 0"),
+        (lambda g: g.__setitem__("status", "great"), "status: one of holds"),
+    ],
+)
+def test_export_refuses_a_tampered_field(box_doc, tmp_path, capsys, tamper, match):
+    import re
+
+    data = json.loads(json.dumps(box_doc))
+    tamper(data["grasps"][0])
+    doc = tmp_path / "t.json"
+    doc.write_text(json.dumps(data, allow_nan=True))
+    assert main(["export", str(doc), "--format", "graspnet", "-o", str(tmp_path / "o.npy")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and re.search(match, err), err
+    assert not (tmp_path / "o.npy").exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        (
+            '<box size="0.02 0.016 0.02"/>',
+            '<box size="0.02 nan 0.02"/>',
+            "Unable to parse component",
+        ),
+        ('<box size="0.02 0.016 0.02"/>', '<box size="0.02 -0.016 0.02"/>', "every size must be"),
+        ('<axis xyz="0 -1 0"/>', '<axis xyz="0 0 0"/>', "joint slide0 does not move"),
+    ],
+)
+def test_bad_urdf_geometry_is_one_line(tmp_path, capsys, old, new, match):
+    import shutil
+
+    here = os.path.join(os.path.dirname(__file__), "data", "hands")
+    text = open(os.path.join(here, "prismatic_jaw.urdf")).read()
+    assert old in text
+    (tmp_path / "prismatic_jaw.urdf").write_text(text.replace(old, new, 1))
+    shutil.copy(os.path.join(here, "prismatic_jaw.hand.json"), tmp_path)
+    hand = str(tmp_path / "prismatic_jaw.hand.json")
+    assert main(["plan", "box", "--hand", hand, "--samples", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and match in err, err
