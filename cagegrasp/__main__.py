@@ -1,5 +1,5 @@
 """``python -m cagegrasp`` is the ``cagegrasp`` command line."""
 
-from cagegrasp.planner.cli import main
+from cagegrasp.entry import main
 
 raise SystemExit(main())

@@ -23,6 +23,7 @@ import sys
 import tempfile
 from collections.abc import Iterable
 
+from cagegrasp import interrupts
 from cagegrasp.errors import InputError, WriteError
 
 __all__ = [
@@ -142,6 +143,7 @@ def write_bytes(path: str, data: bytes, option: str = "-o", inputs: Iterable[str
         The write failed (nothing is left behind but the old content).
     """
     check_output_path(path, option, inputs)
+    interrupts.check()  # a command interrupted on the way writes nothing
     if os.path.exists(path) and not stat.S_ISREG(os.stat(path).st_mode):
         try:
             with open(path, "wb") as fh:  # a device or a pipe: write through, no rename
@@ -169,6 +171,7 @@ def write_bytes(path: str, data: bytes, option: str = "-o", inputs: Iterable[str
             os.umask(umask)
             mode = 0o666 & ~umask
         os.chmod(tmp, mode)
+        interrupts.check()
         os.replace(tmp, target)
     except OSError as exc:
         _unlink(tmp)

@@ -27,6 +27,8 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 
+from cagegrasp import interrupts
+
 __all__ = [
     "MAX_DEFAULT_JOBS",
     "PARENT_POLL_S",
@@ -89,6 +91,7 @@ def die_with_parent(parent_pid: int | None = None) -> None:
 def quiet_worker_signals() -> None:
     """Ignore Ctrl-C (the parent handles it) and let ``SIGTERM``/``SIGHUP`` end the worker
     at once (a forked worker inherits the parent's handlers, which would raise instead)."""
+    interrupts.forget()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if hasattr(signal, "SIGHUP"):
@@ -154,6 +157,7 @@ class OrderedPool:
         if self._pool is None:
             import multiprocessing as mp
 
+            interrupts.check()  # a signal swallowed on the way: no workers are started
             methods = mp.get_all_start_methods()
             ctx = mp.get_context("fork" if "fork" in methods else methods[0])
             self._pool = ctx.Pool(

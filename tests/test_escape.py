@@ -73,7 +73,13 @@ def test_complete_cage_has_no_escape_and_is_consistent():
     assert verdict.rigid_blocked_directions == 4 and verdict.directions == 14
 
 
-@pytest.mark.parametrize("key", list(SQUARE_CASES))
+@pytest.mark.parametrize(
+    "key",
+    [
+        k if k in ("fig1a", "fig2e") else pytest.param(k, marks=pytest.mark.slow)
+        for k in SQUARE_CASES
+    ],
+)
 def test_no_contradiction_on_the_shipped_cases(key):
     g = _doc(key).grasp(1)
     res = _search(key, runs=1, time_limit=0.3, seed=3)
@@ -198,7 +204,10 @@ def test_plan_with_escape_keeps_documents_identical(tmp_path):
 
 
 # -- the worker's lifecycle -------------------------------------------------------------------
-@pytest.mark.parametrize("planner", PLANNERS)
+@pytest.mark.parametrize(
+    "planner",
+    [p if p == "rrtconnect" else pytest.param(p, marks=pytest.mark.slow) for p in PLANNERS],
+)
 def test_every_planner_honours_its_time(planner):
     t0 = time.perf_counter()
     res = _search("fig2e", runs=1, time_limit=1.0, seed=0, planner=planner)

@@ -97,7 +97,10 @@ def _check_grasp(doc, g, obj, bvh):
             assert heights.min() >= -allowed, (name, heights.min())
 
 
-@pytest.mark.parametrize("name", ["box", "cylinder", "sphere", "torus"])
+@pytest.mark.parametrize(
+    "name",
+    ["box", "cylinder", *(pytest.param(n, marks=pytest.mark.slow) for n in ("sphere", "torus"))],
+)
 def test_holding_grasps_on_builtin_objects(tmp_path, name):
     doc = _plan(tmp_path, name)
     assert doc["scene"]["table"]["pose"] == "stable:0"

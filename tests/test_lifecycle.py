@@ -71,3 +71,30 @@ def test_a_stopped_plan_is_quiet_and_keeps_the_old_file(tmp_path, sig, obj, hand
     assert _gone(workers)
     assert out.read_text() == '{"old": true}\n'
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.json"]
+
+
+@pytest.mark.parametrize(
+    ("sig", "delay"), [(signal.SIGINT, 0.15), (signal.SIGINT, 0.9), (signal.SIGTERM, 0.5)]
+)
+def test_a_signal_at_any_stage_ends_the_command(tmp_path, sig, delay):
+    """During the imports, a library's ``except BaseException`` (trimesh's optional imports)
+    swallowed Ctrl-C and escape ended with exit 0 (issue 27, item 8): every stage now ends
+    with 128 + signum and one line."""
+    doc = Path(__file__).parent.parent / "benchmarks" / "cases" / "square_fig2e.grasps.json"
+    cmd = [sys.executable, "-m", "cagegrasp", "escape", str(doc), "--runs", "3", "--time", "5"]
+    # the interpreter's own start (site, .pth files) comes first: a signal then is Python's
+    # to report, before any code of ours runs; the delays count from the end of it
+    t0 = time.monotonic()
+    subprocess.run([sys.executable, "-c", "import cagegrasp"], check=True)
+    start = time.monotonic() - t0
+    proc = subprocess.Popen(
+        [*cmd, "--quiet"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    time.sleep(start + delay)
+    proc.send_signal(sig)
+    sent = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig, err
+    assert len(err.strip().splitlines()) == 1, err
+    # stopped, not run to its end (3 runs of 5 s) and then reported
+    assert time.monotonic() - sent < 10.0

@@ -310,7 +310,7 @@ def _check_executable(doc):
     [
         ("box", "three_finger", "12"),
         ("cylinder", "two_finger_revolute", "20"),
-        ("sphere", "three_finger", "12"),
+        pytest.param("sphere", "three_finger", "12", marks=pytest.mark.slow),
     ],
 )
 def test_urdf_hand_grasps_hold_and_are_executable(tmp_path, obj, hand, samples):

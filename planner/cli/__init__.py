@@ -8,48 +8,16 @@ Ctrl-C, so files being written are left as they were and workers are stopped.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import sys
-import threading
 from collections.abc import Sequence
 
 from cagegrasp.errors import CagegraspError
+from cagegrasp.interrupts import Interrupted, handled, received
 from cagegrasp.planner.cli.parsers import PROG, build_parser
 
 __all__ = ["Interrupted", "main"]
-
-
-class Interrupted(KeyboardInterrupt):
-    """A termination signal (``SIGTERM``, ``SIGHUP``) turned into an interruption."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _raise_interrupted(signum, frame):
-    raise Interrupted(signum)
-
-
-@contextlib.contextmanager
-def _signals_as_interrupts():
-    """Within the block, ``SIGTERM`` and ``SIGHUP`` raise :class:`Interrupted` (main thread
-    only; the previous handlers come back after)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    names = [n for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
-    old = {}
-    for name in names:
-        num = getattr(signal, name)
-        old[num] = signal.signal(num, _raise_interrupted)
-    try:
-        yield
-    finally:
-        for num, handler in old.items():
-            signal.signal(num, handler)
 
 
 def _silence_stdout() -> None:
@@ -70,6 +38,15 @@ def isolate_children() -> None:
     os.environ["PYTHONSAFEPATH"] = "1"
 
 
+def stopped(signum: int) -> int:
+    """Say how the command was stopped, one line on stderr; the exit code, ``128 + signum``."""
+    if signum == signal.SIGINT:
+        sys.stderr.write(f"{PROG}: interrupted\n")
+    else:
+        sys.stderr.write(f"{PROG}: stopped by {signal.Signals(signum).name}\n")
+    return 128 + signum
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     isolate_children()
@@ -83,16 +60,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
-    with _signals_as_interrupts():
+    with handled():
         try:
-            return COMMANDS[args.command](args)
-        except Interrupted as exc:
-            name = signal.Signals(exc.signum).name
-            sys.stderr.write(f"{PROG}: stopped by {name}\n")
-            return 128 + exc.signum
-        except KeyboardInterrupt:
-            sys.stderr.write(f"{PROG}: interrupted\n")
-            return 130
+            status = COMMANDS[args.command](args)
+            signum = received()  # swallowed on the way by a library: the command ends so
+            if signum is not None:
+                raise Interrupted(signum)
+            return status
+        except KeyboardInterrupt as exc:
+            return stopped(getattr(exc, "signum", signal.SIGINT))
         except BrokenPipeError:  # the reader went away (e.g. piped into head)
             _silence_stdout()
             return 0

@@ -22,6 +22,8 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 
+from cagegrasp import interrupts
+
 __all__ = [
     "LIVE_EVERY_S",
     "PLAIN_EVERY_S",
@@ -95,6 +97,7 @@ class Progress:
     # -- the callback -------------------------------------------------------------------------
     def __call__(self, stage: str, done: int, total: int | None = None, detail: str = "") -> None:
         """Report ``done`` of ``total`` for ``stage`` (a new stage ends the previous one)."""
+        interrupts.check()  # a checkpoint: an interruption a library swallowed ends here
         if not self.enabled:
             return
         count = f"{done}" if total is None else f"{done}/{total}"
@@ -109,6 +112,7 @@ class Progress:
     @contextlib.contextmanager
     def step(self, stage: str) -> Iterator[None]:
         """A step with no counts: reported while it runs, ended when the block is left."""
+        interrupts.check()
         if not self.enabled:
             yield
             return

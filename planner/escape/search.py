@@ -30,6 +30,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from cagegrasp import interrupts
 from cagegrasp.errors import InputError, WorkerError
 from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
@@ -243,6 +244,7 @@ def escape_search(
         "run_limit_s": float(time_limit) + RUN_GRACE_S,
     }
     limit = hard_limit_s(runs, time_limit, energy)
+    interrupts.check()  # a signal swallowed on the way: no worker is started
     proc = subprocess.Popen(
         [
             sys.executable,

@@ -1,0 +1,69 @@
+"""Termination signals as interruptions that no library can swallow.
+
+``SIGINT`` (Ctrl-C), ``SIGTERM`` and ``SIGHUP`` raise :class:`Interrupted` in the main thread
+while :func:`handled` is active, and are remembered: some libraries import their optional
+parts under ``except BaseException`` (trimesh does), which swallows the interruption raised
+inside, and the command would then run on and end with exit 0.  :func:`check` raises the
+remembered signal again at the next checkpoint (the progress reporter's calls, every file
+write), and the command line ends with ``128 + signum`` whatever happened in between.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+__all__ = ["Interrupted", "check", "forget", "handled", "received"]
+
+#: The signals handled, where the platform has them.
+SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
+
+_received: list[int] = []
+
+
+class Interrupted(KeyboardInterrupt):
+    """A termination signal turned into an interruption (``SIGINT`` included)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _handler(signum, frame):
+    _received.append(signum)
+    raise Interrupted(signum)
+
+
+def received() -> int | None:
+    """The first signal received while :func:`handled` was active, or ``None``."""
+    return _received[0] if _received else None
+
+
+def check() -> None:
+    """Raise :class:`Interrupted` if a signal was received (a checkpoint: an interruption a
+    library swallowed is raised again here)."""
+    if _received:
+        raise Interrupted(_received[0])
+
+
+def forget() -> None:
+    """Forget the signals received (a forked worker: the parent's memory is not its own)."""
+    _received.clear()
+
+
+@contextlib.contextmanager
+def handled() -> Iterator[None]:
+    """Within the block the signals raise :class:`Interrupted` and are remembered (main thread
+    only; the previous handlers and an empty memory come back after)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _received.clear()
+    old = {num: signal.signal(num, _handler) for num in SIGNALS}
+    try:
+        yield
+    finally:
+        for num, handler in old.items():
+            signal.signal(num, handler)
