@@ -8,6 +8,7 @@ line is imported and run.
 
 from __future__ import annotations
 
+import signal
 import sys
 
 __all__ = ["main"]
@@ -23,11 +24,13 @@ def main() -> int:
             from cagegrasp.planner.cli import stopped
         except KeyboardInterrupt as exc:
             signum = getattr(exc, "signum", 2)
-            name = "interrupted" if signum == 2 else f"stopped by signal {signum}"
+            name = "interrupted" if signum == 2 else f"stopped by {signal.Signals(signum).name}"
             sys.stderr.write(f"cagegrasp: {name}\n")
             return 128 + signum
         try:
             interrupts.check()  # swallowed by an import
-            return cli_main(sys.argv[1:])
+            status = cli_main(sys.argv[1:])
         except KeyboardInterrupt as exc:  # between the imports and the command's own handling
-            return stopped(getattr(exc, "signum", 2))
+            status = stopped(getattr(exc, "signum", 2))
+    interrupts.until_exit("cagegrasp")  # the shutdown that follows (atexit callbacks)
+    return status

@@ -11,11 +11,13 @@ write), and the command line ends with ``128 + signum`` whatever happened in bet
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["Interrupted", "check", "forget", "handled", "received"]
+__all__ = ["Interrupted", "check", "forget", "handled", "received", "until_exit"]
 
 #: The signals handled, where the platform has them.
 SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
@@ -67,3 +69,31 @@ def handled() -> Iterator[None]:
     finally:
         for num, handler in old.items():
             signal.signal(num, handler)
+
+
+def until_exit(prog: str) -> None:
+    """From here to the end of the process a signal ends it at once with ``128 + signum`` and
+    one line on stderr.
+
+    For the interpreter's shutdown after a command (``atexit`` callbacks: a Dask cluster's,
+    the multiprocessing resource tracker's), where raising would print a traceback and the
+    default handler would end the process with ``-signum``.  The command's result is already
+    written; nothing is left half done.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def late(signum, frame):
+        name = (
+            "interrupted"
+            if signum == signal.SIGINT
+            else f"stopped by {signal.Signals(signum).name}"
+        )
+        try:
+            sys.stderr.write(f"{prog}: {name}\n")
+            sys.stderr.flush()
+        finally:
+            os._exit(128 + signum)
+
+    for num in SIGNALS:
+        signal.signal(num, late)

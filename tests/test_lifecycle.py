@@ -98,3 +98,26 @@ def test_a_signal_at_any_stage_ends_the_command(tmp_path, sig, delay):
     assert len(err.strip().splitlines()) == 1, err
     # stopped, not run to its end (3 runs of 5 s) and then reported
     assert time.monotonic() - sent < 10.0
+
+
+def test_a_signal_during_shutdown_is_128_plus_signum(tmp_path):
+    """``bench`` under SIGTERM at shutdown (a Dask cluster's ``atexit`` callback) ended with
+    -15 (issue 27, item 8): after the command, a signal still ends the process with 128 +
+    signum and one line."""
+    script = tmp_path / "late.py"
+    script.write_text(
+        "import atexit, sys, time\n"
+        "from cagegrasp import interrupts\n"
+        "atexit.register(time.sleep, 30)\n"
+        "interrupts.until_exit('cagegrasp')\n"
+        "print('done', flush=True)\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stdout.readline() == "done\n"
+    time.sleep(0.3)  # in the atexit callback by now
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 143
+    assert err == "cagegrasp: stopped by SIGTERM\n"
