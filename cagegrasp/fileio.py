@@ -7,7 +7,9 @@ Writing follows three rules (README, "Files written"):
   new one; a symbolic link is written through (its target is replaced, the link stays), and
   the existing file's permission bits are kept;
 * anything else that exists (``/dev/null``, ``/dev/stdout``, a named pipe) is opened and
-  written directly: renaming onto it would replace a device node or a pipe with a file;
+  written directly: renaming onto it would replace a device node or a pipe with a file; a
+  named pipe must get a reader, and the reader must take the output, each within
+  :data:`~cagegrasp.limits.FIFO_WAIT_S`;
 * a path that is one of the command's inputs, a directory, a read-only file, an empty path or
   a path in a missing directory is refused before anything is written
   (:class:`~cagegrasp.errors.InputError`); a write that fails half-way (disk full) is a
@@ -16,15 +18,19 @@ Writing follows three rules (README, "Files written"):
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import select
 import stat
 import sys
 import tempfile
+import time
 from collections.abc import Iterable
 
 from cagegrasp import interrupts
 from cagegrasp.errors import InputError, WriteError
+from cagegrasp.limits import FIFO_WAIT_S
 
 __all__ = [
     "check_output_path",
@@ -144,9 +150,12 @@ def write_bytes(path: str, data: bytes, option: str = "-o", inputs: Iterable[str
     """
     check_output_path(path, option, inputs)
     interrupts.check()  # a command interrupted on the way writes nothing
+    if os.path.exists(path) and stat.S_ISFIFO(os.stat(path).st_mode):
+        _write_fifo(path, data, option)
+        return path
     if os.path.exists(path) and not stat.S_ISREG(os.stat(path).st_mode):
         try:
-            with open(path, "wb") as fh:  # a device or a pipe: write through, no rename
+            with open(path, "wb") as fh:  # a device: write through, no rename
                 fh.write(data)
                 fh.flush()
         except OSError as exc:
@@ -180,6 +189,50 @@ def write_bytes(path: str, data: bytes, option: str = "-o", inputs: Iterable[str
         _unlink(tmp)
         raise
     return path
+
+
+def _write_fifo(path: str, data: bytes, option: str) -> None:
+    """Write into a named pipe, waiting at most :data:`FIFO_WAIT_S` for a reader to open it
+    and for each part of the data to be taken (a pipe nobody reads would hang the command).
+
+    Raises
+    ------
+    InputError
+        No reader, or a reader that stopped reading.
+    WriteError
+        The reader went away.
+    """
+    deadline = time.monotonic() + FIFO_WAIT_S
+    while True:
+        try:
+            fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+            break
+        except OSError as exc:
+            if exc.errno != errno.ENXIO:  # ENXIO: no reader has the pipe open
+                raise WriteError(f"{option} {path}: cannot write: {exc.strerror}") from None
+        if time.monotonic() > deadline:
+            raise InputError(
+                f"{option} {path}: a named pipe that no process opened for reading within "
+                f"{FIFO_WAIT_S:g} s"
+            )
+        interrupts.check()
+        time.sleep(0.05)
+    try:
+        view = memoryview(data)
+        while view:
+            _, ready, _ = select.select([], [fd], [], FIFO_WAIT_S)
+            if not ready:
+                raise InputError(
+                    f"{option} {path}: the named pipe's reader took nothing for {FIFO_WAIT_S:g} s"
+                )
+            try:
+                view = view[os.write(fd, view) :]
+            except BlockingIOError:
+                continue
+    except OSError as exc:  # EPIPE: the reader went away
+        raise WriteError(f"{option} {path}: cannot write: {exc.strerror}") from None
+    finally:
+        os.close(fd)
 
 
 def _unlink(path: str) -> None:

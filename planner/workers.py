@@ -36,21 +36,35 @@ __all__ = [
     "default_jobs",
     "die_with_parent",
     "map_in_processes",
+    "max_jobs",
     "quiet_worker_signals",
+    "usable_cpus",
 ]
 
 #: Most worker processes used when the user does not say (each holds its own LP models).
 MAX_DEFAULT_JOBS = 8
 
 
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the platform has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def default_jobs() -> int:
     """Worker processes by default: the CPUs this process may use, at most
     :data:`MAX_DEFAULT_JOBS`."""
-    try:
-        count = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        count = os.cpu_count() or 1
-    return max(1, min(count, MAX_DEFAULT_JOBS))
+    return max(1, min(usable_cpus(), MAX_DEFAULT_JOBS))
+
+
+def max_jobs() -> int:
+    """Most worker processes one may ask for (``--jobs``, ``--workers``): the usable CPUs, at
+    least 4 (a parallel run stays possible, and testable, on a small machine).  More processes
+    than CPUs only add memory (each holds its own LP models) and switching, and a thousand of
+    them exhaust the machine."""
+    return max(4, usable_cpus())
 
 
 #: How often a worker checks that its parent is alive, s (the fallback where the kernel does
@@ -128,6 +142,13 @@ class OrderedPool:
     def __init__(self, func: Callable, jobs: int, chunksize: int = 4):
         self.func = func
         self.jobs = int(jobs)
+        if self.jobs > max_jobs():
+            from cagegrasp.errors import InputError
+
+            raise InputError(
+                f"jobs={self.jobs} is more than the {max_jobs()} processes this machine runs "
+                "at once (its CPUs, at least 4)"
+            )
         self.chunksize = max(1, int(chunksize))
         self._items: list = []  # the serial path, or the chunk not yet sent
         self._futures: list = []  # (AsyncResult, chunk length)

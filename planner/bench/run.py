@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 
 from cagegrasp.errors import ExtraMissingError, InputError
+from cagegrasp.limits import SCHEDULER_TIMEOUT_S
 from cagegrasp.planner.bench.store import ResultStore
 from cagegrasp.planner.bench.task import execute
 
@@ -50,6 +51,61 @@ def _worker_plugin(distributed):
             die_with_parent()
 
     return WorkerLifecycle()
+
+
+def probe_scheduler(distributed, address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Connect to a Dask scheduler and hear its handshake, all within ``timeout_s``.
+
+    ``distributed.Client`` bounds the connect but not the handshake that follows: a port that
+    accepts and says nothing would hang ``bench`` for ever.
+
+    Raises
+    ------
+    InputError
+        Nothing listens there, or what listens does not answer within ``timeout_s``.
+    """
+    import asyncio
+    import socket
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(address)
+    except ValueError as exc:
+        raise InputError(f"--scheduler {address!r}: not an address ({exc})") from None
+    if scheme == "tcp":  # first a plain connect: it tells a refusal from silence at once
+        try:
+            host, port = parse_host_port(location)
+            socket.create_connection((host, port), timeout=timeout_s).close()
+        except ConnectionRefusedError:
+            raise InputError(
+                f"--scheduler {address}: cannot connect (connection refused: nothing listens there)"
+            ) from None
+        except TimeoutError:
+            raise InputError(
+                f"--scheduler {address}: cannot connect (no answer to the connect within "
+                f"{timeout_s:g} s)"
+            ) from None
+        except (OSError, ValueError) as exc:
+            reason = getattr(exc, "strerror", None) or str(exc)
+            raise InputError(f"--scheduler {address}: cannot connect ({reason})") from None
+
+    async def hello():
+        # the connect says why it failed at timeout_s; the outer bound is for the handshake
+        comm = await asyncio.wait_for(
+            distributed.comm.connect(address, timeout=timeout_s), timeout_s + 1.0
+        )
+        comm.abort()
+
+    try:
+        asyncio.run(hello())
+    except TimeoutError:
+        raise InputError(
+            f"--scheduler {address}: no answer from a Dask scheduler within {timeout_s:g} s"
+        ) from None
+    except OSError as exc:  # distributed retries until timeout_s, then says why
+        reason = str(exc) or type(exc).__name__
+        raise InputError(f"--scheduler {address}: cannot connect ({reason})") from None
 
 
 def run_suite(
@@ -100,8 +156,9 @@ def run_suite(
     cluster = None
     try:
         if scheduler:
+            probe_scheduler(distributed, scheduler, SCHEDULER_TIMEOUT_S)
             try:
-                client = distributed.Client(scheduler, timeout="10s")
+                client = distributed.Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
             except (OSError, TimeoutError) as exc:
                 raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         else:

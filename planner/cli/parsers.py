@@ -65,6 +65,19 @@ _count = _bounded(1, integer=True)
 _seed = _bounded(0, integer=True)
 
 
+def _processes(text: str) -> int:
+    """A count of worker processes: at most :func:`~cagegrasp.planner.workers.max_jobs`."""
+    from cagegrasp.planner.workers import max_jobs
+
+    n = _count(text)
+    if n > max_jobs():
+        raise argparse.ArgumentTypeError(
+            f"{n} is more than the {max_jobs()} processes this machine runs at once "
+            "(its CPUs, at least 4)"
+        )
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The parser of ``cagegrasp`` and its commands."""
     parser = _Parser(
@@ -148,7 +161,7 @@ def _plan(sub) -> None:
     pl.add_argument("--seed", type=_seed, default=0, help="seed of every random choice")
     pl.add_argument(
         "--jobs",
-        type=_count,
+        type=_processes,
         help="processes evaluating candidates (default: the CPUs, at most 8; the output does "
         "not depend on it)",
     )
@@ -328,7 +341,7 @@ def _bench(sub) -> None:
     be.add_argument("--out", required=True, metavar="DIR", help="the results folder")
     where = be.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=_count, default=2, help="local worker processes (default 2)"
+        "--workers", type=_processes, default=2, help="local worker processes (default 2)"
     )
     where.add_argument(
         "--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, tcp://host:8786"
