@@ -136,3 +136,68 @@ def test_the_pool_refuses_too_many_processes():
 
     with pytest.raises(InputError, match="processes this machine runs at once"):
         OrderedPool(abs, max_jobs() + 1)
+
+
+# -- suites ----------------------------------------------------------------------------------
+def _suite(tmp_path, body: str):
+    path = tmp_path / "s.toml"
+    path.write_text(body)
+    return str(path)
+
+
+def test_a_suite_of_a_million_tasks_is_refused_before_expanding(tmp_path, capsys):
+    """A suite of 10^6 tasks took 54 s and 530 MB to load, then a 372 MB suite.json
+    (issue 27, item 6): the count is checked before any task is made."""
+    seeds = ", ".join(str(i) for i in range(1000))
+    names = ", ".join(['"box"'] * 1000)
+    path = _suite(
+        tmp_path,
+        f'seeds = [{seeds}]\n[[objects]]\nnames = [{names}]\n[[hands]]\nnames = ["parallel"]\n',
+    )
+    t0 = time.monotonic()
+    assert main(["bench", path, "--out", str(tmp_path / "r"), "--quiet"]) == 2
+    assert time.monotonic() - t0 < 20
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "1000 objects x 1 hands x 1000 seeds = 1000000 tasks, more than 10000" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_suite_file_too_large_or_not_a_file_is_refused_before_reading(tmp_path):
+    from cagegrasp.planner.bench.suite import load_suite
+
+    big = tmp_path / "big.toml"
+    big.write_text("# " + "x" * (1 << 20) + "\n")
+    with pytest.raises(InputError, match="1048579 bytes, more than the 1048576 a suite may have"):
+        load_suite(str(big))
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match=r"pipe\.toml: not a regular file"):
+        load_suite(str(fifo))  # opening it would block
+
+
+def test_a_glob_of_too_many_files_is_refused(tmp_path, monkeypatch):
+    from cagegrasp.planner.bench import suite
+
+    monkeypatch.setattr(suite, "MAX_GLOB_FILES", 3)
+    for i in range(5):
+        (tmp_path / f"m{i}.stl").write_text("solid x\nendsolid x\n")
+    path = _suite(tmp_path, '[[objects]]\nglob = "*.stl"\n[[hands]]\nnames = ["parallel"]\n')
+    with pytest.raises(InputError, match=r"glob '\*\.stl' matches more than 3 files"):
+        suite.load_suite(path)
+
+
+def test_each_object_file_is_hashed_once(tmp_path, monkeypatch):
+    from cagegrasp.planner.bench import suite
+
+    (tmp_path / "m.stl").write_text("solid x\nendsolid x\n")
+    calls = []
+    real = suite.file_sha256
+    monkeypatch.setattr(suite, "file_sha256", lambda p: calls.append(p) or real(p))
+    path = _suite(
+        tmp_path,
+        'seeds = [0, 1, 2]\n[[objects]]\npath = "m.stl"\n'
+        '[[hands]]\nnames = ["parallel", "three"]\n',
+    )
+    assert len(suite.load_suite(path).tasks) == 6
+    assert calls == [str(tmp_path / "m.stl")]

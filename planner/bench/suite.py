@@ -36,14 +36,17 @@ from __future__ import annotations
 
 import glob as globlib
 import hashlib
+import itertools
 import json
 import os
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 
 from cagegrasp import __version__
 from cagegrasp.errors import InputError
+from cagegrasp.limits import MAX_GLOB_FILES, MAX_SUITE_BYTES, MAX_TASKS
 from cagegrasp.objects.meshes import file_sha256
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
@@ -94,12 +97,16 @@ class Suite:
     tasks: list[Task] = field(default_factory=list)
 
 
-def task_key(spec: dict) -> str:
-    """The hash of a task: its spec, the object file's contents, the cagegrasp version."""
+def task_key(spec: dict, hashes: dict | None = None) -> str:
+    """The hash of a task: its spec, the object file's contents, the cagegrasp version
+    (``hashes``: the files' SHA-256 known so far, by path, filled on the way)."""
     content = None
     obj = spec["object"]
     if os.path.isabs(obj) and os.path.isfile(obj):
-        content = file_sha256(obj)
+        hashes = {} if hashes is None else hashes
+        if obj not in hashes:
+            hashes[obj] = file_sha256(obj)
+        content = hashes[obj]
     blob = json.dumps(
         {"spec": spec, "file": content, "version": __version__}, sort_keys=True
     ).encode()
@@ -139,6 +146,19 @@ def _package_folder(package: str) -> str:
     return folders[0]
 
 
+def _check_suite_file(path: str) -> None:
+    """Refuse what is not a regular file of at most :data:`MAX_SUITE_BYTES`, before reading
+    it (a named pipe would block, a huge file take minutes to parse)."""
+    st = os.stat(path)  # OSError: the caller says "cannot read"
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{path}: not a regular file")
+    if st.st_size > MAX_SUITE_BYTES:
+        raise InputError(
+            f"{path}: {st.st_size} bytes, more than the {MAX_SUITE_BYTES} a suite may have "
+            "(a suite lists objects and hands; split it)"
+        )
+
+
 def _fail(where: str, message: str):
     raise InputError(f"{where}: {message}")
 
@@ -169,7 +189,9 @@ def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
             out.append((os.path.abspath(path), os.path.basename(path), intake))
         else:
             pattern = _resolve(str(e["glob"]), base)
-            found = sorted(globlib.glob(pattern))
+            found = sorted(itertools.islice(globlib.iglob(pattern), MAX_GLOB_FILES + 1))
+            if len(found) > MAX_GLOB_FILES:
+                _fail(w, f"glob {e['glob']!r} matches more than {MAX_GLOB_FILES} files")
             if not found:
                 _fail(w, f"glob {e['glob']!r} matches no file")
             cut = min((pattern.find(c) for c in "*?[" if c in pattern), default=len(pattern))
@@ -217,8 +239,11 @@ def load_suite(name_or_path: str) -> Suite:
         where, base = f"suite {name_or_path}", os.getcwd()
     else:
         try:
+            _check_suite_file(name_or_path)
             with open(name_or_path, encoding="utf-8") as fh:
-                text = fh.read()
+                text = fh.read(MAX_SUITE_BYTES + 1)
+            if len(text.encode("utf-8")) > MAX_SUITE_BYTES:
+                raise InputError(f"{name_or_path}: more than {MAX_SUITE_BYTES} bytes")
         except OSError as exc:
             hint = f" (or a shipped suite: {', '.join(SHIPPED)})"
             raise InputError(f"{name_or_path}: cannot read: {exc.strerror}{hint}") from None
@@ -256,9 +281,17 @@ def load_suite(name_or_path: str) -> Suite:
         settings[key] = value
     objects = _objects(data.get("objects"), base, where)
     hands = _hands(data.get("hands"), base, where)
+    count = len(objects) * len(hands) * len(seeds)
+    if count > MAX_TASKS:
+        _fail(
+            where,
+            f"{len(objects)} objects x {len(hands)} hands x {len(seeds)} seeds = {count} "
+            f"tasks, more than {MAX_TASKS}: split the suite",
+        )
     suite = Suite(
         str(data.get("name", os.path.basename(where))), where, data.get("description", "")
     )
+    hashes: dict[str, str] = {}
     for obj, label, intake in objects:
         for hand in hands:
             for seed in seeds:
@@ -273,5 +306,5 @@ def load_suite(name_or_path: str) -> Suite:
                     "settings": settings,
                     "time_limit": time_limit,
                 }
-                suite.tasks.append(Task(spec, task_key(spec)))
+                suite.tasks.append(Task(spec, task_key(spec, hashes)))
     return suite
