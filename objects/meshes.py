@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.objects.preflight import check_mesh_file
 from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
 
 __all__ = [
@@ -325,6 +326,10 @@ def load_mesh(
         raise MeshError(f"{path}: unsupported format {ext!r} (STL, OBJ, PLY, OFF, GLB, GLTF)")
     if os.path.getsize(path) == 0:
         raise MeshError(f"{path}: empty file")
+    try:
+        check_mesh_file(path, max_faces)  # sizes and counts before anything is read
+    except InputError as exc:
+        raise MeshError(str(exc)) from None
     digest = file_sha256(path)
     if expect_sha256 is not None and digest != expect_sha256:
         raise MeshError(

@@ -201,3 +201,134 @@ def test_each_object_file_is_hashed_once(tmp_path, monkeypatch):
     )
     assert len(suite.load_suite(path).tasks) == 6
     assert calls == [str(tmp_path / "m.stl")]
+
+
+# -- mesh files: counted before loading ------------------------------------------------------
+def _export_all(tmp_path, mesh):
+    paths = []
+    for name, kw in [
+        ("m.stl", {}),
+        ("ascii.stl", {"file_type": "stl_ascii"}),
+        ("m.ply", {}),
+        ("ascii.ply", {"encoding": "ascii"}),
+        ("m.off", {}),
+        ("m.obj", {}),
+        ("m.glb", {}),
+        ("m.gltf", {}),
+    ]:
+        path = tmp_path / name
+        if name == "m.gltf":
+            for fname, data in mesh.export(file_type="gltf").items():
+                (tmp_path / fname).write_bytes(data)
+            path = tmp_path / "model.gltf"
+        else:
+            data = mesh.export(file_type=kw.pop("file_type", name.rsplit(".", 1)[1]), **kw)
+            path.write_bytes(data if isinstance(data, bytes) else data.encode())
+        paths.append(path)
+    return paths
+
+
+@pytest.mark.parametrize("shape", ["box", "torus"])
+def test_face_counts_before_loading_are_what_trimesh_builds(tmp_path, shape):
+    trimesh = pytest.importorskip("trimesh")
+    from cagegrasp.objects.builtin import builtin_object
+    from cagegrasp.objects.preflight import count_faces
+
+    mesh = builtin_object(shape).mesh
+    for path in _export_all(tmp_path, mesh):
+        loaded = trimesh.load(str(path), force="mesh", process=False)
+        assert count_faces(str(path)) == len(loaded.faces) == len(mesh.faces), path.name
+
+
+def test_an_obj_polygon_counts_as_its_triangles(tmp_path):
+    from cagegrasp.objects.preflight import count_faces
+
+    path = tmp_path / "quad.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nf 1 2 3 4\n  f 1 2 5\n")
+    assert count_faces(str(path)) == 3
+
+
+def _instanced_gltf(path, depth: int, fanout: int):
+    """One triangle placed fanout**depth times by a chain of nodes (each places the next
+    ``fanout`` times): a file of a few hundred bytes."""
+    import base64
+    import json
+
+    import numpy as np
+
+    tri = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float32).tobytes()
+    nodes = [{"children": [i + 1] * fanout} for i in range(depth)] + [{"mesh": 0}]
+    gltf = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": nodes,
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": [
+            {
+                "bufferView": 0,
+                "componentType": 5126,
+                "count": 3,
+                "type": "VEC3",
+                "min": [0, 0, 0],
+                "max": [1, 1, 0],
+            }
+        ],
+        "bufferViews": [{"buffer": 0, "byteLength": len(tri)}],
+        "buffers": [
+            {
+                "byteLength": len(tri),
+                "uri": "data:application/octet-stream;base64," + base64.b64encode(tri).decode(),
+            }
+        ],
+    }
+    path.write_text(json.dumps(gltf))
+
+
+def test_an_instanced_gltf_is_refused_before_it_is_built(tmp_path, capsys):
+    """A 1.5 MB glTF of instanced meshes took 4.3 GB before --max-faces refused it
+    (issue 27, item 6): its faces are counted from the JSON."""
+    path = tmp_path / "bomb.gltf"
+    _instanced_gltf(path, depth=18, fanout=2)  # 2**18 triangles from 19 nodes
+    assert path.stat().st_size < 2000
+    t0 = time.monotonic()
+    assert main(["plan", str(path), "--quiet", "-o", str(tmp_path / "g.json")]) == 2
+    assert time.monotonic() - t0 < 20
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "262144 faces (counted before loading), more than --max-faces 200000" in err
+
+
+def test_gltf_scene_graphs_beyond_the_limits_are_refused(tmp_path):
+    from cagegrasp.objects.preflight import check_mesh_file
+
+    deep = tmp_path / "deep.gltf"
+    _instanced_gltf(deep, depth=100, fanout=1)
+    with pytest.raises(InputError, match="nested more than 64 deep"):
+        check_mesh_file(str(deep), None)
+    wide = tmp_path / "wide.gltf"
+    _instanced_gltf(wide, depth=30, fanout=3)  # 3**30 placements of 31 nodes
+    with pytest.raises(InputError, match="places nodes over 1000000 times"):
+        check_mesh_file(str(wide), None)
+    many = tmp_path / "many.gltf"
+    many.write_text('{"asset": {"version": "2.0"}, "nodes": [' + ", ".join(["{}"] * 10001) + "]}")
+    with pytest.raises(InputError, match="10001 nodes in its scene graph, more than 10000"):
+        check_mesh_file(str(many), None)
+    loop = tmp_path / "loop.gltf"
+    loop.write_text('{"scenes": [{"nodes": [0]}], "nodes": [{"children": [1]}, {"children": [0]}]}')
+    with pytest.raises(InputError, match="places node 0 inside itself"):
+        check_mesh_file(str(loop), None)
+
+
+def test_a_binary_stl_header_is_read_for_its_count(tmp_path):
+    import struct
+
+    from cagegrasp.objects.preflight import check_mesh_file
+
+    path = tmp_path / "big.stl"
+    n = 300_000
+    with open(path, "wb") as fh:
+        fh.write(b"\0" * 80 + struct.pack("<I", n))
+        fh.truncate(84 + 50 * n)  # sparse: 15 MB of zeros that are never read
+    with pytest.raises(InputError, match="300000 faces"):
+        check_mesh_file(str(path), 200_000)
