@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 
 from cagegrasp.errors import InputError
+from cagegrasp.limits import INTAKE_TIME_S
 from cagegrasp.objects.builtin import DEFAULT_OBJECT, builtin_object
 from cagegrasp.objects.meshes import (
     DEFAULT_MAX_FACES,
@@ -32,6 +33,7 @@ def load_object(
     intake: Intake | None = None,
     max_faces: int | None = DEFAULT_MAX_FACES,
     graspable: Graspable | None = None,
+    time_limit_s: float | None = INTAKE_TIME_S,
 ) -> ObjectModel:
     """A mesh file or a built-in object, validated, in its COM frame.
 
@@ -48,15 +50,23 @@ def load_object(
     graspable : Graspable, optional
         What the hand in use can grasp: ``units="auto"`` prefers the reading of a mesh file
         that suits it (:mod:`cagegrasp.objects.units`).
+    time_limit_s : float or None
+        Seconds a mesh file's intake may take (see :func:`~.meshes.load_mesh`).
 
     Raises
     ------
-    InputError, MeshError
+    InputError, MeshError, TimeLimitError
     """
     intake = intake or Intake()
     name = name or DEFAULT_OBJECT
     if is_mesh_path(name):
-        return load_mesh(name, **intake.mesh_options(), max_faces=max_faces, graspable=graspable)
+        return load_mesh(
+            name,
+            **intake.mesh_options(),
+            max_faces=max_faces,
+            graspable=graspable,
+            time_limit_s=time_limit_s,
+        )
     _builtin_intake_ok(name, intake)
     return builtin_object(name, mass=intake.mass, density=intake.density)
 

@@ -15,7 +15,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from cagegrasp.alarms import time_limit
 from cagegrasp.errors import InputError
+from cagegrasp.limits import INTAKE_TIME_S
 from cagegrasp.objects.preflight import check_mesh_file
 from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
 
@@ -269,6 +271,7 @@ def load_mesh(
     remesh: bool = False,
     graspable: Graspable | None = None,
     units_read: UnitReading | None = None,
+    time_limit_s: float | None = INTAKE_TIME_S,
 ) -> ObjectModel:
     """Load, validate and prepare a mesh file.
 
@@ -303,6 +306,9 @@ def load_mesh(
     units_read : UnitReading, optional
         A reading decided before (a grasps document's): used as it is, so that an object is
         rebuilt in the units it was planned in, whatever hand rebuilds it.
+    time_limit_s : float or None
+        Wall-clock seconds the whole intake may take (``--intake-time``; ``None``: no
+        limit); enforced by ``SIGALRM`` in the main thread (:mod:`cagegrasp.alarms`).
 
     Returns
     -------
@@ -314,7 +320,52 @@ def load_mesh(
         Unreadable or empty file, not a triangle mesh, non-finite vertices, degenerate or
         zero-volume mesh, not watertight, inconsistent winding, absurd scale, bad mass, a
         SHA-256 other than ``expect_sha256``.
+    TimeLimitError
+        The intake ran past ``time_limit_s``.
     """
+    if time_limit_s is not None and not (
+        isinstance(time_limit_s, int | float)
+        and not isinstance(time_limit_s, bool)
+        and 0 < time_limit_s <= 1e6
+    ):
+        raise InputError(f"--intake-time must be a number of s in (0, 1e6], got {time_limit_s!r}")
+    message = (
+        f"{path}: reading and preparing the mesh ran past its limit of {time_limit_s:g} s "
+        "(--intake-time, or a suite's time_limit): simplify the mesh or raise the limit"
+        if time_limit_s is not None
+        else ""
+    )
+    with time_limit(time_limit_s, message):
+        return _load_mesh(
+            path,
+            units,
+            scale,
+            mass,
+            density,
+            repair,
+            expect_sha256,
+            max_faces,
+            body,
+            remesh,
+            graspable,
+            units_read,
+        )
+
+
+def _load_mesh(
+    path,
+    units,
+    scale,
+    mass,
+    density,
+    repair,
+    expect_sha256,
+    max_faces,
+    body,
+    remesh,
+    graspable,
+    units_read,
+) -> ObjectModel:
     import trimesh
 
     if units != "auto" and units not in UNITS:

@@ -332,3 +332,57 @@ def test_a_binary_stl_header_is_read_for_its_count(tmp_path):
         fh.truncate(84 + 50 * n)  # sparse: 15 MB of zeros that are never read
     with pytest.raises(InputError, match="300000 faces"):
         check_mesh_file(str(path), 200_000)
+
+
+# -- mesh intake: a time limit ---------------------------------------------------------------
+def test_mesh_intake_honours_its_time_limit(tmp_path, capsys):
+    """Intake ignored every limit: a file of thousands of bodies took over 150 s
+    (issue 27, item 6).  This one (1500 boxes) takes 16 s to take apart."""
+    trimesh = pytest.importorskip("trimesh")
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    boxes = []
+    for _ in range(1500):
+        b = trimesh.creation.box(extents=[0.01, 0.01, 0.01])
+        b.apply_translation(rng.uniform(-0.1, 0.1, 3))
+        boxes.append(b)
+    path = tmp_path / "many.obj"
+    trimesh.util.concatenate(boxes).export(str(path))
+    t0 = time.monotonic()
+    rc = main(["plan", str(path), "--quiet", "--intake-time", "1", "-o", str(tmp_path / "g.json")])
+    assert rc == 2
+    assert time.monotonic() - t0 < 8
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "ran past its limit of 1 s (--intake-time" in err
+
+
+def test_a_time_limit_swallowed_by_a_library_is_raised_at_the_end():
+    from cagegrasp.alarms import TimeLimitError, time_limit
+
+    t0 = time.monotonic()
+    with pytest.raises(TimeLimitError, match="too slow"), time_limit(0.2, "too slow"):
+        try:
+            time.sleep(5)
+        except BaseException:  # what trimesh's optional imports do
+            pass
+    assert time.monotonic() - t0 < 2
+
+
+def test_an_outer_alarm_is_kept_and_restored():
+    import signal
+
+    from cagegrasp.alarms import TimeLimitError, time_limit
+
+    with pytest.raises(TimeLimitError, match="outer"), time_limit(0.6, "outer"):
+        with time_limit(5.0, "inner"):  # the outer limit is shorter: it stays in charge
+            time.sleep(0.1)
+        time.sleep(5)
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+    with time_limit(5.0, "outer"):
+        with time_limit(0.1, "inner"):
+            pass
+        left, _ = signal.getitimer(signal.ITIMER_REAL)
+        assert 4.0 < left <= 5.0  # the outer alarm goes on with what it had left
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)

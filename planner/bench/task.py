@@ -40,7 +40,10 @@ def run_task(spec: dict) -> dict:
         hand = load_hand(spec["hand"])
         s = spec["settings"]
         obj = load_object(
-            spec["object"], Intake(**options), graspable=hand.graspable(s["friction"])
+            spec["object"],
+            Intake(**options),
+            graspable=hand.graspable(s["friction"]),
+            time_limit_s=float(spec["time_limit"]),
         )
         table = None
         if obj.dimension == 3 and s["table"]:

@@ -240,7 +240,13 @@ def cmd_plan(args) -> int:
         if args.output is not None:
             check_output_path(args.output, "-o", inputs)
         with progress.step(f"reading {args.object or 'the default object'}"):
-            obj = load_object(args.object, intake, max_faces=args.max_faces, graspable=graspable)
+            obj = load_object(
+                args.object,
+                intake,
+                max_faces=args.max_faces,
+                graspable=graspable,
+                time_limit_s=args.intake_time,
+            )
         if obj.units is not None and obj.units.guessed:
             _err(f"{PROG}: {obj.units.message()}")
         points = note = None

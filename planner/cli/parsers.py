@@ -7,6 +7,7 @@ import math
 import sys
 
 from cagegrasp import __version__
+from cagegrasp.limits import INTAKE_TIME_S
 from cagegrasp.objects.meshes import DEFAULT_MAX_FACES
 from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S
@@ -63,6 +64,14 @@ _positive = _bounded(0.0, strict=True)
 _nonnegative = _bounded(0.0)
 _count = _bounded(1, integer=True)
 _seed = _bounded(0, integer=True)
+
+
+def _seconds(text: str) -> float:
+    """A time limit: a number of seconds in (0, 1e6]."""
+    x = _positive(text)
+    if x > 1e6:
+        raise argparse.ArgumentTypeError(f"expected at most 1e6 s (11 days), got {text!r}")
+    return x
 
 
 def _processes(text: str) -> int:
@@ -237,6 +246,13 @@ def _plan(sub) -> None:
         type=_seed,
         metavar="K",
         help="of a mesh of separate pieces, take piece K (0 the largest)",
+    )
+    pl.add_argument(
+        "--intake-time",
+        type=_seconds,
+        default=INTAKE_TIME_S,
+        metavar="S",
+        help=f"seconds reading and preparing the mesh may take (default {INTAKE_TIME_S:g})",
     )
     pl.add_argument(
         "--max-faces",
