@@ -386,3 +386,18 @@ def test_an_outer_alarm_is_kept_and_restored():
         left, _ = signal.getitimer(signal.ITIMER_REAL)
         assert 4.0 < left <= 5.0  # the outer alarm goes on with what it had left
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+
+
+# -- validate: a time limit ------------------------------------------------------------------
+def test_validate_honours_its_time_limit(capsys):
+    """``validate`` with thousands of directions had no time limit (issue 27, item 6)."""
+    pytest.importorskip("mujoco")
+    t0 = time.monotonic()
+    rc = main(
+        ["validate", "paper:fig1a", "--directions", "uniform:2000", "--time-limit", "1", "--quiet"]
+    )
+    assert rc == 2
+    assert time.monotonic() - t0 < 10
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "validate ran past its limit of 1 s (--time-limit)" in err

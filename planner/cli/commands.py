@@ -523,6 +523,7 @@ def _validate_targets(source: str, rank: int, every: bool):
 
 
 def cmd_validate(args) -> int:
+    from cagegrasp.alarms import time_limit
     from cagegrasp.fileio import check_output_path, write_json
     from cagegrasp.planner.cli.progress import progress_for
     from cagegrasp.planner.physics import check_grasp
@@ -540,7 +541,12 @@ def cmd_validate(args) -> int:
         if path is not None:
             check_output_path(path, option, inputs)
     checks, out_docs = [], []
-    with progress_for(args.quiet) as reporter:
+    limit = time_limit(
+        args.time_limit,
+        f"validate ran past its limit of {args.time_limit:g} s (--time-limit): check fewer "
+        "grasps or directions, or raise the limit",
+    )
+    with progress_for(args.quiet) as reporter, limit:
         for title, grasp, dirs in targets:
             check = check_grasp(
                 grasp,

@@ -7,7 +7,7 @@ import math
 import sys
 
 from cagegrasp import __version__
-from cagegrasp.limits import INTAKE_TIME_S
+from cagegrasp.limits import INTAKE_TIME_S, VALIDATE_TIME_S
 from cagegrasp.objects.meshes import DEFAULT_MAX_FACES
 from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S
@@ -391,6 +391,13 @@ def _validate(sub) -> None:
         "--directions",
         metavar="D",
         help="override the directions: 'paper', 'uniform:N' or 'uniform:N:SEED'",
+    )
+    va.add_argument(
+        "--time-limit",
+        type=_seconds,
+        default=VALIDATE_TIME_S,
+        metavar="S",
+        help=f"seconds the whole check may take (default {VALIDATE_TIME_S:g})",
     )
     va.add_argument(
         "--cone-edges",
