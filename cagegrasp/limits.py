@@ -15,9 +15,12 @@ __all__ = [
     "MAX_GLOB_FILES",
     "MAX_GLTF_DEPTH",
     "MAX_GLTF_NODES",
+    "MAX_HAND_FACES",
+    "MAX_LINK_FACES",
     "MAX_MESH_BYTES",
     "MAX_SUITE_BYTES",
     "MAX_TASKS",
+    "MAX_URDF_BYTES",
     "MAX_URDF_JOINTS",
     "MAX_URDF_LINKS",
     "SCHEDULER_TIMEOUT_S",
@@ -48,6 +51,15 @@ MAX_GLTF_DEPTH = 64
 #: is a collision body tested against every placement.
 MAX_URDF_LINKS = 256
 MAX_URDF_JOINTS = 256
+
+#: Bytes of a URDF: the Allegro's is 30 kB, a humanoid's a few hundred kB.
+MAX_URDF_BYTES = 8 * 2**20
+
+#: Faces of one collision mesh of a URDF hand, and of all of them: FCL builds a BVH of each,
+#: tested against the object at every closing step; the Allegro's and the Panda hand's have
+#: a few thousand each.  A hand of million-face link meshes took minutes and gigabytes.
+MAX_LINK_FACES = 200_000
+MAX_HAND_FACES = 1_000_000
 
 #: Bytes of a suite file, tasks of a suite and files one glob of a suite may match.  The
 #: shipped suites are 1-2 kB with 12-30 tasks; a suite of a million tasks took 54 s and 530

@@ -790,6 +790,7 @@ class KinematicHand:
         if hand.urdf.startswith(_ERD):
             dirs.append(os.path.dirname(_erd_share(hand.name)))
         dirs.append(os.path.dirname(os.path.abspath(path)))
+        check_urdf_size(path, dirs, hand.name)  # before pinocchio builds anything
         import warnings
 
         native: list[str] = []
@@ -1137,6 +1138,78 @@ class Coupling:
     follower_finger: int
     leader_finger: int
     prismatic: bool
+
+
+def _collision_mesh_file(filename: str, urdf: str, package_dirs: list[str]) -> str | None:
+    """Where a ``<collision>`` mesh of a URDF lives, as pinocchio resolves it (``package://``
+    in the package folders, ``file://``, or relative to the URDF); ``None``: not found."""
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        for d in package_dirs:
+            candidate = os.path.join(d, rest)
+            if os.path.isfile(candidate):
+                return candidate
+        return None
+    if filename.startswith("file://"):
+        filename = filename[len("file://") :]
+    candidate = (
+        filename if os.path.isabs(filename) else os.path.join(os.path.dirname(urdf), filename)
+    )
+    return candidate if os.path.isfile(candidate) else None
+
+
+def check_urdf_size(path: str, package_dirs: list[str], name: str = "hand") -> None:
+    """Refuse a URDF too large to build before pinocchio reads it: its bytes, its links and
+    joints, and the faces of the collision meshes it names (counted from their headers).
+
+    Raises
+    ------
+    InputError
+        Past :data:`~cagegrasp.limits.MAX_URDF_BYTES`, :data:`~cagegrasp.limits.MAX_URDF_LINKS`,
+        :data:`~cagegrasp.limits.MAX_URDF_JOINTS`, :data:`~cagegrasp.limits.MAX_LINK_FACES`
+        faces in one link's mesh or :data:`~cagegrasp.limits.MAX_HAND_FACES` in all.
+    """
+    import xml.etree.ElementTree as ET
+
+    from cagegrasp.limits import (
+        MAX_HAND_FACES,
+        MAX_LINK_FACES,
+        MAX_URDF_BYTES,
+        MAX_URDF_JOINTS,
+        MAX_URDF_LINKS,
+    )
+    from cagegrasp.objects.preflight import check_mesh_file
+
+    where = f"hand {name}: {path}"
+    size = os.path.getsize(path)
+    if size > MAX_URDF_BYTES:
+        raise InputError(f"{where}: {size} bytes, more than the {MAX_URDF_BYTES} a URDF may have")
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return  # pinocchio reads it next and says what is wrong
+    links, joints = len(root.findall("link")), len(root.findall("joint"))
+    if links > MAX_URDF_LINKS or joints > MAX_URDF_JOINTS:
+        raise InputError(
+            f"{where}: {links} links and {joints} joints, more than the {MAX_URDF_LINKS} and "
+            f"{MAX_URDF_JOINTS} a hand may have"
+        )
+    total, seen = 0, set()
+    for mesh in root.iterfind("link/collision/geometry/mesh"):
+        found = _collision_mesh_file(mesh.get("filename") or "", path, package_dirs)
+        if found is None or found in seen:
+            continue  # pinocchio says what is missing; a mesh used twice is loaded once
+        seen.add(found)
+        try:
+            faces = check_mesh_file(found, MAX_LINK_FACES)
+        except InputError as exc:
+            raise InputError(f"hand {name}: collision mesh {exc}") from None
+        total += faces or 0
+        if total > MAX_HAND_FACES:
+            raise InputError(
+                f"{where}: its collision meshes have over {MAX_HAND_FACES} faces in all "
+                "(a hand needs a few thousand per link: simplify them)"
+            )
 
 
 def files_sha256(paths: list[str]) -> str:

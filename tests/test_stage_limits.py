@@ -401,3 +401,106 @@ def test_validate_honours_its_time_limit(capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "validate ran past its limit of 1 s (--time-limit)" in err
+
+
+# -- URDF hands: sizes before pinocchio ------------------------------------------------------
+HANDS = os.path.join(os.path.dirname(__file__), "data", "hands")
+
+
+def _jaw_copy(tmp_path, urdf_text: str) -> str:
+    """The prismatic jaw's description beside a changed URDF."""
+    import shutil
+
+    shutil.copy(os.path.join(HANDS, "prismatic_jaw.hand.json"), tmp_path / "jaw.hand.json")
+    text = (tmp_path / "jaw.hand.json").read_text().replace("prismatic_jaw.urdf", "jaw.urdf")
+    (tmp_path / "jaw.hand.json").write_text(text)
+    (tmp_path / "jaw.urdf").write_text(urdf_text)
+    return str(tmp_path / "jaw.hand.json")
+
+
+def _plan_with(hand: str, tmp_path, capsys) -> str:
+    t0 = time.monotonic()
+    assert (
+        main(
+            [
+                "plan",
+                "box",
+                "--hand",
+                hand,
+                "--samples",
+                "2",
+                "--quiet",
+                "-o",
+                str(tmp_path / "g.json"),
+            ]
+        )
+        == 2
+    )
+    assert time.monotonic() - t0 < 20
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    return err
+
+
+def test_a_urdf_of_thousands_of_links_is_refused_before_pinocchio(tmp_path, capsys):
+    pytest.importorskip("pinocchio")
+    with open(os.path.join(HANDS, "prismatic_jaw.urdf")) as fh:
+        base = fh.read()
+    extra = "".join(
+        f'<link name="x{i}"/><joint name="jx{i}" type="fixed"><parent link="palm"/>'
+        f'<child link="x{i}"/></joint>'
+        for i in range(3000)
+    )
+    hand = _jaw_copy(tmp_path, base.replace("</robot>", extra + "</robot>"))
+    err = _plan_with(hand, tmp_path, capsys)
+    assert "3003 links and 3002 joints, more than the 256 and 256 a hand may have" in err
+
+
+def test_a_link_mesh_of_millions_of_faces_is_refused_before_pinocchio(tmp_path, capsys):
+    import struct
+
+    pytest.importorskip("pinocchio")
+    big = tmp_path / "pad.stl"
+    n = 2_000_000
+    with open(big, "wb") as fh:  # sparse: 100 MB of zeros never read
+        fh.write(b"\0" * 80 + struct.pack("<I", n))
+        fh.truncate(84 + 50 * n)
+    with open(os.path.join(HANDS, "prismatic_jaw.urdf")) as fh:
+        base = fh.read()
+    text = base.replace(
+        '<geometry><box size="0.02 0.012 0.026"/></geometry>',
+        '<geometry><mesh filename="pad.stl"/></geometry>',
+        1,
+    )
+    err = _plan_with(_jaw_copy(tmp_path, text), tmp_path, capsys)
+    assert "collision mesh" in err and "2000000 faces (counted before loading)" in err
+
+
+def test_the_robots_collision_meshes_are_found_and_counted():
+    """The preflight resolves a URDF's meshes as pinocchio does (else it checks nothing)."""
+    import xml.etree.ElementTree as ET
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        distribution("example-robot-data")
+    except PackageNotFoundError:
+        pytest.skip("the 'robots' extra (example-robot-data)")
+    from cagegrasp.objects.urdf_hand import (
+        _collision_mesh_file,
+        _erd_share,
+        kinematic_hand,
+        urdf_hand_preset,
+    )
+
+    for name in ("allegro", "panda"):
+        hand = urdf_hand_preset(name)
+        kin = kinematic_hand(hand)
+        urdf = hand.urdf_path
+        dirs = [*hand.package_dirs, os.path.dirname(_erd_share(name)), os.path.dirname(urdf)]
+        found = set()
+        for mesh in ET.parse(urdf).getroot().iterfind("link/collision/geometry/mesh"):
+            path = _collision_mesh_file(mesh.get("filename"), urdf, dirs)
+            if path:
+                found.add(os.path.abspath(path))
+        assert found == set(kin.files[1:]), name  # the Allegro's collisions are primitives
+    assert found  # the Panda's are meshes
