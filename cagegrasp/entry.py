@@ -33,4 +33,6 @@ def main() -> int:
         except KeyboardInterrupt as exc:  # between the imports and the command's own handling
             status = stopped(getattr(exc, "signum", 2))
     interrupts.until_exit("cagegrasp")  # the shutdown that follows (atexit callbacks)
+    if status >= 128:  # stopped, and said so: what libraries say while shutting down is noise
+        interrupts.quiet_shutdown()
     return status

@@ -17,7 +17,15 @@ import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["Interrupted", "check", "forget", "handled", "received", "until_exit"]
+__all__ = [
+    "Interrupted",
+    "check",
+    "forget",
+    "handled",
+    "quiet_shutdown",
+    "received",
+    "until_exit",
+]
 
 #: The signals handled, where the platform has them.
 SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
@@ -69,6 +77,16 @@ def handled() -> Iterator[None]:
     finally:
         for num, handler in old.items():
             signal.signal(num, handler)
+
+
+def quiet_shutdown() -> None:
+    """After a command was stopped and said so in its one line: the interpreter's shutdown
+    says nothing more (a library's ``atexit`` callback failing on the work it was stopped in,
+    its loggers)."""
+    import logging
+
+    logging.disable(logging.CRITICAL)
+    sys.stderr = open(os.devnull, "w")
 
 
 def until_exit(prog: str) -> None:

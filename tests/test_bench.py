@@ -206,8 +206,9 @@ def test_an_interrupted_suite_resumes(tmp_path):
     _wait_for_results(out, 2, proc)
     workers = _workers_of(proc.pid)
     proc.send_signal(signal.SIGINT)
-    proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
+    assert err == "cagegrasp: interrupted\n"  # not the scheduler's log of cancelled work
     deadline = time.monotonic() + 10
     while any(alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -333,3 +334,28 @@ def test_pkg_paths_find_the_folder_without_importing(tmp_path):
         _resolve("pkg:os.path/x", str(tmp_path))
     root = _resolve("pkg:cagegrasp/x", str(tmp_path))
     assert root.endswith(os.path.join("cagegrasp", "x"))
+
+
+@pytest.mark.slow  # three clusters started and stopped: 15-25 s; .ci/run runs it
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("delay", [1.0, 2.5, 6.0])
+def test_a_signal_while_the_cluster_starts_or_takes_tasks_is_one_line(tmp_path, delay):
+    """Interrupted while its cluster started, bench printed distributed's atexit traceback;
+    while it submitted, the scheduler's log of the cancelled work (issue 27, items 6 and 8)."""
+    suite_file = tmp_path / "s.toml"
+    seeds = ", ".join(str(i) for i in range(300))
+    suite_file.write_text(
+        f'seeds = [{seeds}]\nsamples = 2\n[[objects]]\nnames = ["box", "cylinder"]\n'
+        '[[hands]]\nnames = ["parallel"]\n'
+    )
+    proc = _bench_process(str(suite_file), tmp_path / "r", 2)
+    time.sleep(delay)
+    kids = children(proc.pid)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=90)
+    assert proc.returncode == 130
+    assert err == "cagegrasp: interrupted\n"
+    deadline = time.monotonic() + 10
+    while any(alive(k) for k in kids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(alive(k) for k in kids)

@@ -40,6 +40,14 @@ def _distributed():
     return distributed
 
 
+def _quiet_distributed() -> None:
+    """Silence distributed's loggers: after an interruption the scheduler logs the work it
+    cancels as errors with tracebacks, and the command has one line to say."""
+    for name in [n for n in logging.root.manager.loggerDict if n.startswith("distributed")]:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+
+
 def _worker_plugin(distributed):
     """A worker plugin that ties each worker process to its parent (a local cluster's
     nannies live in the driver's process, so the parent is ``cagegrasp bench`` itself)."""
@@ -213,8 +221,14 @@ def run_suite(
                             "eta_s": left / rate if rate > 0 else None,
                         }
                     )
+        except BaseException:  # an interruption: distributed logs its cancelled work
+            _quiet_distributed()
+            raise
         finally:
             client.close()
+    except BaseException:  # an interruption: as above, also while the cluster starts
+        _quiet_distributed()
+        raise
     finally:
         if cluster is not None:
             cluster.close()
