@@ -17,6 +17,7 @@ Writing follows three rules (README, "Files written"):
 from __future__ import annotations
 
 import json
+import math
 import os
 import stat
 import sys
@@ -69,16 +70,76 @@ def read_json_object(path: str, what: str | None = None) -> dict:
     return data
 
 
+class _Refused:
+    """A number JSON cannot hold, found while decoding (what :func:`parse_json_text` names)."""
+
+    __slots__ = ("what",)
+
+    def __init__(self, what: str):
+        self.what = what
+
+
+def _refused_at(data) -> tuple[str, _Refused] | None:
+    """The first :class:`_Refused` in ``data`` (document order) and its path, as the spec's
+    messages write it (``grasps[0].pose.matrix[1][3]``)."""
+    stack = [(data, "")]
+    while stack:
+        node, path = stack.pop()
+        if isinstance(node, _Refused):
+            return path, node
+        if isinstance(node, dict):
+            items = [(v, f"{path}.{k}" if path else str(k)) for k, v in node.items()]
+        elif isinstance(node, list):
+            items = [(v, f"{path}[{i}]") for i, v in enumerate(node)]
+        else:
+            continue
+        stack.extend(reversed(items))
+    return None
+
+
 def parse_json_text(text: str, where: str):
-    """Decode JSON text; every problem is an :class:`InputError` naming ``where``."""
+    """Decode JSON text; every problem is an :class:`InputError` naming ``where``.
+
+    Strict about numbers (the project writes none of these): ``NaN``, ``Infinity`` and
+    ``-Infinity`` (which Python's reader accepts), a number beyond the floating-point range
+    (``1e999``) and an integer beyond it (``10**400`` written out) are refused, naming the
+    field they are in, so that no reader meets a value it cannot compare or convert.
+    """
+    refused: list[_Refused] = []
+
+    def constant(name: str) -> _Refused:
+        refused.append(_Refused(f"not finite ({name}: not a number JSON allows)"))
+        return refused[-1]
+
+    def real(literal: str) -> float | _Refused:
+        x = float(literal)
+        if math.isinf(x):
+            refused.append(_Refused(f"number out of range ({literal[:20]})"))
+            return refused[-1]
+        return x
+
+    def integer(literal: str) -> int | _Refused:
+        x = int(literal)
+        if abs(x) > sys.float_info.max:
+            digits = len(literal.lstrip("-"))
+            refused.append(_Refused(f"number out of range (an integer of {digits} digits)"))
+            return refused[-1]
+        return x
+
     try:
-        return json.loads(text)
+        data = json.loads(text, parse_constant=constant, parse_float=real, parse_int=integer)
     except json.JSONDecodeError as exc:
         raise InputError(f"{where}: not valid JSON: {exc.msg} (line {exc.lineno})") from None
     except RecursionError:
         raise InputError(f"{where}: not valid JSON: nested too deeply") from None
     except ValueError as exc:  # e.g. an integer literal with too many digits
         raise InputError(f"{where}: not valid JSON: {exc}") from None
+    if refused:
+        found = _refused_at(data)
+        if found is not None:  # (else a duplicate key replaced it)
+            path, bad = found
+            raise InputError(f"{where}: {path}: {bad.what}" if path else f"{where}: {bad.what}")
+    return data
 
 
 def _same_file(a: str, b: str) -> bool:

@@ -25,11 +25,11 @@ Lengths in m, forces in N.  Each finger is the paper's hybrid-controlled prismat
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
+from cagegrasp.checks import is_finite_number, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.objects.handspec import HandSpec, check_tau_max
 from cagegrasp.objects.units import Graspable
@@ -94,12 +94,10 @@ class GripperModel(HandSpec):
             if f.name in ("name", "tau_max", "kind"):
                 continue
             v = getattr(self, f.name)
-            if isinstance(v, bool) or not (
-                isinstance(v, int | float) and math.isfinite(v) and 0 < v <= MAX_GRIPPER_LENGTH_M
-            ):
+            if not (is_finite_number(v) and 0 < v <= MAX_GRIPPER_LENGTH_M):
                 raise InputError(
                     f"gripper {self.name}: {f.name} must be a length of 0-"
-                    f"{MAX_GRIPPER_LENGTH_M:g} m, got {v!r}"
+                    f"{MAX_GRIPPER_LENGTH_M:g} m, got {short_repr(v)}"
                 )
         check_tau_max(self.name, self.tau_max)
         if self.pad_length > self.finger_length or self.pad_width > self.finger_width:

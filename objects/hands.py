@@ -11,9 +11,9 @@ m, forces in N.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from cagegrasp.checks import is_finite_number, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import read_json_object
 from cagegrasp.objects.handspec import HandSpec, check_tau_max
@@ -70,12 +70,10 @@ class HandModel(HandSpec):
             raise InputError(f"hand {self.name}: fingers must be an integer 1-8")
         for key in ("tip_radius", "body_radius", "body_length"):
             v = getattr(self, key)
-            if isinstance(v, bool) or not (
-                isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= MAX_HAND_LENGTH_M
-            ):
+            if not (is_finite_number(v) and 0 <= v <= MAX_HAND_LENGTH_M):
                 raise InputError(
                     f"hand {self.name}: {key} must be a length of 0-{MAX_HAND_LENGTH_M:g} m, "
-                    f"got {v!r}"
+                    f"got {short_repr(v)}"
                 )
         check_tau_max(self.name, self.tau_max)
 

@@ -3,9 +3,9 @@ and the check of a force limit."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import MISSING, asdict, fields, replace
 
+from cagegrasp.checks import is_finite_number
 from cagegrasp.errors import InputError
 
 __all__ = ["HandSpec", "check_tau_max"]
@@ -18,11 +18,7 @@ def check_tau_max(name: str, tau) -> None:
     ------
     InputError
     """
-    if tau is not None and (
-        isinstance(tau, bool)
-        or not isinstance(tau, int | float)
-        or not (math.isfinite(tau) and tau >= 0)
-    ):
+    if tau is not None and not (is_finite_number(tau) and tau >= 0):
         raise InputError(f"hand {name}: tau_max must be a number >= 0 N or null")
 
 

@@ -45,6 +45,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from cagegrasp.checks import is_finite_number, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.objects.hulls import sphere_directions
 from cagegrasp.objects.units import Graspable
@@ -102,28 +103,35 @@ def _fail(where: str, message: str):
 
 
 def _length(value, where: str, low_open: bool = True) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        _fail(where, f"expected a length in m, got {value!r}")
+    if not is_finite_number(value):
+        _fail(where, f"expected a length in m, got {short_repr(value)}")
     v = float(value)
     if (v <= 0 if low_open else v < 0) or v > MAX_URDF_HAND_LENGTH_M:
-        _fail(where, f"must be a length of 0-{MAX_URDF_HAND_LENGTH_M:g} m, got {value!r}")
+        _fail(where, f"must be a length of 0-{MAX_URDF_HAND_LENGTH_M:g} m, got {short_repr(value)}")
     return v
 
 
-def _vec3(value, where: str, unit: bool = False) -> tuple[float, float, float]:
+def _vec3(
+    value, where: str, unit: bool = False, bound: float | None = None
+) -> tuple[float, float, float]:
+    """Three finite numbers; ``unit``: a direction, returned normalised; ``bound``: each
+    component's largest magnitude (m)."""
     if not isinstance(value, list | tuple) or len(value) != 3:
-        _fail(where, f"expected 3 numbers, got {value!r}")
+        _fail(where, f"expected 3 numbers, got {short_repr(value)}")
     out = []
     for x in value:
-        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-            _fail(where, f"expected 3 finite numbers, got {value!r}")
+        if not is_finite_number(x):
+            _fail(where, f"expected 3 finite numbers, got {short_repr(value)}")
         out.append(float(x))
     v = np.array(out)
+    if bound is not None and np.max(np.abs(v)) > bound:
+        _fail(where, f"each component must be within {bound:g} m, got {short_repr(value)}")
     if unit:
-        n = float(np.linalg.norm(v))
-        if not n > 0:
+        big = float(np.max(np.abs(v)))
+        if not big > 0:
             _fail(where, "zero vector")
-        v = v / n
+        v = v / big  # first onto [-1, 1]: the norm of 1e308-sized components overflows
+        v = v / float(np.linalg.norm(v))
     return tuple(float(x) for x in v)
 
 
@@ -134,8 +142,8 @@ def _joint_values(value, where: str) -> dict[str, float]:
         _fail(where, "expected an object {joint: value}")
     out = {}
     for k, v in value.items():
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            _fail(f"{where}.{k}", f"expected a number (rad or m), got {v!r}")
+        if not is_finite_number(v):
+            _fail(f"{where}.{k}", f"expected a number (rad or m), got {short_repr(v)}")
         out[str(k)] = float(v)
     return out
 
@@ -345,12 +353,8 @@ def _check_tau(value, where: str):
     def one(v, w):
         if v is None or v == "urdf":
             return v
-        if (
-            isinstance(v, bool)
-            or not isinstance(v, int | float)
-            or not (math.isfinite(v) and v >= 0)
-        ):
-            _fail(w, f'expected "urdf", a number >= 0 (N m or N) or null, got {v!r}')
+        if not (is_finite_number(v) and v >= 0):
+            _fail(w, f'expected "urdf", a number >= 0 (N m or N) or null, got {short_repr(v)}')
         return float(v)
 
     if isinstance(value, dict):
@@ -431,7 +435,9 @@ def urdf_hand_from_dict(data, where: str = "hand", base_dir: str | None = None) 
         palm=palm,
         chains=chains,
         approach=_vec3(data.get("approach", [0, 0, 1]), f"{where}.approach", unit=True),
-        centre=_vec3(data.get("centre", [0, 0, 0]), f"{where}.centre"),
+        centre=_vec3(
+            data.get("centre", [0, 0, 0]), f"{where}.centre", bound=MAX_URDF_HAND_LENGTH_M
+        ),
         preshape=_joint_values(data.get("preshape"), f"{where}.preshape"),
         closed=_joint_values(data.get("closed"), f"{where}.closed"),
         locked=_joint_values(data.get("locked"), f"{where}.locked"),
