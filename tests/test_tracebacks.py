@@ -105,3 +105,200 @@ def test_hand_checks_do_not_overflow_on_huge_integers():
         with pytest.raises(InputError, match=message) as info:
             hand_from_dict(data)
         assert len(str(info.value)) < 120  # the value shortened, not 400 digits
+
+
+# -- 1. damaged result files: report leaves them out, bench runs their tasks again --------------
+SMALL_SUITE = (
+    'name = "tiny"\nsamples = 2\ntop = 2\n[settings]\ntable = false\ndirections = "uniform:6"\n'
+    '[[objects]]\nnames = ["box", "sphere"]\n[[hands]]\nnames = ["three"]\n'
+)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """A suite's results folder, its tasks run in this process (two tasks, about a second)."""
+    from cagegrasp.planner.bench import ResultStore, load_suite
+    from cagegrasp.planner.bench.task import run_task
+
+    base = tmp_path_factory.mktemp("bench")
+    (base / "s.toml").write_text(SMALL_SUITE)
+    suite = load_suite(str(base / "s.toml"))
+    store = ResultStore(str(base / "res"))
+    store.write_suite(suite)
+    for task in suite.tasks:
+        store.put(task.key, task.spec, run_task(task.spec))
+    return base, suite
+
+
+def _edit(change):
+    def make(text):
+        data = json.loads(text)
+        change(data)
+        return json.dumps(data)
+
+    return make
+
+
+def _set_min(value):
+    return _edit(lambda d: d["top"][0].__setitem__("min", value))
+
+
+def _literal_min(literal):
+    """The first grasp's ``min`` written as ``literal`` (a JSON text Python's writer would
+    not make)."""
+
+    def make(text):
+        data = json.loads(text)
+        data["top"][0]["min"] = "@MIN@"
+        return json.dumps(data).replace('"@MIN@"', literal)
+
+    return make
+
+
+#: (id, the damaged file from the good one's text (a str, bytes, or a callable of the path
+#: making it), what the line must say)
+DAMAGED = [
+    ("truncated", lambda t: t[: len(t) // 2], "not valid JSON"),
+    ("empty", lambda t: "", "empty file"),
+    ("array", lambda t: "[1, 2]", "expected a JSON object (a task's result), got a list"),
+    ("not-utf8", lambda t: b"\xff\xfe{\x00", "not UTF-8 text"),
+    ("symlink", lambda t: ("link", "/etc/passwd"), "a symbolic link"),
+    ("directory", lambda t: ("dir", None), "a directory"),
+    ("missing-spec", _edit(lambda d: d.pop("spec")), "missing key 'spec'"),
+    ("missing-count", _edit(lambda d: d["counts"].pop("evaluated")), "counts: missing key"),
+    ("string-min", _set_min("x"), "top[0].min: expected a number"),
+    ("huge-min", _set_min(1e308), "top[0].min: expected a number 0-1e+12, got 1e+308"),
+    ("overflow-min", _literal_min("1e999"), "top[0].min: number out of range"),
+    ("nan-min", _literal_min("NaN"), "top[0].min: not finite"),
+    ("null-min", _edit(lambda d: d["top"][0].update(status="holds", min=None)), "top[0].min"),
+    ("null-spec", _edit(lambda d: d.__setitem__("spec", None)), "spec: expected an object"),
+    ("null-top", _edit(lambda d: d.__setitem__("top", None)), "top: expected a list, got null"),
+    ("null-counts", _edit(lambda d: d.__setitem__("counts", None)), "counts: expected an object"),
+    ("huge-int", _literal_min(HUGE), "top[0].min: number out of range (an integer of 401"),
+    ("huge-count", _edit(lambda d: d["counts"].__setitem__("evaluated", 10**300)), "evaluated"),
+    ("deep", lambda t: "[" * 100000, "nested too deeply"),
+    ("label-number", _edit(lambda d: d["spec"].__setitem__("label", 5)), "spec.label"),
+    ("bad-status", _edit(lambda d: d.__setitem__("status", "great")), "status: expected 'ok'"),
+    ("other-task", _edit(lambda d: d.__setitem__("task", "0" * 24)), "not the file's name"),
+    ("negative-time", _edit(lambda d: d["timings"].__setitem__("wall_s", -1)), "timings.wall_s"),
+]
+
+
+def _damage(folder, suite, make) -> str:
+    """Copy of the results with the first task's result damaged; its path."""
+    path = os.path.join(folder, "results", f"{suite.tasks[0].key}.json")
+    with open(path) as fh:
+        good = fh.read()
+    os.remove(path)
+    content = make(good)
+    if isinstance(content, tuple):
+        if content[0] == "link":
+            os.symlink(content[1], path)
+        else:
+            os.mkdir(path)
+    elif isinstance(content, bytes):
+        with open(path, "wb") as fh:
+            fh.write(content)
+    else:
+        with open(path, "w") as fh:
+            fh.write(content)
+    return path
+
+
+@pytest.mark.parametrize(("kind", "make", "message"), DAMAGED, ids=[d[0] for d in DAMAGED])
+def test_report_leaves_out_a_damaged_result_in_one_line(
+    results, tmp_path, capsys, kind, make, message
+):
+    base, suite = results
+    folder = tmp_path / "res"
+    shutil.copytree(base / "res", folder, symlinks=True)
+    path = _damage(str(folder), suite, make)
+    assert main(["report", str(folder), "-o", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith(f"cagegrasp: warning: {path}: "), err
+    assert message in err[0] and "Traceback" not in err[0], err
+    rows = (tmp_path / "out" / "summary.csv").read_text().splitlines()
+    assert len(rows) == 2 and rows[1].startswith("sphere,")  # the other task is reported
+    assert "1 damaged result file left out" in (tmp_path / "out" / "index.html").read_text()
+
+
+@pytest.mark.parametrize(("kind", "make", "message"), DAMAGED, ids=[d[0] for d in DAMAGED])
+def test_resume_runs_a_damaged_results_task_again(results, tmp_path, kind, make, message):
+    from cagegrasp.planner.bench import ResultStore
+
+    base, suite = results
+    folder = tmp_path / "res"
+    shutil.copytree(base / "res", folder, symlinks=True)
+    path = _damage(str(folder), suite, make)
+    before = os.lstat(path)
+    lines = []
+    pending = ResultStore(str(folder)).resume(suite.tasks, lines.append)
+    assert [t.key for t in pending] == [suite.tasks[0].key]  # the sound result is kept
+    assert len(lines) == 1 and lines[0].startswith(f"{path}: ") and message in lines[0]
+    assert lines[0].endswith("moved to " + os.path.basename(path) + ".damaged, the task runs again")
+    assert not os.path.lexists(path)
+    moved = os.lstat(path + ".damaged")  # moved, not deleted, not followed
+    assert (moved.st_mode, moved.st_ino) == (before.st_mode, before.st_ino)
+
+
+def test_report_of_only_damaged_results_is_a_one_line_error(results, tmp_path, capsys):
+    base, suite = results
+    folder = tmp_path / "res"
+    shutil.copytree(base / "res", folder)
+    for task in suite.tasks:
+        with open(folder / "results" / f"{task.key}.json", "w") as fh:
+            fh.write("{")
+    assert main(["report", str(folder)]) == 2
+    _one_line_error(capsys.readouterr().err, "no result reads back whole (2 damaged", "JSON")
+
+
+def test_a_spec_changed_in_a_result_is_not_this_tasks(results, tmp_path):
+    from cagegrasp.planner.bench import ResultStore
+
+    base, suite = results
+    folder = tmp_path / "res"
+    shutil.copytree(base / "res", folder)
+    path = folder / "results" / f"{suite.tasks[1].key}.json"
+    data = json.loads(path.read_text())
+    data["spec"]["samples"] = 3
+    path.write_text(json.dumps(data))
+    lines = []
+    pending = ResultStore(str(folder)).resume(suite.tasks, lines.append)
+    assert [t.key for t in pending] == [suite.tasks[1].key]
+    assert "spec: not this task's" in lines[0]
+
+
+@pytest.mark.slow  # a local cluster runs the two tasks again: 7 s
+def test_bench_redoes_damaged_results_and_says_so(results, tmp_path, capsys):
+    pytest.importorskip("distributed", reason="the 'bench' extra (dask.distributed)")
+    from cagegrasp.planner.bench import ResultStore
+
+    base, suite = results
+    folder = tmp_path / "res"
+    shutil.copytree(base / "res", folder)
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me\n")
+    link = folder / "results" / f"{suite.tasks[0].key}.json"
+    link.unlink()
+    link.symlink_to(target)  # a result written through it would replace the target
+    (folder / "results" / f"{suite.tasks[1].key}.json").write_text("")
+    suite_file = str(base / "s.toml")
+    assert main(["bench", suite_file, "--out", str(folder), "--workers", "1", "--quiet"]) == 0
+    cap = capsys.readouterr()
+    warnings = cap.err.strip().splitlines()
+    assert len(warnings) == 2 and all(w.startswith("cagegrasp: warning: ") for w in warnings)
+    assert "a symbolic link" in warnings[0] and "empty file" in warnings[1]
+    assert "0 done before, 2 ran (2 ok" in cap.out
+    assert target.read_text() == "keep me\n"
+    assert os.path.islink(str(link) + ".damaged")
+    assert len(ResultStore(str(folder)).rows()) == 2  # both whole again
+
+
+def test_report_into_a_file_is_a_one_line_error(results, tmp_path, capsys):
+    base, _ = results
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    for out, message in ((afile, "File exists"), (afile / "x", "Not a directory")):
+        assert main(["report", str(base / "res"), "-o", str(out)]) == 2
+        _one_line_error(capsys.readouterr().err, f"-o {out}: cannot create the folder", message)

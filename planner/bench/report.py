@@ -14,6 +14,7 @@ import html
 import io
 import math
 import os
+from collections.abc import Callable
 
 import numpy as np
 
@@ -171,22 +172,38 @@ def _hist(plt, values, title, xlabel, path):
     return save_png(fig, path, "-o")
 
 
-def write_report(directory: str, outdir: str | None = None) -> list[str]:
+def write_report(
+    directory: str, outdir: str | None = None, warn: Callable[[str], None] | None = None
+) -> list[str]:
     """Write ``index.html``, the PNGs and ``summary.csv`` of the results in ``directory``
     (into ``outdir``, default ``directory``); returns the files written.
+
+    A damaged result (:func:`~cagegrasp.planner.bench.store.read_result`) is left out of the
+    report: ``warn`` is told, one line per file, and the page says how many.
 
     Raises
     ------
     InputError
-        No results in the folder.
+        No results in the folder, or none that reads back whole.
     """
     if not os.path.isdir(os.path.join(directory, "results")):
         raise InputError(f"{directory}: no results folder (run 'cagegrasp bench' first)")
-    results = ResultStore(directory).rows()
+    results, damaged = ResultStore(directory).scan()
+    if damaged and not results:
+        raise InputError(
+            f"{directory}: no result reads back whole ({len(damaged)} damaged; the first: "
+            f"{damaged[0]})"
+        )
     if not results:
         raise InputError(f"{directory}: no results yet")
+    for line in damaged:
+        if warn is not None:
+            warn(f"{line} (left out; 'cagegrasp bench' runs its task again)")
     outdir = outdir or directory
-    os.makedirs(outdir, exist_ok=True)
+    try:
+        os.makedirs(outdir, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"-o {outdir}: cannot create the folder: {exc.strerror}") from None
     plt = pyplot()
     rows = summary_rows(results)
     written = []
@@ -300,11 +317,12 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
     w.writeheader()
     w.writerows(rows)
     written.append(write_text(out("summary.csv"), buf.getvalue(), "-o"))
-    written.append(write_text(out("index.html"), _page(rows, written, rho, failures), "-o"))
+    page = _page(rows, written, rho, failures, len(damaged))
+    written.append(write_text(out("index.html"), page, "-o"))
     return written
 
 
-def _page(rows, files, rho, failures) -> str:
+def _page(rows, files, rho, failures, damaged: int = 0) -> str:
     images = "".join(
         f'<figure><img src="{html.escape(os.path.basename(f))}"></figure>'
         for f in files
@@ -318,6 +336,12 @@ def _page(rows, files, rho, failures) -> str:
     ok = sum(1 for r in rows if r["status"] == "ok")
     corr = "" if rho is None else f"; Spearman rho (min z vs epsilon) {rho:.2f}"
     fails = ", ".join(f"{k} {v}" for k, v in failures.items()) or "none"
+    left_out = (
+        f" {damaged} damaged result file{'s' if damaged != 1 else ''} left out (run "
+        "'cagegrasp bench' on the suite again to redo their tasks)."
+        if damaged
+        else ""
+    )
     return (
         "<!doctype html><html><head><meta charset='utf-8'><title>cagegrasp bench</title>"
         "<style>body{font:14px sans-serif;margin:2em}figure{display:inline-block;margin:1em}"
@@ -325,6 +349,6 @@ def _page(rows, files, rho, failures) -> str:
         "padding:2px 6px}</style></head><body>"
         f"<h1>cagegrasp bench: {len(rows)} tasks</h1>"
         f"<p>{ok} ok, {len(rows) - ok} failed ({html.escape(fails)}){corr}. "
-        "summary.csv holds this table.</p>"
+        f"summary.csv holds this table.{html.escape(left_out)}</p>"
         f"{images}<h2>Tasks</h2><table><tr>{head}</tr>{body}</table></body></html>"
     )

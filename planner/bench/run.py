@@ -58,8 +58,10 @@ def run_suite(
     workers: int = 2,
     scheduler: str | None = None,
     progress: Callable[[dict], None] | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> dict:
-    """Run every task of ``suite`` that has no result in ``directory`` yet.
+    """Run every task of ``suite`` that has no result in ``directory`` yet, or a damaged
+    one (:meth:`ResultStore.resume`: moved aside, ``warn`` told one line per task).
 
     Parameters
     ----------
@@ -72,6 +74,8 @@ def run_suite(
         ``tcp://host:8786``: submit to this existing cluster instead.
     progress : callable(dict), optional
         Called after every task with ``done, total, failed, skipped, rate_per_s, eta_s``.
+    warn : callable(str), optional
+        Told of each damaged result whose task runs again (one line each).
 
     Returns
     -------
@@ -82,8 +86,7 @@ def run_suite(
         raise InputError(f"--workers must be an integer >= 1, got {workers!r}")
     store = ResultStore(directory)
     store.write_suite(suite)
-    done = store.done()
-    pending = [t for t in suite.tasks if t.key not in done]
+    pending = store.resume(suite.tasks, warn)
     summary = {
         "total": len(suite.tasks),
         "skipped": len(suite.tasks) - len(pending),

@@ -50,6 +50,17 @@ __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
 
 SHIPPED = ("builtin", "pybullet")
 
+#: Longest ``time_limit`` of a task, s: a week.  Beyond it the number is a typo (and past
+#: about 9e15 s no clock can wait for it).
+MAX_TASK_TIME_S = 7 * 24 * 3600
+
+#: Largest seed: TOML's integers are 64-bit (the task's spec is hashed and stored as JSON).
+MAX_SEED = 2**63 - 1
+
+#: Most placements or kept grasps per task (``samples``, ``top``): what ``plan`` accepts
+#: (:data:`cagegrasp.planner.planning.MAX_SAMPLES`; over ten minutes of LPs per task).
+MAX_SAMPLES = 100_000
+
 _TOP = {"name", "description", "seeds", "samples", "top", "time_limit", "settings", "objects"}
 _TOP |= {"hands"}
 _SETTINGS = {

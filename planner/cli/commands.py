@@ -427,7 +427,12 @@ def cmd_bench(args) -> int:
     suite = load_suite(args.suite)
     with progress_for(args.quiet) as progress:
         summary = run_suite(
-            suite, args.out, args.workers, args.scheduler, _bench_progress(progress)
+            suite,
+            args.out,
+            args.workers,
+            args.scheduler,
+            _bench_progress(progress),
+            warn=lambda line: _err(f"{PROG}: warning: {line}"),
         )
     rate = summary["tasks_per_min"]
     _out(
@@ -441,7 +446,8 @@ def cmd_bench(args) -> int:
 def cmd_report(args) -> int:
     from cagegrasp.planner.bench.report import write_report
 
-    for path in write_report(args.results, args.output):
+    warn = lambda line: _err(f"{PROG}: warning: {line}")  # noqa: E731
+    for path in write_report(args.results, args.output, warn):
         _out(f"wrote {path}")
     return 0
 
