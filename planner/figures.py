@@ -7,7 +7,7 @@ from collections.abc import Iterable
 
 from cagegrasp.fileio import write_bytes
 
-__all__ = ["pyplot", "save_png"]
+__all__ = ["plain_text", "pyplot", "save_png"]
 
 
 def pyplot():
@@ -18,6 +18,13 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def plain_text(text) -> str:
+    """``text`` as matplotlib shows it, character for character: every ``$`` escaped, so
+    that a label made of users' data (a file name ``a$b$.stl``, a hand's name) is not read
+    as mathtext, which renders ``$b$`` as a formula and fails on ``$^$``."""
+    return str(text).replace("$", r"\$")
 
 
 def save_png(fig, path: str, option: str = "--png", inputs: Iterable[str] = ()) -> str:

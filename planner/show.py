@@ -22,7 +22,7 @@ from cagegrasp.fileio import write_text
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.planner.collision import rotation_z_to
 from cagegrasp.planner.document import DocumentGrasp, GraspsDocument
-from cagegrasp.planner.figures import pyplot, save_png
+from cagegrasp.planner.figures import plain_text, pyplot, save_png
 from cagegrasp.planner.transforms import pose_matrix, rotation_onto
 
 __all__ = ["MAX_SHOW_TOP", "hand_meshes", "view_transform", "write_html", "write_png"]
@@ -287,7 +287,7 @@ def _profile_strips(fig, ax, grasps: list[DocumentGrasp], dimension: int) -> Non
             ax.plot(x, r, marker="x", color="white", ms=7, mew=2.2)
             ax.plot(x, r, marker="x", color="red", ms=5, mew=1.2)
     ticks = list(centres[:axes])
-    names = [labels[i] if i < len(labels) else str(i) for i in range(axes)]
+    names = [plain_text(labels[i]) if i < len(labels) else str(i) for i in range(axes)]
     if n > axes:
         ax.axvline(edges[axes], color="white", lw=2)
         ticks.append(0.5 * (edges[axes] + edges[-1]))
@@ -331,7 +331,8 @@ def write_png(doc: GraspsDocument, path: str, top: int = 3, inputs: Iterable[str
         else:
             _panel_3d(fig.add_subplot(cell, projection="3d"), doc, obj, g, colour)
     _profile_strips(fig, fig.add_subplot(grid[rows, :]), grasps, doc.dimension)
-    fig.suptitle(f"{doc.name}: top {len(grasps)} grasps, hand {doc.hand.name}", fontsize=10)
+    title = f"{doc.name}: top {len(grasps)} grasps, hand {doc.hand.name}"
+    fig.suptitle(plain_text(title), fontsize=10)
     fig.tight_layout()
     return save_png(fig, path, "--png", inputs)
 

@@ -302,3 +302,79 @@ def test_report_into_a_file_is_a_one_line_error(results, tmp_path, capsys):
     for out, message in ((afile, "File exists"), (afile / "x", "Not a directory")):
         assert main(["report", str(base / "res"), "-o", str(out)]) == 2
         _one_line_error(capsys.readouterr().err, f"-o {out}: cannot create the folder", message)
+
+
+# -- 2. file names with $ in pictures (matplotlib reads $...$ as mathtext) ----------------------
+DOLLAR_NAMES = ["a$b$", "a$^$", "p$\\q$", "c$_{$"]
+
+
+def _box_mesh(path):
+    import trimesh
+
+    trimesh.creation.box((0.05, 0.04, 0.03)).export(str(path))
+
+
+@pytest.mark.parametrize("name", DOLLAR_NAMES)
+def test_show_draws_a_name_with_dollars_as_text(tmp_path, capsys, name):
+    mesh = tmp_path / f"{name}.stl"
+    _box_mesh(mesh)
+    doc = tmp_path / f"{name}.json"
+    plan = ["plan", str(mesh), "--units", "m", "--samples", "3", "--top", "1", "--jobs", "1"]
+    assert main([*plan, "--no-table", "-o", str(doc), "--quiet"]) == 0
+    assert main(["show", str(doc), "--top", "1", "--quiet"]) == 0, capsys.readouterr().err
+    png = tmp_path / f"{name}.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plain_text_shows_every_character():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cagegrasp.planner.figures import plain_text
+
+    fig = plt.figure()
+    try:
+        renderer = fig.canvas.get_renderer()
+        for name in [*DOLLAR_NAMES, "a\\$b", "$$", "$"]:
+            text = fig.text(0, 0, plain_text(name))
+            clean, math = text._preprocess_math(text.get_text())
+            assert (clean, math) == (name, False)  # shown as given, not as a formula
+            text.get_window_extent(renderer)  # lays it out: no parse error
+    finally:
+        plt.close(fig)
+
+
+def test_report_draws_names_with_dollars_as_text(tmp_path, capsys):
+    from cagegrasp.planner.bench import ResultStore, load_suite
+    from cagegrasp.planner.bench.task import run_task
+
+    _box_mesh(tmp_path / "a$^$.stl")
+    hand = tmp_path / "h$_{$.json"
+    hand.write_text('{"preset": "three", "name": "t$\\\\q$"}')
+    (tmp_path / "s.toml").write_text(
+        'samples = 2\ntop = 1\n[settings]\ntable = false\ndirections = "uniform:6"\n'
+        '[[objects]]\npath = "a$^$.stl"\nunits = "m"\n[[hands]]\nnames = ["h$_{$.json"]\n'
+    )
+    suite = load_suite(str(tmp_path / "s.toml"))
+    store = ResultStore(str(tmp_path / "res"))
+    for task in suite.tasks:
+        result = run_task(task.spec)
+        assert result["status"] == "ok", result
+        store.put(task.key, task.spec, result)
+    assert main(["report", str(tmp_path / "res")]) == 0, capsys.readouterr().err
+    assert (tmp_path / "res" / "holding_rate.png").read_bytes()[:4] == b"\x89PNG"
+    assert "a$^$.stl" in (tmp_path / "res" / "summary.csv").read_text()
+
+
+@pytest.mark.slow  # a MuJoCo check of three directions: 5 s
+def test_validate_plot_draws_a_name_with_dollars_as_text(tmp_path, capsys):
+    pytest.importorskip("mujoco", reason="the 'physics' extra")
+    spec = tmp_path / "v$^$.json"
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    shutil.copy(os.path.join(root, "examples", "square_fig1a.json"), spec)
+    plot = tmp_path / "v.png"
+    args = ["validate", str(spec), "--plot", str(plot), "--directions", "uniform:3", "--quiet"]
+    assert main(args) == 0, capsys.readouterr().err
+    assert plot.read_bytes()[:4] == b"\x89PNG"

@@ -21,7 +21,7 @@ import numpy as np
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import write_text
 from cagegrasp.planner.bench.store import ResultStore
-from cagegrasp.planner.figures import pyplot, save_png
+from cagegrasp.planner.figures import plain_text, pyplot, save_png
 
 __all__ = ["summary_rows", "write_report"]
 
@@ -142,8 +142,8 @@ def _heatmap(plt, rows, value, title, label, path, text=None):
     fig, ax = plt.subplots(figsize=(2.6 + 1.3 * len(hands), 1.4 + 0.4 * len(objects)), dpi=100)
     shown = np.where(np.isfinite(grid), grid, np.nan)
     im = ax.imshow(shown, aspect="auto", cmap="viridis")
-    ax.set_xticks(range(len(hands)), hands, fontsize=8)
-    ax.set_yticks(range(len(objects)), objects, fontsize=8)
+    ax.set_xticks(range(len(hands)), [plain_text(h) for h in hands], fontsize=8)
+    ax.set_yticks(range(len(objects)), [plain_text(o) for o in objects], fontsize=8)
     for i in range(len(objects)):
         for j in range(len(hands)):
             v = grid[i, j]
@@ -151,7 +151,9 @@ def _heatmap(plt, rows, value, title, label, path, text=None):
             if shown_text is None:
                 shown_text = "-" if np.isnan(v) else ("inf" if np.isinf(v) else f"{v:.3g}")
             colour = "k" if np.isnan(v) else "w"
-            ax.text(j, i, shown_text, ha="center", va="center", fontsize=7, color=colour)
+            ax.text(
+                j, i, plain_text(shown_text), ha="center", va="center", fontsize=7, color=colour
+            )
     fig.colorbar(im, ax=ax, label=label)
     width = max(30, int(12 * (2.6 + 1.3 * len(hands))))  # characters that fit at 9 pt
     ax.set_title("\n".join(textwrap.wrap(title, width)), fontsize=9)
@@ -271,7 +273,7 @@ def write_report(
             outcomes[g["escape"]["outcome"]] = outcomes.get(g["escape"]["outcome"], 0) + 1
     if outcomes:
         fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
-        ax.bar(list(outcomes), list(outcomes.values()), color="tab:green")
+        ax.bar([plain_text(k) for k in outcomes], list(outcomes.values()), color="tab:green")
         ax.set_title("Does the escape search agree with the measure?", fontsize=10)
         ax.set_ylabel("grasps")
         fig.tight_layout()
@@ -293,7 +295,7 @@ def write_report(
     names = sorted(per_hand)
     for k, p in enumerate(phases):
         vals = np.array([1e3 * per_hand[h][k] / counts[h] for h in names])
-        ax.bar(names, vals, bottom=bottom, label=p.removesuffix("_s"))
+        ax.bar([plain_text(h) for h in names], vals, bottom=bottom, label=p.removesuffix("_s"))
         bottom += vals
     ax.set_ylabel("ms per evaluated candidate")
     ax.set_title("Where does the time go? (mean over tasks)", fontsize=10)
@@ -307,7 +309,7 @@ def write_report(
             failures[r.get("error_class") or "?"] = failures.get(r.get("error_class") or "?", 0) + 1
     if failures:  # no empty plot when nothing failed
         fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
-        ax.bar(list(failures), list(failures.values()), color="tab:red")
+        ax.bar([plain_text(k) for k in failures], list(failures.values()), color="tab:red")
         ax.set_title("Why did tasks fail?", fontsize=10)
         ax.set_ylabel("tasks")
         fig.tight_layout()

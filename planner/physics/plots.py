@@ -8,7 +8,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from cagegrasp.planner.figures import pyplot, save_png
+from cagegrasp.planner.figures import plain_text, pyplot, save_png
 
 __all__ = ["check_chart", "scatter_chart"]
 
@@ -57,7 +57,7 @@ def check_chart(checks: Sequence, path: str, option: str = "--plot", inputs=()) 
             if d.simulated is None and d.held_to is not None:
                 ax.text(xi + 0.2, d.held_to, "held", ha="center", va="bottom", fontsize=6)
         if k <= 20:
-            ax.set_xticks(x, [d.label for d in dirs], rotation=60, fontsize=7)
+            ax.set_xticks(x, [plain_text(d.label) for d in dirs], rotation=60, fontsize=7)
         else:
             ax.set_xticks(x[::2], [str(i + 1) for i in x[::2]], fontsize=6)
             ax.set_xlabel("direction index i (paper order)")
@@ -68,7 +68,7 @@ def check_chart(checks: Sequence, path: str, option: str = "--plot", inputs=()) 
             else f": median |error| {100 * s['median_abs_error']:.2g} %, "
             f"max {100 * s['max_abs_error']:.2g} %"
         )
-        ax.set_title(f"{check.name}{err}", fontsize=9, loc="left")
+        ax.set_title(plain_text(f"{check.name}{err}"), fontsize=9, loc="left")
         ax.set_ylim(0, top * 1.1)
         ax.set_ylabel("load [N]")
         # right of the panel: never over the bars or the title
@@ -92,7 +92,7 @@ def scatter_chart(
     ax.set_ylim(0, hi)
     ax.set_xlabel("measure: min z_i [N]")
     ax.set_ylabel("simulated: weakest break-away [N]")
-    ax.set_title(title, fontsize=9)
+    ax.set_title(plain_text(title), fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     return save_png(fig, path, option)
