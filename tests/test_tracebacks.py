@@ -378,3 +378,41 @@ def test_validate_plot_draws_a_name_with_dollars_as_text(tmp_path, capsys):
     args = ["validate", str(spec), "--plot", str(plot), "--directions", "uniform:3", "--quiet"]
     assert main(args) == 0, capsys.readouterr().err
     assert plot.read_bytes()[:4] == b"\x89PNG"
+
+
+# -- 3. --scheduler addresses, checked before any work -------------------------------------------
+@pytest.mark.parametrize(
+    ("address", "message"),
+    [
+        ("tcp://", "no host"),
+        ("tcp://host:notaport", "port 'notaport' is not a number"),
+        ("tcp://host:99999", "port 99999 is outside 1-65535"),
+        ("::::", "an IPv6 address needs brackets"),
+        ("http://x:1", "scheme 'http' is not one of tcp, tls"),
+        ("", "empty address"),
+        ("tcp://[::1", "without its closing ']'"),
+        ("tcp://host", "no port"),
+        ("tcp://[zz]:1", "'zz' is not an IPv6 address"),
+        ("tcp://999.1.1.1:80", "not an IPv4 address"),
+        ("tcp://a_b:80", "not a host name"),
+        ("tcp://h:1/x", "only HOST:PORT"),
+        ("TCP://127.0.0.1:1", "scheme 'TCP'"),
+        ("tcp://h:\u0663", "is not a number"),  # an Arabic-Indic digit: isdigit() but no port
+    ],
+)
+def test_malformed_scheduler_addresses_are_one_line_errors(tmp_path, capsys, address, message):
+    out = tmp_path / "out"
+    suite = tmp_path / "missing.toml"  # not read: the address is refused first
+    assert main(["bench", str(suite), "--out", str(out), "--scheduler", address]) == 2
+    _one_line_error(capsys.readouterr().err, f"--scheduler {address!r}: ", message)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "address",
+    ["tcp://10.0.0.5:8786", "tls://[::1]:8786", "localhost:8786", "tcp://my-host.example.org:1"],
+)
+def test_well_formed_scheduler_addresses_pass(address):
+    from cagegrasp.planner.bench.run import check_scheduler
+
+    assert check_scheduler(address) == address

@@ -11,7 +11,9 @@ each), so killing ``cagegrasp bench`` leaves no process behind.
 
 from __future__ import annotations
 
+import ipaddress
 import logging
+import re
 import time
 from collections.abc import Callable
 
@@ -19,7 +21,7 @@ from cagegrasp.errors import ExtraMissingError, InputError
 from cagegrasp.planner.bench.store import ResultStore
 from cagegrasp.planner.bench.task import execute
 
-__all__ = ["run_suite"]
+__all__ = ["check_scheduler", "run_suite"]
 
 #: Times Dask runs a task again after its worker was lost.
 RETRIES = 3
@@ -27,6 +29,76 @@ RETRIES = 3
 
 #: Where the local cluster's servers listen: loopback only (issue 27).
 LOOPBACK = "127.0.0.1"
+
+
+#: Schemes of a scheduler's address ``--scheduler`` takes (Dask's TCP, with or without TLS).
+SCHEDULER_SCHEMES = ("tcp", "tls")
+
+_HOST_LABEL = re.compile(r"^[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?$")
+
+
+def check_scheduler(address) -> str:
+    """A scheduler's address as ``--scheduler`` takes it, ``[tcp://|tls://]HOST:PORT`` (HOST
+    a name, an IPv4 address or a bracketed IPv6 one), checked before any work.
+
+    Raises
+    ------
+    InputError
+        ``--scheduler '...': <what is wrong>``.
+    """
+
+    def fail(problem: str):
+        raise InputError(
+            f"--scheduler {address!r}: {problem} (expected tcp://HOST:PORT, e.g. "
+            "tcp://10.0.0.5:8786)"
+        )
+
+    if not isinstance(address, str) or not address.strip():
+        fail("empty address")
+    if address != address.strip() or any(c.isspace() or not c.isprintable() for c in address):
+        fail("spaces or control characters in the address")
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEDULER_SCHEMES:
+        fail(f"scheme {scheme!r} is not one of {', '.join(SCHEDULER_SCHEMES)}")
+    if not rest:
+        fail("no host")
+    if any(c in rest for c in "/?#@"):
+        fail("only HOST:PORT may follow the scheme")
+    if rest.startswith("["):
+        inside, closed, after = rest[1:].partition("]")
+        if not closed:
+            fail("an IPv6 address without its closing ']'")
+        try:
+            ipaddress.IPv6Address(inside)
+        except ValueError:
+            fail(f"{inside!r} is not an IPv6 address")
+        if not after.startswith(":"):
+            fail("no port after the IPv6 address ([ADDRESS]:PORT)")
+        port = after[1:]
+    else:
+        host, colon, port = rest.rpartition(":")
+        if not colon:
+            host, port = rest, ""
+        if ":" in host or (not colon and rest.count(":") > 1):
+            fail("an IPv6 address needs brackets: tcp://[::1]:8786")
+        if not host:
+            fail("no host")
+        if re.fullmatch(r"[0-9.]+", host):
+            try:
+                ipaddress.IPv4Address(host)
+            except ValueError:
+                fail(f"{host!r} is not an IPv4 address")
+        elif len(host) > 253 or not all(_HOST_LABEL.match(x) for x in host.split(".")):
+            fail(f"{host!r} is not a host name")
+    if not port:
+        fail("no port (the scheduler's, 8786 by default)")
+    if not port.isdigit() or not port.isascii():
+        fail(f"port {port!r} is not a number")
+    if not 1 <= int(port) <= 65535:
+        fail(f"port {int(port)} is outside 1-65535")
+    return address
 
 
 def _distributed():
@@ -84,6 +156,8 @@ def run_suite(
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"--workers must be an integer >= 1, got {workers!r}")
+    if scheduler is not None:
+        check_scheduler(scheduler)
     store = ResultStore(directory)
     store.write_suite(suite)
     pending = store.resume(suite.tasks, warn)
@@ -102,11 +176,12 @@ def run_suite(
     t0 = time.perf_counter()
     cluster = None
     try:
-        if scheduler:
+        if scheduler is not None:
             try:
                 client = distributed.Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            except (OSError, TimeoutError, ValueError, TypeError) as exc:
+                reason = " ".join(str(exc).split()) or type(exc).__name__
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({reason})") from None
         else:
             cluster = distributed.LocalCluster(
                 n_workers=workers,

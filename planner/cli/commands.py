@@ -421,9 +421,11 @@ def _bench_progress(progress):
 
 def cmd_bench(args) -> int:
     from cagegrasp.planner.bench import load_suite
-    from cagegrasp.planner.bench.run import run_suite
+    from cagegrasp.planner.bench.run import check_scheduler, run_suite
     from cagegrasp.planner.cli.progress import progress_for
 
+    if args.scheduler is not None:  # before the suite is read, before any work
+        check_scheduler(args.scheduler)
     suite = load_suite(args.suite)
     with progress_for(args.quiet) as progress:
         summary = run_suite(
