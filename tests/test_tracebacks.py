@@ -416,3 +416,55 @@ def test_well_formed_scheduler_addresses_pass(address):
     from cagegrasp.planner.bench.run import check_scheduler
 
     assert check_scheduler(address) == address
+
+
+# -- 4. numbers in suites: nan, inf, huge ------------------------------------------------------
+_OBJECTS = "[[objects]]\nnames = ['box']\n[[hands]]\nnames = ['three']\n"
+
+
+def _mesh_entry(option: str) -> str:
+    return f"[[objects]]\npath = 'm.stl'\n{option}\n[[hands]]\nnames = ['three']\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[settings]\nfriction = nan\n" + _OBJECTS, "settings.friction: expected a number 0-10"),
+        ("[settings]\nfriction = inf\n" + _OBJECTS, "settings.friction: expected a number"),
+        ("[settings]\nfriction = -inf\n" + _OBJECTS, "got -inf"),
+        ("[settings]\nfriction = 1e308\n" + _OBJECTS, "settings.friction"),
+        ("[settings]\nescape_time = inf\n" + _OBJECTS, "settings.escape_time: expected a number"),
+        ("[settings]\nescape_time = nan\n" + _OBJECTS, "settings.escape_time"),
+        ("[settings]\nescape_runs = " + "9" * 30 + "\n" + _OBJECTS, "settings.escape_runs"),
+        ("[settings]\ntable = 1\n" + _OBJECTS, "settings.table: expected true or false"),
+        ("time_limit = 100000000000000000\n" + _OBJECTS, "time_limit: expected an integer 1-"),
+        ("samples = 100000000000000000\n" + _OBJECTS, "samples: expected an integer 1-100000"),
+        ("top = " + "9" * 400 + "\n" + _OBJECTS, "top: expected an integer 1-100000, got 999"),
+        ("seeds = [" + "9" * 30 + "]\n" + _OBJECTS, "seeds: expected a list of integers"),
+        ("seeds = [1" + "0" * 5000 + "]\n" + _OBJECTS, "not valid TOML: an integer of too many"),
+        ("a = " + "[" * 5000 + "\n" + _OBJECTS, "not valid TOML: nested too deeply"),
+        (_mesh_entry("mass = nan"), "mass"),
+        (_mesh_entry("mass = inf"), "objects[0]: mass"),
+        (_mesh_entry("density = -inf"), "density"),
+        (_mesh_entry("scale = nan"), "scale"),
+        (_mesh_entry("scale = [1, inf, 1]"), "scale"),
+        (_mesh_entry("units = ['m']"), "units"),
+        (_mesh_entry("body = " + "9" * 30), "objects[0]: body: expected an integer"),
+    ],
+)
+def test_suite_numbers_are_one_line_errors_naming_the_key(tmp_path, capsys, text, message):
+    (tmp_path / "m.stl").write_text("")
+    suite = tmp_path / "s.toml"
+    suite.write_text(text)
+    out = tmp_path / "out"
+    assert main(["bench", str(suite), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    _one_line_error(err, f"{suite}: ", message)
+    assert len(err) < 300 and not out.exists()
+
+
+def test_suite_limits_are_plans():
+    from cagegrasp.planner import planning
+    from cagegrasp.planner.bench import suite
+
+    assert suite.MAX_SAMPLES == planning.MAX_SAMPLES

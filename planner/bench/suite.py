@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 from cagegrasp import __version__
+from cagegrasp.checks import is_finite_number, is_integer, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.objects.meshes import file_sha256
 
@@ -75,6 +76,55 @@ _SETTINGS = {
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
 _INTAKE_KEYS = ("units", "scale", "mass", "density", "repair", "remesh", "body")
+
+#: Most pieces of a mesh ``body`` may pick among.
+MAX_BODY = 10**6
+
+
+def _setting_checks() -> dict:
+    """Per setting: ``(check(value) -> bool, what it expects)``; the escape search's limits
+    are its own (:func:`cagegrasp.planner.escape.search.check_settings`)."""
+    from cagegrasp.planner.escape.search import MAX_RUNS, MAX_TIME_S
+
+    def number(low, high, low_open=False):
+        return lambda v: is_finite_number(v) and (v > low if low_open else v >= low) and v <= high
+
+    return {
+        "friction": (number(0.0, 10.0), "a number 0-10 (Coulomb mu)"),
+        "table": (lambda v: isinstance(v, bool), "true or false"),
+        "pose": (lambda v: isinstance(v, str), "a string"),
+        "directions": (lambda v: isinstance(v, str), "a string"),
+        "escape": (lambda v: isinstance(v, bool), "true or false"),
+        "escape_runs": (lambda v: is_integer(v, 1, MAX_RUNS), f"an integer 1-{MAX_RUNS}"),
+        "escape_time": (number(0.0, MAX_TIME_S, True), f"a number of s > 0, <= {MAX_TIME_S:g}"),
+    }
+
+
+def _check_intake(intake: dict, where: str) -> None:
+    """The intake options of an object entry: their kinds, finite and positive numbers (the
+    ranges are the intake's, checked in each task)."""
+    from cagegrasp.objects.units import UNITS
+
+    def positive(v) -> bool:
+        return is_finite_number(v) and v > 0
+
+    for key, value in intake.items():
+        if key == "units":
+            ok = isinstance(value, str) and (value == "auto" or value in UNITS)
+            want = f"one of auto, {', '.join(UNITS)}"
+        elif key == "scale":
+            ok = positive(value) or (
+                isinstance(value, list) and len(value) == 3 and all(map(positive, value))
+            )
+            want = "a number > 0 or 3 of them"
+        elif key in ("mass", "density"):
+            ok, want = positive(value), f"a number > 0 ({'kg' if key == 'mass' else 'kg/m^3'})"
+        elif key in ("repair", "remesh"):
+            ok, want = isinstance(value, bool), "true or false"
+        else:  # body
+            ok, want = is_integer(value, 0, MAX_BODY), f"an integer 0-{MAX_BODY}"
+        if not ok:
+            _fail(where, f"{key}: expected {want}, got {short_repr(value)}")
 
 
 @dataclass(frozen=True)
@@ -167,6 +217,7 @@ def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
         if unknown:
             _fail(w, f"unknown key {unknown[0]!r}")
         intake = {k: e[k] for k in _INTAKE_KEYS if k in e}
+        _check_intake(intake, w)
         kinds = [k for k in ("names", "path", "glob") if k in e]
         if len(kinds) != 1:
             _fail(w, "give exactly one of names, path, glob")
@@ -204,10 +255,10 @@ def _hands(entries, base: str, where: str) -> list[str]:
     return out
 
 
-def _positive_int(data: dict, key: str, default: int, where: str) -> int:
+def _positive_int(data: dict, key: str, default: int, high: int, where: str) -> int:
     v = data.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-        _fail(where, f"{key}: expected an integer >= 1, got {v!r}")
+    if not is_integer(v, 1, high):
+        _fail(where, f"{key}: expected an integer 1-{high}, got {short_repr(v)}")
     return v
 
 
@@ -240,6 +291,10 @@ def load_suite(name_or_path: str) -> Suite:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{where}: not valid TOML: nested too deeply") from None
+    except ValueError:  # Python reads no integer of more than 4300 digits
+        raise InputError(f"{where}: not valid TOML: an integer of too many digits") from None
     unknown = sorted(set(data) - _TOP)
     if unknown:
         _fail(where, f"unknown key {unknown[0]!r}")
@@ -247,23 +302,23 @@ def load_suite(name_or_path: str) -> Suite:
     if (
         not isinstance(seeds, list)
         or not seeds
-        or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+        or not all(is_integer(s, 0, MAX_SEED) for s in seeds)
     ):
-        _fail(where, "seeds: expected a list of integers >= 0")
-    samples = _positive_int(data, "samples", 20, where)
-    top = _positive_int(data, "top", 5, where)
-    time_limit = _positive_int(data, "time_limit", 600, where)
+        _fail(where, f"seeds: expected a list of integers 0-{MAX_SEED}")
+    samples = _positive_int(data, "samples", 20, MAX_SAMPLES, where)
+    top = _positive_int(data, "top", 5, MAX_SAMPLES, where)
+    time_limit = _positive_int(data, "time_limit", 600, MAX_TASK_TIME_S, where)
     settings = dict(_SETTINGS)
     given = data.get("settings", {})
     if not isinstance(given, dict):
         _fail(where, "settings: expected a table")
+    checks = _setting_checks()
     for key, value in given.items():
         if key not in _SETTINGS:
             _fail(where, f"settings.{key}: unknown key")
-        if type(value) is not type(_SETTINGS[key]) and not (
-            isinstance(_SETTINGS[key], float) and isinstance(value, int)
-        ):
-            _fail(where, f"settings.{key}: expected a {type(_SETTINGS[key]).__name__}")
+        ok, want = checks[key]
+        if not ok(value):
+            _fail(where, f"settings.{key}: expected {want}, got {short_repr(value)}")
         settings[key] = value
     objects = _objects(data.get("objects"), base, where)
     hands = _hands(data.get("hands"), base, where)
