@@ -246,6 +246,33 @@ class ObjectModel:
         }
 
 
+#: Folders whose entries are never mesh files: the kernel's (``/proc``, ``/sys``: files of
+#: size 0 that are read as generated, some of which block) and the devices (``/dev/zero``
+#: never ends, ``/dev/stdin`` waits).
+SYSTEM_FOLDERS = ("/proc", "/sys", "/dev")
+
+
+def check_mesh_path(path: str) -> None:
+    """Refuse a mesh path that is in (or leads by links into) a :data:`SYSTEM_FOLDERS` folder,
+    or that exists and is not a regular file; checked before anything reads the file.
+
+    Raises
+    ------
+    MeshError
+    """
+    real = os.path.realpath(path)
+    for top in SYSTEM_FOLDERS:
+        if real == top or real.startswith(top + "/"):
+            via = "" if os.path.abspath(path) == real else f" (through a link: {real})"
+            raise MeshError(
+                f"{path}: in {top}{via}, a system folder: its files are not meshes and may "
+                "never end"
+            )
+    if os.path.exists(path) and not os.path.isfile(path):
+        kind = "a directory" if os.path.isdir(path) else "not a regular file"
+        raise MeshError(f"{path}: {kind}, not a mesh file")
+
+
 def file_sha256(path: str) -> str:
     """SHA-256 of a file's bytes, hex."""
     h = hashlib.sha256()
@@ -318,6 +345,7 @@ def load_mesh(
 
     if units != "auto" and units not in UNITS:
         raise MeshError(f"--units must be auto or one of {', '.join(UNITS)}, got {units!r}")
+    check_mesh_path(path)
     if not os.path.isfile(path):
         raise MeshError(f"{path}: no such file")
     ext = os.path.splitext(path)[1].lower().lstrip(".")

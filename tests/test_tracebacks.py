@@ -468,3 +468,90 @@ def test_suite_limits_are_plans():
     from cagegrasp.planner.bench import suite
 
     assert suite.MAX_SAMPLES == planning.MAX_SAMPLES
+
+
+# -- 5. pkg: paths, and system folders as meshes ------------------------------------------------
+@pytest.mark.parametrize(
+    ("path", "message"),
+    [
+        ("pkg:", "expected a top-level package name, got ''"),
+        ("pkg:/x", "expected a top-level package name, got ''"),
+        ("pkg:../x", "expected a top-level package name, got '..'"),
+        ("pkg:nonexistent_pkg_27/x", "package 'nonexistent_pkg_27' is not installed"),
+        ("pkg:os/x", "'os' is a module, not a package"),
+        ("pkg:a.b/x", "expected a top-level package name, got 'a.b'"),
+        ("pkg:cagegrasp", "no file named inside the package"),
+        ("pkg:cagegrasp/", "no file named inside the package"),
+        ("pkg:cagegrasp/../../etc/passwd", "must stay inside the package"),
+        ("pkg:cagegrasp//etc/passwd", "must stay inside the package"),
+    ],
+)
+def test_pkg_path_edge_cases_are_one_line_errors(tmp_path, capsys, path, message):
+    suite = tmp_path / "s.toml"
+    suite.write_text(f"[[objects]]\npath = '{path}'\n[[hands]]\nnames = ['three']\n")
+    assert main(["bench", str(suite), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, f"{suite}: objects[0]: {path}: ", message)
+
+
+def _special(tmp_path, kind: str) -> str:
+    """A path of the given kind for a mesh entry (made in ``tmp_path`` where needed)."""
+    if kind == "link-dev":
+        os.symlink("/dev/zero", tmp_path / "z.stl")
+        return str(tmp_path / "z.stl")
+    if kind == "link-proc":
+        os.symlink("/proc/self/status", tmp_path / "p.stl")
+        return str(tmp_path / "p.stl")
+    if kind == "fifo":
+        os.mkfifo(tmp_path / "f.stl")
+        return str(tmp_path / "f.stl")
+    if kind == "directory":
+        os.mkdir(tmp_path / "d.stl")
+        return str(tmp_path / "d.stl")
+    return kind
+
+
+SPECIAL = [
+    ("glob", "/proc/*/status", "in /proc, a system folder"),
+    ("glob", "/sys/kernel/*", "in /sys, a system folder"),
+    ("glob", "/dev/*", "in /dev, a system folder"),
+    ("path", "/dev/zero", "in /dev, a system folder"),
+    ("path", "/proc/self/status", "in /proc (through a link"),
+    ("path", "link-dev", "in /dev (through a link: /dev/zero)"),
+    ("path", "link-proc", "in /proc (through a link"),
+    ("path", "fifo", "not a regular file"),
+    ("path", "directory", "a directory, not a mesh file"),
+]
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="Linux's /proc")
+@pytest.mark.parametrize(("key", "kind", "message"), SPECIAL)
+def test_system_folders_are_not_meshes_in_a_suite(tmp_path, capsys, key, kind, message):
+    path = _special(tmp_path, kind)
+    suite = tmp_path / "s.toml"
+    suite.write_text(f"[[objects]]\n{key} = '{path}'\n[[hands]]\nnames = ['three']\n")
+    assert main(["bench", str(suite), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, f"{suite}: objects[0]: ", message)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="Linux's /proc")
+@pytest.mark.parametrize(
+    ("kind", "message"), [(k, m) for key, k, m in SPECIAL if key == "path" and "/" not in k]
+)
+def test_system_folders_are_not_meshes_to_plan(tmp_path, capsys, kind, message):
+    path = _special(tmp_path, kind)
+    assert main(["plan", path, "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, f"{path}: ", message)
+
+
+@pytest.mark.skipif(not os.access("/proc/kmsg", os.R_OK), reason="reads /proc/kmsg")
+def test_a_link_to_a_file_that_blocks_is_refused_before_it_is_read(tmp_path):
+    import subprocess
+    import sys
+
+    os.symlink("/proc/kmsg", tmp_path / "k.stl")  # reading it waits for kernel messages
+    suite = tmp_path / "s.toml"
+    suite.write_text("[[objects]]\npath = 'k.stl'\n[[hands]]\nnames = ['three']\n")
+    cmd = [sys.executable, "-m", "cagegrasp", "bench", str(suite), "--out", str(tmp_path / "o")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 2
+    _one_line_error(proc.stderr, "k.stl: in /proc (through a link: /proc/kmsg)")

@@ -45,7 +45,7 @@ from importlib import resources
 from cagegrasp import __version__
 from cagegrasp.checks import is_finite_number, is_integer, short_repr
 from cagegrasp.errors import InputError
-from cagegrasp.objects.meshes import file_sha256
+from cagegrasp.objects.meshes import check_mesh_path, file_sha256
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
 
@@ -167,14 +167,29 @@ def task_key(spec: dict) -> str:
     return hashlib.sha256(blob).hexdigest()[:24]
 
 
-def _resolve(path: str, base: str) -> str:
-    if path.startswith("pkg:"):
-        package, _, rest = path[4:].partition("/")
-        return os.path.join(_package_folder(package), rest)
-    return path if os.path.isabs(path) else os.path.join(base, path)
+def _resolve(path: str, base: str, where: str = "suite") -> str:
+    """A suite's path: ``pkg:PACKAGE/PATH`` inside an installed package, else relative to
+    the suite's folder (``base``).
+
+    Raises
+    ------
+    InputError
+        A ``pkg:`` path without a top-level package name, or without a path that stays
+        inside the package.
+    """
+    if not path.startswith("pkg:"):
+        return path if os.path.isabs(path) else os.path.join(base, path)
+    package, _, rest = path[4:].partition("/")
+    folder = _package_folder(package, f"{where}: {path}")
+    parts = [p for p in rest.split("/") if p not in ("", ".")]
+    if not parts:
+        raise InputError(f"{where}: {path}: no file named inside the package (pkg:{package}/PATH)")
+    if ".." in parts or rest.startswith("/"):
+        raise InputError(f"{where}: {path}: must stay inside the package (relative, no '..')")
+    return os.path.join(folder, *parts)
 
 
-def _package_folder(package: str) -> str:
+def _package_folder(package: str, where: str = "suite") -> str:
     """The folder of an installed package, found without importing it (a suite names files,
     it does not run code: ``pkg:this/x`` once printed the Zen of Python).
 
@@ -186,18 +201,30 @@ def _package_folder(package: str) -> str:
     from importlib.util import find_spec
 
     if not package.isidentifier():
-        raise InputError(f"suite: pkg:{package}: expected a top-level package name")
+        raise InputError(
+            f"{where}: expected a top-level package name, got {package!r} (pkg:PACKAGE/PATH)"
+        )
     try:
         spec = find_spec(package)  # a top-level name: the finders look, nothing is imported
     except (ImportError, ValueError):
         spec = None
     if spec is None:
         extra = " (the 'meshes' extra)" if package == "pybullet_data" else ""
-        raise InputError(f"suite: package {package!r} is not installed{extra}")
+        raise InputError(f"{where}: package {package!r} is not installed{extra}")
     folders = list(spec.submodule_search_locations or [])
     if not folders:
-        raise InputError(f"suite: pkg:{package}: {package!r} is a module, not a package")
+        raise InputError(f"{where}: {package!r} is a module, not a package")
     return folders[0]
+
+
+def _mesh_file(path: str, where: str) -> str:
+    """``path`` (absolute), refused if it is in a system folder or not a regular file
+    (:func:`~cagegrasp.objects.meshes.check_mesh_path`), before anything reads or hashes it."""
+    try:
+        check_mesh_path(path)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    return os.path.abspath(path)
 
 
 def _fail(where: str, message: str):
@@ -227,16 +254,21 @@ def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
                 _fail(w, "names: expected a list of built-in object names")
             out += [(n, n, intake) for n in names]
         elif "path" in e:
-            path = _resolve(str(e["path"]), base)
-            out.append((os.path.abspath(path), os.path.basename(path), intake))
+            if not isinstance(e["path"], str) or not e["path"]:
+                _fail(w, "path: expected a file name")
+            path = _resolve(e["path"], base, w)
+            out.append((_mesh_file(path, w), os.path.basename(path), intake))
         else:
-            pattern = _resolve(str(e["glob"]), base)
+            if not isinstance(e["glob"], str) or not e["glob"]:
+                _fail(w, "glob: expected a pattern")
+            pattern = _resolve(e["glob"], base, w)
+            _mesh_file(pattern, w)  # before the search: /proc/*/... is refused, not listed
             found = sorted(globlib.glob(pattern))
             if not found:
                 _fail(w, f"glob {e['glob']!r} matches no file")
             cut = min((pattern.find(c) for c in "*?[" if c in pattern), default=len(pattern))
             root = os.path.dirname(pattern[:cut])
-            out += [(os.path.abspath(f), os.path.relpath(f, root), intake) for f in found]
+            out += [(_mesh_file(f, w), os.path.relpath(f, root), intake) for f in found]
     return out
 
 
