@@ -555,3 +555,19 @@ def test_a_link_to_a_file_that_blocks_is_refused_before_it_is_read(tmp_path):
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
     assert proc.returncode == 2
     _one_line_error(proc.stderr, "k.stl: in /proc (through a link: /proc/kmsg)")
+
+
+def test_bench_stores_only_results_that_read_back(results):
+    from cagegrasp.planner.bench.run import _checked
+    from cagegrasp.planner.bench.store import check_result
+
+    base, suite = results
+    task = suite.tasks[1]
+    with open(base / "res" / "results" / f"{task.key}.json") as fh:
+        good = {k: v for k, v in json.load(fh).items() if k not in ("task", "spec")}
+    assert _checked(task, good) is good
+    bad = dict(good, counts=dict(good["counts"], holding=good["counts"]["evaluated"] + 1))
+    out = _checked(task, bad)
+    assert out["status"] == "failed" and out["error_class"] == "BadResult"
+    assert "counts.holding" in out["error"]
+    check_result({"task": task.key, "spec": task.spec, **out}, "stored")  # reads back

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable
 
 from cagegrasp.errors import ExtraMissingError, InputError
-from cagegrasp.planner.bench.store import ResultStore
+from cagegrasp.planner.bench.store import ResultStore, check_result
 from cagegrasp.planner.bench.task import execute
 
 __all__ = ["check_scheduler", "run_suite"]
@@ -124,6 +124,21 @@ def _worker_plugin(distributed):
     return WorkerLifecycle()
 
 
+def _checked(task, result) -> dict:
+    """``result`` if it reads back as a result (:func:`check_result`), else a failed result
+    saying why: a stored result is never one that the next run would take for damaged."""
+    try:
+        check_result({"task": task.key, "spec": task.spec, **result}, "the task's result")
+    except InputError as exc:
+        return {
+            "status": "failed",
+            "error_class": "BadResult",
+            "error": str(exc),
+            "timings": {},
+        }
+    return result
+
+
 def run_suite(
     suite,
     directory: str,
@@ -217,6 +232,7 @@ def run_suite(
                         "error": f"{type(exc).__name__}: {exc}",
                         "timings": {},
                     }
+                result = _checked(task, result)
                 store.put(task.key, task.spec, result)
                 summary["ran"] += 1
                 summary["ok" if result.get("status") == "ok" else "failed"] += 1
