@@ -14,13 +14,14 @@ import html
 import io
 import math
 import os
+from collections.abc import Callable
 
 import numpy as np
 
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import write_text
 from cagegrasp.planner.bench.store import ResultStore
-from cagegrasp.planner.figures import pyplot, save_png
+from cagegrasp.planner.figures import plain_text, pyplot, save_png
 
 __all__ = ["summary_rows", "write_report"]
 
@@ -141,8 +142,8 @@ def _heatmap(plt, rows, value, title, label, path, text=None):
     fig, ax = plt.subplots(figsize=(2.6 + 1.3 * len(hands), 1.4 + 0.4 * len(objects)), dpi=100)
     shown = np.where(np.isfinite(grid), grid, np.nan)
     im = ax.imshow(shown, aspect="auto", cmap="viridis")
-    ax.set_xticks(range(len(hands)), hands, fontsize=8)
-    ax.set_yticks(range(len(objects)), objects, fontsize=8)
+    ax.set_xticks(range(len(hands)), [plain_text(h) for h in hands], fontsize=8)
+    ax.set_yticks(range(len(objects)), [plain_text(o) for o in objects], fontsize=8)
     for i in range(len(objects)):
         for j in range(len(hands)):
             v = grid[i, j]
@@ -150,7 +151,9 @@ def _heatmap(plt, rows, value, title, label, path, text=None):
             if shown_text is None:
                 shown_text = "-" if np.isnan(v) else ("inf" if np.isinf(v) else f"{v:.3g}")
             colour = "k" if np.isnan(v) else "w"
-            ax.text(j, i, shown_text, ha="center", va="center", fontsize=7, color=colour)
+            ax.text(
+                j, i, plain_text(shown_text), ha="center", va="center", fontsize=7, color=colour
+            )
     fig.colorbar(im, ax=ax, label=label)
     width = max(30, int(12 * (2.6 + 1.3 * len(hands))))  # characters that fit at 9 pt
     ax.set_title("\n".join(textwrap.wrap(title, width)), fontsize=9)
@@ -171,22 +174,38 @@ def _hist(plt, values, title, xlabel, path):
     return save_png(fig, path, "-o")
 
 
-def write_report(directory: str, outdir: str | None = None) -> list[str]:
+def write_report(
+    directory: str, outdir: str | None = None, warn: Callable[[str], None] | None = None
+) -> list[str]:
     """Write ``index.html``, the PNGs and ``summary.csv`` of the results in ``directory``
     (into ``outdir``, default ``directory``); returns the files written.
+
+    A damaged result (:func:`~cagegrasp.planner.bench.store.read_result`) is left out of the
+    report: ``warn`` is told, one line per file, and the page says how many.
 
     Raises
     ------
     InputError
-        No results in the folder.
+        No results in the folder, or none that reads back whole.
     """
     if not os.path.isdir(os.path.join(directory, "results")):
         raise InputError(f"{directory}: no results folder (run 'cagegrasp bench' first)")
-    results = ResultStore(directory).rows()
+    results, damaged = ResultStore(directory).scan()
+    if damaged and not results:
+        raise InputError(
+            f"{directory}: no result reads back whole ({len(damaged)} damaged; the first: "
+            f"{damaged[0]})"
+        )
     if not results:
         raise InputError(f"{directory}: no results yet")
+    for line in damaged:
+        if warn is not None:
+            warn(f"{line} (left out; 'cagegrasp bench' runs its task again)")
     outdir = outdir or directory
-    os.makedirs(outdir, exist_ok=True)
+    try:
+        os.makedirs(outdir, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"-o {outdir}: cannot create the folder: {exc.strerror}") from None
     plt = pyplot()
     rows = summary_rows(results)
     written = []
@@ -254,7 +273,7 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
             outcomes[g["escape"]["outcome"]] = outcomes.get(g["escape"]["outcome"], 0) + 1
     if outcomes:
         fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
-        ax.bar(list(outcomes), list(outcomes.values()), color="tab:green")
+        ax.bar([plain_text(k) for k in outcomes], list(outcomes.values()), color="tab:green")
         ax.set_title("Does the escape search agree with the measure?", fontsize=10)
         ax.set_ylabel("grasps")
         fig.tight_layout()
@@ -276,7 +295,7 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
     names = sorted(per_hand)
     for k, p in enumerate(phases):
         vals = np.array([1e3 * per_hand[h][k] / counts[h] for h in names])
-        ax.bar(names, vals, bottom=bottom, label=p.removesuffix("_s"))
+        ax.bar([plain_text(h) for h in names], vals, bottom=bottom, label=p.removesuffix("_s"))
         bottom += vals
     ax.set_ylabel("ms per evaluated candidate")
     ax.set_title("Where does the time go? (mean over tasks)", fontsize=10)
@@ -290,7 +309,7 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
             failures[r.get("error_class") or "?"] = failures.get(r.get("error_class") or "?", 0) + 1
     if failures:  # no empty plot when nothing failed
         fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
-        ax.bar(list(failures), list(failures.values()), color="tab:red")
+        ax.bar([plain_text(k) for k in failures], list(failures.values()), color="tab:red")
         ax.set_title("Why did tasks fail?", fontsize=10)
         ax.set_ylabel("tasks")
         fig.tight_layout()
@@ -300,11 +319,12 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
     w.writeheader()
     w.writerows(rows)
     written.append(write_text(out("summary.csv"), buf.getvalue(), "-o"))
-    written.append(write_text(out("index.html"), _page(rows, written, rho, failures), "-o"))
+    page = _page(rows, written, rho, failures, len(damaged))
+    written.append(write_text(out("index.html"), page, "-o"))
     return written
 
 
-def _page(rows, files, rho, failures) -> str:
+def _page(rows, files, rho, failures, damaged: int = 0) -> str:
     images = "".join(
         f'<figure><img src="{html.escape(os.path.basename(f))}"></figure>'
         for f in files
@@ -318,6 +338,12 @@ def _page(rows, files, rho, failures) -> str:
     ok = sum(1 for r in rows if r["status"] == "ok")
     corr = "" if rho is None else f"; Spearman rho (min z vs epsilon) {rho:.2f}"
     fails = ", ".join(f"{k} {v}" for k, v in failures.items()) or "none"
+    left_out = (
+        f" {damaged} damaged result file{'s' if damaged != 1 else ''} left out (run "
+        "'cagegrasp bench' on the suite again to redo their tasks)."
+        if damaged
+        else ""
+    )
     return (
         "<!doctype html><html><head><meta charset='utf-8'><title>cagegrasp bench</title>"
         "<style>body{font:14px sans-serif;margin:2em}figure{display:inline-block;margin:1em}"
@@ -325,6 +351,6 @@ def _page(rows, files, rho, failures) -> str:
         "padding:2px 6px}</style></head><body>"
         f"<h1>cagegrasp bench: {len(rows)} tasks</h1>"
         f"<p>{ok} ok, {len(rows) - ok} failed ({html.escape(fails)}){corr}. "
-        "summary.csv holds this table.</p>"
+        f"summary.csv holds this table.{html.escape(left_out)}</p>"
         f"{images}<h2>Tasks</h2><table><tr>{head}</tr>{body}</table></body></html>"
     )

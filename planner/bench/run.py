@@ -11,16 +11,18 @@ each), so killing ``cagegrasp bench`` leaves no process behind.
 
 from __future__ import annotations
 
+import ipaddress
 import logging
+import re
 import time
 from collections.abc import Callable
 
 from cagegrasp.errors import ExtraMissingError, InputError
 from cagegrasp.limits import SCHEDULER_TIMEOUT_S
-from cagegrasp.planner.bench.store import ResultStore
+from cagegrasp.planner.bench.store import ResultStore, check_result
 from cagegrasp.planner.bench.task import execute
 
-__all__ = ["run_suite"]
+__all__ = ["check_scheduler", "run_suite"]
 
 #: Times Dask runs a task again after its worker was lost.
 RETRIES = 3
@@ -28,6 +30,76 @@ RETRIES = 3
 
 #: Where the local cluster's servers listen: loopback only (issue 27).
 LOOPBACK = "127.0.0.1"
+
+
+#: Schemes of a scheduler's address ``--scheduler`` takes (Dask's TCP, with or without TLS).
+SCHEDULER_SCHEMES = ("tcp", "tls")
+
+_HOST_LABEL = re.compile(r"^[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?$")
+
+
+def check_scheduler(address) -> str:
+    """A scheduler's address as ``--scheduler`` takes it, ``[tcp://|tls://]HOST:PORT`` (HOST
+    a name, an IPv4 address or a bracketed IPv6 one), checked before any work.
+
+    Raises
+    ------
+    InputError
+        ``--scheduler '...': <what is wrong>``.
+    """
+
+    def fail(problem: str):
+        raise InputError(
+            f"--scheduler {address!r}: {problem} (expected tcp://HOST:PORT, e.g. "
+            "tcp://10.0.0.5:8786)"
+        )
+
+    if not isinstance(address, str) or not address.strip():
+        fail("empty address")
+    if address != address.strip() or any(c.isspace() or not c.isprintable() for c in address):
+        fail("spaces or control characters in the address")
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEDULER_SCHEMES:
+        fail(f"scheme {scheme!r} is not one of {', '.join(SCHEDULER_SCHEMES)}")
+    if not rest:
+        fail("no host")
+    if any(c in rest for c in "/?#@"):
+        fail("only HOST:PORT may follow the scheme")
+    if rest.startswith("["):
+        inside, closed, after = rest[1:].partition("]")
+        if not closed:
+            fail("an IPv6 address without its closing ']'")
+        try:
+            ipaddress.IPv6Address(inside)
+        except ValueError:
+            fail(f"{inside!r} is not an IPv6 address")
+        if not after.startswith(":"):
+            fail("no port after the IPv6 address ([ADDRESS]:PORT)")
+        port = after[1:]
+    else:
+        host, colon, port = rest.rpartition(":")
+        if not colon:
+            host, port = rest, ""
+        if ":" in host or (not colon and rest.count(":") > 1):
+            fail("an IPv6 address needs brackets: tcp://[::1]:8786")
+        if not host:
+            fail("no host")
+        if re.fullmatch(r"[0-9.]+", host):
+            try:
+                ipaddress.IPv4Address(host)
+            except ValueError:
+                fail(f"{host!r} is not an IPv4 address")
+        elif len(host) > 253 or not all(_HOST_LABEL.match(x) for x in host.split(".")):
+            fail(f"{host!r} is not a host name")
+    if not port:
+        fail("no port (the scheduler's, 8786 by default)")
+    if not port.isdigit() or not port.isascii():
+        fail(f"port {port!r} is not a number")
+    if not 1 <= int(port) <= 65535:
+        fail(f"port {int(port)} is outside 1-65535")
+    return address
 
 
 def _distributed():
@@ -116,14 +188,31 @@ def probe_scheduler(distributed, address: str, timeout_s: float = SCHEDULER_TIME
         raise InputError(f"--scheduler {address}: cannot connect ({reason})") from None
 
 
+def _checked(task, result) -> dict:
+    """``result`` if it reads back as a result (:func:`check_result`), else a failed result
+    saying why: a stored result is never one that the next run would take for damaged."""
+    try:
+        check_result({"task": task.key, "spec": task.spec, **result}, "the task's result")
+    except InputError as exc:
+        return {
+            "status": "failed",
+            "error_class": "BadResult",
+            "error": str(exc),
+            "timings": {},
+        }
+    return result
+
+
 def run_suite(
     suite,
     directory: str,
     workers: int = 2,
     scheduler: str | None = None,
     progress: Callable[[dict], None] | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> dict:
-    """Run every task of ``suite`` that has no result in ``directory`` yet.
+    """Run every task of ``suite`` that has no result in ``directory`` yet, or a damaged
+    one (:meth:`ResultStore.resume`: moved aside, ``warn`` told one line per task).
 
     Parameters
     ----------
@@ -136,6 +225,8 @@ def run_suite(
         ``tcp://host:8786``: submit to this existing cluster instead.
     progress : callable(dict), optional
         Called after every task with ``done, total, failed, skipped, rate_per_s, eta_s``.
+    warn : callable(str), optional
+        Told of each damaged result whose task runs again (one line each).
 
     Returns
     -------
@@ -144,10 +235,11 @@ def run_suite(
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise InputError(f"--workers must be an integer >= 1, got {workers!r}")
+    if scheduler is not None:
+        check_scheduler(scheduler)
     store = ResultStore(directory)
     store.write_suite(suite)
-    done = store.done()
-    pending = [t for t in suite.tasks if t.key not in done]
+    pending = store.resume(suite.tasks, warn)
     summary = {
         "total": len(suite.tasks),
         "skipped": len(suite.tasks) - len(pending),
@@ -163,12 +255,13 @@ def run_suite(
     t0 = time.perf_counter()
     cluster = None
     try:
-        if scheduler:
+        if scheduler is not None:
             probe_scheduler(distributed, scheduler, SCHEDULER_TIMEOUT_S)
             try:
                 client = distributed.Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
-            except (OSError, TimeoutError) as exc:
-                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            except (OSError, TimeoutError, ValueError, TypeError) as exc:
+                reason = " ".join(str(exc).split()) or type(exc).__name__
+                raise InputError(f"--scheduler {scheduler}: cannot connect ({reason})") from None
         else:
             cluster = distributed.LocalCluster(
                 n_workers=workers,
@@ -204,6 +297,7 @@ def run_suite(
                         "error": f"{type(exc).__name__}: {exc}",
                         "timings": {},
                     }
+                result = _checked(task, result)
                 store.put(task.key, task.spec, result)
                 summary["ran"] += 1
                 summary["ok" if result.get("status") == "ok" else "failed"] += 1

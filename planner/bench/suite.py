@@ -45,13 +45,25 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 from cagegrasp import __version__
+from cagegrasp.checks import is_finite_number, is_integer, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.limits import MAX_GLOB_FILES, MAX_SUITE_BYTES, MAX_TASKS
-from cagegrasp.objects.meshes import file_sha256
+from cagegrasp.objects.meshes import check_mesh_path, file_sha256
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
 
 SHIPPED = ("builtin", "pybullet")
+
+#: Longest ``time_limit`` of a task, s: a week.  Beyond it the number is a typo (and past
+#: about 9e15 s no clock can wait for it).
+MAX_TASK_TIME_S = 7 * 24 * 3600
+
+#: Largest seed: TOML's integers are 64-bit (the task's spec is hashed and stored as JSON).
+MAX_SEED = 2**63 - 1
+
+#: Most placements or kept grasps per task (``samples``, ``top``): what ``plan`` accepts
+#: (:data:`cagegrasp.planner.planning.MAX_SAMPLES`; over ten minutes of LPs per task).
+MAX_SAMPLES = 100_000
 
 _TOP = {"name", "description", "seeds", "samples", "top", "time_limit", "settings", "objects"}
 _TOP |= {"hands"}
@@ -67,6 +79,55 @@ _SETTINGS = {
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
 _INTAKE_KEYS = ("units", "scale", "mass", "density", "repair", "remesh", "body")
+
+#: Most pieces of a mesh ``body`` may pick among.
+MAX_BODY = 10**6
+
+
+def _setting_checks() -> dict:
+    """Per setting: ``(check(value) -> bool, what it expects)``; the escape search's limits
+    are its own (:func:`cagegrasp.planner.escape.search.check_settings`)."""
+    from cagegrasp.planner.escape.search import MAX_RUNS, MAX_TIME_S
+
+    def number(low, high, low_open=False):
+        return lambda v: is_finite_number(v) and (v > low if low_open else v >= low) and v <= high
+
+    return {
+        "friction": (number(0.0, 10.0), "a number 0-10 (Coulomb mu)"),
+        "table": (lambda v: isinstance(v, bool), "true or false"),
+        "pose": (lambda v: isinstance(v, str), "a string"),
+        "directions": (lambda v: isinstance(v, str), "a string"),
+        "escape": (lambda v: isinstance(v, bool), "true or false"),
+        "escape_runs": (lambda v: is_integer(v, 1, MAX_RUNS), f"an integer 1-{MAX_RUNS}"),
+        "escape_time": (number(0.0, MAX_TIME_S, True), f"a number of s > 0, <= {MAX_TIME_S:g}"),
+    }
+
+
+def _check_intake(intake: dict, where: str) -> None:
+    """The intake options of an object entry: their kinds, finite and positive numbers (the
+    ranges are the intake's, checked in each task)."""
+    from cagegrasp.objects.units import UNITS
+
+    def positive(v) -> bool:
+        return is_finite_number(v) and v > 0
+
+    for key, value in intake.items():
+        if key == "units":
+            ok = isinstance(value, str) and (value == "auto" or value in UNITS)
+            want = f"one of auto, {', '.join(UNITS)}"
+        elif key == "scale":
+            ok = positive(value) or (
+                isinstance(value, list) and len(value) == 3 and all(map(positive, value))
+            )
+            want = "a number > 0 or 3 of them"
+        elif key in ("mass", "density"):
+            ok, want = positive(value), f"a number > 0 ({'kg' if key == 'mass' else 'kg/m^3'})"
+        elif key in ("repair", "remesh"):
+            ok, want = isinstance(value, bool), "true or false"
+        else:  # body
+            ok, want = is_integer(value, 0, MAX_BODY), f"an integer 0-{MAX_BODY}"
+        if not ok:
+            _fail(where, f"{key}: expected {want}, got {short_repr(value)}")
 
 
 @dataclass(frozen=True)
@@ -113,14 +174,29 @@ def task_key(spec: dict, hashes: dict | None = None) -> str:
     return hashlib.sha256(blob).hexdigest()[:24]
 
 
-def _resolve(path: str, base: str) -> str:
-    if path.startswith("pkg:"):
-        package, _, rest = path[4:].partition("/")
-        return os.path.join(_package_folder(package), rest)
-    return path if os.path.isabs(path) else os.path.join(base, path)
+def _resolve(path: str, base: str, where: str = "suite") -> str:
+    """A suite's path: ``pkg:PACKAGE/PATH`` inside an installed package, else relative to
+    the suite's folder (``base``).
+
+    Raises
+    ------
+    InputError
+        A ``pkg:`` path without a top-level package name, or without a path that stays
+        inside the package.
+    """
+    if not path.startswith("pkg:"):
+        return path if os.path.isabs(path) else os.path.join(base, path)
+    package, _, rest = path[4:].partition("/")
+    folder = _package_folder(package, f"{where}: {path}")
+    parts = [p for p in rest.split("/") if p not in ("", ".")]
+    if not parts:
+        raise InputError(f"{where}: {path}: no file named inside the package (pkg:{package}/PATH)")
+    if ".." in parts or rest.startswith("/"):
+        raise InputError(f"{where}: {path}: must stay inside the package (relative, no '..')")
+    return os.path.join(folder, *parts)
 
 
-def _package_folder(package: str) -> str:
+def _package_folder(package: str, where: str = "suite") -> str:
     """The folder of an installed package, found without importing it (a suite names files,
     it does not run code: ``pkg:this/x`` once printed the Zen of Python).
 
@@ -132,17 +208,19 @@ def _package_folder(package: str) -> str:
     from importlib.util import find_spec
 
     if not package.isidentifier():
-        raise InputError(f"suite: pkg:{package}: expected a top-level package name")
+        raise InputError(
+            f"{where}: expected a top-level package name, got {package!r} (pkg:PACKAGE/PATH)"
+        )
     try:
         spec = find_spec(package)  # a top-level name: the finders look, nothing is imported
     except (ImportError, ValueError):
         spec = None
     if spec is None:
         extra = " (the 'meshes' extra)" if package == "pybullet_data" else ""
-        raise InputError(f"suite: package {package!r} is not installed{extra}")
+        raise InputError(f"{where}: package {package!r} is not installed{extra}")
     folders = list(spec.submodule_search_locations or [])
     if not folders:
-        raise InputError(f"suite: pkg:{package}: {package!r} is a module, not a package")
+        raise InputError(f"{where}: {package!r} is a module, not a package")
     return folders[0]
 
 
@@ -157,6 +235,16 @@ def _check_suite_file(path: str) -> None:
             f"{path}: {st.st_size} bytes, more than the {MAX_SUITE_BYTES} a suite may have "
             "(a suite lists objects and hands; split it)"
         )
+
+
+def _mesh_file(path: str, where: str) -> str:
+    """``path`` (absolute), refused if it is in a system folder or not a regular file
+    (:func:`~cagegrasp.objects.meshes.check_mesh_path`), before anything reads or hashes it."""
+    try:
+        check_mesh_path(path)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    return os.path.abspath(path)
 
 
 def _fail(where: str, message: str):
@@ -176,6 +264,7 @@ def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
         if unknown:
             _fail(w, f"unknown key {unknown[0]!r}")
         intake = {k: e[k] for k in _INTAKE_KEYS if k in e}
+        _check_intake(intake, w)
         kinds = [k for k in ("names", "path", "glob") if k in e]
         if len(kinds) != 1:
             _fail(w, "give exactly one of names, path, glob")
@@ -185,10 +274,15 @@ def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
                 _fail(w, "names: expected a list of built-in object names")
             out += [(n, n, intake) for n in names]
         elif "path" in e:
-            path = _resolve(str(e["path"]), base)
-            out.append((os.path.abspath(path), os.path.basename(path), intake))
+            if not isinstance(e["path"], str) or not e["path"]:
+                _fail(w, "path: expected a file name")
+            path = _resolve(e["path"], base, w)
+            out.append((_mesh_file(path, w), os.path.basename(path), intake))
         else:
-            pattern = _resolve(str(e["glob"]), base)
+            if not isinstance(e["glob"], str) or not e["glob"]:
+                _fail(w, "glob: expected a pattern")
+            pattern = _resolve(e["glob"], base, w)
+            _mesh_file(pattern, w)  # before the search: /proc/*/... is refused, not listed
             found = sorted(itertools.islice(globlib.iglob(pattern), MAX_GLOB_FILES + 1))
             if len(found) > MAX_GLOB_FILES:
                 _fail(w, f"glob {e['glob']!r} matches more than {MAX_GLOB_FILES} files")
@@ -196,7 +290,7 @@ def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
                 _fail(w, f"glob {e['glob']!r} matches no file")
             cut = min((pattern.find(c) for c in "*?[" if c in pattern), default=len(pattern))
             root = os.path.dirname(pattern[:cut])
-            out += [(os.path.abspath(f), os.path.relpath(f, root), intake) for f in found]
+            out += [(_mesh_file(f, w), os.path.relpath(f, root), intake) for f in found]
     return out
 
 
@@ -215,10 +309,10 @@ def _hands(entries, base: str, where: str) -> list[str]:
     return out
 
 
-def _positive_int(data: dict, key: str, default: int, where: str) -> int:
+def _positive_int(data: dict, key: str, default: int, high: int, where: str) -> int:
     v = data.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-        _fail(where, f"{key}: expected an integer >= 1, got {v!r}")
+    if not is_integer(v, 1, high):
+        _fail(where, f"{key}: expected an integer 1-{high}, got {short_repr(v)}")
     return v
 
 
@@ -254,6 +348,10 @@ def load_suite(name_or_path: str) -> Suite:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{where}: not valid TOML: nested too deeply") from None
+    except ValueError:  # Python reads no integer of more than 4300 digits
+        raise InputError(f"{where}: not valid TOML: an integer of too many digits") from None
     unknown = sorted(set(data) - _TOP)
     if unknown:
         _fail(where, f"unknown key {unknown[0]!r}")
@@ -261,23 +359,23 @@ def load_suite(name_or_path: str) -> Suite:
     if (
         not isinstance(seeds, list)
         or not seeds
-        or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+        or not all(is_integer(s, 0, MAX_SEED) for s in seeds)
     ):
-        _fail(where, "seeds: expected a list of integers >= 0")
-    samples = _positive_int(data, "samples", 20, where)
-    top = _positive_int(data, "top", 5, where)
-    time_limit = _positive_int(data, "time_limit", 600, where)
+        _fail(where, f"seeds: expected a list of integers 0-{MAX_SEED}")
+    samples = _positive_int(data, "samples", 20, MAX_SAMPLES, where)
+    top = _positive_int(data, "top", 5, MAX_SAMPLES, where)
+    time_limit = _positive_int(data, "time_limit", 600, MAX_TASK_TIME_S, where)
     settings = dict(_SETTINGS)
     given = data.get("settings", {})
     if not isinstance(given, dict):
         _fail(where, "settings: expected a table")
+    checks = _setting_checks()
     for key, value in given.items():
         if key not in _SETTINGS:
             _fail(where, f"settings.{key}: unknown key")
-        if type(value) is not type(_SETTINGS[key]) and not (
-            isinstance(_SETTINGS[key], float) and isinstance(value, int)
-        ):
-            _fail(where, f"settings.{key}: expected a {type(_SETTINGS[key]).__name__}")
+        ok, want = checks[key]
+        if not ok(value):
+            _fail(where, f"settings.{key}: expected {want}, got {short_repr(value)}")
         settings[key] = value
     objects = _objects(data.get("objects"), base, where)
     hands = _hands(data.get("hands"), base, where)
