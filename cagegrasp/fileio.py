@@ -1,4 +1,11 @@
-"""Files in and out: JSON objects read with one-line errors, and output written safely.
+"""Files in and out: inputs checked before they are opened, JSON objects read with one-line
+errors, and output written safely.
+
+Every file a command reads (a mesh, a hand file, a URDF and its meshes, a document, a spec, a
+suite) goes through :func:`check_input_file` before it is opened (README, "Files read"): it must
+be a regular file.  A named pipe is refused, not opened (opening one blocks until something
+writes to it), and so is a device (``/dev/zero`` never ends), a socket or a directory, each
+named for what it is.  :func:`read_input_bytes` reads such a file without ever blocking.
 
 Writing follows three rules (README, "Files written"):
 
@@ -27,15 +34,118 @@ from cagegrasp import interrupts
 from cagegrasp.errors import InputError, WriteError
 
 __all__ = [
+    "check_input_file",
     "check_output_path",
     "json_text",
     "parse_json_text",
+    "read_input_bytes",
     "read_json_object",
     "write_bytes",
     "write_json",
     "write_stdout",
     "write_text",
 ]
+
+
+def _not_regular(mode: int) -> str:
+    """What a file that is not a regular file is, for messages."""
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISFIFO(mode):
+        return "a named pipe"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "not a regular file"
+
+
+def _refusal(path: str, where: str, mode: int, hint: str) -> str:
+    kind = _not_regular(mode)
+    if kind == "a directory":
+        return f"{where}: is a directory{hint}"
+    through = ""
+    real = os.path.realpath(path)
+    if os.path.islink(path) or real != os.path.abspath(path):
+        through = f" ({real})"  # a link to /dev/zero says where it leads
+    if kind == "not a regular file":
+        return f"{where}: not a regular file{through}{hint}"
+    return f"{where}: is {kind}{through}, not a regular file{hint}"
+
+
+def check_input_file(
+    path: str, label: str | None = None, error: type[InputError] = InputError, hint: str = ""
+) -> str:
+    """Refuse an input that is not a regular file, from :func:`os.stat` alone (nothing is
+    opened, so a named pipe cannot block).
+
+    Parameters
+    ----------
+    path : str
+    label : str, optional
+        How messages name the file (default ``path``), e.g. ``"--hand h.json"``.
+    error : type
+        The :class:`InputError` subclass to raise (a mesh's :class:`MeshError`).
+    hint : str
+        Added to the message (e.g. ``" (pipe specs into '-')"``).
+
+    Returns
+    -------
+    str
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        ``"no such file"``, ``"a broken symbolic link"``, ``"is a directory"``, ``"is a named
+        pipe, not a regular file"``, ``"is a device (/dev/zero), not a regular file"``,
+        ``"is a socket, ..."``, or ``"cannot read: <reason>"``.
+    """
+    where = path if label is None else label
+    if not isinstance(path, str) or not path:
+        raise error(f"{where or 'input'}: empty path")
+    try:
+        st = os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        if os.path.lexists(path):
+            raise error(f"{where}: a broken symbolic link (to {os.readlink(path)}){hint}") from None
+        raise error(f"{where}: no such file{hint}") from None
+    except OSError as exc:  # a permission denied on the way, a name too long, a loop of links
+        raise error(f"{where}: cannot read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise error(_refusal(path, where, st.st_mode, hint))
+    return path
+
+
+def read_input_bytes(
+    path: str, label: str | None = None, error: type[InputError] = InputError, hint: str = ""
+) -> bytes:
+    """The bytes of an input file, checked by :func:`check_input_file` and opened without
+    blocking (a path turned into a named pipe between the check and the open is refused too).
+
+    Raises
+    ------
+    InputError
+    """
+    where = path if label is None else label
+    check_input_file(path, label, error, hint)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise error(f"{where}: cannot read: {exc.strerror or exc}") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise error(_refusal(path, where, mode, hint))
+        with os.fdopen(fd, "rb") as fh:
+            fd = -1
+            return fh.read()
+    except OSError as exc:
+        raise error(f"{where}: cannot read: {exc.strerror or exc}") from None
+    finally:
+        if fd >= 0:
+            os.close(fd)
 
 
 def read_json_object(path: str, what: str | None = None) -> dict:
@@ -50,16 +160,12 @@ def read_json_object(path: str, what: str | None = None) -> dict:
     Raises
     ------
     InputError
-        When the file cannot be read, is not UTF-8 JSON, nests too deeply, or does not hold an
-        object.
+        When the file is not a regular file (:func:`check_input_file`), cannot be read, is not
+        UTF-8 JSON, nests too deeply, or does not hold an object.
     """
+    data = read_input_bytes(path)
     try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except IsADirectoryError:
-        raise InputError(f"{path}: is a directory") from None
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+        text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise InputError(f"{path}: not valid JSON: not UTF-8 text") from None
     data = parse_json_text(text, path)

@@ -186,7 +186,8 @@ def hand_files(hand, given: str | None = None) -> list[str]:
 
 
 def load_hand(name: str):
-    """A hand file (if ``name`` is an existing path) or a preset."""
+    """A hand file (if ``name`` is an existing path: a named pipe or a broken link there is
+    refused as such, not taken for a preset's name) or a preset."""
     import os
 
-    return hand_from_file(name) if os.path.exists(name) else hand_preset(name)
+    return hand_from_file(name) if os.path.lexists(name) else hand_preset(name)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 
 from cagegrasp.errors import InputError
+from cagegrasp.fileio import check_input_file
 from cagegrasp.objects.builtin import DEFAULT_OBJECT, builtin_object
 from cagegrasp.objects.meshes import (
     DEFAULT_MAX_FACES,
@@ -24,7 +25,7 @@ BUILTIN_PREFIX = "builtin:"
 def is_mesh_path(name: str) -> bool:
     """Whether ``name`` means a file (it exists, or it has an extension) rather than a
     built-in object."""
-    return os.path.exists(name) or bool(os.path.splitext(name)[1])
+    return os.path.lexists(name) or bool(os.path.splitext(name)[1])
 
 
 def load_object(
@@ -92,8 +93,9 @@ def object_from_source(
         name = source[len(BUILTIN_PREFIX) :]
         _builtin_intake_ok(name, intake)
         return builtin_object(name, mass=intake.mass, density=intake.density)
-    if not os.path.isfile(source):
+    if not os.path.lexists(source):
         raise MeshError(f"{source}: the object's mesh file is gone (the document refers to it)")
+    check_input_file(source, error=MeshError)  # there, but a named pipe or a device
     # no face limit: the file was accepted when it was planned
     return load_mesh(
         source,

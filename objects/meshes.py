@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.fileio import check_input_file
 from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
 
 __all__ = [
@@ -318,8 +319,7 @@ def load_mesh(
 
     if units != "auto" and units not in UNITS:
         raise MeshError(f"--units must be auto or one of {', '.join(UNITS)}, got {units!r}")
-    if not os.path.isfile(path):
-        raise MeshError(f"{path}: no such file")
+    check_input_file(path, error=MeshError)  # a named pipe or a device is never opened
     ext = os.path.splitext(path)[1].lower().lstrip(".")
     if ext not in ("stl", "obj", "ply", "off", "glb", "gltf"):
         raise MeshError(f"{path}: unsupported format {ext!r} (STL, OBJ, PLY, OFF, GLB, GLTF)")

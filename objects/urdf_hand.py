@@ -46,6 +46,7 @@ from functools import lru_cache
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.fileio import check_input_file
 from cagegrasp.objects.hulls import sphere_directions
 from cagegrasp.objects.units import Graspable
 
@@ -405,8 +406,7 @@ def urdf_hand_from_dict(data, where: str = "hand", base_dir: str | None = None) 
         _fail(f"{where}.urdf", "expected a path")
     if not urdf.startswith(_ERD):
         urdf = os.path.abspath(os.path.join(base_dir, urdf))
-        if not os.path.isfile(urdf):
-            _fail(f"{where}.urdf", f"no such file: {urdf}")
+        check_input_file(urdf, f"{where}.urdf: {urdf}")
     dirs = data.get("package_dirs", [])
     if not isinstance(dirs, list) or not all(isinstance(p, str) for p in dirs):
         _fail(f"{where}.package_dirs", "expected a list of directories")
@@ -451,7 +451,7 @@ def urdf_hand_from_file(path: str) -> UrdfHandModel:
 
     if path.lower().endswith(".urdf"):
         desc = path[: -len(".urdf")] + ".hand.json"
-        if not os.path.isfile(desc):
+        if not os.path.lexists(desc):
             raise InputError(
                 f"{path}: a URDF hand needs its description beside it ({os.path.basename(desc)}: "
                 "palm, fingers, closing directions; README 'URDF hands')"
@@ -712,8 +712,9 @@ def _geometry(
         import trimesh
 
         path = go.meshPath
-        if not path or not os.path.isfile(path):
+        if not path:
             raise InputError(f"hand {hand.name}: link {frame.name}: mesh {path!r} not found")
+        check_input_file(path, f"hand {hand.name}: link {frame.name}: mesh {path}")
         mesh = trimesh.load(path, force="mesh")
         scale = np.asarray(go.meshScale, dtype=float)
         verts = np.asarray(mesh.vertices, dtype=float) * scale
@@ -784,12 +785,14 @@ class KinematicHand:
         self._pin = pin
         self.hand = hand
         path = hand.urdf_path
-        if not os.path.isfile(path):
-            raise InputError(f"hand {hand.name}: URDF not found: {path}")
+        check_input_file(path, f"hand {hand.name}: URDF {path}")
         dirs = list(hand.package_dirs)
         if hand.urdf.startswith(_ERD):
             dirs.append(os.path.dirname(_erd_share(hand.name)))
         dirs.append(os.path.dirname(os.path.abspath(path)))
+        for name, mesh in urdf_mesh_files(path, dirs):  # before pinocchio (assimp) opens them
+            where = name if name == mesh else f"{name} ({mesh})"
+            check_input_file(mesh, f"hand {hand.name}: {path}: mesh {where}")
         import warnings
 
         native: list[str] = []
@@ -1152,6 +1155,35 @@ def files_sha256(paths: list[str]) -> str:
     for p, d in zip(paths, digests, strict=True):
         joint.update(f"{os.path.basename(p)}\0{d}\n".encode())
     return joint.hexdigest()
+
+
+def urdf_mesh_files(path: str, package_dirs: list[str]) -> list[tuple[str, str]]:
+    """The mesh files a URDF's links name, ``(filename as written, path)``, resolved as
+    pinocchio resolves them: relative to the URDF's folder, ``file://`` stripped,
+    ``package://P/rest`` in the first of ``package_dirs`` holding ``P/rest`` (one found in none
+    is left to pinocchio, which names it).  Unreadable XML gives none: pinocchio says why."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return []
+    base = os.path.dirname(os.path.abspath(path))
+    out = []
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename")
+        if not name:
+            continue
+        if name.startswith("package://"):
+            rest = name[len("package://") :]
+            found = [os.path.join(d, rest) for d in package_dirs]
+            found = [f for f in found if os.path.lexists(f)]
+            if found:
+                out.append((name, found[0]))
+            continue
+        local = name[len("file://") :] if name.startswith("file://") else name
+        out.append((name, os.path.join(base, local)))
+    return out
 
 
 def urdf_mimics(path: str) -> dict[str, tuple[str, float, float]]:

@@ -57,7 +57,7 @@ def test_evaluate_stdin_lines_with_a_bad_one(monkeypatch, capsys):
 def test_evaluate_missing_file(capsys):
     assert main(["evaluate", "/nonexistent/spec.json"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("cagegrasp: error: /nonexistent/spec.json: cannot read")
+    assert err.startswith("cagegrasp: error: /nonexistent/spec.json: no such file")
     assert len(err.strip().splitlines()) == 1
 
 

@@ -536,3 +536,127 @@ def test_bad_urdf_geometry_is_one_line(tmp_path, capsys, old, new, match):
     assert main(["plan", "box", "--hand", hand, "--samples", "2", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and match in err, err
+
+
+# -- messages (issue 27, item 9) -----------------------------------------------------------------
+@pytest.fixture
+def never_blocks():
+    """Fail, not hang, if a command opens a named pipe (an open blocks until a writer comes):
+    SIGALRM interrupts the open and raises here."""
+    import signal
+
+    def stop(signum, frame):
+        raise AssertionError("blocked: a named pipe was opened")
+
+    old = signal.signal(signal.SIGALRM, stop)
+    signal.alarm(30)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+def _special(tmp_path, kind: str, name: str) -> str:
+    """A path ``name`` in ``tmp_path`` that is a named pipe, or a link to a device."""
+    path = tmp_path / name
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(kind)
+    return str(path)
+
+
+SPECIAL = [
+    ("fifo", "is a named pipe, not a regular file"),
+    ("/dev/zero", "is a device (/dev/zero), not a regular file"),
+    ("/dev/null", "is a device (/dev/null), not a regular file"),
+]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo") or not os.path.exists("/dev/zero"), reason="POSIX")
+@pytest.mark.parametrize(("kind", "message"), SPECIAL)
+@pytest.mark.parametrize(
+    ("name", "argv"),
+    [
+        ("part.stl", lambda p: ["plan", p, "--quiet"]),
+        ("part", lambda p: ["plan", p, "--quiet"]),  # no extension: an existing path is a file
+        ("hand.json", lambda p: ["plan", "box", "--hand", p, "--quiet"]),
+        ("hand.urdf", lambda p: ["plan", "box", "--hand", p, "--quiet"]),
+        ("spec.json", lambda p: ["evaluate", p]),
+        ("g.json", lambda p: ["show", p, "--quiet"]),
+        ("g.json", lambda p: ["escape", p, "--quiet"]),
+        ("g.json", lambda p: ["export", p, "--format", "graspnet", "-o", p + ".h5"]),
+        ("g.json", lambda p: ["validate", p, "--quiet"]),
+        ("suite.toml", lambda p: ["bench", p, "--out", p + ".out", "--quiet"]),
+    ],
+)
+def test_an_input_that_is_a_pipe_or_a_device_is_named(
+    tmp_path, capsys, never_blocks, kind, message, name, argv
+):
+    path = _special(tmp_path, kind, name)
+    assert main(argv(path)) == 2
+    _one_line_error(capsys.readouterr().err, f"{path}: {message}")
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX")
+def test_files_read_through_a_hand_or_a_document_are_checked(hand_folder, capsys, never_blocks):
+    """A URDF a description names, a mesh a URDF names, a document's mesh, a stored result:
+    each a named pipe, each refused by name before anything opens it."""
+    folder, mesh = hand_folder
+    hand = str(folder / "prismatic_jaw.hand.json")
+    doc = folder / "g.json"
+    assert main(["plan", mesh, "--hand", hand, "--samples", "2", "-o", str(doc), "--quiet"]) == 0
+    capsys.readouterr()
+    os.unlink(mesh)
+    os.mkfifo(mesh)  # the document's mesh
+    assert main(["show", str(doc), "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, f"{mesh}: is a named pipe, not a regular file")
+    other = folder / "other"  # another hand (a hand is read once per process)
+    other.mkdir()
+    urdf = other / "prismatic_jaw.urdf"
+    text = (folder / "prismatic_jaw.urdf").read_text()
+    pad = '<geometry><box size="0.02 0.012 0.026"/></geometry>'
+    urdf.write_text(text.replace(pad, '<geometry><mesh filename="pad.stl"/></geometry>'))
+    hand = str(other / "prismatic_jaw.hand.json")
+    (other / "prismatic_jaw.hand.json").write_text((folder / "prismatic_jaw.hand.json").read_text())
+    os.mkfifo(other / "pad.stl")  # a mesh the URDF names (assimp would open it)
+    assert main(["plan", "box", "--hand", hand, "--samples", "2", "--quiet"]) == 2
+    _one_line_error(
+        capsys.readouterr().err,
+        f"mesh pad.stl ({other / 'pad.stl'}): is a named pipe, not a regular file",
+    )
+    os.unlink(urdf)
+    os.mkfifo(urdf)  # the URDF the description names
+    assert main(["plan", "box", "--hand", hand, "--samples", "2", "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, f"{urdf}: is a named pipe, not a regular file")
+
+
+def test_the_input_check_names_every_kind(tmp_path):
+    import socket
+
+    from cagegrasp.errors import InputError
+    from cagegrasp.fileio import check_input_file, read_input_bytes
+
+    (tmp_path / "ok.json").write_text("{}")
+    assert read_input_bytes(str(tmp_path / "ok.json")) == b"{}"
+    (tmp_path / "gone").symlink_to(tmp_path / "nothing")
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(tmp_path / "s.sock"))
+    try:
+        for name, message in [
+            ("missing.stl", "no such file"),
+            ("gone", "a broken symbolic link"),
+            (".", "is a directory"),
+            ("s.sock", "is a socket, not a regular file"),
+        ]:
+            with pytest.raises(InputError, match=message):
+                check_input_file(str(tmp_path / name))
+    finally:
+        sock.close()
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX")
+def test_report_refuses_a_stored_result_that_is_a_pipe(tmp_path, capsys, never_blocks):
+    (tmp_path / "results").mkdir()
+    os.mkfifo(tmp_path / "results" / "0123.json")
+    assert main(["report", str(tmp_path)]) == 2
+    _one_line_error(capsys.readouterr().err, "0123.json: is a named pipe, not a regular file")

@@ -141,7 +141,7 @@ def test_validate_table(capsys):
     ("argv", "message"),
     [
         (["validate", "paper:fig9"], "no such paper case"),
-        (["validate", "/nonexistent/spec.json"], "cannot read"),
+        (["validate", "/nonexistent/spec.json"], "no such file"),
         (["validate", "paper:fig1a", "--plot", "x.jpg"], "must end in .png"),
         (["validate", "paper:fig1a", "--cone-edges", "2"], "--cone-edges"),
     ],

@@ -7,11 +7,10 @@ retried it, and running the suite again skips what is done.
 
 from __future__ import annotations
 
-import json
 import os
 
 from cagegrasp.errors import InputError
-from cagegrasp.fileio import json_text, write_text
+from cagegrasp.fileio import json_text, read_json_object, write_text
 
 __all__ = ["ResultStore"]
 
@@ -59,6 +58,5 @@ class ResultStore:
         for name in sorted(os.listdir(self.results)):
             if not name.endswith(".json"):
                 continue
-            with open(os.path.join(self.results, name), encoding="utf-8") as fh:
-                out.append(json.load(fh))
+            out.append(read_json_object(os.path.join(self.results, name), "task result"))
         return out

@@ -44,6 +44,7 @@ from importlib import resources
 
 from cagegrasp import __version__
 from cagegrasp.errors import InputError
+from cagegrasp.fileio import read_input_bytes
 from cagegrasp.objects.meshes import file_sha256
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
@@ -189,7 +190,8 @@ def _hands(entries, base: str, where: str) -> list[str]:
             if not isinstance(n, str):
                 _fail(f"{where}: hands[{i}]", "names: expected strings")
             path = n if os.path.isabs(n) else os.path.join(base, n)
-            out.append(os.path.abspath(path) if os.path.isfile(path) else n)
+            is_file = os.path.lexists(path) and not os.path.isdir(path)  # a pipe: refused later
+            out.append(os.path.abspath(path) if is_file else n)
     return out
 
 
@@ -216,12 +218,11 @@ def load_suite(name_or_path: str) -> Suite:
         )
         where, base = f"suite {name_or_path}", os.getcwd()
     else:
+        hint = (
+            "" if os.path.lexists(name_or_path) else f" (or a shipped suite: {', '.join(SHIPPED)})"
+        )
         try:
-            with open(name_or_path, encoding="utf-8") as fh:
-                text = fh.read()
-        except OSError as exc:
-            hint = f" (or a shipped suite: {', '.join(SHIPPED)})"
-            raise InputError(f"{name_or_path}: cannot read: {exc.strerror}{hint}") from None
+            text = read_input_bytes(name_or_path, hint=hint).decode("utf-8")
         except UnicodeDecodeError:
             raise InputError(f"{name_or_path}: not UTF-8 text") from None
         where, base = name_or_path, os.path.dirname(os.path.abspath(name_or_path))

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Iterator, Sequence
 
 from cagegrasp.errors import CagegraspError, InputError
-from cagegrasp.fileio import json_text, parse_json_text, write_stdout
+from cagegrasp.fileio import json_text, parse_json_text, read_input_bytes, write_stdout
 from cagegrasp.planner.cli.formatting import (
     format_escape,
     format_paper,
@@ -76,14 +76,10 @@ def read_specs(sources: Sequence[str]) -> Iterator[tuple[str, object]]:
                 except InputError as exc:
                     yield label, InputError(str(exc).removeprefix(f"{label}: "))
             continue
-        try:
-            with open(src, "rb") as fh:
-                data = fh.read()
-        except IsADirectoryError:
-            yield src, InputError("is a directory")
-            continue
-        except OSError as exc:
-            yield src, InputError(f"cannot read: {exc.strerror}")
+        try:  # a regular file: a pipe is read through '-', never opened by name (it blocks)
+            data = read_input_bytes(src, hint=" (pipe specs into '-')")
+        except InputError as exc:
+            yield src, InputError(str(exc).removeprefix(f"{src}: "))
             continue
         try:
             text = data.decode("utf-8")
@@ -198,14 +194,16 @@ def escape_report(problem, grasp, directions, runs, time_limit, seed, planner, e
 
 
 def _missing_inputs(args) -> None:
-    """Refuse a mesh or hand file that is not there before the heavy imports (trimesh,
-    pinocchio: seconds on a cold start)."""
+    """Refuse a mesh or hand file that is not there, or is not a regular file (a named pipe, a
+    device), before the heavy imports (trimesh, pinocchio: seconds on a cold start)."""
+    from cagegrasp.fileio import check_input_file
+
     obj = args.object
-    if obj and os.path.splitext(obj)[1] and not os.path.exists(obj):
-        raise InputError(f"{obj}: no such file")
+    if obj and (os.path.splitext(obj)[1] or os.path.lexists(obj)):  # a file, not a built-in
+        check_input_file(obj)
     hand = args.hand
-    if hand and hand.lower().endswith((".json", ".urdf")) and not os.path.exists(hand):
-        raise InputError(f"--hand {hand}: no such file")
+    if hand and (hand.lower().endswith((".json", ".urdf")) or os.path.lexists(hand)):
+        check_input_file(hand, f"--hand {hand}")
 
 
 def cmd_plan(args) -> int:
