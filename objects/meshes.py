@@ -256,6 +256,51 @@ def file_sha256(path: str) -> str:
     return h.hexdigest()
 
 
+#: Bytes of a binary STL: an 80-byte header, a triangle count (uint32), 50 bytes a triangle.
+STL_HEADER_BYTES, STL_TRIANGLE_BYTES = 84, 50
+
+
+def stl_problem(path: str, exc: Exception | None = None) -> str | None:
+    """Why an STL file that trimesh could not read (or read as no triangles) is malformed,
+    in one line; ``None`` for a well-formed file (a binary STL of 0 triangles, say).
+
+    A binary STL is exactly ``84 + 50 n`` bytes for the ``n`` its header gives; an ASCII one
+    is text that starts with ``solid`` and holds ``facet ... vertex x y z ... endfacet``
+    triangles.  Text that starts with ``solid`` is judged as ASCII, anything else as binary
+    (some exporters start a binary header with ``solid`` too).
+    """
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as fh:
+            head = fh.read(4096)
+    except OSError as err:
+        return f"cannot read: {err.strerror}"
+    solid = head.lstrip()[:5].lower() == b"solid"
+    if solid and b"\0" not in head:
+        if isinstance(exc, ValueError) and str(exc):  # trimesh's reason, e.g. "incorrect
+            why = " ".join(str(exc).split())[:80]  # number of vertices"
+            return f"malformed STL file: ASCII STL (it starts with 'solid') cut or garbled: {why}"
+        return (
+            "malformed STL file: ASCII STL (it starts with 'solid') without one complete "
+            "'facet ... vertex x y z ... endfacet' triangle"
+        )
+    text = "" if solid else ", and not ASCII STL (it does not start with 'solid')"
+    if size < STL_HEADER_BYTES:
+        return (
+            f"malformed STL file: {size} bytes, shorter than a binary STL's "
+            f"{STL_HEADER_BYTES}-byte header{text}"
+        )
+    count = int.from_bytes(head[80:84], "little")
+    expected = STL_HEADER_BYTES + STL_TRIANGLE_BYTES * count
+    if expected == size and exc is None:
+        return None  # a binary STL as its header says (trimesh found it empty: 0 triangles)
+    return (
+        f"malformed STL file: a binary STL's header says {count} triangle"
+        f"{'' if count == 1 else 's'} ({expected} bytes), "
+        f"the file has {size} bytes{text}"
+    )
+
+
 def load_mesh(
     path: str,
     units: str = "auto",
@@ -334,7 +379,12 @@ def load_mesh(
     try:
         loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for broken files
+        if ext == "stl":
+            raise MeshError(f"{path}: {stl_problem(path, exc)}") from None
         raise MeshError(f"{path}: unreadable {ext.upper()} file ({type(exc).__name__})") from None
+    empty = not isinstance(loaded, trimesh.Trimesh) or not len(loaded.faces)
+    if empty and ext == "stl" and stl_problem(path) is not None:
+        raise MeshError(f"{path}: {stl_problem(path)}")  # garbage read as no triangles
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshError(f"{path}: not a triangle mesh (got {type(loaded).__name__})")
     mesh = loaded

@@ -32,7 +32,7 @@ def _bad_files(tmp_path):
     files["empty"] = (_write(tmp_path, "empty.stl", ""), "empty file")
     files["garbage"] = (
         _write(tmp_path, "garbage.stl", "solid x\nthis is not stl\n" * 3),
-        "no triangles",
+        "malformed STL file: ASCII STL",
     )
     files["nan"] = (
         _write(tmp_path, "nan.obj", _cube_obj(nan=True)),
@@ -67,6 +67,72 @@ def test_bad_mesh_cli(tmp_path, capsys, kind):
     assert len(err.strip().splitlines()) == 1
     assert "Traceback" not in err
     assert message and message in err
+
+
+_FACET = b"facet normal 0 0 1\n outer loop\n vertex 0 0 0\n vertex 1 0 0\n vertex 0 1 0\n"
+_FACET += b" endloop\nendfacet\n"
+
+
+def _binary_stl(count: int, triangles: int, header: bytes = b"") -> bytes:
+    """A binary STL whose header says ``count`` triangles and which holds ``triangles``."""
+    import struct
+
+    return header.ljust(80, b"\0") + struct.pack("<I", count) + b"\1" * 50 * triangles
+
+
+MALFORMED_STL = [
+    pytest.param(b"solid x\ngarbage here\n", "(it starts with 'solid') without one", id="ascii"),
+    pytest.param(b"solid\nendsolid\n", "(it starts with 'solid') without one", id="ascii-empty"),
+    pytest.param(
+        b"solid x\n" + _FACET.replace(b" vertex 0 1 0\n", b" vertex 0 1\n") + b"endsolid x\n",
+        "cut or garbled: incorrect number of vertices",
+        id="ascii-cut-vertex",
+    ),
+    pytest.param(  # not UTF-8: decoded (or not) before it is found to hold nothing
+        "solid caf\u00e9 \u00e8\n".encode("latin-1") * 20, "ASCII STL", id="ascii-latin1"
+    ),
+    pytest.param(bytes(range(256)) * 2, "has 512 bytes, and not ASCII STL", id="random-bytes"),
+    pytest.param(
+        _binary_stl(1000, 1),
+        "header says 1000 triangles (50084 bytes), the file has 134 bytes",
+        id="binary-count-too-big",
+    ),
+    pytest.param(
+        _binary_stl(1, 0) + b"\0" * 40,
+        "header says 1 triangle (134 bytes), the file has 124",
+        id="binary-cut",
+    ),
+    pytest.param(
+        _binary_stl(3, 1, b"solid binary"), "header says 3 triangles (234 bytes)", id="binary-solid"
+    ),
+    pytest.param(b"\x00\x01", "2 bytes, shorter than a binary STL's 84-byte", id="2-bytes"),
+]
+
+
+@pytest.mark.parametrize("charset", [True, False], ids=["charset_normalizer", "without"])
+@pytest.mark.parametrize(("data", "message"), MALFORMED_STL)
+def test_a_malformed_stl_says_so(tmp_path, capsys, monkeypatch, data, message, charset):
+    """One line naming what is wrong, never the class of an exception inside trimesh (it
+    wanted charset_normalizer for text that is not UTF-8: "(ModuleNotFoundError)")."""
+    import sys
+
+    if not charset:  # an install without it still says what is wrong with the file
+        monkeypatch.setitem(sys.modules, "charset_normalizer", None)
+    path = tmp_path / "part.stl"
+    path.write_bytes(data)
+    assert main(["plan", str(path), "--samples", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"cagegrasp: error: {path}: malformed STL file: "), err
+    assert len(err.strip().splitlines()) == 1 and message in err, err
+    assert "Error)" not in err
+
+
+def test_an_ascii_stl_in_latin1_is_read(tmp_path):
+    """Text that is not UTF-8 is decoded (charset-normalizer, a dependency), not refused."""
+    text = trimesh.exchange.stl.export_stl_ascii(trimesh.creation.box((0.05, 0.04, 0.03)))
+    path = tmp_path / "part.stl"
+    path.write_bytes(text.replace("solid", "solid caf\u00e9", 1).encode("latin-1"))
+    assert len(load_mesh(str(path), units="m").mesh.faces) == 12
 
 
 def test_missing_file_and_unknown_builtin(capsys):
