@@ -86,6 +86,118 @@ def test_shipped_suites_load():
     assert len(load_suite("builtin").tasks) == 40
 
 
+# -- --scheduler: why a connection failed (issue 27, item 9) ------------------------------------
+TINY = (
+    'name = "tiny"\nsamples = 2\ntop = 1\n[[objects]]\nnames = ["box"]\n'
+    '[[hands]]\nnames = ["three"]\n'
+)
+
+
+def _scheduler_error(tmp_path, capsys, address) -> str:
+    suite = tmp_path / "tiny.toml"
+    suite.write_text(TINY)
+    assert _run(str(suite), tmp_path / "out", "--scheduler", address) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"cagegrasp: error: --scheduler {address}: "), err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_a_refused_connection_is_not_called_a_timeout(tmp_path, capsys):
+    import socket
+
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    sock.close()  # nothing listens there now
+    t0 = time.monotonic()
+    err = _scheduler_error(tmp_path, capsys, f"tcp://127.0.0.1:{port}")
+    assert f"connection refused: nothing listens at 127.0.0.1:{port}" in err
+    assert "timed out" not in err.lower()
+    assert time.monotonic() - t0 < 8  # at once, not after Dask's 10 s of retries
+
+
+def test_a_silent_server_is_a_timeout(tmp_path, capsys, monkeypatch):
+    """Something accepts the connection and says nothing: Dask alone would wait forever."""
+    import socket
+
+    from cagegrasp.planner.bench import run
+
+    def hung(signum, frame):
+        raise AssertionError("still waiting for the silent server")
+
+    monkeypatch.setattr(run, "CONNECT_TIMEOUT_S", 1.0)
+    old = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(30)
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    sock.listen(4)  # the kernel accepts into the backlog; nobody answers
+    try:
+        port = sock.getsockname()[1]
+        t0 = time.monotonic()
+        err = _scheduler_error(tmp_path, capsys, f"tcp://127.0.0.1:{port}")
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+        sock.close()
+    assert time.monotonic() - t0 < 20
+    assert f"timed out: 127.0.0.1:{port} accepted the connection but did not answer" in err
+    assert "within 1 s" in err and "refused" not in err
+
+
+def test_a_connection_that_times_out_says_so(tmp_path, capsys, monkeypatch):
+    """A host that drops the connection attempt (cannot be made on loopback: the attempt is
+    made to time out where it is made)."""
+    import socket
+
+    def dropped(address, timeout=None):
+        raise TimeoutError("timed out")
+
+    monkeypatch.setattr(socket, "create_connection", dropped)
+    err = _scheduler_error(tmp_path, capsys, "tcp://192.0.2.1:8786")
+    assert "timed out: 192.0.2.1:8786 did not accept a connection within 10 s" in err
+
+
+def test_something_else_at_the_address_is_named(tmp_path, capsys):
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+
+    def answer():  # a web server, say
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+            time.sleep(0.5)
+            conn.close()
+
+    threading.Thread(target=answer, daemon=True).start()
+    try:
+        port = server.getsockname()[1]
+        err = _scheduler_error(tmp_path, capsys, f"tcp://127.0.0.1:{port}")
+    finally:
+        server.close()
+    assert f"127.0.0.1:{port} answered, but not as a Dask scheduler" in err
+
+
+@pytest.mark.parametrize(
+    ("address", "message"),
+    [
+        ("127.0.0.1", "not an address (missing port number"),
+        ("tcp://host:port", "not an address"),
+        ("nonsense://x", "unknown address scheme 'nonsense'"),
+        ("tcp://no-such-host.invalid:8786", "cannot resolve the host 'no-such-host.invalid'"),
+    ],
+)
+def test_a_bad_scheduler_address_is_one_line(tmp_path, capsys, address, message):
+    assert message in _scheduler_error(tmp_path, capsys, address)
+
+
 def test_run_store_resume_and_report(suite_file, tmp_path):
     out = tmp_path / "res"
     assert _run(suite_file, out, "--workers", "1") == 0

@@ -11,7 +11,9 @@ each), so killing ``cagegrasp bench`` leaves no process behind.
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import socket
 import time
 from collections.abc import Callable
 
@@ -27,6 +29,10 @@ RETRIES = 3
 
 #: Where the local cluster's servers listen: loopback only (issue 27).
 LOOPBACK = "127.0.0.1"
+
+#: Seconds an existing cluster's scheduler (``--scheduler``) has to accept the connection and
+#: to answer Dask's handshake.
+CONNECT_TIMEOUT_S = 10.0
 
 
 def _distributed():
@@ -50,6 +56,96 @@ def _worker_plugin(distributed):
             die_with_parent()
 
     return WorkerLifecycle()
+
+
+def _caused_by(exc: BaseException, kind: type) -> bool:
+    """Whether ``kind`` is in the chain of causes of ``exc`` (Dask wraps a refused connection
+    in a ``CommClosedError`` in an ``OSError`` "Timed out trying to connect")."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, kind):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def _reach(where: str, host: str, port: int, timeout: float) -> None:
+    """Open and close a TCP connection to ``host:port``, so that nothing listening there
+    (refused at once) is told from no answer (a timeout), a name that does not resolve and a
+    network that cannot be reached; Dask's own connect retries a refusal until its timeout and
+    then reports a timeout."""
+    at = f"{host}:{port}"
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
+    except ConnectionRefusedError:
+        raise InputError(
+            f"{where}: connection refused: nothing listens at {at} (is the scheduler running, "
+            "and is the port right?)"
+        ) from None
+    except socket.gaierror as exc:
+        raise InputError(f"{where}: cannot resolve the host {host!r}: {exc.strerror}") from None
+    except TimeoutError:  # socket.timeout
+        raise InputError(
+            f"{where}: timed out: {at} did not accept a connection within {timeout:g} s (a "
+            "host that is down, or a firewall that drops it?)"
+        ) from None
+    except OSError as exc:  # no route to host, network unreachable, ...
+        raise InputError(f"{where}: cannot connect to {at}: {exc.strerror or exc}") from None
+    sock.close()
+
+
+def _connect(distributed, address: str, timeout: float | None = None):
+    """A client of the scheduler at ``address``, or one line (:class:`InputError`) saying why
+    not: the address is malformed, nothing listens there (connection refused), no answer (a
+    timeout: also a server that accepts and says nothing, which Dask alone waits on forever),
+    or something else answering."""
+    from distributed.comm import connect
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
+    where = f"--scheduler {address}"
+    try:
+        scheme, loc = parse_address(address)
+        if scheme == "tcp":
+            host, port = parse_host_port(loc)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{where}: not an address ({exc}); expected tcp://HOST:PORT") from None
+    if scheme == "tcp":
+        _reach(where, host, port, timeout)
+
+    async def handshake():
+        comm = await connect(address, timeout=timeout)
+        await comm.close()
+
+    def refused(exc):
+        if _caused_by(exc, ConnectionRefusedError):
+            return InputError(f"{where}: connection refused: nothing listens at {loc}")
+        return None
+
+    try:  # Dask's handshake read has no time limit of its own
+        asyncio.run(asyncio.wait_for(handshake(), timeout))
+        return distributed.Client(address, timeout=f"{timeout}s")
+    except TimeoutError:  # asyncio's, from wait_for
+        raise InputError(
+            f"{where}: timed out: {loc} accepted the connection but did not answer as a Dask "
+            f"scheduler within {timeout:g} s"
+        ) from None
+    except ValueError as exc:  # an unknown scheme, a malformed location
+        raise InputError(f"{where}: not an address Dask can reach ({exc})") from None
+    except OSError as exc:  # Dask's "Timed out trying to connect", a closed comm
+        err = refused(exc)
+        if err is not None:
+            raise err from None
+        if "Timed out" in str(exc):
+            raise InputError(
+                f"{where}: timed out: no answer from {loc} within {timeout:g} s"
+            ) from None
+        raise InputError(f"{where}: cannot connect to {loc}: {exc}") from None
+    except Exception as exc:  # garbage where a Dask message was expected (a web server, ...)
+        raise InputError(
+            f"{where}: {loc} answered, but not as a Dask scheduler ({type(exc).__name__})"
+        ) from None
 
 
 def run_suite(
@@ -100,10 +196,7 @@ def run_suite(
     cluster = None
     try:
         if scheduler:
-            try:
-                client = distributed.Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            client = _connect(distributed, scheduler)
         else:
             cluster = distributed.LocalCluster(
                 n_workers=workers,
