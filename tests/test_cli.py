@@ -61,6 +61,36 @@ def test_evaluate_missing_file(capsys):
     assert len(err.strip().splitlines()) == 1
 
 
+def _big(spec: dict) -> dict:
+    """``spec`` at the largest accepted mass and finger force: z_i of about 1e9 N."""
+    big = json.loads(json.dumps(spec))
+    big.update(mass=1e5, inertia=1e5 * spec["inertia"], tau_max=1e9)
+    big["known_wrench"] = [1e5 * w for w in spec["known_wrench"]]
+    return big
+
+
+def test_evaluate_columns_never_run_together(tmp_path, capsys):
+    """Values of 1e9 N and labels of 21 characters (custom directions): every cell stays
+    apart, and the columns line up."""
+    p = tmp_path / "big.json"
+    p.write_text(json.dumps(_big(GOOD)))
+    assert main(["evaluate", str(p), "--directions", "uniform:3:1", "--json"]) == 0
+    profile = json.loads(capsys.readouterr().out)["profile"]
+    assert main(["evaluate", str(p), "--directions", "uniform:3:1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    head = next(i for i, line in enumerate(lines) if line.lstrip().startswith("direction"))
+    rows = lines[head + 1 : head + 1 + len(profile)]
+    for line, entry in zip(rows, profile, strict=True):
+        label, rest = line[2 : 2 + len(entry["label"])], line[2 + len(entry["label"]) :]
+        assert label == entry["label"] and rest.startswith(" "), line
+        value, *mode, covered = rest.split()
+        assert float(value) == pytest.approx(entry["value"], rel=1e-9), line
+        assert entry["value"] > 1e8 and " ".join(mode) == entry["mode"], line
+        assert float(covered) == pytest.approx(entry["covered_to"], rel=1e-9), line
+    ends = {len(line) for line in rows}  # right-aligned last column: one end for every row
+    assert len(ends) == 1 and len(lines[head]) == ends.pop()
+
+
 def test_evaluate_not_json(tmp_path, capsys):
     p = tmp_path / "x.json"
     p.write_text("{not json")

@@ -137,6 +137,64 @@ def test_validate_table(capsys):
     assert "2D physics check (MuJoCo)" in out and "median |error|" in out
 
 
+def _cells(line: str, label: str) -> list[str]:
+    """A row of validate's table: its label (spaces and all), then the cells after it, each
+    apart from the next."""
+    assert line.startswith("  " + label + " "), line
+    return [label, *line[2 + len(label) :].split()]
+
+
+def test_validate_columns_never_run_together(tmp_path, capsys):
+    """Resistances of about 1e9 N (the largest accepted mass and finger force) and labels of
+    21 characters: the table's cells stay apart and say what the JSON says."""
+    from test_cli import _big
+    from test_spec import GOOD
+
+    from cagegrasp.planner.cli import main
+
+    spec = tmp_path / "big.json"
+    spec.write_text(json.dumps(_big(GOOD)))
+    out = tmp_path / "check.json"
+    argv = ["validate", str(spec), "--directions", "uniform:2:1", "-o", str(out), "--quiet"]
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.splitlines()
+    (check,) = json.loads(out.read_text())["checks"]
+    head = next(i for i, line in enumerate(lines) if line.lstrip().startswith("direction"))
+    for line, d in zip(lines[head + 1 :], check["directions"], strict=False):
+        _, predicted, simulated, error, *states = _cells(line, d["label"])
+        assert float(predicted) == pytest.approx(d["predicted"], rel=1e-9) and d["predicted"] > 1e8
+        assert float(simulated) == pytest.approx(d["simulated"], rel=1e-9), line
+        assert error == f"{100 * d['error']:+.1f}%" and states == d["contact_states"], line
+
+
+def test_validate_table_of_a_teranewton():
+    """1e12 N and a long label, beyond what a spec can give: still apart, still aligned."""
+    from cagegrasp.planner.cli.formatting import format_physics
+    from cagegrasp.planner.physics.breakaway import DirectionCheck, PhysicsCheck
+
+    long = "(+0.27, -0.69, +0.67, +0.01, -0.02, +0.03)"
+    dirs = [
+        DirectionCheck(0, long, 1.25e12, simulated=1.3e12, error=0.04, contact_states=["slide"]),
+        DirectionCheck(1, "+x", math.inf, held_to=4.5e12, contact_states=["stick"]),
+        DirectionCheck(2, "-x", 3.0, simulated=3.1, error=1 / 30, contact_states=["free"]),
+    ]
+    check = PhysicsCheck("big", 3, True, dirs, 64, True, 1.0, {}, {})
+    lines = format_physics("big", check).splitlines()
+    head = next(i for i, line in enumerate(lines) if line.lstrip().startswith("direction"))
+    rows = lines[head + 1 : head + 4]
+    assert _cells(rows[0], long) == [
+        long,
+        "1250000000000.000",
+        "1300000000000.000",
+        "+4.0%",
+        "slide",
+    ]
+    assert _cells(rows[1], "+x") == ["+x", "blocked", ">4500000000000.000", "stick"]
+    assert _cells(rows[2], "-x") == ["-x", "3.000", "3.100", "+3.3%", "free"]
+    columns = [len(line) - len(line.split("  ")[-1]) for line in [lines[head], *rows]]
+    assert len(set(columns)) == 1  # the states column starts at one place on every line
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [

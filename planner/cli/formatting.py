@@ -11,6 +11,7 @@ __all__ = [
     "format_physics",
     "format_plan",
     "format_result",
+    "table",
 ]
 
 
@@ -21,6 +22,45 @@ def fmt(x: float | None, width: int = 9) -> str:
     if math.isinf(x):
         return "blocked".rjust(width)
     return f"{x:{width}.3f}"
+
+
+def table(header: list[str], rows: list[list[str]], layout: list[tuple], indent="  ") -> list[str]:
+    """Lines of a table whose columns are as wide as their contents, so that no two cells
+    ever run together (a resistance of 1e12 N, a long direction label).
+
+    Parameters
+    ----------
+    header : list of str
+    rows : list of list of str
+        The cells, one list per row, as many as ``layout``; a row may carry one more, a
+        free-text tail written after two spaces.
+    layout : list of tuple
+        Per column ``(align, least)`` or ``(align, least, gap)``: its alignment (``"<"`` left,
+        ``">"`` right), its least width, and a literal written before it (``"  "``).  A column
+        is one character wider than its widest cell, at least ``least``: a left-aligned cell
+        always ends in a space, a right-aligned one always starts with one.
+    indent : str
+
+    Returns
+    -------
+    list of str
+        The header line, then one line per row (trailing spaces removed).
+    """
+    widths = []
+    for j, (_, least, *_) in enumerate(layout):
+        widest = max(len(r[j]) for r in [header, *rows])
+        widths.append(max(least, widest + 1))
+
+    def line(cells: list[str]) -> str:
+        out = indent
+        for cell, spec, width in zip(cells, layout, widths, strict=False):
+            align, gap = spec[0], (spec[2] if len(spec) > 2 else "")
+            out += gap + (cell.ljust(width) if align == "<" else cell.rjust(width))
+        if len(cells) > len(layout) and cells[-1]:
+            out = out.rstrip() + "  " + cells[-1]
+        return out.rstrip()
+
+    return [line(header)] + [line(r) for r in rows]
 
 
 def format_result(title: str, result) -> str:
@@ -41,12 +81,13 @@ def format_result(title: str, result) -> str:
     )
     if result.gaps:
         lines.append(f"  GAPS in directions {result.gaps} (see covered_to)")
-    lines.append(f"  {'direction':<16}{'z_i [N]':>9}  {'mode':<24}{'covered to':>11}")
-    for d in result.profile:
-        lines.append(
-            f"  {d.label:<16}{fmt(d.value)}  {d.mode or '':<24}{fmt(d.covered_to, 11)}"
-            + ("  gap" if d.gap else "")
-        )
+    rows = [
+        [d.label, fmt(d.value, 0).strip(), d.mode or "", fmt(d.covered_to, 0).strip()]
+        + (["gap"] if d.gap else [])
+        for d in result.profile
+    ]
+    layout = [("<", 16), (">", 9), ("<", 24, "  "), (">", 11)]
+    lines += table(["direction", "z_i [N]", "mode", "covered to"], rows, layout)
     st = result.stats
     lines.append(
         f"  {st.lp_force} force LPs, {st.lp_kinematic} kinematic LPs, "
@@ -166,22 +207,23 @@ def format_physics(title: str, check) -> str:
         lines.append(f"  blocked: {s['blocked_held']}/{s['blocked']} held to 3x the largest z_i")
     if check.cone_edges is not None:
         lines.append(f"  measure on a {check.cone_edges}-edge pyramid (MuJoCo's cone is circular)")
-    w = max([16] + [len(d.label) + 2 for d in check.directions])
-    lines.append(f"  {'direction':<{w}}{'z_i [N]':>9}{'sim [N]':>9}{'error':>8}  contacts / note")
     notes: dict[str, int] = {}
+    rows = []
     for d in check.directions:
         if d.simulated is not None:
-            sim = fmt(d.simulated)
+            sim = fmt(d.simulated, 0)
         elif d.held_to is not None:
-            sim = f"{'>' + format(d.held_to, '.3f'):>9}"
+            sim = ">" + format(d.held_to, ".3f")
         else:
-            sim = fmt(None)
+            sim = fmt(None, 0)
         err = "" if d.error is None else f"{100 * d.error:+.1f}%"
         states = " ".join(d.contact_states) if d.contact_states else ""
         mark = ""
         if d.note:
             mark = f" [{notes.setdefault(d.note, len(notes) + 1)}]"
-        lines.append(f"  {d.label:<{w}}{fmt(d.predicted)}{sim}{err:>8}  {states}{mark}")
+        rows.append([d.label, fmt(d.predicted, 0).strip(), sim.strip(), err, states + mark])
+    layout = [("<", 16), (">", 9), (">", 9), (">", 8), ("<", 0, "  ")]
+    lines += table(["direction", "z_i [N]", "sim [N]", "error", "contacts / note"], rows, layout)
     for note, k in notes.items():
         lines.append(f"  [{k}] {note}")
     return "\n".join(lines)
