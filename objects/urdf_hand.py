@@ -120,11 +120,12 @@ def _vec3(value, where: str, unit: bool = False) -> tuple[float, float, float]:
             _fail(where, f"expected 3 finite numbers, got {value!r}")
         out.append(float(x))
     v = np.array(out)
-    if unit:
-        n = float(np.linalg.norm(v))
-        if not n > 0:
+    if unit:  # the largest component divided out first: 1e-160 has a direction, 0 none
+        scale = float(np.max(np.abs(v)))
+        if not scale > 0:
             _fail(where, "zero vector")
-        v = v / n
+        v = v / scale
+        v = v / float(np.linalg.norm(v))
     return tuple(float(x) for x in v)
 
 

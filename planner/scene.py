@@ -72,9 +72,11 @@ class Table:
 
     def __post_init__(self):
         n = _vector3(self.normal, "table normal")
-        length = float(np.linalg.norm(n))
-        if not length > 0:
+        scale = float(np.max(np.abs(n)))  # divided out first: no underflow of a short normal
+        if not scale > 0:
             raise InputError("table normal: zero vector")
+        n = n / scale
+        length = float(np.linalg.norm(n))
         h = float(self.height)
         if not math.isfinite(h):
             raise InputError(f"table height: not finite: {self.height!r}")

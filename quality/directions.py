@@ -119,8 +119,8 @@ def parse_directions(value, dimension: int) -> np.ndarray:
         raise InputError(f"directions: {arr.shape[0]} is more than the limit of {MAX_DIRECTIONS}")
     if not np.all(np.isfinite(arr)):
         raise InputError("directions: not finite")
-    scale = np.abs(arr).max(axis=1)  # divide out the largest component: no overflow
-    bad = np.flatnonzero(scale < 1e-12)
+    scale = np.abs(arr).max(axis=1)  # divide out the largest component: no over- or underflow
+    bad = np.flatnonzero(~(scale > 0))  # a direction however short is one; zeros are none
     if bad.size:
         raise InputError(f"directions[{int(bad[0])}]: zero vector")
     arr = arr / scale[:, None]

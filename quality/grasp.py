@@ -43,16 +43,17 @@ def _vector(value, dim: int, what: str) -> np.ndarray:
 
 def unit_vector(arr: np.ndarray) -> np.ndarray | None:
     """``arr / |arr|`` computed without overflow or underflow (the largest component is
-    divided out first), or ``None`` for a vector shorter than
-    :data:`~cagegrasp.quality.tolerances.MIN_VECTOR_NORM`."""
+    divided out first), or ``None`` for the zero vector.
+
+    A direction is a direction however short: ``[1e-160, 1e-160]``, whose squared norm
+    underflows to 0, is ``[0.7071, 0.7071]``, exact to rounding, since dividing by the largest
+    component is exact in the exponent and leaves components in ``[-1, 1]``.  Only a vector of
+    zeros (or a non-finite one, refused before) has none."""
     scale = float(np.max(np.abs(arr)))
     if not scale > 0:
         return None
     scaled = arr / scale
-    length = float(np.linalg.norm(scaled))
-    if scale * length < tol.MIN_VECTOR_NORM:
-        return None
-    return scaled / length
+    return scaled / float(np.linalg.norm(scaled))
 
 
 def _unit(value, dim: int, what: str) -> np.ndarray:

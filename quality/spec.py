@@ -244,8 +244,11 @@ def parse_spec(obj) -> ParsedSpec:
 
     try:
         directions = parse_directions(obj.get("directions", "paper"), dim)
-    except InputError as exc:
-        raise SpecError(str(exc).removeprefix("directions: "), "directions") from None
+    except InputError as exc:  # "directions: ..." or "directions[3]: ...": said once
+        where, _, what = str(exc).partition(": ")
+        if not (where.startswith("directions") and what):
+            where, what = "directions", str(exc)
+        raise SpecError(what, where) from None
     try:
         grasp = Grasp(fingers, mass, inertia, wrench, mu, edges)
     except InputError as exc:

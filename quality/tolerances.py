@@ -3,10 +3,9 @@
 All quantities are dimensionless unless stated; forces are in N, torques in N m.
 """
 
-#: Smallest accepted norm of a given normal, tangent or joint direction before normalisation.
-#: Input vectors are unit-normalised; a vector shorter than this is treated as a zero vector (a
-#: user error), since normalising it would amplify rounding noise into an arbitrary direction.
-MIN_VECTOR_NORM = 1e-9
+#: (Input normals, tangents, joint axes and directions have no least norm: they are
+#: normalised after their largest component is divided out, which is exact, so a vector of
+#: 1e-160 keeps its direction; only the zero vector is refused. See ``grasp.unit_vector``.)
 
 #: Largest |t . n| / |t| accepted for a user-given tangent before it is made orthogonal to the
 #: normal.  Gram-Schmidt fixes small misalignments; a tangent almost parallel to the normal

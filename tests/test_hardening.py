@@ -660,3 +660,22 @@ def test_report_refuses_a_stored_result_that_is_a_pipe(tmp_path, capsys, never_b
     os.mkfifo(tmp_path / "results" / "0123.json")
     assert main(["report", str(tmp_path)]) == 2
     _one_line_error(capsys.readouterr().err, "0123.json: is a named pipe, not a regular file")
+
+
+def test_a_documents_short_normal_keeps_its_direction(box_doc, capsys):
+    """Normals of 1e-160 (squared, 0) in a document: the same grasp; zeros still refused."""
+    from cagegrasp.errors import InputError
+    from cagegrasp.planner.document import GraspsDocument
+
+    doc = copy.deepcopy(box_doc)
+    entry = doc["grasps"][0]  # its contacts, and the spec the measure evaluated
+    spec_contacts = [c for f in entry["spec"]["fingers"] for c in f["contacts"]]
+    for c in entry["contacts"] + spec_contacts:
+        c["normal"] = [1e-160 * x for x in c["normal"]]
+    short, plain = GraspsDocument(doc).grasp(1).grasp, GraspsDocument(box_doc).grasp(1).grasp
+    for fa, fb in zip(short.fingers, plain.fingers, strict=True):
+        for ca, cb in zip(fa.contacts, fb.contacts, strict=True):
+            np.testing.assert_allclose(ca.normal, cb.normal, rtol=0, atol=1e-15)
+    doc["grasps"][0]["contacts"][0]["normal"] = [0.0, -0.0, 0.0]
+    with pytest.raises(InputError, match=r"grasps\[0\]\.contacts\[0\]\.normal: zero vector"):
+        GraspsDocument(doc)

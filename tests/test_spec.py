@@ -4,6 +4,7 @@ import copy
 import json
 import math
 
+import numpy as np
 import pytest
 
 from cagegrasp import SpecError
@@ -153,3 +154,67 @@ def test_json_nan_literal_is_rejected():
     spec = json.loads(json.dumps(GOOD).replace('"mass": 1.0', '"mass": NaN'))
     with pytest.raises(SpecError, match="mass: not finite"):
         parse_spec(spec)
+
+
+# -- vectors too short to square, and zero ones (issue 27, item 9) ---------------------------------
+TINY = [
+    # (spec, path, the vector as given, the same direction at unit scale)
+    (GOOD, ("fingers", 0, "contacts", 0, "normal"), [1e-160, 1e-160], [1, 1]),
+    (GOOD, ("fingers", 0, "contacts", 0, "normal"), [0.0, 5e-324], [0, 1]),  # subnormal
+    (GOOD, ("fingers", 0, "contacts", 0, "tangent"), [-1e-200, 0.0], [-1, 0]),
+    (GOOD, ("fingers", 1, "joint"), [1e-160, 1e-170], [1, 1e-10]),
+    (GOOD_3D, ("fingers", 0, "contacts", 0, "normal"), [1e-160, 1e-160, 0.0], [1, 1, 0]),
+    (GOOD_3D, ("fingers", 0, "contacts", 0, "tangent"), [0.0, 3e-170, 1e-170], [0, 3, 1]),
+    (GOOD_3D, ("directions",), [[1e-160, -1e-160, 0, 0, 0, 1e-160]], [[1, -1, 0, 0, 0, 1]]),
+]
+
+
+@pytest.mark.parametrize(("base", "path", "tiny", "unit"), TINY)
+def test_a_short_vector_keeps_its_direction(base, path, tiny, unit):
+    """1e-160 squared underflows to 0, yet the vector has a direction: the largest component
+    is divided out first, exactly, and the spec means what it says at any scale."""
+    from cagegrasp.quality import robustness
+
+    short, scaled = parse_spec(_with(base, path, tiny)), parse_spec(_with(base, path, unit))
+    a, b = short.grasp.fingers, scaled.grasp.fingers
+    for fa, fb in zip(a, b, strict=True):
+        np.testing.assert_array_equal(fa.jacobians, fb.jacobians)
+        for ca, cb in zip(fa.contacts, fb.contacts, strict=True):
+            np.testing.assert_allclose(ca.normal, cb.normal, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(ca.tangents, cb.tangents, rtol=0, atol=1e-15)
+            assert np.linalg.norm(ca.normal) == pytest.approx(1.0, abs=1e-15)
+    np.testing.assert_allclose(short.directions, scaled.directions, rtol=0, atol=1e-15)
+    ra = robustness(short.grasp, short.directions)
+    rb = robustness(scaled.grasp, scaled.directions)
+    assert ra.holds == rb.holds and (not ra.holds or ra.min == pytest.approx(rb.min, rel=1e-9))
+
+
+@pytest.mark.parametrize(
+    ("base", "path", "zero", "message"),
+    [
+        (GOOD, ("fingers", 0, "contacts", 0, "normal"), [0.0, -0.0], r"normal: zero vector"),
+        (GOOD, ("fingers", 0, "joint"), [0, 0], r"fingers\[0\]\.joint: zero vector"),
+        (GOOD_3D, ("fingers", 0, "contacts", 0, "tangent"), [0, 0, 0], r"tangent: zero vector"),
+        (GOOD_3D, ("directions",), [[1, 0, 0, 0, 0, 0], [0] * 6], r"^directions\[1\]: zero"),
+    ],
+)
+def test_a_zero_vector_is_still_refused(base, path, zero, message):
+    with pytest.raises(SpecError, match=message):
+        parse_spec(_with(base, path, zero))
+
+
+def test_short_normals_outside_specs():
+    """A hand description's approach and a table's normal: the same rule."""
+    from test_urdf_hands import HANDS, _description
+
+    from cagegrasp import InputError
+    from cagegrasp.objects.urdf_hand import urdf_hand_from_dict
+    from cagegrasp.planner.scene import Table
+
+    hand = urdf_hand_from_dict(_description(approach=[0, 1e-160, 1e-160]), "hand", HANDS)
+    assert hand.approach == pytest.approx((0, math.sqrt(0.5), math.sqrt(0.5)), abs=1e-15)
+    with pytest.raises(InputError, match="approach: zero vector"):
+        urdf_hand_from_dict(_description(approach=[0, 0, 0]), "hand", HANDS)
+    np.testing.assert_array_equal(Table([0, 0, 1e-300], 0.0).normal, [0, 0, 1])
+    with pytest.raises(InputError, match="table normal: zero vector"):
+        Table([0, 0, 0], 0.0)
