@@ -679,3 +679,49 @@ def test_a_documents_short_normal_keeps_its_direction(box_doc, capsys):
     doc["grasps"][0]["contacts"][0]["normal"] = [0.0, -0.0, 0.0]
     with pytest.raises(InputError, match=r"grasps\[0\]\.contacts\[0\]\.normal: zero vector"):
         GraspsDocument(doc)
+
+
+def test_summary_csv_cells_never_run_as_formulas(tmp_path):
+    """A mesh named ``=HYPERLINK(...)``, a hand file named ``@SUM(...)``, a warning starting
+    with ``-``: text cells that start like a formula are written with a single quote in front
+    (OWASP); numbers, negative ones too, are written as numbers."""
+    import csv
+
+    from cagegrasp.planner.bench import ResultStore, load_suite
+    from cagegrasp.planner.bench.report import write_report
+    from cagegrasp.planner.bench.task import run_task
+
+    link = '=HYPERLINK("https:example.org","open me").stl'
+    (tmp_path / link).write_text("")  # empty: the task fails at intake, its label stays
+    hand = tmp_path / "@SUM(1+1).json"
+    hand.write_text('{"preset": "three"}')
+    suite = tmp_path / "s.toml"
+    suite.write_text(
+        f"name = 's'\nsamples = 2\ntop = 1\n[[objects]]\npath = '{link}'\n"
+        f"[[hands]]\nnames = ['{hand.name}']\n"
+    )
+    out = tmp_path / "res"
+    store = ResultStore(str(out))
+    tasks = load_suite(str(suite))
+    store.write_suite(tasks)
+    (task,) = tasks.tasks
+    store.put(task.key, task.spec, run_task(task.spec))
+    ok = dict(task.spec, label="+cmd|' /C calc'!A0", seed=1)  # a task that ran, written here
+    grasp = {"rank": 1, "status": "holds", "min": 2.5, "all_blocked": False, "epsilon": -1.5}
+    result = {"status": "ok", "counts": {"candidates": 4, "evaluated": 2, "holding": 1}}
+    result.update(top=[grasp], warnings=["-2 placements", "\tx", "\rx"], timings={})
+    store.put("f" * 24, ok, result)
+    write_report(str(out))
+    rows = {r["seed"]: r for r in csv.DictReader(open(out / "summary.csv", newline=""))}
+    failed, ran = rows["0"], rows["1"]
+    assert failed["object"] == "'" + link and failed["hand"] == "'" + hand.name
+    assert failed["status"] == "failed" and failed["error_class"] == "MeshError"
+    assert ran["object"] == "'+cmd|' /C calc'!A0"
+    assert ran["warnings"] == "'-2 placements | \tx | \rx"
+    assert ran["best_epsilon"] == "-1.5" and ran["best_min_N"] == "2.5"  # numbers as numbers
+    for row in rows.values():
+        for key, cell in row.items():
+            assert not cell.startswith(("=", "+", "@", "\t", "\r")), (key, cell)
+            assert not cell.startswith("-") or float(cell) < 0, (key, cell)
+    page = (out / "index.html").read_text()
+    assert "=HYPERLINK(&quot;https:example.org&quot;" in page  # the page shows the name as is

@@ -22,7 +22,7 @@ from cagegrasp.fileio import write_text
 from cagegrasp.planner.bench.store import ResultStore
 from cagegrasp.planner.figures import pyplot, save_png
 
-__all__ = ["summary_rows", "write_report"]
+__all__ = ["csv_cell", "summary_rows", "write_report"]
 
 SUMMARY_FIELDS = (
     "object",
@@ -41,6 +41,20 @@ SUMMARY_FIELDS = (
     "wall_s",
     "task",
 )
+
+#: First characters that make a spreadsheet take a cell for a formula (OWASP, "CSV
+#: Injection"): ``=HYPERLINK(...)`` in a mesh's name would run when summary.csv is opened.
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def csv_cell(value):
+    """A summary cell as summary.csv holds it: text that starts like a formula gets a single
+    quote in front (the spreadsheet shows the text and runs nothing); numbers are written as
+    numbers, negative ones too (``-1.5`` is a number to a spreadsheet, not a formula)."""
+    if isinstance(value, str) and value.startswith(FORMULA_STARTS):
+        return "'" + value
+    return value
+
 
 #: Rejection reasons a task's row names, most frequent first.
 TOP_REJECTIONS = 3
@@ -298,7 +312,7 @@ def write_report(directory: str, outdir: str | None = None) -> list[str]:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=SUMMARY_FIELDS)
     w.writeheader()
-    w.writerows(rows)
+    w.writerows({k: csv_cell(v) for k, v in r.items()} for r in rows)
     written.append(write_text(out("summary.csv"), buf.getvalue(), "-o"))
     written.append(write_text(out("index.html"), _page(rows, written, rho, failures), "-o"))
     return written
