@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cagegrasp.errors import InputError
-from cagegrasp.fileio import check_input_file
+from cagegrasp.fileio import check_input_file, read_input_bytes
 from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
 
 __all__ = [
@@ -256,6 +256,29 @@ def file_sha256(path: str) -> str:
     return h.hexdigest()
 
 
+def _resolver(trimesh, path: str):
+    """trimesh's resolver of the files a mesh names (an OBJ's material library, a glTF's
+    buffers and images), reading regular files only: a named pipe among them would block the
+    load, a device never end it.  One that is refused is an error of the mesh where the file
+    is needed (a glTF buffer); trimesh goes on without an OBJ's materials."""
+
+    class RegularFiles(trimesh.resolvers.FilePathResolver):
+        def get(self, name: str):
+            for candidate in (name.strip(), name.strip().lstrip("/"), os.path.split(name)[-1]):
+                try:
+                    found = self.absolute(candidate)
+                except ValueError:  # outside the mesh's folder: trimesh refuses it below
+                    continue
+                if os.path.lexists(found):
+                    return read_input_bytes(str(found), f"{path}: {name}", error=MeshError)
+            return super().get(name)
+
+        def namespaced(self, namespace: str):
+            return RegularFiles(os.path.join(self.parent, namespace))
+
+    return RegularFiles(path)
+
+
 #: Bytes of a binary STL: an 80-byte header, a triangle count (uint32), 50 bytes a triangle.
 STL_HEADER_BYTES, STL_TRIANGLE_BYTES = 84, 50
 
@@ -377,10 +400,14 @@ def load_mesh(
             f"the document records {str(expect_sha256)[:12]}...)"
         )
     try:
-        loaded = trimesh.load(path, force="mesh", process=False)
+        loaded = trimesh.load(path, force="mesh", process=False, resolver=_resolver(trimesh, path))
+    except MeshError:  # a file the mesh names (a glTF's buffer) that is a pipe or a device
+        raise
     except Exception as exc:  # trimesh raises many types for broken files
         if ext == "stl":
             raise MeshError(f"{path}: {stl_problem(path, exc)}") from None
+        if isinstance(exc, FileNotFoundError) and exc.args:  # a buffer a glTF names
+            raise MeshError(f"{path}: a file it names is missing: {exc.args[0]}") from None
         raise MeshError(f"{path}: unreadable {ext.upper()} file ({type(exc).__name__})") from None
     empty = not isinstance(loaded, trimesh.Trimesh) or not len(loaded.faces)
     if empty and ext == "stl" and stl_problem(path) is not None:

@@ -546,6 +546,7 @@ def never_blocks():
     import signal
 
     def stop(signum, frame):
+        signal.alarm(2)  # again, in case a library swallows this one (trimesh: BaseException)
         raise AssertionError("blocked: a named pipe was opened")
 
     old = signal.signal(signal.SIGALRM, stop)
@@ -725,3 +726,32 @@ def test_summary_csv_cells_never_run_as_formulas(tmp_path):
             assert not cell.startswith("-") or float(cell) < 0, (key, cell)
     page = (out / "index.html").read_text()
     assert "=HYPERLINK(&quot;https:example.org&quot;" in page  # the page shows the name as is
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX")
+def test_files_a_mesh_names_are_never_opened_when_pipes(tmp_path, never_blocks):
+    """An OBJ's material library and a glTF's buffers are read through trimesh's resolver:
+    regular files only.  Materials are not needed (the OBJ is read without them); a buffer is
+    (the glTF is refused, naming it)."""
+    import trimesh
+
+    from cagegrasp.objects.meshes import MeshError, load_mesh
+
+    box = trimesh.creation.box((0.05, 0.04, 0.03))
+    obj = tmp_path / "part.obj"
+    obj.write_text("mtllib part.mtl\nusemtl steel\n" + box.export(file_type="obj"))
+    os.mkfifo(tmp_path / "part.mtl")
+    assert len(load_mesh(str(obj), units="m").mesh.faces) == 12
+    gltf = tmp_path / "part.gltf"
+    box.export(gltf)
+    buffers = sorted(p for p in os.listdir(tmp_path) if p.endswith(".bin"))
+    assert buffers
+    for name in buffers:
+        os.unlink(tmp_path / name)
+        os.mkfifo(tmp_path / name)
+    with pytest.raises(MeshError, match=r"part\.gltf: gltf_buffer_\d\.bin: is a named pipe"):
+        load_mesh(str(gltf), units="m")
+    for name in buffers:
+        os.unlink(tmp_path / name)
+    with pytest.raises(MeshError, match=r"part\.gltf: a file it names is missing: gltf_buffer"):
+        load_mesh(str(gltf), units="m")
