@@ -17,6 +17,7 @@ import numpy as np
 
 from cagegrasp.alarms import time_limit
 from cagegrasp.errors import InputError
+from cagegrasp.fileio import check_input_file, check_system_folder, read_input_bytes
 from cagegrasp.limits import INTAKE_TIME_S
 from cagegrasp.objects.preflight import check_mesh_file
 from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
@@ -249,31 +250,20 @@ class ObjectModel:
         }
 
 
-#: Folders whose entries are never mesh files: the kernel's (``/proc``, ``/sys``: files of
-#: size 0 that are read as generated, some of which block) and the devices (``/dev/zero``
-#: never ends, ``/dev/stdin`` waits).
-SYSTEM_FOLDERS = ("/proc", "/sys", "/dev")
-
-
 def check_mesh_path(path: str) -> None:
-    """Refuse a mesh path that is in (or leads by links into) a :data:`SYSTEM_FOLDERS` folder,
-    or that exists and is not a regular file; checked before anything reads the file.
+    """Refuse a mesh path that is in (or leads by links into) a system folder
+    (:func:`~cagegrasp.fileio.check_system_folder`), whether it exists or not (a glob's
+    pattern), or that exists and is not a regular file; checked before anything reads it.
 
     Raises
     ------
     MeshError
     """
-    real = os.path.realpath(path)
-    for top in SYSTEM_FOLDERS:
-        if real == top or real.startswith(top + "/"):
-            via = "" if os.path.abspath(path) == real else f" (through a link: {real})"
-            raise MeshError(
-                f"{path}: in {top}{via}, a system folder: its files are not meshes and may "
-                "never end"
-            )
-    if os.path.exists(path) and not os.path.isfile(path):
-        kind = "a directory" if os.path.isdir(path) else "not a regular file"
-        raise MeshError(f"{path}: {kind}, not a mesh file")
+    if os.path.isdir(path):
+        raise MeshError(f"{path}: a directory, not a mesh file")
+    if os.path.exists(path):  # a pipe, a device, a socket named; then the folder
+        check_input_file(path, error=MeshError)
+    check_system_folder(path, error=MeshError)  # also a glob's pattern, before it is listed
 
 
 def file_sha256(path: str) -> str:
@@ -283,6 +273,74 @@ def file_sha256(path: str) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+def _resolver(trimesh, path: str):
+    """trimesh's resolver of the files a mesh names (an OBJ's material library, a glTF's
+    buffers and images), reading regular files only: a named pipe among them would block the
+    load, a device never end it.  One that is refused is an error of the mesh where the file
+    is needed (a glTF buffer); trimesh goes on without an OBJ's materials."""
+
+    class RegularFiles(trimesh.resolvers.FilePathResolver):
+        def get(self, name: str):
+            for candidate in (name.strip(), name.strip().lstrip("/"), os.path.split(name)[-1]):
+                try:
+                    found = self.absolute(candidate)
+                except ValueError:  # outside the mesh's folder: trimesh refuses it below
+                    continue
+                if os.path.lexists(found):
+                    return read_input_bytes(str(found), f"{path}: {name}", error=MeshError)
+            return super().get(name)
+
+        def namespaced(self, namespace: str):
+            return RegularFiles(os.path.join(self.parent, namespace))
+
+    return RegularFiles(path)
+
+
+#: Bytes of a binary STL: an 80-byte header, a triangle count (uint32), 50 bytes a triangle.
+STL_HEADER_BYTES, STL_TRIANGLE_BYTES = 84, 50
+
+
+def stl_problem(path: str, exc: Exception | None = None) -> str | None:
+    """Why an STL file that trimesh could not read (or read as no triangles) is malformed,
+    in one line; ``None`` for a well-formed file (a binary STL of 0 triangles, say).
+
+    A binary STL is exactly ``84 + 50 n`` bytes for the ``n`` its header gives; an ASCII one
+    is text that starts with ``solid`` and holds ``facet ... vertex x y z ... endfacet``
+    triangles.  Text that starts with ``solid`` is judged as ASCII, anything else as binary
+    (some exporters start a binary header with ``solid`` too).
+    """
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as fh:
+            head = fh.read(4096)
+    except OSError as err:
+        return f"cannot read: {err.strerror}"
+    solid = head.lstrip()[:5].lower() == b"solid"
+    if solid and b"\0" not in head:
+        if isinstance(exc, ValueError) and str(exc):  # trimesh's reason, e.g. "incorrect
+            why = " ".join(str(exc).split())[:80]  # number of vertices"
+            return f"malformed STL file: ASCII STL (it starts with 'solid') cut or garbled: {why}"
+        return (
+            "malformed STL file: ASCII STL (it starts with 'solid') without one complete "
+            "'facet ... vertex x y z ... endfacet' triangle"
+        )
+    text = "" if solid else ", and not ASCII STL (it does not start with 'solid')"
+    if size < STL_HEADER_BYTES:
+        return (
+            f"malformed STL file: {size} bytes, shorter than a binary STL's "
+            f"{STL_HEADER_BYTES}-byte header{text}"
+        )
+    count = int.from_bytes(head[80:84], "little")
+    expected = STL_HEADER_BYTES + STL_TRIANGLE_BYTES * count
+    if expected == size and exc is None:
+        return None  # a binary STL as its header says (trimesh found it empty: 0 triangles)
+    return (
+        f"malformed STL file: a binary STL's header says {count} triangle"
+        f"{'' if count == 1 else 's'} ({expected} bytes), "
+        f"the file has {size} bytes{text}"
+    )
 
 
 def load_mesh(
@@ -397,9 +455,8 @@ def _load_mesh(
 
     if units != "auto" and units not in UNITS:
         raise MeshError(f"--units must be auto or one of {', '.join(UNITS)}, got {units!r}")
-    check_mesh_path(path)
-    if not os.path.isfile(path):
-        raise MeshError(f"{path}: no such file")
+    check_mesh_path(path)  # nothing in /proc, /sys or /dev, no directory
+    check_input_file(path, error=MeshError)  # a named pipe or a device is never opened
     ext = os.path.splitext(path)[1].lower().lstrip(".")
     if ext not in ("stl", "obj", "ply", "off", "glb", "gltf"):
         raise MeshError(f"{path}: unsupported format {ext!r} (STL, OBJ, PLY, OFF, GLB, GLTF)")
@@ -416,9 +473,18 @@ def _load_mesh(
             f"the document records {str(expect_sha256)[:12]}...)"
         )
     try:
-        loaded = trimesh.load(path, force="mesh", process=False)
+        loaded = trimesh.load(path, force="mesh", process=False, resolver=_resolver(trimesh, path))
+    except MeshError:  # a file the mesh names (a glTF's buffer) that is a pipe or a device
+        raise
     except Exception as exc:  # trimesh raises many types for broken files
+        if ext == "stl":
+            raise MeshError(f"{path}: {stl_problem(path, exc)}") from None
+        if isinstance(exc, FileNotFoundError) and exc.args:  # a buffer a glTF names
+            raise MeshError(f"{path}: a file it names is missing: {exc.args[0]}") from None
         raise MeshError(f"{path}: unreadable {ext.upper()} file ({type(exc).__name__})") from None
+    empty = not isinstance(loaded, trimesh.Trimesh) or not len(loaded.faces)
+    if empty and ext == "stl" and stl_problem(path) is not None:
+        raise MeshError(f"{path}: {stl_problem(path)}")  # garbage read as no triangles
     if not isinstance(loaded, trimesh.Trimesh):
         raise MeshError(f"{path}: not a triangle mesh (got {type(loaded).__name__})")
     mesh = loaded

@@ -47,6 +47,7 @@ import numpy as np
 
 from cagegrasp.checks import is_finite_number, short_repr
 from cagegrasp.errors import InputError
+from cagegrasp.fileio import check_input_file
 from cagegrasp.objects.hulls import sphere_directions
 from cagegrasp.objects.units import Graspable
 
@@ -409,8 +410,7 @@ def urdf_hand_from_dict(data, where: str = "hand", base_dir: str | None = None) 
         _fail(f"{where}.urdf", "expected a path")
     if not urdf.startswith(_ERD):
         urdf = os.path.abspath(os.path.join(base_dir, urdf))
-        if not os.path.isfile(urdf):
-            _fail(f"{where}.urdf", f"no such file: {urdf}")
+        check_input_file(urdf, f"{where}.urdf: {urdf}")
     dirs = data.get("package_dirs", [])
     if not isinstance(dirs, list) or not all(isinstance(p, str) for p in dirs):
         _fail(f"{where}.package_dirs", "expected a list of directories")
@@ -457,7 +457,7 @@ def urdf_hand_from_file(path: str) -> UrdfHandModel:
 
     if path.lower().endswith(".urdf"):
         desc = path[: -len(".urdf")] + ".hand.json"
-        if not os.path.isfile(desc):
+        if not os.path.lexists(desc):
             raise InputError(
                 f"{path}: a URDF hand needs its description beside it ({os.path.basename(desc)}: "
                 "palm, fingers, closing directions; README 'URDF hands')"
@@ -718,8 +718,9 @@ def _geometry(
         import trimesh
 
         path = go.meshPath
-        if not path or not os.path.isfile(path):
+        if not path:
             raise InputError(f"hand {hand.name}: link {frame.name}: mesh {path!r} not found")
+        check_input_file(path, f"hand {hand.name}: link {frame.name}: mesh {path}")
         mesh = trimesh.load(path, force="mesh")
         scale = np.asarray(go.meshScale, dtype=float)
         verts = np.asarray(mesh.vertices, dtype=float) * scale
@@ -790,13 +791,15 @@ class KinematicHand:
         self._pin = pin
         self.hand = hand
         path = hand.urdf_path
-        if not os.path.isfile(path):
-            raise InputError(f"hand {hand.name}: URDF not found: {path}")
+        check_input_file(path, f"hand {hand.name}: URDF {path}")
         dirs = list(hand.package_dirs)
         if hand.urdf.startswith(_ERD):
             dirs.append(os.path.dirname(_erd_share(hand.name)))
         dirs.append(os.path.dirname(os.path.abspath(path)))
         check_urdf_size(path, dirs, hand.name)  # before pinocchio builds anything
+        for name, mesh in urdf_mesh_files(path, dirs):  # before pinocchio (assimp) opens them
+            where = name if name == mesh else f"{name} ({mesh})"
+            check_input_file(mesh, f"hand {hand.name}: {path}: mesh {where}")
         import warnings
 
         native: list[str] = []
@@ -1146,24 +1149,6 @@ class Coupling:
     prismatic: bool
 
 
-def _collision_mesh_file(filename: str, urdf: str, package_dirs: list[str]) -> str | None:
-    """Where a ``<collision>`` mesh of a URDF lives, as pinocchio resolves it (``package://``
-    in the package folders, ``file://``, or relative to the URDF); ``None``: not found."""
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        for d in package_dirs:
-            candidate = os.path.join(d, rest)
-            if os.path.isfile(candidate):
-                return candidate
-        return None
-    if filename.startswith("file://"):
-        filename = filename[len("file://") :]
-    candidate = (
-        filename if os.path.isabs(filename) else os.path.join(os.path.dirname(urdf), filename)
-    )
-    return candidate if os.path.isfile(candidate) else None
-
-
 def check_urdf_size(path: str, package_dirs: list[str], name: str = "hand") -> None:
     """Refuse a URDF too large to build before pinocchio reads it: its bytes, its links and
     joints, and the faces of the collision meshes it names (counted from their headers).
@@ -1201,9 +1186,8 @@ def check_urdf_size(path: str, package_dirs: list[str], name: str = "hand") -> N
             f"{MAX_URDF_JOINTS} a hand may have"
         )
     total, seen = 0, set()
-    for mesh in root.iterfind("link/collision/geometry/mesh"):
-        found = _collision_mesh_file(mesh.get("filename") or "", path, package_dirs)
-        if found is None or found in seen:
+    for _, found in urdf_mesh_files(path, package_dirs, collision_only=True):
+        if not os.path.isfile(found) or found in seen:
             continue  # pinocchio says what is missing; a mesh used twice is loaded once
         seen.add(found)
         try:
@@ -1231,6 +1215,39 @@ def files_sha256(paths: list[str]) -> str:
     for p, d in zip(paths, digests, strict=True):
         joint.update(f"{os.path.basename(p)}\0{d}\n".encode())
     return joint.hexdigest()
+
+
+def urdf_mesh_files(
+    path: str, package_dirs: list[str], collision_only: bool = False
+) -> list[tuple[str, str]]:
+    """The mesh files a URDF's links name, ``(filename as written, path)``, resolved as
+    pinocchio resolves them: relative to the URDF's folder, ``file://`` stripped,
+    ``package://P/rest`` in the first of ``package_dirs`` holding ``P/rest`` (one found in none
+    is left to pinocchio, which names it).  Unreadable XML gives none: pinocchio says why.
+    ``collision_only``: the meshes of ``<collision>`` elements (what pinocchio builds)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return []
+    base = os.path.dirname(os.path.abspath(path))
+    out = []
+    meshes = root.iterfind("link/collision/geometry/mesh") if collision_only else root.iter("mesh")
+    for mesh in meshes:
+        name = mesh.get("filename")
+        if not name:
+            continue
+        if name.startswith("package://"):
+            rest = name[len("package://") :]
+            found = [os.path.join(d, rest) for d in package_dirs]
+            found = [f for f in found if os.path.lexists(f)]
+            if found:
+                out.append((name, found[0]))
+            continue
+        local = name[len("file://") :] if name.startswith("file://") else name
+        out.append((name, os.path.join(base, local)))
+    return out
 
 
 def urdf_mimics(path: str) -> dict[str, tuple[str, float, float]]:

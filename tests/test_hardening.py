@@ -536,3 +536,225 @@ def test_bad_urdf_geometry_is_one_line(tmp_path, capsys, old, new, match):
     assert main(["plan", "box", "--hand", hand, "--samples", "2", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and match in err, err
+
+
+# -- messages (issue 27, item 9) -----------------------------------------------------------------
+@pytest.fixture
+def never_blocks():
+    """Fail, not hang, if a command opens a named pipe (an open blocks until a writer comes):
+    SIGALRM interrupts the open and raises here."""
+    import signal
+
+    def stop(signum, frame):
+        signal.alarm(2)  # again, in case a library swallows this one (trimesh: BaseException)
+        raise AssertionError("blocked: a named pipe was opened")
+
+    old = signal.signal(signal.SIGALRM, stop)
+    signal.alarm(30)
+    yield
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, old)
+
+
+def _special(tmp_path, kind: str, name: str) -> str:
+    """A path ``name`` in ``tmp_path`` that is a named pipe, or a link to a device."""
+    path = tmp_path / name
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(kind)
+    return str(path)
+
+
+SPECIAL = [
+    ("fifo", "is a named pipe, not a regular file"),
+    ("/dev/zero", "is a device (/dev/zero), not a regular file"),
+    ("/dev/null", "is a device (/dev/null), not a regular file"),
+]
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo") or not os.path.exists("/dev/zero"), reason="POSIX")
+@pytest.mark.parametrize(("kind", "message"), SPECIAL)
+@pytest.mark.parametrize(
+    ("name", "argv"),
+    [
+        ("part.stl", lambda p: ["plan", p, "--quiet"]),
+        ("part", lambda p: ["plan", p, "--quiet"]),  # no extension: an existing path is a file
+        ("hand.json", lambda p: ["plan", "box", "--hand", p, "--quiet"]),
+        ("hand.urdf", lambda p: ["plan", "box", "--hand", p, "--quiet"]),
+        ("spec.json", lambda p: ["evaluate", p]),
+        ("g.json", lambda p: ["show", p, "--quiet"]),
+        ("g.json", lambda p: ["escape", p, "--quiet"]),
+        ("g.json", lambda p: ["export", p, "--format", "graspnet", "-o", p + ".h5"]),
+        ("g.json", lambda p: ["validate", p, "--quiet"]),
+        ("suite.toml", lambda p: ["bench", p, "--out", p + ".out", "--quiet"]),
+    ],
+)
+def test_an_input_that_is_a_pipe_or_a_device_is_named(
+    tmp_path, capsys, never_blocks, kind, message, name, argv
+):
+    path = _special(tmp_path, kind, name)
+    assert main(argv(path)) == 2
+    _one_line_error(capsys.readouterr().err, f"{path}: {message}")
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX")
+def test_files_read_through_a_hand_or_a_document_are_checked(hand_folder, capsys, never_blocks):
+    """A URDF a description names, a mesh a URDF names, a document's mesh, a stored result:
+    each a named pipe, each refused by name before anything opens it."""
+    folder, mesh = hand_folder
+    hand = str(folder / "prismatic_jaw.hand.json")
+    doc = folder / "g.json"
+    assert main(["plan", mesh, "--hand", hand, "--samples", "2", "-o", str(doc), "--quiet"]) == 0
+    capsys.readouterr()
+    os.unlink(mesh)
+    os.mkfifo(mesh)  # the document's mesh
+    assert main(["show", str(doc), "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, f"{mesh}: is a named pipe, not a regular file")
+    other = folder / "other"  # another hand (a hand is read once per process)
+    other.mkdir()
+    urdf = other / "prismatic_jaw.urdf"
+    text = (folder / "prismatic_jaw.urdf").read_text()
+    pad = '<geometry><box size="0.02 0.012 0.026"/></geometry>'
+    urdf.write_text(text.replace(pad, '<geometry><mesh filename="pad.stl"/></geometry>'))
+    hand = str(other / "prismatic_jaw.hand.json")
+    (other / "prismatic_jaw.hand.json").write_text((folder / "prismatic_jaw.hand.json").read_text())
+    os.mkfifo(other / "pad.stl")  # a mesh the URDF names (assimp would open it)
+    assert main(["plan", "box", "--hand", hand, "--samples", "2", "--quiet"]) == 2
+    _one_line_error(
+        capsys.readouterr().err,
+        f"mesh pad.stl ({other / 'pad.stl'}): is a named pipe, not a regular file",
+    )
+    os.unlink(urdf)
+    os.mkfifo(urdf)  # the URDF the description names
+    assert main(["plan", "box", "--hand", hand, "--samples", "2", "--quiet"]) == 2
+    _one_line_error(capsys.readouterr().err, f"{urdf}: is a named pipe, not a regular file")
+
+
+def test_the_input_check_names_every_kind(tmp_path):
+    import socket
+
+    from cagegrasp.errors import InputError
+    from cagegrasp.fileio import check_input_file, read_input_bytes
+
+    (tmp_path / "ok.json").write_text("{}")
+    assert read_input_bytes(str(tmp_path / "ok.json")) == b"{}"
+    (tmp_path / "gone").symlink_to(tmp_path / "nothing")
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(tmp_path / "s.sock"))
+    try:
+        for name, message in [
+            ("missing.stl", "no such file"),
+            ("gone", "a broken symbolic link"),
+            (".", "is a directory"),
+            ("s.sock", "is a socket, not a regular file"),
+        ]:
+            with pytest.raises(InputError, match=message):
+                check_input_file(str(tmp_path / name))
+    finally:
+        sock.close()
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX")
+def test_report_refuses_a_stored_result_that_is_a_pipe(tmp_path, capsys, never_blocks):
+    (tmp_path / "results").mkdir()
+    os.mkfifo(tmp_path / "results" / "0123.json")
+    assert main(["report", str(tmp_path)]) == 2
+    _one_line_error(capsys.readouterr().err, "0123.json: is a named pipe, not a regular file")
+
+
+def test_a_documents_short_normal_keeps_its_direction(box_doc, capsys):
+    """Normals of 1e-160 (squared, 0) in a document: the same grasp; zeros still refused."""
+    from cagegrasp.errors import InputError
+    from cagegrasp.planner.document import GraspsDocument
+
+    doc = copy.deepcopy(box_doc)
+    entry = doc["grasps"][0]  # its contacts, and the spec the measure evaluated
+    spec_contacts = [c for f in entry["spec"]["fingers"] for c in f["contacts"]]
+    for c in entry["contacts"] + spec_contacts:
+        c["normal"] = [1e-160 * x for x in c["normal"]]
+    short, plain = GraspsDocument(doc).grasp(1).grasp, GraspsDocument(box_doc).grasp(1).grasp
+    for fa, fb in zip(short.fingers, plain.fingers, strict=True):
+        for ca, cb in zip(fa.contacts, fb.contacts, strict=True):
+            np.testing.assert_allclose(ca.normal, cb.normal, rtol=0, atol=1e-15)
+    doc["grasps"][0]["contacts"][0]["normal"] = [0.0, -0.0, 0.0]
+    with pytest.raises(InputError, match=r"grasps\[0\]\.contacts\[0\]\.normal: zero vector"):
+        GraspsDocument(doc)
+
+
+def test_summary_csv_cells_never_run_as_formulas(tmp_path):
+    """A mesh named ``=HYPERLINK(...)``, a hand file named ``@SUM(...)``, a warning starting
+    with ``-``: text cells that start like a formula are written with a single quote in front
+    (OWASP); numbers, negative ones too, are written as numbers."""
+    import csv
+
+    from cagegrasp.planner.bench import ResultStore, load_suite
+    from cagegrasp.planner.bench.report import csv_cell, write_report
+    from cagegrasp.planner.bench.task import run_task
+
+    link = '=HYPERLINK("https:example.org","open me").stl'
+    (tmp_path / link).write_text("")  # empty: the task fails at intake, its label stays
+    hand = tmp_path / "@SUM(1+1).json"
+    hand.write_text('{"preset": "three"}')
+    suite = tmp_path / "s.toml"
+    suite.write_text(
+        f"name = 's'\nsamples = 2\ntop = 1\n[[objects]]\npath = '{link}'\n"
+        f"[[hands]]\nnames = ['{hand.name}']\n"
+    )
+    out = tmp_path / "res"
+    store = ResultStore(str(out))
+    tasks = load_suite(str(suite))
+    store.write_suite(tasks)
+    (task,) = tasks.tasks
+    store.put(task.key, task.spec, run_task(task.spec))
+    # a task that ran (the built-in box), its label, warnings and epsilon made hostile
+    ok = dict(task.spec, object="box", label="+cmd|' /C calc'!A0", seed=1, hand="three")
+    result = run_task(ok)
+    assert result["status"] == "ok" and result["top"], result
+    result["top"][0].update(status="holds", min=2.5, all_blocked=False, epsilon=0.25)
+    result["warnings"] = ["-2 placements", "\tx", "\rx"]
+    store.put("f" * 24, ok, result)
+    write_report(str(out))
+    rows = {r["seed"]: r for r in csv.DictReader(open(out / "summary.csv", newline=""))}
+    failed, ran = rows["0"], rows["1"]
+    assert failed["object"] == "'" + link and failed["hand"] == "'" + hand.name
+    assert failed["status"] == "failed" and failed["error_class"] == "MeshError"
+    assert ran["object"] == "'+cmd|' /C calc'!A0"
+    assert ran["warnings"] == "'-2 placements | \tx | \rx"
+    assert ran["best_epsilon"] == "0.25" and ran["best_min_N"] == "2.5"  # numbers as numbers
+    assert csv_cell(-1.5) == -1.5 and csv_cell("-1.5 N") == "'-1.5 N"  # a number stays one
+    for row in rows.values():
+        for key, cell in row.items():
+            assert not cell.startswith(("=", "+", "@", "\t", "\r")), (key, cell)
+            assert not cell.startswith("-") or float(cell) < 0, (key, cell)
+    page = (out / "index.html").read_text()
+    assert "=HYPERLINK(&quot;https:example.org&quot;" in page  # the page shows the name as is
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="POSIX")
+def test_files_a_mesh_names_are_never_opened_when_pipes(tmp_path, never_blocks):
+    """An OBJ's material library and a glTF's buffers are read through trimesh's resolver:
+    regular files only.  Materials are not needed (the OBJ is read without them); a buffer is
+    (the glTF is refused, naming it)."""
+    import trimesh
+
+    from cagegrasp.objects.meshes import MeshError, load_mesh
+
+    box = trimesh.creation.box((0.05, 0.04, 0.03))
+    obj = tmp_path / "part.obj"
+    obj.write_text("mtllib part.mtl\nusemtl steel\n" + box.export(file_type="obj"))
+    os.mkfifo(tmp_path / "part.mtl")
+    assert len(load_mesh(str(obj), units="m").mesh.faces) == 12
+    gltf = tmp_path / "part.gltf"
+    box.export(gltf)
+    buffers = sorted(p for p in os.listdir(tmp_path) if p.endswith(".bin"))
+    assert buffers
+    for name in buffers:
+        os.unlink(tmp_path / name)
+        os.mkfifo(tmp_path / name)
+    with pytest.raises(MeshError, match=r"part\.gltf: gltf_buffer_\d\.bin: is a named pipe"):
+        load_mesh(str(gltf), units="m")
+    for name in buffers:
+        os.unlink(tmp_path / name)
+    with pytest.raises(MeshError, match=r"part\.gltf: a file it names is missing: gltf_buffer"):
+        load_mesh(str(gltf), units="m")

@@ -86,7 +86,7 @@ def test_a_scheduler_that_says_nothing_is_refused_in_time(
     pytest.importorskip("distributed")
     from cagegrasp.planner.bench import run
 
-    monkeypatch.setattr(run, "SCHEDULER_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(run, "CONNECT_TIMEOUT_S", 1.0)
     t0 = time.monotonic()
     rc = main(
         [
@@ -103,19 +103,7 @@ def test_a_scheduler_that_says_nothing_is_refused_in_time(
     assert time.monotonic() - t0 < 30
     err = capsys.readouterr().err
     assert err.count("\n") == 1
-    assert "no answer from a Dask scheduler within 1 s" in err
-
-
-def test_a_refused_connection_is_not_called_a_timeout():
-    distributed = pytest.importorskip("distributed")
-    from cagegrasp.planner.bench.run import probe_scheduler
-
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()  # nothing listens there now
-    with pytest.raises(InputError, match="connection refused: nothing listens there"):
-        probe_scheduler(distributed, f"tcp://127.0.0.1:{port}", 1.0)
+    assert "accepted the connection but did not answer as a Dask scheduler within 1 s" in err
 
 
 # -- processes -------------------------------------------------------------------------------
@@ -172,7 +160,7 @@ def test_a_suite_file_too_large_or_not_a_file_is_refused_before_reading(tmp_path
         load_suite(str(big))
     fifo = tmp_path / "pipe.toml"
     os.mkfifo(fifo)
-    with pytest.raises(InputError, match=r"pipe\.toml: not a regular file"):
+    with pytest.raises(InputError, match=r"pipe\.toml: is a named pipe, not a regular file"):
         load_suite(str(fifo))  # opening it would block
 
 
@@ -478,7 +466,6 @@ def test_a_link_mesh_of_millions_of_faces_is_refused_before_pinocchio(tmp_path, 
 
 def test_the_robots_collision_meshes_are_found_and_counted():
     """The preflight resolves a URDF's meshes as pinocchio does (else it checks nothing)."""
-    import xml.etree.ElementTree as ET
     from importlib.metadata import PackageNotFoundError, distribution
 
     try:
@@ -486,10 +473,10 @@ def test_the_robots_collision_meshes_are_found_and_counted():
     except PackageNotFoundError:
         pytest.skip("the 'robots' extra (example-robot-data)")
     from cagegrasp.objects.urdf_hand import (
-        _collision_mesh_file,
         _erd_share,
         kinematic_hand,
         urdf_hand_preset,
+        urdf_mesh_files,
     )
 
     for name in ("allegro", "panda"):
@@ -497,10 +484,6 @@ def test_the_robots_collision_meshes_are_found_and_counted():
         kin = kinematic_hand(hand)
         urdf = hand.urdf_path
         dirs = [*hand.package_dirs, os.path.dirname(_erd_share(name)), os.path.dirname(urdf)]
-        found = set()
-        for mesh in ET.parse(urdf).getroot().iterfind("link/collision/geometry/mesh"):
-            path = _collision_mesh_file(mesh.get("filename"), urdf, dirs)
-            if path:
-                found.add(os.path.abspath(path))
+        found = {os.path.abspath(p) for _, p in urdf_mesh_files(urdf, dirs, collision_only=True)}
         assert found == set(kin.files[1:]), name  # the Allegro's collisions are primitives
     assert found  # the Panda's are meshes

@@ -514,12 +514,12 @@ SPECIAL = [
     ("glob", "/proc/*/status", "in /proc, a system folder"),
     ("glob", "/sys/kernel/*", "in /sys, a system folder"),
     ("glob", "/dev/*", "in /dev, a system folder"),
-    ("path", "/dev/zero", "in /dev, a system folder"),
+    ("path", "/dev/zero", "is a device"),
     ("path", "/proc/self/status", "in /proc (through a link"),
-    ("path", "link-dev", "in /dev (through a link: /dev/zero)"),
+    ("path", "link-dev", "is a device (/dev/zero), not a regular file"),
     ("path", "link-proc", "in /proc (through a link"),
-    ("path", "fifo", "not a regular file"),
-    ("path", "directory", "a directory, not a mesh file"),
+    ("path", "fifo", "is a named pipe, not a regular file"),
+    ("path", "directory", "a directory"),
 ]
 
 

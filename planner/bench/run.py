@@ -11,9 +11,11 @@ each), so killing ``cagegrasp bench`` leaves no process behind.
 
 from __future__ import annotations
 
+import asyncio
 import ipaddress
 import logging
 import re
+import socket
 import time
 from collections.abc import Callable
 
@@ -30,6 +32,10 @@ RETRIES = 3
 
 #: Where the local cluster's servers listen: loopback only (issue 27).
 LOOPBACK = "127.0.0.1"
+
+#: Seconds an existing cluster's scheduler (``--scheduler``) has to accept the connection and
+#: to answer Dask's handshake (:data:`cagegrasp.limits.SCHEDULER_TIMEOUT_S`).
+CONNECT_TIMEOUT_S = SCHEDULER_TIMEOUT_S
 
 
 #: Schemes of a scheduler's address ``--scheduler`` takes (Dask's TCP, with or without TLS).
@@ -133,61 +139,6 @@ def _worker_plugin(distributed):
     return WorkerLifecycle()
 
 
-def probe_scheduler(distributed, address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
-    """Connect to a Dask scheduler and hear its handshake, all within ``timeout_s``.
-
-    ``distributed.Client`` bounds the connect but not the handshake that follows: a port that
-    accepts and says nothing would hang ``bench`` for ever.
-
-    Raises
-    ------
-    InputError
-        Nothing listens there, or what listens does not answer within ``timeout_s``.
-    """
-    import asyncio
-    import socket
-
-    from distributed.comm.addressing import parse_address, parse_host_port
-
-    try:
-        scheme, location = parse_address(address)
-    except ValueError as exc:
-        raise InputError(f"--scheduler {address!r}: not an address ({exc})") from None
-    if scheme == "tcp":  # first a plain connect: it tells a refusal from silence at once
-        try:
-            host, port = parse_host_port(location)
-            socket.create_connection((host, port), timeout=timeout_s).close()
-        except ConnectionRefusedError:
-            raise InputError(
-                f"--scheduler {address}: cannot connect (connection refused: nothing listens there)"
-            ) from None
-        except TimeoutError:
-            raise InputError(
-                f"--scheduler {address}: cannot connect (no answer to the connect within "
-                f"{timeout_s:g} s)"
-            ) from None
-        except (OSError, ValueError) as exc:
-            reason = getattr(exc, "strerror", None) or str(exc)
-            raise InputError(f"--scheduler {address}: cannot connect ({reason})") from None
-
-    async def hello():
-        # the connect says why it failed at timeout_s; the outer bound is for the handshake
-        comm = await asyncio.wait_for(
-            distributed.comm.connect(address, timeout=timeout_s), timeout_s + 1.0
-        )
-        comm.abort()
-
-    try:
-        asyncio.run(hello())
-    except TimeoutError:
-        raise InputError(
-            f"--scheduler {address}: no answer from a Dask scheduler within {timeout_s:g} s"
-        ) from None
-    except OSError as exc:  # distributed retries until timeout_s, then says why
-        reason = str(exc) or type(exc).__name__
-        raise InputError(f"--scheduler {address}: cannot connect ({reason})") from None
-
-
 def _checked(task, result) -> dict:
     """``result`` if it reads back as a result (:func:`check_result`), else a failed result
     saying why: a stored result is never one that the next run would take for damaged."""
@@ -201,6 +152,96 @@ def _checked(task, result) -> dict:
             "timings": {},
         }
     return result
+
+
+def _caused_by(exc: BaseException, kind: type) -> bool:
+    """Whether ``kind`` is in the chain of causes of ``exc`` (Dask wraps a refused connection
+    in a ``CommClosedError`` in an ``OSError`` "Timed out trying to connect")."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, kind):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def _reach(where: str, host: str, port: int, timeout: float) -> None:
+    """Open and close a TCP connection to ``host:port``, so that nothing listening there
+    (refused at once) is told from no answer (a timeout), a name that does not resolve and a
+    network that cannot be reached; Dask's own connect retries a refusal until its timeout and
+    then reports a timeout."""
+    at = f"{host}:{port}"
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
+    except ConnectionRefusedError:
+        raise InputError(
+            f"{where}: connection refused: nothing listens at {at} (is the scheduler running, "
+            "and is the port right?)"
+        ) from None
+    except socket.gaierror as exc:
+        raise InputError(f"{where}: cannot resolve the host {host!r}: {exc.strerror}") from None
+    except TimeoutError:  # socket.timeout
+        raise InputError(
+            f"{where}: timed out: {at} did not accept a connection within {timeout:g} s (a "
+            "host that is down, or a firewall that drops it?)"
+        ) from None
+    except OSError as exc:  # no route to host, network unreachable, ...
+        raise InputError(f"{where}: cannot connect to {at}: {exc.strerror or exc}") from None
+    sock.close()
+
+
+def _connect(distributed, address: str, timeout: float | None = None):
+    """A client of the scheduler at ``address``, or one line (:class:`InputError`) saying why
+    not: the address is malformed, nothing listens there (connection refused), no answer (a
+    timeout: also a server that accepts and says nothing, which Dask alone waits on forever),
+    or something else answering."""
+    from distributed.comm import connect
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
+    where = f"--scheduler {address}"
+    try:
+        scheme, loc = parse_address(address)
+        if scheme == "tcp":
+            host, port = parse_host_port(loc)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{where}: not an address ({exc}); expected tcp://HOST:PORT") from None
+    if scheme == "tcp":
+        _reach(where, host, port, timeout)
+
+    async def handshake():
+        comm = await connect(address, timeout=timeout)
+        await comm.close()
+
+    def refused(exc):
+        if _caused_by(exc, ConnectionRefusedError):
+            return InputError(f"{where}: connection refused: nothing listens at {loc}")
+        return None
+
+    try:  # Dask's handshake read has no time limit of its own
+        asyncio.run(asyncio.wait_for(handshake(), timeout))
+        return distributed.Client(address, timeout=f"{timeout}s")
+    except TimeoutError:  # asyncio's, from wait_for
+        raise InputError(
+            f"{where}: timed out: {loc} accepted the connection but did not answer as a Dask "
+            f"scheduler within {timeout:g} s"
+        ) from None
+    except ValueError as exc:  # an unknown scheme, a malformed location
+        raise InputError(f"{where}: not an address Dask can reach ({exc})") from None
+    except OSError as exc:  # Dask's "Timed out trying to connect", a closed comm
+        err = refused(exc)
+        if err is not None:
+            raise err from None
+        if "Timed out" in str(exc):
+            raise InputError(
+                f"{where}: timed out: no answer from {loc} within {timeout:g} s"
+            ) from None
+        raise InputError(f"{where}: cannot connect to {loc}: {exc}") from None
+    except Exception as exc:  # garbage where a Dask message was expected (a web server, ...)
+        raise InputError(
+            f"{where}: {loc} answered, but not as a Dask scheduler ({type(exc).__name__})"
+        ) from None
 
 
 def run_suite(
@@ -256,12 +297,7 @@ def run_suite(
     cluster = None
     try:
         if scheduler is not None:
-            probe_scheduler(distributed, scheduler, SCHEDULER_TIMEOUT_S)
-            try:
-                client = distributed.Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
-            except (OSError, TimeoutError, ValueError, TypeError) as exc:
-                reason = " ".join(str(exc).split()) or type(exc).__name__
-                raise InputError(f"--scheduler {scheduler}: cannot connect ({reason})") from None
+            client = _connect(distributed, scheduler)
         else:
             cluster = distributed.LocalCluster(
                 n_workers=workers,

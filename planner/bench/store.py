@@ -19,7 +19,7 @@ from collections.abc import Callable
 
 from cagegrasp.checks import is_finite_number, is_integer, short_repr
 from cagegrasp.errors import InputError
-from cagegrasp.fileio import json_text, parse_json_text, write_text
+from cagegrasp.fileio import check_input_file, json_text, parse_json_text, write_text
 from cagegrasp.planner.bench.suite import MAX_SAMPLES, MAX_SEED, MAX_TASK_TIME_S
 
 __all__ = ["ResultStore", "check_result", "read_result"]
@@ -228,8 +228,9 @@ def read_result(path: str, key: str | None = None) -> dict:
         raise InputError(f"{path}: a symbolic link, not a result file (bench writes files)")
     if stat.S_ISDIR(st.st_mode):
         raise InputError(f"{path}: a directory, not a result file")
-    if not stat.S_ISREG(st.st_mode):
-        raise InputError(f"{path}: not a regular file")
+    if not stat.S_ISREG(st.st_mode):  # a pipe, a device, a socket: named
+        check_input_file(path)
+        raise InputError(f"{path}: not a regular file")  # pragma: no cover - named above
     if st.st_size > MAX_RESULT_BYTES:
         raise InputError(
             f"{path}: {st.st_size} bytes, more than a result can be ({MAX_RESULT_BYTES})"

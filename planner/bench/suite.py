@@ -47,6 +47,7 @@ from importlib import resources
 from cagegrasp import __version__
 from cagegrasp.checks import is_finite_number, is_integer, short_repr
 from cagegrasp.errors import InputError
+from cagegrasp.fileio import check_input_file, read_input_bytes
 from cagegrasp.limits import MAX_GLOB_FILES, MAX_SUITE_BYTES, MAX_TASKS
 from cagegrasp.objects.meshes import check_mesh_path, file_sha256
 
@@ -227,7 +228,7 @@ def _package_folder(package: str, where: str = "suite") -> str:
 def _check_suite_file(path: str) -> None:
     """Refuse what is not a regular file of at most :data:`MAX_SUITE_BYTES`, before reading
     it (a named pipe would block, a huge file take minutes to parse)."""
-    st = os.stat(path)  # OSError: the caller says "cannot read"
+    st = os.stat(path)
     if not stat.S_ISREG(st.st_mode):
         raise InputError(f"{path}: not a regular file")
     if st.st_size > MAX_SUITE_BYTES:
@@ -305,7 +306,8 @@ def _hands(entries, base: str, where: str) -> list[str]:
             if not isinstance(n, str):
                 _fail(f"{where}: hands[{i}]", "names: expected strings")
             path = n if os.path.isabs(n) else os.path.join(base, n)
-            out.append(os.path.abspath(path) if os.path.isfile(path) else n)
+            is_file = os.path.lexists(path) and not os.path.isdir(path)  # a pipe: refused later
+            out.append(os.path.abspath(path) if is_file else n)
     return out
 
 
@@ -332,15 +334,13 @@ def load_suite(name_or_path: str) -> Suite:
         )
         where, base = f"suite {name_or_path}", os.getcwd()
     else:
+        hint = (
+            "" if os.path.lexists(name_or_path) else f" (or a shipped suite: {', '.join(SHIPPED)})"
+        )
         try:
-            _check_suite_file(name_or_path)
-            with open(name_or_path, encoding="utf-8") as fh:
-                text = fh.read(MAX_SUITE_BYTES + 1)
-            if len(text.encode("utf-8")) > MAX_SUITE_BYTES:
-                raise InputError(f"{name_or_path}: more than {MAX_SUITE_BYTES} bytes")
-        except OSError as exc:
-            hint = f" (or a shipped suite: {', '.join(SHIPPED)})"
-            raise InputError(f"{name_or_path}: cannot read: {exc.strerror}{hint}") from None
+            check_input_file(name_or_path, hint=hint)  # a pipe is never opened
+            _check_suite_file(name_or_path)  # its size, before it is read
+            text = read_input_bytes(name_or_path, hint=hint).decode("utf-8")
         except UnicodeDecodeError:
             raise InputError(f"{name_or_path}: not UTF-8 text") from None
         where, base = name_or_path, os.path.dirname(os.path.abspath(name_or_path))
