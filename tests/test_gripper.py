@@ -114,7 +114,7 @@ def test_holding_grasps_on_builtin_objects(tmp_path, name):
 
 SCANNED = [
     ("bunny.obj", "0.03"),
-    ("duck_vhacd.obj", "0.05"),
+    pytest.param("duck_vhacd.obj", "0.05", marks=pytest.mark.slow),  # 9 s
     pytest.param("soccerball.obj", "0.06", marks=pytest.mark.slow),  # 10 s
 ]
 

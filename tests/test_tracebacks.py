@@ -205,7 +205,16 @@ def _damage(folder, suite, make) -> str:
     return path
 
 
-@pytest.mark.parametrize(("kind", "make", "message"), DAMAGED, ids=[d[0] for d in DAMAGED])
+#: The kinds ``report`` is run on in the default set (a report draws its pictures: a second
+#: each); the reader meets every kind in the resume test, and ``-m slow`` reports them all.
+REPORT_QUICK = ("truncated", "not-utf8", "symlink", "nan-min", "deep")
+
+
+@pytest.mark.parametrize(
+    ("kind", "make", "message"),
+    [d if d[0] in REPORT_QUICK else pytest.param(*d, marks=pytest.mark.slow) for d in DAMAGED],
+    ids=[d[0] for d in DAMAGED],
+)
 def test_report_leaves_out_a_damaged_result_in_one_line(
     results, tmp_path, capsys, kind, make, message
 ):

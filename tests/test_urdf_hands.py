@@ -309,7 +309,7 @@ def _check_executable(doc):
     ("obj", "hand", "samples"),
     [
         ("box", "three_finger", "12"),
-        ("cylinder", "two_finger_revolute", "20"),
+        pytest.param("cylinder", "two_finger_revolute", "20", marks=pytest.mark.slow),
         pytest.param("sphere", "three_finger", "12", marks=pytest.mark.slow),
     ],
 )
