@@ -228,8 +228,8 @@ def document_attempts(work: str, rng: random.Random, n: int):
         bad = os.path.join(work, f"doc{i}.json")
         with open(bad, "w") as fh:
             fh.write(_replace(text, path, value))
-        label = f"{'.'.join(map(str, path))} = {value[:12]}"
         command = rng.choice(["export", "show", "escape"])
+        label = f"{command}: {'.'.join(map(str, path))} = {value[:12]}"
         if command == "export":
             yield label, _cmd("export", bad, "--format", "acronym", "-o", bad + ".h5")
         elif command == "show":

@@ -22,8 +22,13 @@ def main() -> int:
         try:
             from cagegrasp.planner.cli import main as cli_main
             from cagegrasp.planner.cli import stopped
-        except KeyboardInterrupt as exc:
-            signum = getattr(exc, "signum", 2)
+        except (KeyboardInterrupt, Exception) as exc:
+            # an import cut short by a signal, or broken by it (a module left half made)
+            signum = getattr(exc, "signum", None) or interrupts.received()
+            if signum is None and isinstance(exc, KeyboardInterrupt):
+                signum = 2
+            if signum is None:
+                raise
             name = "interrupted" if signum == 2 else f"stopped by {signal.Signals(signum).name}"
             sys.stderr.write(f"cagegrasp: {name}\n")
             return 128 + signum

@@ -72,9 +72,20 @@ def handled() -> Iterator[None]:
         return
     _received.clear()
     old = {num: signal.signal(num, _handler) for num in SIGNALS}
+    old_hook = sys.unraisablehook
+
+    def unraisable(info):
+        # raised where Python cannot raise (a gc callback, a __del__): printed as "Exception
+        # ignored in ..." with a traceback, and swallowed; remembered here, raised at the next
+        # checkpoint, and not printed
+        if not isinstance(info.exc_value, Interrupted):
+            old_hook(info)
+
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = old_hook
         for num, handler in old.items():
             signal.signal(num, handler)
 

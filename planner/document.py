@@ -29,7 +29,11 @@ from cagegrasp.objects.meshes import Intake, ObjectModel
 from cagegrasp.objects.units import UnitReading
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene
-from cagegrasp.planner.transforms import pose_matrix, quaternion_from_matrix
+from cagegrasp.planner.transforms import (
+    matrix_from_quaternion,
+    pose_matrix,
+    quaternion_from_matrix,
+)
 from cagegrasp.quality import Grasp
 from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
 
@@ -332,6 +336,25 @@ def _rigid(value, where: str) -> np.ndarray:
     return m
 
 
+def _pose(value, where: str) -> None:
+    """A pose as :func:`_pose_out` writes it: a rigid ``matrix``, its translation as
+    ``position``, its rotation as the unit ``quaternion_xyzw`` (each, where present, agreeing
+    with the matrix: a robot reads one of them)."""
+    if not isinstance(value, dict):
+        _fail(where, "expected an object (position, quaternion_xyzw, matrix)")
+    m = _rigid(_field(value, "matrix", where), f"{where}.matrix")
+    if "position" in value:
+        p = _vector(value["position"], 3, f"{where}.position")
+        if not np.allclose(p, m[:3, 3], rtol=1e-9, atol=1e-12):
+            _fail(f"{where}.position", "disagrees with the matrix's translation")
+    if "quaternion_xyzw" in value:
+        q = _vector(value["quaternion_xyzw"], 4, f"{where}.quaternion_xyzw")
+        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
+            _fail(f"{where}.quaternion_xyzw", "not a unit quaternion")
+        if not np.allclose(matrix_from_quaternion(q), m[:3, :3], atol=1e-6):
+            _fail(f"{where}.quaternion_xyzw", "disagrees with the matrix's rotation")
+
+
 #: The grasp status values and whether each holds.
 _STATUS = {"holds": True, "does_not_hold": False, "failed": False}
 
@@ -410,6 +433,13 @@ class DocumentGrasp:
     @property
     def holds(self) -> bool:
         return bool(self.data.get("holds"))
+
+
+def _parsed(dg: DocumentGrasp) -> DocumentGrasp:
+    """``dg`` with its spec parsed now: a damaged spec is the document's error whatever the
+    command (``show`` and ``export`` read no spec, and took a damaged one without a word)."""
+    dg.parsed  # noqa: B018 - parsed and cached, or InputError
+    return dg
 
 
 class GraspsDocument:
@@ -538,12 +568,18 @@ class GraspsDocument:
         pose = width = None
         if getattr(self.hand, "kind", None) == "urdf":
             cand = self._hand_candidate(g, where, tips_arr, normals, joints, points, point_normals)
-            return DocumentGrasp(rank, g, cand, where)
+            return _parsed(DocumentGrasp(rank, g, cand, where))
         if "pose_com_m" in g:
             pose = _rigid(g["pose_com_m"], f"{where}.pose_com_m")
-            _rigid(
-                _field(_field(g, "pose", where), "matrix", f"{where}.pose"), f"{where}.pose.matrix"
-            )
+            _pose(_field(g, "pose", where), f"{where}.pose")
+            pre = _field(g, "pregrasp", where)
+            _pose(pre, f"{where}.pregrasp")
+            back = _number(_field(pre, "distance_m", f"{where}.pregrasp"), f"{where}.pregrasp")
+            if not 0.0 <= back <= 1.0:
+                _fail(f"{where}.pregrasp.distance_m", f"expected 0-1 m, got {back:g}")
+            for key in ("approach", "closing_axis"):
+                if key in g:
+                    _unit(g[key], 3, f"{where}.{key}")
             width = _number(_field(g, "width_m", where), f"{where}.width_m")
             stroke = getattr(self.hand, "stroke", None)
             if not (0.0 <= width and (stroke is None or width <= stroke * (1 + 1e-6))):
@@ -559,7 +595,7 @@ class GraspsDocument:
             pose,
             width,
         )
-        return DocumentGrasp(rank, g, cand, where)
+        return _parsed(DocumentGrasp(rank, g, cand, where))
 
     def _hand_candidate(self, g, where, tips, normals, joints, points, point_normals):
         """A URDF hand's grasp: the candidate with its palm pose and joint configuration."""

@@ -10,6 +10,8 @@ from pathlib import Path
 import pytest
 from proc_utils import alive, children
 
+from cagegrasp.planner.cli import main
+
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 
 
@@ -121,3 +123,44 @@ def test_a_signal_during_shutdown_is_128_plus_signum(tmp_path):
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == 143
     assert err == "cagegrasp: stopped by SIGTERM\n"
+
+
+def test_an_interruption_raised_where_python_cannot_raise_is_not_printed(capsys):
+    """A signal that lands in a gc callback (distributed's) was printed as "Exception ignored
+    in ..." with a traceback, and swallowed (issue 27, item 8): it is remembered, silent."""
+    import gc
+
+    from cagegrasp import interrupts
+
+    def callback(phase, info):
+        if phase == "start":
+            signal.raise_signal(signal.SIGTERM)
+
+    with pytest.raises(interrupts.Interrupted), interrupts.handled():
+        gc.callbacks.append(callback)
+        try:
+            gc.collect()
+        finally:
+            gc.callbacks.remove(callback)
+        assert interrupts.received() == signal.SIGTERM
+        interrupts.check()
+    assert "Exception ignored" not in capsys.readouterr().err
+
+
+def test_an_error_the_interruption_caused_reads_as_stopped(monkeypatch, capsys):
+    """SIGTERM inside ``import mujoco`` (swallowed on the way) left the module half made, and
+    validate said "needs MuJoCo" with exit 2 (issue 27, item 8): after a signal, an error is
+    the signal's."""
+    from cagegrasp.errors import ExtraMissingError
+    from cagegrasp.planner.cli import commands
+
+    def broken(args):
+        try:
+            signal.raise_signal(signal.SIGTERM)
+        except BaseException:  # an optional import's guard
+            pass
+        raise ExtraMissingError("the physics check needs MuJoCo")
+
+    monkeypatch.setitem(commands.COMMANDS, "objects", broken)
+    assert main(["objects"]) == 128 + signal.SIGTERM
+    assert capsys.readouterr().err == "cagegrasp: stopped by SIGTERM\n"

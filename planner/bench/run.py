@@ -14,6 +14,7 @@ from __future__ import annotations
 import asyncio
 import ipaddress
 import logging
+import os
 import re
 import socket
 import time
@@ -299,6 +300,9 @@ def run_suite(
         if scheduler is not None:
             client = _connect(distributed, scheduler)
         else:
+            # the worker processes log at INFO to the stderr they inherit ("Received
+            # 'close-stream' ..." when the suite is stopped): errors only, as here
+            os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
             cluster = distributed.LocalCluster(
                 n_workers=workers,
                 threads_per_worker=1,
