@@ -163,6 +163,7 @@ def test_evaluate_json_stdout_is_json_lines(method):
     assert proc.stderr == ""
 
 
+@pytest.mark.slow  # the literal path on every paper case: test_paper checks it per case
 def test_paper_json_with_enumerate(capsys):
     assert main(["paper", "--json", "--method", "enumerate"]) == 0
     docs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]

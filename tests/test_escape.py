@@ -75,10 +75,7 @@ def test_complete_cage_has_no_escape_and_is_consistent():
 
 @pytest.mark.parametrize(
     "key",
-    [
-        k if k in ("fig1a", "fig2e") else pytest.param(k, marks=pytest.mark.slow)
-        for k in SQUARE_CASES
-    ],
+    [k if k == "fig1a" else pytest.param(k, marks=pytest.mark.slow) for k in SQUARE_CASES],
 )
 def test_no_contradiction_on_the_shipped_cases(key):
     g = _doc(key).grasp(1)

@@ -54,10 +54,10 @@ def test_random_sets_cover_the_cases():
 
 
 @pytest.mark.parametrize(
-    "chunk", [*range(2), *(pytest.param(c, marks=pytest.mark.slow) for c in range(2, 10))]
+    "chunk", [0, *(pytest.param(c, marks=pytest.mark.slow) for c in range(1, 10))]
 )
 def test_random_2d(chunk):
-    """The first 40 grasps in the default run, the other 160 in the slow set."""
+    """The first 20 grasps in the default run, the other 180 in the slow set."""
     for i in range(chunk * 20, chunk * 20 + 20):
         g = GRASPS_2D[i]
         _assert_same(robustness(g), robustness(g, method="enumerate"), f"2D grasp {i}")

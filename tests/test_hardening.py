@@ -133,7 +133,7 @@ def test_plan_refuses_to_overwrite_its_mesh(tmp_path, capsys):
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_a_full_disk_is_exit_1():
     with open("/dev/full", "w") as full:
-        proc = _run(*PLAN[:-1], stdout=full)  # piped JSON onto a full device
+        proc = _run("evaluate", EXAMPLE, "--json", stdout=full)  # JSON onto a full device
     assert proc.returncode == 1
     _one_line_error(proc.stderr, "cannot write to standard output", "No space left")
     proc = _run(*PLAN, "-o", "/dev/full")

@@ -48,7 +48,9 @@ def _gone(pids, within=5.0):
     return not any(alive(p) for p in pids)
 
 
-@pytest.mark.parametrize(("obj", "hand"), PLANS)
+@pytest.mark.parametrize(
+    ("obj", "hand"), [PLANS[0], *(pytest.param(*p, marks=pytest.mark.slow) for p in PLANS[1:])]
+)
 def test_killing_plan_leaves_no_worker(tmp_path, obj, hand):
     proc, workers = _start_plan(tmp_path, tmp_path / "g.json", obj, hand)
     proc.send_signal(signal.SIGKILL)
@@ -58,8 +60,12 @@ def test_killing_plan_leaves_no_worker(tmp_path, obj, hand):
 
 @pytest.mark.parametrize(
     ("sig", "obj", "hand"),
-    [(s, *PLANS[0]) for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)]
-    + [(signal.SIGINT, *PLANS[1])],
+    [
+        (signal.SIGTERM, *PLANS[0]),
+        (signal.SIGINT, *PLANS[1]),
+        pytest.param(signal.SIGINT, *PLANS[0], marks=pytest.mark.slow),
+        pytest.param(signal.SIGHUP, *PLANS[0], marks=pytest.mark.slow),
+    ],
 )
 def test_a_stopped_plan_is_quiet_and_keeps_the_old_file(tmp_path, sig, obj, hand):
     out = tmp_path / "g.json"
@@ -76,7 +82,12 @@ def test_a_stopped_plan_is_quiet_and_keeps_the_old_file(tmp_path, sig, obj, hand
 
 
 @pytest.mark.parametrize(
-    ("sig", "delay"), [(signal.SIGINT, 0.15), (signal.SIGINT, 0.9), (signal.SIGTERM, 0.5)]
+    ("sig", "delay"),
+    [
+        (signal.SIGINT, 0.9),
+        (signal.SIGTERM, 0.5),
+        pytest.param(signal.SIGINT, 0.15, marks=pytest.mark.slow),
+    ],
 )
 def test_a_signal_at_any_stage_ends_the_command(tmp_path, sig, delay):
     """During the imports, a library's ``except BaseException`` (trimesh's optional imports)

@@ -287,7 +287,7 @@ def test_consistency_pattern_of_one_copy_equals_the_general_path():
         assert _consistent(g, 1e-7) == _consistent(np.concatenate([g, g]), 1e-7)
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", [0, *(pytest.param(s, marks=pytest.mark.slow) for s in (1, 2))])
 def test_realisation_of_nodes_matches_the_feasible_modes(seed):
     """The search's realisation (a feasible mode inside a node whose friction holds given
     forces: a preferred mode that fits, one LP for one convex piece per contact, the

@@ -527,7 +527,7 @@ def test_export_of_a_urdf_hand_document_says_where_its_grasps_are(tmp_path, caps
 
 
 @needs_robots
-@pytest.mark.parametrize("obj", ["box", "cylinder"])
+@pytest.mark.parametrize("obj", ["box", pytest.param("cylinder", marks=pytest.mark.slow)])
 def test_allegro_holds_box_and_cylinder(tmp_path, obj):
     _, doc = _plan(tmp_path, obj, "allegro", samples="10")
     assert doc["holding"] >= 1
