@@ -12,12 +12,17 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 
 from cagegrasp.errors import InputError
 
 __all__ = ["TimeLimitError", "time_limit"]
+
+
+#: Seconds between the alarm's rings once the limit is past (until the block has ended).
+REPEAT_S = 0.05
 
 
 class TimeLimitError(InputError):
@@ -60,13 +65,30 @@ def time_limit(seconds: float | None, message: str) -> Iterator[None]:
         yield
         return
     old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, float(seconds))
+    old_hook = sys.unraisablehook
+
+    def unraisable(info):  # raised where Python cannot raise (a weakref or gc callback)
+        if not isinstance(info.exc_value, TimeLimitError):
+            old_hook(info)
+
+    sys.unraisablehook = unraisable
+    # past the limit the alarm rings again every REPEAT_S: a raise that landed where it is
+    # swallowed (a library's except, a weakref callback) is raised again soon after
+    signal.setitimer(signal.ITIMER_REAL, float(seconds), REPEAT_S)
     try:
         yield
+    except TimeLimitError:
+        raise
+    except BaseException:
+        if fired:  # the block failed on the way out of an interruption: the limit's doing
+            raise TimeLimitError(message) from None
+        raise
     finally:
         remaining, _ = signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, old)
+        sys.unraisablehook = old_hook
         if left:  # the outer alarm, with what it has left
-            signal.setitimer(signal.ITIMER_REAL, max(left - (seconds - remaining), 1e-3))
+            spent = seconds - remaining if not fired else seconds
+            signal.setitimer(signal.ITIMER_REAL, max(left - spent, 1e-3))
     if fired:  # swallowed on the way by a library
         raise TimeLimitError(message)

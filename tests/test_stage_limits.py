@@ -487,3 +487,32 @@ def test_the_robots_collision_meshes_are_found_and_counted():
         found = {os.path.abspath(p) for _, p in urdf_mesh_files(urdf, dirs, collision_only=True)}
         assert found == set(kin.files[1:]), name  # the Allegro's collisions are primitives
     assert found  # the Panda's are meshes
+
+
+def test_a_time_limit_raised_in_a_callback_rings_again():
+    """The alarm landed in a weakref callback, where Python prints and swallows what is
+    raised: intake ran on for 13 s past a 1 s limit (issue 27, item 6; a CI run)."""
+    import weakref
+
+    from cagegrasp.alarms import TimeLimitError, time_limit
+
+    class Thing:
+        pass
+
+    t0 = time.monotonic()
+    with pytest.raises(TimeLimitError, match="too slow"), time_limit(0.2, "too slow"):
+        weakref.ref(Thing(), lambda r: time.sleep(0.4))  # the limit passes in there
+        while time.monotonic() - t0 < 5:
+            time.sleep(0.01)
+    assert time.monotonic() - t0 < 2
+
+
+def test_an_error_after_the_limit_is_the_limits():
+    from cagegrasp.alarms import TimeLimitError, time_limit
+
+    with pytest.raises(TimeLimitError, match="too slow"), time_limit(0.1, "too slow"):
+        try:
+            time.sleep(5)
+        except BaseException:
+            pass
+        raise ValueError("a failure on the way out")
