@@ -63,10 +63,10 @@ def test_random_2d(chunk):
         _assert_same(robustness(g), robustness(g, method="enumerate"), f"2D grasp {i}")
 
 
-#: A few of the 3D grasps for the default run (one holding with a position-controlled finger,
-#: one holding with two force-limited fingers, one that does not hold); the slow set checks
-#: all 30.
-QUICK_3D = (0, 8, pytest.param(14, marks=pytest.mark.slow))
+#: The 3D grasps picked for a quick check (one holding with a position-controlled finger,
+#: one holding with two force-limited fingers, one that does not hold): the first in the
+#: default run, the other two and all 30 in the slow set.
+QUICK_3D = (0, *(pytest.param(i, marks=pytest.mark.slow) for i in (8, 14)))
 
 
 def _check_3d(i):

@@ -62,7 +62,7 @@ def test_killing_plan_leaves_no_worker(tmp_path, obj, hand):
     ("sig", "obj", "hand"),
     [
         (signal.SIGTERM, *PLANS[0]),
-        (signal.SIGINT, *PLANS[1]),
+        pytest.param(signal.SIGINT, *PLANS[1], marks=pytest.mark.slow),
         pytest.param(signal.SIGINT, *PLANS[0], marks=pytest.mark.slow),
         pytest.param(signal.SIGHUP, *PLANS[0], marks=pytest.mark.slow),
     ],

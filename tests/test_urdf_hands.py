@@ -394,6 +394,7 @@ def test_the_spec_reproduces_each_grasp(tmp_path):
         _same_values(res.to_dict()["profile"], g["profile"])
 
 
+@pytest.mark.slow  # test_planner checks the same bytes across jobs on every default run
 def test_the_document_does_not_depend_on_jobs(tmp_path):
     a, _ = _plan(tmp_path, "box", _hand_file("two_finger_revolute"), samples="6", name="a.json")
     b, _ = _plan(
