@@ -187,6 +187,7 @@ def _two_sheets(tmp_path):
 
 
 def test_two_open_sheets_lead_somewhere(tmp_path):
+    pytest.importorskip("skimage", reason="the 'remesh' extra (scikit-image)")
     path = _two_sheets(tmp_path)
     with pytest.raises(MeshError, match="open surfaces: --remesh makes solids of them"):
         load_mesh(path, units="mm")
@@ -204,6 +205,8 @@ def test_the_remesh_note_states_the_distance_it_measured(tmp_path):
     """The note's largest distance is the surface's: every vertex of the remeshed solid is
     within it (2 % slack for the thinned sample) of the file's surface."""
     import re
+
+    pytest.importorskip("skimage", reason="the 'remesh' extra (scikit-image)")
 
     from cagegrasp.objects.repair import surface_distance
 
