@@ -17,7 +17,8 @@ joint (:class:`~cagegrasp.quality.grasp.Finger`).  The LP is unbounded when the
 fingers block the direction outright (``z_i = inf``).
 
 The model is built once per grasp; a direction changes only the ``zeta`` column, a mode only
-the bounds of the tangential rows, so HiGHS re-solves from the previous basis (warm start).
+the bounds of the tangential rows, so the solver re-solves from the previous basis (warm
+start; :func:`cagegrasp.quality.lp.new_model`).
 """
 
 from __future__ import annotations
@@ -26,15 +27,7 @@ import numpy as np
 
 from cagegrasp.quality.cuts import WrenchCuts
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.lp import (
-    INF,
-    LPClock,
-    LPResult,
-    dense_lp,
-    new_highs,
-    read_result,
-    release_highs,
-)
+from cagegrasp.quality.lp import LPResult, new_model
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
 from cagegrasp.quality.modes import FREE, code_bounds
 
@@ -77,7 +70,7 @@ def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
 
 
 class ForceModel:
-    """Persistent HiGHS model of eq. 13 for one grasp (see the module docstring).
+    """Persistent LP model of eq. 13 for one grasp (see the module docstring).
 
     With ``copies = 2`` the model holds two independent copies of the LP, ``(zeta_1, k_1)`` and
     ``(zeta_2, k_2)``, constrained by the *same* mode: the gap check asks for the largest
@@ -91,6 +84,9 @@ class ForceModel:
     ----------
     lp_count : int
         LPs solved so far.
+    fallbacks : int
+        LPs its solver could not settle and HiGHS solved instead
+        (:class:`~cagegrasp.quality.lp.LPModel`).
     """
 
     def __init__(self, grasp: Grasp, copies: int = 1, _like: ForceModel | None = None):
@@ -112,19 +108,19 @@ class ForceModel:
         a1[nw + nb :, 1:] = mats["tangential"]
         a1[:nw, 0] = 1.0  # entries of the zeta column, set per direction
         q = grasp.known_wrench
-        row_lo = np.tile(np.concatenate([-q, mats["tau_min"], np.full(nt_rows, -INF)]), self.copies)
-        row_hi = np.tile(np.concatenate([-q, mats["tau_max"], np.full(nt_rows, INF)]), self.copies)
-        ncol = ncol1 * self.copies
-        cost = np.zeros(ncol)
-        cost[self._zeta_col(self.copies - 1)] = -1.0  # minimise -zeta of the last copy
         if _like is not None and _like.copies == self.copies:
-            lp = _like._lp  # the same LP as first built: only the solver state is new
+            data = _like._data  # the same LP as first built: only the solver state is new
         else:
+            inf = np.full(nt_rows, np.inf)
+            row_lo = np.tile(np.concatenate([-q, mats["tau_min"], -inf]), self.copies)
+            row_hi = np.tile(np.concatenate([-q, mats["tau_max"], inf]), self.copies)
+            ncol = ncol1 * self.copies
+            cost = np.zeros(ncol)
+            cost[self._zeta_col(self.copies - 1)] = -1.0  # minimise -zeta of the last copy
             a = a1 if self.copies == 1 else np.kron(np.eye(self.copies), a1)
-            lp = dense_lp(cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
-        self._lp = lp
-        self._h = new_highs()
-        self._h.passModel(lp)
+            data = (cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
+        self._data = data
+        self._h = new_model(*data)
         self._tan_rows = (nw + nb + np.arange(nt_rows)).astype(np.int32)
         self._copy_offsets = (nrow1 * np.arange(self.copies)).astype(np.int32)
         self._sense = 1.0  # +1: maximise zeta, -1: minimise zeta
@@ -134,7 +130,6 @@ class ForceModel:
         self._zeta_bounds = [(0.0, np.inf)] * self.copies
         self._k_cols = None  # (count, columns, ones, zeros) of solve_least_force
         self.lp_count = 0
-        self.clock = LPClock()
         # The dual bounds of the grasp's one-copy LPs (they do not depend on the direction,
         # the sense or the bounds on zeta), shared with the models made alike.  They bound a
         # two-copy model's objective too (its last copy alone is the one-copy LP), which
@@ -153,10 +148,24 @@ class ForceModel:
         return ForceModel(self.grasp, copies, _like=self)
 
     def release(self) -> None:
-        """Give the HiGHS instance back for reuse (:func:`~cagegrasp.quality.lp.release_highs`);
-        the model cannot be solved after this."""
-        release_highs(self._h)
-        self._h = None
+        """Give the solver back (a HiGHS instance goes to the next model); the model cannot
+        be solved after this."""
+        self._h.release()
+
+    @property
+    def clock(self):
+        """Time inside the solver (:class:`~cagegrasp.quality.lp.LPClock`)."""
+        return self._h.clock
+
+    @property
+    def fallbacks(self) -> int:
+        """LPs the solver could not settle and HiGHS solved instead."""
+        return self._h.fallbacks
+
+    @property
+    def backend(self) -> str:
+        """Name of the LP backend (:data:`cagegrasp.quality.lp.BACKENDS`)."""
+        return self._h.name
 
     def _zeta_col(self, copy: int) -> int:
         return copy * self._ncol1
@@ -165,7 +174,7 @@ class ForceModel:
         """Use direction ``l_i`` (shape (nw,), unit); the zeta columns become ``R^(-1/2) l_i``."""
         col = self.scaling @ np.asarray(l_i, dtype=float)
         values = col.tolist()
-        change = self._h.changeCoeff
+        change = self._h.set_coeff
         for i in np.flatnonzero(col != self._direction).tolist():
             for c in range(self.copies):
                 change(c * self._nrow1 + i, c * self._ncol1, values[i])
@@ -185,15 +194,14 @@ class ForceModel:
             if self.copies > 1:
                 lo, hi = np.tile(lo, self.copies), np.tile(hi, self.copies)
                 idx = (idx[None, :] + self._copy_offsets[:, None]).reshape(-1)
-            self._h.changeRowsBounds(len(idx), idx, lo, hi)
+            self._h.set_rows_bounds(idx, lo, hi)
             self._codes = codes
 
     def set_zeta_bounds(self, lower: float, upper: float, copy: int = -1) -> None:
         """Bounds on ``zeta`` of one copy (default the last; ``(0, 0)`` for the holding test)."""
         copy = copy % self.copies
         if (lower, upper) != self._zeta_bounds[copy]:
-            hi = INF if upper == np.inf else upper
-            self._h.changeColBounds(self._zeta_col(copy), lower, hi)
+            self._h.set_col_bounds(self._zeta_col(copy), lower, upper)
             self._zeta_bounds[copy] = (lower, upper)
 
     def zeta_bounds(self, copy: int = -1) -> tuple[float, float]:
@@ -204,25 +212,23 @@ class ForceModel:
         """Maximise (eq. 13) or minimise ``zeta`` of the last copy."""
         sense = 1.0 if maximize else -1.0
         if sense != self._sense:
-            self._h.changeColCost(self._zeta_col(self.copies - 1), -sense)
+            self._h.set_cost(self._zeta_col(self.copies - 1), -sense)
             self._sense = sense
 
     def basis(self):
-        """The simplex basis of the last solve (a ``highspy.HighsBasis``)."""
-        return self._h.getBasis()
+        """The simplex basis of the last solve (opaque, for :meth:`set_basis`)."""
+        return self._h.basis()
 
     def set_basis(self, basis) -> None:
         """Start the next solve from ``basis`` (one of :meth:`basis`)."""
-        self._h.setBasis(basis)
+        self._h.set_basis(basis)
 
     def solve(self, want_x: bool = False, keep_cut: bool = False) -> LPResult:
         """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns.  With
         ``keep_cut`` (one copy only) an optimum's duals become a cut of :attr:`cuts`."""
         self.lp_count += 1
         want_duals = keep_cut and self.copies == 1 and self.cuts is not None and self.cuts.keeping
-        res = read_result(
-            self._h, want_x=want_x, sense=-self._sense, clock=self.clock, want_duals=want_duals
-        )
+        res = self._h.solve(want_x=want_x, sense=-self._sense, want_duals=want_duals)
         if want_duals and res.row_dual is not None:
             self.cuts.add(res.row_dual, res.col_dual[1:])
         return res
@@ -243,16 +249,17 @@ class ForceModel:
         if self._k_cols is None:  # the edge columns of every copy, with costs 1 and 0
             k_cols = np.arange(self.copies)[:, None] * self._ncol1 + 1 + np.arange(self._r)
             k_cols = k_cols.reshape(-1).astype(np.int32)
-            self._k_cols = (len(k_cols), k_cols, np.ones(len(k_cols)), np.zeros(len(k_cols)))
-        n_k, k_cols, ones, zeros = self._k_cols
-        self._h.changeColBounds(col, zeta, zeta)
-        self._h.changeColCost(col, 0.0)
-        self._h.changeColsCost(n_k, k_cols, ones)
+            self._k_cols = (k_cols, np.ones(len(k_cols)), np.zeros(len(k_cols)))
+        k_cols, ones, zeros = self._k_cols
+        h = self._h
+        h.set_col_bounds(col, zeta, zeta)
+        h.set_cost(col, 0.0)
+        h.set_costs(k_cols, ones)
         self.lp_count += 1
-        res = read_result(self._h, want_x=True, clock=self.clock)
-        self._h.changeColsCost(n_k, k_cols, zeros)
-        self._h.changeColCost(col, -self._sense)
-        self._h.changeColBounds(col, lower, INF if upper == np.inf else upper)
+        res = h.solve(want_x=True)
+        h.set_costs(k_cols, zeros)
+        h.set_cost(col, -self._sense)
+        h.set_col_bounds(col, lower, upper)
         return res.x
 
     def tangential_forces(self, x: np.ndarray) -> np.ndarray:

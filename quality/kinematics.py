@@ -29,12 +29,8 @@ from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import (
     INF,
-    LPClock,
     LPStatus,
-    dense_lp,
-    new_highs,
-    read_result,
-    release_highs,
+    new_model,
     solve_dense,
 )
 from cagegrasp.quality.mechanics import point_velocity_matrix
@@ -117,7 +113,7 @@ _CERTIFICATES = 32
 
 
 class KinematicModel:
-    """One HiGHS model of eq. 9 for a grasp; every query only changes row bounds.
+    """One persistent LP model of eq. 9 for a grasp; every query only changes row bounds.
 
     Columns: ``V`` (nw, free) and ``theta_dot`` (L; free, or fixed at 0 for position-controlled
     joints).  Rows: per contact ``n . u`` then ``t_m . u`` (:func:`relative_velocity_rows`).
@@ -131,7 +127,7 @@ class KinematicModel:
     max_witnesses : int
         Earlier witnesses kept and tried before a new query is solved (0: none).
     max_certificates : int
-        Earlier infeasibility certificates (HiGHS's dual rays) kept and tried likewise (0:
+        Earlier infeasibility certificates (the solver's dual rays) kept and tried likewise (0:
         none); on the pad grasps of the benchmark they refute 6 in 10 of the queries that
         would otherwise be solved.
     refuted : int
@@ -158,9 +154,7 @@ class KinematicModel:
         fixed = nw + np.flatnonzero(grasp.held)
         col_lo[fixed] = col_hi[fixed] = 0.0
         free = np.full(len(full), np.inf)
-        lp = dense_lp(np.zeros(ncol), full, -free, free, col_lo, col_hi)
-        self._h = new_highs()
-        self._h.passModel(lp)
+        self._h = new_model(np.zeros(ncol), full, -free, free, col_lo, col_hi)
         self._rows = rows
         self._full = full
         self._witnesses = np.zeros((ncol, 0))  # earlier witnesses, one per column
@@ -180,13 +174,21 @@ class KinematicModel:
         self._cache: dict[bytes, np.ndarray | None] = {}
         self._query_cache: dict[tuple, np.ndarray | None] = {}  # by the query as given
         self.lp_count = 0
-        self.clock = LPClock()
 
     def release(self) -> None:
-        """Give the HiGHS instance back for reuse (:func:`~cagegrasp.quality.lp.release_highs`);
+        """Give the solver back (a HiGHS instance goes to the next model);
         the model cannot be queried after this (cached answers excepted)."""
-        release_highs(self._h)
-        self._h = None
+        self._h.release()
+
+    @property
+    def clock(self):
+        """Time inside the solver (:class:`~cagegrasp.quality.lp.LPClock`)."""
+        return self._h.clock
+
+    @property
+    def fallbacks(self) -> int:
+        """LPs the solver could not settle and HiGHS solved instead."""
+        return self._h.fallbacks
 
     @property
     def code_width(self) -> int:
@@ -240,10 +242,10 @@ class KinematicModel:
             if changed.size:
                 idx = changed.astype(np.int32)
                 sel = codes[changed]
-                self._h.changeRowsBounds(len(idx), idx, _ROW_LO[sel], _ROW_HI[sel])
+                self._h.set_rows_bounds(idx, _ROW_LO[sel], _ROW_HI[sel])
                 self._codes = codes.copy()
             self.lp_count += 1
-            res = read_result(self._h, want_x=True, clock=self.clock)
+            res = self._h.solve(want_x=True)
             x = res.x if res.status == LPStatus.OPTIMAL else None
             if x is not None and self.max_witnesses > 0:
                 self._keep_witness(x)
@@ -293,7 +295,7 @@ class KinematicModel:
 
         A certificate ``y`` has ``A^T y = 0`` on the free columns, so every ``x`` gives
         ``y . (A x) = 0``; if every ``s`` within the bounds has ``y . s >= L(y) > 0`` no ``x``
-        meets them.  That is the proof HiGHS gives for an infeasible LP (its dual ray), applied
+        meets them.  That is the proof a simplex gives for an infeasible LP (its dual ray), applied
         to the new bounds, with the margin :data:`~cagegrasp.quality.tolerances.CERTIFICATE_MARGIN`.
         """
         if not self._certificates.shape[0]:
@@ -302,13 +304,13 @@ class KinematicModel:
         return bool((bound > self._cert_margins).any())
 
     def _keep_certificate(self, codes: np.ndarray) -> None:
-        """Keep HiGHS's dual ray of the query just found infeasible, signed so that it refutes
+        """Keep the solver's dual ray of the query just found infeasible, signed so that it refutes
         it, if it is one to the tolerances (entries at rounding level dropped first, then the
         ray checked again: :data:`~cagegrasp.quality.tolerances.CERTIFICATE_ROUNDING`)."""
-        _, has_ray, ray = self._h.getDualRay()
-        if not has_ray:
+        ray = self._h.dual_ray()
+        if ray is None:
             return
-        y = np.asarray(ray, dtype=float)[None, :]
+        y = np.array(ray, dtype=float)[None, :]
         # entries at rounding level (on rows whose bound is infinite they would void it)
         y[np.abs(y) <= tol.CERTIFICATE_ROUNDING * np.abs(y).max(initial=0.0)] = 0.0
         size = float(np.abs(y).sum())

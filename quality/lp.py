@@ -1,7 +1,22 @@
-"""Thin layer over highspy: silent HiGHS instances, dense one-shot LPs and status mapping.
+"""The LP solvers of the measure: persistent models from a table of backends, and HiGHS.
 
 Every LP of the measure goes through here, so that options (tolerances, no presolve, one
-thread) and the reading of HiGHS's model status are decided once.
+thread) and the reading of a solver's status are decided once.
+
+* :func:`new_model` builds a persistent LP (``min c^T x``, ``row_lo <= A x <= row_hi``,
+  column bounds) that the fast path re-solves after small changes, from a backend picked by
+  name in :data:`BACKENDS` (qpsolvers' table of solvers is the model):
+
+  - ``"compiled"`` (the default): the dense bounded-variable simplex of the compiled core
+    (``quality/cpp/simplex.cpp``), warm started from the last basis or a given one.  An LP it
+    cannot settle (its iteration limit, or an answer that fails its check on a fresh
+    factorisation) is solved again from scratch by HiGHS: the fallback, counted in
+    :attr:`LPModel.fallbacks` and in the result's stats;
+  - ``"highs"``: a HiGHS instance, the fallbacks of :func:`read_result` included.
+
+  The environment variable ``CAGEGRASP_LP`` names another default (tests use it to hold
+  the two equal).
+* :func:`solve_dense` solves one LP cold with HiGHS: the reference path's solver.
 """
 
 from __future__ import annotations
@@ -21,12 +36,16 @@ except ImportError:  # pragma: no cover - other highspy layouts
 import highspy
 
 __all__ = [
+    "BACKENDS",
     "INF",
     "LPClock",
+    "LPModel",
     "LPResult",
     "LPStatus",
+    "default_backend",
     "dense_lp",
     "new_highs",
+    "new_model",
     "read_result",
     "release_highs",
     "solve_dense",
@@ -281,3 +300,233 @@ def _finite_or_inf(v) -> np.ndarray:
     v[v == np.inf] = INF
     v[v == -np.inf] = -INF
     return v
+
+
+# -- persistent models ------------------------------------------------------------------------
+
+
+class LPModel:
+    """A persistent LP, ``min c^T x`` s.t. ``row_lo <= A x <= row_hi``, ``col_lo <= x <=
+    col_hi``, that keeps its basis between solves; made by :func:`new_model`.
+
+    Infinite bounds are ``numpy.inf``.  Changes keep the basis (a warm start); ``basis()``
+    returns an opaque snapshot that ``set_basis`` restores on the same model.
+
+    Attributes
+    ----------
+    clock : LPClock
+        Time inside the solver and the runs.
+    fallbacks : int
+        LPs the backend could not settle and HiGHS solved instead (compiled backend only).
+    """
+
+    name = ""
+
+    def set_coeff(self, row: int, col: int, value: float) -> None:
+        raise NotImplementedError
+
+    def set_rows_bounds(self, rows: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def set_col_bounds(self, col: int, lo: float, hi: float) -> None:
+        raise NotImplementedError
+
+    def set_cost(self, col: int, value: float) -> None:
+        raise NotImplementedError
+
+    def set_costs(self, cols: np.ndarray, values: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def basis(self):
+        raise NotImplementedError
+
+    def set_basis(self, basis) -> None:
+        raise NotImplementedError
+
+    def solve(self, want_x: bool = False, sense: float = 1.0, want_duals: bool = False):
+        """Solve from the current basis: an :class:`LPResult` (``value`` times ``sense``)."""
+        raise NotImplementedError
+
+    def dual_ray(self) -> np.ndarray | None:
+        """After an infeasible solve: a vector ``y`` over the rows with ``y^T A = 0`` on the
+        free columns and ``y . s`` of one sign over the row bounds (either sign), or
+        ``None``."""
+        raise NotImplementedError
+
+    def release(self) -> None:
+        """The model will not be solved again (a HiGHS instance goes back for reuse)."""
+
+
+class HighsModel(LPModel):
+    """:class:`LPModel` on a HiGHS instance (:func:`new_highs`)."""
+
+    name = "highs"
+
+    def __init__(self, cost, a, row_lo, row_hi, col_lo, col_hi, lp=None):
+        self._lp = lp if lp is not None else dense_lp(cost, a, row_lo, row_hi, col_lo, col_hi)
+        self._h = new_highs()
+        self._h.passModel(self._lp)
+        self.clock = LPClock()
+        self.fallbacks = 0
+
+    def set_coeff(self, row, col, value):
+        self._h.changeCoeff(row, col, value)
+
+    def set_rows_bounds(self, rows, lo, hi):
+        lo = np.where(lo == -np.inf, -INF, lo)
+        hi = np.where(hi == np.inf, INF, hi)
+        self._h.changeRowsBounds(len(rows), np.asarray(rows, dtype=np.int32), lo, hi)
+
+    def set_col_bounds(self, col, lo, hi):
+        self._h.changeColBounds(col, -INF if lo == -np.inf else lo, INF if hi == np.inf else hi)
+
+    def set_cost(self, col, value):
+        self._h.changeColCost(col, value)
+
+    def set_costs(self, cols, values):
+        self._h.changeColsCost(len(cols), np.asarray(cols, dtype=np.int32), values)
+
+    def basis(self):
+        return self._h.getBasis()
+
+    def set_basis(self, basis):
+        self._h.setBasis(basis)
+
+    def solve(self, want_x=False, sense=1.0, want_duals=False):
+        return read_result(
+            self._h, want_x=want_x, sense=sense, clock=self.clock, want_duals=want_duals
+        )
+
+    def dual_ray(self):
+        _, has_ray, ray = self._h.getDualRay()
+        return np.asarray(ray, dtype=float) if has_ray else None
+
+    def release(self):
+        release_highs(self._h)
+        self._h = None
+
+
+class CompiledModel(LPModel):
+    """:class:`LPModel` on the compiled core's dense simplex (``quality/cpp/simplex.hpp``),
+    with HiGHS as the fallback for an LP it cannot settle."""
+
+    name = "compiled"
+
+    def __init__(self, cost, a, row_lo, row_hi, col_lo, col_hi, lp=None):
+        from cagegrasp.quality import _core
+
+        self._core = _core
+        self._m = _core.DenseLP(
+            np.asarray(a, dtype=float),
+            np.asarray(cost, dtype=float),
+            np.asarray(col_lo, dtype=float),
+            np.asarray(col_hi, dtype=float),
+            np.asarray(row_lo, dtype=float),
+            np.asarray(row_hi, dtype=float),
+        )
+        self._m.primal_tol = tol.LP_FEASIBILITY_TOL
+        self._m.dual_tol = tol.LP_FEASIBILITY_TOL
+        self._m.iteration_limit = tol.LP_ITERATION_LIMIT
+        self.clock = LPClock()
+        self.fallbacks = 0
+        self._ray = None
+        m = self._m
+        self.set_coeff = m.set_coeff
+        self.set_rows_bounds = m.set_rows_bounds
+        self.set_col_bounds = m.set_col_bounds
+        self.set_cost = m.set_cost
+        self.set_costs = m.set_costs
+        self.basis = m.basis
+        self.set_basis = m.set_basis
+
+    def solve(self, want_x=False, sense=1.0, want_duals=False):
+        m, clock = self._m, self.clock
+        t0 = time.perf_counter()
+        status = m.solve()
+        clock.seconds += time.perf_counter() - t0
+        clock.runs += 1
+        core = self._core
+        self._ray = None
+        if status == core.OPTIMAL:
+            x = m.col_values() if want_x else None
+            value = sense * m.objective
+            if want_duals:
+                return LPResult(
+                    LPStatus.OPTIMAL, value, x, m.row_duals().tolist(), m.col_duals().tolist()
+                )
+            return LPResult(LPStatus.OPTIMAL, value, x)
+        if status == core.INFEASIBLE:
+            self._ray = m.dual_ray()
+            return LPResult(LPStatus.INFEASIBLE)
+        if status == core.UNBOUNDED:
+            return LPResult(LPStatus.UNBOUNDED)
+        return self._fallback(want_x, sense, want_duals)
+
+    def _fallback(self, want_x, sense, want_duals):
+        """The LP as it stands, solved cold by HiGHS (the basis is started afresh)."""
+        self.fallbacks += 1
+        a, cost, col_lo, col_hi, row_lo, row_hi = self._m.model_arrays()
+        h = _shared_highs()
+        h.passModel(dense_lp(cost, a, row_lo, row_hi, col_lo, col_hi))
+        res = read_result(h, want_x=want_x, sense=sense, clock=self.clock, want_duals=want_duals)
+        if res.status == LPStatus.INFEASIBLE:
+            _, has_ray, ray = h.getDualRay()
+            self._ray = np.asarray(ray, dtype=float) if has_ray else None
+        self._m.reset_basis()
+        return res
+
+    def dual_ray(self):
+        return self._ray
+
+
+def _compiled_available() -> bool:
+    try:
+        from cagegrasp.quality import _core  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+#: The backends of :func:`new_model`, by name.
+BACKENDS = {"compiled": CompiledModel, "highs": HighsModel}
+
+
+def default_backend() -> str:
+    """The backend :func:`new_model` uses: ``CAGEGRASP_LP`` if set, else ``"compiled"``."""
+    import os
+
+    name = os.environ.get("CAGEGRASP_LP", "compiled")
+    if name not in BACKENDS:
+        raise SolverError(f"CAGEGRASP_LP must be one of {', '.join(BACKENDS)}, got {name!r}")
+    if name == "compiled" and not _compiled_available():
+        raise SolverError(
+            "the compiled core (cagegrasp.quality._core) is not built: reinstall the package "
+            "with `pip install .` (it needs a C++17 compiler), or set CAGEGRASP_LP=highs"
+        )
+    return name
+
+
+def new_model(
+    cost: np.ndarray,
+    a: np.ndarray,
+    row_lo: np.ndarray,
+    row_hi: np.ndarray,
+    col_lo: np.ndarray,
+    col_hi: np.ndarray,
+    backend: str | None = None,
+) -> LPModel:
+    """A persistent LP ``min cost^T x`` s.t. ``row_lo <= a x <= row_hi`` and the column
+    bounds (``numpy.inf`` for none), on ``backend`` (default :func:`default_backend`).
+
+    Parameters
+    ----------
+    cost : ndarray, shape (n,)
+    a : ndarray, shape (m, n)
+    row_lo, row_hi : ndarray, shape (m,)
+    col_lo, col_hi : ndarray, shape (n,)
+    backend : {"compiled", "highs"}, optional
+    """
+    name = backend or default_backend()
+    if name not in BACKENDS:
+        raise SolverError(f"LP backend must be one of {', '.join(BACKENDS)}, got {name!r}")
+    return BACKENDS[name](cost, a, row_lo, row_hi, col_lo, col_hi)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.directions import direction_label
 from cagegrasp.quality.tolerances import GAP_TOL
 
@@ -79,8 +80,10 @@ class SolveStats:
     was solved) and ``nodes_cut`` (nodes that the cuts of earlier LPs bounded below their
     parent's bound before their own LP, :mod:`cagegrasp.quality.cuts`) by the fast path
     only.  ``time_modes_s`` is model set-up (fast) or the feasibility of every mode
-    (enumerate).  ``time_lp_s`` is the time inside HiGHS (fast path; the rest of
-    ``time_total_s`` is Python around it).
+    (enumerate).  ``time_lp_s`` is the time inside the LP solver (fast path; the rest of
+    ``time_total_s`` is Python around it).  ``lp_backend`` names the fast path's LP solver
+    (:data:`cagegrasp.quality.lp.BACKENDS`) and ``lp_fallbacks`` counts the LPs it could not
+    settle, which HiGHS solved instead (0 for ``highs`` and ``enumerate``).
     """
 
     modes_total: int = 0
@@ -95,6 +98,8 @@ class SolveStats:
     time_directions_s: float = 0.0
     time_total_s: float = 0.0
     time_lp_s: float | None = None
+    lp_backend: str | None = None
+    lp_fallbacks: int = 0
 
     def set_times(self, start: float, modes: float, holds: float, end: float) -> None:
         """Fill the timings from ``time.perf_counter()`` marks."""
@@ -114,7 +119,9 @@ class SolveStats:
                 "search_nodes_cut": self.nodes_cut,
                 "lp_kinematic": self.lp_kinematic,
                 "lp_force": self.lp_force,
+                "lp_fallbacks": self.lp_fallbacks,
             },
+            "lp_backend": self.lp_backend,
             "timings": {
                 "modes_s": self.time_modes_s,
                 "holds_s": self.time_holds_s,
@@ -203,12 +210,15 @@ class RobustnessResult:
 
     @property
     def weakest(self) -> int | None:
-        """Index of the direction with the smallest ``z_i`` (first of ties); ``None`` when the
-        grasp does not hold or every direction is blocked."""
+        """Index of the direction with the smallest ``z_i`` (the first of those within
+        :data:`~cagegrasp.quality.tolerances.WEAKEST_TIE_RTOL` of it, so that symmetric
+        directions whose values differ in the last digits do not swap with the solver);
+        ``None`` when the grasp does not hold or every direction is blocked."""
         v = self.values
         if v is None or not np.isfinite(v).any():
             return None
-        return int(np.argmin(v))
+        low = float(v.min())
+        return int(np.flatnonzero(v <= low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low)))[0])
 
     @property
     def gaps(self) -> list[int]:

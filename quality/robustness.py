@@ -16,7 +16,9 @@ and ``z = min_i z_i``.  The fast path gives the same answers as the literal enum
    :func:`_segment_covers` and :func:`_sweep`) come first, and only then does the gap check
    sweep, with a two-copy LP that asks for the largest ``zeta`` of a mode that also admits
    the current one;
-5. one HiGHS model per grasp is re-solved with changed bounds and coefficients (warm start).
+5. one persistent LP model per grasp and kind (:func:`cagegrasp.quality.lp.new_model`: the
+   compiled simplex by default) is re-solved with changed bounds and coefficients (warm
+   start).
 """
 
 from __future__ import annotations
@@ -251,6 +253,8 @@ def _fast_with(
     stats.lp_kinematic = search.kinematic_lp_count
     stats.lp_force = sum(m.lp_count for m in models.all())
     stats.time_lp_s = sum(m.clock.seconds for m in models.all()) + search.kinematic_lp_seconds
+    stats.lp_fallbacks = sum(m.fallbacks for m in models.all()) + search.kinematic_fallbacks
+    stats.lp_backend = force.backend
     stats.set_times(t_start, t_modes, t_holds, time.perf_counter())
     return RobustnessResult(
         holds=holds,

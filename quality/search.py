@@ -260,6 +260,11 @@ class ModeSearch:
         return 0 if self._kinematic is None else self._kinematic.lp_count
 
     @property
+    def kinematic_fallbacks(self) -> int:
+        """Kinematic LPs the solver could not settle and HiGHS solved instead."""
+        return 0 if self._kinematic is None else self._kinematic.fallbacks
+
+    @property
     def kinematic_lp_seconds(self) -> float:
         """Seconds inside HiGHS for the kinematic LPs."""
         return 0.0 if self._kinematic is None else self._kinematic.clock.seconds

@@ -69,3 +69,9 @@ CUT_MARGIN = 1e-6
 #: the cut.  At 1e-3 the benchmark's grasps keep every useful cut (the same LP counts as with
 #: none left out).
 CUT_MIN_COSINE = 1e-3
+
+#: Relative difference under which two directions' values count as tied when the weakest
+#: direction is named (the first of the tied ones is): the two solution paths and the two LP
+#: backends give symmetric directions values that differ in the last digits (1e-15 relative
+#: on Table 1), far below the 1e-6 agreement required of them.
+WEAKEST_TIE_RTOL = 1e-9

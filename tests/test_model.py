@@ -189,8 +189,11 @@ def test_kinematic_queries_reuse_certificates_and_stay_exact():
 
 def test_reused_highs_instances_give_the_same_answers(monkeypatch):
     """HiGHS instances go back to a pool after each evaluation and serve the next: the
-    answers (values, modes, counts) are those of fresh instances, in any order."""
+    answers (values, modes, counts) are those of fresh instances, in any order (the
+    ``highs`` backend: the compiled one keeps no pool)."""
     import cagegrasp.quality.lp as lp
+
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
 
     rng = np.random.default_rng(7)
     grasps = [random_grasp(rng, 3, 3) for _ in range(4)] + [square_case("fig2a").grasp]

@@ -1,0 +1,131 @@
+// A dense bounded-variable simplex for the small LPs of the robustness measure.
+//
+//     minimise    c^T x
+//     subject to  row_lo <= A x <= row_hi,   col_lo <= x <= col_hi
+//
+// A is dense, m x n (row-major), m and n up to a few hundred; bounds may be +-infinity.
+// Every row gets a logical variable r_i = a_i x with the row's bounds, so the constraints
+// are [A  -I] (x, r) = 0 and a basis is m of the n + m variables.  The basis inverse is kept
+// explicitly (m x m) and updated by the rank-one product form at every pivot; it is
+// recomputed from scratch (LU with partial pivoting) every REFACTOR_EVERY pivots and before
+// any answer is given, and the answer is checked again on the recomputed values.
+//
+// Algorithms: from a dual feasible basis (the common case of a warm start after row bounds
+// were tightened) the dual simplex; otherwise a composite primal phase 1 (minimise the sum
+// of infeasibilities, stopping at each violated bound) then the primal simplex.  Both use
+// Dantzig pricing with a two-pass (Harris) ratio test and switch to Bland's smallest-index
+// rule after a run of degenerate pivots, which cannot cycle.
+//
+// Certificates: an infeasible LP found by the dual simplex gives the row of B^-1 of the
+// leaving variable; one found by phase 1 its duals: in both cases a vector y over the rows
+// with y^T A = 0 on the free columns and y . s > 0 for every s within the row bounds (up to
+// the tolerances).  Duals follow HiGHS's convention: col_dual = c - A^T row_dual.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace cagegrasp {
+
+enum class LPStatus : int { Optimal = 0, Infeasible = 1, Unbounded = 2, NotSolved = 3 };
+
+// Nonbasic variables sit at a bound (or at zero when free); basic ones are in the basis.
+enum VarStatus : std::int8_t { kBasic = 0, kAtLower = 1, kAtUpper = 2, kAtZero = 3 };
+
+struct SimplexOptions {
+  double primal_tol = 1e-9;     // feasibility of a bound (absolute, in the units of the row)
+  double dual_tol = 1e-9;       // optimality of a reduced cost
+  double pivot_tol = 1e-9;      // smallest |alpha| accepted as a pivot
+  int iteration_limit = 20000;  // per solve; past it the status is NotSolved
+};
+
+// A snapshot of a basis with its inverse, to restart a solve of the same model from it
+// without a factorisation (the inverse is reused while the matrix is unchanged since).
+struct Basis {
+  std::vector<std::int8_t> status;  // n + m
+  std::vector<int> head;            // m
+  std::vector<double> binv;         // m x m, empty if none was valid
+  long matrix_version = -1;
+  int since_refactor = 0;  // product-form updates in binv
+};
+
+class DenseLP {
+ public:
+  DenseLP(int m, int n, const double* a_rowmajor, const double* cost, const double* col_lo,
+          const double* col_hi, const double* row_lo, const double* row_hi);
+
+  int num_rows() const { return m_; }
+  int num_cols() const { return n_; }
+
+  // -- model changes (the basis is kept; it is repaired on the next solve if need be) --
+  void set_coeff(int row, int col, double value);
+  void set_row_bounds(int row, double lo, double hi);
+  void set_col_bounds(int col, double lo, double hi);
+  void set_cost(int col, double value);
+  double coeff(int row, int col) const { return a_[static_cast<std::size_t>(row) * n_ + col]; }
+  double cost(int col) const { return c_[col]; }
+  double lower(int var) const { return lo_[var]; }  // var < n: a column, else row var - n
+  double upper(int var) const { return hi_[var]; }
+
+  // -- basis: one status per variable (columns, then rows) --
+  std::vector<std::int8_t> basis() const;
+  Basis snapshot() const;
+  bool restore(const Basis& b);  // as set_basis, reusing the inverse when it still holds
+  // Start the next solve from this basis.  A basis of the wrong size, with the wrong number
+  // of basic variables or singular is replaced by the slack basis (returns false).
+  bool set_basis(const std::vector<std::int8_t>& status);
+  void reset_basis();  // the slack basis: every logical basic
+
+  // -- solving --
+  LPStatus solve();
+  LPStatus status() const { return status_; }
+  double objective() const { return objective_; }
+  const std::vector<double>& x() const { return x_; }  // all n + m variables
+  std::vector<double> col_values() const;
+  std::vector<double> row_duals() const;  // y, m
+  std::vector<double> col_duals() const;  // c - A^T y, n
+  bool has_dual_ray() const { return !ray_.empty(); }
+  const std::vector<double>& dual_ray() const { return ray_; }  // over the rows, m
+  int iterations() const { return iterations_; }  // of the last solve
+  long total_iterations() const { return total_iterations_; }
+  SimplexOptions options;
+
+ private:
+  // the full matrix [A -I]: column j as a dense vector, or the product with a row vector
+  void column(int j, double* out) const;
+  double row_times_column(const double* y, int j) const;
+  bool factor();  // B^-1 from scratch; false if singular
+  void compute_primal();
+  void compute_duals(const std::vector<double>& cost_full);
+  void pivot(int r, int q, const std::vector<double>& alpha_q);
+  double nonbasic_value(int j) const;
+  void place_nonbasic(int j);  // status and value at a bound of j
+  bool primal_feasible() const;
+  bool dual_feasible_or_flip();  // flips boxed nonbasics of the wrong sign
+  bool dual_feasible_check() const;
+  LPStatus primal(bool phase1);
+  LPStatus dual();
+
+  int m_, n_;
+  std::vector<double> a_;     // m x n, row-major
+  std::vector<double> c_;     // n + m (rows cost 0)
+  std::vector<double> lo_, hi_;  // n + m
+  std::vector<std::int8_t> status_var_;  // n + m
+  std::vector<int> head_;     // m: basic variable of each basis position
+  std::vector<int> pos_;      // n + m: basis position or -1
+  std::vector<double> binv_;  // m x m, row-major
+  std::vector<double> x_;     // n + m
+  std::vector<double> y_;     // m
+  std::vector<double> d_;     // n + m reduced costs
+  std::vector<double> ray_;
+  LPStatus status_ = LPStatus::NotSolved;
+  double objective_ = 0.0;
+  int iterations_ = 0;
+  long total_iterations_ = 0;
+  int since_refactor_ = 0;
+  bool basis_valid_ = false;  // binv_ matches head_
+  long matrix_version_ = 0;   // bumped by every change of A
+};
+
+}  // namespace cagegrasp

@@ -1,0 +1,18 @@
+"""Build of the compiled core (``cagegrasp.quality._core``, C++17, pybind11).
+
+Everything else about the package is in ``pyproject.toml``; setuptools reads both.  The
+sources live beside the Python module they serve, in ``quality/cpp/``.
+"""
+
+from pybind11.setup_helpers import Pybind11Extension
+from setuptools import setup
+
+core = Pybind11Extension(
+    "cagegrasp.quality._core",
+    sources=["quality/cpp/module.cpp", "quality/cpp/simplex.cpp"],
+    include_dirs=["quality/cpp"],
+    cxx_std=17,
+    extra_compile_args=["-O2"],
+)
+
+setup(ext_modules=[core])
