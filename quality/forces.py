@@ -23,15 +23,25 @@ start; :func:`cagegrasp.quality.lp.new_model`).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
+from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.cuts import WrenchCuts
 from cagegrasp.quality.grasp import Grasp
-from cagegrasp.quality.lp import LPResult, new_model
+from cagegrasp.quality.lp import (
+    LPClock,
+    LPResult,
+    LPStatus,
+    default_backend,
+    highs_fallback,
+    new_model,
+)
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
 from cagegrasp.quality.modes import FREE, code_bounds
 
-__all__ = ["ForceModel", "force_lp_matrices"]
+__all__ = ["CompiledForceModel", "ForceModel", "force_lp_matrices", "force_model"]
 
 
 def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
@@ -120,7 +130,7 @@ class ForceModel:
             a = a1 if self.copies == 1 else np.kron(np.eye(self.copies), a1)
             data = (cost, a, row_lo, row_hi, np.zeros(ncol), np.full(ncol, np.inf))
         self._data = data
-        self._h = new_model(*data)
+        self._make_solver(data)
         self._tan_rows = (nw + nb + np.arange(nt_rows)).astype(np.int32)
         self._copy_offsets = (nrow1 * np.arange(self.copies)).astype(np.int32)
         self._sense = 1.0  # +1: maximise zeta, -1: minimise zeta
@@ -141,11 +151,14 @@ class ForceModel:
         else:
             self.cuts = None
 
+    def _make_solver(self, data) -> None:
+        self._h = new_model(*data)
+
     def like(self, copies: int = 1) -> ForceModel:
         """A new model of the same grasp, as first built (every mode free, no direction),
         sharing this one's matrices (and its LP when ``copies`` agree): cheaper than building
         it from the grasp."""
-        return ForceModel(self.grasp, copies, _like=self)
+        return type(self)(self.grasp, copies, _like=self)
 
     def release(self) -> None:
         """Give the solver back (a HiGHS instance goes to the next model); the model cannot
@@ -266,3 +279,115 @@ class ForceModel:
         """``T^T C k`` of each copy for a solution ``x``: shape (copies, M (d-1)), N."""
         k = x.reshape(self.copies, self._ncol1)[:, 1:]
         return k @ self.matrices["tangential"].T
+
+
+class CompiledForceModel(ForceModel):
+    """:class:`ForceModel` on the compiled core's ``ForceLP`` (``quality/cpp/force_lp.hpp``):
+    the same LP, layout and interface, with the direction, mode and bound changes and the
+    least-force solve in C++.  An LP the compiled simplex cannot settle is solved by HiGHS
+    (:func:`~cagegrasp.quality.lp.highs_fallback`) and counted in :attr:`fallbacks`."""
+
+    def _make_solver(self, data) -> None:
+        from cagegrasp.quality import _core
+
+        cost, a, row_lo, row_hi, col_lo, col_hi = data
+        self._core = _core
+        self._f = _core.ForceLP(
+            self.copies,
+            self._nw,
+            self._nb,
+            self._nt,
+            self._r,
+            a,
+            cost,
+            col_lo,
+            col_hi,
+            row_lo,
+            row_hi,
+            self.scaling,
+            self.matrices["tangential"],
+        )
+        self._f.primal_tol = tol.LP_FEASIBILITY_TOL
+        self._f.dual_tol = tol.LP_FEASIBILITY_TOL
+        self._f.iteration_limit = tol.LP_ITERATION_LIMIT
+        self._h = None
+        self._clock = LPClock()
+        self._fallbacks = 0
+        self.basis = self._f.basis
+        self.set_basis = self._f.set_basis
+
+    def release(self) -> None:
+        """Nothing to give back (the compiled model is freed with this object)."""
+
+    @property
+    def clock(self) -> LPClock:
+        return self._clock
+
+    @property
+    def fallbacks(self) -> int:
+        return self._fallbacks
+
+    @property
+    def backend(self) -> str:
+        return "compiled"
+
+    def set_direction(self, l_i: np.ndarray) -> None:
+        self._f.set_direction(np.asarray(l_i, dtype=float))
+        values = self._f.direction_list()
+        if values != self._direction_list:  # the same object until the direction changes
+            self._direction_list = values
+
+    def set_codes(self, codes: np.ndarray) -> None:
+        if codes is self._codes:
+            return
+        self._f.set_codes(codes)
+        self._codes = codes
+
+    def set_zeta_bounds(self, lower: float, upper: float, copy: int = -1) -> None:
+        copy = copy % self.copies
+        self._f.set_zeta_bounds(lower, upper, copy)
+        self._zeta_bounds[copy] = (lower, upper)
+
+    def set_sense(self, maximize: bool) -> None:
+        self._f.set_sense(maximize)
+        self._sense = 1.0 if maximize else -1.0
+
+    def solve(self, want_x: bool = False, keep_cut: bool = False) -> LPResult:
+        self.lp_count += 1
+        f, clock = self._f, self._clock
+        t0 = time.perf_counter()
+        status = f.solve()
+        clock.seconds += time.perf_counter() - t0
+        clock.runs += 1
+        want_duals = keep_cut and self.copies == 1 and self.cuts is not None and self.cuts.keeping
+        core = self._core
+        if status == core.OPTIMAL:
+            res = LPResult(LPStatus.OPTIMAL, f.value, f.col_values() if want_x else None)
+            if want_duals:
+                lp = f.lp
+                self.cuts.add(lp.row_duals().tolist(), lp.col_duals()[1:].tolist())
+            return res
+        if status == core.INFEASIBLE:
+            return LPResult(LPStatus.INFEASIBLE)
+        if status == core.UNBOUNDED:
+            return LPResult(LPStatus.UNBOUNDED)
+        self._fallbacks += 1
+        res, _ = highs_fallback(f.lp, want_x, -self._sense, want_duals, clock)
+        if want_duals and res.row_dual is not None:
+            self.cuts.add(res.row_dual, res.col_dual[1:])
+        return res
+
+    def solve_least_force(self, zeta: float) -> np.ndarray | None:
+        self.lp_count += 1
+        return self._f.least_force(zeta)
+
+    def tangential_forces(self, x: np.ndarray) -> np.ndarray:
+        return self._f.tangential_forces(x)
+
+
+def force_model(grasp: Grasp, copies: int = 1) -> ForceModel:
+    """The force LP of a grasp on the LP backend in use
+    (:func:`~cagegrasp.quality.lp.default_backend`): :class:`CompiledForceModel` for
+    ``"compiled"``, else :class:`ForceModel`."""
+    cls = CompiledForceModel if default_backend() == "compiled" else ForceModel
+    return cls(grasp, copies)

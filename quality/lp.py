@@ -44,6 +44,7 @@ __all__ = [
     "LPStatus",
     "default_backend",
     "dense_lp",
+    "highs_fallback",
     "new_highs",
     "new_model",
     "read_result",
@@ -463,20 +464,33 @@ class CompiledModel(LPModel):
         return self._fallback(want_x, sense, want_duals)
 
     def _fallback(self, want_x, sense, want_duals):
-        """The LP as it stands, solved cold by HiGHS (the basis is started afresh)."""
         self.fallbacks += 1
-        a, cost, col_lo, col_hi, row_lo, row_hi = self._m.model_arrays()
-        h = _shared_highs()
-        h.passModel(dense_lp(cost, a, row_lo, row_hi, col_lo, col_hi))
-        res = read_result(h, want_x=want_x, sense=sense, clock=self.clock, want_duals=want_duals)
-        if res.status == LPStatus.INFEASIBLE:
-            _, has_ray, ray = h.getDualRay()
-            self._ray = np.asarray(ray, dtype=float) if has_ray else None
-        self._m.reset_basis()
+        res, self._ray = highs_fallback(self._m, want_x, sense, want_duals, self.clock)
         return res
 
     def dual_ray(self):
         return self._ray
+
+
+def highs_fallback(dense, want_x: bool, sense: float, want_duals: bool, clock: LPClock):
+    """An LP of the compiled core (a ``_core.DenseLP``) that it could not settle, as it
+    stands, solved cold by HiGHS; the compiled model's basis is started afresh.
+
+    Returns
+    -------
+    (LPResult, ray)
+        ``ray``: HiGHS's dual ray when infeasible (over the rows), else ``None``.
+    """
+    a, cost, col_lo, col_hi, row_lo, row_hi = dense.model_arrays()
+    h = _shared_highs()
+    h.passModel(dense_lp(cost, a, row_lo, row_hi, col_lo, col_hi))
+    res = read_result(h, want_x=want_x, sense=sense, clock=clock, want_duals=want_duals)
+    ray = None
+    if res.status == LPStatus.INFEASIBLE:
+        _, has_ray, values = h.getDualRay()
+        ray = np.asarray(values, dtype=float) if has_ray else None
+    dense.reset_basis()
+    return res, ray
 
 
 def _compiled_available() -> bool:

@@ -31,7 +31,7 @@ import numpy as np
 from cagegrasp.errors import InputError, SolverError
 from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.directions import parse_directions
-from cagegrasp.quality.forces import ForceModel
+from cagegrasp.quality.forces import ForceModel, force_model
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
 from cagegrasp.quality.lp import LPStatus
@@ -111,7 +111,7 @@ class _Models:
 
     def __init__(self, grasp: Grasp):
         self.grasp = grasp
-        self.force = ForceModel(grasp)
+        self.force = force_model(grasp)
         self._low: ForceModel | None = None
         self._probe: ForceModel | None = None
         self._pair: ForceModel | None = None

@@ -9,6 +9,8 @@ infeasibility certificates checked against their definitions.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -232,3 +234,53 @@ def test_the_backends_give_the_same_measure(monkeypatch):
     monkeypatch.setenv("CAGEGRASP_LP", "gurobi")
     with pytest.raises(SolverError, match="CAGEGRASP_LP must be one of"):
         robustness(grasps[0], "paper")
+
+
+def test_the_compiled_force_model_follows_the_python_one(monkeypatch):
+    """The same sequence of directions, modes, bounds on zeta, senses and least-force solves
+    on ``CompiledForceModel`` and on ``ForceModel`` over HiGHS: the same statuses, optima
+    (1e-7 relative) and tangential forces of the least-force points."""
+    from cagegrasp.quality.directions import parse_directions
+    from cagegrasp.quality.forces import CompiledForceModel, ForceModel
+
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    rng = np.random.default_rng(9)
+    for dimension, contacts in [(2, 3), (3, 3), (3, 4)]:
+        g = random_grasp(rng, dimension, contacts)
+        dirs = parse_directions("paper", dimension)
+        fast, ref = CompiledForceModel(g), ForceModel(g)
+        pair_fast, pair_ref = fast.like(copies=2), ref.like(copies=2)
+        assert isinstance(pair_fast, CompiledForceModel) and pair_fast.copies == 2
+        nt = fast.matrices["tangential"].shape[0]
+        for step in range(40):
+            l_i = dirs[rng.integers(len(dirs))]
+            codes = rng.integers(0, 4, size=nt).astype(np.int8)
+            lower = 0.0 if rng.random() < 0.7 else float(rng.random())
+            cap = 1e6 if rng.random() < 0.8 else np.inf
+            for model in (fast, ref, pair_fast, pair_ref):
+                model.set_direction(l_i)
+                model.set_codes(codes)
+                model.set_sense(maximize=step % 5 != 0)
+                model.set_zeta_bounds(lower, cap)
+            for c, r in ((fast, ref), (pair_fast, pair_ref)):
+                if c.copies == 2:
+                    for model in (c, r):
+                        model.set_zeta_bounds(lower, lower, copy=0)
+                a, b = c.solve(want_x=True), r.solve(want_x=True)
+                assert a.status == b.status
+                if a.status != LPStatus.OPTIMAL:
+                    continue
+                assert a.value == pytest.approx(b.value, rel=1e-7, abs=1e-7)
+                assert c.zeta_bounds() == r.zeta_bounds()
+                if math.isfinite(cap):
+                    xa, xb = c.solve_least_force(a.value), r.solve_least_force(b.value)
+                    assert (xa is None) == (xb is None)
+                    if xa is not None:  # the least total force is unique in value
+                        ka = xa.reshape(c.copies, -1)[:, 1:].sum()
+                        kb = xb.reshape(r.copies, -1)[:, 1:].sum()
+                        assert ka == pytest.approx(kb, rel=1e-6, abs=1e-7)
+                        np.testing.assert_allclose(
+                            c.tangential_forces(xa),
+                            xa.reshape(c.copies, -1)[:, 1:] @ c.matrices["tangential"].T,
+                            atol=1e-12 * max(1.0, float(np.abs(xa).max())),
+                        )
