@@ -9,7 +9,12 @@ from setuptools import setup
 
 core = Pybind11Extension(
     "cagegrasp.quality._core",
-    sources=["quality/cpp/module.cpp", "quality/cpp/simplex.cpp"],
+    sources=[
+        "quality/cpp/module.cpp",
+        "quality/cpp/simplex.cpp",
+        "quality/cpp/kinematics.cpp",
+        "quality/cpp/bind_kinematics.cpp",
+    ],
     include_dirs=["quality/cpp"],
     cxx_std=17,
     extra_compile_args=["-O2"],

@@ -25,11 +25,14 @@ import itertools
 
 import numpy as np
 
+from cagegrasp.errors import InputError
 from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import (
     INF,
+    LPClock,
     LPStatus,
+    default_backend,
     new_model,
     solve_dense,
 )
@@ -120,6 +123,21 @@ class KinematicModel:
     Queries give a condition code per row (``ROW_*``) and are cached, so a condition set is
     decided once per grasp whatever the direction.
 
+    On the ``"compiled"`` LP backend (:func:`~cagegrasp.quality.lp.default_backend`) the
+    queries are answered by the compiled core's ``KinematicLP`` (``quality/cpp/kinematics.hpp``),
+    the same steps in C++ on its own dense simplex; an LP that simplex cannot settle is solved
+    again by HiGHS here (:meth:`_fallback`), counted in :attr:`fallbacks`, and handed back to
+    it.  On the ``"highs"`` backend the Python code of this class answers them: the reference.
+
+    Parameters
+    ----------
+    grasp : Grasp
+    backend : {"compiled", "highs"}, optional
+        The LP backend (default :func:`~cagegrasp.quality.lp.default_backend`).
+    python : bool
+        Answer the queries with the Python reference even on the ``"compiled"`` backend (then
+        on a persistent :class:`~cagegrasp.quality.lp.CompiledModel`): for tests.
+
     Attributes
     ----------
     lp_count : int
@@ -134,7 +152,7 @@ class KinematicModel:
         Queries refuted by a certificate, without an LP.
     """
 
-    def __init__(self, grasp: Grasp):
+    def __init__(self, grasp: Grasp, backend: str | None = None, python: bool = False):
         self.grasp = grasp
         self.dimension = grasp.dimension
         m, d = grasp.num_contacts, grasp.dimension
@@ -153,42 +171,116 @@ class KinematicModel:
         col_hi = np.full(ncol, np.inf)
         fixed = nw + np.flatnonzero(grasp.held)
         col_lo[fixed] = col_hi[fixed] = 0.0
-        free = np.full(len(full), np.inf)
-        self._h = new_model(np.zeros(ncol), full, -free, free, col_lo, col_hi)
         self._rows = rows
         self._full = full
+        self._col_bounds = (col_lo, col_hi)
+        self._num_contacts = m
+        self._query_cache: dict[tuple, np.ndarray | None] = {}  # by the query as given
+        backend = backend or default_backend()
+        self._core = None
+        if backend == "compiled" and not python:
+            from cagegrasp.quality import _core
+
+            self._core = _core.KinematicLP(
+                np.ascontiguousarray(full, dtype=float),
+                col_lo,
+                col_hi,
+                num_contacts=m,
+                dimension=d,
+                num_sums=self.num_sums,
+                feasibility=tol.LP_FEASIBILITY_TOL,
+                certificate_margin=tol.CERTIFICATE_MARGIN,
+                certificate_rounding=tol.CERTIFICATE_ROUNDING,
+                certificate_residual=tol.CERTIFICATE_RESIDUAL,
+                iteration_limit=tol.LP_ITERATION_LIMIT,
+            )
+            self._core.max_witnesses = _WITNESSES
+            self._core.max_certificates = _CERTIFICATES
+            self._not_solved = _core.KIN_NOT_SOLVED
+            self._fallback_clock = LPClock()
+            self._fallbacks = 0
+            return
+        free = np.full(len(full), np.inf)
+        self._h = new_model(np.zeros(ncol), full, -free, free, col_lo, col_hi, backend=backend)
         self._witnesses = np.zeros((ncol, 0))  # earlier witnesses, one per column
         # meets[c, r, j]: witness j meets row code c on row r (to the LP's tolerance)
         self._meets = np.zeros((len(_ROW_LO), len(full), 0), dtype=bool)
         self._row_index = np.arange(len(full))
-        self.max_witnesses = _WITNESSES
+        self._max_witnesses = _WITNESSES
         self._full_free = full[:, col_lo < col_hi]
         self._certificates = np.zeros((0, len(full)))  # earlier dual rays, one per row
         # their positive and negative parts, and where each is nonzero
         self._cert_parts = (np.zeros((0, len(full))),) * 4
         self._cert_margins = np.zeros(0)
-        self.max_certificates = _CERTIFICATES
-        self.refuted = 0  # queries refuted by an earlier certificate
-        self._num_contacts = m
+        self._max_certificates = _CERTIFICATES
+        self._refuted_count = 0  # queries refuted by an earlier certificate
         self._codes = np.zeros(len(full), dtype=np.int8)
         self._cache: dict[bytes, np.ndarray | None] = {}
-        self._query_cache: dict[tuple, np.ndarray | None] = {}  # by the query as given
-        self.lp_count = 0
+        self._lp_count = 0
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled core answers the queries (else the Python reference)."""
+        return self._core is not None
+
+    @property
+    def lp_count(self) -> int:
+        """LPs solved so far (cache hits excluded; a fallback's LP counts once)."""
+        return self._core.lp_count if self._core is not None else self._lp_count
+
+    @property
+    def refuted(self) -> int:
+        """Queries refuted by a certificate, without an LP."""
+        return self._core.refuted if self._core is not None else self._refuted_count
+
+    @property
+    def max_witnesses(self) -> int:
+        """Earlier witnesses kept and tried before a new query is solved (0: none)."""
+        return self._core.max_witnesses if self._core is not None else self._max_witnesses
+
+    @max_witnesses.setter
+    def max_witnesses(self, value: int) -> None:
+        if int(value) < 0:
+            raise InputError(f"max_witnesses must be >= 0, got {value}")
+        if self._core is not None:
+            self._core.max_witnesses = int(value)
+        else:
+            self._max_witnesses = int(value)
+
+    @property
+    def max_certificates(self) -> int:
+        """Earlier infeasibility certificates kept and tried likewise (0: none)."""
+        return self._core.max_certificates if self._core is not None else self._max_certificates
+
+    @max_certificates.setter
+    def max_certificates(self, value: int) -> None:
+        if int(value) < 0:
+            raise InputError(f"max_certificates must be >= 0, got {value}")
+        if self._core is not None:
+            self._core.max_certificates = int(value)
+        else:
+            self._max_certificates = int(value)
 
     def release(self) -> None:
         """Give the solver back (a HiGHS instance goes to the next model);
         the model cannot be queried after this (cached answers excepted)."""
-        self._h.release()
+        if self._core is None:
+            self._h.release()
 
     @property
-    def clock(self):
+    def clock(self) -> LPClock:
         """Time inside the solver (:class:`~cagegrasp.quality.lp.LPClock`)."""
-        return self._h.clock
+        if self._core is None:
+            return self._h.clock
+        clock = LPClock()  # the core's own clock, and HiGHS's in the fallbacks
+        clock.seconds = self._core.solve_seconds + self._fallback_clock.seconds
+        clock.runs = self._core.solve_runs + self._fallback_clock.runs
+        return clock
 
     @property
     def fallbacks(self) -> int:
         """LPs the solver could not settle and HiGHS solved instead."""
-        return self._h.fallbacks
+        return self._fallbacks if self._core is not None else self._h.fallbacks
 
     @property
     def code_width(self) -> int:
@@ -201,15 +293,32 @@ class KinematicModel:
         return dimension + (1 if dimension == 3 else 0)
 
     def _full_codes(self, codes: np.ndarray) -> np.ndarray:
-        """Row codes of every LP row from a query of shape (M, d) or (M, d + 1)."""
+        """Row codes of every LP row from a query of shape (M, d) or (M, d + 1).
+
+        Raises
+        ------
+        InputError
+            If the query has another shape or a code out of range.
+        """
         m, d = self._num_contacts, self.dimension
-        codes = np.asarray(codes, dtype=np.int8).reshape(m, -1)
+        codes = np.asarray(codes, dtype=np.int8)
+        if codes.shape not in ((m, d), (m, self.code_width)):
+            raise InputError(
+                f"kinematic query: codes must have shape ({m}, {d})"
+                + (f" or ({m}, {d + 1})" if self.num_sums else "")
+                + f", got {codes.shape}"
+            )
         base = codes[:, :d].reshape(-1)
+        if base.size and (base.min() < 0 or base.max() >= len(_ROW_LO)):
+            raise InputError(f"kinematic query: a row code must be in 0..{len(_ROW_LO) - 1}")
         if not self.num_sums:
             return base
         if codes.shape[1] == d:
             return np.concatenate([base, np.zeros(m * self.num_sums, dtype=np.int8)])
-        return np.concatenate([base, _SUM_ROWS[codes[:, d]].reshape(-1)])
+        sums = codes[:, d]
+        if sums.size and (sums.min() < 0 or sums.max() > len(SUM_SIGNS)):
+            raise InputError(f"kinematic query: a sum-row code must be in 0..{len(SUM_SIGNS)}")
+        return np.concatenate([base, _SUM_ROWS[sums].reshape(-1)])
 
     def witness(self, codes: np.ndarray) -> np.ndarray | None:
         """A solution ``x = (V, theta_dot)`` of the row conditions, or ``None`` if infeasible.
@@ -219,23 +328,73 @@ class KinematicModel:
         codes : ndarray of int, shape (M, d) or (M, d + 1)
             ``ROW_*`` per row; in 3D an optional last column asks one sum row of the contact
             to be ``>= 1`` (see :data:`SUM_SIGNS`).
+
+        Returns
+        -------
+        x : ndarray, shape (nw + L,), or None
+
+        Raises
+        ------
+        InputError
+            If ``codes`` has another shape or a code out of range.
         """
         raw = np.asarray(codes, dtype=np.int8)
-        hit = self._query_cache.get((raw.shape, raw.tobytes()), _MISS)
+        query = (raw.shape, raw.tobytes())
+        hit = self._query_cache.get(query, _MISS)
         if hit is not _MISS:  # the same query as before: no expansion needed
             return hit
-        query = (raw.shape, raw.tobytes())
+        if self._core is None:
+            x = self._reference_witness(raw)
+        else:
+            if raw.ndim != 2:  # the core would also take the codes of every row
+                self._full_codes(raw)  # raises the shape's error
+            try:
+                status, x = self._core.witness(raw)
+            except ValueError as exc:
+                raise InputError(f"kinematic query: {exc}") from None
+            if status == self._not_solved:
+                x = self._fallback(raw)
+        self._query_cache[query] = x
+        return x
+
+    def _fallback(self, raw: np.ndarray) -> np.ndarray | None:
+        """The query the compiled core could not settle, solved cold by HiGHS, and its answer
+        (with its witness or dual ray) handed back to the core, which keeps it as its own."""
+        self._fallbacks += 1
+        full_codes = self._core.full_codes(raw)
+        col_lo, col_hi = self._col_bounds
+        h = new_model(
+            np.zeros(len(col_lo)),
+            self._full,
+            _ROW_LO[full_codes],
+            _ROW_HI[full_codes],
+            col_lo,
+            col_hi,
+            backend="highs",
+        )
+        try:
+            res = h.solve(want_x=True)
+            ray = h.dual_ray() if res.status == LPStatus.INFEASIBLE else None
+        finally:
+            self._fallback_clock.seconds += h.clock.seconds
+            self._fallback_clock.runs += h.clock.runs
+            h.release()
+        x = res.x if res.status == LPStatus.OPTIMAL else None
+        self._core.record(full_codes, x, ray)
+        return x
+
+    def _reference_witness(self, raw: np.ndarray) -> np.ndarray | None:
+        """:meth:`witness` in Python (the reference path), after the query cache."""
         codes = self._full_codes(raw)
         key = codes.tobytes()
         if key in self._cache:
-            self._query_cache[query] = self._cache[key]
             return self._cache[key]
         if not codes.any():
             x = np.zeros(self._rows.shape[1])
         elif (x := self._earlier_witness(codes)) is not None:
             pass
         elif self._refuted(codes):
-            self.refuted += 1
+            self._refuted_count += 1
             x = None
         else:
             changed = np.flatnonzero(codes != self._codes)
@@ -244,15 +403,14 @@ class KinematicModel:
                 sel = codes[changed]
                 self._h.set_rows_bounds(idx, _ROW_LO[sel], _ROW_HI[sel])
                 self._codes = codes.copy()
-            self.lp_count += 1
+            self._lp_count += 1
             res = self._h.solve(want_x=True)
             x = res.x if res.status == LPStatus.OPTIMAL else None
-            if x is not None and self.max_witnesses > 0:
+            if x is not None and self._max_witnesses > 0:
                 self._keep_witness(x)
-            elif res.status == LPStatus.INFEASIBLE and self.max_certificates > 0:
+            elif res.status == LPStatus.INFEASIBLE and self._max_certificates > 0:
                 self._keep_certificate(codes)
         self._cache[key] = x
-        self._query_cache[query] = x
         return x
 
     def _keep_witness(self, x: np.ndarray) -> None:
@@ -261,7 +419,7 @@ class KinematicModel:
         v = self._full @ x
         slack = tol.LP_FEASIBILITY_TOL
         meets = (v[None, :] >= _ROW_LO[:, None] - slack) & (v[None, :] <= _ROW_HI[:, None] + slack)
-        keep = self.max_witnesses - 1
+        keep = self._max_witnesses - 1
         self._witnesses = np.hstack([x[:, None], self._witnesses[:, :keep]])
         self._meets = np.concatenate([meets[:, :, None], self._meets[:, :, :keep]], axis=2)
 
@@ -320,7 +478,7 @@ class KinematicModel:
             return
         for signed in (y, -y):
             if self._bound_of(signed, codes)[0] > tol.CERTIFICATE_MARGIN * size:
-                keep = self.max_certificates - 1
+                keep = self._max_certificates - 1
                 self._certificates = np.vstack([signed, self._certificates[:keep]])
                 self._cert_parts = _parts(self._certificates)
                 self._cert_margins = tol.CERTIFICATE_MARGIN * np.abs(self._certificates).sum(axis=1)

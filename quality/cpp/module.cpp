@@ -11,6 +11,8 @@
 namespace py = pybind11;
 using cagegrasp::DenseLP;
 
+void bind_kinematics(py::module_& m);  // bind_kinematics.cpp
+
 namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
@@ -166,4 +168,6 @@ PYBIND11_MODULE(_core, m) {
   m.attr("INFEASIBLE") = static_cast<int>(cagegrasp::LPStatus::Infeasible);
   m.attr("UNBOUNDED") = static_cast<int>(cagegrasp::LPStatus::Unbounded);
   m.attr("NOT_SOLVED") = static_cast<int>(cagegrasp::LPStatus::NotSolved);
+
+  bind_kinematics(m);
 }
