@@ -14,6 +14,8 @@ core = Pybind11Extension(
         "quality/cpp/simplex.cpp",
         "quality/cpp/force_lp.cpp",
         "quality/cpp/bind_force_lp.cpp",
+        "quality/cpp/kinematics.cpp",
+        "quality/cpp/bind_kinematics.cpp",
     ],
     include_dirs=["quality/cpp"],
     cxx_std=17,

@@ -12,6 +12,7 @@ namespace py = pybind11;
 using cagegrasp::DenseLP;
 
 void bind_force_lp(py::module_& m);  // bind_force_lp.cpp
+void bind_kinematics(py::module_& m);  // bind_kinematics.cpp
 
 namespace {
 
@@ -170,4 +171,6 @@ PYBIND11_MODULE(_core, m) {
   m.attr("INFEASIBLE") = static_cast<int>(cagegrasp::LPStatus::Infeasible);
   m.attr("UNBOUNDED") = static_cast<int>(cagegrasp::LPStatus::Unbounded);
   m.attr("NOT_SOLVED") = static_cast<int>(cagegrasp::LPStatus::NotSolved);
+
+  bind_kinematics(m);
 }
