@@ -9,7 +9,12 @@ from setuptools import setup
 
 core = Pybind11Extension(
     "cagegrasp.quality._core",
-    sources=["quality/cpp/module.cpp", "quality/cpp/simplex.cpp"],
+    sources=[
+        "quality/cpp/module.cpp",
+        "quality/cpp/simplex.cpp",
+        "quality/cpp/cuts.cpp",
+        "quality/cpp/bind_cuts.cpp",
+    ],
     include_dirs=["quality/cpp"],
     cxx_std=17,
     extra_compile_args=["-O2"],

@@ -11,6 +11,8 @@
 namespace py = pybind11;
 using cagegrasp::DenseLP;
 
+void bind_cuts(py::module_& m);  // bind_cuts.cpp
+
 namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
@@ -161,6 +163,8 @@ PYBIND11_MODULE(_core, m) {
       .def_property(
           "iteration_limit", [](const DenseLP& lp) { return lp.options.iteration_limit; },
           [](DenseLP& lp, int v) { lp.options.iteration_limit = v; });
+
+  bind_cuts(m);
 
   m.attr("OPTIMAL") = static_cast<int>(cagegrasp::LPStatus::Optimal);
   m.attr("INFEASIBLE") = static_cast<int>(cagegrasp::LPStatus::Infeasible);
