@@ -16,6 +16,8 @@ core = Pybind11Extension(
         "quality/cpp/bind_force_lp.cpp",
         "quality/cpp/kinematics.cpp",
         "quality/cpp/bind_kinematics.cpp",
+        "quality/cpp/cuts.cpp",
+        "quality/cpp/bind_cuts.cpp",
     ],
     include_dirs=["quality/cpp"],
     cxx_std=17,

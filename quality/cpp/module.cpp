@@ -13,6 +13,7 @@ using cagegrasp::DenseLP;
 
 void bind_force_lp(py::module_& m);  // bind_force_lp.cpp
 void bind_kinematics(py::module_& m);  // bind_kinematics.cpp
+void bind_cuts(py::module_& m);  // bind_cuts.cpp
 
 namespace {
 
@@ -166,6 +167,7 @@ PYBIND11_MODULE(_core, m) {
           [](DenseLP& lp, int v) { lp.options.iteration_limit = v; });
 
   bind_force_lp(m);
+  bind_cuts(m);
 
   m.attr("OPTIMAL") = static_cast<int>(cagegrasp::LPStatus::Optimal);
   m.attr("INFEASIBLE") = static_cast<int>(cagegrasp::LPStatus::Infeasible);
