@@ -18,6 +18,8 @@ core = Pybind11Extension(
         "quality/cpp/bind_kinematics.cpp",
         "quality/cpp/cuts.cpp",
         "quality/cpp/bind_cuts.cpp",
+        "quality/cpp/search.cpp",
+        "quality/cpp/bind_search.cpp",
     ],
     include_dirs=["quality/cpp"],
     cxx_std=17,

@@ -23,8 +23,6 @@ start; :func:`cagegrasp.quality.lp.new_model`).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from cagegrasp.quality import tolerances as tol
@@ -99,8 +97,15 @@ class ForceModel:
         (:class:`~cagegrasp.quality.lp.LPModel`).
     """
 
-    def __init__(self, grasp: Grasp, copies: int = 1, _like: ForceModel | None = None):
+    def __init__(
+        self,
+        grasp: Grasp,
+        copies: int = 1,
+        _like: ForceModel | None = None,
+        _backend: str | None = None,
+    ):
         self.grasp = grasp
+        self._backend = _backend if _like is None else _like._backend
         self.copies = int(copies)
         mats = _like.matrices if _like is not None else force_lp_matrices(grasp)
         self.matrices = mats
@@ -152,7 +157,7 @@ class ForceModel:
             self.cuts = None
 
     def _make_solver(self, data) -> None:
-        self._h = new_model(*data)
+        self._h = new_model(*data, backend=self._backend)
 
     def like(self, copies: int = 1) -> ForceModel:
         """A new model of the same grasp, as first built (every mode free, no direction),
@@ -320,8 +325,22 @@ class CompiledForceModel(ForceModel):
         """Nothing to give back (the compiled model is freed with this object)."""
 
     @property
+    def lp_count(self) -> int:
+        """LPs solved so far, by the compiled search and through this object alike."""
+        return self._f.lp_count
+
+    @lp_count.setter
+    def lp_count(self, value: int) -> None:
+        self._f.lp_count = value
+
+    @property
     def clock(self) -> LPClock:
-        return self._clock
+        """Time inside the solvers: the compiled simplex's over every solve of this model
+        (the compiled search's included) and HiGHS's fallbacks; ``runs`` the LPs."""
+        out = LPClock()
+        out.seconds = self._f.solve_seconds + self._clock.seconds
+        out.runs = self._f.lp_count + self._clock.runs
+        return out
 
     @property
     def fallbacks(self) -> int:
@@ -353,12 +372,8 @@ class CompiledForceModel(ForceModel):
         self._sense = 1.0 if maximize else -1.0
 
     def solve(self, want_x: bool = False, keep_cut: bool = False) -> LPResult:
-        self.lp_count += 1
-        f, clock = self._f, self._clock
-        t0 = time.perf_counter()
+        f, clock = self._f, self._clock  # (f.solve counts and times the LP)
         status = f.solve()
-        clock.seconds += time.perf_counter() - t0
-        clock.runs += 1
         want_duals = keep_cut and self.copies == 1 and self.cuts is not None and self.cuts.keeping
         core = self._core
         if status == core.OPTIMAL:
@@ -378,16 +393,16 @@ class CompiledForceModel(ForceModel):
         return res
 
     def solve_least_force(self, zeta: float) -> np.ndarray | None:
-        self.lp_count += 1
-        return self._f.least_force(zeta)
+        return self._f.least_force(zeta)  # (counted by the compiled model)
 
     def tangential_forces(self, x: np.ndarray) -> np.ndarray:
         return self._f.tangential_forces(x)
 
 
-def force_model(grasp: Grasp, copies: int = 1) -> ForceModel:
-    """The force LP of a grasp on the LP backend in use
-    (:func:`~cagegrasp.quality.lp.default_backend`): :class:`CompiledForceModel` for
-    ``"compiled"``, else :class:`ForceModel`."""
-    cls = CompiledForceModel if default_backend() == "compiled" else ForceModel
-    return cls(grasp, copies)
+def force_model(grasp: Grasp, copies: int = 1, backend: str | None = None) -> ForceModel:
+    """The force LP of a grasp on ``backend`` (default: the one in use,
+    :func:`~cagegrasp.quality.lp.default_backend`): :class:`CompiledForceModel` for
+    ``"compiled"``, else :class:`ForceModel` (on HiGHS)."""
+    if (backend or default_backend()) == "compiled":
+        return CompiledForceModel(grasp, copies)
+    return ForceModel(grasp, copies, _backend="highs")

@@ -50,6 +50,7 @@ __all__ = [
     "all_modes",
     "feasible_modes",
     "is_feasible_literal",
+    "kinematic_rows",
     "mode_row_codes",
     "relative_velocity_rows",
 ]
@@ -74,6 +75,33 @@ SUM_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
 #: The sum rows' codes of a contact from its query's last column (0: none, k: SUM_SIGNS[k-1]).
 _SUM_ROWS = np.zeros((len(SUM_SIGNS) + 1, len(SUM_SIGNS)), dtype=np.int8)
 _SUM_ROWS[np.arange(1, len(SUM_SIGNS) + 1), np.arange(len(SUM_SIGNS))] = ROW_GE1
+
+
+def kinematic_rows(grasp: Grasp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rows and column bounds of a grasp's kinematic LP (:class:`KinematicModel`).
+
+    Returns
+    -------
+    full : ndarray, shape (M d + M 4 (3D only), nw + L)
+        Per contact ``n . u`` then ``t_m . u`` (:func:`relative_velocity_rows`), then in 3D
+        per contact the sum rows of :data:`SUM_SIGNS`.
+    col_lo, col_hi : ndarray, shape (nw + L,)
+        Free columns, but ``theta_dot = 0`` for position-controlled (held) joints.
+    """
+    m, d = grasp.num_contacts, grasp.dimension
+    per_contact = relative_velocity_rows(grasp)  # (M, d, ncol)
+    full = per_contact.reshape(m * d, -1)
+    if d == 3:
+        sums = np.stack(
+            [s1 * per_contact[:, 1] + s2 * per_contact[:, 2] for s1, s2 in SUM_SIGNS], axis=1
+        )  # (M, 4, ncol)
+        full = np.vstack([full, sums.reshape(m * len(SUM_SIGNS), -1)])
+    ncol = full.shape[1]
+    col_lo = np.full(ncol, -np.inf)
+    col_hi = np.full(ncol, np.inf)
+    fixed = grasp.wrench_dimension + np.flatnonzero(grasp.held)
+    col_lo[fixed] = col_hi[fixed] = 0.0
+    return np.ascontiguousarray(full), col_lo, col_hi
 
 
 def relative_velocity_rows(grasp: Grasp) -> np.ndarray:
@@ -156,21 +184,10 @@ class KinematicModel:
         self.grasp = grasp
         self.dimension = grasp.dimension
         m, d = grasp.num_contacts, grasp.dimension
-        per_contact = relative_velocity_rows(grasp)  # (M, d, ncol)
-        rows = per_contact.reshape(m * d, -1)
         self.num_sums = len(SUM_SIGNS) if d == 3 else 0
-        full = rows
-        if self.num_sums:
-            sums = np.stack(
-                [s1 * per_contact[:, 1] + s2 * per_contact[:, 2] for s1, s2 in SUM_SIGNS], axis=1
-            )  # (M, 4, ncol)
-            full = np.vstack([rows, sums.reshape(m * self.num_sums, -1)])
+        full, col_lo, col_hi = kinematic_rows(grasp)
+        rows = full[: m * d]
         ncol = rows.shape[1]
-        nw = grasp.wrench_dimension
-        col_lo = np.full(ncol, -np.inf)
-        col_hi = np.full(ncol, np.inf)
-        fixed = nw + np.flatnonzero(grasp.held)
-        col_lo[fixed] = col_hi[fixed] = 0.0
         self._rows = rows
         self._full = full
         self._col_bounds = (col_lo, col_hi)

@@ -104,7 +104,12 @@ class Deadline:
         SolverError
         """
         if time.monotonic() > self.end:
-            raise SolverError(
-                f"gave up: the time limit of {self.seconds:g} s per grasp was reached "
-                "(raise it with --time-limit, or time_limit_s in Python)"
-            )
+            raise self.error()
+
+    def error(self) -> SolverError:
+        """The error of a spent budget (raised by :meth:`check`, and by the compiled search
+        when it finds the budget spent)."""
+        return SolverError(
+            f"gave up: the time limit of {self.seconds:g} s per grasp was reached "
+            "(raise it with --time-limit, or time_limit_s in Python)"
+        )

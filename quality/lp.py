@@ -42,6 +42,7 @@ __all__ = [
     "LPModel",
     "LPResult",
     "LPStatus",
+    "NeedsFallback",
     "default_backend",
     "dense_lp",
     "highs_fallback",
@@ -54,6 +55,11 @@ __all__ = [
 
 INF = float(highspy.kHighsInf)
 _MS = highspy.HighsModelStatus
+
+
+class NeedsFallback(Exception):
+    """The compiled search met an LP its simplex could not settle: the caller evaluates the
+    grasp another way (the Python search on HiGHS) and counts it."""
 
 
 class LPStatus:

@@ -34,7 +34,7 @@ from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.forces import ForceModel, force_model
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
-from cagegrasp.quality.lp import LPStatus
+from cagegrasp.quality.lp import LPStatus, NeedsFallback, default_backend
 from cagegrasp.quality.modes import code_bounds, contact_states, mode_string
 from cagegrasp.quality.results import (
     DirectionResult,
@@ -42,7 +42,7 @@ from cagegrasp.quality.results import (
     SolveStats,
     not_holding_profile,
 )
-from cagegrasp.quality.search import ModeSearch
+from cagegrasp.quality.search import ModeSearch, mode_search
 
 __all__ = ["METHODS", "robustness"]
 
@@ -109,9 +109,9 @@ class _Models:
     holding mode again, and neither pays for the other's mode changes.
     """
 
-    def __init__(self, grasp: Grasp):
+    def __init__(self, grasp: Grasp, backend: str | None = None):
         self.grasp = grasp
-        self.force = force_model(grasp)
+        self.force = force_model(grasp, backend=backend)
         self._low: ForceModel | None = None
         self._probe: ForceModel | None = None
         self._pair: ForceModel | None = None
@@ -150,9 +150,21 @@ class _Models:
 
 
 def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
+    backend = default_backend()
+    try:
+        return _fast_on(grasp, dirs, deadline, backend)
+    except NeedsFallback:
+        # an LP the compiled search could not settle: the whole grasp again, on the Python
+        # search and HiGHS, counted
+        result = _fast_on(grasp, dirs, deadline, "highs")
+        result.stats.lp_fallbacks += 1
+        return result
+
+
+def _fast_on(grasp: Grasp, dirs: np.ndarray, deadline: Deadline, backend: str) -> RobustnessResult:
     t_start = time.perf_counter()
-    search = ModeSearch(grasp, deadline)
-    models = _Models(grasp)
+    search = mode_search(grasp, deadline, backend)
+    models = _Models(grasp, backend)
     try:
         return _fast_with(grasp, dirs, search, models, t_start)
     finally:  # the HiGHS instances go to the next evaluation, whatever happened

@@ -115,6 +115,7 @@ void bind_force_lp(py::module_& m) {
           "lp", [](ForceLP& f) -> cagegrasp::DenseLP& { return f.lp(); },
           py::return_value_policy::reference_internal)
       .def_readwrite("lp_count", &ForceLP::lp_count)
+      .def_readonly("solve_seconds", &ForceLP::solve_seconds)
       .def_property(
           "primal_tol", [](const ForceLP& f) { return f.lp().options.primal_tol; },
           [](ForceLP& f, double v) { f.lp().options.primal_tol = v; })

@@ -1,6 +1,7 @@
 // The force LP of eq. 13 as a persistent model: see force_lp.hpp.
 #include "force_lp.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -75,7 +76,10 @@ void ForceLP::set_sense(bool maximize) {
 
 LPStatus ForceLP::solve() {
   ++lp_count;
-  return lp_.solve();
+  const auto t0 = std::chrono::steady_clock::now();
+  const LPStatus st = lp_.solve();
+  solve_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return st;
 }
 
 bool ForceLP::least_force(double zeta, std::vector<double>& x) {
@@ -85,8 +89,7 @@ bool ForceLP::least_force(double zeta, std::vector<double>& x) {
   lp_.set_cost(col, 0.0);
   for (int c = 0; c < copies_; ++c)
     for (int k = 0; k < r_; ++k) lp_.set_cost(zeta_col(c) + 1 + k, 1.0);
-  ++lp_count;
-  const bool ok = lp_.solve() == LPStatus::Optimal;
+  const bool ok = solve() == LPStatus::Optimal;
   if (ok) x = lp_.col_values();
   for (int c = 0; c < copies_; ++c)
     for (int k = 0; k < r_; ++k) lp_.set_cost(zeta_col(c) + 1 + k, 0.0);

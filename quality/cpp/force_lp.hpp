@@ -52,6 +52,7 @@ class ForceLP {
   DenseLP& lp() { return lp_; }
   const DenseLP& lp() const { return lp_; }
   long lp_count = 0;
+  double solve_seconds = 0.0;  // inside the simplex, over every solve of this model
 
  private:
   int zeta_col(int copy) const { return copy * ncol1_; }

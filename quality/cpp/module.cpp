@@ -14,6 +14,7 @@ using cagegrasp::DenseLP;
 void bind_force_lp(py::module_& m);  // bind_force_lp.cpp
 void bind_kinematics(py::module_& m);  // bind_kinematics.cpp
 void bind_cuts(py::module_& m);  // bind_cuts.cpp
+void bind_search(py::module_& m);  // bind_search.cpp
 
 namespace {
 
@@ -168,6 +169,7 @@ PYBIND11_MODULE(_core, m) {
 
   bind_force_lp(m);
   bind_cuts(m);
+  bind_search(m);
 
   m.attr("OPTIMAL") = static_cast<int>(cagegrasp::LPStatus::Optimal);
   m.attr("INFEASIBLE") = static_cast<int>(cagegrasp::LPStatus::Infeasible);

@@ -1,0 +1,877 @@
+// Branch and bound over displacement modes: see search.hpp and quality/search.py.
+#include "search.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <numeric>
+#include <queue>
+
+namespace cagegrasp {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// sign sets of one tangent, as bit masks
+constexpr std::uint8_t S_POS = 1, S_NEG = 2, S_ZERO = 4, S_ALL = 7;
+
+// convex row condition implied by a sign set (a relaxation for {+, -}); 0 never asked
+std::int8_t mask_row(std::uint8_t mask) {
+  switch (mask) {
+    case S_POS:
+      return kRowGe1;
+    case S_NEG:
+      return kRowLe1;
+    case S_ZERO:
+      return kRowZero;
+    case S_POS | S_ZERO:
+      return kRowGe0;
+    case S_NEG | S_ZERO:
+      return kRowLe0;
+    default:
+      return kRowFree;
+  }
+}
+
+// a sign set as a union of sets with at most one strict sign, whose products are convex
+std::vector<std::uint8_t> one_sided_parts(std::uint8_t mask) {
+  switch (mask) {
+    case 0:
+      return {};
+    case S_POS | S_NEG:
+      return {S_POS, S_NEG};
+    case S_ALL:
+      return {S_POS | S_ZERO, S_NEG | S_ZERO};
+    default:
+      return {mask};
+  }
+}
+
+// force codes as a set (bit per code) and their join (ZERO < PLUS, MINUS < FREE)
+constexpr int C_ZERO = 1 << kCodeZero, C_PLUS = 1 << kCodePlus, C_MINUS = 1 << kCodeMinus,
+              C_FREE = 1 << kCodeFree;
+
+int mask_code_set(std::uint8_t mask) {
+  int out = 0;
+  if (mask & S_POS) out |= C_PLUS;
+  if (mask & S_NEG) out |= C_MINUS;
+  if (mask & S_ZERO) out |= C_FREE;
+  return out;
+}
+
+std::int8_t join(int codes) {
+  if ((codes & C_FREE) || ((codes & C_PLUS) && (codes & C_MINUS))) return kCodeFree;
+  if (codes & C_PLUS) return kCodePlus;
+  if (codes & C_MINUS) return kCodeMinus;
+  return kCodeZero;
+}
+
+// whether a product of sign sets holds a nonzero sign vector (a displaced state)
+bool slides(const std::uint8_t* masks, int nt) {
+  bool any_strict = false;
+  for (int m = 0; m < nt; ++m) {
+    if (!masks[m]) return false;
+    if (masks[m] & (S_POS | S_NEG)) any_strict = true;
+  }
+  return any_strict;
+}
+
+// the sum rows' sign pairs (SUM_SIGNS in kinematics.py)
+const int kSumSigns[kNumSums][2] = {{1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
+
+// bounds on a tangential force per force code (quality/modes.py CODE_LOWER / CODE_UPPER)
+const double kLower[4] = {0.0, -kInf, 0.0, -kInf};
+const double kUpper[4] = {0.0, 0.0, kInf, kInf};
+
+std::string bytes_of(const std::vector<int>& v) {
+  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(int));
+}
+
+double now_seconds() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+std::string ModeSearch::Node::key() const {
+  std::string k(b0.begin(), b0.end());
+  k.append(masks.begin(), masks.end());
+  return k;
+}
+
+ModeSearch::ModeSearch(int num_contacts, int dimension, int kin_rows, int kin_cols,
+                       const double* kin_full, const double* kin_col_lo,
+                       const double* kin_col_hi, const KinematicTolerances& kin_tol,
+                       const SearchSettings& s)
+    : settings(s),
+      m_(num_contacts),
+      d_(dimension),
+      nt_(dimension - 1),
+      width_(dimension == 3 ? 4 : dimension),
+      kin_rows_(kin_rows),
+      kin_cols_(kin_cols),
+      kin_full_(kin_full, kin_full + static_cast<std::size_t>(kin_rows) * kin_cols),
+      kin_lo_(kin_col_lo, kin_col_lo + kin_cols),
+      kin_hi_(kin_col_hi, kin_col_hi + kin_cols),
+      kin_tol_(kin_tol) {
+  // the states of one contact (quality/modes.py contact_states): b = 0, then the sign
+  // vectors of product((1, -1, 0), repeat = nt) without the zero one
+  state_signs_.push_back({});
+  state_codes_.push_back(std::vector<std::int8_t>(nt_, kCodeZero));
+  const int vals[3] = {1, -1, 0};
+  const int total = nt_ == 1 ? 3 : 9;
+  for (int idx = 0; idx < total; ++idx) {
+    std::vector<int> signs(nt_);
+    int rest = idx;
+    for (int m = nt_ - 1; m >= 0; --m) {
+      signs[m] = vals[rest % 3];
+      rest /= 3;
+    }
+    if (std::all_of(signs.begin(), signs.end(), [](int v) { return v == 0; })) continue;
+    std::vector<std::int8_t> codes(nt_);
+    for (int m = 0; m < nt_; ++m)
+      codes[m] = signs[m] > 0 ? kCodePlus : signs[m] < 0 ? kCodeMinus : kCodeFree;
+    state_index_[bytes_of(signs)] = static_cast<int>(state_signs_.size());
+    state_signs_.push_back(signs);
+    state_codes_.push_back(codes);
+  }
+  num_states_ = static_cast<int>(state_signs_.size());
+}
+
+// -- the kinematic model ---------------------------------------------------------------------
+
+KinematicLP& ModeSearch::kinematic() {
+  if (!kin_) {
+    kin_ = std::make_unique<KinematicLP>(kin_rows_, kin_cols_, kin_full_.data(), kin_lo_.data(),
+                                         kin_hi_.data(), m_, d_, d_ == 3 ? kNumSums : 0,
+                                         kin_tol_);
+  }
+  return *kin_;
+}
+
+bool ModeSearch::witness(const std::vector<std::int8_t>& rows, std::vector<double>& x) {
+  KinematicLP& kin = kinematic();
+  std::vector<std::int8_t> full(kin.num_rows());
+  kin.expand(rows.data(), width_, full.data());
+  x.assign(kin.num_cols(), 0.0);
+  const auto status = kin.witness(full.data(), x.data());
+  if (status == KinematicLP::Status::NotSolved) throw NeedsFallback();
+  return status == KinematicLP::Status::Feasible;
+}
+
+bool ModeSearch::mode_feasible(const std::vector<int>& states) {
+  // eq. 9 for one mode: b = 0 free; b = 1: n . u = 0 and s (t . u) >= 1 (= 0 where s = 0)
+  std::vector<std::int8_t> rows(static_cast<std::size_t>(m_) * width_, kRowFree);
+  for (int l = 0; l < m_; ++l) {
+    const auto& signs = state_signs_[states[l]];
+    if (signs.empty()) continue;
+    rows[static_cast<std::size_t>(l) * width_] = kRowZero;
+    for (int m = 0; m < nt_; ++m)
+      rows[static_cast<std::size_t>(l) * width_ + 1 + m] =
+          signs[m] > 0 ? kRowGe1 : signs[m] < 0 ? kRowLe1 : kRowZero;
+  }
+  std::vector<double> x;
+  return witness(rows, x);
+}
+
+void ModeSearch::velocities(const std::vector<double>& x, std::vector<double>& out) {
+  KinematicLP& kin = kinematic();
+  std::vector<double> all(kin.num_rows());
+  kin.row_values(x.data(), all.data());
+  out.assign(all.begin(), all.begin() + static_cast<std::size_t>(m_) * d_);
+}
+
+// -- domains ---------------------------------------------------------------------------------
+
+std::vector<std::int8_t> ModeSearch::contact_codes(bool b0, const std::uint8_t* masks) const {
+  std::vector<std::int8_t> out(nt_);
+  const bool sl = slides(masks, nt_);
+  for (int m = 0; m < nt_; ++m) {
+    int codes = sl ? mask_code_set(masks[m]) : 0;
+    if (b0) codes |= C_ZERO;
+    out[m] = join(codes);
+  }
+  return out;
+}
+
+const std::vector<std::int8_t>& ModeSearch::node_codes(const Node& node, const std::string& key) {
+  auto it = node_codes_.find(key);
+  if (it != node_codes_.end()) return it->second;
+  std::vector<std::int8_t> out;
+  out.reserve(static_cast<std::size_t>(m_) * nt_);
+  for (int l = 0; l < m_; ++l) {
+    auto c = contact_codes(node.b0[l], &node.masks[static_cast<std::size_t>(l) * nt_]);
+    out.insert(out.end(), c.begin(), c.end());
+  }
+  return node_codes_.emplace(key, std::move(out)).first->second;
+}
+
+bool ModeSearch::node_feasible(const Node& node, const std::string& key) {
+  auto it = node_ok_.find(key);
+  if (it != node_ok_.end()) return it->second;
+  // the node's necessary kinematic condition: normal velocity zero where the contact must
+  // slide, the slip signs common to all its states
+  std::vector<std::int8_t> rows(static_cast<std::size_t>(m_) * width_, kRowFree);
+  for (int l = 0; l < m_; ++l) {
+    if (node.b0[l]) continue;
+    rows[static_cast<std::size_t>(l) * width_] = kRowZero;
+    for (int m = 0; m < nt_; ++m)
+      rows[static_cast<std::size_t>(l) * width_ + 1 + m] =
+          mask_row(node.masks[static_cast<std::size_t>(l) * nt_ + m]);
+  }
+  std::vector<double> x;
+  const bool ok = witness(rows, x);
+  node_ok_.emplace(key, ok);
+  return ok;
+}
+
+void ModeSearch::codes(const int* states, std::int8_t* out) const {
+  for (int l = 0; l < m_; ++l)
+    for (int m = 0; m < nt_; ++m) out[l * nt_ + m] = state_codes_[states[l]][m];
+}
+
+double ModeSearch::with_margin(double bound) const {
+  return bound != kInf ? bound + settings.cut_margin * std::max(1.0, std::fabs(bound)) : bound;
+}
+
+double ModeSearch::cut_bound(ForceLP& force, WrenchCuts* cuts, const Node& node,
+                             const std::string& key) {
+  if (!cuts || !settings.use_cuts) return kInf;
+  cuts->keeping = true;
+  auto it = node_forbid_.find(key);
+  if (it == node_forbid_.end()) {
+    const auto& c = node_codes(node, key);
+    it = node_forbid_.emplace(key, WrenchCuts::forbidden(c.data(), static_cast<int>(c.size())))
+             .first;
+  }
+  return with_margin(cuts->bound(force.direction_column().data(), it->second.data(),
+                                 static_cast<int>(it->second.size())));
+}
+
+double ModeSearch::mode_cut_bound(ForceLP& force, WrenchCuts* cuts, const int* states) {
+  if (!cuts || !settings.use_cuts) return kInf;
+  std::vector<int> st(states, states + m_);
+  const std::string key = bytes_of(st);
+  auto it = mode_forbid_.find(key);
+  if (it == mode_forbid_.end()) {
+    std::vector<std::int8_t> c(static_cast<std::size_t>(m_) * nt_);
+    codes(states, c.data());
+    it = mode_forbid_.emplace(key, WrenchCuts::forbidden(c.data(), static_cast<int>(c.size())))
+             .first;
+  }
+  return with_margin(cuts->bound(force.direction_column().data(), it->second.data(),
+                                 static_cast<int>(it->second.size())));
+}
+
+// -- realisation -----------------------------------------------------------------------------
+
+ModeSearch::Consistent ModeSearch::consistent(const std::vector<double>& g, int copies,
+                                              double eps) const {
+  // per contact: whether b = 0 holds the forces g (copies x M x nt), and per tangent the
+  // slip signs whose friction constraint holds them
+  Consistent out;
+  out.b0_ok.assign(m_, 0);
+  out.cons.assign(static_cast<std::size_t>(m_) * nt_, 0);
+  const std::size_t per_copy = static_cast<std::size_t>(m_) * nt_;
+  for (int l = 0; l < m_; ++l) {
+    bool all_free = true;
+    for (int m = 0; m < nt_; ++m) {
+      bool within = true, nonneg = true, nonpos = true;
+      for (int c = 0; c < copies; ++c) {
+        const double v = g[c * per_copy + static_cast<std::size_t>(l) * nt_ + m];
+        within = within && (-eps <= v && v <= eps);
+        nonneg = nonneg && v >= -eps;
+        nonpos = nonpos && v <= eps;
+      }
+      std::uint8_t t;
+      if (within) t = S_ALL;
+      else if (copies == 1) {
+        const double v = g[static_cast<std::size_t>(l) * nt_ + m];
+        t = v > 0 ? (S_NEG | S_ZERO) : (S_POS | S_ZERO);
+      } else if (nonneg) t = S_NEG | S_ZERO;
+      else if (nonpos) t = S_POS | S_ZERO;
+      else t = S_ZERO;
+      out.cons[static_cast<std::size_t>(l) * nt_ + m] = t;
+      all_free = all_free && t == S_ALL;
+    }
+    out.b0_ok[l] = all_free;
+  }
+  return out;
+}
+
+const std::vector<ModeSearch::Piece>& ModeSearch::pieces(const std::vector<std::uint8_t>& masks) {
+  const std::string key(masks.begin(), masks.end());
+  auto it = pieces_cache_.find(key);
+  if (it != pieces_cache_.end()) return it->second;
+  return pieces_cache_.emplace(key, pieces_of(masks)).first->second;
+}
+
+std::vector<ModeSearch::Piece> ModeSearch::pieces_of(const std::vector<std::uint8_t>& masks) const {
+  // convex pieces of a product of sign sets minus the origin, each as width row codes
+  std::vector<Piece> out;
+  if (width_ > d_) {  // 3D: closed quadrants, one piece each
+    const auto p0 = one_sided_parts(masks[0]);
+    const auto p1 = one_sided_parts(masks[1]);
+    for (auto c0 : p0) {
+      for (auto c1 : p1) {
+        if (c0 == S_ZERO && c1 == S_ZERO) continue;
+        const std::int8_t r0 = mask_row(c0), r1 = mask_row(c1);
+        const bool strict = r0 == kRowGe1 || r0 == kRowLe1 || r1 == kRowGe1 || r1 == kRowLe1;
+        std::int8_t sum = 0;
+        if (!strict) {
+          const int s0 = (c0 & S_NEG) ? -1 : 1, s1 = (c1 & S_NEG) ? -1 : 1;
+          for (int k = 0; k < kNumSums; ++k)
+            if (kSumSigns[k][0] == s0 && kSumSigns[k][1] == s1) sum = static_cast<std::int8_t>(k + 1);
+        }
+        out.push_back({kRowZero, r0, r1, sum});
+      }
+    }
+    return out;
+  }
+  for (int first = 0; first < nt_; ++first) {  // first tangent with a nonzero sign
+    bool blocked = false;
+    for (int j = 0; j < first; ++j)
+      if (!(masks[j] & S_ZERO)) blocked = true;
+    if (blocked) break;
+    for (std::uint8_t strict : {S_POS, S_NEG}) {
+      if (!(masks[first] & strict)) continue;
+      // the later tangents: both strict signs where the set is {+, -}, else its row
+      std::vector<std::vector<std::int8_t>> rest;
+      for (int j = first + 1; j < nt_; ++j) {
+        if (masks[j] == (S_POS | S_NEG)) rest.push_back({kRowGe1, kRowLe1});
+        else rest.push_back({mask_row(masks[j])});
+      }
+      Piece head = {kRowZero};
+      for (int j = 0; j < first; ++j) head.push_back(kRowZero);
+      head.push_back(strict == S_POS ? kRowGe1 : kRowLe1);
+      std::function<void(std::size_t, Piece&)> expand = [&](std::size_t k, Piece& cur) {
+        if (k == rest.size()) {
+          out.push_back(cur);
+          return;
+        }
+        for (auto r : rest[k]) {
+          cur.push_back(r);
+          expand(k + 1, cur);
+          cur.pop_back();
+        }
+      };
+      expand(0, head);
+    }
+  }
+  return out;
+}
+
+void ModeSearch::prefer(const int* states) {
+  std::vector<int> st(states, states + m_);
+  preferred_.erase(std::remove_if(preferred_.begin(), preferred_.end(),
+                                  [&](const auto& p) { return p.first == st; }),
+                   preferred_.end());
+  preferred_.insert(preferred_.begin(), {st, {}});
+  if (static_cast<int>(preferred_.size()) > settings.preferred) preferred_.resize(settings.preferred);
+}
+
+std::optional<std::vector<int>> ModeSearch::preferred_in(const Node& node,
+                                                         const Consistent& c) const {
+  // a preferred mode in the node whose friction holds the forces of the pattern
+  static const std::uint8_t sign_bit[3] = {S_NEG, S_ZERO, S_POS};  // by sign + 1
+  for (const auto& p : preferred_) {
+    const auto& states = p.first;
+    bool ok = true;
+    for (int l = 0; l < m_ && ok; ++l) {
+      const auto& signs = state_signs_[states[l]];
+      if (signs.empty()) {
+        ok = node.b0[l] && c.b0_ok[l];
+        continue;
+      }
+      for (int m = 0; m < nt_ && ok; ++m) {
+        const std::size_t i = static_cast<std::size_t>(l) * nt_ + m;
+        ok = (sign_bit[signs[m] + 1] & node.masks[i] & c.cons[i]) != 0;
+      }
+    }
+    if (ok) return states;
+  }
+  return std::nullopt;
+}
+
+std::optional<std::vector<int>> ModeSearch::realise(const Node& node, const std::string& key,
+                                                    const Consistent& c) {
+  std::string k = key;
+  k.append(c.b0_ok.begin(), c.b0_ok.end());
+  k.append(c.cons.begin(), c.cons.end());
+  auto it = realise_cache_.find(k);
+  if (it != realise_cache_.end()) return it->second;
+  auto hit = preferred_in(node, c);
+  if (!hit) hit = realise_new(node, c);
+  realise_cache_.emplace(std::move(k), hit);
+  return hit;
+}
+
+std::optional<std::vector<int>> ModeSearch::realise_new(const Node& node, const Consistent& c) {
+  std::vector<const std::vector<Piece>*> pieces_per(m_, nullptr);
+  std::vector<std::pair<int, std::vector<std::uint8_t>>> cons_per;
+  for (int l = 0; l < m_; ++l) {
+    if (node.b0[l] && c.b0_ok[l]) continue;  // b = 0 holds the forces and costs nothing
+    std::vector<std::uint8_t> cons(nt_);
+    for (int m = 0; m < nt_; ++m) {
+      const std::size_t i = static_cast<std::size_t>(l) * nt_ + m;
+      cons[m] = node.masks[i] & c.cons[i];
+    }
+    if (!slides(cons.data(), nt_)) return std::nullopt;
+    pieces_per[l] = &pieces(cons);
+    cons_per.emplace_back(l, std::move(cons));
+  }
+  std::vector<int> sliding;
+  for (int l = 0; l < m_; ++l)
+    if (pieces_per[l]) sliding.push_back(l);
+  if (sliding.empty()) return std::vector<int>(m_, 0);
+  std::vector<std::int8_t> rows(static_cast<std::size_t>(m_) * width_, kRowFree);
+  auto set_row = [&](std::vector<std::int8_t>& r, int l, const Piece& piece) {
+    std::copy(piece.begin(), piece.end(), r.begin() + static_cast<std::size_t>(l) * width_);
+  };
+  for (int l : sliding) set_row(rows, l, (*pieces_per[l])[0]);
+  std::vector<double> x;
+  bool found = witness(rows, x);
+  bool multi_any = false;
+  for (int l : sliding) multi_any = multi_any || pieces_per[l]->size() > 1;
+  if (!found && multi_any) {
+    // the contacts of several pieces relaxed to their closed sign sets (one cone each)
+    std::vector<std::int8_t> relaxed = rows;
+    std::vector<std::pair<int, const std::vector<std::uint8_t>*>> multi;
+    for (const auto& [l, cons] : cons_per) {
+      if (pieces_per[l]->size() <= 1) continue;
+      Piece piece(width_, 0);
+      piece[0] = kRowZero;
+      for (int m = 0; m < nt_; ++m) piece[1 + m] = mask_row(cons[m]);
+      set_row(relaxed, l, piece);
+      multi.emplace_back(l, &cons);
+    }
+    std::vector<double> xr;
+    if (!witness(relaxed, xr)) return std::nullopt;  // no combination of pieces can be met
+    std::vector<double> vel;
+    velocities(xr, vel);
+    double big = 1.0;
+    for (double v : vel) big = std::max(big, std::fabs(v));
+    const double tiny = 1e-7 * big;
+    bool realised = true;
+    for (const auto& [l, cons] : multi) {
+      bool slipping = false;
+      for (int m = 0; m < nt_ && realised; ++m) {
+        const double v = vel[static_cast<std::size_t>(l) * d_ + 1 + m];
+        const std::uint8_t mask = (*cons)[m];
+        if (std::fabs(v) <= tiny) {
+          if (!(mask & S_ZERO)) realised = false;
+        } else if (!(mask & (v > 0 ? S_POS : S_NEG))) {
+          realised = false;
+        } else {
+          slipping = true;
+        }
+      }
+      if (!realised || !slipping) {
+        realised = false;
+        break;
+      }
+    }
+    if (realised) {
+      x = xr;
+      rows = relaxed;
+      found = true;
+    } else {
+      // the piece search, depth first over the sliding contacts
+      std::fill(rows.begin(), rows.end(), kRowFree);
+      std::function<bool(std::size_t)> visit = [&](std::size_t k) -> bool {
+        if (k == sliding.size()) return witness(rows, x);
+        const int l = sliding[k];
+        for (const auto& piece : *pieces_per[l]) {
+          set_row(rows, l, piece);
+          std::vector<double> xp;
+          if (witness(rows, xp) && visit(k + 1)) return true;
+        }
+        std::fill(rows.begin() + static_cast<std::size_t>(l) * width_,
+                  rows.begin() + static_cast<std::size_t>(l + 1) * width_, kRowFree);
+        return false;
+      };
+      found = visit(0);
+    }
+  }
+  if (!found) return std::nullopt;
+  auto states = mode_from_witness(x, rows, sliding);
+  if (!states) states = exact_search(cons_per);
+  return states;
+}
+
+std::optional<std::vector<int>> ModeSearch::mode_from_witness(const std::vector<double>& x,
+                                                              const std::vector<std::int8_t>& rows,
+                                                              const std::vector<int>& sliding) {
+  std::vector<double> vel;
+  velocities(x, vel);
+  double big = 1.0;
+  for (double v : vel) big = std::max(big, std::fabs(v));
+  const double tiny = 1e-7 * big;
+  std::vector<int> states(m_, 0);
+  bool rounded = false;  // a sign taken from a slip below tiny: the mode must be checked
+  bool exact = true;
+  for (int l : sliding) {
+    std::vector<int> signs(nt_, 0);
+    bool any = false;
+    for (int m = 0; m < nt_; ++m) {
+      const std::int8_t code = rows[static_cast<std::size_t>(l) * width_ + 1 + m];
+      const double v = vel[static_cast<std::size_t>(l) * d_ + 1 + m];
+      if (!(code == kRowGe1 || code == kRowLe1 || code == kRowZero)) exact = false;
+      if (code == kRowGe1) signs[m] = 1;
+      else if (code == kRowLe1) signs[m] = -1;
+      else if (code == kRowZero || std::fabs(v) <= tiny) signs[m] = 0;
+      else signs[m] = v > 0 ? 1 : -1;
+      any = any || signs[m] != 0;
+    }
+    if (!any) {
+      // every slip below tiny (relative to the witness's largest velocity): the largest
+      // component the codes allow gives the sign, and eq. 9 decides below
+      int best = -1;
+      for (int m = 0; m < nt_; ++m) {
+        if (rows[static_cast<std::size_t>(l) * width_ + 1 + m] == kRowZero) continue;
+        const double v = std::fabs(vel[static_cast<std::size_t>(l) * d_ + 1 + m]);
+        if (best < 0 || v > std::fabs(vel[static_cast<std::size_t>(l) * d_ + 1 + best])) best = m;
+      }
+      if (best < 0) return std::nullopt;
+      const double v = vel[static_cast<std::size_t>(l) * d_ + 1 + best];
+      if (v == 0.0) return std::nullopt;  // no slip at all: not a realisation of this contact
+      signs[best] = v > 0 ? 1 : -1;
+      rounded = true;
+    }
+    states[l] = state_index_.at(bytes_of(signs));
+  }
+  exact = exact && !rounded;
+  // with only strict or zero tangent rows the witness LP was the mode's own eq. 9
+  if (exact || mode_feasible(states)) return states;
+  return std::nullopt;  // rounding of the witness failed: not realised (branch instead)
+}
+
+std::optional<std::vector<int>> ModeSearch::exact_search(
+    const std::vector<std::pair<int, std::vector<std::uint8_t>>>& cons_per) {
+  // a feasible mode with each sliding contact's signs in its sign sets (exact eq. 9)
+  std::vector<int> states(m_, 0);
+  std::vector<std::pair<int, std::vector<int>>> options;
+  for (const auto& [l, cons] : cons_per) {
+    std::vector<std::vector<int>> allowed(nt_);
+    for (int m = 0; m < nt_; ++m) {
+      if (cons[m] & S_POS) allowed[m].push_back(1);
+      if (cons[m] & S_NEG) allowed[m].push_back(-1);
+      if (cons[m] & S_ZERO) allowed[m].push_back(0);
+    }
+    std::vector<int> choices;
+    std::vector<int> sg(nt_);
+    std::function<void(int)> product = [&](int m) {
+      if (m == nt_) {
+        if (std::any_of(sg.begin(), sg.end(), [](int v) { return v != 0; }))
+          choices.push_back(state_index_.at(bytes_of(sg)));
+        return;
+      }
+      for (int v : allowed[m]) {
+        sg[m] = v;
+        product(m + 1);
+      }
+    };
+    product(0);
+    options.emplace_back(l, std::move(choices));
+  }
+  std::function<bool(std::size_t)> visit = [&](std::size_t k) -> bool {
+    if (k == options.size()) return true;
+    const int l = options[k].first;
+    for (int st : options[k].second) {
+      states[l] = st;
+      if (mode_feasible(states) && visit(k + 1)) return true;
+    }
+    states[l] = 0;
+    return false;
+  };
+  if (visit(0)) return states;
+  return std::nullopt;
+}
+
+// -- branching -------------------------------------------------------------------------------
+
+std::vector<ModeSearch::Node> ModeSearch::children(const Node& node, const std::vector<double>& g,
+                                                   int copies, const Consistent& c) const {
+  // children of an unrealisable node; each excludes the node's optimal forces g
+  std::vector<double> size(m_, 0.0);
+  const std::size_t per_copy = static_cast<std::size_t>(m_) * nt_;
+  for (int cp = 0; cp < copies; ++cp)
+    for (int l = 0; l < m_; ++l)
+      for (int m = 0; m < nt_; ++m)
+        size[l] = std::max(size[l], std::fabs(g[cp * per_copy + static_cast<std::size_t>(l) * nt_ + m]));
+  std::vector<int> order(m_);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return size[a] > size[b]; });
+  std::vector<std::uint8_t> kept_b0 = node.b0, kept_masks = node.masks;
+  std::vector<Node> out;
+  for (int l : order) {
+    const bool b0 = node.b0[l];
+    const std::uint8_t* masks = &node.masks[static_cast<std::size_t>(l) * nt_];
+    const std::uint8_t* cons = &c.cons[static_cast<std::size_t>(l) * nt_];
+    const bool zero_force = c.b0_ok[l];
+    std::vector<std::pair<bool, std::vector<std::uint8_t>>> parts;
+    if (b0 && !zero_force) parts.emplace_back(true, std::vector<std::uint8_t>(nt_, 0));
+    if (slides(masks, nt_)) {
+      for (int m = 0; m < nt_; ++m) {
+        const std::uint8_t outside = masks[m] & ~cons[m] & S_ALL;
+        for (std::uint8_t sign : {S_POS, S_NEG}) {
+          if (!(outside & sign)) continue;
+          std::vector<std::uint8_t> piece(nt_);
+          for (int j = 0; j < m; ++j) piece[j] = masks[j] & cons[j];
+          piece[m] = sign;
+          for (int j = m + 1; j < nt_; ++j) piece[j] = masks[j];
+          if (slides(piece.data(), nt_)) parts.emplace_back(false, std::move(piece));
+        }
+      }
+    }
+    for (auto& [b0_part, masks_part] : parts) {
+      Node child{kept_b0, kept_masks};
+      child.b0[l] = b0_part;
+      std::copy(masks_part.begin(), masks_part.end(),
+                child.masks.begin() + static_cast<std::size_t>(l) * nt_);
+      out.push_back(std::move(child));
+    }
+    // later children keep this contact in the part that contains g
+    std::vector<std::uint8_t> inside(nt_);
+    for (int j = 0; j < nt_; ++j) inside[j] = masks[j] & cons[j];
+    kept_b0[l] = b0 && zero_force;
+    const bool inside_slides = slides(inside.data(), nt_);
+    for (int j = 0; j < nt_; ++j)
+      kept_masks[static_cast<std::size_t>(l) * nt_ + j] = inside_slides ? inside[j] : 0;
+    if (!kept_b0[l] && !inside_slides) break;  // nothing of this contact contains g
+  }
+  return out;
+}
+
+// -- the search ------------------------------------------------------------------------------
+
+std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* cuts,
+                                                    const std::vector<std::int8_t>& codes,
+                                                    double cap,
+                                                    const std::shared_ptr<const Basis>& basis,
+                                                    bool keep_cut) {
+  force.set_codes(codes.data());
+  if (basis) force.lp().restore(*basis);
+  ++nodes;
+  const LPStatus st = force.solve();
+  if (st == LPStatus::NotSolved) throw NeedsFallback();
+  if (st != LPStatus::Optimal) return std::nullopt;
+  if (keep_cut && settings.use_cuts && cuts && cuts->keeping && force.copies() == 1) {
+    const auto y = force.lp().row_duals();
+    const auto z = force.lp().col_duals();
+    cuts->add(y.data(), z.data() + 1, static_cast<int>(z.size()) - 1);
+  }
+  Solved out;
+  out.value = force.value();
+  out.basis = std::make_shared<const Basis>(force.lp().snapshot());
+  std::vector<double> x = force.lp().col_values();
+  if (out.value >= cap * (1.0 - settings.upper_bound_rtol)) {
+    // at the cap the optimum is a whole face: its least-force point
+    std::vector<double> least;
+    if (force.least_force(out.value, least)) x = least;
+  }
+  auto g = std::make_shared<std::vector<double>>(static_cast<std::size_t>(force.copies()) * m_ * nt_);
+  force.tangential_forces(x.data(), g->data());
+  out.g = g;
+  return out;
+}
+
+bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const std::vector<int>& states,
+                            double cap, double bound, const std::vector<double>& g, int copies,
+                            const std::shared_ptr<const Basis>& basis, double& value,
+                            bool& has_forces, std::vector<double>& forces) {
+  std::vector<std::int8_t> c(static_cast<std::size_t>(m_) * nt_);
+  codes(states.data(), c.data());
+  double big = 1.0;
+  for (double v : g) big = std::max(big, std::fabs(v));
+  const double slack = settings.lp_feasibility * big;
+  if (bound < cap * (1.0 - settings.upper_bound_rtol)) {
+    // the node's optimum satisfies the mode's constraints: it is the mode's optimum too
+    bool inside = true;
+    const std::size_t per_copy = c.size();
+    for (int cp = 0; cp < copies && inside; ++cp)
+      for (std::size_t i = 0; i < per_copy && inside; ++i) {
+        const double v = g[cp * per_copy + i];
+        inside = v >= kLower[c[i]] - slack && v <= kUpper[c[i]] + slack;
+      }
+    if (inside) {
+      value = bound > 0 ? bound : 0.0;
+      has_forces = true;
+      forces = g;
+      return true;
+    }
+  }
+  auto out = solve(force, cuts, c, kInf, basis, true);
+  if (!out) return false;
+  value = out->value > 0 ? out->value : 0.0;  // zeta >= 0: clear -0.0 and rounding negatives
+  if (value >= cap * (1.0 - settings.upper_bound_rtol)) {
+    const int last = force.copies() - 1;
+    const double lower = force.zeta_lower(last);
+    force.set_zeta_bounds(lower, kInf, last);
+    const LPStatus st = force.solve();
+    force.set_zeta_bounds(lower, cap, last);
+    if (st == LPStatus::NotSolved) throw NeedsFallback();
+    has_forces = false;
+    if (st == LPStatus::Unbounded) {
+      value = kInf;
+      return true;
+    }
+    if (st == LPStatus::Optimal) {
+      value = force.value();
+      return true;
+    }
+    return false;
+  }
+  has_forces = true;
+  forces = *out->g;
+  return true;
+}
+
+void ModeSearch::check_deadline() const {
+  if (settings.deadline > 0.0 && now_seconds() > settings.deadline) throw DeadlineReached();
+}
+
+namespace {
+
+// Python's heap key: (0, depth, -bound, needs_lp, counter) for a node that may reach the
+// target, else (1, 0, -bound, needs_lp, depth, counter); compared lexicographically.
+struct Key {
+  int group, k1;
+  double neg_bound;
+  int needs, k2;
+  long counter;
+  bool operator>(const Key& o) const {
+    if (group != o.group) return group > o.group;
+    if (k1 != o.k1) return k1 > o.k1;
+    if (neg_bound != o.neg_bound) return neg_bound > o.neg_bound;
+    if (needs != o.needs) return needs > o.needs;
+    if (k2 != o.k2) return k2 > o.k2;
+    return counter > o.counter;
+  }
+};
+
+}  // namespace
+
+SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double cap, double target,
+                                     bool first_only, const Node* root_in, double floor) {
+  SearchOutcome best{-kInf, {}, false, {}};
+  Node root;
+  if (root_in) {
+    root = *root_in;
+  } else {
+    root.b0.assign(m_, 1);
+    root.masks.assign(static_cast<std::size_t>(m_) * nt_, S_ALL);
+  }
+  const std::string root_key = root.key();
+  if (floor > -kInf && cut_bound(force, cuts, root, root_key) < floor) return best;
+  auto first = solve(force, cuts, node_codes(root, root_key), cap, nullptr, true);
+  if (!first || first->value < floor) return best;
+  const int copies = force.copies();
+  long counter = 0;
+  auto key = [&](double bound, int needs, int depth) {
+    if (bound >= target) return Key{0, depth, -bound, needs, 0, counter++};
+    return Key{1, 0, -bound, needs, depth, counter++};
+  };
+  struct Entry {
+    Key key;
+    Node node;
+    double bound;
+    std::shared_ptr<const std::vector<double>> g;
+    int needs_lp;  // 0: its LP solved; 1: not yet; 2: not yet, the cuts bounded it
+    int depth;     // minus the node's depth
+    std::shared_ptr<const Basis> basis;
+  };
+  auto cmp = [](const Entry& a, const Entry& b) { return a.key > b.key; };
+  std::priority_queue<Entry, std::vector<Entry>, decltype(cmp)> heap(cmp);
+  heap.push(Entry{key(first->value, 0, 0), root, first->value, first->g, 0, 0, first->basis});
+
+  auto beats = [&](double bound) {
+    if (first_only) return best.states.empty();
+    if (bound < floor) return false;
+    if (best.value >= target) return false;
+    if (best.value == -kInf) return true;
+    return bound > best.value + settings.upper_bound_rtol * std::max(1.0, std::fabs(best.value));
+  };
+
+  const long start_nodes = nodes;
+  while (!heap.empty()) {
+    check_deadline();
+    if (nodes - start_nodes > settings.max_nodes)
+      throw SearchGaveUp("mode search gave up after " + std::to_string(settings.max_nodes) +
+                         " LPs (a plateau of equal bounds?)");
+    Entry e = heap.top();
+    heap.pop();
+    if (best.value == kInf || !beats(e.bound)) {
+      if (first_only) break;
+      continue;
+    }
+    const std::string nkey = e.node.key();
+    if (e.needs_lp) {
+      if (e.needs_lp == 1 && cuts) {
+        const double cut = cut_bound(force, cuts, e.node, nkey);
+        if (cut < e.bound) {
+          ++cut_hits;
+          if (!beats(cut)) continue;
+          heap.push(Entry{key(cut, 1, e.depth), std::move(e.node), cut, nullptr, 2, e.depth,
+                          e.basis});
+          continue;
+        }
+      }
+      if (!node_feasible(e.node, nkey)) continue;
+      auto out = solve(force, cuts, node_codes(e.node, nkey), cap, e.basis, true);
+      if (out && beats(out->value))
+        heap.push(Entry{key(out->value, 0, e.depth), std::move(e.node), out->value, out->g, 0,
+                        e.depth, out->basis});
+      continue;
+    }
+    const std::vector<double>& g = *e.g;
+    double big = 1.0;
+    for (double v : g) big = std::max(big, std::fabs(v));
+    const Consistent cons = consistent(g, copies, settings.mode_membership * big);
+    auto states = realise(e.node, nkey, cons);
+    if (states) {
+      double value;
+      bool has_forces;
+      std::vector<double> forces;
+      if (leaf_value(force, cuts, *states, cap, e.bound, g, copies, e.basis, value, has_forces,
+                     forces)) {
+        if (value > best.value || best.states.empty()) {
+          best.value = value;
+          best.states = *states;
+          best.has_forces = has_forces;
+          best.forces = std::move(forces);
+        }
+        continue;
+      }
+    }
+    for (auto& child : children(e.node, g, copies, cons))
+      heap.push(Entry{key(e.bound, 1, e.depth - 1), std::move(child), e.bound, nullptr, 1,
+                      e.depth - 1, e.basis});
+  }
+  return best;
+}
+
+SearchOutcome ModeSearch::maximize(ForceLP& force, WrenchCuts* cuts, double cap, double target) {
+  return best_first(force, cuts, cap, target, false, nullptr, -kInf);
+}
+
+SearchOutcome ModeSearch::reach_admitting(ForceLP& force, WrenchCuts* cuts, double cap,
+                                          double target, const double* t) {
+  // the modes whose friction constraints hold the tangential forces t, as a node
+  std::vector<double> g(t, t + static_cast<std::size_t>(m_) * nt_);
+  double big = 1.0;
+  for (double v : g) big = std::max(big, std::fabs(v));
+  const Consistent c = consistent(g, 1, settings.lp_feasibility * big);
+  Node root{c.b0_ok, c.cons};
+  return best_first(force, cuts, cap, target, false, &root, target);
+}
+
+SearchOutcome ModeSearch::find_feasible(ForceLP& force, WrenchCuts* cuts) {
+  return best_first(force, cuts, kInf, kInf, true, nullptr, -kInf);
+}
+
+}  // namespace cagegrasp

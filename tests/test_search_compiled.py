@@ -1,0 +1,91 @@
+"""The compiled mode search (quality/cpp/search.cpp) against the Python one on HiGHS.
+
+The two follow the same steps; their node counts may differ (degenerate LPs have other
+optimal vertices), their answers may not: values to 1e-6 relative, holding verdicts, gaps,
+blocked directions.  The literal enumeration checks both elsewhere
+(tests/test_fast_vs_enumerate.py runs on the default backend, the compiled one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cagegrasp.errors import SolverError
+from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
+from cagegrasp.quality import forces, random_grasp, robustness
+from cagegrasp.quality.search import CompiledModeSearch, ModeSearch, mode_search
+
+
+def _both(monkeypatch, grasp, directions="paper"):
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    fast = robustness(grasp, directions)
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    ref = robustness(grasp, directions)
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    return fast, ref
+
+
+def _assert_same(fast, ref):
+    assert fast.stats.lp_backend == "compiled" and ref.stats.lp_backend == "highs"
+    assert fast.holds == ref.holds
+    if not fast.holds:
+        return
+    np.testing.assert_allclose(fast.values, ref.values, rtol=1e-6)
+    assert fast.gaps == ref.gaps
+    np.testing.assert_allclose(
+        [d.covered_to for d in fast.profile], [d.covered_to for d in ref.profile], rtol=1e-6
+    )
+
+
+def test_the_search_is_the_compiled_one_by_default(monkeypatch):
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    g = square_case("fig1a").grasp
+    assert isinstance(mode_search(g), CompiledModeSearch)
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    assert isinstance(mode_search(g), ModeSearch)
+
+
+@pytest.mark.parametrize("key", SQUARE_CASES)
+def test_table1_grasps(monkeypatch, key):
+    _assert_same(*_both(monkeypatch, square_case(key).grasp))
+
+
+@pytest.mark.parametrize("dimension,contacts,seed", [(2, 3, 0), (2, 4, 1), (3, 3, 2), (3, 4, 3)])
+def test_seeded_random_grasps(monkeypatch, dimension, contacts, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(4):
+        _assert_same(*_both(monkeypatch, random_grasp(rng, dimension, contacts)))
+
+
+@pytest.mark.slow
+def test_the_3d_t(monkeypatch):
+    _assert_same(*_both(monkeypatch, t_case_3d(False).grasp))
+
+
+def test_an_lp_the_compiled_search_cannot_settle_sends_the_grasp_to_python(monkeypatch):
+    """Every force LP left unsettled (an iteration limit of 0): the grasp is evaluated again
+    on the Python search and HiGHS, with the same answer, and the stats count it."""
+    rng = np.random.default_rng(5)
+    g = random_grasp(rng, 3, 3)
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    ref = robustness(g, "paper")
+    make = forces.CompiledForceModel._make_solver
+
+    def limited(self, data):
+        make(self, data)
+        self._f.iteration_limit = 0
+
+    monkeypatch.setattr(forces.CompiledForceModel, "_make_solver", limited)
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    out = robustness(g, "paper")
+    assert out.stats.lp_fallbacks >= 1
+    assert out.holds == ref.holds
+    if ref.holds:
+        np.testing.assert_allclose(out.values, ref.values, rtol=1e-6)
+
+
+def test_the_time_limit_ends_a_compiled_search(monkeypatch):
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    with pytest.raises(SolverError, match="time limit of 1e-06 s per grasp was reached"):
+        robustness(t_case_3d(False).grasp, "paper", time_limit_s=1e-6)
