@@ -20,6 +20,8 @@ core = Pybind11Extension(
         "quality/cpp/bind_cuts.cpp",
         "quality/cpp/search.cpp",
         "quality/cpp/bind_search.cpp",
+        "quality/cpp/measure.cpp",
+        "quality/cpp/bind_measure.cpp",
     ],
     include_dirs=["quality/cpp"],
     cxx_std=17,

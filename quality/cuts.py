@@ -54,6 +54,11 @@ _MIN = np.minimum.reduce  # (np.min's Python wrapper costs as much again)
 _FORBIDS = {code: ~allows & (_NEED_LOWER | _NEED_UPPER) for code, allows in _ALLOWS.items()}
 
 
+#: Cuts kept per grasp (when full, the older half is dropped): the searches of the benchmark's
+#: grasps keep a few hundred at most.
+CUT_CAPACITY = 512
+
+
 class PythonWrenchCuts:
     """The cuts of one grasp's force LPs (see the module docstring), at most ``capacity``
     (when full, the older half is dropped): the Python reference of the compiled store
@@ -84,7 +89,7 @@ class PythonWrenchCuts:
         known_wrench: np.ndarray,
         tau_max: np.ndarray,
         num_tangential: int,
-        capacity: int = 512,
+        capacity: int = CUT_CAPACITY,
         tau_min: np.ndarray | None = None,
     ):
         if int(capacity) < 2:
@@ -255,7 +260,7 @@ class WrenchCuts:
         known_wrench: np.ndarray,
         tau_max: np.ndarray,
         num_tangential: int,
-        capacity: int = 512,
+        capacity: int = CUT_CAPACITY,
         tau_min: np.ndarray | None = None,
         backend: str | None = None,
     ):

@@ -30,6 +30,7 @@ import numpy as np
 
 from cagegrasp.errors import InputError, SolverError
 from cagegrasp.quality import tolerances as tol
+from cagegrasp.quality.cuts import CUT_CAPACITY
 from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.forces import ForceModel, force_model
 from cagegrasp.quality.grasp import Grasp
@@ -152,6 +153,8 @@ class _Models:
 def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
     backend = default_backend()
     try:
+        if backend == "compiled":
+            return _compiled(grasp, dirs, deadline)
         return _fast_on(grasp, dirs, deadline, backend)
     except NeedsFallback:
         # an LP the compiled search could not settle: the whole grasp again, on the Python
@@ -159,6 +162,111 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
         result = _fast_on(grasp, dirs, deadline, "highs")
         result.stats.lp_fallbacks += 1
         return result
+
+
+def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
+    """The fast path in one call of the compiled core (``quality/cpp/measure.hpp``): the
+    direction loop below (:func:`_fast_with`), step for step, on the compiled search."""
+    from cagegrasp.quality import _core
+    from cagegrasp.quality.forces import force_lp_matrices
+    from cagegrasp.quality.kinematics import kinematic_rows
+    from cagegrasp.quality.search import compiled_settings
+
+    t_start = time.perf_counter()
+    d = grasp.dimension
+    mats = force_lp_matrices(grasp)
+    nw, r = grasp.wrench_dimension, mats["wrench"].shape[1]
+    nb, nt = mats["torque"].shape[0], mats["tangential"].shape[0]
+    a1 = np.zeros((nw + nb + nt, 1 + r))
+    a1[:nw, 1:] = mats["wrench"]
+    a1[nw : nw + nb, 1:] = mats["torque"]
+    a1[nw + nb :, 1:] = mats["tangential"]
+    a1[:nw, 0] = 1.0  # entries of the zeta column, set per direction
+    q = grasp.known_wrench
+    inf = np.full(nt, np.inf)
+    row_lo = np.concatenate([-q, mats["tau_min"], -inf])
+    row_hi = np.concatenate([-q, mats["tau_max"], inf])
+    full, kin_lo, kin_hi = kinematic_rows(grasp)
+    settings = compiled_settings(deadline)
+    settings.update(
+        gap_tol=tol.GAP_TOL,
+        cut_min_cosine=tol.CUT_MIN_COSINE,
+        cap=_CAP_FACTOR * _force_scale(grasp),
+        cap_factor=_CAP_FACTOR,
+        segment_tries=_SEGMENT_TRIES,
+        admitting_tries=_ADMITTING_TRIES,
+        at_rest_size=_AT_REST_SIZE,
+        pool_tries=_POOL_TRIES,
+        pool_size=_POOL_SIZE,
+        cut_capacity=CUT_CAPACITY,
+    )
+    order = direction_tour(dirs)
+    t_modes = time.perf_counter()
+    try:
+        out = _core.measure(
+            grasp.num_contacts,
+            d,
+            a1,
+            row_lo,
+            row_hi,
+            mats["scaling"],
+            mats["tangential"],
+            q,
+            mats["tau_max"],
+            mats["tau_min"],
+            full,
+            kin_lo,
+            kin_hi,
+            np.ascontiguousarray(dirs[order]),
+            settings,
+        )
+    except _core.DeadlineReached:
+        raise deadline.error() from None
+    except (_core.SearchGaveUp, _core.MeasureError) as exc:
+        raise SolverError(str(exc)) from None
+    except _core.NeedsFallback:
+        raise NeedsFallback from None
+    stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
+    if out["holds"]:
+        back = np.empty(len(order), dtype=int)
+        back[order] = np.arange(len(order))
+        names: dict[bytes, str] = {}
+        profile = []
+        values, covered, states = out["values"], out["covered"], out["states"]
+        for i in back.tolist():
+            key = states[i].tobytes()
+            if key not in names:
+                names[key] = mode_string(tuple(states[i].tolist()), d)
+            value = float(values[i])
+            profile.append(
+                DirectionResult(
+                    direction=dirs[order[i]],
+                    value=value,
+                    blocked=value == math.inf,
+                    mode=names[key],
+                    covered_to=float(covered[i]),
+                )
+            )
+        profile = tuple(profile)
+    else:
+        profile = not_holding_profile(dirs)
+    stats.nodes = out["nodes"]
+    stats.nodes_cut = out["nodes_cut"]
+    stats.lp_kinematic = out["lp_kinematic"]
+    stats.lp_force = out["lp_force"]
+    stats.time_lp_s = out["lp_seconds"]
+    stats.lp_backend = "compiled"
+    t_end = time.perf_counter()
+    t_holds = t_modes + out["holds_seconds"]
+    stats.set_times(t_start, t_modes, t_holds, t_end)
+    return RobustnessResult(
+        holds=bool(out["holds"]),
+        dimension=d,
+        directions=dirs,
+        profile=tuple(profile),
+        method="fast",
+        stats=stats,
+    )
 
 
 def _fast_on(grasp: Grasp, dirs: np.ndarray, deadline: Deadline, backend: str) -> RobustnessResult:

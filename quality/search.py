@@ -866,23 +866,7 @@ class CompiledModeSearch:
             np.arange(len(contact_states(grasp.dimension))), grasp.dimension
         )
         full, col_lo, col_hi = kinematic_rows(grasp)
-        # steady-clock seconds of the deadline: C++'s steady_clock and Python's monotonic
-        # clock are the same clock (CLOCK_MONOTONIC) on Linux
-        end = self.deadline.end
-        settings = {
-            "lp_feasibility": tol.LP_FEASIBILITY_TOL,
-            "certificate_margin": tol.CERTIFICATE_MARGIN,
-            "certificate_rounding": tol.CERTIFICATE_ROUNDING,
-            "certificate_residual": tol.CERTIFICATE_RESIDUAL,
-            "iteration_limit": tol.LP_ITERATION_LIMIT,
-            "mode_membership": tol.MODE_MEMBERSHIP_TOL,
-            "upper_bound_rtol": tol.UPPER_BOUND_RTOL,
-            "cut_margin": tol.CUT_MARGIN,
-            "max_nodes": MAX_NODES,
-            "preferred": _PREFERRED,
-            "use_cuts": USE_CUTS,
-            "deadline": end if math.isfinite(end) else 0.0,
-        }
+        settings = compiled_settings(self.deadline)
         self._s = _core.ModeSearch(
             grasp.num_contacts, grasp.dimension, full, col_lo, col_hi, settings
         )
@@ -969,6 +953,28 @@ class CompiledModeSearch:
     def find_feasible(self, force) -> SearchOutcome:
         """See :meth:`ModeSearch.find_feasible`."""
         return self._outcome(self._call(self._s.find_feasible, force._f, _compiled_cuts(force)))
+
+
+def compiled_settings(deadline: Deadline) -> dict:
+    """The tolerances and limits the compiled search takes (from
+    :mod:`~cagegrasp.quality.tolerances` and this module, the one place they are defined),
+    with the deadline as steady-clock seconds (C++'s steady_clock and Python's
+    ``time.monotonic`` are the same clock, CLOCK_MONOTONIC, on Linux; 0: none)."""
+    end = deadline.end
+    return {
+        "lp_feasibility": tol.LP_FEASIBILITY_TOL,
+        "certificate_margin": tol.CERTIFICATE_MARGIN,
+        "certificate_rounding": tol.CERTIFICATE_ROUNDING,
+        "certificate_residual": tol.CERTIFICATE_RESIDUAL,
+        "iteration_limit": tol.LP_ITERATION_LIMIT,
+        "mode_membership": tol.MODE_MEMBERSHIP_TOL,
+        "upper_bound_rtol": tol.UPPER_BOUND_RTOL,
+        "cut_margin": tol.CUT_MARGIN,
+        "max_nodes": MAX_NODES,
+        "preferred": _PREFERRED,
+        "use_cuts": USE_CUTS,
+        "deadline": end if math.isfinite(end) else 0.0,
+    }
 
 
 def _compiled_cuts(force):

@@ -11,9 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import cagegrasp.quality.search as search_module
 from cagegrasp.errors import SolverError
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
-from cagegrasp.quality import forces, random_grasp, robustness
+from cagegrasp.quality import random_grasp, robustness
 from cagegrasp.quality.search import CompiledModeSearch, ModeSearch, mode_search
 
 
@@ -70,13 +71,14 @@ def test_an_lp_the_compiled_search_cannot_settle_sends_the_grasp_to_python(monke
     g = random_grasp(rng, 3, 3)
     monkeypatch.setenv("CAGEGRASP_LP", "highs")
     ref = robustness(g, "paper")
-    make = forces.CompiledForceModel._make_solver
+    settings = search_module.compiled_settings
 
-    def limited(self, data):
-        make(self, data)
-        self._f.iteration_limit = 0
+    def limited(deadline):
+        out = settings(deadline)
+        out["iteration_limit"] = 0
+        return out
 
-    monkeypatch.setattr(forces.CompiledForceModel, "_make_solver", limited)
+    monkeypatch.setattr(search_module, "compiled_settings", limited)
     monkeypatch.setenv("CAGEGRASP_LP", "compiled")
     out = robustness(g, "paper")
     assert out.stats.lp_fallbacks >= 1

@@ -1,0 +1,96 @@
+// The robustness measure of one grasp over its directions (paper eqs. 12-13) in compiled
+// code: the direction loop of quality/robustness.py (_fast_with) with its holding test, its
+// gap check (the holding modes known, the segment test, the sweep) and its four force
+// models, on the compiled search (search.hpp).  The steps, their order and their tolerances
+// follow robustness.py one for one; tests/test_search_compiled.py holds the two equal.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "cuts.hpp"
+#include "force_lp.hpp"
+#include "search.hpp"
+
+namespace cagegrasp {
+
+// The force LP of one grasp, one copy: what ForceModel (quality/forces.py) builds.
+struct ForceData {
+  int nw, nb, nt, r;
+  std::vector<double> a1;              // (nw + nb + nt) x (1 + r), row-major
+  std::vector<double> row_lo, row_hi;  // nw + nb + nt
+  std::vector<double> scaling;         // nw x nw
+  std::vector<double> tangential;      // nt x r
+  std::vector<double> known_wrench;    // nw
+  std::vector<double> tau_max, tau_min;  // nb
+};
+
+struct MeasureSettings {
+  double gap_tol = 1e-7;          // GAP_TOL
+  double lp_feasibility = 1e-9;   // LP_FEASIBILITY_TOL
+  double cap = 0.0;               // the first cap on zeta (_CAP_FACTOR x the force scale)
+  double cap_factor = 1e6;        // _CAP_FACTOR
+  int segment_tries = 2;          // _SEGMENT_TRIES
+  int admitting_tries = 1;        // _ADMITTING_TRIES
+  int at_rest_size = 16;          // _AT_REST_SIZE
+  int pool_tries = 8;             // _POOL_TRIES
+  int pool_size = 16;             // _POOL_SIZE
+  int cut_capacity = 512;         // WrenchCuts' capacity
+  double iteration_limit = 20000; // LP_ITERATION_LIMIT
+};
+
+// Thrown for a failure of the measure itself (the Python side raises SolverError).
+struct MeasureError : std::runtime_error {
+  explicit MeasureError(const std::string& w) : std::runtime_error(w) {}
+};
+
+struct DirectionOutcome {
+  double value;
+  std::vector<int> states;
+  double covered_to;
+};
+
+struct MeasureOutcome {
+  bool holds = false;
+  std::vector<DirectionOutcome> directions;  // in the order given
+  long lp_force = 0;
+  double lp_seconds = 0.0;  // force and kinematic LPs
+  double holds_seconds = 0.0, directions_seconds = 0.0;
+};
+
+class Measure {
+ public:
+  Measure(ForceData data, const CutTolerances& cut_tol, ModeSearch&& search,
+          const MeasureSettings& settings);
+
+  // dirs: K x nw, in the order to visit them (the direction tour)
+  MeasureOutcome run(const double* dirs, int k);
+  ModeSearch search;
+
+ private:
+  std::unique_ptr<ForceLP> make(int copies, bool maximize) const;
+  ForceLP& ready(std::unique_ptr<ForceLP>& model, int copies, bool maximize);
+  std::vector<std::int8_t> codes(const std::vector<int>& states) const;
+  // the lower end of a mode's interval; at_rest: also the forces when it is at zeta = 0
+  double lower_end(const std::vector<int>& states, double cap, bool at_rest,
+                   std::vector<double>* rest);
+  bool segment_covers(const SearchOutcome& out);
+  double sweep(double lo_w, double value, double& cap);
+  void pool_front(const std::vector<int>& states);  // insert at the front, keep pool_size
+  void keep_at_rest(const std::vector<double>& t);
+
+  ForceData d_;
+  CutTolerances cut_tol_;
+  MeasureSettings s_;
+  int m_, nt_rows_;
+  std::unique_ptr<WrenchCuts> cuts_;
+  std::unique_ptr<ForceLP> force_, low_, probe_, pair_;
+  const double* direction_ = nullptr;  // the current direction (nw)
+  std::vector<std::vector<int>> pool_;           // modes known to hold, most useful first
+  std::vector<std::vector<double>> at_rest_;     // forces at zeta = 0, oldest first
+  std::unordered_map<std::string, std::vector<double>> rest_of_;  // per holding mode
+};
+
+}  // namespace cagegrasp
