@@ -23,6 +23,7 @@ and ``z = min_i z_i``.  The fast path gives the same answers as the literal enum
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -236,7 +237,7 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
         for i in back.tolist():
             key = states[i].tobytes()
             if key not in names:
-                names[key] = mode_string(tuple(states[i].tolist()), d)
+                names[key] = _mode_name(tuple(states[i].tolist()), d)
             value = float(values[i])
             profile.append(
                 DirectionResult(
@@ -267,6 +268,12 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
         method="fast",
         stats=stats,
     )
+
+
+@functools.lru_cache(maxsize=4096)
+def _mode_name(states: tuple[int, ...], dimension: int) -> str:
+    """:func:`~cagegrasp.quality.modes.mode_string`, kept for the modes met again."""
+    return mode_string(states, dimension)
 
 
 def _fast_on(grasp: Grasp, dirs: np.ndarray, deadline: Deadline, backend: str) -> RobustnessResult:
@@ -390,7 +397,24 @@ def direction_tour(dirs: np.ndarray) -> np.ndarray:
     """An order of the directions (indices, shape (K,)) in which each is a nearest neighbour
     of the one before among those left (greedy, from the first): each direction's LPs then
     start from a neighbour's basis and its winning mode, which are most often right again.
-    The profile is reported in the given order; the answers do not depend on it."""
+    The profile is reported in the given order; the answers do not depend on it.  The last
+    few tours are kept (a plan evaluates every candidate over the same directions)."""
+    key = (dirs.shape, dirs.tobytes())
+    hit = _TOURS.get(key)
+    if hit is None:
+        hit = _TOURS[key] = _tour(dirs)
+        hit.flags.writeable = False
+        while len(_TOURS) > _TOURS_KEPT:
+            del _TOURS[next(iter(_TOURS))]
+    return hit
+
+
+_TOURS: dict = {}
+_TOURS_KEPT = 8
+
+
+def _tour(dirs: np.ndarray) -> np.ndarray:
+    """:func:`direction_tour`, computed."""
     k = len(dirs)
     left = np.ones(k, dtype=bool)
     order = np.empty(k, dtype=int)

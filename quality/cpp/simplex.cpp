@@ -28,10 +28,12 @@ constexpr double kSingularTol = 1e-11;
 // answer that still fails its check is given up (status NotSolved: the caller's fallback).
 constexpr int kMaxRechecks = 4;
 
-// Pivots since the last factorisation above which the final check recomputes B^-1 too (below
-// it the updated inverse is accurate to well under the tolerances, and the check only
-// recomputes the primal and dual values through it).
-constexpr int kRecheckFactorAfter = 8;
+// Residual of the equations ([A -I] x = 0, and c_B = B^T y) above which the final check
+// recomputes B^-1 from scratch, relative to the largest value (or cost, dual) and 1: two
+// orders below the feasibility tolerances (1e-9), so that the answer's values are those of
+// an exact inverse to well within them.  Product-form updates of these small, well-scaled
+// bases stay far below it for tens of pivots; it catches the drift after bound flips.
+constexpr double kResidualTol = 1e-11;
 
 }  // namespace
 
@@ -672,6 +674,25 @@ bool DenseLP::dual_feasible_check() const {
   return true;
 }
 
+bool DenseLP::inverse_accurate() const {
+  double scale = 1.0;
+  for (double v : x_) scale = std::max(scale, std::fabs(v));
+  for (int i = 0; i < m_; ++i) {
+    const double* row = &a_[static_cast<std::size_t>(i) * n_];
+    double r = -x_[n_ + i];
+    for (int j = 0; j < n_; ++j) r += row[j] * x_[j];
+    if (std::fabs(r) > kResidualTol * scale) return false;
+  }
+  double dscale = 1.0;
+  for (double v : c_) dscale = std::max(dscale, std::fabs(v));
+  for (double v : y_) dscale = std::max(dscale, std::fabs(v));
+  for (int k = 0; k < m_; ++k) {
+    const int j = head_[k];
+    if (std::fabs(c_[j] - row_times_column(y_.data(), j)) > kResidualTol * dscale) return false;
+  }
+  return true;
+}
+
 LPStatus DenseLP::solve() {
   iterations_ = 0;
   ray_.clear();
@@ -696,13 +717,17 @@ LPStatus DenseLP::solve() {
     // the answer on freshly computed values: the basic values from the nonbasic ones (the
     // updates drift, above all after a bound flip), through a fresh B^-1 once the product
     // form has grown
-    if (since_refactor_ > kRecheckFactorAfter && !factor()) {
-      st = LPStatus::NotSolved;
-      reset_basis();
-      continue;
-    }
     compute_primal();
     compute_duals(c_);
+    if (since_refactor_ > 0 && !inverse_accurate()) {
+      if (!factor()) {
+        st = LPStatus::NotSolved;
+        reset_basis();
+        continue;
+      }
+      compute_primal();
+      compute_duals(c_);
+    }
     if (st == LPStatus::Optimal) {
       if (primal_feasible() && dual_feasible_check()) break;
     } else if (st == LPStatus::Infeasible) {

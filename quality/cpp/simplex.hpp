@@ -7,8 +7,9 @@
 // Every row gets a logical variable r_i = a_i x with the row's bounds, so the constraints
 // are [A  -I] (x, r) = 0 and a basis is m of the n + m variables.  The basis inverse is kept
 // explicitly (m x m) and updated by the rank-one product form at every pivot; it is
-// recomputed from scratch (LU with partial pivoting) every REFACTOR_EVERY pivots and before
-// any answer is given, and the answer is checked again on the recomputed values.
+// recomputed from scratch (Gauss-Jordan with partial pivoting) every kRefactorEvery pivots,
+// and before an answer is given whenever the residuals of the values it gives exceed
+// kResidualTol; the answer is then checked again on the recomputed values.
 //
 // Algorithms: from a dual feasible basis (the common case of a warm start after row bounds
 // were tightened) the dual simplex; otherwise a composite primal phase 1 (minimise the sum
@@ -104,6 +105,7 @@ class DenseLP {
   bool primal_feasible() const;
   bool dual_feasible_or_flip();  // flips boxed nonbasics of the wrong sign
   bool dual_feasible_check() const;
+  bool inverse_accurate() const;  // residuals of the current values within kResidualTol
   LPStatus primal(bool phase1);
   LPStatus dual();
 
