@@ -91,3 +91,17 @@ def test_the_time_limit_ends_a_compiled_search(monkeypatch):
     monkeypatch.setenv("CAGEGRASP_LP", "compiled")
     with pytest.raises(SolverError, match="time limit of 1e-06 s per grasp was reached"):
         robustness(t_case_3d(False).grasp, "paper", time_limit_s=1e-6)
+
+
+def test_threads_share_the_compiled_measure(monkeypatch):
+    """The compiled measure releases the GIL and keeps no state between calls: grasps
+    evaluated on two threads at once give the answers of one thread, grasp for grasp."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    rng = np.random.default_rng(12)
+    grasps = [random_grasp(rng, 3, 3) for _ in range(6)] + [square_case("fig1a").grasp] * 4
+    alone = [robustness(g, "paper").to_dict()["profile"] for g in grasps]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        shared = list(pool.map(lambda g: robustness(g, "paper").to_dict()["profile"], grasps))
+    assert shared == alone
