@@ -42,18 +42,20 @@ def _vector(value, dim: int, what: str) -> np.ndarray:
 
 
 def unit_vector(arr: np.ndarray) -> np.ndarray | None:
-    """``arr / |arr|`` computed without overflow or underflow (the largest component is
-    divided out first), or ``None`` for the zero vector.
+    """``arr / |arr|`` of a 1-D array, computed without overflow or underflow (the largest
+    component is divided out first), or ``None`` for the zero vector.
 
     A direction is a direction however short: ``[1e-160, 1e-160]``, whose squared norm
     underflows to 0, is ``[0.7071, 0.7071]``, exact to rounding, since dividing by the largest
     component is exact in the exponent and leaves components in ``[-1, 1]``.  Only a vector of
     zeros (or a non-finite one, refused before) has none."""
-    scale = float(np.max(np.abs(arr)))
+    # (the ndarray methods and math.sqrt of the dot product: what np.max and np.linalg.norm
+    # compute for a 1-D float array, bit for bit, without their Python wrappers)
+    scale = float(np.abs(arr).max())
     if not scale > 0:
         return None
     scaled = arr / scale
-    return scaled / float(np.linalg.norm(scaled))
+    return scaled / math.sqrt(float(scaled.dot(scaled)))
 
 
 def _unit(value, dim: int, what: str) -> np.ndarray:
