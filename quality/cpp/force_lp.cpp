@@ -29,7 +29,10 @@ ForceLP::ForceLP(int copies, int nw, int nb, int nt, int r, const double* a, con
       column_(nw, std::numeric_limits<double>::quiet_NaN()),
       codes_(nt, kCodeFree),
       zeta_lo_(copies, 0.0),
-      zeta_hi_(copies, kInf) {
+      zeta_hi_(copies, kInf),
+      changed_rows_(nw),
+      rows_(nw),
+      changed_values_(nw) {
   // the tangential rows as built: every code FREE
   for (int c = 0; c < copies; ++c) {
     zeta_lo_[c] = col_lo[zeta_col(c)];
@@ -39,13 +42,23 @@ ForceLP::ForceLP(int copies, int nw, int nb, int nt, int r, const double* a, con
 }
 
 void ForceLP::set_direction(const double* l) {
+  // the entries that differ, then one change per copy's zeta column: a basic zeta column
+  // (the usual case) then costs the simplex a rank-one update of B^-1, not a factorisation
+  int count = 0;
   for (int i = 0; i < nw_; ++i) {
     double v = 0.0;
     for (int k = 0; k < nw_; ++k) v += scaling_[static_cast<std::size_t>(i) * nw_ + k] * l[k];
     if (v != column_[i]) {  // NaN at first: always set
-      for (int c = 0; c < copies_; ++c) lp_.set_coeff(c * nrow1_ + i, zeta_col(c), v);
+      changed_rows_[count] = i;
+      changed_values_[count] = v;
+      ++count;
       column_[i] = v;
     }
+  }
+  if (count == 0) return;
+  for (int c = 0; c < copies_; ++c) {
+    for (int t = 0; t < count; ++t) rows_[t] = c * nrow1_ + changed_rows_[t];
+    lp_.set_column_entries(zeta_col(c), count, rows_.data(), changed_values_.data());
   }
 }
 

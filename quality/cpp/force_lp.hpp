@@ -63,6 +63,8 @@ class ForceLP {
   std::vector<std::int8_t> codes_;
   std::vector<double> zeta_lo_, zeta_hi_;
   double sense_ = 1.0;  // +1: maximise zeta, -1: minimise
+  std::vector<int> changed_rows_, rows_;  // set_direction's scratch, nw each
+  std::vector<double> changed_values_;
 };
 
 }  // namespace cagegrasp

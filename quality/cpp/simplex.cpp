@@ -42,6 +42,7 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
     : m_(m),
       n_(n),
       a_(a, a + static_cast<std::size_t>(m) * n),
+      at_(static_cast<std::size_t>(m) * n),
       c_(n + m, 0.0),
       lo_(n + m),
       hi_(n + m),
@@ -51,7 +52,18 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
       binv_(static_cast<std::size_t>(m) * m, 0.0),
       x_(n + m, 0.0),
       y_(m, 0.0),
-      d_(n + m, 0.0) {
+      d_(n + m, 0.0),
+      rhs_(m),
+      ya_(n),
+      fac_(static_cast<std::size_t>(m) * m),
+      work_m2_(m),
+      work_m3_(m),
+      work_nm_(n + m),
+      cand_(n + m),
+      nz_(m) {
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < n; ++j)
+      at_[static_cast<std::size_t>(j) * m + i] = a_[static_cast<std::size_t>(i) * n + j];
   for (int j = 0; j < n; ++j) {
     c_[j] = cost[j];
     lo_[j] = col_lo[j];
@@ -68,8 +80,44 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
 
 void DenseLP::set_coeff(int row, int col, double value) {
   a_[static_cast<std::size_t>(row) * n_ + col] = value;
+  at_[static_cast<std::size_t>(col) * m_ + row] = value;
   ++matrix_version_;
   if (pos_[col] >= 0) basis_valid_ = false;  // a column of B changed
+}
+
+void DenseLP::set_column_entries(int col, int count, const int* rows, const double* values) {
+  if (count <= 0) return;
+  const int m = m_;
+  const int p = pos_[col];
+  const bool update = p >= 0 && basis_valid_;
+  // B' = B + u e_p^T with u the change of the column: w = B^-1 u from the changed rows only
+  double* w = work_m2_.data();
+  if (update) std::fill(w, w + m, 0.0);
+  for (int t = 0; t < count; ++t) {
+    const int row = rows[t];
+    double& entry = a_[static_cast<std::size_t>(row) * n_ + col];
+    const double du = values[t] - entry;
+    entry = values[t];
+    at_[static_cast<std::size_t>(col) * m + row] = values[t];
+    if (update && du != 0.0) {
+      for (int i = 0; i < m; ++i) w[i] += binv_[static_cast<std::size_t>(i) * m + row] * du;
+    }
+  }
+  // a snapshot taken before holds the old inverse: it must not be restored as it is
+  ++matrix_version_;
+  if (p < 0 || !basis_valid_) return;  // a nonbasic column: B is unchanged
+  // Sherman-Morrison: B'^-1 = B^-1 - w (e_p^T B^-1) / (1 + w_p), which is the pivot on
+  // alpha = B^-1 a'_col = e_p + w at position p.  A small 1 + w_p means B' is (nearly)
+  // singular: then B^-1 is left to a fresh factorisation, which will tell.
+  w[p] += 1.0;
+  double wmax = 1.0;
+  for (int i = 0; i < m; ++i) wmax = std::max(wmax, std::fabs(w[i]));
+  if (!(std::fabs(w[p]) >= 1e-8 * wmax)) {  // also catches NaN
+    basis_valid_ = false;
+    return;
+  }
+  update_inverse(p, w);
+  ++since_refactor_;  // drifts like a pivot: the same refactorisation count and checks
 }
 
 static void fix_nonbasic_status(std::int8_t& st, double lo, double hi) {
@@ -194,7 +242,7 @@ bool DenseLP::set_basis(const std::vector<std::int8_t>& status) {
 
 void DenseLP::column(int j, double* out) const {
   if (j < n_) {
-    for (int i = 0; i < m_; ++i) out[i] = a_[static_cast<std::size_t>(i) * n_ + j];
+    std::copy_n(&at_[static_cast<std::size_t>(j) * m_], m_, out);
   } else {
     std::fill(out, out + m_, 0.0);
     out[j - n_] = -1.0;
@@ -203,19 +251,48 @@ void DenseLP::column(int j, double* out) const {
 
 double DenseLP::row_times_column(const double* y, int j) const {
   if (j >= n_) return -y[j - n_];
+  const double* a = &at_[static_cast<std::size_t>(j) * m_];
   double s = 0.0;
-  for (int i = 0; i < m_; ++i) s += y[i] * a_[static_cast<std::size_t>(i) * n_ + j];
+  for (int i = 0; i < m_; ++i) s += y[i] * a[i];
   return s;
+}
+
+void DenseLP::ftran_column(int j, double* out) const {
+  // B^-1 [A -I]_j over the nonzeros of the column only: the columns of these LPs are sparse
+  // (a logical one is -e_i).  Skipping a zero term leaves every sum as it was (up to the
+  // sign of an exact zero), in the same order.
+  const int m = m_;
+  if (j >= n_) {
+    const int i = j - n_;
+    for (int k = 0; k < m; ++k) out[k] = -binv_[static_cast<std::size_t>(k) * m + i];
+    return;
+  }
+  const double* a = &at_[static_cast<std::size_t>(j) * m];
+  int* nz = nz_.data();
+  int count = 0;
+  for (int i = 0; i < m; ++i)
+    if (a[i] != 0.0) nz[count++] = i;
+  for (int k = 0; k < m; ++k) {
+    const double* row = &binv_[static_cast<std::size_t>(k) * m];
+    double s = 0.0;
+    for (int t = 0; t < count; ++t) s += row[nz[t]] * a[nz[t]];
+    out[k] = s;
+  }
 }
 
 bool DenseLP::factor() {
   // Gauss-Jordan with partial pivoting on [B | I] -> [I | B^-1]
   const int m = m_;
-  std::vector<double> b(static_cast<std::size_t>(m) * m);
-  std::vector<double> col(m);
+  std::vector<double>& b = fac_;
+  std::fill(b.begin(), b.end(), 0.0);
   for (int k = 0; k < m; ++k) {
-    column(head_[k], col.data());
-    for (int i = 0; i < m; ++i) b[static_cast<std::size_t>(i) * m + k] = col[i];
+    const int j = head_[k];
+    if (j < n_) {
+      const double* a = &at_[static_cast<std::size_t>(j) * m];
+      for (int i = 0; i < m; ++i) b[static_cast<std::size_t>(i) * m + k] = a[i];
+    } else {
+      b[static_cast<std::size_t>(j - n_) * m + k] = -1.0;
+    }
   }
   std::fill(binv_.begin(), binv_.end(), 0.0);
   for (int i = 0; i < m; ++i) binv_[static_cast<std::size_t>(i) * m + i] = 1.0;
@@ -274,13 +351,15 @@ double DenseLP::nonbasic_value(int j) const {
 
 void DenseLP::compute_primal() {
   // [A -I] x = 0  =>  B x_B = -N x_N
-  std::vector<double> rhs(m_, 0.0);
+  std::vector<double>& rhs = rhs_;
+  std::fill(rhs.begin(), rhs.end(), 0.0);
   for (int j = 0; j < n_; ++j) {
     if (status_var_[j] == kBasic) continue;
     const double v = nonbasic_value(j);
     x_[j] = v;
     if (v == 0.0) continue;
-    for (int i = 0; i < m_; ++i) rhs[i] -= a_[static_cast<std::size_t>(i) * n_ + j] * v;
+    const double* a = &at_[static_cast<std::size_t>(j) * m_];
+    for (int i = 0; i < m_; ++i) rhs[i] -= a[i] * v;
   }
   for (int i = 0; i < m_; ++i) {
     const int j = n_ + i;
@@ -306,7 +385,10 @@ void DenseLP::compute_duals(const std::vector<double>& cost) {
     const double* row = &binv_[static_cast<std::size_t>(k) * m_];
     for (int i = 0; i < m_; ++i) y_[i] += cb * row[i];
   }
-  std::vector<double> ya(n_, 0.0);
+  // kept in ya_: inverse_accurate and col_duals read y^T A from it
+  ya_version_ = matrix_version_;
+  std::vector<double>& ya = ya_;
+  std::fill(ya.begin(), ya.end(), 0.0);
   for (int i = 0; i < m_; ++i) {
     const double yi = y_[i];
     if (yi == 0.0) continue;
@@ -320,18 +402,22 @@ void DenseLP::compute_duals(const std::vector<double>& cost) {
   }
 }
 
-void DenseLP::pivot(int r, int q, const std::vector<double>& alpha_q) {
+void DenseLP::update_inverse(int r, const double* alpha) {
   const int m = m_;
-  const double piv = alpha_q[r];
+  const double piv = alpha[r];
   double* row_r = &binv_[static_cast<std::size_t>(r) * m];
   for (int c = 0; c < m; ++c) row_r[c] /= piv;
   for (int i = 0; i < m; ++i) {
     if (i == r) continue;
-    const double f = alpha_q[i];
+    const double f = alpha[i];
     if (f == 0.0) continue;
     double* row_i = &binv_[static_cast<std::size_t>(i) * m];
     for (int c = 0; c < m; ++c) row_i[c] -= f * row_r[c];
   }
+}
+
+void DenseLP::pivot(int r, int q, const double* alpha_q) {
+  update_inverse(r, alpha_q);
   const int p = head_[r];
   pos_[p] = -1;
   head_[r] = q;
@@ -382,7 +468,9 @@ bool DenseLP::dual_feasible_or_flip() {
 LPStatus DenseLP::primal(bool phase1) {
   const int total = n_ + m_;
   const double ptol = options.primal_tol, dtol = options.dual_tol, pivtol = options.pivot_tol;
-  std::vector<double> cost(total, 0.0), alpha(m_), col(m_);
+  std::vector<double>& cost = work_nm_;
+  std::vector<double>& alpha = work_m2_;
+  std::fill(cost.begin(), cost.end(), 0.0);
   int degenerate = 0;
   for (;;) {
     if (iterations_ >= options.iteration_limit) return LPStatus::NotSolved;
@@ -442,13 +530,7 @@ LPStatus DenseLP::primal(bool phase1) {
       ray_ = y_;  // the phase-1 duals prove the bounds cannot be met
       return LPStatus::Infeasible;
     }
-    column(q, col.data());
-    for (int k = 0; k < m_; ++k) {
-      const double* row = &binv_[static_cast<std::size_t>(k) * m_];
-      double s = 0.0;
-      for (int i = 0; i < m_; ++i) s += row[i] * col[i];
-      alpha[k] = s;
-    }
+    ftran_column(q, alpha.data());
     // ratio test: basic k changes at rate -dir * alpha[k] per unit step
     const double range = hi_[q] - lo_[q];  // inf for a free or half-bounded column
     auto limit_of = [&](int k, double relax, bool& blocks) -> double {
@@ -519,7 +601,7 @@ LPStatus DenseLP::primal(bool phase1) {
     else if (phase1 && x_[p] > hi_[p] + ptol) at_lower = false;
     for (int k = 0; k < m_; ++k) x_[head_[k]] -= dir * step * alpha[k];
     x_[q] += dir * step;
-    pivot(r, q, alpha);
+    pivot(r, q, alpha.data());
     if (at_lower) {
       status_var_[p] = kAtLower;
       x_[p] = lo_[p];
@@ -537,9 +619,13 @@ LPStatus DenseLP::primal(bool phase1) {
 LPStatus DenseLP::dual() {
   const int total = n_ + m_;
   const double ptol = options.primal_tol, dtol = options.dual_tol, pivtol = options.pivot_tol;
-  std::vector<double> rho(m_), alpha_row(total, 0.0), alpha_q(m_), col(m_);
+  std::vector<double>& rho = work_m3_;
+  std::vector<double>& alpha_row = work_nm_;
+  std::vector<double>& alpha_q = work_m2_;
+  int* cand = cand_.data();
   int degenerate = 0;
-  compute_duals(c_);
+  // y_ and d_ are those of compute_duals(c_): the only caller (solve) has just computed
+  // them, and the bound flips of dual_feasible_or_flip change neither
   for (;;) {
     if (iterations_ >= options.iteration_limit) return LPStatus::NotSolved;
     if (since_refactor_ >= kRefactorEvery) {
@@ -600,11 +686,17 @@ LPStatus DenseLP::dual() {
       ok = true;  // free: either direction, its reduced cost is zero up to the tolerance
       return std::fabs(dj) / std::fabs(a);
     };
+    // first pass over every variable; whether j is a candidate does not depend on the
+    // relaxation, so the second pass runs over the candidates of the first only (in the
+    // same order: the same choice)
     double tmax = kInf;
     bool ok;
+    int ncand = 0;
     for (int j = 0; j < total; ++j) {
       const double t = ratio_of(j, bland ? 0.0 : dtol, ok);
-      if (ok) tmax = std::min(tmax, t);
+      if (!ok) continue;
+      tmax = std::min(tmax, t);
+      cand[ncand++] = j;
     }
     if (!std::isfinite(tmax)) {
       ray_ = rho;  // no variable can move x_p back: the row of B^-1 proves infeasibility
@@ -612,7 +704,8 @@ LPStatus DenseLP::dual() {
     }
     int q = -1;
     double best_alpha = 0.0, t_q = kInf;
-    for (int j = 0; j < total; ++j) {
+    for (int c = 0; c < ncand; ++c) {
+      const int j = cand[c];
       const double t = ratio_of(j, 0.0, ok);
       if (!ok || t > tmax) continue;
       if (bland) {
@@ -628,32 +721,27 @@ LPStatus DenseLP::dual() {
     }
     ++iterations_;
     const double theta_d = d_[q] / alpha_row[q];
+    // the reduced costs, kept dual feasible against rounding on the way: a wrong sign within
+    // the tolerance is set to zero (the leaving variable's below, once it is nonbasic)
     for (int j = 0; j < total; ++j) {
-      if (status_var_[j] == kBasic || j == q) continue;
-      d_[j] -= theta_d * alpha_row[j];
+      const auto st = status_var_[j];
+      if (st == kBasic || j == q) continue;
+      double dj = d_[j] - theta_d * alpha_row[j];
+      if (st == kAtLower && dj < 0.0 && dj > -dtol) dj = 0.0;
+      else if (st == kAtUpper && dj > 0.0 && dj < dtol) dj = 0.0;
+      d_[j] = dj;
     }
-    column(q, col.data());
-    for (int k = 0; k < m_; ++k) {
-      const double* row = &binv_[static_cast<std::size_t>(k) * m_];
-      double s = 0.0;
-      for (int i = 0; i < m_; ++i) s += row[i] * col[i];
-      alpha_q[k] = s;
-    }
+    ftran_column(q, alpha_q.data());
     const double theta_p = delta / alpha_q[r];
     for (int k = 0; k < m_; ++k) x_[head_[k]] -= theta_p * alpha_q[k];
     x_[q] += theta_p;
-    pivot(r, q, alpha_q);
+    pivot(r, q, alpha_q.data());
     status_var_[p] = below ? kAtLower : kAtUpper;
     x_[p] = below ? lo_[p] : hi_[p];
     d_[p] = -theta_d;
     d_[q] = 0.0;
-    // keep the reduced costs dual feasible against rounding: a wrong sign within the
-    // tolerance is set to zero
-    for (int j = 0; j < total; ++j) {
-      const auto st = status_var_[j];
-      if (st == kAtLower && d_[j] < 0.0 && d_[j] > -dtol) d_[j] = 0.0;
-      else if (st == kAtUpper && d_[j] > 0.0 && d_[j] < dtol) d_[j] = 0.0;
-    }
+    if (below && d_[p] < 0.0 && d_[p] > -dtol) d_[p] = 0.0;
+    else if (!below && d_[p] > 0.0 && d_[p] < dtol) d_[p] = 0.0;
     if (std::fabs(theta_d) * std::fabs(delta) > 1e-12) degenerate = 0;
     else ++degenerate;
   }
@@ -683,12 +771,16 @@ bool DenseLP::inverse_accurate() const {
     for (int j = 0; j < n_; ++j) r += row[j] * x_[j];
     if (std::fabs(r) > kResidualTol * scale) return false;
   }
+  // c_B = B^T y on the basic columns: y^T a_j is ya_ of the compute_duals(c_) that the
+  // only caller (solve) runs just before (the same sums, in the same order, as a product
+  // of y with the column), and -y_i for a logical
   double dscale = 1.0;
   for (double v : c_) dscale = std::max(dscale, std::fabs(v));
   for (double v : y_) dscale = std::max(dscale, std::fabs(v));
   for (int k = 0; k < m_; ++k) {
     const int j = head_[k];
-    if (std::fabs(c_[j] - row_times_column(y_.data(), j)) > kResidualTol * dscale) return false;
+    const double ya = (j < n_) ? ya_[j] : -y_[j - n_];
+    if (std::fabs(c_[j] - ya) > kResidualTol * dscale) return false;
   }
   return true;
 }
@@ -754,10 +846,10 @@ std::vector<double> DenseLP::row_duals() const { return y_; }
 
 std::vector<double> DenseLP::col_duals() const {
   std::vector<double> out(n_);
-  for (int j = 0; j < n_; ++j) {
-    // c_j - y^T a_j for every column (basic ones: zero up to rounding)
-    out[j] = c_[j] - row_times_column(y_.data(), j);
-  }
+  // c_j - y^T a_j for every column (basic ones: zero up to rounding): y^T A is ya_ unless
+  // A changed since the duals were computed
+  const bool fresh = ya_version_ == matrix_version_;
+  for (int j = 0; j < n_; ++j) out[j] = c_[j] - (fresh ? ya_[j] : row_times_column(y_.data(), j));
   return out;
 }
 

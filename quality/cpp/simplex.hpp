@@ -9,7 +9,9 @@
 // explicitly (m x m) and updated by the rank-one product form at every pivot; it is
 // recomputed from scratch (Gauss-Jordan with partial pivoting) every kRefactorEvery pivots,
 // and before an answer is given whenever the residuals of the values it gives exceed
-// kResidualTol; the answer is then checked again on the recomputed values.
+// kResidualTol; the answer is then checked again on the recomputed values.  A change of
+// several entries of one basic column (set_column_entries) is a rank-one change of B and
+// updates the inverse the same way (Sherman-Morrison), counted like a pivot.
 //
 // Algorithms: from a dual feasible basis (the common case of a warm start after row bounds
 // were tightened) the dual simplex; otherwise a composite primal phase 1 (minimise the sum
@@ -61,6 +63,9 @@ class DenseLP {
 
   // -- model changes (the basis is kept; it is repaired on the next solve if need be) --
   void set_coeff(int row, int col, double value);
+  // entries rows[0..count) of column col set to values[0..count): when col is basic and
+  // B^-1 valid, B^-1 is updated in O(m^2) (rank one) instead of being recomputed
+  void set_column_entries(int col, int count, const int* rows, const double* values);
   void set_row_bounds(int row, double lo, double hi);
   void set_col_bounds(int col, double lo, double hi);
   void set_cost(int col, double value);
@@ -96,10 +101,12 @@ class DenseLP {
   // the full matrix [A -I]: column j as a dense vector, or the product with a row vector
   void column(int j, double* out) const;
   double row_times_column(const double* y, int j) const;
+  void ftran_column(int j, double* out) const;  // B^-1 times column j of [A -I]
   bool factor();  // B^-1 from scratch; false if singular
   void compute_primal();
   void compute_duals(const std::vector<double>& cost_full);
-  void pivot(int r, int q, const std::vector<double>& alpha_q);
+  void update_inverse(int r, const double* alpha);  // B^-1 after column r -> B^-1 alpha
+  void pivot(int r, int q, const double* alpha_q);
   double nonbasic_value(int j) const;
   void place_nonbasic(int j);  // status and value at a bound of j
   bool primal_feasible() const;
@@ -111,6 +118,7 @@ class DenseLP {
 
   int m_, n_;
   std::vector<double> a_;     // m x n, row-major
+  std::vector<double> at_;    // the same, column-major: contiguous column access
   std::vector<double> c_;     // n + m (rows cost 0)
   std::vector<double> lo_, hi_;  // n + m
   std::vector<std::int8_t> status_var_;  // n + m
@@ -128,6 +136,15 @@ class DenseLP {
   int since_refactor_ = 0;
   bool basis_valid_ = false;  // binv_ matches head_
   long matrix_version_ = 0;   // bumped by every change of A
+  // scratch, kept between calls so that no solve allocates: sizes fixed at construction
+  std::vector<double> rhs_;            // m: compute_primal
+  std::vector<double> ya_;             // n: y^T A of the last compute_duals
+  std::vector<double> fac_;            // m x m: factor's copy of B
+  std::vector<double> work_m2_, work_m3_;  // m: alpha (or w of a column change), rho
+  std::vector<double> work_nm_;        // n + m: phase-1 costs, the dual's pivot row
+  std::vector<int> cand_;              // n + m: the dual ratio test's candidates
+  mutable std::vector<int> nz_;        // m: ftran_column's nonzero rows
+  long ya_version_ = -1;               // matrix_version_ when ya_ was computed
 };
 
 }  // namespace cagegrasp
