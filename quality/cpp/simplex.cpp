@@ -60,10 +60,13 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
       work_m3_(m),
       work_nm_(n + m),
       cand_(n + m),
-      nz_(m) {
+      nz_rows_(static_cast<std::size_t>(m) * n),
+      nz_count_(n, 0),
+      nz_(std::max(m, n)) {
   for (int i = 0; i < m; ++i)
     for (int j = 0; j < n; ++j)
       at_[static_cast<std::size_t>(j) * m + i] = a_[static_cast<std::size_t>(i) * n + j];
+  for (int j = 0; j < n; ++j) index_column(j);
   for (int j = 0; j < n; ++j) {
     c_[j] = cost[j];
     lo_[j] = col_lo[j];
@@ -81,6 +84,7 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
 void DenseLP::set_coeff(int row, int col, double value) {
   a_[static_cast<std::size_t>(row) * n_ + col] = value;
   at_[static_cast<std::size_t>(col) * m_ + row] = value;
+  index_column(col);
   ++matrix_version_;
   if (pos_[col] >= 0) basis_valid_ = false;  // a column of B changed
 }
@@ -103,6 +107,7 @@ void DenseLP::set_column_entries(int col, int count, const int* rows, const doub
       for (int i = 0; i < m; ++i) w[i] += binv_[static_cast<std::size_t>(i) * m + row] * du;
     }
   }
+  index_column(col);
   // a snapshot taken before holds the old inverse: it must not be restored as it is
   ++matrix_version_;
   if (p < 0 || !basis_valid_) return;  // a nonbasic column: B is unchanged
@@ -257,6 +262,15 @@ double DenseLP::row_times_column(const double* y, int j) const {
   return s;
 }
 
+void DenseLP::index_column(int j) {
+  const double* a = &at_[static_cast<std::size_t>(j) * m_];
+  int* nz = &nz_rows_[static_cast<std::size_t>(j) * m_];
+  int count = 0;
+  for (int i = 0; i < m_; ++i)
+    if (a[i] != 0.0) nz[count++] = i;
+  nz_count_[j] = count;
+}
+
 void DenseLP::ftran_column(int j, double* out) const {
   // B^-1 [A -I]_j over the nonzeros of the column only: the columns of these LPs are sparse
   // (a logical one is -e_i).  Skipping a zero term leaves every sum as it was (up to the
@@ -268,10 +282,8 @@ void DenseLP::ftran_column(int j, double* out) const {
     return;
   }
   const double* a = &at_[static_cast<std::size_t>(j) * m];
-  int* nz = nz_.data();
-  int count = 0;
-  for (int i = 0; i < m; ++i)
-    if (a[i] != 0.0) nz[count++] = i;
+  const int* nz = &nz_rows_[static_cast<std::size_t>(j) * m];
+  const int count = nz_count_[j];
   for (int k = 0; k < m; ++k) {
     const double* row = &binv_[static_cast<std::size_t>(k) * m];
     double s = 0.0;
@@ -359,7 +371,8 @@ void DenseLP::compute_primal() {
     x_[j] = v;
     if (v == 0.0) continue;
     const double* a = &at_[static_cast<std::size_t>(j) * m_];
-    for (int i = 0; i < m_; ++i) rhs[i] -= a[i] * v;
+    const int* nz = &nz_rows_[static_cast<std::size_t>(j) * m_];
+    for (int t = 0; t < nz_count_[j]; ++t) rhs[nz[t]] -= a[nz[t]] * v;
   }
   for (int i = 0; i < m_; ++i) {
     const int j = n_ + i;
@@ -368,10 +381,16 @@ void DenseLP::compute_primal() {
     x_[j] = v;
     rhs[i] += v;
   }
+  // x_B = B^-1 rhs over the nonzeros of rhs (most nonbasic values are 0 here), in the same
+  // order: the same sums up to the sign of an exact zero
+  int* nz = nz_.data();
+  int count = 0;
+  for (int i = 0; i < m_; ++i)
+    if (rhs[i] != 0.0) nz[count++] = i;
   for (int k = 0; k < m_; ++k) {
     double s = 0.0;
     const double* row = &binv_[static_cast<std::size_t>(k) * m_];
-    for (int i = 0; i < m_; ++i) s += row[i] * rhs[i];
+    for (int t = 0; t < count; ++t) s += row[nz[t]] * rhs[nz[t]];
     x_[head_[k]] = s;
   }
 }
@@ -656,6 +675,8 @@ LPStatus DenseLP::dual() {
     std::copy(&binv_[static_cast<std::size_t>(r) * m_], &binv_[static_cast<std::size_t>(r) * m_] + m_,
               rho.begin());
     // the pivot row rho^T [A -I] over the nonbasic variables
+    // (by rows of A: a vectorised sweep per nonzero rho_i costs less here than a product
+    // per nonbasic column, even over its nonzeros only)
     std::fill(alpha_row.begin(), alpha_row.begin() + n_, 0.0);
     for (int i = 0; i < m_; ++i) {
       const double ri = rho[i];
@@ -765,10 +786,16 @@ bool DenseLP::dual_feasible_check() const {
 bool DenseLP::inverse_accurate() const {
   double scale = 1.0;
   for (double v : x_) scale = std::max(scale, std::fabs(v));
+  // a_i x over the nonzero columns of x only (the same sums, in the same order, up to the
+  // sign of an exact zero)
+  int* nz = nz_.data();
+  int count = 0;
+  for (int j = 0; j < n_; ++j)
+    if (x_[j] != 0.0) nz[count++] = j;
   for (int i = 0; i < m_; ++i) {
     const double* row = &a_[static_cast<std::size_t>(i) * n_];
     double r = -x_[n_ + i];
-    for (int j = 0; j < n_; ++j) r += row[j] * x_[j];
+    for (int t = 0; t < count; ++t) r += row[nz[t]] * x_[nz[t]];
     if (std::fabs(r) > kResidualTol * scale) return false;
   }
   // c_B = B^T y on the basic columns: y^T a_j is ya_ of the compute_duals(c_) that the

@@ -101,6 +101,7 @@ class DenseLP {
   // the full matrix [A -I]: column j as a dense vector, or the product with a row vector
   void column(int j, double* out) const;
   double row_times_column(const double* y, int j) const;
+  void index_column(int j);  // nz_rows_ of column j after a change
   void ftran_column(int j, double* out) const;  // B^-1 times column j of [A -I]
   bool factor();  // B^-1 from scratch; false if singular
   void compute_primal();
@@ -143,7 +144,9 @@ class DenseLP {
   std::vector<double> work_m2_, work_m3_;  // m: alpha (or w of a column change), rho
   std::vector<double> work_nm_;        // n + m: phase-1 costs, the dual's pivot row
   std::vector<int> cand_;              // n + m: the dual ratio test's candidates
-  mutable std::vector<int> nz_;        // m: ftran_column's nonzero rows
+  std::vector<int> nz_rows_;           // n x m: the nonzero rows of each column of A
+  std::vector<int> nz_count_;          // n: their number
+  mutable std::vector<int> nz_;        // max(m, n): nonzero positions of a dense vector
   long ya_version_ = -1;               // matrix_version_ when ya_ was computed
 };
 
