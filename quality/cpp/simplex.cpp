@@ -35,6 +35,12 @@ constexpr int kMaxRechecks = 4;
 // bases stay far below it for tens of pivots; it catches the drift after bound flips.
 constexpr double kResidualTol = 1e-11;
 
+// Whether a change of a basic column updates B^-1 in place (Sherman-Morrison) rather than
+// leaving it to the next factorisation.  Off: the update's rounding (1e-14) moved ties of
+// the mode search enough that one rotated grasp of tests/test_invariance.py ran into the
+// search's 200,000-LP limit, where a fresh factorisation needs a few hundred LPs.
+constexpr bool kRankOneColumnUpdates = false;
+
 }  // namespace
 
 DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double* col_lo,
@@ -115,6 +121,10 @@ void DenseLP::set_column_entries(int col, int count, const int* rows, const doub
   // alpha = B^-1 a'_col = e_p + w at position p.  A small 1 + w_p means B' is (nearly)
   // singular: then B^-1 is left to a fresh factorisation, which will tell.
   w[p] += 1.0;
+  if (!kRankOneColumnUpdates) {
+    basis_valid_ = false;
+    return;
+  }
   double wmax = 1.0;
   for (int i = 0; i < m; ++i) wmax = std::max(wmax, std::fabs(w[i]));
   if (!(std::fabs(w[p]) >= 1e-8 * wmax)) {  // also catches NaN
