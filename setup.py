@@ -19,7 +19,6 @@ core = Pybind11Extension(
         "quality/cpp/cuts.cpp",
         "quality/cpp/bind_cuts.cpp",
         "quality/cpp/search.cpp",
-        "quality/cpp/bind_search.cpp",
         "quality/cpp/measure.cpp",
         "quality/cpp/bind_measure.cpp",
     ],

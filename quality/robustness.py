@@ -44,7 +44,7 @@ from cagegrasp.quality.results import (
     SolveStats,
     not_holding_profile,
 )
-from cagegrasp.quality.search import ModeSearch, mode_search
+from cagegrasp.quality.search import ModeSearch
 
 __all__ = ["METHODS", "robustness"]
 
@@ -278,7 +278,7 @@ def _mode_name(states: tuple[int, ...], dimension: int) -> str:
 
 def _fast_on(grasp: Grasp, dirs: np.ndarray, deadline: Deadline, backend: str) -> RobustnessResult:
     t_start = time.perf_counter()
-    search = mode_search(grasp, deadline, backend)
+    search = ModeSearch(grasp, deadline, backend=backend)
     models = _Models(grasp, backend)
     try:
         return _fast_with(grasp, dirs, search, models, t_start)

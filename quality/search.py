@@ -51,7 +51,7 @@ from cagegrasp.quality.kinematics import (
     KinematicModel,
 )
 from cagegrasp.quality.limits import Deadline
-from cagegrasp.quality.lp import LPStatus, NeedsFallback
+from cagegrasp.quality.lp import LPStatus
 from cagegrasp.quality.modes import (
     FREE,
     MINUS,
@@ -62,7 +62,7 @@ from cagegrasp.quality.modes import (
     mode_codes,
 )
 
-__all__ = ["MAX_NODES", "CompiledModeSearch", "ModeSearch", "SearchOutcome", "mode_search"]
+__all__ = ["MAX_NODES", "ModeSearch", "SearchOutcome", "compiled_settings"]
 
 #: LPs one search may solve before it gives up with a SolverError rather than run on: the
 #: searches of the grasps tried need tens to a few thousand.
@@ -836,127 +836,9 @@ class ModeSearch:
         return value, out[1].reshape(out[1].shape[0], -1)
 
 
-class CompiledModeSearch:
-    """:class:`ModeSearch` in compiled code (``quality/cpp/search.hpp``): the same search,
-    step for step, on the compiled force model
-    (:class:`~cagegrasp.quality.forces.CompiledForceModel`) and the compiled kinematic
-    model, with the Python interface the measure uses.
-
-    An LP the compiled simplex cannot settle raises :class:`NeedsFallback`; the measure then
-    evaluates the grasp again on the Python search and HiGHS, and counts it
-    (:func:`cagegrasp.quality.robustness.robustness`).
-
-    Parameters
-    ----------
-    grasp : Grasp
-    deadline : Deadline, optional
-        Checked at every node: a search past it raises a SolverError.
-    """
-
-    def __init__(self, grasp: Grasp, deadline: Deadline | None = None):
-        from cagegrasp.quality import _core
-        from cagegrasp.quality.kinematics import kinematic_rows
-
-        self._core = _core
-        self.grasp = grasp
-        self.deadline = deadline or Deadline(None)
-        self.dimension = grasp.dimension
-        self.num_contacts = grasp.num_contacts
-        self._state_codes = mode_codes(
-            np.arange(len(contact_states(grasp.dimension))), grasp.dimension
-        )
-        full, col_lo, col_hi = kinematic_rows(grasp)
-        settings = compiled_settings(self.deadline)
-        self._s = _core.ModeSearch(
-            grasp.num_contacts, grasp.dimension, full, col_lo, col_hi, settings
-        )
-
-    # -- what the measure reads -----------------------------------------------------------
-    @property
-    def nodes(self) -> int:
-        """Force LPs solved for nodes and leaves."""
-        return self._s.nodes
-
-    @property
-    def cut_hits(self) -> int:
-        """Nodes the cuts of earlier LPs bounded below their parent's bound before their LP."""
-        return self._s.cut_hits
-
-    @property
-    def kinematic_lp_count(self) -> int:
-        """Kinematic LPs solved so far."""
-        return self._s.kinematic_lp_count
-
-    @property
-    def kinematic_lp_seconds(self) -> float:
-        """Seconds inside the simplex for the kinematic LPs."""
-        return self._s.kinematic_seconds
-
-    @property
-    def kinematic_fallbacks(self) -> int:
-        """Always 0: an LP the compiled search cannot settle ends it (NeedsFallback)."""
-        return 0
-
-    def release(self) -> None:
-        """Nothing to give back."""
-
-    def codes(self, states: np.ndarray) -> np.ndarray:
-        """Force codes of an exact mode, shape (M (d-1),)."""
-        return self._state_codes[np.asarray(states, dtype=int)].reshape(-1)
-
-    def prefer(self, states: np.ndarray) -> None:
-        """A feasible mode (state indices, shape (M,)) to try first when realising a node."""
-        self._s.prefer(np.asarray(states, dtype=np.int32))
-
-    def _call(self, fn, *args):
-        core = self._core
-        try:
-            return fn(*args)
-        except core.DeadlineReached:
-            raise self.deadline.error() from None
-        except core.SearchGaveUp as exc:
-            raise SolverError(str(exc)) from None
-        except core.NeedsFallback:
-            raise NeedsFallback from None
-
-    @staticmethod
-    def _outcome(out) -> SearchOutcome:
-        value, states, forces = out
-        return SearchOutcome(value, states, forces)
-
-    def mode_cut_bound(self, force, states: np.ndarray) -> float:
-        """An upper bound on ``zeta`` of one mode from the cuts of earlier LPs (with the
-        margin), ``inf`` without cuts."""
-        return self._s.mode_cut_bound(
-            force._f, _compiled_cuts(force), np.asarray(states, dtype=np.int32)
-        )
-
-    def maximize(self, force, cap: float, target: float = math.inf) -> SearchOutcome:
-        """See :meth:`ModeSearch.maximize`."""
-        return self._outcome(
-            self._call(self._s.maximize, force._f, _compiled_cuts(force), cap, target)
-        )
-
-    def reach_admitting(self, force, cap: float, target: float, t: np.ndarray) -> SearchOutcome:
-        """See :meth:`ModeSearch.reach_admitting`."""
-        return self._outcome(
-            self._call(
-                self._s.reach_admitting,
-                force._f,
-                _compiled_cuts(force),
-                cap,
-                target,
-                np.asarray(t, dtype=float),
-            )
-        )
-
-    def find_feasible(self, force) -> SearchOutcome:
-        """See :meth:`ModeSearch.find_feasible`."""
-        return self._outcome(self._call(self._s.find_feasible, force._f, _compiled_cuts(force)))
-
-
 def compiled_settings(deadline: Deadline) -> dict:
-    """The tolerances and limits the compiled search takes (from
+    """The tolerances and limits the compiled search (``quality/cpp/search.hpp``, run by
+    :func:`cagegrasp.quality.robustness.robustness` through ``_core.measure``) takes (from
     :mod:`~cagegrasp.quality.tolerances` and this module, the one place they are defined),
     with the deadline as steady-clock seconds (C++'s steady_clock and Python's
     ``time.monotonic`` are the same clock, CLOCK_MONOTONIC, on Linux; 0: none)."""
@@ -975,19 +857,3 @@ def compiled_settings(deadline: Deadline) -> dict:
         "use_cuts": USE_CUTS,
         "deadline": end if math.isfinite(end) else 0.0,
     }
-
-
-def _compiled_cuts(force):
-    """The compiled cuts object of a compiled force model, or ``None``."""
-    cuts = force.cuts
-    return None if cuts is None else cuts._impl
-
-
-def mode_search(grasp: Grasp, deadline: Deadline | None = None, backend: str | None = None):
-    """The mode search of a grasp on the LP backend in use: :class:`CompiledModeSearch`
-    on ``"compiled"``, :class:`ModeSearch` (Python, on HiGHS) on ``"highs"``."""
-    from cagegrasp.quality.lp import default_backend
-
-    if (backend or default_backend()) == "compiled":
-        return CompiledModeSearch(grasp, deadline)
-    return ModeSearch(grasp, deadline, backend="highs")

@@ -15,7 +15,6 @@ import cagegrasp.quality.search as search_module
 from cagegrasp.errors import SolverError
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
 from cagegrasp.quality import random_grasp, robustness
-from cagegrasp.quality.search import CompiledModeSearch, ModeSearch, mode_search
 
 
 def _both(monkeypatch, grasp, directions="paper"):
@@ -39,12 +38,12 @@ def _assert_same(fast, ref):
     )
 
 
-def test_the_search_is_the_compiled_one_by_default(monkeypatch):
-    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+def test_the_compiled_core_is_the_default_backend(monkeypatch):
+    monkeypatch.delenv("CAGEGRASP_LP", raising=False)
     g = square_case("fig1a").grasp
-    assert isinstance(mode_search(g), CompiledModeSearch)
+    assert robustness(g, "paper").stats.lp_backend == "compiled"
     monkeypatch.setenv("CAGEGRASP_LP", "highs")
-    assert isinstance(mode_search(g), ModeSearch)
+    assert robustness(g, "paper").stats.lp_backend == "highs"
 
 
 @pytest.mark.parametrize("key", SQUARE_CASES)

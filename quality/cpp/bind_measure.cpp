@@ -112,6 +112,9 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
 
 void bind_measure(py::module_& m) {
   py::register_exception<MeasureError>(m, "MeasureError");
+  py::register_exception<DeadlineReached>(m, "DeadlineReached");
+  py::register_exception<SearchGaveUp>(m, "SearchGaveUp");
+  py::register_exception<NeedsFallback>(m, "NeedsFallback");
   m.def("measure", &measure, py::arg("num_contacts"), py::arg("dimension"), py::arg("a1"),
         py::arg("row_lo"), py::arg("row_hi"), py::arg("scaling"), py::arg("tangential"),
         py::arg("known_wrench"), py::arg("tau_max"), py::arg("tau_min"), py::arg("kin_full"),

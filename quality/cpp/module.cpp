@@ -14,7 +14,6 @@ using cagegrasp::DenseLP;
 void bind_force_lp(py::module_& m);  // bind_force_lp.cpp
 void bind_kinematics(py::module_& m);  // bind_kinematics.cpp
 void bind_cuts(py::module_& m);  // bind_cuts.cpp
-void bind_search(py::module_& m);  // bind_search.cpp
 void bind_measure(py::module_& m);  // bind_measure.cpp
 
 namespace {
@@ -170,7 +169,6 @@ PYBIND11_MODULE(_core, m) {
 
   bind_force_lp(m);
   bind_cuts(m);
-  bind_search(m);
   bind_measure(m);
 
   m.attr("OPTIMAL") = static_cast<int>(cagegrasp::LPStatus::Optimal);
