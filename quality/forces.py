@@ -39,7 +39,7 @@ from cagegrasp.quality.lp import (
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
 from cagegrasp.quality.modes import FREE, code_bounds
 
-__all__ = ["CompiledForceModel", "ForceModel", "force_lp_matrices", "force_model"]
+__all__ = ["CompiledForceModel", "ForceModel", "force_lp_matrices", "force_model", "one_copy_lp"]
 
 
 def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
@@ -75,6 +75,27 @@ def force_lp_matrices(grasp: Grasp) -> dict[str, np.ndarray]:
         "tangential": tangential,
         "scaling": disturbance_scaling(grasp.mass, grasp.inertia, d),
     }
+
+
+def one_copy_lp(
+    grasp: Grasp, mats: dict[str, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One copy of the LP of eq. 13 from its blocks (:func:`force_lp_matrices`): the matrix,
+    shape (nw + L_b + M (d-1), 1 + r), with the ``zeta`` column's equilibrium entries at 1
+    (set per direction), and the row bounds, shape (nw + L_b + M (d-1),) each: ``-Q_known``
+    (equilibrium), ``[tau_min, tau_max]`` (joints), free (tangential, set per mode)."""
+    nw = grasp.wrench_dimension
+    nb, nt = mats["torque"].shape[0], mats["tangential"].shape[0]
+    a1 = np.zeros((nw + nb + nt, 1 + mats["wrench"].shape[1]))
+    a1[:nw, 1:] = mats["wrench"]
+    a1[nw : nw + nb, 1:] = mats["torque"]
+    a1[nw + nb :, 1:] = mats["tangential"]
+    a1[:nw, 0] = 1.0
+    q = grasp.known_wrench
+    inf = np.full(nt, np.inf)
+    row_lo = np.concatenate([-q, mats["tau_min"], -inf])
+    row_hi = np.concatenate([-q, mats["tau_max"], inf])
+    return a1, row_lo, row_hi
 
 
 class ForceModel:
@@ -117,18 +138,13 @@ class ForceModel:
         self._nw, self._nb, self._nt, self._r = nw, nb, nt_rows, r
         nrow1, ncol1 = nw + nb + nt_rows, 1 + r
         self._nrow1, self._ncol1 = nrow1, ncol1
-        a1 = np.zeros((nrow1, ncol1))
-        a1[:nw, 1:] = mats["wrench"]
-        a1[nw : nw + nb, 1:] = mats["torque"]
-        a1[nw + nb :, 1:] = mats["tangential"]
-        a1[:nw, 0] = 1.0  # entries of the zeta column, set per direction
         q = grasp.known_wrench
         if _like is not None and _like.copies == self.copies:
             data = _like._data  # the same LP as first built: only the solver state is new
         else:
-            inf = np.full(nt_rows, np.inf)
-            row_lo = np.tile(np.concatenate([-q, mats["tau_min"], -inf]), self.copies)
-            row_hi = np.tile(np.concatenate([-q, mats["tau_max"], inf]), self.copies)
+            a1, row_lo1, row_hi1 = one_copy_lp(grasp, mats)
+            row_lo = np.tile(row_lo1, self.copies)
+            row_hi = np.tile(row_hi1, self.copies)
             ncol = ncol1 * self.copies
             cost = np.zeros(ncol)
             cost[self._zeta_col(self.copies - 1)] = -1.0  # minimise -zeta of the last copy

@@ -169,24 +169,15 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
     """The fast path in one call of the compiled core (``quality/cpp/measure.hpp``): the
     direction loop below (:func:`_fast_with`), step for step, on the compiled search."""
     from cagegrasp.quality import _core
-    from cagegrasp.quality.forces import force_lp_matrices
+    from cagegrasp.quality.forces import force_lp_matrices, one_copy_lp
     from cagegrasp.quality.kinematics import kinematic_rows
     from cagegrasp.quality.search import compiled_settings
 
     t_start = time.perf_counter()
     d = grasp.dimension
     mats = force_lp_matrices(grasp)
-    nw, r = grasp.wrench_dimension, mats["wrench"].shape[1]
-    nb, nt = mats["torque"].shape[0], mats["tangential"].shape[0]
-    a1 = np.zeros((nw + nb + nt, 1 + r))
-    a1[:nw, 1:] = mats["wrench"]
-    a1[nw : nw + nb, 1:] = mats["torque"]
-    a1[nw + nb :, 1:] = mats["tangential"]
-    a1[:nw, 0] = 1.0  # entries of the zeta column, set per direction
+    a1, row_lo, row_hi = one_copy_lp(grasp, mats)
     q = grasp.known_wrench
-    inf = np.full(nt, np.inf)
-    row_lo = np.concatenate([-q, mats["tau_min"], -inf])
-    row_hi = np.concatenate([-q, mats["tau_max"], inf])
     full, kin_lo, kin_hi = kinematic_rows(grasp)
     settings = compiled_settings(deadline)
     settings.update(
