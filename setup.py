@@ -21,6 +21,8 @@ core = Pybind11Extension(
         "quality/cpp/search.cpp",
         "quality/cpp/measure.cpp",
         "quality/cpp/bind_measure.cpp",
+        "quality/cpp/grasp_lp.cpp",
+        "quality/cpp/bind_grasp_lp.cpp",
     ],
     include_dirs=["quality/cpp"],
     cxx_std=17,

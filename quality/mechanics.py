@@ -144,16 +144,17 @@ def disturbance_scaling(mass: float, inertia: np.ndarray | float, dimension: int
     s : ndarray, shape (nw, nw)
         2D ``diag(1, 1, sqrt(J0 / M0))``; 3D ``blockdiag(I3, (J0 / M0)^(1/2))``.
     """
-    if dimension == 2:
-        return np.diag([1.0, 1.0, float(np.sqrt(float(inertia) / mass))])
     j = np.asarray(inertia, dtype=float)
-    key = (float(mass), j.tobytes())
+    key = (dimension, float(mass), j.tobytes())
     hit = _SCALING_CACHE.get(key)
     if hit is None:
-        vals, vecs = np.linalg.eigh(j / mass)
-        root = (vecs * np.sqrt(vals)) @ vecs.T
-        hit = np.eye(6)
-        hit[3:, 3:] = root
+        if dimension == 2:
+            hit = np.diag([1.0, 1.0, float(np.sqrt(float(inertia) / mass))])
+        else:
+            vals, vecs = np.linalg.eigh(j / mass)
+            root = (vecs * np.sqrt(vals)) @ vecs.T
+            hit = np.eye(6)
+            hit[3:, 3:] = root
         hit.setflags(write=False)
         if len(_SCALING_CACHE) >= 64:  # the grasps of one object share it: a few suffice
             _SCALING_CACHE.clear()
@@ -161,5 +162,6 @@ def disturbance_scaling(mass: float, inertia: np.ndarray | float, dimension: int
     return hit.copy()
 
 
-#: 3D scalings by (mass, inertia bytes): a plan evaluates hundreds of grasps of one object.
-_SCALING_CACHE: dict[tuple[float, bytes], np.ndarray] = {}
+#: Scalings by (dimension, mass, inertia bytes): a plan evaluates hundreds of grasps of one
+#: object.
+_SCALING_CACHE: dict[tuple[int, float, bytes], np.ndarray] = {}

@@ -259,11 +259,28 @@ def _rebuild_columns(head, columns) -> RobustnessResult:
     if not holds and all(c == (None, False, None, None) for c in columns):
         profile = not_holding_profile(dirs)
         return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw)
-    profile = tuple(
-        DirectionResult(dirs[i], value, blocked, mode, covered)
-        for i, (value, blocked, mode, covered) in enumerate(columns)
-    )
+    profile = direction_results(dirs, *zip(*columns, strict=True))
     return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw)
+
+
+def direction_results(
+    dirs: np.ndarray, values: list, blocked: list, modes: list, covered: list
+) -> tuple[DirectionResult, ...]:
+    """``DirectionResult(dirs[i], values[i], blocked[i], modes[i], covered[i])`` for every
+    ``i``: the same objects, filled without the frozen dataclass's ``__init__``, whose
+    five guarded attribute stores cost a third of a Table 1 grasp's evaluation on the
+    compiled core (and 0.4 ms of a 76-direction one)."""
+    new, cls = object.__new__, DirectionResult
+    out = []
+    for direction, value, block, mode, cov in zip(
+        dirs, values, blocked, modes, covered, strict=True
+    ):
+        entry = new(cls)
+        entry.__dict__.update(
+            direction=direction, value=value, blocked=block, mode=mode, covered_to=cov
+        )
+        out.append(entry)
+    return tuple(out)
 
 
 def _rebuild_plain(state: dict) -> RobustnessResult:

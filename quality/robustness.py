@@ -42,6 +42,7 @@ from cagegrasp.quality.results import (
     DirectionResult,
     RobustnessResult,
     SolveStats,
+    direction_results,
     not_holding_profile,
 )
 from cagegrasp.quality.search import ModeSearch
@@ -169,46 +170,45 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
     """The fast path in one call of the compiled core (``quality/cpp/measure.hpp``): the
     direction loop below (:func:`_fast_with`), step for step, on the compiled search."""
     from cagegrasp.quality import _core
-    from cagegrasp.quality.forces import force_lp_matrices, one_copy_lp
-    from cagegrasp.quality.kinematics import kinematic_rows
+    from cagegrasp.quality.mechanics import disturbance_scaling
     from cagegrasp.quality.search import compiled_settings
 
     t_start = time.perf_counter()
     d = grasp.dimension
-    mats = force_lp_matrices(grasp)
-    a1, row_lo, row_hi = one_copy_lp(grasp, mats)
     q = grasp.known_wrench
-    full, kin_lo, kin_hi = kinematic_rows(grasp)
-    settings = compiled_settings(deadline)
-    settings.update(
-        gap_tol=tol.GAP_TOL,
-        cut_min_cosine=tol.CUT_MIN_COSINE,
-        cap=_CAP_FACTOR * _force_scale(grasp),
-        cap_factor=_CAP_FACTOR,
-        segment_tries=_SEGMENT_TRIES,
-        admitting_tries=_ADMITTING_TRIES,
-        at_rest_size=_AT_REST_SIZE,
-        pool_tries=_POOL_TRIES,
-        pool_size=_POOL_SIZE,
-        cut_capacity=CUT_CAPACITY,
+    # the LP's matrices (forces.force_lp_matrices, forces.one_copy_lp,
+    # kinematics.kinematic_rows) built in C++: numpy took longer than the measure on small grasps
+    lp = _core.grasp_lp(
+        grasp.p,
+        grasp.n,
+        grasp.t,
+        grasp.friction,
+        grasp.cone_edges,
+        grasp.jacobian,
+        grasp.tau_max,
+        grasp.tau_min,
+        q,
     )
+    settings = compiled_settings(deadline)
+    settings.update(_MEASURE_SETTINGS)
+    settings["cap"] = _CAP_FACTOR * lp["force_scale"]
     order = direction_tour(dirs)
     t_modes = time.perf_counter()
     try:
         out = _core.measure(
             grasp.num_contacts,
             d,
-            a1,
-            row_lo,
-            row_hi,
-            mats["scaling"],
-            mats["tangential"],
+            lp["a1"],
+            lp["row_lo"],
+            lp["row_hi"],
+            disturbance_scaling(grasp.mass, grasp.inertia, d),
+            lp["tangential"],
             q,
-            mats["tau_max"],
-            mats["tau_min"],
-            full,
-            kin_lo,
-            kin_hi,
+            lp["tau_max"],
+            lp["tau_min"],
+            lp["kin_full"],
+            lp["kin_lo"],
+            lp["kin_hi"],
             np.ascontiguousarray(dirs[order]),
             settings,
         )
@@ -220,26 +220,22 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
         raise NeedsFallback from None
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     if out["holds"]:
-        back = np.empty(len(order), dtype=int)
-        back[order] = np.arange(len(order))
+        back = _inverse_tour(order)
+        states = out["states"][back]
+        values = out["values"][back].tolist()
+        covered = out["covered"][back].tolist()
+        row = states.shape[1] * states.itemsize
+        packed = states.tobytes()
         names: dict[bytes, str] = {}
-        profile = []
-        values, covered, states = out["values"], out["covered"], out["states"]
-        for i in back.tolist():
-            key = states[i].tobytes()
-            if key not in names:
-                names[key] = _mode_name(tuple(states[i].tolist()), d)
-            value = float(values[i])
-            profile.append(
-                DirectionResult(
-                    direction=dirs[order[i]],
-                    value=value,
-                    blocked=value == math.inf,
-                    mode=names[key],
-                    covered_to=float(covered[i]),
-                )
-            )
-        profile = tuple(profile)
+        modes = []
+        for i in range(len(values)):
+            key = packed[i * row : (i + 1) * row]
+            name = names.get(key)
+            if name is None:
+                name = names[key] = _mode_name(tuple(states[i].tolist()), d)
+            modes.append(name)
+        blocked = [v == math.inf for v in values]
+        profile = direction_results(dirs, values, blocked, modes, covered)
     else:
         profile = not_holding_profile(dirs)
     stats.nodes = out["nodes"]
@@ -259,6 +255,22 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
         method="fast",
         stats=stats,
     )
+
+
+def _measure_settings() -> dict:
+    """The compiled measure's settings that do not depend on the grasp (this module's and
+    :mod:`~cagegrasp.quality.tolerances`' constants)."""
+    return {
+        "gap_tol": tol.GAP_TOL,
+        "cut_min_cosine": tol.CUT_MIN_COSINE,
+        "cap_factor": _CAP_FACTOR,
+        "segment_tries": _SEGMENT_TRIES,
+        "admitting_tries": _ADMITTING_TRIES,
+        "at_rest_size": _AT_REST_SIZE,
+        "pool_tries": _POOL_TRIES,
+        "pool_size": _POOL_SIZE,
+        "cut_capacity": CUT_CAPACITY,
+    }
 
 
 @functools.lru_cache(maxsize=4096)
@@ -401,6 +413,16 @@ def direction_tour(dirs: np.ndarray) -> np.ndarray:
 
 
 _TOURS: dict = {}
+
+
+def _inverse_tour(order: np.ndarray) -> np.ndarray:
+    """The inverse permutation of a tour (:func:`direction_tour`), shape (K,): position of
+    each direction in the tour."""
+    back = np.empty(len(order), dtype=np.intp)
+    back[order] = np.arange(len(order))
+    return back
+
+
 _TOURS_KEPT = 8
 
 
@@ -590,3 +612,5 @@ _AT_REST_SIZE = 16
 #: Holding modes tried in the gap check before the two-copy search, and kept at most.
 _POOL_TRIES = 8
 _POOL_SIZE = 16
+
+_MEASURE_SETTINGS = _measure_settings()

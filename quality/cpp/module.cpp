@@ -15,6 +15,7 @@ void bind_force_lp(py::module_& m);  // bind_force_lp.cpp
 void bind_kinematics(py::module_& m);  // bind_kinematics.cpp
 void bind_cuts(py::module_& m);  // bind_cuts.cpp
 void bind_measure(py::module_& m);  // bind_measure.cpp
+void bind_grasp_lp(py::module_& m);  // bind_grasp_lp.cpp
 
 namespace {
 
@@ -170,6 +171,7 @@ PYBIND11_MODULE(_core, m) {
   bind_force_lp(m);
   bind_cuts(m);
   bind_measure(m);
+  bind_grasp_lp(m);
 
   m.attr("OPTIMAL") = static_cast<int>(cagegrasp::LPStatus::Optimal);
   m.attr("INFEASIBLE") = static_cast<int>(cagegrasp::LPStatus::Infeasible);

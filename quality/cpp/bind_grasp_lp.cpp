@@ -1,0 +1,89 @@
+// Python binding of grasp_lp.hpp: cagegrasp.quality._core.grasp_lp.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <stdexcept>
+#include <string>
+
+#include "grasp_lp.hpp"
+
+namespace py = pybind11;
+using namespace cagegrasp;
+
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+void need(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("grasp_lp: " + what);
+}
+
+py::array_t<double> matrix(const std::vector<double>& v, py::ssize_t rows, py::ssize_t cols) {
+  py::array_t<double> out({rows, cols});
+  std::copy(v.begin(), v.end(), out.mutable_data());
+  return out;
+}
+
+py::array_t<double> vector(const std::vector<double>& v) {
+  py::array_t<double> out(static_cast<py::ssize_t>(v.size()));
+  std::copy(v.begin(), v.end(), out.mutable_data());
+  return out;
+}
+
+py::dict grasp_lp(const Array& p, const Array& n, const Array& t, double friction,
+                  int cone_edges, const Array& jacobian, const Array& tau_max,
+                  const Array& tau_min, const Array& known_wrench) {
+  need(p.ndim() == 2 && (p.shape(1) == 2 || p.shape(1) == 3) && p.shape(0) >= 1,
+       "p has shape (M, d), d 2 or 3");
+  const int m = static_cast<int>(p.shape(0)), d = static_cast<int>(p.shape(1));
+  need(n.ndim() == 2 && n.shape(0) == m && n.shape(1) == d, "n has shape (M, d)");
+  need(t.ndim() == 3 && t.shape(0) == m && t.shape(1) == d - 1 && t.shape(2) == d,
+       "t has shape (M, d - 1, d)");
+  need(jacobian.ndim() == 3 && jacobian.shape(0) == m && jacobian.shape(1) == d,
+       "jacobian has shape (M, d, L)");
+  const int L = static_cast<int>(jacobian.shape(2));
+  need(tau_max.ndim() == 1 && tau_max.shape(0) == L && tau_min.ndim() == 1 &&
+           tau_min.shape(0) == L,
+       "tau_max and tau_min have shape (L,)");
+  need(known_wrench.ndim() == 1 && known_wrench.shape(0) == (d == 2 ? 3 : 6),
+       "known_wrench has shape (nw,)");
+  need(d == 3 ? cone_edges >= 3 : cone_edges == 2, "cone_edges: 2 in 2D, >= 3 in 3D");
+  GraspArrays g;
+  g.contacts = m;
+  g.dimension = d;
+  g.cone_edges = cone_edges;
+  g.joints = L;
+  g.p = p.data();
+  g.n = n.data();
+  g.t = t.data();
+  g.friction = friction;
+  g.jacobian = jacobian.data();
+  g.tau_max = tau_max.data();
+  g.tau_min = tau_min.data();
+  g.known_wrench = known_wrench.data();
+  GraspLP lp = build_grasp_lp(g);
+  py::dict out;
+  out["edges"] = matrix(lp.edges, static_cast<py::ssize_t>(m) * cone_edges, d)
+                     .attr("reshape")(m, cone_edges, d);
+  out["a1"] = matrix(lp.a1, lp.nw + lp.nb + lp.nt, 1 + lp.r);
+  out["row_lo"] = vector(lp.row_lo);
+  out["row_hi"] = vector(lp.row_hi);
+  out["tangential"] = matrix(lp.tangential, lp.nt, lp.r);
+  out["tau_max"] = vector(lp.tau_max);
+  out["tau_min"] = vector(lp.tau_min);
+  out["kin_full"] = matrix(lp.kin_full, lp.kin_rows, lp.nw + L);
+  out["kin_lo"] = vector(lp.kin_lo);
+  out["kin_hi"] = vector(lp.kin_hi);
+  out["force_scale"] = lp.force_scale;
+  return out;
+}
+
+}  // namespace
+
+void bind_grasp_lp(py::module_& m) {
+  m.def("grasp_lp", &grasp_lp, py::arg("p"), py::arg("n"), py::arg("t"), py::arg("friction"),
+        py::arg("cone_edges"), py::arg("jacobian"), py::arg("tau_max"), py::arg("tau_min"),
+        py::arg("known_wrench"),
+        "The matrices of a grasp's LPs (forces.force_lp_matrices, forces.one_copy_lp, "
+        "kinematics.kinematic_rows) in one call: a dict of arrays and the force scale.");
+}
