@@ -284,3 +284,53 @@ def test_the_compiled_force_model_follows_the_python_one(monkeypatch):
                             xa.reshape(c.copies, -1)[:, 1:] @ c.matrices["tangential"].T,
                             atol=1e-12 * max(1.0, float(np.abs(xa).max())),
                         )
+
+
+def test_lps_with_values_of_1e7_equal_highs():
+    """The feasibility tolerance follows the size of the values (simplex.hpp): with bounds of
+    1e7, rounding of 1e-9 is no infeasibility."""
+    rng = np.random.default_rng(11)
+    seen = set()
+    compared = 0
+    for _ in range(400):
+        a, c, cl, cu, rl, ru = _random_lp(rng)
+        cl, cu, rl, ru = (1e7 * v for v in (cl, cu, rl, ru))
+        try:
+            ref = solve_dense(c, a, rl, ru, cl, cu, want_x=True)
+        except SolverError:  # HiGHS gives up on a few of these ("Not Set")
+            continue
+        compared += 1
+        lp = _core.DenseLP(a, c, cl, cu, rl, ru)
+        status = _NAMES[lp.solve()]
+        assert status == ref.status
+        if status == LPStatus.OPTIMAL:
+            assert lp.objective == pytest.approx(ref.value, rel=1e-7, abs=1e-7)
+        seen.add(status)
+    assert compared >= 350
+    assert seen == {LPStatus.OPTIMAL, LPStatus.INFEASIBLE, LPStatus.UNBOUNDED}
+
+
+def test_a_force_lp_at_the_cap_of_zeta_is_feasible_as_highs_says():
+    """A mode of the upright 3D T in -y (a blocked direction), zeta capped at 8e7 as the search
+    caps it: the compiled simplex called this LP infeasible while its tolerance was absolute
+    (its values are 1e7; HiGHS: optimal at the cap), and the search then ran into its LP
+    limit on the rotated T."""
+    from cagegrasp.planner.paper import t_case_3d
+    from cagegrasp.quality.forces import force_model
+    from cagegrasp.quality.limits import Deadline
+    from cagegrasp.quality.search import ModeSearch
+
+    g = t_case_3d(upright=True).grasp
+    codes = ModeSearch(g, Deadline(None), backend="highs").codes(np.array([8, 8, 0, 8, 7, 0, 0, 8]))
+    answers = {}
+    for backend in ("highs", "compiled"):
+        model = force_model(g, backend=backend)
+        model.set_direction(np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0]))
+        for cap in (1e3, 8e7, math.inf):
+            model.set_zeta_bounds(0.0, cap)
+            model.set_codes(codes)
+            res = model.solve()
+            answers[backend, cap] = (res.status, res.value)
+    for cap in (1e3, 8e7, math.inf):
+        assert answers["compiled", cap] == answers["highs", cap]
+    assert answers["compiled", 8e7] == (LPStatus.OPTIMAL, pytest.approx(8e7))

@@ -677,18 +677,23 @@ std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* 
   auto g = std::make_shared<std::vector<double>>(static_cast<std::size_t>(force.copies()) * m_ * nt_);
   force.tangential_forces(x.data(), g->data());
   out.g = g;
+  // the scale of the LP's tolerances (simplex.hpp: relative to the largest value), which
+  // the membership tests of these forces must follow: at the cap of zeta the values are
+  // 1e7 and more, the LP's rounding 1e-9 of that, and an absolute test would exclude
+  // forces that the children's LPs still admit, returning the same forces forever
+  out.scale = 1.0;
+  for (double v : x) out.scale = std::max(out.scale, std::fabs(v));
   return out;
 }
 
 bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const std::vector<int>& states,
-                            double cap, double bound, const std::vector<double>& g, int copies,
+                            double cap, double bound, const std::vector<double>& g,
+                            double scale, int copies,
                             const std::shared_ptr<const Basis>& basis, double& value,
                             bool& has_forces, std::vector<double>& forces) {
   std::vector<std::int8_t> c(static_cast<std::size_t>(m_) * nt_);
   codes(states.data(), c.data());
-  double big = 1.0;
-  for (double v : g) big = std::max(big, std::fabs(v));
-  const double slack = settings.lp_feasibility * big;
+  const double slack = settings.lp_feasibility * scale;
   if (bound < cap * (1.0 - settings.upper_bound_rtol)) {
     // the node's optimum satisfies the mode's constraints: it is the mode's optimum too
     bool inside = true;
@@ -784,10 +789,12 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
     int needs_lp;  // 0: its LP solved; 1: not yet; 2: not yet, the cuts bounded it
     int depth;     // minus the node's depth
     std::shared_ptr<const Basis> basis;
+    double scale;  // of g's LP's values (Solved::scale)
   };
   auto cmp = [](const Entry& a, const Entry& b) { return a.key > b.key; };
   std::priority_queue<Entry, std::vector<Entry>, decltype(cmp)> heap(cmp);
-  heap.push(Entry{key(first->value, 0, 0), root, first->value, first->g, 0, 0, first->basis});
+  heap.push(Entry{key(first->value, 0, 0), root, first->value, first->g, 0, 0, first->basis,
+                  first->scale});
 
   auto beats = [&](double bound) {
     if (first_only) return best.states.empty();
@@ -817,7 +824,7 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
           ++cut_hits;
           if (!beats(cut)) continue;
           heap.push(Entry{key(cut, 1, e.depth), std::move(e.node), cut, nullptr, 2, e.depth,
-                          e.basis});
+                          e.basis, 1.0});
           continue;
         }
       }
@@ -825,20 +832,18 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
       auto out = solve(force, cuts, node_codes(e.node, nkey), cap, e.basis, true);
       if (out && beats(out->value))
         heap.push(Entry{key(out->value, 0, e.depth), std::move(e.node), out->value, out->g, 0,
-                        e.depth, out->basis});
+                        e.depth, out->basis, out->scale});
       continue;
     }
     const std::vector<double>& g = *e.g;
-    double big = 1.0;
-    for (double v : g) big = std::max(big, std::fabs(v));
-    const Consistent cons = consistent(g, copies, settings.mode_membership * big);
+    const Consistent cons = consistent(g, copies, settings.mode_membership * e.scale);
     auto states = realise(e.node, nkey, cons);
     if (states) {
       double value;
       bool has_forces;
       std::vector<double> forces;
-      if (leaf_value(force, cuts, *states, cap, e.bound, g, copies, e.basis, value, has_forces,
-                     forces)) {
+      if (leaf_value(force, cuts, *states, cap, e.bound, g, e.scale, copies, e.basis, value,
+                     has_forces, forces)) {
         if (value > best.value || best.states.empty()) {
           best.value = value;
           best.states = *states;
@@ -850,7 +855,7 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
     }
     for (auto& child : children(e.node, g, copies, cons))
       heap.push(Entry{key(e.bound, 1, e.depth - 1), std::move(child), e.bound, nullptr, 1,
-                      e.depth - 1, e.basis});
+                      e.depth - 1, e.basis, 1.0});
   }
   return best;
 }

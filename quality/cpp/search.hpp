@@ -97,6 +97,7 @@ class ModeSearch {
     double value;
     std::shared_ptr<const std::vector<double>> g;  // copies x M x nt
     std::shared_ptr<const Basis> basis;
+    double scale = 1.0;  // max(1, largest |value| of the solution g came from)
   };
   using Piece = std::vector<std::int8_t>;  // width row codes
 
@@ -131,7 +132,7 @@ class ModeSearch {
                               const std::shared_ptr<const Basis>& basis, bool keep_cut);
   // the exact optimum of a realised mode; false: none (infeasible)
   bool leaf_value(ForceLP& force, WrenchCuts* cuts, const std::vector<int>& states, double cap,
-                  double bound, const std::vector<double>& g, int copies,
+                  double bound, const std::vector<double>& g, double scale, int copies,
                   const std::shared_ptr<const Basis>& basis, double& value, bool& has_forces,
                   std::vector<double>& forces);
   SearchOutcome best_first(ForceLP& force, WrenchCuts* cuts, double cap, double target,

@@ -61,7 +61,11 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
       d_(n + m, 0.0),
       rhs_(m),
       ya_(n),
-      fac_(static_cast<std::size_t>(m) * m),
+      fac_(2 * static_cast<std::size_t>(m) * m),
+      fac_cols_(m),
+      fac_where_(m),
+      fac_rows_(m),
+      fac_logical_(m),
       work_m2_(m),
       work_m3_(m),
       work_nm_(n + m),
@@ -303,57 +307,88 @@ void DenseLP::ftran_column(int j, double* out) const {
 }
 
 bool DenseLP::factor() {
-  // Gauss-Jordan with partial pivoting on [B | I] -> [I | B^-1]
+  // With the basic columns ordered (structural S, then logicals) and the rows (those whose
+  // logical is nonbasic, Rb, then the others, R), B = [[A_RbS, 0], [A_RS, -I]], so
+  //     B^-1 = [[P^-1, 0], [A_RS P^-1, -I]],   P = A_RbS (k x k, k = |S|):
+  // only P is inverted (Gauss-Jordan with partial pivoting on [P | I]), in O(k^3 + m k^2)
+  // rather than O(m^3): the kinematic LPs have tens of rows and at most nw + L structural
+  // columns in a basis, and most bases of the force LPs keep many logicals.
   const int m = m_;
-  std::vector<double>& b = fac_;
-  std::fill(b.begin(), b.end(), 0.0);
-  for (int k = 0; k < m; ++k) {
-    const int j = head_[k];
+  int* cols = fac_cols_.data();  // S: the structural basic columns
+  int* where = fac_where_.data();  // their basis positions
+  int* rows = fac_rows_.data();  // Rb
+  int* logical = fac_logical_.data();  // per row: basis position of its logical, or -1
+  int k = 0;
+  for (int i = 0; i < m; ++i) logical[i] = -1;
+  for (int p = 0; p < m; ++p) {
+    const int j = head_[p];
     if (j < n_) {
-      const double* a = &at_[static_cast<std::size_t>(j) * m];
-      for (int i = 0; i < m; ++i) b[static_cast<std::size_t>(i) * m + k] = a[i];
+      cols[k] = j;
+      where[k++] = p;
     } else {
-      b[static_cast<std::size_t>(j - n_) * m + k] = -1.0;
+      logical[j - n_] = p;
     }
   }
-  std::fill(binv_.begin(), binv_.end(), 0.0);
-  for (int i = 0; i < m; ++i) binv_[static_cast<std::size_t>(i) * m + i] = 1.0;
-  for (int k = 0; k < m; ++k) {
-    int piv = k;
-    double best = std::fabs(b[static_cast<std::size_t>(k) * m + k]);
+  int kr = 0;
+  for (int i = 0; i < m; ++i)
+    if (logical[i] < 0) rows[kr++] = i;
+  if (kr != k) {  // (cannot happen with m distinct basic variables)
+    basis_valid_ = false;
+    return false;
+  }
+  // [P | I] -> [I | P^-1], row-major k x 2k
+  const int w = 2 * k;
+  double* b = fac_.data();
+  for (int a = 0; a < k; ++a) {
+    double* row = b + static_cast<std::size_t>(a) * w;
+    for (int c = 0; c < k; ++c) row[c] = at_[static_cast<std::size_t>(cols[c]) * m + rows[a]];
+    for (int c = 0; c < k; ++c) row[k + c] = a == c ? 1.0 : 0.0;
+  }
+  for (int c = 0; c < k; ++c) {
+    int piv = c;
+    double best = std::fabs(b[static_cast<std::size_t>(c) * w + c]);
     double scale = best;
-    for (int i = k + 1; i < m; ++i) {
-      double v = std::fabs(b[static_cast<std::size_t>(i) * m + k]);
+    for (int a = c + 1; a < k; ++a) {
+      const double v = std::fabs(b[static_cast<std::size_t>(a) * w + c]);
       scale = std::max(scale, v);
       if (v > best) {
         best = v;
-        piv = i;
+        piv = a;
       }
     }
     if (best <= kSingularTol * std::max(1.0, scale) || best == 0.0) {
       basis_valid_ = false;
       return false;
     }
-    if (piv != k) {
-      for (int c = 0; c < m; ++c) {
-        std::swap(b[static_cast<std::size_t>(k) * m + c], b[static_cast<std::size_t>(piv) * m + c]);
-        std::swap(binv_[static_cast<std::size_t>(k) * m + c], binv_[static_cast<std::size_t>(piv) * m + c]);
-      }
-    }
-    const double inv = 1.0 / b[static_cast<std::size_t>(k) * m + k];
-    for (int c = 0; c < m; ++c) {
-      b[static_cast<std::size_t>(k) * m + c] *= inv;
-      binv_[static_cast<std::size_t>(k) * m + c] *= inv;
-    }
-    for (int i = 0; i < m; ++i) {
-      if (i == k) continue;
-      const double f = b[static_cast<std::size_t>(i) * m + k];
+    double* pr = b + static_cast<std::size_t>(c) * w;
+    if (piv != c) std::swap_ranges(pr, pr + w, b + static_cast<std::size_t>(piv) * w);
+    const double inv = 1.0 / pr[c];
+    for (int t = c; t < w; ++t) pr[t] *= inv;
+    for (int a = 0; a < k; ++a) {
+      if (a == c) continue;
+      double* ra = b + static_cast<std::size_t>(a) * w;
+      const double f = ra[c];
       if (f == 0.0) continue;
-      for (int c = 0; c < m; ++c) {
-        b[static_cast<std::size_t>(i) * m + c] -= f * b[static_cast<std::size_t>(k) * m + c];
-        binv_[static_cast<std::size_t>(i) * m + c] -= f * binv_[static_cast<std::size_t>(k) * m + c];
-      }
+      for (int t = c; t < w; ++t) ra[t] -= f * pr[t];
     }
+  }
+  std::fill(binv_.begin(), binv_.end(), 0.0);
+  for (int s = 0; s < k; ++s) {  // the structurals' rows: P^-1 on the Rb columns
+    double* out = &binv_[static_cast<std::size_t>(where[s]) * m];
+    const double* pinv = b + static_cast<std::size_t>(s) * w + k;
+    for (int a = 0; a < k; ++a) out[rows[a]] = pinv[a];
+  }
+  for (int i = 0; i < m; ++i) {  // the logicals' rows: A_iS P^-1 on Rb, -1 on their own
+    const int p = logical[i];
+    if (p < 0) continue;
+    double* out = &binv_[static_cast<std::size_t>(p) * m];
+    for (int s = 0; s < k; ++s) {
+      const double f = a_[static_cast<std::size_t>(i) * n_ + cols[s]];
+      if (f == 0.0) continue;
+      const double* pinv = b + static_cast<std::size_t>(s) * w + k;
+      for (int a = 0; a < k; ++a) out[rows[a]] += f * pinv[a];
+    }
+    out[i] = -1.0;
   }
   basis_valid_ = true;
   since_refactor_ = 0;
@@ -455,8 +490,19 @@ void DenseLP::pivot(int r, int q, const double* alpha_q) {
   ++since_refactor_;
 }
 
+double DenseLP::primal_tolerance() const {
+  // relative to the largest value: a row of terms of 1e7 N (at the cap of zeta) carries
+  // rounding of 1e-9 N, which an absolute 1e-9 would call infeasible
+  double scale = 1.0;
+  for (double v : x_) {
+    const double a = std::fabs(v);
+    if (a > scale && a < kInf) scale = a;
+  }
+  return options.primal_tol * scale;
+}
+
 bool DenseLP::primal_feasible() const {
-  const double tol = options.primal_tol;
+  const double tol = primal_tolerance();
   for (int k = 0; k < m_; ++k) {
     const int j = head_[k];
     if (x_[j] < lo_[j] - tol || x_[j] > hi_[j] + tol) return false;
@@ -496,7 +542,7 @@ bool DenseLP::dual_feasible_or_flip() {
 
 LPStatus DenseLP::primal(bool phase1) {
   const int total = n_ + m_;
-  const double ptol = options.primal_tol, dtol = options.dual_tol, pivtol = options.pivot_tol;
+  const double dtol = options.dual_tol, pivtol = options.pivot_tol;
   std::vector<double>& cost = work_nm_;
   std::vector<double>& alpha = work_m2_;
   std::fill(cost.begin(), cost.end(), 0.0);
@@ -507,6 +553,7 @@ LPStatus DenseLP::primal(bool phase1) {
       if (!factor()) return LPStatus::NotSolved;
       compute_primal();
     }
+    const double ptol = primal_tolerance();
     if (phase1) {
       std::fill(cost.begin(), cost.end(), 0.0);
       bool any = false;
@@ -647,7 +694,7 @@ LPStatus DenseLP::primal(bool phase1) {
 
 LPStatus DenseLP::dual() {
   const int total = n_ + m_;
-  const double ptol = options.primal_tol, dtol = options.dual_tol, pivtol = options.pivot_tol;
+  const double dtol = options.dual_tol, pivtol = options.pivot_tol;
   std::vector<double>& rho = work_m3_;
   std::vector<double>& alpha_row = work_nm_;
   std::vector<double>& alpha_q = work_m2_;
@@ -662,6 +709,7 @@ LPStatus DenseLP::dual() {
       compute_primal();
       compute_duals(c_);
     }
+    const double ptol = primal_tolerance();
     const bool bland = degenerate > kDegenerateRun;
     int r = -1;
     double worst = 0.0;

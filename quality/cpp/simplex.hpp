@@ -7,7 +7,8 @@
 // Every row gets a logical variable r_i = a_i x with the row's bounds, so the constraints
 // are [A  -I] (x, r) = 0 and a basis is m of the n + m variables.  The basis inverse is kept
 // explicitly (m x m) and updated by the rank-one product form at every pivot; it is
-// recomputed from scratch (Gauss-Jordan with partial pivoting) every kRefactorEvery pivots,
+// recomputed from scratch (Gauss-Jordan with partial pivoting on the block of the basic
+// structural columns and the rows whose logical is nonbasic) every kRefactorEvery pivots,
 // and before an answer is given whenever the residuals of the values it gives exceed
 // kResidualTol; the answer is then checked again on the recomputed values.  A change of
 // several entries of one basic column (set_column_entries) is a rank-one change of B and
@@ -37,7 +38,7 @@ enum class LPStatus : int { Optimal = 0, Infeasible = 1, Unbounded = 2, NotSolve
 enum VarStatus : std::int8_t { kBasic = 0, kAtLower = 1, kAtUpper = 2, kAtZero = 3 };
 
 struct SimplexOptions {
-  double primal_tol = 1e-9;     // feasibility of a bound (absolute, in the units of the row)
+  double primal_tol = 1e-9;     // feasibility of a bound, relative to max(1, largest |value|)
   double dual_tol = 1e-9;       // optimality of a reduced cost
   double pivot_tol = 1e-9;      // smallest |alpha| accepted as a pivot
   int iteration_limit = 20000;  // per solve; past it the status is NotSolved
@@ -110,6 +111,7 @@ class DenseLP {
   void pivot(int r, int q, const double* alpha_q);
   double nonbasic_value(int j) const;
   void place_nonbasic(int j);  // status and value at a bound of j
+  double primal_tolerance() const;  // primal_tol times max(1, the largest |value|)
   bool primal_feasible() const;
   bool dual_feasible_or_flip();  // flips boxed nonbasics of the wrong sign
   bool dual_feasible_check() const;
@@ -140,7 +142,8 @@ class DenseLP {
   // scratch, kept between calls so that no solve allocates: sizes fixed at construction
   std::vector<double> rhs_;            // m: compute_primal
   std::vector<double> ya_;             // n: y^T A of the last compute_duals
-  std::vector<double> fac_;            // m x m: factor's copy of B
+  std::vector<double> fac_;            // 2 m^2: factor's [P | I]
+  std::vector<int> fac_cols_, fac_where_, fac_rows_, fac_logical_;  // m each: factor's indices
   std::vector<double> work_m2_, work_m3_;  // m: alpha (or w of a column change), rho
   std::vector<double> work_nm_;        // n + m: phase-1 costs, the dual's pivot row
   std::vector<int> cand_;              // n + m: the dual ratio test's candidates
