@@ -29,11 +29,12 @@ from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.cuts import WrenchCuts
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import (
+    HighsFallback,
     LPClock,
     LPResult,
     LPStatus,
+    compiled_call,
     default_backend,
-    highs_fallback,
     new_model,
 )
 from cagegrasp.quality.mechanics import disturbance_scaling, friction_edges, wrench_of_forces
@@ -306,7 +307,8 @@ class CompiledForceModel(ForceModel):
     """:class:`ForceModel` on the compiled core's ``ForceLP`` (``quality/cpp/force_lp.hpp``):
     the same LP, layout and interface, with the direction, mode and bound changes and the
     least-force solve in C++.  An LP the compiled simplex cannot settle is solved by HiGHS
-    (:func:`~cagegrasp.quality.lp.highs_fallback`) and counted in :attr:`fallbacks`."""
+    (:class:`~cagegrasp.quality.lp.HighsFallback`, set on the model's simplex) and counted in
+    :attr:`fallbacks`."""
 
     def _make_solver(self, data) -> None:
         from cagegrasp.quality import _core
@@ -332,13 +334,14 @@ class CompiledForceModel(ForceModel):
         self._f.dual_tol = tol.LP_FEASIBILITY_TOL
         self._f.iteration_limit = tol.LP_ITERATION_LIMIT
         self._h = None
-        self._clock = LPClock()
-        self._fallbacks = 0
+        self._fallback = HighsFallback()
+        self._f.lp.set_fallback(self._fallback)
         self.basis = self._f.basis
         self.set_basis = self._f.set_basis
 
     def release(self) -> None:
-        """Nothing to give back (the compiled model is freed with this object)."""
+        """Give the fallback's HiGHS instance back, if it took one."""
+        self._fallback.release()
 
     @property
     def lp_count(self) -> int:
@@ -352,15 +355,16 @@ class CompiledForceModel(ForceModel):
     @property
     def clock(self) -> LPClock:
         """Time inside the solvers: the compiled simplex's over every solve of this model
-        (the compiled search's included) and HiGHS's fallbacks; ``runs`` the LPs."""
+        (the compiled search's and HiGHS's fallbacks included); ``runs`` the LPs."""
         out = LPClock()
-        out.seconds = self._f.solve_seconds + self._clock.seconds
-        out.runs = self._f.lp_count + self._clock.runs
+        out.seconds = self._f.solve_seconds
+        out.runs = self._f.lp_count
         return out
 
     @property
     def fallbacks(self) -> int:
-        return self._fallbacks
+        """LPs the compiled simplex could not settle, answered by HiGHS."""
+        return self._f.lp.fallbacks
 
     @property
     def backend(self) -> str:
@@ -388,8 +392,8 @@ class CompiledForceModel(ForceModel):
         self._sense = 1.0 if maximize else -1.0
 
     def solve(self, want_x: bool = False, keep_cut: bool = False) -> LPResult:
-        f, clock = self._f, self._clock  # (f.solve counts and times the LP)
-        status = f.solve()
+        f = self._f  # (f.solve counts and times the LP, a fallback included)
+        status = compiled_call(f.solve)
         want_duals = keep_cut and self.copies == 1 and self.cuts is not None and self.cuts.keeping
         core = self._core
         if status == core.OPTIMAL:
@@ -400,16 +404,10 @@ class CompiledForceModel(ForceModel):
             return res
         if status == core.INFEASIBLE:
             return LPResult(LPStatus.INFEASIBLE)
-        if status == core.UNBOUNDED:
-            return LPResult(LPStatus.UNBOUNDED)
-        self._fallbacks += 1
-        res, _ = highs_fallback(f.lp, want_x, -self._sense, want_duals, clock)
-        if want_duals and res.row_dual is not None:
-            self.cuts.add(res.row_dual, res.col_dual[1:])
-        return res
+        return LPResult(LPStatus.UNBOUNDED)
 
     def solve_least_force(self, zeta: float) -> np.ndarray | None:
-        return self._f.least_force(zeta)  # (counted by the compiled model)
+        return compiled_call(self._f.least_force, zeta)  # (counted by the compiled model)
 
     def tangential_forces(self, x: np.ndarray) -> np.ndarray:
         return self._f.tangential_forces(x)

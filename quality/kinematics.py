@@ -30,8 +30,10 @@ from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import (
     INF,
+    HighsFallback,
     LPClock,
     LPStatus,
+    compiled_call,
     default_backend,
     new_model,
     solve_dense,
@@ -154,8 +156,9 @@ class KinematicModel:
     On the ``"compiled"`` LP backend (:func:`~cagegrasp.quality.lp.default_backend`) the
     queries are answered by the compiled core's ``KinematicLP`` (``quality/cpp/kinematics.hpp``),
     the same steps in C++ on its own dense simplex; an LP that simplex cannot settle is solved
-    again by HiGHS here (:meth:`_fallback`), counted in :attr:`fallbacks`, and handed back to
-    it.  On the ``"highs"`` backend the Python code of this class answers them: the reference.
+    by HiGHS (:class:`~cagegrasp.quality.lp.HighsFallback`, set on the core's simplex, which
+    keeps its witness or dual ray as its own), counted in :attr:`fallbacks`.  On the
+    ``"highs"`` backend the Python code of this class answers them: the reference.
 
     Parameters
     ----------
@@ -213,9 +216,8 @@ class KinematicModel:
             )
             self._core.max_witnesses = _WITNESSES
             self._core.max_certificates = _CERTIFICATES
-            self._not_solved = _core.KIN_NOT_SOLVED
-            self._fallback_clock = LPClock()
-            self._fallbacks = 0
+            self._fallback = HighsFallback()
+            self._core.set_fallback(self._fallback)
             return
         free = np.full(len(full), np.inf)
         self._h = new_model(np.zeros(ncol), full, -free, free, col_lo, col_hi, backend=backend)
@@ -283,21 +285,23 @@ class KinematicModel:
         the model cannot be queried after this (cached answers excepted)."""
         if self._core is None:
             self._h.release()
+        else:
+            self._fallback.release()
 
     @property
     def clock(self) -> LPClock:
         """Time inside the solver (:class:`~cagegrasp.quality.lp.LPClock`)."""
         if self._core is None:
             return self._h.clock
-        clock = LPClock()  # the core's own clock, and HiGHS's in the fallbacks
-        clock.seconds = self._core.solve_seconds + self._fallback_clock.seconds
-        clock.runs = self._core.solve_runs + self._fallback_clock.runs
+        clock = LPClock()  # the core's own clock (HiGHS's in the fallbacks included)
+        clock.seconds = self._core.solve_seconds
+        clock.runs = self._core.solve_runs
         return clock
 
     @property
     def fallbacks(self) -> int:
         """LPs the solver could not settle and HiGHS solved instead."""
-        return self._fallbacks if self._core is not None else self._h.fallbacks
+        return self._core.fallbacks if self._core is not None else self._h.fallbacks
 
     @property
     def code_width(self) -> int:
@@ -366,38 +370,10 @@ class KinematicModel:
             if raw.ndim != 2:  # the core would also take the codes of every row
                 self._full_codes(raw)  # raises the shape's error
             try:
-                status, x = self._core.witness(raw)
+                _, x = compiled_call(self._core.witness, raw)
             except ValueError as exc:
                 raise InputError(f"kinematic query: {exc}") from None
-            if status == self._not_solved:
-                x = self._fallback(raw)
         self._query_cache[query] = x
-        return x
-
-    def _fallback(self, raw: np.ndarray) -> np.ndarray | None:
-        """The query the compiled core could not settle, solved cold by HiGHS, and its answer
-        (with its witness or dual ray) handed back to the core, which keeps it as its own."""
-        self._fallbacks += 1
-        full_codes = self._core.full_codes(raw)
-        col_lo, col_hi = self._col_bounds
-        h = new_model(
-            np.zeros(len(col_lo)),
-            self._full,
-            _ROW_LO[full_codes],
-            _ROW_HI[full_codes],
-            col_lo,
-            col_hi,
-            backend="highs",
-        )
-        try:
-            res = h.solve(want_x=True)
-            ray = h.dual_ray() if res.status == LPStatus.INFEASIBLE else None
-        finally:
-            self._fallback_clock.seconds += h.clock.seconds
-            self._fallback_clock.runs += h.clock.runs
-            h.release()
-        x = res.x if res.status == LPStatus.OPTIMAL else None
-        self._core.record(full_codes, x, ray)
         return x
 
     def _reference_witness(self, raw: np.ndarray) -> np.ndarray | None:

@@ -10,7 +10,8 @@ thread) and the reading of a solver's status are decided once.
   - ``"compiled"`` (the default): the dense bounded-variable simplex of the compiled core
     (``quality/cpp/simplex.cpp``), warm started from the last basis or a given one.  An LP it
     cannot settle (its iteration limit, or an answer that fails its check on a fresh
-    factorisation) is solved again from scratch by HiGHS: the fallback, counted in
+    factorisation) is solved cold by HiGHS (:class:`HighsFallback`, set on the simplex),
+    whose answer the simplex takes as its own: the fallback, counted in
     :attr:`LPModel.fallbacks` and in the result's stats;
   - ``"highs"``: a HiGHS instance, the fallbacks of :func:`read_result` included.
 
@@ -38,14 +39,15 @@ import highspy
 __all__ = [
     "BACKENDS",
     "INF",
+    "HighsFallback",
     "LPClock",
     "LPModel",
     "LPResult",
     "LPStatus",
     "NeedsFallback",
+    "compiled_call",
     "default_backend",
     "dense_lp",
-    "highs_fallback",
     "new_highs",
     "new_model",
     "read_result",
@@ -181,23 +183,41 @@ def read_result(
         If HiGHS ends in any state other than optimal, infeasible or unbounded, even after the
         fallbacks of ``_FALLBACKS``.
     """
-    clock = clock or _NO_CLOCK
+    status, retried = _settle(h, clock or _NO_CLOCK)
+    res = _read(h, status, want_x, sense, want_duals)
+    if retried:
+        h.clearSolver()  # the next solve starts clean too (after the answer is read: it goes)
+    return res
+
+
+def _settle(h, clock: LPClock):
+    """Run ``h`` until HiGHS decides the LP, with the retries of :data:`_FALLBACKS`: the model
+    status and whether a retry was needed (then the caller clears the solver once it has read
+    the answer).
+
+    Raises
+    ------
+    SolverError
+        If no retry decides it.
+    """
     clock.run(h)
     status = h.getModelStatus()
-    if status not in _DECIDED:
-        for options in _FALLBACKS:
-            h.clearSolver()
-            for key, value in options.items():
-                h.setOptionValue(key, value)
-            clock.run(h)
-            status = h.getModelStatus()
-            for key in options:
-                h.setOptionValue(key, _DEFAULTS[key])
-            if status in _DECIDED:
-                break
-        else:
-            raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)}")
-        h.clearSolver()  # the next solve starts clean too
+    if status in _DECIDED:
+        return status, False
+    for options in _FALLBACKS:
+        h.clearSolver()
+        for key, value in options.items():
+            h.setOptionValue(key, value)
+        clock.run(h)
+        status = h.getModelStatus()
+        for key in options:
+            h.setOptionValue(key, _DEFAULTS[key])
+        if status in _DECIDED:
+            return status, True
+    raise SolverError(f"HiGHS ended with status {h.modelStatusToString(status)}")
+
+
+def _read(h, status, want_x: bool, sense: float, want_duals: bool) -> LPResult:
     if status == _MS.kOptimal:
         value = sense * float(h.getObjectiveValue())
         if want_duals:
@@ -415,7 +435,7 @@ class HighsModel(LPModel):
 
 class CompiledModel(LPModel):
     """:class:`LPModel` on the compiled core's dense simplex (``quality/cpp/simplex.hpp``),
-    with HiGHS as the fallback for an LP it cannot settle."""
+    with a :class:`HighsFallback` for an LP it cannot settle."""
 
     name = "compiled"
 
@@ -434,8 +454,9 @@ class CompiledModel(LPModel):
         self._m.primal_tol = tol.LP_FEASIBILITY_TOL
         self._m.dual_tol = tol.LP_FEASIBILITY_TOL
         self._m.iteration_limit = tol.LP_ITERATION_LIMIT
+        self._fallback = HighsFallback()
+        self._m.set_fallback(self._fallback)
         self.clock = LPClock()
-        self.fallbacks = 0
         self._ray = None
         m = self._m
         self.set_coeff = m.set_coeff
@@ -446,11 +467,16 @@ class CompiledModel(LPModel):
         self.basis = m.basis
         self.set_basis = m.set_basis
 
+    @property
+    def fallbacks(self) -> int:
+        """LPs the dense simplex could not settle, answered by HiGHS."""
+        return self._m.fallbacks
+
     def solve(self, want_x=False, sense=1.0, want_duals=False):
         m, clock = self._m, self.clock
         t0 = time.perf_counter()
-        status = m.solve()
-        clock.seconds += time.perf_counter() - t0
+        status = compiled_call(m.solve)
+        clock.seconds += time.perf_counter() - t0  # (the fallback's time included)
         clock.runs += 1
         core = self._core
         self._ray = None
@@ -465,38 +491,105 @@ class CompiledModel(LPModel):
         if status == core.INFEASIBLE:
             self._ray = m.dual_ray()
             return LPResult(LPStatus.INFEASIBLE)
-        if status == core.UNBOUNDED:
-            return LPResult(LPStatus.UNBOUNDED)
-        return self._fallback(want_x, sense, want_duals)
-
-    def _fallback(self, want_x, sense, want_duals):
-        self.fallbacks += 1
-        res, self._ray = highs_fallback(self._m, want_x, sense, want_duals, self.clock)
-        return res
+        return LPResult(LPStatus.UNBOUNDED)
 
     def dual_ray(self):
         return self._ray
 
+    def release(self):
+        self._fallback.release()
 
-def highs_fallback(dense, want_x: bool, sense: float, want_duals: bool, clock: LPClock):
-    """An LP of the compiled core (a ``_core.DenseLP``) that it could not settle, as it
-    stands, solved cold by HiGHS; the compiled model's basis is started afresh.
 
-    Returns
-    -------
-    (LPResult, ray)
-        ``ray``: HiGHS's dual ray when infeasible (over the rows), else ``None``.
+def compiled_call(fn, *args):
+    """``fn(*args)``, a solve of the compiled core whose LPs have a fallback solver (e.g.
+    ``DenseLP.solve``), with :class:`~cagegrasp.errors.SolverError` for its
+    ``_core.NeedsFallback``: an LP neither the simplex nor the fallback settled (the message
+    says why)."""
+    from cagegrasp.quality import _core
+
+    try:
+        return fn(*args)
+    except _core.NeedsFallback as exc:
+        raise SolverError(str(exc)) from None
+
+
+class HighsFallback:
+    """The fallback solver of the compiled core's dense simplex: an LP the simplex could not
+    settle (its iteration limit, a basis it could not repair, an answer failing its check),
+    as it stands, solved cold by HiGHS (:func:`new_highs`, the retries of :func:`read_result`).
+
+    The core calls it (``DenseLP.set_fallback``, ``_core.measure(..., fallback)``; see
+    ``quality/cpp/py_fallback.hpp``) with the GIL taken, and installs the answer as the
+    simplex's own: status, values, duals, ray; the simplex counts it and starts its next solve
+    from the slack basis.  One instance serves one evaluation or one model at a time: it keeps
+    one HiGHS instance, taken on first use and given back by :meth:`release`.
+
+    Attributes
+    ----------
+    clock : LPClock
+        Time inside HiGHS and its runs.
     """
-    a, cost, col_lo, col_hi, row_lo, row_hi = dense.model_arrays()
-    h = _shared_highs()
-    h.passModel(dense_lp(cost, a, row_lo, row_hi, col_lo, col_hi))
-    res = read_result(h, want_x=want_x, sense=sense, clock=clock, want_duals=want_duals)
-    ray = None
-    if res.status == LPStatus.INFEASIBLE:
-        _, has_ray, values = h.getDualRay()
-        ray = np.asarray(values, dtype=float) if has_ray else None
-    dense.reset_basis()
-    return res, ray
+
+    def __init__(self):
+        self._h = None
+        self.clock = LPClock()
+
+    def __call__(self, a, cost, col_lo, col_hi, row_lo, row_hi):
+        """Solve ``min cost^T x`` s.t. ``row_lo <= a x <= row_hi``, ``col_lo <= x <= col_hi``.
+
+        Parameters
+        ----------
+        a : ndarray, shape (m, n)
+        cost, col_lo, col_hi : ndarray, shape (n,)
+        row_lo, row_hi : ndarray, shape (m,)
+            Infinite bounds as ``numpy.inf``.
+
+        Returns
+        -------
+        status : int
+            ``_core.OPTIMAL``, ``_core.INFEASIBLE`` or ``_core.UNBOUNDED``.
+        x : ndarray, shape (n + m,), or None
+            An optimum: the columns, then the rows' values ``a x``.
+        row_dual : ndarray, shape (m,), or None
+            An optimum's row duals ``y``, HiGHS's signs: ``c - a^T y`` are the column duals.
+        ray : ndarray, shape (m,), or None
+            An infeasible LP's dual ray from HiGHS (when it has one): ``y`` with
+            ``min y . s`` over the row bounds greater than ``max (a^T y) . x`` over the column
+            bounds, which proves the LP infeasible (for free or fixed columns: ``a^T y = 0``
+            on the free ones and ``y . s > 0`` over the row bounds, the certificate the
+            kinematic model keeps).
+
+        Raises
+        ------
+        SolverError
+            If HiGHS does not decide the LP either (the core then raises its
+            ``NeedsFallback`` with this message).
+        """
+        from cagegrasp.quality import _core as core
+
+        if self._h is None:
+            self._h = new_highs()
+        h = self._h
+        h.passModel(dense_lp(cost, a, row_lo, row_hi, col_lo, col_hi))  # a cold solve
+        status, _ = _settle(h, self.clock)
+        if status == _MS.kOptimal:
+            sol = h.getSolution()
+            x = np.concatenate([np.asarray(sol.col_value), np.asarray(sol.row_value)])
+            return core.OPTIMAL, x, np.asarray(sol.row_dual, dtype=float), None
+        if status == _MS.kUnboundedOrInfeasible:
+            res = _split_unbounded_or_infeasible(h, False, 1.0)
+            if res.status == LPStatus.UNBOUNDED:
+                return core.UNBOUNDED, None, None, None
+        elif status == _MS.kUnbounded:
+            return core.UNBOUNDED, None, None, None
+        _, has_ray, ray = h.getDualRay()
+        return core.INFEASIBLE, None, None, np.asarray(ray, dtype=float) if has_ray else None
+
+    def release(self) -> None:
+        """Give the HiGHS instance back for reuse (:func:`release_highs`); the next call takes
+        another."""
+        release_highs(self._h)
+        self._h = None
 
 
 def _compiled_available() -> bool:

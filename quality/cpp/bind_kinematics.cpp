@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "kinematics.hpp"
+#include "py_fallback.hpp"
 
 namespace py = pybind11;
 using cagegrasp::KinematicLP;
@@ -94,6 +95,15 @@ void bind_kinematics(py::module_& m) {
             return py::make_tuple(static_cast<int>(status), out);
           },
           py::arg("codes"))
+      .def(
+          "set_fallback",
+          [](KinematicLP& k, const py::object& fn) {
+            k.set_fallback(cagegrasp::python_fallback(fn));
+          },
+          py::arg("fallback"),
+          "The solver of an LP the simplex cannot settle (quality/cpp/py_fallback.hpp); None: "
+          "none (witness() then returns KIN_NOT_SOLVED for it).")
+      .def_property_readonly("fallbacks", &KinematicLP::fallbacks)
       .def(
           "full_codes",
           [](const KinematicLP& k, const CodeArray& codes) {

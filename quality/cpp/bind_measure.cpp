@@ -6,6 +6,7 @@
 #include <string>
 
 #include "measure.hpp"
+#include "py_fallback.hpp"
 
 namespace py = pybind11;
 using namespace cagegrasp;
@@ -24,7 +25,7 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
                  const Array& row_hi, const Array& scaling, const Array& tangential,
                  const Array& known_wrench, const Array& tau_max, const Array& tau_min,
                  const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
-                 const Array& dirs, const py::dict& settings) {
+                 const Array& dirs, const py::dict& settings, const py::object& fallback) {
   need(dimension == 2 || dimension == 3, "dimension 2 or 3");
   const int nw = dimension == 2 ? 3 : 6;
   const int nt = num_contacts * (dimension - 1);
@@ -70,10 +71,12 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
   ms.pool_size = settings["pool_size"].cast<int>();
   ms.cut_capacity = settings["cut_capacity"].cast<int>();
   ms.iteration_limit = kt.iteration_limit;
+  ms.fallback = python_fallback(fallback);
 
   ModeSearch search(num_contacts, dimension, static_cast<int>(kin_full.shape(0)),
                     static_cast<int>(kin_full.shape(1)), kin_full.data(), kin_lo.data(),
                     kin_hi.data(), kt, ss);
+  search.set_fallback(ms.fallback);
   const int k = static_cast<int>(dirs.shape(0));
   MeasureOutcome out;
   long nodes, cut_hits, lp_kin;
@@ -102,6 +105,7 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
   res["nodes_cut"] = cut_hits;
   res["lp_force"] = out.lp_force;
   res["lp_kinematic"] = lp_kin;
+  res["lp_fallbacks"] = out.lp_fallbacks;
   res["lp_seconds"] = out.lp_seconds;
   res["holds_seconds"] = out.holds_seconds;
   res["directions_seconds"] = out.directions_seconds;
@@ -119,6 +123,8 @@ void bind_measure(py::module_& m) {
         py::arg("row_lo"), py::arg("row_hi"), py::arg("scaling"), py::arg("tangential"),
         py::arg("known_wrench"), py::arg("tau_max"), py::arg("tau_min"), py::arg("kin_full"),
         py::arg("kin_lo"), py::arg("kin_hi"), py::arg("dirs"), py::arg("settings"),
+        py::arg("fallback") = py::none(),
         "The robustness measure of one grasp over the directions `dirs` (K, nw), visited in "
-        "that order (quality/cpp/measure.hpp).");
+        "that order (quality/cpp/measure.hpp); `fallback` solves an LP the dense simplex "
+        "cannot settle (quality/cpp/py_fallback.hpp; None: NeedsFallback instead).");
 }

@@ -17,11 +17,11 @@
 //   5. otherwise the LP, warm started from the last basis after changing the bounds of the
 //      rows whose code changed.  A witness or certificate it gives is kept for step 3 or 4.
 //
-// An LP the simplex cannot settle (DenseLP's NotSolved) is not answered here: witness()
-// returns Status::NotSolved (nothing cached, the basis reset) and the caller solves it some
-// other way and hands the answer back through record_feasible / record_infeasible, which
-// cache it and keep its witness or certificate like one of our own.  The Python side does
-// that with HiGHS (KinematicModel._fallback), as CompiledModel._fallback does for DenseLP.
+// An LP the simplex cannot settle goes to the fallback solver set by set_fallback (simplex.hpp),
+// whose answer, witness or dual ray, is kept like one of our own.  Without one it is not
+// answered here: witness() returns Status::NotSolved (nothing cached, the basis reset) and
+// the caller solves it some other way and may hand the answer back through record_feasible /
+// record_infeasible, which cache it and keep its witness or certificate likewise.
 //
 // Not thread-safe: one object serves one search at a time.
 #pragma once
@@ -112,6 +112,10 @@ class KinematicLP {
   // The simplex's iteration limit per LP (tolerances.iteration_limit at construction).
   int iteration_limit() const { return lp_.options.iteration_limit; }
   void set_iteration_limit(int limit) { lp_.options.iteration_limit = limit; }
+  // The solver of an LP the simplex cannot settle (simplex.hpp): with one set, witness()
+  // never returns NotSolved; fallbacks() counts the LPs it answered.
+  void set_fallback(LPFallback fallback) { lp_.set_fallback(std::move(fallback)); }
+  long fallbacks() const { return lp_.fallbacks(); }
 
   int num_witnesses() const { return static_cast<int>(witnesses_.size()); }
   int num_certificates() const { return static_cast<int>(certificates_.size()); }

@@ -86,6 +86,7 @@ std::unique_ptr<ForceLP> Measure::make(int copies, bool maximize) const {
   f->lp().options.primal_tol = s_.lp_feasibility;
   f->lp().options.dual_tol = s_.lp_feasibility;
   f->lp().options.iteration_limit = static_cast<int>(s_.iteration_limit);
+  f->lp().set_fallback(s_.fallback);
   if (!maximize) f->set_sense(false);
   return f;
 }
@@ -313,8 +314,10 @@ MeasureOutcome Measure::run(const double* dirs, int k) {
     if (!model) continue;
     result.lp_force += model->lp_count;
     result.lp_seconds += model->solve_seconds;
+    result.lp_fallbacks += model->lp().fallbacks();
   }
   result.lp_seconds += search.kinematic_seconds();
+  result.lp_fallbacks += search.kinematic_fallbacks();
   return result;
 }
 

@@ -39,6 +39,7 @@ struct MeasureSettings {
   int pool_size = 16;             // _POOL_SIZE
   int cut_capacity = 512;         // WrenchCuts' capacity
   double iteration_limit = 20000; // LP_ITERATION_LIMIT
+  LPFallback fallback;            // of the force LPs (simplex.hpp); empty: none
 };
 
 // Thrown for a failure of the measure itself (the Python side raises SolverError).
@@ -56,6 +57,7 @@ struct MeasureOutcome {
   bool holds = false;
   std::vector<DirectionOutcome> directions;  // in the order given
   long lp_force = 0;
+  long lp_fallbacks = 0;  // force and kinematic LPs answered by the fallback solver
   double lp_seconds = 0.0;  // force and kinematic LPs
   double holds_seconds = 0.0, directions_seconds = 0.0;
 };

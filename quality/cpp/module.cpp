@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "py_fallback.hpp"
 #include "simplex.hpp"
 
 namespace py = pybind11;
@@ -155,6 +156,15 @@ PYBIND11_MODULE(_core, m) {
              if (!lp.has_dual_ray()) return py::none();
              return to_array(lp.dual_ray());
            })
+      .def(
+          "set_fallback",
+          [](DenseLP& lp, const py::object& fn) {
+            lp.set_fallback(cagegrasp::python_fallback(fn));
+          },
+          py::arg("fallback"),
+          "The solver of an LP the simplex cannot settle (quality/cpp/py_fallback.hpp); None: "
+          "none (solve() then returns NOT_SOLVED).")
+      .def_property_readonly("fallbacks", &DenseLP::fallbacks)
       .def_property_readonly("iterations", &DenseLP::iterations)
       .def_property_readonly("total_iterations", &DenseLP::total_iterations)
       .def_property(

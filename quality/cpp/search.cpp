@@ -149,8 +149,14 @@ KinematicLP& ModeSearch::kinematic() {
     kin_ = std::make_unique<KinematicLP>(kin_rows_, kin_cols_, kin_full_.data(), kin_lo_.data(),
                                          kin_hi_.data(), m_, d_, d_ == 3 ? kNumSums : 0,
                                          kin_tol_);
+    kin_->set_fallback(fallback_);
   }
   return *kin_;
+}
+
+void ModeSearch::set_fallback(LPFallback fallback) {
+  fallback_ = std::move(fallback);
+  if (kin_) kin_->set_fallback(fallback_);
 }
 
 bool ModeSearch::witness(const std::vector<std::int8_t>& rows, std::vector<double>& x) {

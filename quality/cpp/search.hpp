@@ -47,12 +47,6 @@ struct DeadlineReached : std::runtime_error {
 struct SearchGaveUp : std::runtime_error {
   explicit SearchGaveUp(const std::string& w) : std::runtime_error(w) {}
 };
-// Thrown when a kinematic LP could not be settled by the compiled simplex: the caller
-// evaluates the grasp another way (the Python search on HiGHS) and counts it.
-struct NeedsFallback : std::runtime_error {
-  NeedsFallback() : std::runtime_error("an LP the compiled simplex could not settle") {}
-};
-
 struct SearchOutcome {
   double value;                       // -inf: no mode feasible
   std::vector<int> states;            // empty: none
@@ -73,6 +67,8 @@ class ModeSearch {
                                 const double* t);
   SearchOutcome find_feasible(ForceLP& force, WrenchCuts* cuts);
   void prefer(const int* states);
+  // The fallback solver of the kinematic LPs (simplex.hpp); empty: none (NeedsFallback).
+  void set_fallback(LPFallback fallback);
   double mode_cut_bound(ForceLP& force, WrenchCuts* cuts, const int* states);
   // force codes of an exact mode: M (d-1) values
   void codes(const int* states, std::int8_t* out) const;
@@ -81,6 +77,7 @@ class ModeSearch {
   long cut_hits = 0;
   long kinematic_lp_count() const { return kin_ ? kin_->lp_count : 0; }
   double kinematic_seconds() const { return kin_ ? kin_->solve_seconds : 0.0; }
+  long kinematic_fallbacks() const { return kin_ ? kin_->fallbacks() : 0; }
   SearchSettings settings;
 
  private:
@@ -144,6 +141,7 @@ class ModeSearch {
   std::vector<double> kin_full_, kin_lo_, kin_hi_;
   KinematicTolerances kin_tol_;
   std::unique_ptr<KinematicLP> kin_;
+  LPFallback fallback_;
 
   std::vector<std::vector<int>> state_signs_;  // per state: nt signs (empty for b = 0)
   std::vector<std::vector<std::int8_t>> state_codes_;  // per state: nt force codes

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 
 namespace cagegrasp {
 
@@ -866,6 +867,7 @@ LPStatus DenseLP::solve() {
     }
     st = LPStatus::NotSolved;
   }
+  if (st == LPStatus::NotSolved && fallback_) st = use_fallback();
   status_ = st;
   total_iterations_ += iterations_;
   objective_ = 0.0;
@@ -873,6 +875,56 @@ LPStatus DenseLP::solve() {
     for (int j = 0; j < n_; ++j) objective_ += c_[j] * x_[j];
   }
   return st;
+}
+
+LPStatus DenseLP::use_fallback() {
+  LPAnswer answer = fallback_(*this);  // its exceptions pass through
+  const std::size_t m = static_cast<std::size_t>(m_), total = static_cast<std::size_t>(n_ + m_);
+  auto finite = [](const std::vector<double>& v) {
+    return std::all_of(v.begin(), v.end(), [](double t) { return std::isfinite(t); });
+  };
+  const std::string lp = "an LP of " + std::to_string(m_) + " rows and " + std::to_string(n_) +
+                         " columns";
+  switch (answer.status) {
+    case LPStatus::Optimal:
+      if (answer.x.size() != total || answer.row_dual.size() != m)
+        throw NeedsFallback("the fallback solver's optimum of " + lp + " has " +
+                            std::to_string(answer.x.size()) + " values and " +
+                            std::to_string(answer.row_dual.size()) + " row duals (expected " +
+                            std::to_string(total) + " and " + std::to_string(m) + ")");
+      if (!finite(answer.x) || !finite(answer.row_dual))
+        throw NeedsFallback("the fallback solver's optimum of " + lp + " is not finite");
+      break;
+    case LPStatus::Infeasible:
+      if (!answer.ray.empty() && (answer.ray.size() != m || !finite(answer.ray)))
+        throw NeedsFallback("the fallback solver's dual ray of " + lp +
+                            " is not m finite values");
+      break;
+    case LPStatus::Unbounded:
+      break;
+    default:
+      throw NeedsFallback("the fallback solver did not settle " + lp + " either");
+  }
+  ++fallbacks_;
+  // the basis the simplex stopped at is not that of the answer: the next solve starts from
+  // the slack basis (or from a snapshot the caller restores)
+  reset_basis();
+  if (answer.status == LPStatus::Infeasible) ray_ = std::move(answer.ray);
+  else ray_.clear();
+  if (answer.status == LPStatus::Optimal) {
+    std::copy(answer.x.begin(), answer.x.end(), x_.begin());
+    std::copy(answer.row_dual.begin(), answer.row_dual.end(), y_.begin());
+    // y^T A, as compute_duals keeps it for col_duals
+    std::fill(ya_.begin(), ya_.end(), 0.0);
+    for (int i = 0; i < m_; ++i) {
+      const double yi = y_[i];
+      if (yi == 0.0) continue;
+      const double* row = &a_[static_cast<std::size_t>(i) * n_];
+      for (int j = 0; j < n_; ++j) ya_[j] += yi * row[j];
+    }
+    ya_version_ = matrix_version_;
+  }
+  return answer.status;
 }
 
 std::vector<double> DenseLP::col_values() const {

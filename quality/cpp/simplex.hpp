@@ -21,12 +21,25 @@
 //
 // Certificates: an infeasible LP found by the dual simplex gives the row of B^-1 of the
 // leaving variable; one found by phase 1 its duals: in both cases a vector y over the rows
-// with y^T A = 0 on the free columns and y . s > 0 for every s within the row bounds (up to
-// the tolerances).  Duals follow HiGHS's convention: col_dual = c - A^T row_dual.
+// with y^T A = 0 on the free columns and y . s of one sign for every s within the row
+// bounds (either sign; up to the tolerances), which proves A x = s impossible when the
+// columns are free or fixed.  Duals follow HiGHS's convention: col_dual = c - A^T row_dual.
+//
+// Fallback: an LP the simplex cannot settle (its iteration limit; a singular basis it cannot
+// repair; an answer that fails its check kMaxRechecks times) ends NotSolved, unless a
+// fallback solver is set (set_fallback).  That solver is given the LP as it stands (matrix(),
+// cost(), lower(), upper()) and returns an LPAnswer (status, all n + m values, row duals in
+// the convention above, an infeasible LP's dual ray with the meaning above); solve()
+// installs it as its own answer (status, objective c^T x, values, duals, ray), counts it
+// (fallbacks()) and starts the next solve from the slack basis (or a restored snapshot).
+// A fallback that fails throws NeedsFallback (its own exceptions pass through unchanged).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace cagegrasp {
@@ -42,6 +55,28 @@ struct SimplexOptions {
   double pivot_tol = 1e-9;      // smallest |alpha| accepted as a pivot
   int iteration_limit = 20000;  // per solve; past it the status is NotSolved
 };
+
+// Thrown when an LP could be settled neither by the simplex nor by its fallback solver (none
+// set, or it failed, or it gave a malformed answer); the message says which.  The Python
+// side raises cagegrasp.errors.SolverError with it.
+struct NeedsFallback : std::runtime_error {
+  NeedsFallback()
+      : std::runtime_error("an LP the compiled simplex could not settle, and no fallback "
+                           "solver was set") {}
+  explicit NeedsFallback(const std::string& what) : std::runtime_error(what) {}
+};
+
+// A fallback solver's answer to an LP (see the header comment).
+struct LPAnswer {
+  LPStatus status = LPStatus::NotSolved;  // Optimal, Infeasible or Unbounded
+  std::vector<double> x;         // Optimal: n + m values, the columns then the rows' a_i x
+  std::vector<double> row_dual;  // Optimal: m duals y, col_dual = c - A^T y (min c^T x)
+  std::vector<double> ray;       // Infeasible: m values, or empty when the solver has none
+};
+
+class DenseLP;
+// Solves the LP as it stands; throws (any exception) when it cannot.
+using LPFallback = std::function<LPAnswer(const DenseLP&)>;
 
 // A snapshot of a basis with its inverse, to restart a solve of the same model from it
 // without a factorisation (the inverse is reused while the matrix is unchanged since).
@@ -73,6 +108,12 @@ class DenseLP {
   double cost(int col) const { return c_[col]; }
   double lower(int var) const { return lo_[var]; }  // var < n: a column, else row var - n
   double upper(int var) const { return hi_[var]; }
+  const std::vector<double>& matrix() const { return a_; }  // A, m x n, row-major
+
+  // -- the fallback solver of an LP the simplex cannot settle (see the header comment) --
+  void set_fallback(LPFallback fallback) { fallback_ = std::move(fallback); }
+  bool has_fallback() const { return static_cast<bool>(fallback_); }
+  long fallbacks() const { return fallbacks_; }  // answers installed from it, over all solves
 
   // -- basis: one status per variable (columns, then rows) --
   std::vector<std::int8_t> basis() const;
@@ -116,6 +157,7 @@ class DenseLP {
   bool inverse_accurate() const;  // residuals of the current values within kResidualTol
   LPStatus primal(bool phase1);
   LPStatus dual();
+  LPStatus use_fallback();  // the fallback's answer installed as this LP's
 
   int m_, n_;
   std::vector<double> a_;     // m x n, row-major
@@ -148,6 +190,8 @@ class DenseLP {
   std::vector<int> nz_count_;          // n: their number
   mutable std::vector<int> nz_;        // max(m, n): nonzero positions of a dense vector
   long ya_version_ = -1;               // matrix_version_ when ya_ was computed
+  LPFallback fallback_;
+  long fallbacks_ = 0;
 };
 
 }  // namespace cagegrasp
