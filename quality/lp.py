@@ -1,22 +1,24 @@
-"""The LP solvers of the measure: persistent models from a table of backends, and HiGHS.
+"""The LP solvers of the measure: a table of backends, persistent models, and HiGHS.
 
 Every LP of the measure goes through here, so that options (tolerances, no presolve, one
 thread) and the reading of a solver's status are decided once.
 
+* :data:`BACKENDS` names the LP backends (qpsolvers' table of solvers is the model), picked by
+  the environment variable ``CAGEGRASP_LP`` (:func:`default_backend`; tests use it to hold
+  the two equal):
+
+  - ``"compiled"`` (the default): the compiled measure (``quality/cpp/``) on its dense
+    bounded-variable simplex (``quality/cpp/simplex.cpp``), warm started from the last basis
+    or a given one.  An LP it cannot settle (its iteration limit, a basis it cannot repair,
+    an answer that fails its check on a fresh factorisation) is solved cold by HiGHS
+    (:class:`HighsFallback`), whose answer (status, values, duals, dual ray) the simplex
+    takes as its own: the fallback, per LP, counted in the result's ``stats.lp_fallbacks``;
+  - ``"highs"``: the same compiled measure with every LP solved by HiGHS (the simplex's
+    iteration limit 0).
+
 * :func:`new_model` builds a persistent LP (``min c^T x``, ``row_lo <= A x <= row_hi``,
-  column bounds) that the fast path re-solves after small changes, from a backend picked by
-  name in :data:`BACKENDS` (qpsolvers' table of solvers is the model):
-
-  - ``"compiled"`` (the default): the dense bounded-variable simplex of the compiled core
-    (``quality/cpp/simplex.cpp``), warm started from the last basis or a given one.  An LP it
-    cannot settle (its iteration limit, or an answer that fails its check on a fresh
-    factorisation) is solved cold by HiGHS (:class:`HighsFallback`, set on the simplex),
-    whose answer the simplex takes as its own: the fallback, counted in
-    :attr:`LPModel.fallbacks` and in the result's stats;
-  - ``"highs"``: a HiGHS instance, the fallbacks of :func:`read_result` included.
-
-  The environment variable ``CAGEGRASP_LP`` names another default (tests use it to hold
-  the two equal).
+  column bounds) for the Python models of the measure, on a backend's :class:`LPModel`
+  (:class:`CompiledModel`, with the same fallback, or :class:`HighsModel`).
 * :func:`solve_dense` solves one LP cold with HiGHS: the reference path's solver.
 """
 
@@ -39,12 +41,12 @@ import highspy
 __all__ = [
     "BACKENDS",
     "INF",
+    "Backend",
     "HighsFallback",
     "LPClock",
     "LPModel",
     "LPResult",
     "LPStatus",
-    "NeedsFallback",
     "compiled_call",
     "default_backend",
     "dense_lp",
@@ -57,11 +59,6 @@ __all__ = [
 
 INF = float(highspy.kHighsInf)
 _MS = highspy.HighsModelStatus
-
-
-class NeedsFallback(Exception):
-    """The compiled search met an LP its simplex could not settle: the caller evaluates the
-    grasp another way (the Python search on HiGHS) and counts it."""
 
 
 class LPStatus:
@@ -600,8 +597,35 @@ def _compiled_available() -> bool:
     return True
 
 
-#: The backends of :func:`new_model`, by name.
-BACKENDS = {"compiled": CompiledModel, "highs": HighsModel}
+@dataclass(frozen=True)
+class Backend:
+    """An LP backend of the measure (an entry of :data:`BACKENDS`).
+
+    Attributes
+    ----------
+    model : type
+        The :class:`LPModel` of :func:`new_model` (the Python models of the measure).
+    simplex_iteration_limit : int
+        The compiled measure's dense simplex gives up on an LP after this many iterations;
+        HiGHS solves it then (:class:`HighsFallback`).  0: every LP goes to HiGHS.
+    """
+
+    model: type
+    simplex_iteration_limit: int
+
+
+#: The LP backends, by name (``CAGEGRASP_LP``):
+#:
+#: - ``"compiled"`` (the default): the compiled measure on its dense simplex, HiGHS for an LP
+#:   it cannot settle; :class:`CompiledModel` for the Python models;
+#: - ``"highs"``: the same compiled measure with every LP on HiGHS (an iteration limit of 0:
+#:   each LP the search solves is solved cold by HiGHS; the search, its caches and its
+#:   shortcuts are the same); :class:`HighsModel` for the Python models, the Python search
+#:   included (``robustness._fast_on``).
+BACKENDS = {
+    "compiled": Backend(CompiledModel, tol.LP_ITERATION_LIMIT),
+    "highs": Backend(HighsModel, 0),
+}
 
 
 def default_backend() -> str:
@@ -642,4 +666,4 @@ def new_model(
     name = backend or default_backend()
     if name not in BACKENDS:
         raise SolverError(f"LP backend must be one of {', '.join(BACKENDS)}, got {name!r}")
-    return BACKENDS[name](cost, a, row_lo, row_hi, col_lo, col_hi)
+    return BACKENDS[name].model(cost, a, row_lo, row_hi, col_lo, col_hi)

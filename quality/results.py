@@ -81,9 +81,12 @@ class SolveStats:
     parent's bound before their own LP, :mod:`cagegrasp.quality.cuts`) by the fast path
     only.  ``time_modes_s`` is model set-up (fast) or the feasibility of every mode
     (enumerate).  ``time_lp_s`` is the time inside the LP solver (fast path; the rest of
-    ``time_total_s`` is Python around it).  ``lp_backend`` names the fast path's LP solver
-    (:data:`cagegrasp.quality.lp.BACKENDS`) and ``lp_fallbacks`` counts the LPs it could not
-    settle, which HiGHS solved instead (0 for ``highs`` and ``enumerate``).
+    ``time_total_s`` is Python around it; a fallback's time is inside).  ``lp_backend``
+    names the fast path's LP backend (:data:`cagegrasp.quality.lp.BACKENDS`) and
+    ``lp_fallbacks`` counts the LPs (force and kinematic, of ``lp_force + lp_kinematic``) that
+    the compiled simplex could not settle, which HiGHS solved instead
+    (:class:`~cagegrasp.quality.lp.HighsFallback`): all of them on ``highs``, 0 for
+    ``enumerate``.
     """
 
     modes_total: int = 0

@@ -36,7 +36,7 @@ from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.forces import ForceModel, force_model
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
-from cagegrasp.quality.lp import LPStatus, NeedsFallback, default_backend
+from cagegrasp.quality.lp import BACKENDS, HighsFallback, LPStatus, default_backend
 from cagegrasp.quality.modes import code_bounds, contact_states, mode_string
 from cagegrasp.quality.results import (
     DirectionResult,
@@ -152,22 +152,26 @@ class _Models:
 
 
 def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
-    backend = default_backend()
-    try:
-        if backend == "compiled":
-            return _compiled(grasp, dirs, deadline)
-        return _fast_on(grasp, dirs, deadline, backend)
-    except NeedsFallback:
-        # an LP the compiled search could not settle: the whole grasp again, on the Python
-        # search and HiGHS, counted
-        result = _fast_on(grasp, dirs, deadline, "highs")
-        result.stats.lp_fallbacks += 1
-        return result
+    return _compiled(grasp, dirs, deadline, default_backend())
 
 
-def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
+def _compiled(
+    grasp: Grasp, dirs: np.ndarray, deadline: Deadline, backend: str = "compiled"
+) -> RobustnessResult:
     """The fast path in one call of the compiled core (``quality/cpp/measure.hpp``): the
-    direction loop below (:func:`_fast_with`), step for step, on the compiled search."""
+    direction loop below (:func:`_fast_with`), step for step, on the compiled search.
+
+    Every LP is solved by the compiled dense simplex up to the iteration limit of
+    ``backend`` (:data:`~cagegrasp.quality.lp.BACKENDS`: 0 for ``"highs"``); one it does not
+    settle is solved by HiGHS (:class:`~cagegrasp.quality.lp.HighsFallback`), whose answer the
+    core takes as the simplex's, counted in ``stats.lp_fallbacks``.
+
+    Raises
+    ------
+    SolverError
+        The time limit, the search's node limit, a failure of the measure, or an LP neither
+        the simplex nor HiGHS settled (one line each, saying which).
+    """
     from cagegrasp.quality import _core
     from cagegrasp.quality.forces import force_lp_matrices, one_copy_lp
     from cagegrasp.quality.kinematics import kinematic_rows
@@ -191,9 +195,11 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
         pool_tries=_POOL_TRIES,
         pool_size=_POOL_SIZE,
         cut_capacity=CUT_CAPACITY,
+        iteration_limit=BACKENDS[backend].simplex_iteration_limit,
     )
     order = direction_tour(dirs)
     t_modes = time.perf_counter()
+    fallback = HighsFallback()
     try:
         out = _core.measure(
             grasp.num_contacts,
@@ -211,13 +217,14 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
             kin_hi,
             np.ascontiguousarray(dirs[order]),
             settings,
+            fallback,
         )
     except _core.DeadlineReached:
         raise deadline.error() from None
-    except (_core.SearchGaveUp, _core.MeasureError) as exc:
+    except (_core.SearchGaveUp, _core.MeasureError, _core.NeedsFallback) as exc:
         raise SolverError(str(exc)) from None
-    except _core.NeedsFallback:
-        raise NeedsFallback from None
+    finally:
+        fallback.release()
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     if out["holds"]:
         back = np.empty(len(order), dtype=int)
@@ -247,7 +254,8 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
     stats.lp_kinematic = out["lp_kinematic"]
     stats.lp_force = out["lp_force"]
     stats.time_lp_s = out["lp_seconds"]
-    stats.lp_backend = "compiled"
+    stats.lp_fallbacks = out["lp_fallbacks"]
+    stats.lp_backend = backend
     t_end = time.perf_counter()
     t_holds = t_modes + out["holds_seconds"]
     stats.set_times(t_start, t_modes, t_holds, t_end)

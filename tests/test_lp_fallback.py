@@ -1,9 +1,12 @@
 """The per-LP fallback of the compiled core: an LP the dense simplex cannot settle is solved
 by HiGHS (``quality.lp.HighsFallback``), whose answer the simplex installs as its own.
 
-LP by LP (the dense simplex made to give up at once, its iteration limit 0), the answer
+The dense simplex is made to give up early (its iteration limit, through the backend table
+``quality.lp.BACKENDS``), so that many LPs go to HiGHS: the measure's answers are those of
+the dense simplex alone (values to 1e-6 relative, holding verdicts, blocked directions, gaps
+and how far the intervals cover), and the stats count the fallbacks.  LP by LP, the answer
 installed from HiGHS is checked against the dense simplex's and against its definitions
-(strong duality, the infeasibility certificate).
+(strong duality, the infeasibility certificate).  A fallback that fails is a SolverError.
 """
 
 from __future__ import annotations
@@ -12,10 +15,142 @@ import numpy as np
 import pytest
 from test_simplex import _random_lp
 
+import cagegrasp.quality.lp as lp_module
 from cagegrasp.errors import SolverError
-from cagegrasp.quality import _core
+from cagegrasp.planner.paper import SQUARE_CASES, paper_values, square_case
+from cagegrasp.quality import _core, random_grasp, robustness
 from cagegrasp.quality import tolerances as tol
-from cagegrasp.quality.lp import HighsFallback, new_model
+from cagegrasp.quality.lp import Backend, CompiledModel, HighsFallback, new_model
+
+VALUES = paper_values()
+
+
+def _forced(monkeypatch, limit: int):
+    """The compiled backend with the dense simplex giving up after ``limit`` iterations."""
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    monkeypatch.setitem(lp_module.BACKENDS, "compiled", Backend(CompiledModel, limit))
+
+
+def _plain_and_forced(monkeypatch, grasp, limit, directions="paper"):
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    plain = robustness(grasp, directions)
+    with monkeypatch.context() as mp:
+        _forced(mp, limit)
+        forced = robustness(grasp, directions)
+    return plain, forced
+
+
+def _assert_same(plain, forced):
+    assert plain.stats.lp_fallbacks == 0
+    assert forced.stats.lp_backend == "compiled"
+    assert forced.holds == plain.holds
+    if not plain.holds:
+        return
+    vp, vf = plain.values, forced.values
+    assert np.array_equal(np.isinf(vp), np.isinf(vf))  # the same blocked directions
+    finite = np.isfinite(vp)
+    np.testing.assert_allclose(vf[finite], vp[finite], rtol=1e-6, atol=1e-9)
+    assert forced.gaps == plain.gaps
+    np.testing.assert_allclose(
+        [d.covered_to for d in forced.profile],
+        [d.covered_to for d in plain.profile],
+        rtol=1e-6,
+        atol=1e-9,
+    )
+
+
+@pytest.mark.parametrize("limit", [0, 2])
+@pytest.mark.parametrize("key", list(SQUARE_CASES))
+def test_table1_with_lps_on_highs(monkeypatch, key, limit):
+    plain, forced = _plain_and_forced(monkeypatch, square_case(key).grasp, limit)
+    _assert_same(plain, forced)
+    assert forced.min == pytest.approx(
+        VALUES["cases"][key]["verified_min"], abs=VALUES["tolerance"]["min"]
+    )
+    fallbacks = forced.stats.lp_fallbacks
+    assert fallbacks > 0
+    lps = forced.stats.lp_force + forced.stats.lp_kinematic
+    if limit == 0:
+        assert fallbacks == lps  # not one LP settles without a pivot
+    else:
+        assert fallbacks < lps  # some do within two
+
+
+@pytest.mark.parametrize("dimension,contacts,seed", [(2, 3, 0), (2, 4, 1), (3, 3, 2), (3, 4, 3)])
+def test_seeded_random_grasps_with_lps_on_highs(monkeypatch, dimension, contacts, seed):
+    rng = np.random.default_rng(seed)
+    fallbacks = 0
+    for k in range(4):
+        grasp = random_grasp(rng, dimension, contacts)
+        plain, forced = _plain_and_forced(monkeypatch, grasp, limit=(1, 3)[k % 2])
+        _assert_same(plain, forced)
+        fallbacks += forced.stats.lp_fallbacks
+    assert fallbacks > 0
+
+
+@pytest.fixture(scope="module")
+def pad_grasp():
+    """A parallel-gripper grasp of the built-in box: two pads, 8 contacts."""
+    from cagegrasp.objects.builtin import builtin_object
+    from cagegrasp.objects.hands import hand_preset
+    from cagegrasp.planner.planning import plan
+    from cagegrasp.planner.scene import Scene, table_for
+
+    obj = builtin_object("box")
+    res = plan(obj, hand_preset("parallel"), samples=2, seed=0, scene=Scene(table_for(obj)))
+    return next(pg.grasp for pg in res.grasps if pg.status == "holds")
+
+
+def test_a_pad_grasp_with_lps_on_highs(monkeypatch, pad_grasp):
+    assert pad_grasp.num_contacts == 8
+    plain, forced = _plain_and_forced(monkeypatch, pad_grasp, limit=3)
+    assert plain.holds
+    _assert_same(plain, forced)
+    assert forced.stats.lp_fallbacks > 0
+
+
+def test_the_highs_backend_puts_every_lp_on_highs(monkeypatch):
+    """``CAGEGRASP_LP=highs``: the compiled measure with an iteration limit of 0."""
+    grasp = random_grasp(np.random.default_rng(5), 3, 3)
+    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    plain = robustness(grasp, "paper")
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    on_highs = robustness(grasp, "paper")
+    assert on_highs.stats.lp_backend == "highs"
+    assert on_highs.stats.lp_fallbacks == on_highs.stats.lp_force + on_highs.stats.lp_kinematic
+    assert on_highs.stats.lp_fallbacks > 0
+    assert on_highs.holds == plain.holds
+    if plain.holds:
+        np.testing.assert_allclose(on_highs.values, plain.values, rtol=1e-6)
+
+
+def test_a_fallback_that_fails_is_a_solver_error(monkeypatch):
+    """HiGHS failing too (here: raising), or an answer of the wrong shape, ends the
+    evaluation with a SolverError of one line that says so."""
+    grasp = square_case("fig1a").grasp
+    _forced(monkeypatch, 0)
+
+    def failing(self, *args):
+        raise SolverError("HiGHS ended with status Unknown")
+
+    monkeypatch.setattr(HighsFallback, "__call__", failing)
+    with pytest.raises(SolverError) as info:
+        robustness(grasp, "paper")
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith("the fallback solver failed on an LP of ")
+    assert message.endswith("SolverError: HiGHS ended with status Unknown")
+
+    def short(self, a, cost, col_lo, col_hi, row_lo, row_hi):
+        return _core.OPTIMAL, np.zeros(a.shape[1]), np.zeros(a.shape[0]), None
+
+    monkeypatch.setattr(HighsFallback, "__call__", short)
+    with pytest.raises(SolverError, match=r"optimum of an LP of \d+ rows .* has \d+ values"):
+        robustness(grasp, "paper")
+
+    monkeypatch.setattr(HighsFallback, "__call__", lambda self, *args: "optimal")
+    with pytest.raises(SolverError, match=r"did not return \(status, x, row_dual, ray\)$"):
+        robustness(grasp, "paper")
 
 
 def test_the_fallback_is_set_and_counted_per_lp():
@@ -154,3 +289,19 @@ def test_rays_from_highs_are_the_kinematic_certificates():
         assert _least(y, lo, hi) > tol.CERTIFICATE_MARGIN * size
         proved += 1
     assert proved > 30
+
+
+def test_threads_share_the_fallback(monkeypatch):
+    """Two threads evaluating grasps at once with every LP on HiGHS (the hook takes the GIL;
+    each evaluation has its own HiGHS instance): the answers of one thread, grasp for grasp."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    rng = np.random.default_rng(12)
+    grasps = [random_grasp(rng, 3, 3) for _ in range(4)] + [square_case("fig1b").grasp] * 3
+    alone = [robustness(g, "paper") for g in grasps]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        shared = list(pool.map(lambda g: robustness(g, "paper"), grasps))
+    assert [r.to_dict()["profile"] for r in shared] == [r.to_dict()["profile"] for r in alone]
+    assert [r.stats.lp_fallbacks for r in shared] == [r.stats.lp_fallbacks for r in alone]
+    assert sum(r.stats.lp_fallbacks for r in shared) > 0

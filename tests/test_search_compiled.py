@@ -3,26 +3,33 @@
 The two follow the same steps; their node counts may differ (degenerate LPs have other
 optimal vertices), their answers may not: values to 1e-6 relative, holding verdicts, gaps,
 blocked directions.  The literal enumeration checks both elsewhere
-(tests/test_fast_vs_enumerate.py runs on the default backend, the compiled one).
+(tests/test_fast_vs_enumerate.py runs on the default backend, the compiled one); the
+compiled search with its LPs on HiGHS, tests/test_lp_fallback.py.
 """
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
-import cagegrasp.quality.search as search_module
 from cagegrasp.errors import SolverError
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
-from cagegrasp.quality import random_grasp, robustness
+from cagegrasp.quality import parse_directions, random_grasp, robustness
+from cagegrasp.quality.limits import Deadline
+
+# the module (the package's name `robustness` is the function)
+robustness_module = importlib.import_module("cagegrasp.quality.robustness")
 
 
 def _both(monkeypatch, grasp, directions="paper"):
+    """The compiled measure, and the Python search on HiGHS (``robustness._fast_on``: the
+    ``highs`` backend of the compiled measure only moves its LPs to HiGHS)."""
     monkeypatch.setenv("CAGEGRASP_LP", "compiled")
     fast = robustness(grasp, directions)
-    monkeypatch.setenv("CAGEGRASP_LP", "highs")
-    ref = robustness(grasp, directions)
-    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
+    dirs = parse_directions(directions, grasp.dimension)
+    ref = robustness_module._fast_on(grasp, dirs, Deadline(None), "highs")
     return fast, ref
 
 
@@ -61,29 +68,6 @@ def test_seeded_random_grasps(monkeypatch, dimension, contacts, seed):
 @pytest.mark.slow
 def test_the_3d_t(monkeypatch):
     _assert_same(*_both(monkeypatch, t_case_3d(False).grasp))
-
-
-def test_an_lp_the_compiled_search_cannot_settle_sends_the_grasp_to_python(monkeypatch):
-    """Every force LP left unsettled (an iteration limit of 0): the grasp is evaluated again
-    on the Python search and HiGHS, with the same answer, and the stats count it."""
-    rng = np.random.default_rng(5)
-    g = random_grasp(rng, 3, 3)
-    monkeypatch.setenv("CAGEGRASP_LP", "highs")
-    ref = robustness(g, "paper")
-    settings = search_module.compiled_settings
-
-    def limited(deadline):
-        out = settings(deadline)
-        out["iteration_limit"] = 0
-        return out
-
-    monkeypatch.setattr(search_module, "compiled_settings", limited)
-    monkeypatch.setenv("CAGEGRASP_LP", "compiled")
-    out = robustness(g, "paper")
-    assert out.stats.lp_fallbacks >= 1
-    assert out.holds == ref.holds
-    if ref.holds:
-        np.testing.assert_allclose(out.values, ref.values, rtol=1e-6)
 
 
 def test_the_time_limit_ends_a_compiled_search(monkeypatch):
