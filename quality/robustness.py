@@ -19,6 +19,12 @@ and ``z = min_i z_i``.  The fast path gives the same answers as the literal enum
 5. one persistent LP model per grasp and kind (:func:`cagegrasp.quality.lp.new_model`: the
    compiled simplex by default) is re-solved with changed bounds and coefficients (warm
    start).
+
+:func:`robustness` runs all of it in the compiled core (:func:`_compiled`); the Python
+direction loop below (:func:`_fast_with`, on :class:`~cagegrasp.quality.search.ModeSearch`)
+is its step-for-step reference, for the tests.  An LP the compiled simplex cannot settle is
+solved by HiGHS, LP by LP (:class:`~cagegrasp.quality.lp.HighsFallback`), and counted in
+``stats.lp_fallbacks``.
 """
 
 from __future__ import annotations
