@@ -102,12 +102,21 @@ bool ForceLP::least_force(double zeta, std::vector<double>& x) {
   lp_.set_cost(col, 0.0);
   for (int c = 0; c < copies_; ++c)
     for (int k = 0; k < r_; ++k) lp_.set_cost(zeta_col(c) + 1 + k, 1.0);
-  const bool ok = solve() == LPStatus::Optimal;
+  auto restore = [&] {
+    for (int c = 0; c < copies_; ++c)
+      for (int k = 0; k < r_; ++k) lp_.set_cost(zeta_col(c) + 1 + k, 0.0);
+    lp_.set_cost(col, -sense_);
+    lp_.set_col_bounds(col, lo, hi);
+  };
+  bool ok;
+  try {
+    ok = solve() == LPStatus::Optimal;  // a failing fallback throws: the model is restored
+  } catch (...) {
+    restore();
+    throw;
+  }
   if (ok) x = lp_.col_values();
-  for (int c = 0; c < copies_; ++c)
-    for (int k = 0; k < r_; ++k) lp_.set_cost(zeta_col(c) + 1 + k, 0.0);
-  lp_.set_cost(col, -sense_);
-  lp_.set_col_bounds(col, lo, hi);
+  restore();
   return ok;
 }
 
