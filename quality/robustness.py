@@ -19,6 +19,12 @@ and ``z = min_i z_i``.  The fast path gives the same answers as the literal enum
 5. one persistent LP model per grasp and kind (:func:`cagegrasp.quality.lp.new_model`: the
    compiled simplex by default) is re-solved with changed bounds and coefficients (warm
    start).
+
+:func:`robustness` runs all of it in the compiled core (:func:`_compiled`); the Python
+direction loop below (:func:`_fast_with`, on :class:`~cagegrasp.quality.search.ModeSearch`)
+is its step-for-step reference, for the tests.  An LP the compiled simplex cannot settle is
+solved by HiGHS, LP by LP (:class:`~cagegrasp.quality.lp.HighsFallback`), and counted in
+``stats.lp_fallbacks``.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.forces import ForceModel, force_model
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
-from cagegrasp.quality.lp import LPStatus, NeedsFallback, default_backend
+from cagegrasp.quality.lp import BACKENDS, HighsFallback, LPStatus, default_backend
 from cagegrasp.quality.modes import code_bounds, contact_states, mode_string
 from cagegrasp.quality.results import (
     DirectionResult,
@@ -153,22 +159,26 @@ class _Models:
 
 
 def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
-    backend = default_backend()
-    try:
-        if backend == "compiled":
-            return _compiled(grasp, dirs, deadline)
-        return _fast_on(grasp, dirs, deadline, backend)
-    except NeedsFallback:
-        # an LP the compiled search could not settle: the whole grasp again, on the Python
-        # search and HiGHS, counted
-        result = _fast_on(grasp, dirs, deadline, "highs")
-        result.stats.lp_fallbacks += 1
-        return result
+    return _compiled(grasp, dirs, deadline, default_backend())
 
 
-def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
+def _compiled(
+    grasp: Grasp, dirs: np.ndarray, deadline: Deadline, backend: str = "compiled"
+) -> RobustnessResult:
     """The fast path in one call of the compiled core (``quality/cpp/measure.hpp``): the
-    direction loop below (:func:`_fast_with`), step for step, on the compiled search."""
+    direction loop below (:func:`_fast_with`), step for step, on the compiled search.
+
+    Every LP is solved by the compiled dense simplex up to the iteration limit of
+    ``backend`` (:data:`~cagegrasp.quality.lp.BACKENDS`: 0 for ``"highs"``); one it does not
+    settle is solved by HiGHS (:class:`~cagegrasp.quality.lp.HighsFallback`), whose answer the
+    core takes as the simplex's, counted in ``stats.lp_fallbacks``.
+
+    Raises
+    ------
+    SolverError
+        The time limit, the search's node limit, a failure of the measure, or an LP neither
+        the simplex nor HiGHS settled (one line each, saying which).
+    """
     from cagegrasp.quality import _core
     from cagegrasp.quality.mechanics import disturbance_scaling
     from cagegrasp.quality.search import compiled_settings
@@ -192,8 +202,10 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
     settings = compiled_settings(deadline)
     settings.update(_MEASURE_SETTINGS)
     settings["cap"] = _CAP_FACTOR * lp["force_scale"]
+    settings["iteration_limit"] = BACKENDS[backend].simplex_iteration_limit
     order = direction_tour(dirs)
     t_modes = time.perf_counter()
+    fallback = HighsFallback()
     try:
         out = _core.measure(
             grasp.num_contacts,
@@ -211,13 +223,14 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
             lp["kin_hi"],
             np.ascontiguousarray(dirs[order]),
             settings,
+            fallback,
         )
     except _core.DeadlineReached:
         raise deadline.error() from None
-    except (_core.SearchGaveUp, _core.MeasureError) as exc:
+    except (_core.SearchGaveUp, _core.MeasureError, _core.NeedsFallback) as exc:
         raise SolverError(str(exc)) from None
-    except _core.NeedsFallback:
-        raise NeedsFallback from None
+    finally:
+        fallback.release()
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     if out["holds"]:
         back = _inverse_tour(order)
@@ -243,7 +256,8 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
     stats.lp_kinematic = out["lp_kinematic"]
     stats.lp_force = out["lp_force"]
     stats.time_lp_s = out["lp_seconds"]
-    stats.lp_backend = "compiled"
+    stats.lp_fallbacks = out["lp_fallbacks"]
+    stats.lp_backend = backend
     t_end = time.perf_counter()
     t_holds = t_modes + out["holds_seconds"]
     stats.set_times(t_start, t_modes, t_holds, t_end)
