@@ -620,8 +620,7 @@ class Backend:
 #:   it cannot settle; :class:`CompiledModel` for the Python models;
 #: - ``"highs"``: the same compiled measure with every LP on HiGHS (an iteration limit of 0:
 #:   each LP the search solves is solved cold by HiGHS; the search, its caches and its
-#:   shortcuts are the same); :class:`HighsModel` for the Python models, the Python search
-#:   included (``robustness._fast_on``).
+#:   shortcuts are the same); :class:`HighsModel` for the Python models.
 BACKENDS = {
     "compiled": Backend(CompiledModel, tol.LP_ITERATION_LIMIT),
     "highs": Backend(HighsModel, 0),

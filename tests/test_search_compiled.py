@@ -1,10 +1,12 @@
-"""The compiled mode search (quality/cpp/search.cpp) against the Python one on HiGHS.
+"""The compiled measure on its own simplex against the same measure with every LP on HiGHS
+(the ``highs`` backend), on Table 1, seeded random grasps and the 3D T.
 
-The two follow the same steps; their node counts may differ (degenerate LPs have other
+The two run the same search; their node counts may differ (degenerate LPs have other
 optimal vertices), their answers may not: values to 1e-6 relative, holding verdicts, gaps,
-blocked directions.  The literal enumeration checks both elsewhere
-(tests/test_fast_vs_enumerate.py runs on the default backend, the compiled one); the
-compiled search with its LPs on HiGHS, tests/test_lp_fallback.py.
+blocked directions.  The literal enumeration checks the measure itself
+(tests/test_fast_vs_enumerate.py and the others); this file checks that the dense simplex
+inside the search answers as HiGHS does.  (Until issue 23 it compared the compiled search
+with its Python twin, which is gone.)
 """
 
 from __future__ import annotations
@@ -16,20 +18,19 @@ import pytest
 
 from cagegrasp.errors import SolverError
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
-from cagegrasp.quality import parse_directions, random_grasp, robustness
-from cagegrasp.quality.limits import Deadline
+from cagegrasp.quality import random_grasp, robustness
 
 # the module (the package's name `robustness` is the function)
 robustness_module = importlib.import_module("cagegrasp.quality.robustness")
 
 
 def _both(monkeypatch, grasp, directions="paper"):
-    """The compiled measure, and the Python search on HiGHS (``robustness._fast_on``: the
-    ``highs`` backend of the compiled measure only moves its LPs to HiGHS)."""
+    """The compiled measure on the dense simplex, and on HiGHS."""
     monkeypatch.setenv("CAGEGRASP_LP", "compiled")
     fast = robustness(grasp, directions)
-    dirs = parse_directions(directions, grasp.dimension)
-    ref = robustness_module._fast_on(grasp, dirs, Deadline(None), "highs")
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    ref = robustness(grasp, directions)
+    assert ref.stats.lp_fallbacks == ref.stats.lp_force + ref.stats.lp_kinematic > 0
     return fast, ref
 
 

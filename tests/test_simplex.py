@@ -317,11 +317,10 @@ def test_a_force_lp_at_the_cap_of_zeta_is_feasible_as_highs_says():
     limit on the rotated T."""
     from cagegrasp.planner.paper import t_case_3d
     from cagegrasp.quality.forces import force_model
-    from cagegrasp.quality.limits import Deadline
-    from cagegrasp.quality.search import ModeSearch
+    from cagegrasp.quality.modes import mode_codes
 
     g = t_case_3d(upright=True).grasp
-    codes = ModeSearch(g, Deadline(None), backend="highs").codes(np.array([8, 8, 0, 8, 7, 0, 0, 8]))
+    codes = mode_codes(np.array([8, 8, 0, 8, 7, 0, 0, 8]), 3).reshape(-1)
     answers = {}
     for backend in ("highs", "compiled"):
         model = force_model(g, backend=backend)
