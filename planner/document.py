@@ -50,7 +50,9 @@ __all__ = [
 #: ``scene`` (the table), ``points``, ``rolls``, ``warnings``, and per grasp ``status``,
 #: ``error`` and, for grippers, the pose, approach, closing axis, width and pre-grasp.
 #: Version 3 added ``object.units`` (how ``--units`` was decided: ``auto`` reads the hand too,
-#: so a document rebuilds its object in the recorded unit) and ``failures``.
+#: so a document rebuilds its object in the recorded unit) and ``failures``.  ``pruned`` (the
+#: count of grasps whose evaluation stopped below the top, issue 23) came within version 3:
+#: no reader needs it, and documents without it still read.
 SCHEMA = "cagegrasp.grasps/3"
 
 _GRASP_KEYS = (
@@ -101,6 +103,7 @@ def plan_document(result) -> dict:
         "rejected": dict(result.rejected),
         "evaluated": len(result.grasps),
         "holding": result.holding,
+        "pruned": result.pruned,
         "failed": result.failed,
         "failures": dict(result.failures),
         "epsilon_torque_length_m": result.epsilon_length,

@@ -12,6 +12,7 @@ it once, as the grasps document of :mod:`cagegrasp.planner.document`.
 from __future__ import annotations
 
 import contextlib
+import heapq
 import math
 import time
 from collections.abc import Callable
@@ -29,18 +30,35 @@ from cagegrasp.planner.collision import CollisionChecker, reject_reasons
 from cagegrasp.planner.diagnosis import diagnose
 from cagegrasp.planner.gripper_grasps import Closure, gripper_stream
 from cagegrasp.planner.hand_grasps import HandCandidate, hand_stream
-from cagegrasp.planner.ranking import rank_order
+from cagegrasp.planner.ranking import TIE_RTOL, rank_order
 from cagegrasp.planner.sampler import Candidate, given_points_stream, spread_stream
 from cagegrasp.planner.scene import Scene
-from cagegrasp.planner.workers import OrderedPool, map_in_processes
+from cagegrasp.planner.workers import OrderedPool, RoundPool, map_in_processes
 from cagegrasp.quality import Contact, Finger, Grasp, RobustnessResult, parse_directions
 from cagegrasp.quality import robustness as measure
 from cagegrasp.quality.epsilon import ferrari_canny_epsilon
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, check_range
 
-__all__ = ["PlanResult", "PlanSettings", "PlannedGrasp", "grasp_of_candidate", "plan"]
+__all__ = [
+    "PRUNE_ROUND",
+    "PlanResult",
+    "PlanSettings",
+    "PlannedGrasp",
+    "grasp_of_candidate",
+    "plan",
+    "prune_threshold",
+]
 
-STATUS_CODES = {"holds": 0, "does_not_hold": 1, "failed": 2}
+#: The first ranking key of each status: a pruned grasp holds, but its ``z`` is only bounded
+#: (below the ``top``-th best), so it comes after every grasp evaluated in full that holds.
+STATUS_CODES = {"holds": 0, "pruned": 1, "does_not_hold": 2, "failed": 3}
+
+#: Candidates per round of top-K pruning (see :func:`plan`): round ``k``'s threshold comes
+#: from rounds ``< k``, so a round is a barrier (its slowest chunk leaves a worker idle) and
+#: the first round is never pruned.  Measured with ``--jobs 2`` on 500 gripper candidates on
+#: the torus (``benchmarks/plan_speed.py``): 16, 32 and 64 (README, "Figures measured");
+#: 32 keeps the barriers rare while the threshold is known after the first 32 candidates.
+PRUNE_ROUND = 32
 
 #: Largest ``samples``: at about 150 evaluated candidates per second, 100,000 take over ten
 #: minutes and hold every candidate in memory; larger studies are benchmark suites.
@@ -139,20 +157,22 @@ class PlannedGrasp:
 
     @property
     def status(self) -> str:
-        """``"holds"``, ``"does_not_hold"`` or ``"failed"``."""
+        """``"holds"``, ``"pruned"`` (it holds; its evaluation stopped below the ``top``-th
+        best, see :func:`plan`), ``"does_not_hold"`` or ``"failed"``."""
         if self.result is None:
             return "failed"
         return self.result.status
 
     @property
     def rank_status(self) -> int:
-        """0 holds, 1 does not hold, 2 failed (the first ranking key)."""
+        """0 holds, 1 pruned, 2 does not hold, 3 failed (the first ranking key)."""
         return STATUS_CODES[self.status]
 
     @property
     def z(self) -> float | None:
         """``min_i z_i``, N; ``inf`` when every direction is blocked; ``None`` unless it
-        holds."""
+        holds and was evaluated in full (a pruned grasp's upper bound:
+        ``result.bound``)."""
         return None if self.result is None else self.result.min
 
     @property
@@ -178,7 +198,8 @@ class PlanResult:
     rejected : dict
         Rejections by reason (:data:`~cagegrasp.planner.collision.REJECT_REASONS`).
     grasps : list of PlannedGrasp
-        Every candidate that passed the checks, ranked.
+        Every candidate that passed the checks, ranked (the pruned ones after every grasp
+        evaluated in full that holds, by candidate index).
     epsilon_length : float
         The length (m) dividing torques in the epsilon: the object's largest COM distance.
     timings : dict
@@ -211,8 +232,15 @@ class PlanResult:
 
     @property
     def holding(self) -> int:
-        """Grasps that hold."""
-        return sum(1 for g in self.grasps if g.status == "holds")
+        """Grasps that hold (the pruned ones included: holding is decided before any
+        direction, and pruning does not change this count)."""
+        return sum(1 for g in self.grasps if g.result is not None and g.result.holds)
+
+    @property
+    def pruned(self) -> int:
+        """Grasps that hold whose evaluation stopped early, their ``z`` below the ``top``-th
+        best (see :func:`plan`; 0 with ``exhaustive``)."""
+        return sum(1 for g in self.grasps if g.status == "pruned")
 
     @property
     def failed(self) -> int:
@@ -287,15 +315,25 @@ def _gravity(gravity, d: int, scene: Scene) -> np.ndarray:
     return g
 
 
-def _evaluate(job: tuple[Grasp, np.ndarray, float | None]):
+def _evaluate(job: tuple[Grasp, np.ndarray, float | None], stop_below: float | None = None):
     """Worker: ``(result, None)`` of one grasp, or ``(None, error)`` when the measure fails on
     it, whatever it raised (module level, so worker processes can run it): one candidate's
-    failure is that candidate's, never the plan's."""
+    failure is that candidate's, never the plan's.  ``stop_below``: see
+    :func:`cagegrasp.quality.robustness`."""
     grasp, directions, time_limit = job
     try:
-        return measure(grasp, directions, time_limit_s=time_limit), None
+        return measure(grasp, directions, time_limit_s=time_limit, stop_below=stop_below), None
     except Exception as exc:
         return None, one_line_error(exc)
+
+
+def _evaluate_built(job, stop_below: float | None = None):
+    """Worker: ``(True, result, error)`` of :func:`_evaluate` for a grasp built in the parent,
+    or ``(False, None, error)`` when building it failed (``job[0]`` is then the error): a
+    failed build keeps its place in the rounds of pruning, as in :func:`_build_and_evaluate`."""
+    if isinstance(job[0], str):
+        return False, None, job[0]
+    return (True, *_evaluate(job, stop_below))
 
 
 @dataclass(frozen=True)
@@ -307,7 +345,7 @@ class _Body:
     inertia: np.ndarray | float
 
 
-def _build_and_evaluate(job):
+def _build_and_evaluate(job, stop_below: float | None = None):
     """Worker: ``(grasp, result, None)`` or ``(grasp, None, error)`` for a candidate (free
     fingertips or the gripper; the grasp is built here, off the sampling process);
     ``(None, None, error)`` when building the grasp failed."""
@@ -316,7 +354,59 @@ def _build_and_evaluate(job):
         grasp = grasp_of_candidate(body, hand, cand, friction, gravity)
     except Exception as exc:
         return None, None, one_line_error(exc)
-    return (grasp, *_evaluate((grasp, directions, time_limit)))
+    return (grasp, *_evaluate((grasp, directions, time_limit), stop_below))
+
+
+def prune_threshold(z_top: float) -> float | None:
+    """The ``stop_below`` of a round whose ``top``-th best ``z`` so far is ``z_top`` (N), or
+    ``None`` (no pruning): ``inf`` when ``z_top`` is (every direction of the ``top`` best
+    blocked), else ``z_top - 2 TIE_RTOL max(z_top, 1e-12)`` when that is positive.
+
+    Why it is safe: a grasp pruned with it has ``z < z_top (1 - 2 TIE_RTOL)`` (or a finite
+    ``z`` when ``z_top = inf``), and it can change nothing of the first ``top`` grasps of the
+    ranking (:func:`~cagegrasp.planner.ranking.rank_order`, which orders by ``z`` and then,
+    within runs of ``z`` tied to a relative :data:`~cagegrasp.planner.ranking.TIE_RTOL` of
+    the run's lead, by the sum).  ``z_top`` only grows as candidates come, so at least
+    ``top`` grasps that hold have ``z >= z_top``: the ``top``-th of the final order by ``z``
+    has some ``z_K >= z_top``, and the run holding it has a lead ``L >= z_K``.  The runs are
+    formed from the largest ``z`` down, each from its lead, so removing a grasp whose ``z``
+    is below every member of these runs and not tied to their leads changes neither their
+    members nor their order.  The pruned ``z`` is not tied to ``L``:
+    ``L - z > L - z_top + 2 TIE_RTOL max(z_top, 1e-12) >= TIE_RTOL max(L, 1e-12)`` (for
+    ``L >= 1e-12`` since ``L (1 - TIE_RTOL) - z_top + 2 TIE_RTOL z_top >= TIE_RTOL z_top >
+    0``, else since ``L >= z_top``), a margin of ``TIE_RTOL z_top`` far above rounding; and
+    a finite ``z`` is never tied to ``inf``.  So the first ``top`` grasps are the same
+    grasps, in the same order, with or without it.
+    """
+    if math.isinf(z_top):
+        return math.inf
+    below = z_top - 2.0 * TIE_RTOL * max(z_top, 1e-12)
+    return below if below > 0 else None
+
+
+class _TopThreshold:
+    """The ``advance`` of the rounds of pruning (:class:`~cagegrasp.planner.workers.RoundPool`):
+    told each round's results in order, it keeps the ``top`` largest ``z`` of the grasps
+    evaluated in full that hold, and gives the next round's :func:`prune_threshold`
+    (``None`` until ``top`` such grasps are known)."""
+
+    def __init__(self, top: int):
+        self.top = top
+        self._best: list[float] = []  # a min-heap of the `top` largest z so far
+
+    def __call__(self, results: list) -> float | None:
+        for out in results:
+            res = out[1]  # (grasp or built flag, result, error)
+            if res is None or res.status != "holds":
+                continue
+            z = res.min
+            if len(self._best) < self.top:
+                heapq.heappush(self._best, z)
+            elif z > self._best[0]:
+                heapq.heapreplace(self._best, z)
+        if len(self._best) < self.top:
+            return None
+        return prune_threshold(self._best[0])
 
 
 #: The stages of one candidate at which a failure is counted (the keys of
@@ -362,8 +452,22 @@ def plan(
     time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
     rolls: int = DEFAULT_ROLLS,
     sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S,
+    exhaustive: bool = False,
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
+
+    Top-K pruning (unless ``exhaustive``): the candidates that pass the checks are evaluated
+    in rounds of :data:`PRUNE_ROUND`, in the order they passed; round ``k`` gets the
+    threshold :func:`prune_threshold` of the ``top``-th largest ``z`` among the grasps of
+    rounds ``< k`` evaluated in full that hold (none until ``top`` of them are known), and a
+    candidate's evaluation stops at the first direction whose ``z_i`` is below it
+    (``robustness(..., stop_below=...)``).  Such a candidate holds, with ``z <= bound`` below
+    the threshold: it is kept with status ``"pruned"``, counted in
+    :attr:`PlanResult.holding` and :attr:`PlanResult.pruned`, ranked after every grasp
+    evaluated in full that holds, and never among the ``top`` (see :func:`prune_threshold`
+    for why the ``top`` grasps, their order and their values are those of the exhaustive
+    plan).  The thresholds depend only on the candidates, so the result is the same for
+    every ``jobs``.
 
     Parameters
     ----------
@@ -406,6 +510,8 @@ def plan(
     sample_time_s : float or None
         The sampler's time budget, s (``None``: none): past it, sampling ends with the
         placements found so far, and a warning names the most frequent rejection.
+    exhaustive : bool
+        Evaluate every candidate in full (no pruning; the same ``top`` grasps, slower).
 
     Returns
     -------
@@ -466,12 +572,18 @@ def plan(
     # workers (a URDF hand with jobs > 1): then after it, so that no fork meets a live pool.
     overlap = jobs > 1 and not isinstance(hand, UrdfHandModel)
     body = _Body(obj.dimension, obj.mass, obj.inertia)
-    pool = OrderedPool(_build_and_evaluate, jobs) if overlap else None
+    pool = None
+    if overlap and exhaustive:
+        pool = OrderedPool(_build_and_evaluate, jobs)
+    elif overlap:
+        pool = RoundPool(_build_and_evaluate, jobs, PRUNE_ROUND, _TopThreshold(top))
     stopped = False
     with pool or contextlib.nullcontext():
         while len(kept) < samples and attempts < cap:
             if progress is not None:
                 progress("sampling", len(kept), samples, f"passed, {attempts} drawn")
+            if isinstance(pool, RoundPool):
+                pool.poll()  # the next round goes out as soon as the one before it is in
             if not rounds and time.perf_counter() > deadline:
                 stopped = True
                 break
@@ -526,12 +638,25 @@ def plan(
                 outcomes.append((res, err))
             kept = pairs
     if not overlap:
-        for _, _, g in kept:
-            if isinstance(g, str):  # building the grasp failed
-                _count_failure(failures, "grasp", g)
-        kept = [k for k in kept if not isinstance(k[2], str)]
+        # a grasp whose building failed keeps its place (the rounds are those of `overlap`)
         jobs_in = [(g, dirs, time_limit_s) for _, _, g in kept]
-        outcomes = map_in_processes(_evaluate, jobs_in, jobs, evaluating)
+        if exhaustive:
+            built = map_in_processes(_evaluate_built, jobs_in, jobs, evaluating)
+        else:
+            n = min(jobs, max(len(jobs_in), 1))
+            with RoundPool(_evaluate_built, n, PRUNE_ROUND, _TopThreshold(top)) as rounds_pool:
+                for job in jobs_in:
+                    rounds_pool.submit(job)
+                built = rounds_pool.results(evaluating)
+        outcomes = []
+        pairs = []
+        for k, (ok, res, err) in zip(kept, built, strict=True):
+            if not ok:  # building the grasp failed
+                _count_failure(failures, "grasp", err)
+                continue
+            pairs.append(k)
+            outcomes.append((res, err))
+        kept = pairs
     t3 = time.perf_counter()
     length = obj.circumradius
     planned = [

@@ -2,7 +2,9 @@
 
 The order, best first:
 
-1. grasps that hold, then grasps that do not hold, then candidates whose evaluation failed;
+1. grasps that hold, then grasps that hold whose evaluation was pruned below the top (their
+   ``z`` only bounded; :func:`cagegrasp.planner.planning.plan`), then grasps that do not
+   hold, then candidates whose evaluation failed;
 2. among grasps that hold, larger ``z = min_i z_i`` first (every direction blocked, ``z = inf``,
    first of all);
 3. near-ties: a run of grasps whose ``z`` lies within a relative :data:`TIE_RTOL` of the run's
@@ -29,7 +31,7 @@ class Rankable(Protocol):
 
     @property
     def rank_status(self) -> int:
-        """0 holds, 1 does not hold, 2 evaluation failed."""
+        """0 holds, 1 pruned, 2 does not hold, 3 evaluation failed (only 0 reads ``z``)."""
 
     @property
     def z(self) -> float | None:

@@ -33,6 +33,7 @@ __all__ = [
     "MAX_DEFAULT_JOBS",
     "PARENT_POLL_S",
     "OrderedPool",
+    "RoundPool",
     "default_jobs",
     "die_with_parent",
     "map_in_processes",
@@ -121,6 +122,33 @@ def _run_chunk(func: Callable, chunk: list) -> list:
     return [func(x) for x in chunk]
 
 
+def _run_round_chunk(func: Callable, chunk: list, context) -> list:
+    return [func(x, context) for x in chunk]
+
+
+def _start_pool(jobs: int):
+    """A pool of ``jobs`` worker processes (forked where the platform can) that end with this
+    process and leave Ctrl-C to it."""
+    import multiprocessing as mp
+
+    interrupts.check()  # a signal swallowed on the way: no workers are started
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("fork" if "fork" in methods else methods[0])
+    return ctx.Pool(processes=jobs, initializer=_pool_init, initargs=(os.getpid(),))
+
+
+def _check_jobs(jobs: int) -> int:
+    jobs = int(jobs)
+    if jobs > max_jobs():
+        from cagegrasp.errors import InputError
+
+        raise InputError(
+            f"jobs={jobs} is more than the {max_jobs()} processes this machine runs "
+            "at once (its CPUs, at least 4)"
+        )
+    return jobs
+
+
 class OrderedPool:
     """Items given one at a time, ``func`` of each in ``jobs`` worker processes (or here, when
     ``jobs <= 1``), the results in the order given.
@@ -141,14 +169,7 @@ class OrderedPool:
 
     def __init__(self, func: Callable, jobs: int, chunksize: int = 4):
         self.func = func
-        self.jobs = int(jobs)
-        if self.jobs > max_jobs():
-            from cagegrasp.errors import InputError
-
-            raise InputError(
-                f"jobs={self.jobs} is more than the {max_jobs()} processes this machine runs "
-                "at once (its CPUs, at least 4)"
-            )
+        self.jobs = _check_jobs(jobs)
         self.chunksize = max(1, int(chunksize))
         self._items: list = []  # the serial path, or the chunk not yet sent
         self._futures: list = []  # (AsyncResult, chunk length)
@@ -176,14 +197,7 @@ class OrderedPool:
 
     def _send(self) -> None:
         if self._pool is None:
-            import multiprocessing as mp
-
-            interrupts.check()  # a signal swallowed on the way: no workers are started
-            methods = mp.get_all_start_methods()
-            ctx = mp.get_context("fork" if "fork" in methods else methods[0])
-            self._pool = ctx.Pool(
-                processes=self.jobs, initializer=_pool_init, initargs=(os.getpid(),)
-            )
+            self._pool = _start_pool(self.jobs)
         chunk, self._items = self._items, []
         self._futures.append((self._pool.apply_async(_run_chunk, (self.func, chunk)), len(chunk)))
 
@@ -207,6 +221,134 @@ class OrderedPool:
             if progress:
                 progress(len(out), total)
         self._futures = []
+        return out
+
+
+class RoundPool:
+    """Items given one at a time and evaluated in rounds, each round told what the rounds
+    before it found: ``func(item, context)`` in ``jobs`` worker processes (or here, when
+    ``jobs <= 1``), the results in the order given.
+
+    Round ``k`` is items ``k R .. (k + 1) R - 1`` in the order given (``R = round_size``; the
+    last round may be shorter).  Its ``context`` is ``advance(results)``, called once per
+    round in order, with the results of the round before it (an empty list for round 0): it
+    goes out only after every result of the rounds before it is in.  So what each item is
+    evaluated with depends on the items and ``round_size`` alone, never on ``jobs`` or on
+    timing.  While one round is out, the next ones fill (:meth:`submit` never waits); a full
+    round goes out as soon as the one before it is in (checked at each :meth:`submit` and
+    :meth:`poll`), the rest in :meth:`results`.  Use it as a context manager: on leaving (an
+    exception or an interruption included) the workers are terminated.
+
+    Parameters
+    ----------
+    func : callable(item, context)
+        A module-level function (sent to the workers by reference); exceptions it raises
+        reach :meth:`results`.
+    jobs : int
+    round_size : int
+    advance : callable(list) -> object
+        Called in the parent, in round order; returns the next round's context (picklable).
+    chunksize : int
+        Items sent to a worker at a time (a round is split into chunks).
+    """
+
+    def __init__(
+        self,
+        func: Callable,
+        jobs: int,
+        round_size: int,
+        advance: Callable[[list], object],
+        chunksize: int = 2,
+    ):
+        self.func = func
+        self.jobs = _check_jobs(jobs)
+        self.round_size = max(1, int(round_size))
+        self.advance = advance
+        self.chunksize = max(1, int(chunksize))
+        self.count = 0
+        self._waiting: list = []  # items of rounds not yet sent
+        self._out: list = []  # (AsyncResult, chunk length) of the round out, in order
+        self._done: list = []  # every result in, in order
+        self._last: list = []  # the results of the round before the next one to send
+        self._pool = None
+
+    def __enter__(self) -> RoundPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            if exc[0] is None:
+                self._pool.close()
+            else:
+                self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def submit(self, item) -> None:
+        """Queue ``item``; a round that is full goes out if the one before it is in."""
+        self._waiting.append(item)
+        self.count += 1
+        if self.jobs > 1:
+            self.poll()
+
+    def poll(self) -> None:
+        """Collect the round out if it is in, and send the next full round (never waits)."""
+        if self.jobs <= 1:
+            return
+        while True:
+            if self._out:
+                if not all(f.ready() for f, _ in self._out):
+                    return
+                self._collect()
+            if len(self._waiting) < self.round_size:
+                return
+            self._send()
+
+    def _collect(self, progress: Callable[[int, int], None] | None = None) -> None:
+        """Wait for the round out, keep its results."""
+        got: list = []
+        for future, _ in self._out:
+            got.extend(future.get())
+            if progress:
+                progress(len(self._done) + len(got), self.count)
+        self._out = []
+        self._done.extend(got)
+        self._last = got
+
+    def _send(self) -> None:
+        items = self._waiting[: self.round_size]
+        del self._waiting[: self.round_size]
+        context = self.advance(self._last)
+        if self._pool is None:
+            self._pool = _start_pool(self.jobs)
+        for i in range(0, len(items), self.chunksize):
+            chunk = items[i : i + self.chunksize]
+            future = self._pool.apply_async(_run_round_chunk, (self.func, chunk, context))
+            self._out.append((future, len(chunk)))
+
+    def results(self, progress: Callable[[int, int], None] | None = None) -> list:
+        """Every result, in the order the items were given (waits for the workers)."""
+        total = self.count
+        if progress:
+            progress(len(self._done), total)
+        if self.jobs <= 1:
+            while self._waiting:
+                items = self._waiting[: self.round_size]
+                del self._waiting[: self.round_size]
+                context = self.advance(self._last)
+                self._last = []
+                for item in items:
+                    self._last.append(self.func(item, context))
+                    self._done.append(self._last[-1])
+                    if progress:
+                        progress(len(self._done), total)
+        else:
+            while self._out or self._waiting:
+                if self._out:
+                    self._collect(progress)
+                if self._waiting:
+                    self._send()
+        out, self._done = self._done, []
         return out
 
 

@@ -152,6 +152,15 @@ class RobustnessResult:
         Eq. 13 alone per direction, without the holding test (``nan`` where no mode is
         feasible).  Only the ``enumerate`` path computes it; it shows why the holding test is
         needed (a disturbance against gravity can itself complete the balance).
+    bound : float or None
+        ``None``: every direction was evaluated.  A number: the evaluation was asked to stop
+        below a threshold (``robustness(..., stop_below=...)``) and did, at a direction whose
+        ``z_i`` is this number (strictly below the threshold): the grasp holds, and its true
+        ``z = min_i z_i <= bound``.  Such a result is :attr:`pruned`: the directions the
+        evaluation did not reach have ``value=None`` and ``mode=None`` in :attr:`profile`
+        (:attr:`evaluated` is ``False`` for them), the one it stopped at has its ``value``
+        and ``mode`` but ``covered_to=None`` (its gap check did not run), and
+        :attr:`values`, :attr:`min`, :attr:`sum_finite` and :attr:`weakest` are ``None``.
     """
 
     holds: bool
@@ -161,11 +170,30 @@ class RobustnessResult:
     method: str
     stats: SolveStats = field(default_factory=SolveStats)
     raw_values: np.ndarray | None = None
+    bound: float | None = None
+
+    @property
+    def pruned(self) -> bool:
+        """Whether the evaluation stopped below its threshold (see :attr:`bound`)."""
+        return self.bound is not None
 
     @property
     def status(self) -> str:
-        """``"holds"`` or ``"does_not_hold"``."""
+        """``"holds"``, ``"does_not_hold"``, or ``"pruned"`` (it holds, and its ``z`` is at
+        most :attr:`bound`, below the threshold it was evaluated against)."""
+        if self.bound is not None:
+            return "pruned"
         return "holds" if self.holds else "does_not_hold"
+
+    @property
+    def evaluated(self) -> np.ndarray:
+        """Per direction, shape (K,), bool: whether its ``z_i`` was computed (every direction
+        unless :attr:`pruned`; none of a grasp that does not hold)."""
+        if not self.holds:
+            return np.zeros(len(self.profile), dtype=bool)
+        if self.bound is None:
+            return np.ones(len(self.profile), dtype=bool)
+        return np.array([d.value is not None for d in self.profile], dtype=bool)
 
     def __reduce__(self):
         """Pickle the profile as columns (one direction array, not one per entry): results
@@ -180,13 +208,22 @@ class RobustnessResult:
         if not same:  # profile directions not the rows of ``directions``: pickle as is
             return (_rebuild_plain, (self.__dict__.copy(),))
         columns = [(p.value, p.blocked, p.mode, p.covered_to) for p in self.profile]
-        head = (self.holds, self.dimension, dirs, self.method, self.stats, self.raw_values)
+        head = (
+            self.holds,
+            self.dimension,
+            dirs,
+            self.method,
+            self.stats,
+            self.raw_values,
+            self.bound,
+        )
         return (_rebuild_columns, (head, columns))
 
     @property
     def values(self) -> np.ndarray | None:
-        """``z_i`` per direction, shape (K,), ``inf`` where blocked; ``None`` if not holding."""
-        if not self.holds:
+        """``z_i`` per direction, shape (K,), ``inf`` where blocked; ``None`` if not holding
+        or :attr:`pruned`."""
+        if not self.holds or self.bound is not None:
             return None
         return np.array([d.value for d in self.profile], dtype=float)
 
@@ -198,7 +235,7 @@ class RobustnessResult:
     @property
     def min(self) -> float | None:
         """``z = min_i z_i`` (eq. 12), N; ``inf`` if every direction is blocked; ``None`` if
-        the grasp does not hold."""
+        the grasp does not hold or the evaluation was :attr:`pruned` (then :attr:`bound`)."""
         v = self.values
         return None if v is None else float(v.min())
 
@@ -213,7 +250,8 @@ class RobustnessResult:
         """Index of the direction with the smallest ``z_i`` (the first of those within
         :data:`~cagegrasp.quality.tolerances.WEAKEST_TIE_RTOL` of it, so that symmetric
         directions whose values differ in the last digits do not swap with the solver);
-        ``None`` when the grasp does not hold or every direction is blocked."""
+        ``None`` when the grasp does not hold, every direction is blocked or the evaluation
+        was :attr:`pruned`."""
         v = self.values
         if v is None or not np.isfinite(v).any():
             return None
@@ -240,6 +278,7 @@ class RobustnessResult:
         out = {
             "holds": self.holds,
             "status": self.status,
+            "bound": self.bound,
             "dimension": self.dimension,
             "method": self.method,
             "min": _finite_or_none(m),
@@ -255,15 +294,15 @@ class RobustnessResult:
 
 
 def _rebuild_columns(head, columns) -> RobustnessResult:
-    holds, dimension, dirs, method, stats, raw = head
+    holds, dimension, dirs, method, stats, raw, bound = head
     if not holds and all(c == (None, False, None, None) for c in columns):
         profile = not_holding_profile(dirs)
-        return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw)
+        return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw, bound)
     profile = tuple(
         DirectionResult(dirs[i], value, blocked, mode, covered)
         for i, (value, blocked, mode, covered) in enumerate(columns)
     )
-    return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw)
+    return RobustnessResult(holds, dimension, dirs, profile, method, stats, raw, bound)
 
 
 def _rebuild_plain(state: dict) -> RobustnessResult:

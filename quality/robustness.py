@@ -56,6 +56,7 @@ def robustness(
     directions="paper",
     method: str = "fast",
     time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
+    stop_below: float | None = None,
 ) -> RobustnessResult:
     """Robustness profile of a grasp against disturbances in the given directions.
 
@@ -70,6 +71,15 @@ def robustness(
     time_limit_s : float or None
         Wall-clock budget of this evaluation, s (default
         :data:`~cagegrasp.quality.limits.DEFAULT_TIME_LIMIT_S`); ``None``: no limit.
+    stop_below : float or None
+        A threshold, N (``>= 0``; ``inf`` allowed): the compiled fast path stops at the first
+        direction whose ``z_i`` is strictly below it, and the result is
+        :attr:`~RobustnessResult.pruned`, with that ``z_i`` as its
+        :attr:`~RobustnessResult.bound` (an upper bound of ``min_i z_i``; see
+        :class:`RobustnessResult`).  It stops exactly when the grasp holds and its ``min_i
+        z_i`` is below the threshold; a grasp that does not hold is decided as always.  The
+        ``highs`` backend and ``enumerate`` evaluate every direction (their results are never
+        pruned, which is as correct).  ``None`` (default): every direction.
 
     Returns
     -------
@@ -84,10 +94,17 @@ def robustness(
     """
     if not isinstance(grasp, Grasp):
         raise InputError("robustness: grasp must be a cagegrasp.quality.Grasp")
+    if stop_below is not None:
+        ok = isinstance(stop_below, int | float) and not isinstance(stop_below, bool)
+        if not ok or not stop_below >= 0:  # (NaN fails the comparison)
+            raise InputError(
+                f"stop_below: a number >= 0 N (inf allowed) or None, got {stop_below!r}"
+            )
+        stop_below = float(stop_below)
     dirs = parse_directions(directions, grasp.dimension)
     deadline = Deadline(time_limit_s)
     if method == "fast":
-        return _fast(grasp, dirs, deadline)
+        return _fast(grasp, dirs, deadline, stop_below)
     if method == "enumerate":
         from cagegrasp.quality.reference import robustness_enumerate
 
@@ -151,11 +168,13 @@ class _Models:
         return [m for m in (self.force, self._low, self._probe, self._pair) if m is not None]
 
 
-def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
+def _fast(
+    grasp: Grasp, dirs: np.ndarray, deadline: Deadline, stop_below: float | None = None
+) -> RobustnessResult:
     backend = default_backend()
     try:
         if backend == "compiled":
-            return _compiled(grasp, dirs, deadline)
+            return _compiled(grasp, dirs, deadline, stop_below)
         return _fast_on(grasp, dirs, deadline, backend)
     except NeedsFallback:
         # an LP the compiled search could not settle: the whole grasp again, on the Python
@@ -165,9 +184,19 @@ def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResul
         return result
 
 
-def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
+def _compiled(
+    grasp: Grasp, dirs: np.ndarray, deadline: Deadline, stop_below: float | None = None
+) -> RobustnessResult:
     """The fast path in one call of the compiled core (``quality/cpp/measure.hpp``): the
-    direction loop below (:func:`_fast_with`), step for step, on the compiled search."""
+    direction loop below (:func:`_fast_with`), step for step, on the compiled search.
+
+    With ``stop_below``, the loop stops at the first direction (in the tour's order) whose
+    value is strictly below it, before that direction's gap check: the result is pruned
+    (:attr:`RobustnessResult.bound` that value; the directions after it in the tour are not
+    evaluated).  The grasp's ``z`` is the minimum of the values (the gap check's
+    ``covered_to`` does not enter it), so a value below the threshold proves ``z`` below it,
+    and a grasp whose ``z`` is below it has such a direction: the loop stops exactly when
+    ``z < stop_below``, and otherwise runs as without it, step for step."""
     from cagegrasp.quality import _core
     from cagegrasp.quality.forces import force_lp_matrices, one_copy_lp
     from cagegrasp.quality.kinematics import kinematic_rows
@@ -192,6 +221,8 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
         pool_size=_POOL_SIZE,
         cut_capacity=CUT_CAPACITY,
     )
+    if stop_below is not None:
+        settings["stop_below"] = stop_below
     order = direction_tour(dirs)
     t_modes = time.perf_counter()
     try:
@@ -219,13 +250,20 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
     except _core.NeedsFallback:
         raise NeedsFallback from None
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
+    bound = None
     if out["holds"]:
         back = np.empty(len(order), dtype=int)
         back[order] = np.arange(len(order))
         names: dict[bytes, str] = {}
         profile = []
         values, covered, states = out["values"], out["covered"], out["states"]
+        reached = len(values)  # the tour's first `reached` directions were evaluated
+        if out["stopped"]:
+            bound = float(values[reached - 1])
         for i in back.tolist():
+            if i >= reached:  # not evaluated (the loop stopped before it)
+                profile.append(DirectionResult(direction=dirs[order[i]], value=None))
+                continue
             key = states[i].tobytes()
             if key not in names:
                 names[key] = _mode_name(tuple(states[i].tolist()), d)
@@ -236,7 +274,7 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
                     value=value,
                     blocked=value == math.inf,
                     mode=names[key],
-                    covered_to=float(covered[i]),
+                    covered_to=float(covered[i]) if i < len(covered) else None,
                 )
             )
         profile = tuple(profile)
@@ -258,6 +296,7 @@ def _compiled(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessR
         profile=tuple(profile),
         method="fast",
         stats=stats,
+        bound=bound,
     )
 
 

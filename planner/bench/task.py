@@ -89,6 +89,7 @@ def run_task(spec: dict) -> dict:
                 "rejected": dict(res.rejected),
                 "evaluated": len(res.grasps),
                 "holding": res.holding,
+                "pruned": res.pruned,
                 "failed": res.failed,
                 "failures": dict(res.failures),
             },

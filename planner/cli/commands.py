@@ -276,6 +276,7 @@ def cmd_plan(args) -> int:
             time_limit_s=args.time_limit,
             rolls=args.rolls,
             sample_time_s=args.sample_time,
+            exhaustive=args.exhaustive,
         )
         progress.end()
         if args.escape:

@@ -104,6 +104,7 @@ def format_plan(result) -> str:
     if result.failed:
         why = ", ".join(f"{k} {v}" for k, v in result.failures.items())
         failed = f", {result.failed} failed ({why})"
+    pruned = f" ({result.pruned} of them below the top: pruned)" if result.pruned else ""
     table = result.scene.table
     where = "floating" if table is None else f"on a table ({table.pose})"
     urdf = getattr(result.hand, "kind", None) == "urdf"
@@ -112,7 +113,8 @@ def format_plan(result) -> str:
         f"{o.name}: {o.dimension}D, {o.mass:.4g} kg, {len(o.mesh.faces)} faces, {where}; hand "
         f"{result.hand.name}; mu {s.friction}; seed {s.seed}",
         f"  {result.candidates} candidates, rejected: {rej}; {len(result.grasps)} evaluated, "
-        f"{result.holding} hold{failed}; {t['total_s']:.2f} s (LPs {t['evaluation_s']:.2f} s)",
+        f"{result.holding} hold{pruned}{failed}; {t['total_s']:.2f} s (LPs "
+        f"{t['evaluation_s']:.2f} s)",
         f"  {'rank':>4} {'min z [N]':>10} {'sum [N]':>10} {'blocked':>8} {'epsilon':>8} "
         f"{'contacts':>8} {extra:>8}  weakest",
     ]

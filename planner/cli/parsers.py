@@ -169,6 +169,12 @@ def _plan(sub) -> None:
     pl.add_argument("--top", type=_count, default=10, help="grasps kept in the output (default 10)")
     pl.add_argument("--seed", type=_seed, default=0, help="seed of every random choice")
     pl.add_argument(
+        "--exhaustive",
+        action="store_true",
+        help="evaluate every candidate in full (default: a candidate's evaluation stops once "
+        "it is below the top; the same top grasps)",
+    )
+    pl.add_argument(
         "--jobs",
         type=_processes,
         help="processes evaluating candidates (default: the CPUs, at most 8; the output does "

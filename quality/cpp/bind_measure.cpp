@@ -70,6 +70,7 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
   ms.pool_size = settings["pool_size"].cast<int>();
   ms.cut_capacity = settings["cut_capacity"].cast<int>();
   ms.iteration_limit = kt.iteration_limit;
+  if (settings.contains("stop_below")) ms.stop_below = settings["stop_below"].cast<double>();
 
   ModeSearch search(num_contacts, dimension, static_cast<int>(kin_full.shape(0)),
                     static_cast<int>(kin_full.shape(1)), kin_full.data(), kin_lo.data(),
@@ -87,12 +88,15 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
   }
   py::dict res;
   res["holds"] = out.holds;
+  res["stopped"] = out.stopped;
   const py::ssize_t kd = static_cast<py::ssize_t>(out.directions.size());
-  py::array_t<double> values(kd), covered(kd);
+  // covered: one per direction whose gap check ran (all but the last when stopped)
+  const py::ssize_t kc = out.stopped ? kd - 1 : kd;
+  py::array_t<double> values(kd), covered(kc);
   py::array_t<long> states({kd, static_cast<py::ssize_t>(num_contacts)});
   for (py::ssize_t i = 0; i < kd; ++i) {
     values.mutable_at(i) = out.directions[i].value;
-    covered.mutable_at(i) = out.directions[i].covered_to;
+    if (i < kc) covered.mutable_at(i) = out.directions[i].covered_to;
     for (int l = 0; l < num_contacts; ++l) states.mutable_at(i, l) = out.directions[i].states[l];
   }
   res["values"] = values;
@@ -120,5 +124,6 @@ void bind_measure(py::module_& m) {
         py::arg("known_wrench"), py::arg("tau_max"), py::arg("tau_min"), py::arg("kin_full"),
         py::arg("kin_lo"), py::arg("kin_hi"), py::arg("dirs"), py::arg("settings"),
         "The robustness measure of one grasp over the directions `dirs` (K, nw), visited in "
-        "that order (quality/cpp/measure.hpp).");
+        "that order (quality/cpp/measure.hpp); settings['stop_below'] (optional): stop at the "
+        "first direction whose value is below it (result['stopped']).");
 }

@@ -251,6 +251,11 @@ MeasureOutcome Measure::run(const double* dirs, int k) {
       if (out.value == -kInf)
         throw MeasureError("no mode feasible for a direction although the grasp holds");
       const double value = out.value;
+      if (value < s_.stop_below) {  // the grasp's min is below it: no gap check, no more
+        result.directions.push_back(DirectionOutcome{value, out.states, value});
+        result.stopped = true;
+        break;
+      }
       const std::string key = key_of(out.states);
       double lo_w = -1.0;  // < 0: not computed
       auto hit = holding.find(key);

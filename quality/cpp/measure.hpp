@@ -5,6 +5,7 @@
 // follow robustness.py one for one; tests/test_search_compiled.py holds the two equal.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <unordered_map>
@@ -39,6 +40,9 @@ struct MeasureSettings {
   int pool_size = 16;             // _POOL_SIZE
   int cut_capacity = 512;         // WrenchCuts' capacity
   double iteration_limit = 20000; // LP_ITERATION_LIMIT
+  // stop at the first direction whose value is strictly below this (-inf: never); that
+  // direction's gap check is not run
+  double stop_below = -std::numeric_limits<double>::infinity();
 };
 
 // Thrown for a failure of the measure itself (the Python side raises SolverError).
@@ -54,6 +58,9 @@ struct DirectionOutcome {
 
 struct MeasureOutcome {
   bool holds = false;
+  // the loop stopped at directions.back(), whose value is below stop_below (its covered_to
+  // not computed); the directions after it were not evaluated
+  bool stopped = false;
   std::vector<DirectionOutcome> directions;  // in the order given
   long lp_force = 0;
   double lp_seconds = 0.0;  // force and kinematic LPs
