@@ -42,6 +42,18 @@ from cagegrasp.planner.scene import Scene, table_for
 THREE_JOBS2_TARGET_S = 1.5
 
 
+def _work(res) -> dict:
+    """What the evaluations of a plan did: the measure's own time summed over the candidates
+    (s, in the workers; what pruning saves, whether or not it overlapped sampling), the
+    directions evaluated, and the candidates pruned."""
+    done = [g.result for g in res.grasps if g.result is not None]
+    return {
+        "measure_s": sum(r.stats.time_total_s for r in done),
+        "directions": int(sum(int(r.evaluated.sum()) for r in done)),
+        "pruned": res.pruned,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=500)
@@ -71,10 +83,10 @@ def main() -> None:
         scene = Scene(table_for(obj)) if name == "parallel" else Scene()
         settings = [(m, r) for m in args.modes for r in (args.rounds if m == "pruned" else [0])]
         for jobs in args.jobs:
-            runs = {key: ([], [], []) for key in settings}
+            runs = {key: ([], [], [], []) for key in settings}
             for _ in range(args.repeats):  # each repeat runs every mode, back to back
                 for mode, size in settings:
-                    walls, splits, tops = runs[(mode, size)]
+                    walls, splits, tops, work = runs[(mode, size)]
                     if size:
                         planning.PRUNE_ROUND = size
                     t0 = time.perf_counter()
@@ -89,6 +101,7 @@ def main() -> None:
                     )
                     walls.append(time.perf_counter() - t0)
                     splits.append(res.timings)
+                    work.append(_work(res))
                     tops.append(json.dumps(res.document()["grasps"]))
                     planning.PRUNE_ROUND = default_round
                     print(
@@ -98,8 +111,8 @@ def main() -> None:
                         flush=True,
                     )
                     last = res
-            same_top = len({t for _, _, ts in runs.values() for t in ts}) == 1
-            for (mode, size), (walls, splits, _) in runs.items():
+            same_top = len({t for _, _, ts, _ in runs.values() for t in ts}) == 1
+            for (mode, size), (walls, splits, _, work) in runs.items():
                 wall = statistics.median(walls)
                 split = {k: statistics.median(t[k] for t in splits) for k in splits[0]}
                 row = {
@@ -118,6 +131,10 @@ def main() -> None:
                     "evaluation_s_runs": [t["evaluation_s"] for t in splits],
                     "evaluated_per_s": len(last.grasps) / wall,
                     "split_s_median": split,
+                    "measure_s_median": statistics.median(w["measure_s"] for w in work),
+                    "measure_s_runs": [w["measure_s"] for w in work],
+                    "directions_evaluated": work[-1]["directions"],
+                    "pruned": work[-1]["pruned"],
                 }
                 rows.append(row)
                 label = mode + (f" (rounds of {size})" if size else "")
@@ -127,7 +144,9 @@ def main() -> None:
                     f"faces in {wall:.1f} s (median of {args.repeats}) = "
                     f"{row['evaluated_per_s']:.1f} evaluated/s; sampling "
                     f"{split['sampling_s']:.2f} s, FCL {split['fcl_s']:.2f} s, evaluation "
-                    f"{split['evaluation_s']:.2f} s"
+                    f"{split['evaluation_s']:.2f} s after sampling; the measure "
+                    f"{row['measure_s_median']:.2f} s summed over the candidates, "
+                    f"{row['directions_evaluated']} directions, {row['pruned']} pruned"
                 )
             if len(runs) > 1:
                 print(f"{name} jobs {jobs}: top grasps the same in every run: {same_top}")

@@ -53,12 +53,16 @@ __all__ = [
 #: (below the ``top``-th best), so it comes after every grasp evaluated in full that holds.
 STATUS_CODES = {"holds": 0, "pruned": 1, "does_not_hold": 2, "failed": 3}
 
-#: Candidates per round of top-K pruning (see :func:`plan`): round ``k``'s threshold comes
-#: from rounds ``< k``, so a round is a barrier (its slowest chunk leaves a worker idle) and
-#: the first round is never pruned.  Measured with ``--jobs 2`` on 500 gripper candidates on
-#: the torus (``benchmarks/plan_speed.py``): 16, 32 and 64 (README, "Figures measured");
-#: 32 keeps the barriers rare while the threshold is known after the first 32 candidates.
-PRUNE_ROUND = 32
+#: Candidates per round of top-K pruning (see :func:`plan`).  Round ``k``'s threshold comes
+#: from rounds ``< k``: the smaller the rounds, the sooner the threshold is known and the
+#: tighter it is, but each round is a barrier (a worker idles while the other ends the
+#: round's last chunk; with ``--jobs`` > 1 the parent samples meanwhile).  Measured with
+#: ``--jobs 2`` on 500 gripper candidates on the torus (``benchmarks/plan_speed.py
+#: --rounds 16 32 64``, README "Figures measured"): 10,196, 10,799 and 11,795 of the 38,000
+#: directions evaluated, the measure's time in the same ratio, and 0.08, 0.27 and 0.95 s of
+#: evaluation left after sampling: 16 (with the default ``--top 10``, the first threshold
+#: after one round when most candidates hold).
+PRUNE_ROUND = 16
 
 #: Largest ``samples``: at about 150 evaluated candidates per second, 100,000 take over ten
 #: minutes and hold every candidate in memory; larger studies are benchmark suites.
