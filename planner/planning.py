@@ -325,8 +325,9 @@ def _evaluate(job: tuple[Grasp, np.ndarray, float | None], stop_below: float | N
     failure is that candidate's, never the plan's.  ``stop_below``: see
     :func:`cagegrasp.quality.robustness`."""
     grasp, directions, time_limit = job
+    below = {} if stop_below is None else {"stop_below": stop_below}  # (the call as before)
     try:
-        return measure(grasp, directions, time_limit_s=time_limit, stop_below=stop_below), None
+        return measure(grasp, directions, time_limit_s=time_limit, **below), None
     except Exception as exc:
         return None, one_line_error(exc)
 
