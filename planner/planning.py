@@ -382,6 +382,17 @@ def prune_threshold(z_top: float) -> float | None:
     0``, else since ``L >= z_top``), a margin of ``TIE_RTOL z_top`` far above rounding; and
     a finite ``z`` is never tied to ``inf``.  So the first ``top`` grasps are the same
     grasps, in the same order, with or without it.
+
+    Parameters
+    ----------
+    z_top : float
+        The ``top``-th largest ``z`` (N, ``>= 0``; ``inf``: blocked) among the grasps
+        evaluated in full that hold.
+
+    Returns
+    -------
+    float or None
+        The ``stop_below`` of :func:`cagegrasp.quality.robustness`, or ``None``.
     """
     if math.isinf(z_top):
         return math.inf

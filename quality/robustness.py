@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 import time
 
 import numpy as np
@@ -95,7 +96,7 @@ def robustness(
     if not isinstance(grasp, Grasp):
         raise InputError("robustness: grasp must be a cagegrasp.quality.Grasp")
     if stop_below is not None:
-        ok = isinstance(stop_below, int | float) and not isinstance(stop_below, bool)
+        ok = isinstance(stop_below, numbers.Real) and not isinstance(stop_below, bool)
         if not ok or not stop_below >= 0:  # (NaN fails the comparison)
             raise InputError(
                 f"stop_below: a number >= 0 N (inf allowed) or None, got {stop_below!r}"

@@ -87,11 +87,11 @@ def test_stop_below_on_random_3d_grasps_bounds_the_min():
         if not len(finite):
             continue
         threshold = float(np.median(finite))
-        res = robustness(grasp, stop_below=threshold)
-        assert res.pruned == (full.min < threshold)
+        res = robustness(grasp, stop_below=np.float32(threshold))  # any real number
+        assert res.pruned == (full.min < np.float32(threshold))
         if res.pruned:
             seen += 1
-            assert full.min <= res.bound < threshold
+            assert full.min <= res.bound < np.float32(threshold)
     assert seen
 
 
