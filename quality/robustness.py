@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 import time
 
 import numpy as np
@@ -70,6 +71,7 @@ def robustness(
     directions="paper",
     method: str = "fast",
     time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
+    stop_below: float | None = None,
 ) -> RobustnessResult:
     """Robustness profile of a grasp against disturbances in the given directions.
 
@@ -84,6 +86,15 @@ def robustness(
     time_limit_s : float or None
         Wall-clock budget of this evaluation, s (default
         :data:`~cagegrasp.quality.limits.DEFAULT_TIME_LIMIT_S`); ``None``: no limit.
+    stop_below : float or None
+        A threshold, N (``>= 0``; ``inf`` allowed): the compiled fast path stops at the first
+        direction whose ``z_i`` is strictly below it, and the result is
+        :attr:`~RobustnessResult.pruned`, with that ``z_i`` as its
+        :attr:`~RobustnessResult.bound` (an upper bound of ``min_i z_i``; see
+        :class:`RobustnessResult`).  It stops exactly when the grasp holds and its ``min_i
+        z_i`` is below the threshold; a grasp that does not hold is decided as always.
+        ``enumerate`` evaluates every direction (its results are never pruned, which is as
+        correct).  ``None`` (default): every direction.
 
     Returns
     -------
@@ -98,10 +109,17 @@ def robustness(
     """
     if not isinstance(grasp, Grasp):
         raise InputError("robustness: grasp must be a cagegrasp.quality.Grasp")
+    if stop_below is not None:
+        ok = isinstance(stop_below, numbers.Real) and not isinstance(stop_below, bool)
+        if not ok or not stop_below >= 0:  # (NaN fails the comparison)
+            raise InputError(
+                f"stop_below: a number >= 0 N (inf allowed) or None, got {stop_below!r}"
+            )
+        stop_below = float(stop_below)
     dirs = parse_directions(directions, grasp.dimension)
     deadline = Deadline(time_limit_s)
     if method == "fast":
-        return _fast(grasp, dirs, deadline)
+        return _fast(grasp, dirs, deadline, stop_below)
     if method == "enumerate":
         from cagegrasp.quality.reference import robustness_enumerate
 
@@ -115,12 +133,18 @@ def _force_scale(grasp: Grasp) -> float:
     return max(1.0, float(np.abs(grasp.known_wrench).max()), float(finite.sum()))
 
 
-def _fast(grasp: Grasp, dirs: np.ndarray, deadline: Deadline) -> RobustnessResult:
-    return _compiled(grasp, dirs, deadline, default_backend())
+def _fast(
+    grasp: Grasp, dirs: np.ndarray, deadline: Deadline, stop_below: float | None = None
+) -> RobustnessResult:
+    return _compiled(grasp, dirs, deadline, default_backend(), stop_below)
 
 
 def _compiled(
-    grasp: Grasp, dirs: np.ndarray, deadline: Deadline, backend: str = "compiled"
+    grasp: Grasp,
+    dirs: np.ndarray,
+    deadline: Deadline,
+    backend: str = "compiled",
+    stop_below: float | None = None,
 ) -> RobustnessResult:
     """The fast path in one call of the compiled core (``quality/cpp/measure.hpp``): the
     direction loop of the module docstring, on the compiled search.
@@ -129,6 +153,14 @@ def _compiled(
     ``backend`` (:data:`~cagegrasp.quality.lp.BACKENDS`: 0 for ``"highs"``); one it does not
     settle is solved by HiGHS (:class:`~cagegrasp.quality.lp.HighsFallback`), whose answer the
     core takes as the simplex's, counted in ``stats.lp_fallbacks``.
+
+    With ``stop_below``, the loop stops at the first direction (in the tour's order) whose
+    value is strictly below it, before that direction's gap check: the result is pruned
+    (:attr:`RobustnessResult.bound` that value; the directions after it in the tour are not
+    evaluated).  The grasp's ``z`` is the minimum of the values (the gap check's
+    ``covered_to`` does not enter it), so a value below the threshold proves ``z`` below it,
+    and a grasp whose ``z`` is below it has such a direction: the loop stops exactly when
+    ``z < stop_below``, and otherwise runs as without it, step for step.
 
     Raises
     ------
@@ -160,6 +192,8 @@ def _compiled(
     settings.update(_MEASURE_SETTINGS)
     settings["cap"] = _CAP_FACTOR * lp["force_scale"]
     settings["iteration_limit"] = BACKENDS[backend].simplex_iteration_limit
+    if stop_below is not None:
+        settings["stop_below"] = stop_below
     order = direction_tour(dirs)
     t_modes = time.perf_counter()
     fallback = HighsFallback()
@@ -189,23 +223,40 @@ def _compiled(
     finally:
         fallback.release()
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
+    bound = None
     if out["holds"]:
         back = _inverse_tour(order)
-        states = out["states"][back]
-        values = out["values"][back].tolist()
-        covered = out["covered"][back].tolist()
+        states = out["states"]
+        values = out["values"].tolist()
+        covered = out["covered"].tolist()
         row = states.shape[1] * states.itemsize
         packed = states.tobytes()
         names: dict[bytes, str] = {}
-        modes = []
-        for i in range(len(values)):
+        # per tour position: the first `reached` were evaluated (all but when pruned); the
+        # last of a pruned loop has no gap check
+        reached = len(values)
+        if out["stopped"]:
+            bound = float(values[reached - 1])
+        modes: list = []
+        for i in range(reached):
             key = packed[i * row : (i + 1) * row]
             name = names.get(key)
             if name is None:
                 name = names[key] = _mode_name(tuple(states[i].tolist()), d)
             modes.append(name)
-        blocked = [v == math.inf for v in values]
-        profile = direction_results(dirs, values, blocked, modes, covered)
+        missing = len(order) - reached
+        values += [None] * missing
+        modes += [None] * missing
+        covered += [None] * (len(order) - len(covered))
+        pos = back.tolist()
+        values = [values[p] for p in pos]
+        profile = direction_results(
+            dirs,
+            values,
+            [v == math.inf for v in values],
+            [modes[p] for p in pos],
+            [covered[p] for p in pos],
+        )
     else:
         profile = not_holding_profile(dirs)
     stats.nodes = out["nodes"]
@@ -225,6 +276,7 @@ def _compiled(
         profile=tuple(profile),
         method="fast",
         stats=stats,
+        bound=bound,
     )
 
 
