@@ -11,8 +11,10 @@ Per grasp: the median wall time over repeated evaluations, and the LPs solved.  
   cup on their tables (12 candidates each, seed 0; two pads of 4 contacts, 76 directions),
   fast only (``9^8`` modes).
 
-Targets (2-core machine, issue 13): Table 1 <= 2 ms median, 3D 3-contact <= 15 ms, the 3D T
-<= 0.1 s, pad grasps <= 50 ms.
+Targets (2-core machine, issue 23, the compiled core): Table 1 <= 0.15 ms median, 3D
+3-contact <= 1.5 ms, the 3D T <= 5 ms, pad grasps <= 5 ms (issue 13's, on the Python search:
+2 ms, 15 ms, 0.1 s, 50 ms).  The profile splits a grasp's time into its LPs (the compiled
+simplex, or HiGHS on ``CAGEGRASP_LP=highs``) and the rest.
 
 Usage: ``python benchmarks/robustness_speed.py [--repeats N] [--out FILE]``
 """
@@ -30,7 +32,7 @@ from _common import RESULTS, machine, write_results
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
 from cagegrasp.quality import random_grasp, robustness
 
-TARGETS_S = {"table1": 0.002, "random3d": 0.015, "t3d": 0.1, "pads": 0.050}
+TARGETS_S = {"table1": 0.00015, "random3d": 0.0015, "t3d": 0.005, "pads": 0.005}
 
 
 def pad_grasps() -> list[tuple[str, object]]:
@@ -65,9 +67,9 @@ def _row(name, grasp, method, repeats):
     median, lp_s, r = _time(grasp, method, repeats)
     lps = r.stats.lp_force + r.stats.lp_kinematic
     return {
-        "highs_s": lp_s,
-        "python_us_per_lp": None if lp_s is None else 1e6 * (median - lp_s) / max(lps, 1),
-        "highs_us_per_lp": None if lp_s is None else 1e6 * lp_s / max(lps, 1),
+        "lp_s": lp_s,
+        "rest_us_per_lp": None if lp_s is None else 1e6 * (median - lp_s) / max(lps, 1),
+        "lp_us_per_lp": None if lp_s is None else 1e6 * lp_s / max(lps, 1),
         "nodes": r.stats.nodes,
         "nodes_cut": r.stats.nodes_cut,
         "grasp": name,
@@ -160,13 +162,9 @@ def main() -> None:
                 "median_lp_kinematic": statistics.median(r["lp_kinematic"] for r in sel),
             }
             if method == "fast":
-                entry["median_highs_s"] = statistics.median(r["highs_s"] for r in sel)
-                entry["median_highs_us_per_lp"] = statistics.median(
-                    r["highs_us_per_lp"] for r in sel
-                )
-                entry["median_python_us_per_lp"] = statistics.median(
-                    r["python_us_per_lp"] for r in sel
-                )
+                entry["median_lp_s"] = statistics.median(r["lp_s"] for r in sel)
+                entry["median_lp_us_per_lp"] = statistics.median(r["lp_us_per_lp"] for r in sel)
+                entry["median_rest_us_per_lp"] = statistics.median(r["rest_us_per_lp"] for r in sel)
                 entry["median_nodes"] = statistics.median(r["nodes"] for r in sel)
                 entry["median_nodes_cut"] = statistics.median(r["nodes_cut"] for r in sel)
             if method == "fast":
@@ -203,7 +201,7 @@ def main() -> None:
         if key == "enumerate_over_fast":
             continue
         tgt = (
-            f"  (target {e['target_s'] * 1e3:.0f} ms: {'met' if e['meets_target'] else 'MISSED'})"
+            f"  (target {e['target_s'] * 1e3:g} ms: {'met' if e['meets_target'] else 'MISSED'})"
             if "target_s" in e
             else ""
         )
@@ -212,11 +210,12 @@ def main() -> None:
             f"  max {e['max_s'] * 1e3:9.2f} ms"
             f"  LPs {e['median_lp_force']:.0f}+{e['median_lp_kinematic']:.0f}{tgt}"
         )
-        if "median_highs_s" in e:
+        if "median_lp_s" in e:
             print(
-                f"{'':<20} profile: HiGHS {e['median_highs_s'] * 1e3:.2f} ms "
-                f"({e['median_highs_us_per_lp']:.0f} us per LP), Python around it "
-                f"{e['median_python_us_per_lp']:.0f} us per LP, {e['median_nodes']:.0f} nodes"
+                f"{'':<20} profile: LPs {e['median_lp_s'] * 1e3:.2f} ms "
+                f"({e['median_lp_us_per_lp']:.0f} us per LP), the search, the measure and "
+                f"Python around them {e['median_rest_us_per_lp']:.0f} us per LP, "
+                f"{e['median_nodes']:.0f} nodes"
                 f"; cuts bounded {e['median_nodes_cut']:.0f} nodes below their parent's bound"
             )
     cli = _through_evaluate(max(1, args.repeats // 5))
