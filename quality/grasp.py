@@ -36,7 +36,7 @@ def _vector(value, dim: int, what: str) -> np.ndarray:
         raise InputError(f"{what}: expected {dim} numbers, got {value!r}") from None
     if arr.shape != (dim,):
         raise InputError(f"{what}: expected {dim} numbers, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():  # (the method: np.all's wrapper costs more on 3 numbers)
         raise InputError(f"{what}: not finite: {arr.tolist()}")
     return arr
 
@@ -86,7 +86,7 @@ def default_tangent(n: np.ndarray) -> np.ndarray:
     axis = np.zeros(3)
     axis[int(np.argmin(np.abs(n)))] = 1.0
     t = cross3(n, axis)
-    return t / np.linalg.norm(t)
+    return t / math.sqrt(float(t.dot(t)))  # np.linalg.norm's own sum, bit for bit
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,7 +123,7 @@ class Contact:
             if abs(float(t @ n)) > tol.MAX_TANGENT_NORMAL_COSINE:
                 raise InputError("contact tangent: parallel to the normal")
             t = t - (t @ n) * n
-            t = t / np.linalg.norm(t)
+            t = t / math.sqrt(float(t.dot(t)))  # np.linalg.norm's own sum, bit for bit
         ts = t[None, :] if d == 2 else np.stack([t, cross3(n, t)])
         for name, value in (("position", p), ("normal", n), ("tangent", t), ("tangents", ts)):
             value.setflags(write=False)
@@ -192,9 +192,9 @@ class Finger:
             )
         if tau.shape != (jac.shape[2],):
             raise InputError(f"finger: tau_max must have {jac.shape[2]} entries, got {tau.shape}")
-        if not np.all(np.isfinite(jac)):
+        if not np.isfinite(jac).all():
             raise InputError("finger: jacobians not finite")
-        if np.any(np.isnan(tau)) or np.any(tau < 0):
+        if np.isnan(tau).any() or (tau < 0).any():
             raise InputError(f"finger: tau_max must be >= 0 (inf: position control), got {tau}")
         if self.tau_min is None:
             low = np.zeros_like(tau)
@@ -205,9 +205,9 @@ class Finger:
                 raise InputError("finger: tau_min must be numeric") from None
             if low.shape != tau.shape:
                 raise InputError(f"finger: tau_min must have {tau.size} entries, got {low.shape}")
-            if not np.all(np.isfinite(low)) or np.any(low > 0):
+            if not np.isfinite(low).all() or (low > 0).any():
                 raise InputError(f"finger: tau_min must be finite and <= 0, got {low}")
-            if np.any((low < 0) & ~np.isfinite(tau)):
+            if ((low < 0) & ~np.isfinite(tau)).any():
                 raise InputError("finger: a held joint (tau_min < 0) needs a finite tau_max")
             low = low + 0.0  # no -0.0
         jac.setflags(write=False)
@@ -271,7 +271,7 @@ def _check_magnitudes(fingers, mass, inertia, wrench, mu) -> None:
         finite = f.tau_max[np.isfinite(f.tau_max)]
         if finite.size:
             limits.check_range("force", float(finite.max()), "finger: tau_max (N)")
-        if np.any(f.tau_min < 0):
+        if (f.tau_min < 0).any():
             limits.check_range("force", float(-f.tau_min.min()), "finger: tau_min (N)")
 
 

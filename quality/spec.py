@@ -40,7 +40,7 @@ import numpy as np
 
 from cagegrasp.errors import InputError, SpecError
 from cagegrasp.quality.directions import parse_directions
-from cagegrasp.quality.grasp import Contact, Finger, Grasp, unit_vector
+from cagegrasp.quality.grasp import Contact, Finger, Grasp
 
 __all__ = ["ParsedSpec", "grasp_to_spec", "parse_spec"]
 
@@ -93,7 +93,8 @@ def _vector(value, n: int, where: str) -> np.ndarray:
 
 
 def _nonzero(vec: np.ndarray, where: str) -> np.ndarray:
-    if unit_vector(vec) is None:
+    # (finite, as _vector made it: the zero vector is exactly the one unit_vector refuses)
+    if not vec.any():
         raise SpecError("zero vector", where)
     return vec
 
