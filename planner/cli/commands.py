@@ -19,6 +19,7 @@ from cagegrasp.planner.cli.formatting import (
     format_physics,
     format_plan,
     format_result,
+    format_simulation,
 )
 from cagegrasp.planner.cli.parsers import PROG
 
@@ -585,6 +586,68 @@ def cmd_validate(args) -> int:
     return 0
 
 
+# -- simulate ---------------------------------------------------------------------------------
+def cmd_simulate(args) -> int:
+    from cagegrasp.fileio import check_input_file, check_output_path
+    from cagegrasp.planner.cli.progress import progress_for
+    from cagegrasp.planner.document import load_document, write_document
+    from cagegrasp.planner.physics.gripper_scene import check_gripper_document
+    from cagegrasp.planner.physics.model import _mujoco
+    from cagegrasp.planner.physics.simulate import simulate_document, simulation_section
+    from cagegrasp.planner.workers import default_jobs
+
+    check_input_file(args.grasps)
+    inputs = [args.grasps]
+    if args.output is not None:
+        check_output_path(args.output, "-o", inputs)
+    doc = load_document(args.grasps)
+    check_gripper_document(doc)
+    inputs += doc.input_files()
+    if args.output is not None:
+        check_output_path(args.output, "-o", inputs)
+    if args.all:
+        ranks = doc.ranks
+    elif args.top is not None:
+        ranks = doc.ranks[: args.top]
+        if len(ranks) < args.top:
+            have = len(doc.ranks)
+            raise InputError(
+                f"--top {args.top}: {args.grasps} holds {have} grasp{'s' if have != 1 else ''}"
+            )
+    else:
+        ranks = [args.rank or 1]
+        doc.grasp(ranks[0])  # a rank it does not have: the one-line error before any work
+    if not ranks:
+        raise InputError(f"{args.grasps}: the document holds no grasps")
+    _mujoco()  # the physics extra, before any work
+    jobs = min(args.jobs or default_jobs(), len(ranks))
+    with progress_for(args.quiet) as progress:
+        with progress.step("rebuilding the object"):
+            doc.object  # noqa: B018 - the mesh intake, timed as its own step
+        outcomes = simulate_document(
+            doc,
+            ranks,
+            args.protocol,
+            jobs,
+            progress=lambda done, total: progress("simulating", done, total, "grasps"),
+        )
+    rows = [(doc.grasp(o.rank).data, o.to_dict()) for o in outcomes]
+    if args.json:
+        for _, o in rows:
+            _json_line({"protocol": args.protocol, **o})
+    else:
+        _out(format_simulation(f"{args.grasps} ({doc.name}, {args.protocol})", rows))
+    if args.output is not None:
+        data = json.loads(json.dumps(doc.data))
+        by_rank = {o.rank: o for o in outcomes}
+        for entry in data["grasps"]:
+            if entry["rank"] in by_rank:
+                entry["simulation"] = simulation_section(by_rank[entry["rank"]], args.protocol)
+        write_document(args.output, data, inputs)
+        (_err if args.json else _out)(f"wrote {args.output}")
+    return 0
+
+
 COMMANDS = {
     "evaluate": cmd_evaluate,
     "plan": cmd_plan,
@@ -596,4 +659,5 @@ COMMANDS = {
     "report": cmd_report,
     "paper": cmd_paper,
     "validate": cmd_validate,
+    "simulate": cmd_simulate,
 }

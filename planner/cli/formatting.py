@@ -229,3 +229,33 @@ def format_physics(title: str, check) -> str:
     for note, k in notes.items():
         lines.append(f"  [{k}] {note}")
     return "\n".join(lines)
+
+
+def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
+    """The table of ``simulate``: per grasp its document entry and its outcome (a
+    :meth:`~cagegrasp.planner.physics.simulate.SimulationOutcome.to_dict`)."""
+    ok = sum(1 for _, o in rows if o["success"])
+    lines = [f"{title}: {ok} of {len(rows)} grasps lifted and held (MuJoCo)"]
+    cells = []
+    for g, o in rows:
+        mm = "-" if o["slip_m"] is None else f"{o['slip_m'] * 1e3:.2f}"
+        deg = "-" if o["rotation_rad"] is None else f"{math.degrees(o['rotation_rad']):.2f}"
+        verdict = "lifted" if o["success"] else f"{o['cause']} ({o['phase']})"
+        cells.append(
+            [
+                str(g["rank"]),
+                "yes" if g.get("holds") else "no",
+                fmt(g.get("min"), 0).strip() if g.get("holds") else "-",
+                verdict,
+                mm,
+                deg,
+                f"{o['cpu_time_s']:.2f}",
+                o["reason"] or "",
+            ]
+        )
+    header = ["rank", "holds", "min z [N]", "outcome", "slip [mm]", "turn [deg]", "cpu [s]"]
+    layout = [(">", 5), ("<", 6, "  "), (">", 10), ("<", 8, "  "), (">", 10), (">", 11), (">", 8)]
+    lines += table(header, cells, layout)
+    notes = sorted({o["geometry"] for _, o in rows})
+    lines += [f"  object: {n}" for n in notes]
+    return "\n".join(lines)

@@ -103,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     _export(sub)
     _bench(sub)
     _validate(sub)
+    _simulate(sub)
     _paper(sub)
     return parser
 
@@ -416,6 +417,38 @@ def _validate(sub) -> None:
     va.add_argument("-o", "--output", metavar="JSON", help="write the checks here (JSON)")
     va.add_argument("--json", action="store_true", help="one JSON object per grasp per line")
     va.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _simulate(sub) -> None:
+    si = sub.add_parser(
+        "simulate",
+        help="execute planned gripper grasps in MuJoCo: approach, close, lift, hold",
+        description="Simulate each grasp of a parallel-gripper document as a robot executes "
+        "it (MuJoCo, the 'physics' extra): approach from the pre-grasp, close at the force "
+        "limit, lift 20 cm, hold 1 s; success, the phase and cause of a failure, slip and "
+        "rotation in the grip (README, 'Simulated execution').",
+    )
+    si.add_argument("grasps", metavar="GRASPS.json", help="a document written by 'plan -o'")
+    which = si.add_mutually_exclusive_group()
+    which.add_argument("--rank", type=_count, help="the grasp of this rank (default 1)")
+    which.add_argument("--top", type=_count, metavar="K", help="the first K grasps")
+    which.add_argument("--all", action="store_true", help="every grasp of the document")
+    si.add_argument(
+        "--protocol", choices=("lift",), default="lift", help="what is simulated (lift)"
+    )
+    si.add_argument(
+        "--jobs",
+        type=_processes,
+        help="worker processes (default: the CPUs, at most 8; they end with simulate)",
+    )
+    si.add_argument(
+        "-o",
+        "--output",
+        metavar="OUT.json",
+        help="write the document with a simulation section per simulated grasp",
+    )
+    si.add_argument("--json", action="store_true", help="one JSON object per grasp per line")
+    si.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
 def _paper(sub) -> None:

@@ -1,0 +1,484 @@
+"""Simulated execution of planned gripper grasps (``cagegrasp simulate``): does the object come
+along when the grasp is executed?
+
+Protocol ``lift`` (:data:`LIFT`, each setting with its reason), on the scene of
+:mod:`~cagegrasp.planner.physics.gripper_scene`:
+
+1. **start**: the gripper at its pre-grasp, open to the stroke; a hand part overlapping the
+   object or the table by more than ``penetration_m`` is ``penetrating_at_start``;
+2. **settle** the object on the table (``settle_s``), the gripper still (without a table the
+   object floats, weightless until the fingers have closed: gravity acts from the lift on);
+3. **approach** along the approach axis to the grasp (a minimum-jerk motion of
+   ``approach_s``); the object pushed by more than ``moved_m`` or turned by more than
+   ``turned_rad``, or the hand stopped short of the grasp by more than ``moved_m``, is
+   ``collided_on_approach``;
+4. **close** under force control at the hand's force limit: the fingers' set-points move
+   through the object at ``close_speed_m_s`` to past the fully closed position, each
+   finger's force capped at ``tau_max``; then ``squeeze_s`` at the limit.  Both fingers must
+   touch the object: if not, ``squeezed_out`` when the object moved more than ``moved_m``,
+   else ``missed`` (the pads closed beside it);
+5. **lift** the gripper ``lift_m`` against gravity (minimum jerk, ``lift_s``), then
+6. **hold** it there ``hold_s``.  During both, the object's COM position and orientation in
+   the gripper frame are tracked from the end of the close: a finger losing the object, or
+   the COM moving more than ``slip_limit_m`` in the gripper frame, fails the grasp in that
+   phase, as ``rotated_out`` when the object has turned more than ``rotated_rad`` in the
+   grip, else ``slipped``.
+
+Success: through the hold, both fingers touch the object, its COM stays within
+``slip_limit_m`` in the gripper frame, and it has risen more than ``rise_fraction`` of the
+lift.  MuJoCo is deterministic given the model: the same document gives the same outcome
+(no randomness in the protocol).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from cagegrasp.planner.physics.gripper_scene import (
+    SCENE,
+    build_scene,
+    check_gripper_document,
+    object_geometry,
+    task_from_document,
+)
+from cagegrasp.planner.physics.model import _mujoco
+
+__all__ = [
+    "CAUSES",
+    "LIFT",
+    "PROTOCOLS",
+    "SimulationOutcome",
+    "simulate_document",
+    "simulate_task",
+    "simulation_section",
+]
+
+#: Settings of the ``lift`` protocol, each with its reason.
+LIFT = {
+    # s: the object comes to rest on the table (it starts exactly on it)
+    "settle_s": 0.3,
+    # s: from the pre-grasp (5 cm back by default) to the grasp, minimum jerk: a robot's
+    # careful approach (peak speed 9.4 cm/s), slow enough not to throw a touched object
+    "approach_s": 1.0,
+    # m/s: the finger set-points' speed while closing (a Franka hand closes at up to 5 cm/s)
+    "close_speed_m_s": 0.05,
+    # m: how far past the fully closed position the set-points go, so that a finger in
+    # contact is pushed at its force limit (its servo saturates 2.3 mm past the contact)
+    "close_overshoot_m": 0.01,
+    # s: at the force limit after the set-points stopped, for the squeeze to settle
+    "squeeze_s": 0.3,
+    # m and s: the lift of the issue (20 cm) in 2 s, minimum jerk (peak acceleration
+    # 0.29 m/s^2, 3 % of g: the lift adds little to the weight)
+    "lift_m": 0.2,
+    "lift_s": 2.0,
+    # s: held still at the top
+    "hold_s": 1.0,
+    # m and rad: the object pushed or turned this much before the fingers close is a
+    # collision (resting objects move by micrometres)
+    "moved_m": 0.002,
+    "turned_rad": 0.05,
+    # m: the COM moving this much in the gripper frame during lift and hold is a failure
+    # (the success criterion of the field's pick-and-lift tests)
+    "slip_limit_m": 0.02,
+    # rad: a failed grasp whose object turned more than this in the grip rotated out
+    "rotated_rad": 0.26,
+    # success needs the object risen by this fraction of the lift
+    "rise_fraction": 0.75,
+    # steps between two looks at the state (10 ms at 1 ms per step)
+    "chunk_steps": 10,
+}
+
+#: The protocols ``simulate`` offers.
+PROTOCOLS = {"lift": LIFT}
+
+#: Failure causes, with the phase each belongs to.
+CAUSES = {
+    "penetrating_at_start": "start",
+    "collided_on_approach": "approach",
+    "missed": "close",
+    "squeezed_out": "close",
+    "slipped": "lift or hold",
+    "rotated_out": "lift or hold",
+}
+
+
+@dataclass
+class SimulationOutcome:
+    """The outcome of one simulated grasp.
+
+    Attributes
+    ----------
+    rank : int
+    success : bool
+    phase : str or None
+        Where it failed: ``start``, ``approach``, ``close``, ``lift`` or ``hold``.
+    cause : str or None
+        One of :data:`CAUSES`.
+    reason : str or None
+        What happened, in numbers.
+    slip_m : float or None
+        Largest displacement of the object's COM in the gripper frame during lift and hold,
+        m (``None`` when it did not get there).
+    rotation_rad : float or None
+        Largest rotation of the object relative to the gripper during lift and hold, rad.
+    rise_m : float or None
+        How far the object's COM rose from its resting place, m, at the end.
+    squeeze_N : list of float or None
+        Per finger, the normal force on the object at the end of the close, N.
+    geometry : str
+        How the object's collision geometry was made.
+    sim_time_s : float
+        Simulated time, s.
+    cpu_time_s : float
+        CPU time of the simulation (this process), s.
+    """
+
+    rank: int
+    success: bool
+    phase: str | None
+    cause: str | None
+    reason: str | None
+    slip_m: float | None
+    rotation_rad: float | None
+    rise_m: float | None
+    squeeze_N: list | None
+    geometry: str
+    sim_time_s: float
+    cpu_time_s: float
+
+    def to_dict(self, timings: bool = True) -> dict:
+        """JSON form; ``timings=False`` leaves out ``cpu_time_s`` (a document holds no
+        timings)."""
+        out = asdict(self)
+        if not timings:
+            del out["cpu_time_s"]
+        return out
+
+
+def _min_jerk(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+
+
+def _angle(rot: np.ndarray) -> float:
+    c = 0.5 * (float(np.trace(rot)) - 1.0)
+    return math.acos(min(1.0, max(-1.0, c)))
+
+
+class _Run:
+    """One simulation: the scene's data, the hand's set-points and what the protocol reads."""
+
+    def __init__(self, scene, protocol: dict):
+        self.mujoco = _mujoco()
+        self.scene = scene
+        self.p = protocol
+        self.m = scene.model
+        self.d = self.mujoco.MjData(self.m)
+        self.hand_target = np.zeros(3)  # mount set-point, relative to the pre-grasp
+        self.finger_target = 0.0
+        self.force = np.zeros(6)
+
+    # -- stepping -----------------------------------------------------------------------------
+    def run(self, seconds: float, setpoints=None, check=None):
+        """Step ``seconds``; ``setpoints(t)`` (t from the start of this phase) sets the
+        targets before each step; ``check()`` after every chunk may return a failure,
+        which ends the phase early.  Returns what ``check`` returned, or ``None``."""
+        steps = round(seconds / self.m.opt.timestep)
+        chunk = self.p["chunk_steps"]
+        dt = self.m.opt.timestep
+        for k in range(steps):
+            if setpoints is not None:
+                setpoints((k + 1) * dt)
+            self.d.ctrl[0:3] = self.hand_target
+            self.d.ctrl[3] = self.d.ctrl[4] = self.finger_target
+            self.mujoco.mj_step(self.m, self.d)
+            if check is not None and (k + 1) % chunk == 0:
+                failure = check()
+                if failure is not None:
+                    return failure
+        return None
+
+    # -- reading ------------------------------------------------------------------------------
+    def object_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        b = self.scene.object_body
+        return self.d.xpos[b].copy(), self.d.xmat[b].reshape(3, 3).copy()
+
+    def relative_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The object's COM and rotation in the gripper frame."""
+        p, r = self.object_pose()
+        h = self.scene.hand_body
+        hp, hr = self.d.xpos[h], self.d.xmat[h].reshape(3, 3)
+        return hr.T @ (p - hp), hr.T @ r
+
+    def tcp(self) -> np.ndarray:
+        return self.d.xpos[self.scene.hand_body].copy()
+
+    def contacts(self):
+        """``(geom a, geom b, dist, normal force)`` of every active contact."""
+        out = []
+        for i in range(self.d.ncon):
+            c = self.d.contact[i]
+            self.mujoco.mj_contactForce(self.m, self.d, i, self.force)
+            out.append((int(c.geom1), int(c.geom2), float(c.dist), float(self.force[0])))
+        return out
+
+    def squeeze(self) -> list[float]:
+        """Per finger, the normal force of its contacts with the object, N."""
+        obj = self.scene.object_geoms
+        forces = [0.0, 0.0]
+        for a, b, _, f in self.contacts():
+            for i, geoms in enumerate(self.scene.finger_geoms):
+                if (a in geoms and b in obj) or (b in geoms and a in obj):
+                    forces[i] += f
+        return forces
+
+    def touching(self) -> list[bool]:
+        return [f > 0.0 for f in self.squeeze()]
+
+    def hand_table_contacts(self) -> list[str]:
+        """The hand parts touching the table."""
+        return self.hand_object_contacts({self.scene.table_geom})
+
+    def hand_object_contacts(self, other=None) -> list[str]:
+        """The hand parts touching the object (or the geoms ``other``)."""
+        obj, hand = (self.scene.object_geoms if other is None else other), self.scene.hand_geoms
+        seen = []
+        for a, b, _, _ in self.contacts():
+            for x, y in ((a, b), (b, a)):
+                if x in hand and y in obj:
+                    label = self.scene.geom_label(x)
+                    if label not in seen:
+                        seen.append(label)
+        return seen
+
+
+def simulate_task(task, protocol: str = "lift", settings: dict | None = None) -> SimulationOutcome:
+    """Simulate one grasp under a protocol (module docstring).
+
+    Parameters
+    ----------
+    task : cagegrasp.planner.physics.gripper_scene.GripperTask
+    protocol : str
+        ``"lift"``.
+    settings : dict, optional
+        Overrides of :data:`~cagegrasp.planner.physics.gripper_scene.SCENE` and of the
+        protocol's settings.
+
+    Returns
+    -------
+    SimulationOutcome
+    """
+    cpu0 = time.process_time()
+    settings = settings or {}
+    p = {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}}
+    scene = build_scene(task, {k: v for k, v in settings.items() if k in SCENE})
+    run = _Run(scene, p)
+    mj = run.mujoco
+    geometry = task.geometry.note
+    result = {"slip_m": None, "rotation_rad": None, "rise_m": None, "squeeze_N": None}
+
+    def done(phase=None, cause=None, reason=None):
+        return SimulationOutcome(
+            rank=task.rank,
+            success=cause is None,
+            phase=phase,
+            cause=cause,
+            reason=reason,
+            geometry=geometry,
+            sim_time_s=round(float(run.d.time), 6),
+            cpu_time_s=time.process_time() - cpu0,
+            **result,
+        )
+
+    # 1. start
+    mj.mj_forward(run.m, run.d)
+    depth = settings.get("penetration_m", SCENE["penetration_m"])
+    obj, hand = scene.object_geoms, scene.hand_geoms
+    for a, b, dist, _ in run.contacts():
+        pair = {a, b}
+        if dist < -depth and pair & hand and (pair & obj or scene.table_geom in pair):
+            names = sorted(scene.geom_label(g) for g in pair)
+            return done(
+                "start",
+                "penetrating_at_start",
+                f"at the pre-grasp {names[0]} and {names[1]} overlap by {-dist * 1e3:.1f} mm",
+            )
+    # 2. settle
+    run.run(p["settle_s"])
+    p0, r0 = run.object_pose()
+    # 3. approach
+    grasp_tcp = task.grasp_world[:3, 3]
+    travel = grasp_tcp - scene.pregrasp_tcp
+
+    def approach_to(t):
+        run.hand_target = travel * _min_jerk(t / p["approach_s"])
+
+    def pushed():
+        pos, rot = run.object_pose()
+        moved = float(np.linalg.norm(pos - p0))
+        turned = _angle(r0.T @ rot)
+        if moved > p["moved_m"] or turned > p["turned_rad"]:
+            who = run.hand_object_contacts()
+            by = f" by the {', '.join(who)}" if who else ""
+            return (
+                f"the object was pushed {moved * 1e3:.1f} mm and turned "
+                f"{math.degrees(turned):.1f} deg{by}"
+            )
+        return None
+
+    failure = run.run(p["approach_s"], approach_to, pushed)
+    if failure is None:
+        failure = run.run(0.1, None, pushed)  # the servos catch up
+    if failure is None:
+        short = float(np.linalg.norm(run.tcp() - grasp_tcp))
+        if short > p["moved_m"]:
+            who = run.hand_object_contacts()
+            on = f": the {', '.join(who)} on the object" if who else ""
+            if not who and run.hand_table_contacts():
+                on = f": the {', '.join(run.hand_table_contacts())} on the table"
+            failure = f"the hand stopped {short * 1e3:.1f} mm short of the grasp{on}"
+    if failure is not None:
+        return done("approach", "collided_on_approach", failure)
+    # 4. close
+    closed = 0.5 * scene.open_width + p["close_overshoot_m"]
+    ramp = closed / p["close_speed_m_s"]
+
+    def close_to(t):
+        run.finger_target = min(closed, p["close_speed_m_s"] * t)
+
+    run.run(ramp, close_to)
+    run.run(p["squeeze_s"])
+    squeeze = run.squeeze()
+    result["squeeze_N"] = [round(f, 6) for f in squeeze]
+    if not all(f > 0.0 for f in squeeze):
+        pos, _ = run.object_pose()
+        moved = float(np.linalg.norm(pos - p0))
+        width = scene.open_width - 2.0 * float(run.d.qpos[scene.finger_qpos[0]])
+        which = " and ".join(f"finger {i}" for i in (0, 1) if squeeze[i] <= 0.0)
+        if moved > p["moved_m"]:
+            return done(
+                "close",
+                "squeezed_out",
+                f"{which} lost the object while closing: it moved {moved * 1e3:.1f} mm "
+                f"(opening {width * 1e3:.1f} mm)",
+            )
+        return done(
+            "close",
+            "missed",
+            f"{which} closed without touching the object (opening {width * 1e3:.1f} mm)",
+        )
+    # 5-6. lift and hold (without a table the object was weightless until now)
+    run.m.body_gravcomp[scene.object_body] = 0.0
+    up = -task.gravity / max(float(np.linalg.norm(task.gravity)), 1e-12)
+    start = run.hand_target.copy()
+    rel_p0, rel_r0 = run.relative_pose()
+    worst = {"slip": 0.0, "rot": 0.0}
+
+    def lift_to(t):
+        run.hand_target = start + up * p["lift_m"] * _min_jerk(t / p["lift_s"])
+
+    def slipping():
+        rp, rr = run.relative_pose()
+        slip = float(np.linalg.norm(rp - rel_p0))
+        rot = _angle(rel_r0.T @ rr)
+        worst["slip"] = max(worst["slip"], slip)
+        worst["rot"] = max(worst["rot"], rot)
+        lost = [i for i, t in enumerate(run.touching()) if not t]
+        if slip > p["slip_limit_m"] or lost:
+            cause = "rotated_out" if rot > p["rotated_rad"] else "slipped"
+            what = (
+                f"finger {' and '.join(map(str, lost))} lost the object"
+                if lost
+                else f"the COM moved {slip * 1e3:.1f} mm in the gripper frame"
+            )
+            return cause, f"{what} (slip {slip * 1e3:.1f} mm, turned {math.degrees(rot):.1f} deg)"
+        return None
+
+    def finish(phase, failure):
+        pos, _ = run.object_pose()
+        result["slip_m"] = worst["slip"]
+        result["rotation_rad"] = worst["rot"]
+        result["rise_m"] = float((pos - p0) @ up)
+        if failure is not None:
+            return done(phase, failure[0], failure[1])
+        return None
+
+    failure = run.run(p["lift_s"], lift_to, slipping)
+    if failure is not None:
+        return finish("lift", failure)
+    failure = run.run(p["hold_s"], None, slipping)
+    out = finish("hold", failure)
+    if out is not None:
+        return out
+    if result["rise_m"] < p["rise_fraction"] * p["lift_m"]:
+        return done(
+            "hold",
+            "slipped",
+            f"the object rose {result['rise_m'] * 1e3:.0f} mm of the "
+            f"{p['lift_m'] * 1e3:.0f} mm lift",
+        )
+    return done()
+
+
+def _simulate_item(item) -> dict:
+    """A worker's unit: ``(task, protocol, settings)`` -> the outcome's dict (with timings)."""
+    task, protocol, settings = item
+    return simulate_task(task, protocol, settings).to_dict()
+
+
+def simulate_document(
+    doc, ranks, protocol: str = "lift", jobs: int = 1, progress=None, settings: dict | None = None
+) -> list[SimulationOutcome]:
+    """Simulate the grasps of ``ranks`` of a parallel-gripper document, in ``jobs`` processes
+    (they end with this one; the outcomes do not depend on ``jobs``).
+
+    Parameters
+    ----------
+    doc : cagegrasp.planner.document.GraspsDocument
+    ranks : sequence of int
+    protocol : str
+    jobs : int
+    progress : callable(done, total), optional
+    settings : dict, optional
+        Overrides of the scene's and the protocol's settings.
+
+    Raises
+    ------
+    InputError
+        Not a parallel-gripper document, an unknown protocol, or a rank it does not have.
+    ExtraMissingError
+        MuJoCo is not installed.
+    """
+    from cagegrasp.errors import InputError
+    from cagegrasp.planner.workers import map_in_processes
+
+    if protocol not in PROTOCOLS:
+        raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
+    check_gripper_document(doc)
+    _mujoco()  # the extra, before any work
+    for r in ranks:
+        doc.grasp(r)
+    geometry = object_geometry(doc)
+    items = [(task_from_document(doc, r, geometry), protocol, settings) for r in ranks]
+    outs = map_in_processes(_simulate_item, items, jobs, progress, chunksize=1)
+    return [SimulationOutcome(**o) for o in outs]
+
+
+def simulation_section(outcome: SimulationOutcome, protocol: str = "lift", settings=None) -> dict:
+    """The ``simulation`` section of a grasp in the document: protocol, settings, MuJoCo's
+    version and the outcome (without CPU time: a document holds no timings)."""
+    mujoco = _mujoco()
+    settings = settings or {}
+    return {
+        "protocol": protocol,
+        "settings": {
+            "scene": {**SCENE, **{k: v for k, v in settings.items() if k in SCENE}},
+            "protocol": {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}},
+        },
+        "mujoco": mujoco.__version__,
+        "outcome": outcome.to_dict(timings=False),
+    }
