@@ -52,7 +52,8 @@ __all__ = [
 #: Version 3 added ``object.units`` (how ``--units`` was decided: ``auto`` reads the hand too,
 #: so a document rebuilds its object in the recorded unit) and ``failures``.  ``pruned`` (the
 #: count of grasps whose evaluation stopped below the top, issue 23) came within version 3:
-#: no reader needs it, and documents without it still read.
+#: no reader needs it, and documents without it still read.  So did a grasp's ``simulation``
+#: (written by ``simulate -o``, issue 25).
 SCHEMA = "cagegrasp.grasps/3"
 
 _GRASP_KEYS = (

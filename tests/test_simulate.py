@@ -187,3 +187,38 @@ def test_missing_extra_names_it(box_doc, monkeypatch, capsys):
 def test_unknown_protocol(box_doc):
     with pytest.raises(InputError, match="unknown protocol"):
         simulate_document(load_document(str(box_doc)), [1], protocol="shake")
+
+
+def test_object_geometry_of_non_convex_builtin_is_its_hull(tmp_path):
+    from cagegrasp.planner.physics.gripper_scene import object_geometry
+
+    path = tmp_path / "torus.json"
+    argv = ["plan", "torus", "--samples", "2", "--top", "1", "--jobs", "1", "--quiet"]
+    assert main([*argv, "-o", str(path)]) == 0
+    geo = object_geometry(load_document(str(path)))
+    assert geo.kind == "convex hull" and "convex hull of a non-convex mesh" in geo.note
+    assert len(geo.parts) == 1 and len(geo.parts[0]) <= 1000
+
+
+@pytest.mark.slow
+def test_vhacd_mesh_as_its_parts(tmp_path):
+    """pybullet's VHACD duck (the 'meshes' extra): its 5 bodies become 5 convex parts in the
+    document's COM frame, and the top grasp lifts (3 s at load 3.5)."""
+    import os
+
+    from cagegrasp.planner.physics.gripper_scene import object_geometry
+
+    data = pytest.importorskip("pybullet_data", reason="the 'meshes' extra (pybullet_data)")
+    path = tmp_path / "duck.json"
+    mesh = os.path.join(data.getDataPath(), "duck_vhacd.obj")
+    argv = ["plan", mesh, "--units", "m", "--scale", "0.05", "--samples", "6", "--top", "2"]
+    assert main([*argv, "--jobs", "1", "--quiet", "-o", str(path)]) == 0
+    doc = load_document(str(path))
+    geo = object_geometry(doc)
+    assert geo.kind == "convex parts" and len(geo.parts) == 5
+    lo, hi = doc.object.mesh.bounds
+    allv = np.vstack(geo.parts)
+    assert np.allclose(allv.min(axis=0), lo, atol=2e-3)
+    assert np.allclose(allv.max(axis=0), hi, atol=2e-3)
+    (out,) = simulate_document(doc, [1])
+    assert out.success, out.reason

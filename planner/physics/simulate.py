@@ -19,10 +19,10 @@ Protocol ``lift`` (:data:`LIFT`, each setting with its reason), on the scene of
    else ``missed`` (the pads closed beside it);
 5. **lift** the gripper ``lift_m`` against gravity (minimum jerk, ``lift_s``), then
 6. **hold** it there ``hold_s``.  During both, the object's COM position and orientation in
-   the gripper frame are tracked from the end of the close: a finger losing the object, or
-   the COM moving more than ``slip_limit_m`` in the gripper frame, fails the grasp in that
-   phase, as ``rotated_out`` when the object has turned more than ``rotated_rad`` in the
-   grip, else ``slipped``.
+   the gripper frame are tracked from the end of the close: a finger out of touch with the
+   object for ``lost_s``, or the COM moving more than ``slip_limit_m`` in the gripper frame,
+   fails the grasp in that phase, as ``rotated_out`` when the object has turned more than
+   ``rotated_rad`` in the grip, else ``slipped``.
 
 Success: through the hold, both fingers touch the object, its COM stays within
 ``slip_limit_m`` in the gripper frame, and it has risen more than ``rise_fraction`` of the
@@ -84,6 +84,9 @@ LIFT = {
     # m: the COM moving this much in the gripper frame during lift and hold is a failure
     # (the success criterion of the field's pick-and-lift tests)
     "slip_limit_m": 0.02,
+    # s: a finger out of touch this long has lost the object (MuJoCo's contact between a pad
+    # and a decomposed object can vanish for a step as it passes from one part to the next)
+    "lost_s": 0.05,
     # rad: a failed grasp whose object turned more than this in the grip rotated out
     "rotated_rad": 0.26,
     # success needs the object risen by this fraction of the lift
@@ -376,7 +379,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     up = -task.gravity / max(float(np.linalg.norm(task.gravity)), 1e-12)
     start = run.hand_target.copy()
     rel_p0, rel_r0 = run.relative_pose()
-    worst = {"slip": 0.0, "rot": 0.0}
+    worst = {"slip": 0.0, "rot": 0.0, "apart": 0}
 
     def lift_to(t):
         run.hand_target = start + up * p["lift_m"] * _min_jerk(t / p["lift_s"])
@@ -388,6 +391,9 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
         worst["slip"] = max(worst["slip"], slip)
         worst["rot"] = max(worst["rot"], rot)
         lost = [i for i, t in enumerate(run.touching()) if not t]
+        worst["apart"] = worst["apart"] + 1 if lost else 0
+        if lost and worst["apart"] * p["chunk_steps"] * run.m.opt.timestep < p["lost_s"]:
+            lost = []  # a contact point that moved between two convex parts for a moment
         if slip > p["slip_limit_m"] or lost:
             cause = "rotated_out" if rot > p["rotated_rad"] else "slipped"
             what = (
