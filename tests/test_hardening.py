@@ -420,6 +420,7 @@ def test_document_commands_never_write_onto_the_documents_mesh(hand_folder, caps
     for cmd in (
         ["export", str(doc), "--format", "graspnet", "-o", mesh],
         ["validate", str(doc), "-o", mesh, "--quiet"],
+        ["simulate", str(doc), "-o", mesh, "--quiet"],
     ):
         assert main(cmd) == 2, cmd
         err = capsys.readouterr().err
@@ -587,6 +588,7 @@ SPECIAL = [
         ("g.json", lambda p: ["escape", p, "--quiet"]),
         ("g.json", lambda p: ["export", p, "--format", "graspnet", "-o", p + ".h5"]),
         ("g.json", lambda p: ["validate", p, "--quiet"]),
+        ("g.json", lambda p: ["simulate", p, "--quiet"]),
         ("suite.toml", lambda p: ["bench", p, "--out", p + ".out", "--quiet"]),
     ],
 )

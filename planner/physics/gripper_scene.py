@@ -314,6 +314,8 @@ class GripperScene:
     finger_qpos : tuple of int
     pregrasp_tcp : ndarray, shape (3,)
         World position of the TCP at the pre-grasp, m.
+    geom_names : dict
+        Geom id -> readable name, for messages.
     """
 
     model: object
