@@ -184,9 +184,12 @@ def test_missing_extra_names_it(box_doc, monkeypatch, capsys):
     assert "cagegrasp[physics]" in err and len(err.strip().splitlines()) == 1
 
 
-def test_unknown_protocol(box_doc):
+def test_unknown_protocol_and_setting(box_doc):
+    doc = load_document(str(box_doc))
     with pytest.raises(InputError, match="unknown protocol"):
-        simulate_document(load_document(str(box_doc)), [1], protocol="shake")
+        simulate_document(doc, [1], protocol="shake")
+    with pytest.raises(InputError, match="unknown simulation settings: lift_cm"):
+        simulate_document(doc, [1], settings={"lift_cm": 20})
 
 
 def test_object_geometry_of_non_convex_builtin_is_its_hull(tmp_path):

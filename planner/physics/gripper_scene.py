@@ -9,8 +9,9 @@ the object's COM frame (gravity as the document gives it).
   (:func:`object_geometry`): the built-in ``box`` and ``cylinder`` as primitives; any other
   convex object (the built-in ``sphere``'s icosphere, a convex mesh) as its mesh, one convex
   part (a sphere primitive would roll on the table at the slightest touch, the planned
-  polyhedron rests on a facet); a non-convex mesh file made of several bodies (a VHACD
-  decomposition) as those bodies, each one convex part; any other non-convex object as its
+  polyhedron rests on a facet); a non-convex mesh file made of several convex bodies (a
+  VHACD decomposition: each body's volume at least ``CONVEX_PART_RATIO`` of its hull's) as
+  those bodies, each one convex part; any other non-convex object as its
   convex hull, which the outcome says (a finger planned inside a concavity then starts inside
   the hull or collides on approach).  Without a table the object floats where it was
   planned, weightless (gravity-compensated) until the fingers have closed on it.
@@ -94,6 +95,11 @@ SCENE = {
 }
 
 
+#: A body of a mesh file counts as a convex part when its volume is at least this fraction
+#: of its convex hull's (VHACD's parts are hulls: 1.0 to rounding).
+CONVEX_PART_RATIO = 0.98
+
+
 @dataclass(frozen=True)
 class ObjectGeometry:
     """The object's collision geometry in its COM frame.
@@ -137,6 +143,13 @@ def _vhacd_parts(doc, obj) -> list[np.ndarray] | None:
         return None
     if len(bodies) < 2:
         return None
+    for b in bodies:  # each body convex (a decomposition), not an assembly of parts
+        try:
+            ratio = abs(float(b.volume)) / float(b.convex_hull.volume)
+        except Exception:  # a body without a volume: not a decomposition
+            return None
+        if not ratio >= CONVEX_PART_RATIO:
+            return None
     scale = np.asarray(obj.scale, dtype=float)
     com = np.asarray(obj.com_in_file, dtype=float)
     parts = [(np.asarray(b.vertices, dtype=float) - com) * scale for b in bodies]

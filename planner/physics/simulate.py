@@ -38,6 +38,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from cagegrasp.errors import InputError
 from cagegrasp.planner.physics.gripper_scene import (
     SCENE,
     build_scene,
@@ -274,9 +275,19 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     Returns
     -------
     SimulationOutcome
+
+    Raises
+    ------
+    InputError
+        An unknown protocol or setting.
     """
     cpu0 = time.process_time()
     settings = settings or {}
+    if protocol not in PROTOCOLS:
+        raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
+    unknown = sorted(set(settings) - set(SCENE) - set(PROTOCOLS[protocol]))
+    if unknown:
+        raise InputError(f"unknown simulation settings: {', '.join(unknown)}")
     p = {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}}
     scene = build_scene(task, {k: v for k, v in settings.items() if k in SCENE})
     run = _Run(scene, p)
@@ -455,15 +466,18 @@ def simulate_document(
     Raises
     ------
     InputError
-        Not a parallel-gripper document, an unknown protocol, or a rank it does not have.
+        Not a parallel-gripper document, an unknown protocol or setting, or a rank it does
+        not have.
     ExtraMissingError
         MuJoCo is not installed.
     """
-    from cagegrasp.errors import InputError
     from cagegrasp.planner.workers import map_in_processes
 
     if protocol not in PROTOCOLS:
         raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
+    unknown = sorted(set(settings or {}) - set(SCENE) - set(PROTOCOLS[protocol]))
+    if unknown:
+        raise InputError(f"unknown simulation settings: {', '.join(unknown)}")
     check_gripper_document(doc)
     _mujoco()  # the extra, before any work
     for r in ranks:
