@@ -126,6 +126,16 @@ def _run_round_chunk(func: Callable, chunk: list, context) -> list:
     return [func(x, context) for x in chunk]
 
 
+def _end_pool(pool, failed: bool) -> None:
+    """Let a pool's workers finish what they have (or stop them at once after a failure,
+    Ctrl-C included) and wait for them to exit."""
+    if failed:
+        pool.terminate()
+    else:
+        pool.close()
+    pool.join()
+
+
 def _start_pool(jobs: int):
     """A pool of ``jobs`` worker processes (forked where the platform can) that end with this
     process and leave Ctrl-C to it."""
@@ -181,11 +191,7 @@ class OrderedPool:
 
     def __exit__(self, *exc) -> None:
         if self._pool is not None:
-            if exc[0] is None:
-                self._pool.close()
-            else:
-                self._pool.terminate()
-            self._pool.join()
+            _end_pool(self._pool, failed=exc[0] is not None)
             self._pool = None
 
     def submit(self, item) -> None:
@@ -277,11 +283,7 @@ class RoundPool:
 
     def __exit__(self, *exc) -> None:
         if self._pool is not None:
-            if exc[0] is None:
-                self._pool.close()
-            else:
-                self._pool.terminate()
-            self._pool.join()
+            _end_pool(self._pool, failed=exc[0] is not None)
             self._pool = None
 
     def submit(self, item) -> None:
