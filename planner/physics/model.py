@@ -78,7 +78,7 @@ def _mujoco():
         import mujoco
     except ImportError:
         raise ExtraMissingError(
-            "the physics check needs MuJoCo: pip install 'cagegrasp[physics]'"
+            "validate and simulate need MuJoCo: pip install 'cagegrasp[physics]'"
         ) from None
     return mujoco
 
