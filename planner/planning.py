@@ -59,7 +59,7 @@ STATUS_CODES = {"holds": 0, "pruned": 1, "does_not_hold": 2, "failed": 3}
 #: round's last chunk; with ``--jobs`` > 1 the parent samples meanwhile).  Measured with
 #: ``--jobs 2`` on 500 gripper candidates on the torus (``benchmarks/plan_speed.py
 #: --rounds 16 32 64``, README "Figures measured"): 10,196, 10,799 and 11,795 of the 38,000
-#: directions evaluated, the measure's time in the same ratio, and 0.08, 0.27 and 0.95 s of
+#: directions evaluated, the measure's time 21.5, 25.2 and 36.8 s, and 0.08, 0.27 and 0.95 s of
 #: evaluation left after sampling: 16 (with the default ``--top 10``, the first threshold
 #: after one round when most candidates hold).
 PRUNE_ROUND = 16

@@ -287,9 +287,10 @@ class RobustnessResult:
             "min": _finite_or_none(m),
             "all_blocked": bool(self.holds and m is not None and math.isinf(m)),
             "sum_finite": self.sum_finite,
-            "num_blocked": int(self.blocked.sum()),
+            # of a pruned result only a part of the directions is known: no count of them
+            "num_blocked": None if self.pruned else int(self.blocked.sum()),
             "weakest": weakest,
-            "gaps": self.gaps,
+            "gaps": None if self.pruned else self.gaps,
             "profile": [d.to_dict() for d in self.profile],
         }
         out.update(self.stats.to_dict())

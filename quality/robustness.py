@@ -127,12 +127,6 @@ def robustness(
     raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
 
 
-def _force_scale(grasp: Grasp) -> float:
-    """A force scale of the grasp, N: the known wrench and the finite joint limits."""
-    finite = grasp.tau_max[np.isfinite(grasp.tau_max)]
-    return max(1.0, float(np.abs(grasp.known_wrench).max()), float(finite.sum()))
-
-
 def _fast(
     grasp: Grasp, dirs: np.ndarray, deadline: Deadline, stop_below: float | None = None
 ) -> RobustnessResult:

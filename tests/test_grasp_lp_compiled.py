@@ -14,7 +14,6 @@ from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
 from cagegrasp.quality import Finger, Grasp, random_grasp
 from cagegrasp.quality.forces import force_lp_matrices, one_copy_lp
 from cagegrasp.quality.kinematics import kinematic_rows
-from cagegrasp.quality.robustness import _force_scale
 
 _core = pytest.importorskip("cagegrasp.quality._core")
 
@@ -50,7 +49,10 @@ def _check(g: Grasp) -> None:
     _close(out["kin_full"], full)
     _close(out["kin_lo"], kin_lo)
     _close(out["kin_hi"], kin_hi)
-    assert out["force_scale"] == pytest.approx(_force_scale(g), rel=1e-15)
+    # the cap of zeta is a multiple of it: the known wrench and the finite joint limits, N
+    finite = g.tau_max[np.isfinite(g.tau_max)]
+    scale = max(1.0, float(np.abs(g.known_wrench).max()), float(finite.sum()))
+    assert out["force_scale"] == pytest.approx(scale, rel=1e-15)
 
 
 def _multi_joint(rng, g: Grasp) -> Grasp:

@@ -153,6 +153,19 @@ def test_a_fallback_that_fails_is_a_solver_error(monkeypatch):
         robustness(grasp, "paper")
 
 
+def test_an_interrupt_in_the_fallback_is_no_solver_error(monkeypatch):
+    """Ctrl-C (KeyboardInterrupt) while HiGHS solves an LP for the core reaches the caller as
+    it is, not as a failure of the solver (which plan would record against the candidate)."""
+    _forced(monkeypatch, 0)
+
+    def interrupted(self, *args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(HighsFallback, "__call__", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        robustness(square_case("fig1a").grasp, "paper")
+
+
 def test_the_fallback_is_set_and_counted_per_lp():
     lp = _core.DenseLP(np.eye(2), -np.ones(2), np.zeros(2), np.ones(2), np.zeros(2), np.ones(2))
     lp.iteration_limit = 0

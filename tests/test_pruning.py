@@ -69,6 +69,7 @@ def test_stop_below_stops_iff_the_min_is_below(table1, key):
         assert res.bound in [d.value for d in stopped]
         out = res.to_dict()
         assert out["status"] == "pruned" and out["bound"] == res.bound and out["min"] is None
+        assert out["num_blocked"] is None and out["gaps"] is None  # only part of them known
         again = pickle.loads(pickle.dumps(res))  # as from a plan's worker
         assert again.bound == res.bound and again.to_dict() == out
 

@@ -28,6 +28,7 @@ def _both(monkeypatch, grasp, directions="paper"):
     """The compiled measure on the dense simplex, and on HiGHS."""
     monkeypatch.setenv("CAGEGRASP_LP", "compiled")
     fast = robustness(grasp, directions)
+    assert fast.stats.lp_fallbacks == 0  # every LP the dense simplex's own
     monkeypatch.setenv("CAGEGRASP_LP", "highs")
     ref = robustness(grasp, directions)
     assert ref.stats.lp_fallbacks == ref.stats.lp_force + ref.stats.lp_kinematic > 0

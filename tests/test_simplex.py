@@ -301,6 +301,7 @@ def test_lps_with_values_of_1e7_equal_highs():
             continue
         compared += 1
         lp = _core.DenseLP(a, c, cl, cu, rl, ru)
+        lp.relative_primal_tol = True  # as the force LPs have it
         status = _NAMES[lp.solve()]
         assert status == ref.status
         if status == LPStatus.OPTIMAL:
@@ -330,6 +331,8 @@ def test_a_force_lp_at_the_cap_of_zeta_is_feasible_as_highs_says():
             model.set_codes(codes)
             res = model.solve()
             answers[backend, cap] = (res.status, res.value)
+        if backend == "compiled":
+            assert model.fallbacks == 0  # the dense simplex's own answers, not HiGHS's
     for cap in (1e3, 8e7, math.inf):
         assert answers["compiled", cap] == answers["highs", cap]
     assert answers["compiled", 8e7] == (LPStatus.OPTIMAL, pytest.approx(8e7))

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cagegrasp.errors import InputError
-from cagegrasp.planner.physics.model import _mujoco
+from cagegrasp.planner.physics.model import _mujoco, _v
 
 __all__ = [
     "SCENE",
@@ -348,10 +348,6 @@ class GripperScene:
     def geom_label(self, gid: int) -> str:
         """A readable name of a geom (``palm``, ``finger0``, ``pad1``, ``object``, ``table``)."""
         return self.geom_names.get(gid, f"geom {gid}")
-
-
-def _v(a) -> str:
-    return " ".join(f"{float(x):.12g}" for x in np.ravel(a))
 
 
 def _quat(rot: np.ndarray, mujoco) -> np.ndarray:

@@ -267,4 +267,5 @@ def build_model(grasp, settings: dict | None = None) -> GraspModel:
 
 
 def _v(a) -> str:
-    return " ".join(f"{float(x):.12g}" for x in a)
+    """Numbers as MJCF writes them (any shape, flattened)."""
+    return " ".join(f"{float(x):.12g}" for x in np.ravel(a))

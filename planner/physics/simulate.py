@@ -260,6 +260,15 @@ class _Run:
         return seen
 
 
+def _check_protocol(protocol: str, settings: dict) -> None:
+    """A known protocol, and settings that are the scene's or the protocol's."""
+    if protocol not in PROTOCOLS:
+        raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
+    unknown = sorted(set(settings) - set(SCENE) - set(PROTOCOLS[protocol]))
+    if unknown:
+        raise InputError(f"unknown simulation settings: {', '.join(unknown)}")
+
+
 def simulate_task(task, protocol: str = "lift", settings: dict | None = None) -> SimulationOutcome:
     """Simulate one grasp under a protocol (module docstring).
 
@@ -283,11 +292,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     """
     cpu0 = time.process_time()
     settings = settings or {}
-    if protocol not in PROTOCOLS:
-        raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
-    unknown = sorted(set(settings) - set(SCENE) - set(PROTOCOLS[protocol]))
-    if unknown:
-        raise InputError(f"unknown simulation settings: {', '.join(unknown)}")
+    _check_protocol(protocol, settings)
     p = {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}}
     scene = build_scene(task, {k: v for k, v in settings.items() if k in SCENE})
     run = _Run(scene, p)
@@ -473,11 +478,7 @@ def simulate_document(
     """
     from cagegrasp.planner.workers import map_in_processes
 
-    if protocol not in PROTOCOLS:
-        raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
-    unknown = sorted(set(settings or {}) - set(SCENE) - set(PROTOCOLS[protocol]))
-    if unknown:
-        raise InputError(f"unknown simulation settings: {', '.join(unknown)}")
+    _check_protocol(protocol, settings or {})
     check_gripper_document(doc)
     _mujoco()  # the extra, before any work
     for r in ranks:

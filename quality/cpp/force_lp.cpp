@@ -33,6 +33,8 @@ ForceLP::ForceLP(int copies, int nw, int nb, int nt, int r, const double* a, con
       changed_rows_(nw),
       rows_(nw),
       changed_values_(nw) {
+  // its values reach the cap of zeta (1e7 N and more): feasibility relative to them
+  lp_.options.relative_primal_tol = true;
   // the tangential rows as built: every code FREE
   for (int c = 0; c < copies; ++c) {
     zeta_lo_[c] = col_lo[zeta_col(c)];

@@ -135,7 +135,7 @@ double Measure::lower_end(const std::vector<int>& states, double cap, bool at_re
 bool Measure::segment_covers(const SearchOutcome& out) {
   // a holding mode's solution at rest and the winner's optimum span a segment of solutions
   // of the rows that do not depend on the mode; where both modes admit a common point of it
-  // their intervals of zeta join (robustness.py, _segment_covers)
+  // their intervals of zeta join (robustness.py's docstring, step 4a)
   if (!std::isfinite(out.value)) return false;
   const std::vector<double> t1(out.forces.begin(), out.forces.begin() + nt_rows_);
   const auto w_codes = codes(out.states);
@@ -164,7 +164,8 @@ bool Measure::segment_covers(const SearchOutcome& out) {
 }
 
 double Measure::sweep(double lo_w, double value, double& cap) {
-  // how far from 0 the modes' intervals reach without a gap (robustness.py, _sweep)
+  // how far from 0 the modes' intervals reach without a gap (robustness.py's docstring,
+  // steps 4b-4d)
   const double joined = lo_w - s_.gap_tol * std::max(1.0, std::fabs(lo_w));
   WrenchCuts* cuts = cuts_.get();
   if (!pool_.empty()) {

@@ -1,8 +1,8 @@
 // The robustness measure of one grasp over its directions (paper eqs. 12-13) in compiled
-// code: the direction loop of quality/robustness.py (_fast_with) with its holding test, its
-// gap check (the holding modes known, the segment test, the sweep) and its four force
-// models, on the compiled search (search.hpp).  The steps, their order and their tolerances
-// follow robustness.py one for one; tests/test_search_compiled.py holds the two equal.
+// code: the direction loop that quality/robustness.py's module docstring describes, with its
+// holding test, its gap check (the holding modes known, the segment test, the sweep) and its
+// four force models, on the compiled search (search.hpp).  Built step for step against a
+// Python twin that went with issue 23; the tests hold it to the literal enumeration.
 #pragma once
 
 #include <limits>

@@ -176,7 +176,10 @@ PYBIND11_MODULE(_core, m) {
           [](DenseLP& lp, double v) { lp.options.dual_tol = v; })
       .def_property(
           "iteration_limit", [](const DenseLP& lp) { return lp.options.iteration_limit; },
-          [](DenseLP& lp, int v) { lp.options.iteration_limit = v; });
+          [](DenseLP& lp, int v) { lp.options.iteration_limit = v; })
+      .def_property(
+          "relative_primal_tol", [](const DenseLP& lp) { return lp.options.relative_primal_tol; },
+          [](DenseLP& lp, bool v) { lp.options.relative_primal_tol = v; });
 
   bind_force_lp(m);
   bind_cuts(m);

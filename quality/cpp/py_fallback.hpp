@@ -79,6 +79,9 @@ inline LPAnswer call(const py::object& fn, const DenseLP& lp) {
     answer.ray = values_of(t[3], "ray");
     return answer;
   } catch (py::error_already_set& e) {
+    // KeyboardInterrupt, SystemExit and the like are no failure of the solver: they go on
+    // to the caller as they are (pybind11 restores them when the call returns)
+    if (!e.matches(PyExc_Exception)) throw;
     // the message while the GIL is held; the Python error is dropped with e, here
     std::string type = "Exception";
     try {

@@ -675,20 +675,22 @@ std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* 
   out.value = force.value();
   out.basis = std::make_shared<const Basis>(force.lp().snapshot());
   std::vector<double> x = force.lp().col_values();
-  if (out.value >= cap * (1.0 - settings.upper_bound_rtol)) {
-    // at the cap the optimum is a whole face: its least-force point
-    std::vector<double> least;
-    if (force.least_force(out.value, least)) x = least;
-  }
-  auto g = std::make_shared<std::vector<double>>(static_cast<std::size_t>(force.copies()) * m_ * nt_);
-  force.tangential_forces(x.data(), g->data());
-  out.g = g;
   // the scale of the LP's tolerances (simplex.hpp: relative to the largest value), which
   // the membership tests of these forces must follow: at the cap of zeta the values are
   // 1e7 and more, the LP's rounding 1e-9 of that, and an absolute test would exclude
   // forces that the children's LPs still admit, returning the same forces forever
-  out.scale = 1.0;
-  for (double v : x) out.scale = std::max(out.scale, std::fabs(v));
+  out.scale = force.lp().value_scale();
+  if (out.value >= cap * (1.0 - settings.upper_bound_rtol)) {
+    // at the cap the optimum is a whole face: its least-force point
+    std::vector<double> least;
+    if (force.least_force(out.value, least)) {
+      x = least;
+      out.scale = force.lp().value_scale();
+    }
+  }
+  auto g = std::make_shared<std::vector<double>>(static_cast<std::size_t>(force.copies()) * m_ * nt_);
+  force.tangential_forces(x.data(), g->data());
+  out.g = g;
   return out;
 }
 
@@ -748,7 +750,7 @@ void ModeSearch::check_deadline() const {
 
 namespace {
 
-// Python's heap key: (0, depth, -bound, needs_lp, counter) for a node that may reach the
+// The heap key: (0, depth, -bound, needs_lp, counter) for a node that may reach the
 // target, else (1, 0, -bound, needs_lp, depth, counter); compared lexicographically.
 struct Key {
   int group, k1;

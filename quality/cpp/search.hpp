@@ -1,5 +1,5 @@
-// Branch and bound over displacement modes: the compiled twin of quality/search.py
-// (ModeSearch), whose module docstring explains the method.  In short: a node restricts
+// Branch and bound over displacement modes; quality/search.py's module docstring explains
+// the method (and passes the settings).  In short: a node restricts
 // each contact to a domain (whether b = 0 is allowed, and per tangent a set of slip signs);
 // its force LP, with each tangential row given the loosest constraint of the domain, bounds
 // every mode of the node; a node whose optimal forces some feasible mode of it admits is a
@@ -7,9 +7,10 @@
 // best bound first, each warm started from its parent's basis; kinematic queries and the
 // realisations are cached per grasp; the cuts of earlier LPs bound nodes before their LPs.
 //
-// The steps, their order and their tolerances follow search.py one for one, so that the two
-// give the same answers (their node counts differ where degenerate LPs have other optimal
-// vertices); tests/test_search_compiled.py holds them equal.
+// It was built step for step against a Python twin, which went with issue 23; the tests hold
+// it to the literal enumeration (tests/test_fast_vs_enumerate.py and others) and to itself
+// with every LP on HiGHS (tests/test_search_compiled.py: the same answers, node counts that
+// differ where degenerate LPs have other optimal vertices).
 #pragma once
 
 #include <cstdint>

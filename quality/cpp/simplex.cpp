@@ -491,15 +491,20 @@ void DenseLP::pivot(int r, int q, const double* alpha_q) {
   ++since_refactor_;
 }
 
-double DenseLP::primal_tolerance() const {
-  // relative to the largest value: a row of terms of 1e7 N (at the cap of zeta) carries
-  // rounding of 1e-9 N, which an absolute 1e-9 would call infeasible
+double DenseLP::value_scale() const {
   double scale = 1.0;
   for (double v : x_) {
     const double a = std::fabs(v);
     if (a > scale && a < kInf) scale = a;
   }
-  return options.primal_tol * scale;
+  return scale;
+}
+
+double DenseLP::primal_tolerance() const {
+  // relative to the largest value where asked: a force LP's row of terms of 1e7 N (at the cap
+  // of zeta) carries rounding of 1e-9 N, which an absolute 1e-9 would call infeasible; the
+  // kinematic LPs stay absolute (their rows >= 1 normalise a slip, whatever the witness's size)
+  return options.relative_primal_tol ? options.primal_tol * value_scale() : options.primal_tol;
 }
 
 bool DenseLP::primal_feasible() const {

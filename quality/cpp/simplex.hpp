@@ -51,7 +51,10 @@ enum class LPStatus : int { Optimal = 0, Infeasible = 1, Unbounded = 2, NotSolve
 enum VarStatus : std::int8_t { kBasic = 0, kAtLower = 1, kAtUpper = 2, kAtZero = 3 };
 
 struct SimplexOptions {
-  double primal_tol = 1e-9;     // feasibility of a bound, relative to max(1, largest |value|)
+  double primal_tol = 1e-9;     // feasibility of a bound (absolute, in the units of the row)
+  // primal_tol times max(1, the largest |value| of the current solution) instead: for LPs
+  // whose values span many orders (the force LPs at the cap of zeta)
+  bool relative_primal_tol = false;
   double dual_tol = 1e-9;       // optimality of a reduced cost
   double pivot_tol = 1e-9;      // smallest |alpha| accepted as a pivot
   int iteration_limit = 20000;  // per solve; past it the status is NotSolved
@@ -136,6 +139,7 @@ class DenseLP {
   bool has_dual_ray() const { return !ray_.empty(); }
   const std::vector<double>& dual_ray() const { return ray_; }  // over the rows, m
   int iterations() const { return iterations_; }  // of the last solve
+  double value_scale() const;  // max(1, the largest finite |value| of columns and rows)
   long total_iterations() const { return total_iterations_; }
   SimplexOptions options;
 
@@ -152,7 +156,7 @@ class DenseLP {
   void pivot(int r, int q, const double* alpha_q);
   double nonbasic_value(int j) const;
   void place_nonbasic(int j);  // status and value at a bound of j
-  double primal_tolerance() const;  // primal_tol times max(1, the largest |value|)
+  double primal_tolerance() const;  // options.primal_tol, scaled by value_scale() if asked
   bool primal_feasible() const;
   bool dual_feasible_or_flip();  // flips boxed nonbasics of the wrong sign
   bool dual_feasible_check() const;
