@@ -159,7 +159,23 @@ def _check_jobs(jobs: int) -> int:
     return jobs
 
 
-class OrderedPool:
+class _PoolOwner:
+    """A context manager owning a worker pool in ``self._pool`` (started on first use, or
+    never): on leaving, its workers finish their work, or stop at once after an exception
+    (Ctrl-C included), and are waited for."""
+
+    _pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            _end_pool(self._pool, failed=exc[0] is not None)
+            self._pool = None
+
+
+class OrderedPool(_PoolOwner):
     """Items given one at a time, ``func`` of each in ``jobs`` worker processes (or here, when
     ``jobs <= 1``), the results in the order given.
 
@@ -185,14 +201,6 @@ class OrderedPool:
         self._futures: list = []  # (AsyncResult, chunk length)
         self._pool = None
         self.count = 0
-
-    def __enter__(self) -> OrderedPool:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            _end_pool(self._pool, failed=exc[0] is not None)
-            self._pool = None
 
     def submit(self, item) -> None:
         """Queue ``item``; with workers, a full chunk goes out at once."""
@@ -230,7 +238,7 @@ class OrderedPool:
         return out
 
 
-class RoundPool:
+class RoundPool(_PoolOwner):
     """Items given one at a time and evaluated in rounds, each round told what the rounds
     before it found: ``func(item, context)`` in ``jobs`` worker processes (or here, when
     ``jobs <= 1``), the results in the order given.
@@ -277,14 +285,6 @@ class RoundPool:
         self._done: list = []  # every result in, in order
         self._last: list = []  # the results of the round before the next one to send
         self._pool = None
-
-    def __enter__(self) -> RoundPool:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            _end_pool(self._pool, failed=exc[0] is not None)
-            self._pool = None
 
     def submit(self, item) -> None:
         """Queue ``item``; a round that is full goes out if the one before it is in."""

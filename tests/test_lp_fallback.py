@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from lp_cases import kinematic_like_lp
 from test_simplex import _random_lp
 
 import cagegrasp.quality.lp as lp_module
@@ -285,11 +286,8 @@ def test_rays_from_highs_are_the_kinematic_certificates():
     rng = np.random.default_rng(8)
     proved = 0
     for _ in range(300):
-        m, n = int(rng.integers(2, 14)), int(rng.integers(1, 6))
-        a = np.round(rng.normal(size=(m, n)) * 2) / 2
-        lo = np.where(rng.random(m) < 0.5, rng.choice([0.0, 1.0], size=m), -np.inf)
-        hi = np.where(rng.random(m) < 0.5, np.maximum(lo, 0.0), np.inf)
-        free = np.full(n, np.inf)
+        a, lo, hi, free = kinematic_like_lp(rng)
+        n = a.shape[1]
         dense, forced, _ = _pair(a, np.zeros(n), -free, free, lo, hi)
         status = dense.solve()
         assert forced.solve() == status

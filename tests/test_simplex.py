@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from lp_cases import kinematic_like_lp
 
 from cagegrasp.errors import SolverError
 from cagegrasp.quality import _core, random_grasp, robustness
@@ -160,11 +161,8 @@ def test_infeasible_lps_come_with_a_certificate():
     rng = np.random.default_rng(8)
     proved = 0
     for _ in range(400):
-        m, n = int(rng.integers(2, 14)), int(rng.integers(1, 6))
-        a = np.round(rng.normal(size=(m, n)) * 2) / 2
-        lo = np.where(rng.random(m) < 0.5, rng.choice([0.0, 1.0], size=m), -np.inf)
-        hi = np.where(rng.random(m) < 0.5, np.maximum(lo, 0.0), np.inf)
-        free = np.full(n, np.inf)
+        a, lo, hi, free = kinematic_like_lp(rng)
+        n = a.shape[1]
         lp = _core.DenseLP(a, np.zeros(n), -free, free, lo, hi)
         status = lp.solve()
         assert _NAMES[status] == solve_dense(np.zeros(n), a, lo, hi, -free, free).status
