@@ -301,8 +301,10 @@ def run_suite(
             client = _connect(distributed, scheduler)
         else:
             # the worker processes log at INFO to the stderr they inherit ("Received
-            # 'close-stream' ..." when the suite is stopped): errors only, as here
-            os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "error")
+            # 'close-stream' ..." when the suite is stopped), and at ERROR, with a traceback,
+            # a heartbeat that meets the scheduler already gone after a signal: critical only
+            # (a task's failure comes back through its future; a lost worker as WorkerLost)
+            os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "critical")
             cluster = distributed.LocalCluster(
                 n_workers=workers,
                 threads_per_worker=1,
