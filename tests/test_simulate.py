@@ -25,6 +25,8 @@ from cagegrasp.planner.document import load_document  # noqa: E402
 from cagegrasp.planner.physics.gripper_scene import task_from_document  # noqa: E402
 from cagegrasp.planner.physics.simulate import (  # noqa: E402
     CAUSES,
+    PULL_DIRECTIONS,
+    SHAKE,
     simulate_document,
     simulate_task,
 )
@@ -81,6 +83,82 @@ def test_friction_threshold_bracketed(box_doc):
     assert high.rise_m > 0.19
 
 
+def _pull_kinds(task) -> dict:
+    """Per pull direction of the pinch: ``closing`` (along the closing axis), ``up``,
+    ``down`` or ``side`` (horizontal, along the pads)."""
+    closing = (task.object_pose[:3, :3] @ task.pose[:3, :3])[:, 1]
+    kinds = {}
+    for name, u in PULL_DIRECTIONS.items():
+        u = np.asarray(u)
+        if abs(u @ closing) > 0.99:
+            kinds[name] = "closing"
+        elif abs(u[2]) > 0.99:
+            kinds[name] = "up" if u[2] > 0 else "down"
+        else:
+            kinds[name] = "side"
+    return kinds
+
+
+def test_tug_break_away_forces_are_the_friction_limits(box_doc):
+    """Pulls on a box pinched through its COM at mu 0.05 (friction capacity 2 mu tau = 7 N):
+    down it breaks away at 2 mu tau - m g, up at 2 mu tau + m g, sideways along the pads at
+    sqrt((2 mu tau)^2 - (m g)^2); along the closing axis the pads hold to the cap.  The
+    simulation reads each 1-10 % past the exact value (the onset of the slide)."""
+    doc = load_document(str(box_doc))
+    task = _pinch(doc, 0.05)
+    out = simulate_task(task, "tug")
+    weight, capacity = doc.mass * G, 2 * 0.05 * doc.hand.tau_max
+    exact = {
+        "down": capacity - weight,
+        "up": capacity + weight,
+        "side": np.sqrt(capacity**2 - weight**2),
+    }
+    kinds = _pull_kinds(task)
+    assert sorted(kinds.values()) == ["closing", "closing", "down", "side", "side", "up"]
+    for pull in out.pulls:
+        kind = kinds[pull["direction"]]
+        if kind == "closing":
+            assert pull["broke_at_N"] is None
+        else:
+            assert exact[kind] <= pull["broke_at_N"] <= 1.1 * exact[kind], pull
+    assert out.success  # every pull held 1 g x mass
+    assert out.disturbance_N == min(p["broke_at_N"] for p in out.pulls if p["broke_at_N"])
+    assert out.disturbance_capped is False
+    assert out.sim_time_s > 5.7  # the pulls' time counts
+
+
+def test_tug_at_mu_half_holds_to_the_cap_and_low_friction_tugs_out(box_doc):
+    doc = load_document(str(box_doc))
+    weight = doc.mass * G
+    strong = simulate_task(_pinch(doc, 0.5), "tug")
+    assert strong.success and strong.disturbance_capped
+    assert strong.disturbance_N == pytest.approx(10.0 * weight)
+    assert all(p["broke_at_N"] is None for p in strong.pulls)
+    # mu 0.03: lifts (2 mu tau = 4.2 N > m g = 2.35 N), but a 1 g pull down needs 4.7 N
+    weak = simulate_task(_pinch(doc, 0.03), "tug")
+    assert (weak.phase, weak.cause) == ("tug", "tugged_out")
+    assert weak.disturbance_N < weight and "along" in weak.reason
+    # a grasp that fails before the pulls held no pull
+    missed = simulate_task(_pinch(doc, 0.5, shift=(0.08, 0.0, 0.0)), "tug")
+    assert missed.cause == "missed" and missed.disturbance_N == 0.0 and missed.pulls is None
+
+
+def test_shake_threshold_bracketed(box_doc):
+    """The vertical shake's peak acceleration a = A (2 pi f)^2 = 3.2 m/s^2 adds to g: the
+    pinch through the COM holds it when 2 mu tau > m (g + a), mu > 0.0222."""
+    doc = load_document(str(box_doc))
+    p = SHAKE
+    a = p["shake_amplitude_m"] * (2 * np.pi * p["shake_hz"]) ** 2
+    threshold = doc.mass * (G + a) / (2 * doc.hand.tau_max)
+    low = simulate_task(_pinch(doc, 0.9 * threshold), "shake")
+    assert (low.phase, low.cause) == ("shake", "shaken_out")
+    assert "along z" in low.reason and 4.0 < low.shake_survived_s < 6.0
+    high = simulate_task(_pinch(doc, 1.15 * threshold), "shake")
+    assert high.success, high.reason
+    assert high.shake_survived_s == pytest.approx(3 * p["shake_s"])
+    assert high.disturbance_N is None and high.pulls is None
+
+
 def test_pads_beside_the_object_miss(box_doc):
     doc = load_document(str(box_doc))
     out = simulate_task(_pinch(doc, 0.5, shift=(0.08, 0.0, 0.0)))  # past the 5 cm half-length
@@ -126,6 +204,7 @@ def test_cli_json_and_output_document(box_doc, tmp_path, capsys):
     assert [x["rank"] for x in lines] == [1, 2]
     keys = {"protocol", "rank", "success", "phase", "cause", "reason", "slip_m"}
     keys |= {"rotation_rad", "rise_m", "squeeze_N", "geometry", "sim_time_s", "cpu_time_s"}
+    keys |= {"disturbance_N", "disturbance_capped", "pulls", "shake_survived_s"}
     assert set(lines[0]) == keys
     saved = json.loads(out_path.read_text())
     sims = [g.get("simulation") for g in saved["grasps"]]
@@ -187,7 +266,7 @@ def test_missing_extra_names_it(box_doc, monkeypatch, capsys):
 def test_unknown_protocol_and_setting(box_doc):
     doc = load_document(str(box_doc))
     with pytest.raises(InputError, match="unknown protocol"):
-        simulate_document(doc, [1], protocol="shake")
+        simulate_document(doc, [1], protocol="wiggle")
     with pytest.raises(InputError, match="unknown simulation settings: lift_cm"):
         simulate_document(doc, [1], settings={"lift_cm": 20})
 
@@ -225,3 +304,14 @@ def test_vhacd_mesh_as_its_parts(tmp_path):
     assert np.allclose(allv.max(axis=0), hi, atol=2e-3)
     (out,) = simulate_document(doc, [1])
     assert out.success, out.reason
+
+
+def test_cli_tug_table_and_section(box_doc, tmp_path, capsys):
+    out_path = tmp_path / "tug.json"
+    argv = ["simulate", str(box_doc), "--rank", "1", "--protocol", "tug", "--quiet"]
+    assert main([*argv, "-o", str(out_path)]) == 0
+    text = capsys.readouterr().out
+    assert "held 1 g pulls" in text and "pull held [N]" in text
+    sim = json.loads(out_path.read_text())["grasps"][0]["simulation"]
+    assert sim["protocol"] == "tug" and sim["settings"]["protocol"]["tug_g"] == 1.0
+    assert len(sim["outcome"]["pulls"]) == 6

@@ -235,26 +235,37 @@ def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
     """The table of ``simulate``: per grasp its document entry and its outcome (a
     :meth:`~cagegrasp.planner.physics.simulate.SimulationOutcome.to_dict`)."""
     ok = sum(1 for _, o in rows if o["success"])
-    lines = [f"{title}: {ok} of {len(rows)} grasps lifted and held (MuJoCo)"]
+    tug = any(o.get("disturbance_N") is not None for _, o in rows)
+    shake = any(o.get("shake_survived_s") is not None for _, o in rows)
+    done = "lifted and held" + (", held 1 g pulls" if tug else "") + (", shaken" if shake else "")
+    lines = [f"{title}: {ok} of {len(rows)} grasps {done} (MuJoCo)"]
     cells = []
     for g, o in rows:
         mm = "-" if o["slip_m"] is None else f"{o['slip_m'] * 1e3:.2f}"
         deg = "-" if o["rotation_rad"] is None else f"{math.degrees(o['rotation_rad']):.2f}"
-        verdict = "lifted" if o["success"] else f"{o['cause']} ({o['phase']})"
-        cells.append(
-            [
-                str(g["rank"]),
-                "yes" if g.get("holds") else "no",
-                fmt(g.get("min"), 0).strip() if g.get("holds") else "-",
-                verdict,
-                mm,
-                deg,
-                f"{o['cpu_time_s']:.2f}",
-                o["reason"] or "",
-            ]
-        )
-    header = ["rank", "holds", "min z [N]", "outcome", "slip [mm]", "turn [deg]", "cpu [s]"]
-    layout = [(">", 5), ("<", 6, "  "), (">", 10), ("<", 8, "  "), (">", 10), (">", 11), (">", 8)]
+        verdict = "success" if o["success"] else f"{o['cause']} ({o['phase']})"
+        row = [
+            str(g["rank"]),
+            "yes" if g.get("holds") else "no",
+            fmt(g.get("min"), 0).strip() if g.get("holds") else "-",
+            verdict,
+            mm,
+            deg,
+        ]
+        if tug:
+            f = o.get("disturbance_N")
+            row.append(
+                "-" if f is None else (">=" if o.get("disturbance_capped") else "") + f"{f:.2f}"
+            )
+        row += [f"{o['cpu_time_s']:.2f}", o["reason"] or ""]
+        cells.append(row)
+    header = ["rank", "holds", "min z [N]", "outcome", "slip [mm]", "turn [deg]"]
+    layout = [(">", 5), ("<", 6, "  "), (">", 10), ("<", 8, "  "), (">", 10), (">", 11)]
+    if tug:
+        header.append("pull held [N]")
+        layout.append((">", 14))
+    header.append("cpu [s]")
+    layout.append((">", 8))
     lines += table(header, cells, layout)
     notes = sorted({o["geometry"] for _, o in rows})
     lines += [f"  object: {n}" for n in notes]

@@ -425,8 +425,10 @@ def _simulate(sub) -> None:
         help="execute planned gripper grasps in MuJoCo: approach, close, lift, hold",
         description="Simulate each grasp of a parallel-gripper document as a robot executes "
         "it (MuJoCo, the 'physics' extra): approach from the pre-grasp, close at the force "
-        "limit, lift 20 cm, hold 1 s; success, the phase and cause of a failure, slip and "
-        "rotation in the grip (README, 'Simulated execution').",
+        "limit, lift 20 cm, hold 1 s (protocol lift); then pull on the object along +-x, "
+        "+-y, +-z up to 10 g x mass (tug: the largest pull held in every direction) or shake "
+        "it +-2 cm at 2 Hz along x, y, z (shake); success, the phase and cause of a failure, "
+        "slip and rotation in the grip (README, 'Simulated execution').",
     )
     si.add_argument("grasps", metavar="GRASPS.json", help="a document written by 'plan -o'")
     which = si.add_mutually_exclusive_group()
@@ -434,7 +436,11 @@ def _simulate(sub) -> None:
     which.add_argument("--top", type=_count, metavar="K", help="the first K grasps")
     which.add_argument("--all", action="store_true", help="every grasp of the document")
     si.add_argument(
-        "--protocol", choices=("lift",), default="lift", help="what is simulated (lift)"
+        "--protocol",
+        choices=("lift", "tug", "shake"),
+        default="lift",
+        help="what is simulated: lift (pick and hold), tug (then pulls of up to 10 g x mass "
+        "along +-x, +-y, +-z; success at 1 g), shake (then +-2 cm at 2 Hz along x, y, z)",
     )
     si.add_argument(
         "--jobs",

@@ -28,6 +28,28 @@ Success: through the hold, both fingers touch the object, its COM stays within
 ``slip_limit_m`` in the gripper frame, and it has risen more than ``rise_fraction`` of the
 lift.  MuJoCo is deterministic given the model: the same document gives the same outcome
 (no randomness in the protocol).
+
+Protocol ``tug`` (:data:`TUG`): the lift, then **pulls** on the held object (the disturbance
+tests of the field: GraspDataGen's tug at 1 g x mass, DexGraspBench's forces along +-x, +-y,
++-z).  From the state at the end of the hold, once per direction of :data:`PULL_DIRECTIONS`
+(world frame, ``z`` up; gravity still acts), a force on the object's COM ramped linearly from 0
+to ``tug_max_g`` x m g over ``tug_ramp_s``; the pull **breaks away** as soon as the object
+moves faster than ``tug_slip_speed_m_s`` or turns faster than ``tug_turn_speed_rad_s`` in the
+gripper frame (a slide or a roll has begun: the force is read 2-3 % past its onset), has moved
+more than ``tug_slip_m`` or turned more than ``tug_turn_rad`` since the pull began, or a
+finger lost the object (``lost_s``).  Each pull starts again from the
+same state (the pulls are independent, and their order does not matter).  The continuous
+outcome: ``disturbance_N``, the smallest break-away force over the six directions (the
+largest disturbance survived in every direction; ``tug_max_g`` x m g when none broke away,
+``disturbance_capped``), and per direction in ``pulls``.  Success: the lift succeeded and every
+pull held at least ``tug_g`` x m g (else ``tugged_out``, phase ``tug``).  A grasp that failed
+before the pulls has ``disturbance_N`` 0.
+
+Protocol ``shake`` (:data:`SHAKE`): the lift, then the hand **shaken** along world ``x``,
+``y``, ``z`` in turn, ``shake_amplitude_m`` at ``shake_hz`` for ``shake_s`` per axis (faded in
+over ``shake_fade_s``: a sine that starts at full speed would jerk), with the lift's checks
+(slip, rotation, contact); failing them is ``shaken_out`` (phase ``shake``).  ``shake_survived_s``
+is how long the object stayed in the grip (``3 shake_s`` when it did throughout).
 """
 
 from __future__ import annotations
@@ -52,6 +74,9 @@ __all__ = [
     "CAUSES",
     "LIFT",
     "PROTOCOLS",
+    "PULL_DIRECTIONS",
+    "SHAKE",
+    "TUG",
     "SimulationOutcome",
     "simulate_document",
     "simulate_task",
@@ -96,8 +121,56 @@ LIFT = {
     "chunk_steps": 10,
 }
 
+#: Directions of the pulls of ``tug``, world frame (``z`` up, against gravity).
+PULL_DIRECTIONS = {
+    "+x": (1.0, 0.0, 0.0),
+    "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0),
+    "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0),
+    "-z": (0.0, 0.0, -1.0),
+}
+
+#: Settings of the ``tug`` protocol: the lift's, then the pulls.
+TUG = {
+    **LIFT,
+    # g x mass: the pull a grasp must hold in every direction to succeed (GraspDataGen's
+    # tug test pulls with 1 g x mass)
+    "tug_g": 1.0,
+    # g x mass: the largest pull, the cap of the continuous outcome (a Franka hand at 70 N
+    # and mu 0.5 holds a 0.24 kg box through its COM up to 30 g: past 10 g the disturbance
+    # is not one a robot's carry makes)
+    "tug_max_g": 10.0,
+    # s: from 0 to the largest pull, linear: 2.5 g/s, slow against the servos' and the
+    # contacts' time constants (a few ms), so the pull is quasi-static
+    "tug_ramp_s": 4.0,
+    # m/s and rad/s: the object moving this fast in the gripper frame (over a chunk of 10
+    # ms) has broken away: the contacts' elastic give grows with the pull at under 0.1 mm/s;
+    # an object sliding away passes 5 mm/s within 20-30 ms of the onset (the 0.24 kg box at
+    # 2.5 g/s: read 2-3 % past the break-away force)
+    "tug_slip_speed_m_s": 0.005,
+    "tug_turn_speed_rad_s": 0.1,
+    # m and rad: a backstop, the COM moved or the object turned this much in the gripper
+    # frame since the pull began (the pads' elastic give is 0.04-0.2 mm)
+    "tug_slip_m": 0.002,
+    "tug_turn_rad": 0.05,
+}
+
+#: Settings of the ``shake`` protocol: the lift's, then the shake.
+SHAKE = {
+    **LIFT,
+    # m and Hz: +-2 cm at 2 Hz, a peak acceleration of 3.2 m/s^2 (a third of g) and speed of
+    # 0.25 m/s: a brisk carry (the shake of the project's notes on execution simulation)
+    "shake_amplitude_m": 0.02,
+    "shake_hz": 2.0,
+    # s per axis, x then y then z (4 periods each)
+    "shake_s": 2.0,
+    # s: the amplitude faded in (minimum jerk) at the start of each axis
+    "shake_fade_s": 0.25,
+}
+
 #: The protocols ``simulate`` offers.
-PROTOCOLS = {"lift": LIFT}
+PROTOCOLS = {"lift": LIFT, "tug": TUG, "shake": SHAKE}
 
 #: Failure causes, with the phase each belongs to.
 CAUSES = {
@@ -107,6 +180,8 @@ CAUSES = {
     "squeezed_out": "close",
     "slipped": "lift or hold",
     "rotated_out": "lift or hold",
+    "tugged_out": "tug",
+    "shaken_out": "shake",
 }
 
 
@@ -119,7 +194,8 @@ class SimulationOutcome:
     rank : int
     success : bool
     phase : str or None
-        Where it failed: ``start``, ``approach``, ``close``, ``lift`` or ``hold``.
+        Where it failed: ``start``, ``approach``, ``close``, ``lift``, ``hold``, ``tug`` or
+        ``shake``.
     cause : str or None
         One of :data:`CAUSES`.
     reason : str or None
@@ -139,6 +215,18 @@ class SimulationOutcome:
         Simulated time, s.
     cpu_time_s : float
         CPU time of the simulation (this process), s.
+    disturbance_N : float or None
+        ``tug``: the largest pull the grasp held in every direction, N (the smallest
+        break-away force of :attr:`pulls`; 0 when the grasp failed before the pulls).
+        ``None`` for the other protocols.
+    disturbance_capped : bool or None
+        ``tug``: no pull broke away up to ``tug_max_g`` x m g (:attr:`disturbance_N` is
+        then that cap, a lower bound).
+    pulls : list of dict or None
+        ``tug``: per direction of :data:`PULL_DIRECTIONS`, ``{"direction": "+x",
+        "broke_at_N": float or None}`` (``None``: held up to the cap).
+    shake_survived_s : float or None
+        ``shake``: how long the object stayed in the grip while shaken, s.
     """
 
     rank: int
@@ -153,6 +241,10 @@ class SimulationOutcome:
     geometry: str
     sim_time_s: float
     cpu_time_s: float
+    disturbance_N: float | None = None
+    disturbance_capped: bool | None = None
+    pulls: list | None = None
+    shake_survived_s: float | None = None
 
     def to_dict(self, timings: bool = True) -> dict:
         """JSON form; ``timings=False`` leaves out ``cpu_time_s`` (a document holds no
@@ -185,6 +277,7 @@ class _Run:
         self.hand_target = np.zeros(3)  # mount set-point, relative to the pre-grasp
         self.finger_target = 0.0
         self.force = np.zeros(6)
+        self.steps = 0  # steps simulated (the pulls of tug start again from one state)
 
     # -- stepping -----------------------------------------------------------------------------
     def run(self, seconds: float, setpoints=None, check=None):
@@ -200,6 +293,7 @@ class _Run:
             self.d.ctrl[0:3] = self.hand_target
             self.d.ctrl[3] = self.d.ctrl[4] = self.finger_target
             self.mujoco.mj_step(self.m, self.d)
+            self.steps += 1
             if check is not None and (k + 1) % chunk == 0:
                 failure = check()
                 if failure is not None:
@@ -276,7 +370,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     ----------
     task : cagegrasp.planner.physics.gripper_scene.GripperTask
     protocol : str
-        ``"lift"``.
+        One of :data:`PROTOCOLS`: ``"lift"``, ``"tug"`` or ``"shake"``.
     settings : dict, optional
         Overrides of :data:`~cagegrasp.planner.physics.gripper_scene.SCENE` and of the
         protocol's settings.
@@ -293,12 +387,14 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     cpu0 = time.process_time()
     settings = settings or {}
     _check_protocol(protocol, settings)
-    p = {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}}
+    p = {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in PROTOCOLS[protocol]}}
     scene = build_scene(task, {k: v for k, v in settings.items() if k in SCENE})
     run = _Run(scene, p)
     mj = run.mujoco
     geometry = task.geometry.note
     result = {"slip_m": None, "rotation_rad": None, "rise_m": None, "squeeze_N": None}
+    if protocol == "tug":
+        result["disturbance_N"] = 0.0  # until the pulls say otherwise
 
     def done(phase=None, cause=None, reason=None):
         return SimulationOutcome(
@@ -308,7 +404,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
             cause=cause,
             reason=reason,
             geometry=geometry,
-            sim_time_s=round(float(run.d.time), 6),
+            sim_time_s=round(run.steps * run.m.opt.timestep, 6),
             cpu_time_s=time.process_time() - cpu0,
             **result,
         )
@@ -443,7 +539,110 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
             f"the object rose {result['rise_m'] * 1e3:.0f} mm of the "
             f"{p['lift_m'] * 1e3:.0f} mm lift",
         )
+    if protocol == "tug":
+        weight = task.mass * float(np.linalg.norm(task.gravity))
+        failure = _tug(run, weight, result)
+        return done(*failure) if failure is not None else done()
+    if protocol == "shake":
+        failure = _shake(run, slipping, result)
+        pos, _ = run.object_pose()
+        result.update(slip_m=worst["slip"], rotation_rad=worst["rot"])
+        result["rise_m"] = float((pos - p0) @ up)
+        if failure is not None:
+            return done("shake", "shaken_out", failure[1])
     return done()
+
+
+def _tug(run: _Run, weight: float, result: dict):
+    """The pulls of ``tug`` (module docstring) from the state the run is in; fills
+    ``result``'s ``disturbance_N``, ``disturbance_capped`` and ``pulls``.  Returns
+    ``(phase, cause, reason)`` when a pull broke away under ``tug_g`` x m g, else ``None``."""
+    mj, p = run.mujoco, run.p
+    body = run.scene.object_body
+    cap = p["tug_max_g"] * weight
+    rate = cap / p["tug_ramp_s"]
+    lost_chunks = p["lost_s"] / (p["chunk_steps"] * run.m.opt.timestep)
+    start = mj.MjData(run.m)
+    mj.mj_copyData(start, run.m, run.d)
+    pulls = []
+    for name, direction in PULL_DIRECTIONS.items():
+        mj.mj_copyData(run.d, run.m, start)
+        rel_p0, rel_r0 = run.relative_pose()
+        u = np.asarray(direction)
+        state = {"force": 0.0, "apart": 0, "pose": (rel_p0, rel_r0)}
+        chunk_s = p["chunk_steps"] * run.m.opt.timestep
+
+        def pull(t, u=u, state=state):
+            state["force"] = rate * t
+            run.d.xfrc_applied[body, :3] = u * state["force"]
+
+        def broke(rel_p0=rel_p0, rel_r0=rel_r0, state=state, chunk_s=chunk_s):
+            rp, rr = run.relative_pose()
+            last_p, last_r = state["pose"]
+            state["pose"] = (rp, rr)
+            lost = not all(run.touching())
+            state["apart"] = state["apart"] + 1 if lost else 0
+            if (
+                float(np.linalg.norm(rp - last_p)) > p["tug_slip_speed_m_s"] * chunk_s
+                or _angle(last_r.T @ rr) > p["tug_turn_speed_rad_s"] * chunk_s
+                or float(np.linalg.norm(rp - rel_p0)) > p["tug_slip_m"]
+                or _angle(rel_r0.T @ rr) > p["tug_turn_rad"]
+                or state["apart"] >= lost_chunks
+            ):
+                return state["force"]
+            return None
+
+        broke_at = run.run(p["tug_ramp_s"], pull, broke)
+        run.d.xfrc_applied[body, :] = 0.0
+        pulls.append({"direction": name, "broke_at_N": broke_at})
+    mj.mj_copyData(run.d, run.m, start)  # the state of the end of the hold
+    broken = [x["broke_at_N"] for x in pulls if x["broke_at_N"] is not None]
+    result["pulls"] = pulls
+    result["disturbance_N"] = min(broken) if broken else cap
+    result["disturbance_capped"] = not broken
+    need = p["tug_g"] * weight
+    weakest = min(pulls, key=lambda x: cap if x["broke_at_N"] is None else x["broke_at_N"])
+    if broken and weakest["broke_at_N"] < need:
+        f = weakest["broke_at_N"]
+        return (
+            "tug",
+            "tugged_out",
+            f"the pull along {weakest['direction']} broke the grip at {f:.2f} N "
+            f"({f / weight:.2f} g x mass; the protocol asks {p['tug_g']:g})",
+        )
+    return None
+
+
+def _shake(run: _Run, check, result: dict):
+    """The shake of ``shake`` (module docstring): the hand along world ``x``, ``y``, ``z``
+    in turn, with ``check`` (the lift's) after every chunk; fills ``result``'s
+    ``shake_survived_s``.  Returns what ``check`` returned on a failure, else ``None``."""
+    p = run.p
+    base = run.hand_target.copy()
+    amp, omega, span, fade = (
+        p["shake_amplitude_m"],
+        2.0 * math.pi * p["shake_hz"],
+        p["shake_s"],
+        p["shake_fade_s"],
+    )
+    clock = {"t": 0.0}
+    for axis in range(3):
+
+        def shake_to(t, axis=axis):
+            clock["t"] = axis * span + t
+            envelope = _min_jerk(t / fade) * _min_jerk((span - t) / fade)
+            offset = np.zeros(3)
+            offset[axis] = amp * envelope * math.sin(omega * t)
+            run.hand_target = base + offset
+
+        failure = run.run(span, shake_to, check)
+        if failure is not None:
+            result["shake_survived_s"] = round(clock["t"], 6)
+            axis_name = "xyz"[axis]
+            return failure[0], f"shaken along {axis_name}: {failure[1]}"
+    run.hand_target = base
+    result["shake_survived_s"] = round(3 * span, 6)
+    return None
 
 
 def _simulate_item(item) -> dict:
@@ -498,7 +697,10 @@ def simulation_section(outcome: SimulationOutcome, protocol: str = "lift", setti
         "protocol": protocol,
         "settings": {
             "scene": {**SCENE, **{k: v for k, v in settings.items() if k in SCENE}},
-            "protocol": {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}},
+            "protocol": {
+                **PROTOCOLS[protocol],
+                **{k: v for k, v in settings.items() if k in PROTOCOLS[protocol]},
+            },
         },
         "mujoco": mujoco.__version__,
         "outcome": outcome.to_dict(timings=False),
