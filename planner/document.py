@@ -455,6 +455,9 @@ class GraspsDocument:
         The decoded JSON.
     where : str
         The file it came from, for messages.
+    obj : ObjectModel, optional
+        The object, when the caller has it (the plan that wrote ``data``): :attr:`object`
+        is then not rebuilt from its source.
 
     Raises
     ------
@@ -462,8 +465,10 @@ class GraspsDocument:
         See :func:`load_document`.
     """
 
-    def __init__(self, data: dict, where: str = "document"):
+    def __init__(self, data: dict, where: str = "document", obj: ObjectModel | None = None):
         self.where = where
+        if obj is not None:
+            self.__dict__["object"] = obj  # the cached property, filled
         if not isinstance(data, dict):
             _fail(where, "expected a JSON object (a grasps document)")
         schema = data.get("schema")

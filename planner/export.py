@@ -14,10 +14,13 @@
     (N, 4, 4), the gripper's frame in the object's mesh frame (the file's frame scaled to
     metres), ACRONYM's Franka convention: ``z`` the approach, ``x`` the closing axis, the
     origin at the gripper's mounting point, ``tcp_depth`` behind the TCP;
-    ``grasps/qualities/flex/object_in_gripper`` (N,) 1 where the grasp holds by the measure
-    (not a FleX simulation, which ACRONYM's own labels are); ``grasps/qualities/cagegrasp/``
-    ``min_z_N``, ``sum_finite_N``, ``epsilon``, ``holds``, ``rank``; ``grasps/widths_m``;
-    ``object/file``, ``object/scale``, ``object/mass``; ``gripper/type``.
+    ``grasps/qualities/flex/object_in_gripper`` (N,) 1 where the grasp succeeded in its
+    ``simulation`` section (a document written by ``cagegrasp simulate -o``: MuJoCo, where
+    ACRONYM's own labels come from FleX), else, for a grasp without one, 1 where it holds by
+    the measure; ``grasps/qualities/cagegrasp/`` ``min_z_N``, ``sum_finite_N``, ``epsilon``,
+    ``holds``, ``rank``, ``simulated`` (which labels came from a simulation), ``protocol``
+    (per grasp, the simulation's protocol or ``""``); ``grasps/widths_m``; ``object/file``,
+    ``object/scale``, ``object/mass``; ``gripper/type``.
 
 Only grasps that hold are exported unless ``include_all`` (then the others get score 0 and
 ``object_in_gripper`` 0).
@@ -99,6 +102,28 @@ def acronym_transform(pose_m: np.ndarray, hand: GripperModel) -> np.ndarray:
     return out
 
 
+def _simulated(g) -> tuple[str, bool] | None:
+    """``(protocol, success)`` of a grasp's ``simulation`` section, ``None`` without one.
+
+    Raises
+    ------
+    InputError
+        A section without a protocol name or a true/false ``outcome.success``.
+    """
+    sim = g.data.get("simulation")
+    if sim is None:
+        return None
+    outcome = sim.get("outcome") if isinstance(sim, dict) else None
+    success = outcome.get("success") if isinstance(outcome, dict) else None
+    protocol = sim.get("protocol") if isinstance(sim, dict) else None
+    if not isinstance(success, bool) or not isinstance(protocol, str):
+        raise InputError(
+            f"grasp {g.rank}: simulation: expected a protocol name and outcome.success "
+            "true or false (a section written by 'cagegrasp simulate -o')"
+        )
+    return protocol, success
+
+
 def _acronym_bytes(doc, include_all: bool) -> bytes:
     try:
         import h5py
@@ -112,8 +137,10 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
     buf = io.BytesIO()
     with h5py.File(buf, "w") as f:
         f["grasps/transforms"] = transforms
+        sims = [_simulated(g) for g in grasps]
         f["grasps/qualities/flex/object_in_gripper"] = np.array(
-            [1 if g.holds else 0 for g in grasps], dtype=np.int64
+            [int(g.holds if sim is None else sim[1]) for g, sim in zip(grasps, sims, strict=True)],
+            dtype=np.int64,
         )
         q = "grasps/qualities/cagegrasp/"
         f[q + "min_z_N"] = np.array([_score(g) for g in grasps])
@@ -121,6 +148,10 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
         f[q + "epsilon"] = np.array([g.data.get("epsilon") or 0.0 for g in grasps])
         f[q + "holds"] = np.array([g.holds for g in grasps], dtype=bool)
         f[q + "rank"] = np.array([g.rank for g in grasps], dtype=np.int64)
+        f[q + "simulated"] = np.array([sim is not None for sim in sims], dtype=bool)
+        f[q + "protocol"] = np.array(
+            ["" if sim is None else sim[0] for sim in sims], dtype=h5py.string_dtype()
+        )
         f["grasps/widths_m"] = np.array([g.data["width_m"] for g in grasps])
         f["object/file"] = str(o["source"])
         f["object/scale"] = np.asarray(o["scale_m_per_unit"], dtype=float)

@@ -464,3 +464,165 @@ def test_a_signal_while_the_cluster_starts_or_takes_tasks_is_one_line(tmp_path, 
     while any(alive(k) for k in kids) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(alive(k) for k in kids)
+
+
+# -- simulated execution in a suite (issue 25) -------------------------------------------------
+def test_a_suite_that_simulates_stores_outcomes_and_reports_them(tmp_path):
+    pytest.importorskip("mujoco", reason="the 'physics' extra")
+    from cagegrasp.planner.bench.report import write_report
+    from cagegrasp.planner.bench.store import read_result
+    from cagegrasp.planner.bench.task import run_task
+
+    suite = tmp_path / "s.toml"
+    suite.write_text(
+        'name = "sim"\nsamples = 3\ntop = 3\n[settings]\nsimulate = "lift"\n'
+        '[[objects]]\nnames = ["box"]\n[[hands]]\nnames = ["parallel", "three"]\n'
+    )
+    out = tmp_path / "res"
+    store = ResultStore(str(out))
+    tasks = load_suite(str(suite))
+    store.write_suite(tasks)
+    for task in tasks.tasks:
+        store.put(task.key, task.spec, run_task(task.spec))
+    by_hand = {}
+    for task in tasks.tasks:
+        r = read_result(store.path(task.key), task.key)  # the checks of a stored result pass
+        by_hand[task.spec["hand"]] = r
+    gripper, tips = by_hand["parallel"], by_hand["three"]
+    assert gripper["simulation"] == {"protocol": "lift", "skipped": None}
+    sims = [g["simulation"] for g in gripper["top"]]
+    assert len(sims) == 3 and all(s["success"] for s in sims)  # the box at mu 0.5 lifts
+    assert gripper["timings"]["simulation_s"] > 0
+    assert "not a parallel-gripper document" in tips["simulation"]["skipped"]
+    assert all(g["simulation"] is None for g in tips["top"])
+    written = write_report(str(out))
+    assert any(w.endswith("simulation.csv") for w in written)
+    page = (out / "index.html").read_text()
+    assert "Simulated execution (lift, MuJoCo)" in page
+    assert "not simulated: three" in page
+
+
+def test_a_damaged_simulation_in_a_result_is_refused():
+    from cagegrasp.planner.bench.store import check_result
+
+    result = {
+        "task": "k",
+        "spec": {
+            "object": "box",
+            "label": "box",
+            "hand": "parallel",
+            "seed": 0,
+            "samples": 1,
+            "top": 1,
+            "time_limit": 10,
+            "settings": {},
+            "intake": {},
+        },
+        "status": "ok",
+        "error_class": None,
+        "error": None,
+        "timings": {},
+        "object": {
+            "name": "box",
+            "mass_kg": 0.2,
+            "size_m": 0.1,
+            "faces": 12,
+            "notes": [],
+            "units": None,
+        },
+        "hand": "parallel",
+        "counts": {
+            "candidates": 1,
+            "evaluated": 1,
+            "holding": 1,
+            "failed": 0,
+            "rejected": {},
+            "failures": {},
+        },
+        "top": [
+            {
+                "rank": 1,
+                "status": "holds",
+                "min": 1.0,
+                "all_blocked": False,
+                "sum_finite": 1.0,
+                "epsilon": 0.1,
+                "contacts": 8,
+                "escape": None,
+                "simulation": {
+                    "success": False,
+                    "phase": "lift",
+                    "cause": "fell",
+                    "disturbance_N": None,
+                    "cpu_time_s": 0.2,
+                },
+            }
+        ],
+        "warnings": [],
+    }
+    with pytest.raises(InputError, match=r"top\[0\]\.simulation\.cause: null on success"):
+        check_result(result, "r")
+    result["top"][0]["simulation"]["cause"] = "slipped"
+    check_result(result, "r")
+    result["simulation"] = {"protocol": "wiggle", "skipped": None}
+    with pytest.raises(InputError, match=r"simulation\.protocol: one of lift, tug, shake"):
+        check_result(result, "r")
+
+
+def _sim_result(label, grasps, hand="parallel", seed=0):
+    """A stored result with simulated grasps ``(rank, holds, epsilon, success, pull_N,
+    cause)``."""
+    top = []
+    for rank, holds, eps, ok, pull, cause in grasps:
+        top.append(
+            {
+                "rank": rank,
+                "status": "holds" if holds else "does_not_hold",
+                "epsilon": eps,
+                "simulation": {
+                    "success": ok,
+                    "cause": cause,
+                    "disturbance_N": pull,
+                    "cpu_time_s": 0.5,
+                },
+            }
+        )
+    return {
+        "status": "ok",
+        "spec": {"label": label, "hand": hand, "seed": seed},
+        "simulation": {"protocol": "tug", "skipped": None},
+        "top": top,
+    }
+
+
+def test_the_execution_comparison_counts():
+    from cagegrasp.planner.bench.execution import simulation_rows
+
+    # 7 grasps: the measure's top ranks succeed, epsilon prefers failures
+    grasps = [
+        (1, True, 0.1, True, 20.0, None),
+        (2, True, 0.2, True, 15.0, None),
+        (3, True, 0.3, False, 0.5, "tugged_out"),
+        (4, True, 0.4, True, 12.0, None),
+        (5, False, 0.9, False, 0.0, "rotated_out"),
+        (6, False, 0.8, True, 3.0, None),
+        (7, False, None, False, 0.0, "rotated_out"),
+    ]
+    rows, totals = simulation_rows([_sim_result("a", grasps)])
+    (r,) = rows
+    assert (r["simulated"], r["succeeded"], r["holds"], r["holds_succeeded"]) == (7, 4, 4, 3)
+    assert r["precision"] == 0.75 and r["recall"] == 0.75
+    assert r["top5_of"] == 5 and r["top5_measure"] == 3  # ranks 1-5: 1, 2, 4 succeed
+    # by epsilon: 5 (0.9), 6 (0.8), 4 (0.4), 3 (0.3), 2 (0.2): 6, 4, 2 succeed
+    assert r["top5_epsilon"] == 3
+    assert r["top5_random"] == pytest.approx(5 * 4 / 7, abs=1e-4)
+    assert r["top10_of"] == 7 and r["top10_measure"] == r["top10_epsilon"] == 4
+    assert r["causes"] == "rotated_out 2, tugged_out 1"
+    assert r["rho_measure"] > 0.5 > r["rho_epsilon"]
+    (t,) = totals
+    assert t["object"] == "all" and t["simulated"] == 7 and t["precision"] == 0.75
+    # two tasks pool their counts
+    rows, totals = simulation_rows([_sim_result("a", grasps), _sim_result("b", grasps[:2])])
+    assert [x["object"] for x in rows] == ["a", "b"]
+    assert totals[0]["holds"] == 6 and totals[0]["holds_succeeded"] == 5
+    assert totals[0]["top5_of"] == 7 and totals[0]["causes"] == "rotated_out 2, tugged_out 1"

@@ -9,8 +9,11 @@ import fcl
 import numpy as np
 import pytest
 
+from cagegrasp.errors import InputError
 from cagegrasp.objects.gripper import GRIPPER_PRESETS, gripper_preset
 from cagegrasp.planner.cli import main
+from cagegrasp.planner.document import load_document
+from cagegrasp.planner.export import export_grasps
 from cagegrasp.planner.gripper_grasps import close_gripper, frame
 from cagegrasp.planner.transforms import matrix_from_quaternion
 
@@ -263,6 +266,31 @@ def test_export_acronym_round_trip(box_doc, tmp_path):
         np.testing.assert_allclose(t[:3, 3] + depth * t[:3, 2], m[:3, 3], atol=1e-12)
         np.testing.assert_allclose(t[:3, :3] @ t[:3, :3].T, np.eye(3), atol=1e-12)
         assert np.linalg.det(t[:3, :3]) == pytest.approx(1.0)
+
+
+def test_export_acronym_labels_come_from_the_simulation_where_there_is_one(box_doc, tmp_path):
+    """``object_in_gripper`` is a grasp's simulated success where its document entry has a
+    ``simulation`` section (as ``simulate -o`` writes), else the measure's verdict."""
+    h5py = pytest.importorskip("h5py", reason="the 'export' extra")
+    doc = json.loads(json.dumps(box_doc))
+    assert len(doc["grasps"]) >= 3 and all(g["holds"] for g in doc["grasps"][:3])
+    doc["grasps"][0]["simulation"] = {"protocol": "lift", "outcome": {"success": True}}
+    doc["grasps"][1]["simulation"] = {"protocol": "tug", "outcome": {"success": False}}
+    path, out = tmp_path / "doc.json", tmp_path / "grasps.h5"
+    path.write_text(json.dumps(doc))
+    assert main(["export", str(path), "--format", "acronym", "-o", str(out)]) == 0
+    with h5py.File(out, "r") as f:
+        labels = np.array(f["grasps/qualities/flex/object_in_gripper"]).tolist()
+        simulated = np.array(f["grasps/qualities/cagegrasp/simulated"]).tolist()
+        protocols = [x.decode() for x in f["grasps/qualities/cagegrasp/protocol"][()]]
+    n = len(labels)
+    assert labels == [1, 0] + [1] * (n - 2)
+    assert simulated == [True, True] + [False] * (n - 2)
+    assert protocols == ["lift", "tug"] + [""] * (n - 2)
+    doc["grasps"][1]["simulation"] = {"protocol": "tug", "outcome": {"success": "no"}}
+    path.write_text(json.dumps(doc))
+    with pytest.raises(InputError, match="grasp 2: simulation: expected a protocol name"):
+        export_grasps(load_document(str(path)), str(out), "acronym")
 
 
 def test_export_refuses_fingertip_documents(tmp_path, capsys):

@@ -20,6 +20,7 @@ import numpy as np
 
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import write_text
+from cagegrasp.planner.bench.execution import SIMULATION_FIELDS, simulation_rows
 from cagegrasp.planner.bench.store import ResultStore
 from cagegrasp.planner.figures import plain_text, pyplot, save_png
 
@@ -328,17 +329,61 @@ def write_report(
         ax.set_ylabel("tasks")
         fig.tight_layout()
         written.append(save_png(fig, out("failures.png"), "-o"))
+    sim_rows, sim_totals = simulation_rows(results)
+    if sim_rows:
+        written.append(_execution_plot(plt, sim_totals, out("simulated_top5.png")))
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=SIMULATION_FIELDS)
+        w.writeheader()
+        w.writerows({k: csv_cell(v) for k, v in r.items()} for r in [*sim_rows, *sim_totals])
+        written.append(write_text(out("simulation.csv"), buf.getvalue(), "-o"))
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=SUMMARY_FIELDS)
     w.writeheader()
     w.writerows({k: csv_cell(v) for k, v in r.items()} for r in rows)
     written.append(write_text(out("summary.csv"), buf.getvalue(), "-o"))
-    page = _page(rows, written, rho, failures, len(damaged))
+    skipped = sorted(
+        {
+            (os.path.basename(r["spec"]["hand"]), r["simulation"]["skipped"])
+            for r in results
+            if (r.get("simulation") or {}).get("skipped")
+        }
+    )
+    page = _page(rows, written, rho, failures, len(damaged), [*sim_rows, *sim_totals], skipped)
     written.append(write_text(out("index.html"), page, "-o"))
     return written
 
 
-def _page(rows, files, rho, failures, damaged: int = 0) -> str:
+def _execution_plot(plt, totals: list[dict], path: str) -> str:
+    """Per hand, the simulated successes of the top-5 of each task by the measure, by
+    epsilon and at random (expected), as shares of the top-5 grasps."""
+    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=100)
+    width = 0.27
+    hands = [t["hand"] for t in totals]
+    for j, (by, color) in enumerate(
+        (("measure", "tab:green"), ("epsilon", "tab:blue"), ("random", "tab:gray"))
+    ):
+        shares = []
+        for t in totals:
+            asked = t["top5_of"]  # the grasps in the tasks' top-5s (a pool may be smaller)
+            shares.append(100.0 * t[f"top5_{by}"] / asked if asked else 0.0)
+        ax.bar(
+            [i + (j - 1) * width for i in range(len(hands))],
+            shares,
+            width,
+            label=f"top-5 by {by}" if by != "random" else "5 at random (expected)",
+            color=color,
+        )
+    ax.set_xticks(range(len(hands)), [plain_text(h) for h in hands])
+    ax.set_ylabel("succeed when executed [%]")
+    ax.set_ylim(0, 105)
+    ax.set_title("Do the top grasps work when executed? (MuJoCo)", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return save_png(fig, path, "-o")
+
+
+def _page(rows, files, rho, failures, damaged: int = 0, sim_rows=(), skipped=()) -> str:
     images = "".join(
         f'<figure><img src="{html.escape(os.path.basename(f))}"></figure>'
         for f in files
@@ -366,5 +411,31 @@ def _page(rows, files, rho, failures, damaged: int = 0) -> str:
         f"<h1>cagegrasp bench: {len(rows)} tasks</h1>"
         f"<p>{ok} ok, {len(rows) - ok} failed ({html.escape(fails)}){corr}. "
         f"summary.csv holds this table.{html.escape(left_out)}</p>"
-        f"{images}<h2>Tasks</h2><table><tr>{head}</tr>{body}</table></body></html>"
+        f"{images}{_execution_table(sim_rows, skipped)}"
+        f"<h2>Tasks</h2><table><tr>{head}</tr>{body}</table></body></html>"
+    )
+
+
+def _execution_table(sim_rows, skipped=()) -> str:
+    """The page's table of simulated execution (empty when nothing was simulated), and the
+    hands a suite asked to simulate that ``simulate`` does not model."""
+    notes = "".join(
+        f"<p>not simulated: {html.escape(hand)} ({html.escape(why)})</p>" for hand, why in skipped
+    )
+    if not sim_rows:
+        return f"<h2>Simulated execution</h2>{notes}" if notes else ""
+    fields = [f for f in SIMULATION_FIELDS if f != "protocol"]
+    head = "".join(f"<th>{html.escape(k)}</th>" for k in fields)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(_figure(r[k], 4))}</td>" for k in fields) + "</tr>"
+        for r in sim_rows
+    )
+    protocol = sim_rows[0]["protocol"]
+    return (
+        f"<h2>Simulated execution ({html.escape(protocol)}, MuJoCo)</h2><p>Per task, the "
+        "grasps it kept, simulated: successes of the top-5 and top-10 by the measure, by "
+        "epsilon and at random (expected), the precision and recall of 'holds', rank "
+        "correlations with the largest pull held (tug), failure causes. simulation.csv "
+        "holds this table.</p>"
+        f"<table><tr>{head}</tr>{body}</table>{notes}"
     )

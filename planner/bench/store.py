@@ -20,7 +20,12 @@ from collections.abc import Callable
 from cagegrasp.checks import is_finite_number, is_integer, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import check_input_file, json_text, parse_json_text, write_text
-from cagegrasp.planner.bench.suite import MAX_SAMPLES, MAX_SEED, MAX_TASK_TIME_S
+from cagegrasp.planner.bench.suite import (
+    MAX_SAMPLES,
+    MAX_SEED,
+    MAX_TASK_TIME_S,
+)
+from cagegrasp.planner.bench.suite import SIMULATION_PROTOCOLS as SIM_PROTOCOLS
 
 __all__ = ["ResultStore", "check_result", "read_result"]
 
@@ -39,6 +44,20 @@ MAX_SUM_N = 1e16
 MAX_EPSILON = 1e6
 #: Any time of a result, s (a task's limit is at most a week).
 MAX_SECONDS = 1e7
+
+#: Failure causes of a simulated grasp (those of
+#: :data:`cagegrasp.planner.physics.simulate.CAUSES`, named here so that reading a result
+#: needs no MuJoCo).
+SIM_CAUSES = (
+    "penetrating_at_start",
+    "collided_on_approach",
+    "missed",
+    "squeezed_out",
+    "slipped",
+    "rotated_out",
+    "tugged_out",
+    "shaken_out",
+)
 
 _STATUS = ("ok", "failed")
 _GRASP_STATUS = ("holds", "does_not_hold", "failed")
@@ -206,6 +225,30 @@ def check_result(data, where: str, key: str | None = None) -> dict:
             flag(escape, "escaped", f"{at}.escape")
             if get(escape, "outcome", f"{at}.escape") not in OUTCOMES:
                 fail(f"{at}.escape.outcome", f"one of {', '.join(OUTCOMES)}")
+        if "simulation" in g and g["simulation"] is not None:
+            sim = table(g, "simulation", at)
+            where = f"{at}.simulation"
+            success = flag(sim, "success", where)
+            cause = get(sim, "cause", where)
+            if success != (cause is None) or (cause is not None and cause not in SIM_CAUSES):
+                fail(
+                    f"{where}.cause",
+                    f"null on success, else one of {', '.join(SIM_CAUSES)}; got "
+                    f"{short_repr(cause)}",
+                )
+            text(sim, "phase", where, nullable=success)
+            number(
+                get(sim, "disturbance_N", where),
+                f"{where}.disturbance_N",
+                MAX_FORCE_N,
+                nullable=True,
+            )
+            number(get(sim, "cpu_time_s", where), f"{where}.cpu_time_s", MAX_SECONDS)
+    if "simulation" in data:
+        sim = table(data, "simulation")
+        if get(sim, "protocol", "simulation") not in SIM_PROTOCOLS:
+            fail("simulation.protocol", f"one of {', '.join(SIM_PROTOCOLS)}")
+        text(sim, "skipped", "simulation", nullable=True)
     strings(data, "warnings")
     return data
 

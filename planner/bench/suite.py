@@ -17,6 +17,10 @@ tasks (one per object x hand x seed).
     escape = false            # the escape search of each task's top grasps
     escape_runs = 1
     escape_time = 0.5
+    simulate = false          # or "lift", "tug", "shake": simulate every kept grasp (the
+                              # parallel gripper's; MuJoCo, the 'physics' extra); with
+                              # top = samples the report compares the measure, epsilon and
+                              # random choice on every evaluated candidate
 
     [[objects]]               # one of: names (built-in), path, glob
     names = ["box", "cup"]
@@ -76,10 +80,16 @@ _SETTINGS = {
     "escape": False,
     "escape_runs": 1,
     "escape_time": 0.5,
+    "simulate": False,
 }
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
 _INTAKE_KEYS = ("units", "scale", "mass", "density", "repair", "remesh", "body")
+
+#: The protocols of ``settings.simulate`` (those of
+#: :data:`cagegrasp.planner.physics.simulate.PROTOCOLS`; named here so that reading a suite
+#: needs no MuJoCo).
+SIMULATION_PROTOCOLS = ("lift", "tug", "shake")
 
 #: Most pieces of a mesh ``body`` may pick among.
 MAX_BODY = 10**6
@@ -101,6 +111,10 @@ def _setting_checks() -> dict:
         "escape": (lambda v: isinstance(v, bool), "true or false"),
         "escape_runs": (lambda v: is_integer(v, 1, MAX_RUNS), f"an integer 1-{MAX_RUNS}"),
         "escape_time": (number(0.0, MAX_TIME_S, True), f"a number of s > 0, <= {MAX_TIME_S:g}"),
+        "simulate": (
+            lambda v: v is False or (isinstance(v, str) and v in SIMULATION_PROTOCOLS),
+            f"false or one of {', '.join(SIMULATION_PROTOCOLS)}",
+        ),
     }
 
 

@@ -74,6 +74,9 @@ def run_task(spec: dict) -> dict:
             if s["escape"] and pg.status == "holds":
                 entry["escape"] = _escape(res, pg, s)
             top.append(entry)
+        simulation = None
+        if s.get("simulate"):
+            simulation = _simulate(res, obj, s["simulate"], top)
         out.update(
             object={
                 "name": obj.name,
@@ -97,6 +100,9 @@ def run_task(spec: dict) -> dict:
             warnings=list(res.warnings),
             timings={"intake_s": t1 - t0, **res.timings},
         )
+        if simulation is not None:
+            out["simulation"] = simulation
+            out["timings"]["simulation_s"] = simulation.pop("cpu_s")
     except CagegraspError as exc:
         out.update(status="failed", error_class=type(exc).__name__, error=str(exc))
     out.setdefault("timings", {})["wall_s"] = time.perf_counter() - t0
@@ -111,6 +117,34 @@ def _escape(res, pg, s) -> dict:
     )
     verdict = agreement(pg.grasp, found.escaped, res.settings.directions)
     return {"escaped": found.escaped, "outcome": verdict.outcome}
+
+
+def _simulate(res, obj, protocol: str, top: list) -> dict:
+    """Simulate every kept grasp of the plan under ``protocol`` (``cagegrasp simulate``, in
+    this process), each outcome into its ``top`` entry as ``simulation``; returns the task's
+    ``simulation`` section: ``protocol``, ``skipped`` (why no grasp was simulated, or
+    ``None``), and ``cpu_s`` (taken out into the timings)."""
+    from cagegrasp.errors import InputError
+    from cagegrasp.planner.document import GraspsDocument, plan_document
+    from cagegrasp.planner.physics.simulate import check_simulatable, simulate_document
+
+    t0 = time.process_time()
+    data = json.loads(json.dumps(plan_document(res)))  # the document as a file holds it
+    doc = GraspsDocument(data, "the task's plan", obj=obj)
+    section = {"protocol": protocol, "skipped": None, "cpu_s": 0.0}
+    for entry in top:
+        entry["simulation"] = None
+    try:
+        check_simulatable(doc)
+    except InputError as exc:
+        section["skipped"] = str(exc).removeprefix("the task's plan: ")
+        return section
+    if top:
+        outcomes = simulate_document(doc, [g["rank"] for g in top], protocol, jobs=1)
+        for entry, o in zip(top, outcomes, strict=True):
+            entry["simulation"] = o.to_dict()
+    section["cpu_s"] = time.process_time() - t0
+    return section
 
 
 def execute(spec: dict) -> dict:

@@ -78,6 +78,7 @@ __all__ = [
     "SHAKE",
     "TUG",
     "SimulationOutcome",
+    "check_simulatable",
     "simulate_document",
     "simulate_task",
     "simulation_section",
@@ -651,6 +652,12 @@ def _simulate_item(item) -> dict:
     return simulate_task(task, protocol, settings).to_dict()
 
 
+def check_simulatable(doc) -> None:
+    """Refuse, with a one-line :class:`InputError`, a document whose hand ``simulate`` does
+    not model (the parallel gripper in this version)."""
+    check_gripper_document(doc)
+
+
 def simulate_document(
     doc, ranks, protocol: str = "lift", jobs: int = 1, progress=None, settings: dict | None = None
 ) -> list[SimulationOutcome]:
@@ -678,7 +685,7 @@ def simulate_document(
     from cagegrasp.planner.workers import map_in_processes
 
     _check_protocol(protocol, settings or {})
-    check_gripper_document(doc)
+    check_simulatable(doc)
     _mujoco()  # the extra, before any work
     for r in ranks:
         doc.grasp(r)

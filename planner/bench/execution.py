@@ -1,0 +1,164 @@
+"""How well do the rankings pick grasps that work when executed? The comparison of a suite's
+simulated grasps (suite setting ``simulate``), per task and per hand.
+
+For each task, the *pool* is every grasp it kept and simulated (with ``top = samples``, every
+candidate it evaluated).  Within it:
+
+* **top-k by the measure**: the document's ranks 1..k (the project's ranking: holding grasps
+  first, by ``min``, ties by the sum);
+* **top-k by epsilon**: the k of highest Ferrari-Canny epsilon (ties by rank; a grasp without
+  force closure counts as epsilon 0);
+* **top-k at random**: the expected successes of k grasps drawn from the pool without
+  replacement, ``k s / n`` (``s`` successes among ``n``): an expectation, not a draw, so the
+  figure has no seed;
+* with ``k`` at most ``n`` (a pool of 6 has a top-10 of 6: ``top10_of`` says how many);
+* **precision** of "holds": of the grasps the measure calls holding, the share that succeed;
+  **recall**: of the grasps that succeed, the share the measure calls holding;
+* **Spearman rho** of the measure's order (``-rank``) and of epsilon with the continuous
+  outcome, the largest pull held (protocol ``tug``: ``disturbance_N``), where the pool has
+  at least 3 grasps and the outcome varies;
+* the failure causes, and the median CPU time per simulated grasp.
+
+The totals per hand add the counts over tasks (objects and seeds) and give the precision and
+recall of the pooled counts.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import statistics
+
+__all__ = ["SIMULATION_FIELDS", "TOP_K", "simulation_rows"]
+
+#: The k of the top-k comparisons.
+TOP_K = (5, 10)
+
+SIMULATION_FIELDS = (
+    "object",
+    "hand",
+    "seed",
+    "protocol",
+    "simulated",
+    "succeeded",
+    "holds",
+    "holds_succeeded",
+    "precision",
+    "recall",
+    *(f"top{k}_{by}" for k in TOP_K for by in ("of", "measure", "epsilon", "random")),
+    "rho_measure",
+    "rho_epsilon",
+    "causes",
+    "cpu_s_per_grasp",
+)
+
+
+def _ratio(a: int, b: int):
+    return round(a / b, 4) if b else ""
+
+
+def _spearman(x: list[float], y: list[float]):
+    if len(x) < 3 or len(set(y)) < 2 or len(set(x)) < 2:
+        return ""
+    from scipy.stats import spearmanr
+
+    rho = float(spearmanr(x, y)[0])
+    return "" if math.isnan(rho) else round(rho, 4)
+
+
+def _causes(pool: list[dict]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for g in pool:
+        cause = g["simulation"]["cause"]
+        if cause is not None:
+            out[cause] = out.get(cause, 0) + 1
+    return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
+
+
+def _causes_text(causes: dict[str, int]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in causes.items())
+
+
+def _task_row(result: dict) -> dict | None:
+    pool = [g for g in result.get("top", []) if g.get("simulation") is not None]
+    if not pool:
+        return None
+    spec = result["spec"]
+    ok = [g["simulation"]["success"] for g in pool]
+    n, s = len(pool), sum(ok)
+    holds = [g["status"] == "holds" for g in pool]
+    held_ok = sum(1 for h, k in zip(holds, ok, strict=True) if h and k)
+    by_rank = sorted(pool, key=lambda g: g["rank"])
+    by_eps = sorted(pool, key=lambda g: (-(g["epsilon"] or 0.0), g["rank"]))
+    row = {
+        "object": spec["label"],
+        "hand": os.path.basename(spec["hand"]),
+        "seed": spec["seed"],
+        "protocol": (result.get("simulation") or {}).get("protocol", ""),
+        "simulated": n,
+        "succeeded": s,
+        "holds": sum(holds),
+        "holds_succeeded": held_ok,
+        "precision": _ratio(held_ok, sum(holds)),
+        "recall": _ratio(held_ok, s),
+    }
+    for k in TOP_K:
+        m = min(k, n)
+        row[f"top{k}_of"] = m
+        row[f"top{k}_measure"] = sum(g["simulation"]["success"] for g in by_rank[:m])
+        row[f"top{k}_epsilon"] = sum(g["simulation"]["success"] for g in by_eps[:m])
+        row[f"top{k}_random"] = round(m * s / n, 4)
+    outcome = [g["simulation"].get("disturbance_N") for g in pool]
+    if all(v is not None for v in outcome):
+        row["rho_measure"] = _spearman([-float(g["rank"]) for g in pool], outcome)
+        row["rho_epsilon"] = _spearman([g["epsilon"] or 0.0 for g in pool], outcome)
+    else:
+        row["rho_measure"] = row["rho_epsilon"] = ""
+    row["causes"] = _causes_text(_causes(pool))
+    row["cpu_s_per_grasp"] = round(
+        statistics.median(g["simulation"]["cpu_time_s"] for g in pool), 4
+    )
+    return row
+
+
+def simulation_rows(results: list[dict]) -> tuple[list[dict], list[dict]]:
+    """The comparison rows of a suite's results (module docstring).
+
+    Parameters
+    ----------
+    results : list of dict
+        Results as the store reads them back (:func:`~cagegrasp.planner.bench.store.read_result`).
+
+    Returns
+    -------
+    tasks : list of dict
+        One row per task with simulated grasps (keys :data:`SIMULATION_FIELDS`), sorted by
+        object, hand and seed.
+    totals : list of dict
+        One row per hand (``object`` is ``"all"``, ``seed`` blank): the counts summed,
+        precision and recall of the sums, the rank correlations left blank (a correlation of
+        pooled tasks mixes objects), the median of the tasks' CPU medians.
+    """
+    rows = [r for r in (_task_row(x) for x in results if x.get("status") == "ok") if r]
+    rows.sort(key=lambda r: (r["object"], r["hand"], r["seed"]))
+    totals = []
+    for hand in sorted({r["hand"] for r in rows}):
+        mine = [r for r in rows if r["hand"] == hand]
+        tot = {"object": "all", "hand": hand, "seed": "", "protocol": mine[0]["protocol"]}
+        for key in ("simulated", "succeeded", "holds", "holds_succeeded"):
+            tot[key] = sum(r[key] for r in mine)
+        tot["precision"] = _ratio(tot["holds_succeeded"], tot["holds"])
+        tot["recall"] = _ratio(tot["holds_succeeded"], tot["succeeded"])
+        for k in TOP_K:
+            for by in ("of", "measure", "epsilon", "random"):
+                tot[f"top{k}_{by}"] = round(sum(r[f"top{k}_{by}"] for r in mine), 4)
+        tot["rho_measure"] = tot["rho_epsilon"] = ""
+        causes: dict[str, int] = {}
+        for r in mine:
+            for part in filter(None, r["causes"].split(", ")):
+                name, count = part.rsplit(" ", 1)
+                causes[name] = causes.get(name, 0) + int(count)
+        tot["causes"] = _causes_text(dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))))
+        tot["cpu_s_per_grasp"] = round(statistics.median(r["cpu_s_per_grasp"] for r in mine), 4)
+        totals.append(tot)
+    return rows, totals
