@@ -271,15 +271,43 @@ def test_unknown_protocol_and_setting(box_doc):
         simulate_document(doc, [1], settings={"lift_cm": 20})
 
 
-def test_object_geometry_of_non_convex_builtin_is_its_hull(tmp_path):
+def test_non_convex_object_as_its_cached_coacd_parts(tmp_path, monkeypatch):
+    """The built-in L (non-convex, no decomposition in its file) becomes its CoACD parts; the
+    second time they come from the cache (CoACD is not called), and a damaged cache file is
+    decomposed again, to the same parts."""
+    pytest.importorskip("coacd", reason="the 'physics' extra (coacd)")
+    import coacd
+
+    from cagegrasp.planner.physics import decomposition
     from cagegrasp.planner.physics.gripper_scene import object_geometry
 
-    path = tmp_path / "torus.json"
-    argv = ["plan", "torus", "--samples", "2", "--top", "1", "--jobs", "1", "--quiet"]
+    monkeypatch.setenv("CAGEGRASP_CACHE_DIR", str(tmp_path / "cache"))
+    path = tmp_path / "l.json"
+    argv = ["plan", "l", "--samples", "2", "--top", "1", "--jobs", "1", "--quiet"]
     assert main([*argv, "-o", str(path)]) == 0
-    geo = object_geometry(load_document(str(path)))
-    assert geo.kind == "convex hull" and "convex hull of a non-convex mesh" in geo.note
-    assert len(geo.parts) == 1 and len(geo.parts[0]) <= 1000
+    doc = load_document(str(path))
+    geo = object_geometry(doc)
+    assert geo.kind == "convex parts" and "CoACD decomposition" in geo.note
+    assert len(geo.parts) == 2  # the L's two bars
+    (cached,) = (tmp_path / "cache").iterdir()
+    assert cached.name.startswith("coacd-") and cached.suffix == ".npz"
+    with monkeypatch.context() as m:
+        m.setattr(coacd, "run_coacd", lambda *a, **k: pytest.fail("not from the cache"))
+        again = object_geometry(load_document(str(path)))
+    for a, b in zip(geo.parts, again.parts, strict=True):
+        np.testing.assert_array_equal(a, b)
+    cached.write_bytes(b"not an npz")
+    parts, from_cache = decomposition.convex_parts(doc.object.mesh.vertices, doc.object.mesh.faces)
+    assert not from_cache and len(parts) == 2
+    assert decomposition.convex_parts(doc.object.mesh.vertices, doc.object.mesh.faces)[1]
+
+
+def test_missing_coacd_names_the_extra(monkeypatch):
+    from cagegrasp.planner.physics.decomposition import convex_parts
+
+    monkeypatch.setitem(sys.modules, "coacd", None)
+    with pytest.raises(ExtraMissingError, match=r"coacd: pip install 'cagegrasp\[physics\]'"):
+        convex_parts(np.zeros((4, 3)), np.zeros((4, 3), dtype=int))
 
 
 @pytest.mark.slow

@@ -11,10 +11,11 @@ the object's COM frame (gravity as the document gives it).
   part (a sphere primitive would roll on the table at the slightest touch, the planned
   polyhedron rests on a facet); a non-convex mesh file made of several convex bodies (a
   VHACD decomposition: each body's volume at least ``CONVEX_PART_RATIO`` of its hull's) as
-  those bodies, each one convex part; any other non-convex object as its
-  convex hull, which the outcome says (a finger planned inside a concavity then starts inside
-  the hull or collides on approach).  Without a table the object floats where it was
-  planned, weightless (gravity-compensated) until the fingers have closed on it.
+  those bodies, each one convex part; any other non-convex object (the built-in torus, L and
+  cup, a scanned mesh) as its CoACD decomposition
+  (:mod:`~cagegrasp.planner.physics.decomposition`, cached by the mesh's SHA-256).  Without
+  a table the object floats where it was planned, weightless (gravity-compensated) until
+  the fingers have closed on it.
 * **The gripper** (:class:`~cagegrasp.objects.gripper.GripperModel`): palm, finger boxes and
   pads as boxes in the gripper frame, opened to the stroke; carried by a mount on three
   world slide joints, each a stiff, critically damped position servo (:data:`SCENE`), its
@@ -196,11 +197,13 @@ def object_geometry(doc) -> ObjectGeometry:
             f"the mesh file's {len(parts)} bodies (a convex decomposition), one convex part each",
             parts=[hull_points(p) for p in parts],
         )
+    from cagegrasp.planner.physics.decomposition import COACD, convex_parts
+
+    parts, _ = convex_parts(mesh.vertices, mesh.faces)
     return ObjectGeometry(
-        "convex hull",
-        "the convex hull of a non-convex mesh (no convex decomposition in the document): a "
-        "finger planned in a concavity starts inside it or hits it on approach",
-        parts=[hull],
+        "convex parts",
+        f"its CoACD decomposition (threshold {COACD['threshold']:g}): {len(parts)} convex parts",
+        parts=[hull_points(p) for p in parts],
     )
 
 
