@@ -33,7 +33,8 @@ tasks (one per object x hand x seed).
     [[hands]]
     names = ["parallel", "three"]   # presets, or hand files (paths)
 
-Suites shipped with cagegrasp are named without ``.toml``: ``builtin`` and ``pybullet``.
+Suites shipped with cagegrasp are named without ``.toml``: ``builtin``, ``pybullet`` and
+``execution`` (the gripper's grasps executed in MuJoCo, ``simulate = "tug"``).
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ from cagegrasp.objects.meshes import check_mesh_path, file_sha256
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
 
-SHIPPED = ("builtin", "pybullet")
+SHIPPED = ("builtin", "pybullet", "execution")
 
 #: Longest ``time_limit`` of a task, s: a week.  Beyond it the number is a typo (and past
 #: about 9e15 s no clock can wait for it).

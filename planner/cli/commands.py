@@ -591,7 +591,7 @@ def cmd_simulate(args) -> int:
     from cagegrasp.fileio import check_input_file, check_output_path
     from cagegrasp.planner.cli.progress import progress_for
     from cagegrasp.planner.document import load_document, write_document
-    from cagegrasp.planner.physics.gripper_scene import check_gripper_document
+    from cagegrasp.planner.physics.gripper_scene import check_gripper_document, object_geometry
     from cagegrasp.planner.physics.model import _mujoco
     from cagegrasp.planner.physics.simulate import simulate_document, simulation_section
     from cagegrasp.planner.workers import default_jobs
@@ -624,12 +624,15 @@ def cmd_simulate(args) -> int:
     with progress_for(args.quiet) as progress:
         with progress.step("rebuilding the object"):
             doc.object  # noqa: B018 - the mesh intake, timed as its own step
+        with progress.step("making its collision geometry"):
+            geometry = object_geometry(doc)
         outcomes = simulate_document(
             doc,
             ranks,
             args.protocol,
             jobs,
             progress=lambda done, total: progress("simulating", done, total, "grasps"),
+            geometry=geometry,
         )
     rows = [(doc.grasp(o.rank).data, o.to_dict()) for o in outcomes]
     if args.json:

@@ -31,19 +31,19 @@ lift.  MuJoCo is deterministic given the model: the same document gives the same
 
 Protocol ``tug`` (:data:`TUG`): the lift, then **pulls** on the held object (the disturbance
 tests of the field: GraspDataGen's tug at 1 g x mass, DexGraspBench's forces along +-x, +-y,
-+-z).  From the state at the end of the hold, once per direction of :data:`PULL_DIRECTIONS`
-(world frame, ``z`` up; gravity still acts), a force on the object's COM ramped linearly from 0
-to ``tug_max_g`` x m g over ``tug_ramp_s``; the pull **breaks away** as soon as the object
-moves faster than ``tug_slip_speed_m_s`` or turns faster than ``tug_turn_speed_rad_s`` in the
-gripper frame (a slide or a roll has begun: the force is read 2-3 % past its onset), has moved
-more than ``tug_slip_m`` or turned more than ``tug_turn_rad`` since the pull began, or a
-finger lost the object (``lost_s``).  Each pull starts again from the
-same state (the pulls are independent, and their order does not matter).  The continuous
-outcome: ``disturbance_N``, the smallest break-away force over the six directions (the
-largest disturbance survived in every direction; ``tug_max_g`` x m g when none broke away,
-``disturbance_capped``), and per direction in ``pulls``.  Success: the lift succeeded and every
-pull held at least ``tug_g`` x m g (else ``tugged_out``, phase ``tug``).  A grasp that failed
-before the pulls has ``disturbance_N`` 0.
++-z). From the state at the end of the hold, once per direction of :data:`PULL_DIRECTIONS`
+(world frame: the table's, ``z`` up, when the document has one; gravity still acts), a force on
+the object's COM ramped linearly from 0 to ``tug_max_g`` x m g over ``tug_ramp_s``; the pull
+**breaks away** as soon as the object moves faster than ``tug_slip_speed_m_s`` or turns faster
+than ``tug_turn_speed_rad_s`` in the gripper frame (a slide or a roll has begun: the force is
+read 2-3 % past its onset), has moved more than ``tug_slip_m`` or turned more than
+``tug_turn_rad`` since the pull began, or a finger lost the object (``lost_s``). Each pull
+starts again from the same state (the pulls are independent, and their order does not matter).
+The continuous outcome: ``disturbance_N``, the smallest break-away force over the six
+directions (the largest disturbance survived in every direction; ``tug_max_g`` x m g when none
+broke away, ``disturbance_capped``), and per direction in ``pulls``. Success: the lift
+succeeded and every pull held at least ``tug_g`` x m g (else ``tugged_out``, phase ``tug``). A
+grasp that failed before the pulls has ``disturbance_N`` 0.
 
 Protocol ``shake`` (:data:`SHAKE`): the lift, then the hand **shaken** along world ``x``,
 ``y``, ``z`` in turn, ``shake_amplitude_m`` at ``shake_hz`` for ``shake_s`` per axis (faded in
@@ -659,7 +659,13 @@ def check_simulatable(doc) -> None:
 
 
 def simulate_document(
-    doc, ranks, protocol: str = "lift", jobs: int = 1, progress=None, settings: dict | None = None
+    doc,
+    ranks,
+    protocol: str = "lift",
+    jobs: int = 1,
+    progress=None,
+    settings: dict | None = None,
+    geometry=None,
 ) -> list[SimulationOutcome]:
     """Simulate the grasps of ``ranks`` of a parallel-gripper document, in ``jobs`` processes
     (they end with this one; the outcomes do not depend on ``jobs``).
@@ -673,6 +679,10 @@ def simulate_document(
     progress : callable(done, total), optional
     settings : dict, optional
         Overrides of the scene's and the protocol's settings.
+    geometry : ObjectGeometry, optional
+        The object's collision geometry when the caller has made it
+        (:func:`~cagegrasp.planner.physics.gripper_scene.object_geometry`: a convex
+        decomposition takes seconds).
 
     Raises
     ------
@@ -689,7 +699,7 @@ def simulate_document(
     _mujoco()  # the extra, before any work
     for r in ranks:
         doc.grasp(r)
-    geometry = object_geometry(doc)
+    geometry = object_geometry(doc) if geometry is None else geometry
     items = [(task_from_document(doc, r, geometry), protocol, settings) for r in ranks]
     outs = map_in_processes(_simulate_item, items, jobs, progress, chunksize=1)
     return [SimulationOutcome(**o) for o in outs]
