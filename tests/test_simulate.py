@@ -27,6 +27,8 @@ from cagegrasp.planner.physics.simulate import (  # noqa: E402
     CAUSES,
     PULL_DIRECTIONS,
     SHAKE,
+    TUG,
+    pull_verdict,
     simulate_document,
     simulate_task,
 )
@@ -343,3 +345,20 @@ def test_cli_tug_table_and_section(box_doc, tmp_path, capsys):
     sim = json.loads(out_path.read_text())["grasps"][0]["simulation"]
     assert sim["protocol"] == "tug" and sim["settings"]["protocol"]["tug_g"] == 1.0
     assert len(sim["outcome"]["pulls"]) == 6
+
+
+def test_pull_verdict_with_a_break_at_the_cap():
+    """A pull that broke away at the cap itself (its last chunk) beside pulls that held: the
+    weakest is the one that broke (a crash of the first suite that simulated the cup)."""
+    weight, cap = 2.0, TUG["tug_max_g"] * 2.0
+    pulls = [{"direction": "+x", "broke_at_N": None}, {"direction": "-x", "broke_at_N": cap}]
+    result = {}
+    assert pull_verdict(pulls, weight, TUG, result) is None
+    assert result["disturbance_N"] == cap and result["disturbance_capped"] is False
+    pulls.append({"direction": "+z", "broke_at_N": 1.5})  # under 1 g x mass
+    phase, cause, reason = pull_verdict(pulls, weight, TUG, result)
+    assert (phase, cause) == ("tug", "tugged_out") and "along +z" in reason
+    assert result["disturbance_N"] == 1.5
+    held = [{"direction": "+x", "broke_at_N": None}]
+    assert pull_verdict(held, weight, TUG, result) is None
+    assert result["disturbance_N"] == cap and result["disturbance_capped"] is True

@@ -79,6 +79,7 @@ __all__ = [
     "TUG",
     "SimulationOutcome",
     "check_simulatable",
+    "pull_verdict",
     "simulate_document",
     "simulate_task",
     "simulation_section",
@@ -597,19 +598,38 @@ def _tug(run: _Run, weight: float, result: dict):
         run.d.xfrc_applied[body, :] = 0.0
         pulls.append({"direction": name, "broke_at_N": broke_at})
     mj.mj_copyData(run.d, run.m, start)  # the state of the end of the hold
-    broken = [x["broke_at_N"] for x in pulls if x["broke_at_N"] is not None]
+    return pull_verdict(pulls, weight, p, result)
+
+
+def pull_verdict(pulls: list[dict], weight: float, protocol: dict, result: dict):
+    """The outcome of the pulls of ``tug``: fills ``result``'s ``pulls``, ``disturbance_N``
+    (the smallest break-away force, or the cap ``tug_max_g`` x ``weight`` when none broke
+    away) and ``disturbance_capped``; returns ``(phase, cause, reason)`` when the weakest pull
+    broke away under ``tug_g`` x ``weight``, else ``None``.
+
+    Parameters
+    ----------
+    pulls : list of dict
+        Per direction ``{"direction": str, "broke_at_N": float or None}``.
+    weight : float
+        m g, N.
+    protocol : dict
+        The protocol's settings (:data:`TUG`).
+    result : dict
+    """
+    cap = protocol["tug_max_g"] * weight
+    broken = [x for x in pulls if x["broke_at_N"] is not None]
+    weakest = min(broken, key=lambda x: x["broke_at_N"], default=None)
     result["pulls"] = pulls
-    result["disturbance_N"] = min(broken) if broken else cap
-    result["disturbance_capped"] = not broken
-    need = p["tug_g"] * weight
-    weakest = min(pulls, key=lambda x: cap if x["broke_at_N"] is None else x["broke_at_N"])
-    if broken and weakest["broke_at_N"] < need:
+    result["disturbance_N"] = cap if weakest is None else weakest["broke_at_N"]
+    result["disturbance_capped"] = weakest is None
+    if weakest is not None and weakest["broke_at_N"] < protocol["tug_g"] * weight:
         f = weakest["broke_at_N"]
         return (
             "tug",
             "tugged_out",
             f"the pull along {weakest['direction']} broke the grip at {f:.2f} N "
-            f"({f / weight:.2f} g x mass; the protocol asks {p['tug_g']:g})",
+            f"({f / weight:.2f} g x mass; the protocol asks {protocol['tug_g']:g})",
         )
     return None
 
