@@ -367,18 +367,25 @@ def _execution_plot(plt, totals: list[dict], path: str) -> str:
         for t in totals:
             asked = t["top5_of"]  # the grasps in the tasks' top-5s (a pool may be smaller)
             shares.append(100.0 * t[f"top5_{by}"] / asked if asked else 0.0)
+        xs = [i + (j - 1) * width for i in range(len(hands))]
         ax.bar(
-            [i + (j - 1) * width for i in range(len(hands))],
+            xs,
             shares,
             width,
             label=f"top-5 by {by}" if by != "random" else "5 at random (expected)",
             color=color,
         )
+        for x, share, t in zip(xs, shares, totals, strict=True):
+            ax.text(
+                x, share + 1.5, f"{t[f'top5_{by}']:.4g}/{t['top5_of']}", ha="center", fontsize=7
+            )
     ax.set_xticks(range(len(hands)), [plain_text(h) for h in hands])
+    ax.set_xlim(-0.6, len(hands) - 0.4)
     ax.set_ylabel("succeed when executed [%]")
-    ax.set_ylim(0, 105)
+    ax.set_ylim(0, 125)
+    ax.set_yticks(range(0, 101, 20))
     ax.set_title("Do the top grasps work when executed? (MuJoCo)", fontsize=10)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper center", ncol=3)
     fig.tight_layout()
     return save_png(fig, path, "-o")
 
