@@ -108,6 +108,7 @@ def plan_document(result) -> dict:
         "failed": result.failed,
         "failures": dict(result.failures),
         "epsilon_torque_length_m": result.epsilon_length,
+        **({"uncertainty": dict(s.uncertainty)} if s.uncertainty is not None else {}),
         "warnings": list(result.warnings),
         "grasps": [grasp_entry(result.obj, result.hand, pg, s.directions) for pg in result.top],
     }
@@ -163,6 +164,9 @@ def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
     }
     if pg.escape is not None:
         entry["escape"] = pg.escape
+    if pg.robust is not None:
+        entry["nominal_rank"] = pg.nominal_rank
+        entry["robust"] = pg.robust.to_dict()
     return entry
 
 

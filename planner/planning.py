@@ -33,6 +33,7 @@ from cagegrasp.planner.hand_grasps import HandCandidate, hand_stream
 from cagegrasp.planner.ranking import TIE_RTOL, rank_order
 from cagegrasp.planner.sampler import Candidate, given_points_stream, spread_stream
 from cagegrasp.planner.scene import Scene
+from cagegrasp.planner.uncertainty import RobustStats, check_uncertainty, evaluate_perturbed
 from cagegrasp.planner.workers import OrderedPool, RoundPool, map_in_processes
 from cagegrasp.quality import Contact, Finger, Grasp, RobustnessResult, parse_directions
 from cagegrasp.quality import robustness as measure
@@ -102,6 +103,9 @@ class PlanSettings:
         (URDF hands), ``None`` for free fingertips.
     sample_time_s : float or None
         The sampler's time budget, s (``None``: none).
+    uncertainty : dict or None
+        The uncertainty model (:data:`~cagegrasp.planner.uncertainty.UNCERTAINTY`) when the
+        plan evaluated perturbed grasps and ranks by them, else ``None``.
     """
 
     samples: int
@@ -113,6 +117,7 @@ class PlanSettings:
     points: str | None = None
     rolls: int | None = None
     sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S
+    uncertainty: dict | None = None
 
 
 @dataclass
@@ -135,6 +140,11 @@ class PlannedGrasp:
         The escape search's report (``plan --escape``), JSON form.
     epsilon_length : float
         The length dividing torques in :attr:`epsilon`, m.
+    robust : RobustStats or None
+        The measure under uncertainty (``plan(..., uncertainty=...)``), else ``None``.
+    nominal_rank : int or None
+        With uncertainty, its rank by the measure at the planned pose (:attr:`rank` is then
+        the robust ranking's), else ``None``.
     """
 
     candidate_index: int
@@ -145,6 +155,8 @@ class PlannedGrasp:
     rank: int = 0
     escape: dict | None = None
     epsilon_length: float = 1.0
+    robust: RobustStats | None = None
+    nominal_rank: int | None = None
     _epsilon: float | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -469,6 +481,7 @@ def plan(
     rolls: int = DEFAULT_ROLLS,
     sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S,
     exhaustive: bool = False,
+    uncertainty: dict | None = None,
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
 
@@ -528,6 +541,10 @@ def plan(
         placements found so far, and a warning names the most frequent rejection.
     exhaustive : bool
         Evaluate every candidate in full (no pruning; the same ``top`` grasps, slower).
+    uncertainty : dict, optional
+        Evaluate each candidate under uncertainty too (:mod:`cagegrasp.planner.uncertainty`;
+        overrides of its ``UNCERTAINTY``, ``{}`` for the defaults) and rank by it; every
+        candidate is then evaluated in full.  The parallel gripper only.
 
     Returns
     -------
@@ -557,6 +574,14 @@ def plan(
             "benchmark suite for larger studies)"
         )
     dirs = parse_directions(directions, d)  # validate before any work
+    if uncertainty is not None:
+        uncertainty = check_uncertainty(uncertainty)
+        if not isinstance(hand, GripperModel):
+            raise InputError(
+                "--uncertainty applies to the parallel gripper in this version (its pads "
+                "close again on the moved object)"
+            )
+        exhaustive = True  # a pruned grasp's nominal bound says nothing of its robust value
     is_gripper = isinstance(hand, GripperModel | UrdfHandModel)
     settings = PlanSettings(
         samples,
@@ -568,6 +593,7 @@ def plan(
         points_note,
         rolls if is_gripper else None,
         None if sample_time_s is None else float(sample_time_s),
+        uncertainty,
     )
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -686,6 +712,22 @@ def plan(
     for r, pg in enumerate(ranked, start=1):
         pg.rank = r
     t4 = time.perf_counter()
+    if uncertainty is not None:
+        ranked = _robust_ranking(
+            ranked,
+            obj,
+            hand,
+            scene,
+            friction,
+            gravity,
+            dirs,
+            time_limit_s,
+            seed,
+            uncertainty,
+            jobs,
+            progress,
+        )
+    t5 = time.perf_counter()
     result = PlanResult(
         obj=obj,
         hand=hand,
@@ -702,8 +744,57 @@ def plan(
             "fcl_s": check_s,
             "evaluation_s": t3 - t2,
             "ranking_s": t4 - t3,
-            "total_s": t4 - t0,
+            **({"uncertainty_s": t5 - t4} if uncertainty is not None else {}),
+            "total_s": t5 - t0,
         },
     )
     result.warnings = diagnose(result)
     return result
+
+
+def _robust_ranking(
+    ranked, obj, hand, scene, friction, gravity, dirs, time_limit, seed, u, jobs, progress
+) -> list[PlannedGrasp]:
+    """Every evaluated candidate under uncertainty (:func:`~cagegrasp.planner.uncertainty.
+    evaluate_perturbed`, in ``jobs`` processes), then ranked by ``min_q``, ``p_hold`` and the
+    nominal rank; :attr:`PlannedGrasp.nominal_rank` keeps the nominal one."""
+    todo = [pg for pg in ranked if pg.result is not None]
+    jobs_in = [
+        (
+            obj,
+            hand,
+            scene.table,
+            pg.candidate.pose,
+            friction,
+            gravity,
+            dirs,
+            time_limit,
+            seed,
+            pg.candidate_index,
+            u,
+        )
+        for pg in todo
+    ]
+    told = None
+    if progress is not None:
+
+        def told(done: int, total: int) -> None:
+            progress("perturbing", done, total, f"candidates x {u['samples']}")
+
+    stats = map_in_processes(evaluate_perturbed, jobs_in, jobs, told, chunksize=1)
+    for pg, st in zip(todo, stats, strict=True):
+        pg.robust = st
+    for pg in ranked:
+        pg.nominal_rank = pg.rank
+    order = sorted(
+        ranked,
+        key=lambda pg: (
+            pg.robust is None,
+            -(pg.robust.min_q_N if pg.robust else 0.0),
+            -(pg.robust.p_hold if pg.robust else 0.0),
+            pg.nominal_rank,
+        ),
+    )
+    for r, pg in enumerate(order, start=1):
+        pg.rank = r
+    return order

@@ -1,0 +1,236 @@
+"""The measure under uncertainty: each planned gripper grasp perturbed, re-closed and
+evaluated again (``plan --uncertainty N``).
+
+A robot never has the planned geometry: the object lies a few millimetres and degrees from
+where the plan put it, and friction is lower than assumed.  For each candidate, ``N``
+perturbations, each drawn from its own seeded generator (``numpy.random.SeedSequence`` of the
+plan's seed, the candidate's index and the perturbation's: the same draws for every
+``--jobs`` and whichever candidates come before):
+
+1. **pose**: the object displaced from where the plan put it.  On a table it still rests on
+   the same face: moved along the table by ``t ~ N(0, position_sigma_m^2)`` in each of the
+   plane's two directions and turned about the vertical through its COM by an angle
+   ``~ N(0, rotation_sigma_rad^2)``.  Without a table (the object held in the air) the
+   displacement is a full one: ``t ~ N(0, position_sigma_m^2 I)`` and that angle about a
+   uniformly random axis.  The gripper and the table stay where the plan put them in the
+   world, so in the object's frame the gripper is at the inverse of the displacement applied
+   to its planned pose (and a table, which the displacement maps onto itself, stays);
+2. **re-close**: the gripper, open at that pose, closes again onto the object (the pads
+   touch where they now meet it: :func:`~cagegrasp.planner.gripper_grasps.close_gripper`), and
+   the collision checks of the plan run on the new placement (the approach too);
+3. **friction** ``mu (1 - friction_drop u)``, ``u ~ U(0, 1)``: never more than planned;
+4. **the measure** of the re-closed grasp (same directions, gravity and force limits).
+
+Per grasp (:class:`RobustStats`): ``p_hold``, the share of the perturbations whose grasp
+holds (a pad that closes on nothing, or a placement the checks reject, does not hold), and
+``min_q``, the ``quantile`` quantile of their ``min`` with "does not hold" as 0 (the inverted
+empirical CDF: with ``N = 10`` and the 10 % quantile, the smallest of the ten).  With
+uncertainty the plan ranks by ``min_q``, then ``p_hold``, then the nominal ranking (the
+measure at the planned pose); a grasp **holds robustly** when ``min_q > 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from cagegrasp.errors import InputError, one_line_error
+
+__all__ = ["UNCERTAINTY", "RobustStats", "check_uncertainty", "perturbations", "robust_stats"]
+
+#: The uncertainty model's defaults, each with its reason.
+UNCERTAINTY = {
+    # perturbations per candidate: 10 evaluations of a few ms each, and the 10 % quantile
+    # is then the worst of them
+    "samples": 10,
+    # m: a depth camera's object pose error at arm's length (the robust-grasp literature
+    # uses 1-5 mm: Dex-Net's pose noise, Get a Grip's 5 noisy poses)
+    "position_sigma_m": 0.002,
+    # rad: 2 deg, the same literature's orientation error
+    "rotation_sigma_rad": math.radians(2.0),
+    # friction between mu and 20 % below it: a coefficient measured on one surface pair is
+    # rarely the one of the next (dust, moisture, wear)
+    "friction_drop": 0.2,
+    # the quantile of min that ranks: 10 % (the worst of 10)
+    "quantile": 0.1,
+}
+
+#: Most perturbations per candidate.
+MAX_SAMPLES = 1000
+
+#: The tag in the seeds of the perturbations (a stream of its own beside the sampler's).
+_SEED_TAG = 0x0C4_6E5
+
+
+def check_uncertainty(settings: dict) -> dict:
+    """``UNCERTAINTY`` updated with ``settings``, checked.
+
+    Raises
+    ------
+    InputError
+        An unknown key or a value out of range (one line naming it).
+    """
+    unknown = sorted(set(settings) - set(UNCERTAINTY))
+    if unknown:
+        raise InputError(f"unknown uncertainty setting {unknown[0]!r}")
+    s = {**UNCERTAINTY, **settings}
+    n = s["samples"]
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_SAMPLES:
+        raise InputError(f"--uncertainty: perturbations 1-{MAX_SAMPLES}, got {n!r}")
+    for key, high in (("position_sigma_m", 0.1), ("rotation_sigma_rad", math.pi / 4)):
+        v = s[key]
+        if not (isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= high):
+            raise InputError(f"uncertainty {key}: a number 0-{high:g}, got {v!r}")
+    for key in ("friction_drop", "quantile"):
+        v = s[key]
+        if not (isinstance(v, int | float) and math.isfinite(v) and 0 <= v < 1):
+            raise InputError(f"uncertainty {key}: a number in [0, 1), got {v!r}")
+    return {k: (float(v) if k != "samples" else v) for k, v in s.items()}
+
+
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix about unit ``axis`` by ``angle`` (rad), Rodrigues."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def perturbations(
+    seed: int, index: int, settings: dict, up: np.ndarray | None = None
+) -> list[tuple[np.ndarray, float]]:
+    """The perturbations of candidate ``index`` of a plan of ``seed``: per perturbation the
+    gripper's pose change in the object's COM frame (a 4 x 4 rigid transform to apply on the
+    left of the planned pose) and the friction factor (module docstring).
+
+    Parameters
+    ----------
+    seed, index : int
+    settings : dict
+        :data:`UNCERTAINTY` as :func:`check_uncertainty` gives it.
+    up : ndarray, shape (3,), optional
+        The table's unit normal in the COM frame: displacements along the table and turns
+        about it only.  ``None``: without a table, full displacements.
+
+    Returns
+    -------
+    list of (ndarray (4, 4), float)
+    """
+    out = []
+    if up is not None:
+        up = np.asarray(up, dtype=float) / float(np.linalg.norm(up))
+        ref = np.zeros(3)
+        ref[int(np.argmin(np.abs(up)))] = 1.0
+        e1 = np.cross(up, ref)
+        e1 /= float(np.linalg.norm(e1))
+        e2 = np.cross(up, e1)
+    for j in range(settings["samples"]):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, index, j, _SEED_TAG]))
+        if up is None:
+            t = rng.normal(0.0, settings["position_sigma_m"], 3)
+            axis = rng.normal(size=3)
+            axis /= max(float(np.linalg.norm(axis)), 1e-12)
+        else:
+            a, b = rng.normal(0.0, settings["position_sigma_m"], 2)
+            t = a * e1 + b * e2
+            axis = up
+        angle = float(rng.normal(0.0, settings["rotation_sigma_rad"]))
+        factor = 1.0 - settings["friction_drop"] * float(rng.uniform())
+        moved = np.eye(4)  # the object's displacement about its COM
+        moved[:3, :3] = _rotation(axis, angle)
+        moved[:3, 3] = t
+        inverse = np.eye(4)  # the gripper relative to the moved object
+        inverse[:3, :3] = moved[:3, :3].T
+        inverse[:3, 3] = -moved[:3, :3].T @ t
+        out.append((inverse, factor))
+    return out
+
+
+@dataclass(frozen=True)
+class RobustStats:
+    """A grasp's measure under uncertainty.
+
+    Attributes
+    ----------
+    samples : int
+        Perturbations evaluated.
+    p_hold : float
+        The share whose re-closed grasp holds.
+    min_q_N : float
+        The ``quantile`` quantile of their ``min``, N, "does not hold" counted as 0 (``inf``
+        when at least that share of them is blocked in every direction).
+    outcomes : dict
+        Counts by outcome: ``holds``, ``does_not_hold``, ``closes_on_nothing`` (a pad
+        misses or the object no longer fits), ``rejected`` (the plan's collision checks
+        refuse the placement), ``failed`` (closing or the measure raised).
+    """
+
+    samples: int
+    p_hold: float
+    min_q_N: float
+    outcomes: dict
+
+    @property
+    def holds(self) -> bool:
+        """Whether it holds robustly: ``min_q_N > 0``."""
+        return self.min_q_N > 0
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["min_q_N"] = None if math.isinf(self.min_q_N) else self.min_q_N
+        out["all_blocked_q"] = math.isinf(self.min_q_N)
+        out["holds"] = self.holds
+        return out
+
+
+def robust_stats(values: list[float], outcomes: dict, quantile: float) -> RobustStats:
+    """:class:`RobustStats` of the perturbations' ``min`` values (0 where the grasp does not
+    hold; ``inf`` where every direction is blocked)."""
+    n = len(values)
+    ordered = sorted(values)
+    # the inverted empirical CDF: the smallest value v with #(values <= v) >= quantile * n
+    k = max(0, math.ceil(quantile * n - 1e-12) - 1)
+    held = outcomes.get("holds", 0)
+    return RobustStats(n, held / n if n else 0.0, float(ordered[k]) if n else 0.0, outcomes)
+
+
+def evaluate_perturbed(job) -> RobustStats:
+    """Worker: the perturbations of one planned gripper grasp, re-closed and evaluated.
+
+    ``job``: ``(obj, hand, table, pose, friction, gravity, directions, time_limit_s, seed,
+    index, settings)``; ``pose`` the planned gripper frame in the COM frame (4 x 4).
+    """
+    from cagegrasp.planner.collision import CollisionChecker
+    from cagegrasp.planner.gripper_grasps import Closure, close_gripper
+    from cagegrasp.planner.planning import grasp_of_candidate
+    from cagegrasp.quality import robustness
+
+    obj, hand, table, pose, friction, gravity, dirs, time_limit, seed, index, s = job
+    checker = CollisionChecker(obj, hand, table=table)
+    values: list[float] = []
+    outcomes = dict.fromkeys(
+        ("holds", "does_not_hold", "closes_on_nothing", "rejected", "failed"), 0
+    )
+    up = None if table is None else table.normal
+    for change, factor in perturbations(seed, index, s, up):
+        moved = change @ pose
+        value, outcome = 0.0, "failed"
+        try:
+            cand = close_gripper(obj, hand, moved[:3, 3], moved[:3, :3])
+            if isinstance(cand, Closure):
+                outcome = "failed" if cand.error is not None else "closes_on_nothing"
+            elif checker.check(cand) is not None:
+                outcome = "rejected"
+            else:
+                grasp = grasp_of_candidate(obj, hand, cand, friction * factor, gravity)
+                res = robustness(grasp, dirs, time_limit_s=time_limit)
+                if res.status == "holds":
+                    outcome, value = "holds", res.min
+                else:
+                    outcome = "does_not_hold"
+        except Exception as exc:  # one perturbation's failure is that perturbation's
+            one_line_error(exc)
+            outcome = "failed"
+        outcomes[outcome] += 1
+        values.append(value)
+    return robust_stats(values, outcomes, s["quantile"])
