@@ -171,7 +171,7 @@ def test_cli_refuses_fingertip_document(tmp_path, capsys):
     capsys.readouterr()
     assert main(["simulate", str(path)]) == 2
     err = capsys.readouterr().err
-    assert "not a parallel-gripper document" in err and len(err.strip().splitlines()) == 1
+    assert "not a gripper or URDF-hand document" in err and len(err.strip().splitlines()) == 1
 
 
 def test_missing_extra_names_it(box_doc, monkeypatch, capsys):

@@ -591,9 +591,12 @@ def cmd_simulate(args) -> int:
     from cagegrasp.fileio import check_input_file, check_output_path
     from cagegrasp.planner.cli.progress import progress_for
     from cagegrasp.planner.document import load_document, write_document
-    from cagegrasp.planner.physics.gripper_scene import check_gripper_document
     from cagegrasp.planner.physics.model import _mujoco
-    from cagegrasp.planner.physics.simulate import simulate_document, simulation_section
+    from cagegrasp.planner.physics.simulate import (
+        check_simulable,
+        simulate_document,
+        simulation_section,
+    )
     from cagegrasp.planner.workers import default_jobs
 
     check_input_file(args.grasps)
@@ -601,7 +604,7 @@ def cmd_simulate(args) -> int:
     if args.output is not None:
         check_output_path(args.output, "-o", inputs)
     doc = load_document(args.grasps)
-    check_gripper_document(doc)
+    check_simulable(doc)
     inputs += doc.input_files()
     if args.output is not None:
         check_output_path(args.output, "-o", inputs)
@@ -642,7 +645,9 @@ def cmd_simulate(args) -> int:
         by_rank = {o.rank: o for o in outcomes}
         for entry in data["grasps"]:
             if entry["rank"] in by_rank:
-                entry["simulation"] = simulation_section(by_rank[entry["rank"]], args.protocol)
+                entry["simulation"] = simulation_section(
+                    by_rank[entry["rank"]], args.protocol, doc=doc
+                )
         write_document(args.output, data, inputs)
         (_err if args.json else _out)(f"wrote {args.output}")
     return 0

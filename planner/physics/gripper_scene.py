@@ -36,7 +36,9 @@ Lengths in m, masses in kg, forces in N.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -45,10 +47,12 @@ from cagegrasp.planner.physics.model import _mujoco, _v
 
 __all__ = [
     "SCENE",
+    "Closing",
     "GripperScene",
     "GripperTask",
     "ObjectGeometry",
     "build_scene",
+    "object_fields",
     "object_geometry",
     "task_from_document",
 ]
@@ -231,6 +235,9 @@ class GripperTask:
         Distance of the pre-grasp behind the grasp along the approach, m.
     """
 
+    #: The settings of this task's scene (``simulate`` checks and records them).
+    settings: ClassVar[dict] = SCENE
+
     rank: int
     geometry: ObjectGeometry
     mass: float
@@ -248,6 +255,28 @@ class GripperTask:
         """The gripper frame at the grasp in the world frame, shape (4, 4)."""
         return self.object_pose @ self.pose
 
+    def build(self, settings: dict | None = None) -> GripperScene:
+        """The scene of this task (:func:`build_scene`)."""
+        return build_scene(self, settings)
+
+
+def object_fields(doc, geometry: ObjectGeometry | None = None) -> dict:
+    """What a task takes from the document about the object and the world: ``geometry``
+    (:func:`object_geometry` unless given), ``mass`` (kg), ``inertia`` (kg m^2 about the COM),
+    ``object_pose`` (COM frame -> world frame: the table's when there is one), ``table``,
+    ``gravity`` (world frame, m/s^2) and ``friction`` (the document's mu)."""
+    table = doc.scene.table
+    object_pose = table.object_pose() if table is not None else np.eye(4)
+    return {
+        "geometry": geometry if geometry is not None else object_geometry(doc),
+        "mass": float(doc.mass),
+        "inertia": np.asarray(doc.data["object"]["inertia_kg_m2"], dtype=float),
+        "object_pose": np.asarray(object_pose, dtype=float),
+        "table": table is not None,
+        "gravity": object_pose[:3, :3] @ np.asarray(doc.gravity, dtype=float),
+        "friction": float(doc.data["friction"]),
+    }
+
 
 def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -> GripperTask:
     """The simulation task of the grasp of ``rank`` in a parallel-gripper document.
@@ -263,23 +292,11 @@ def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -
     g = doc.grasp(rank)
     if g.candidate.pose is None:
         raise InputError(f"{g.where}: the grasp has no gripper pose")
-    table = doc.scene.table
-    if table is not None:
-        object_pose = table.object_pose()
-    else:
-        object_pose = np.eye(4)
-    gravity = object_pose[:3, :3] @ np.asarray(doc.gravity, dtype=float)
     assert isinstance(doc.hand, GripperModel)
     return GripperTask(
         rank=rank,
-        geometry=geometry if geometry is not None else object_geometry(doc),
-        mass=float(doc.mass),
-        inertia=np.asarray(doc.data["object"]["inertia_kg_m2"], dtype=float),
-        object_pose=np.asarray(object_pose, dtype=float),
-        table=table is not None,
-        gravity=gravity,
+        **object_fields(doc, geometry),
         hand=doc.hand,
-        friction=float(doc.data["friction"]),
         pose=np.asarray(g.candidate.pose, dtype=float),
         pregrasp_m=float(g.data["pregrasp"]["distance_m"]),
     )
@@ -303,6 +320,23 @@ def check_gripper_document(doc) -> None:
         )
     if doc.dimension != 3:
         raise InputError(f"{doc.where}: a planar document: simulate needs a 3D object")
+
+
+@dataclass(frozen=True)
+class Closing:
+    """The fingers' set-points while closing.
+
+    Attributes
+    ----------
+    ramp_s : float
+        How long the set-points move, s.
+    ctrl : callable(t) -> ndarray
+        The finger actuators' set-points ``t`` s into the close (held after ``ramp_s``), in
+        the order of the scene's finger actuators (after the mount's three).
+    """
+
+    ramp_s: float
+    ctrl: Callable
 
 
 @dataclass
@@ -329,6 +363,9 @@ class GripperScene:
         World position of the TCP at the pre-grasp, m.
     geom_names : dict
         Geom id -> readable name, for messages.
+    initial_qpos : dict
+        qpos address -> value at the start where it is not the model's (none: the fingers
+        start open at ``qpos`` 0).
     """
 
     model: object
@@ -344,10 +381,32 @@ class GripperScene:
     finger_qpos: tuple
     pregrasp_tcp: np.ndarray
     geom_names: dict
+    initial_qpos: dict = field(default_factory=dict)
+
+    #: The fingers, for messages.
+    finger_labels = ("finger 0", "finger 1")
 
     def geom_label(self, gid: int) -> str:
         """A readable name of a geom (``palm``, ``finger0``, ``pad1``, ``object``, ``table``)."""
         return self.geom_names.get(gid, f"geom {gid}")
+
+    def closing(self, protocol: dict) -> Closing:
+        """The fingers' set-points while closing: from open through the object at the
+        protocol's ``close_speed_m_s`` to ``close_overshoot_m`` past the fully closed
+        position, both fingers alike (each force-capped at ``tau_max``)."""
+        closed = 0.5 * self.open_width + protocol["close_overshoot_m"]
+        speed = protocol["close_speed_m_s"]
+
+        def ctrl(t: float) -> np.ndarray:
+            x = min(closed, speed * t)
+            return np.array([x, x])
+
+        return Closing(closed / speed, ctrl)
+
+    def finger_state(self, data) -> str:
+        """The gripper's opening, for messages."""
+        width = self.open_width - 2.0 * float(data.qpos[self.finger_qpos[0]])
+        return f"opening {width * 1e3:.1f} mm"
 
 
 def _quat(rot: np.ndarray, mujoco) -> np.ndarray:

@@ -41,7 +41,6 @@ import numpy as np
 from cagegrasp.errors import InputError
 from cagegrasp.planner.physics.gripper_scene import (
     SCENE,
-    build_scene,
     check_gripper_document,
     object_geometry,
     task_from_document,
@@ -53,6 +52,7 @@ __all__ = [
     "LIFT",
     "PROTOCOLS",
     "SimulationOutcome",
+    "check_simulable",
     "simulate_document",
     "simulate_task",
     "simulation_section",
@@ -183,8 +183,11 @@ class _Run:
         self.m = scene.model
         self.d = self.mujoco.MjData(self.m)
         self.hand_target = np.zeros(3)  # mount set-point, relative to the pre-grasp
-        self.finger_target = 0.0
+        self.closing = scene.closing(protocol)
+        self.finger_target = 0.0  # time into the close, s (the closing's set-points)
         self.force = np.zeros(6)
+        for adr, value in scene.initial_qpos.items():  # a hand's pre-shape
+            self.d.qpos[adr] = value
 
     # -- stepping -----------------------------------------------------------------------------
     def run(self, seconds: float, setpoints=None, check=None):
@@ -198,7 +201,7 @@ class _Run:
             if setpoints is not None:
                 setpoints((k + 1) * dt)
             self.d.ctrl[0:3] = self.hand_target
-            self.d.ctrl[3] = self.d.ctrl[4] = self.finger_target
+            self.d.ctrl[3:] = self.closing.ctrl(self.finger_target)
             self.mujoco.mj_step(self.m, self.d)
             if check is not None and (k + 1) % chunk == 0:
                 failure = check()
@@ -233,7 +236,7 @@ class _Run:
     def squeeze(self) -> list[float]:
         """Per finger, the normal force of its contacts with the object, N."""
         obj = self.scene.object_geoms
-        forces = [0.0, 0.0]
+        forces = [0.0] * len(self.scene.finger_geoms)
         for a, b, _, f in self.contacts():
             for i, geoms in enumerate(self.scene.finger_geoms):
                 if (a in geoms and b in obj) or (b in geoms and a in obj):
@@ -260,11 +263,11 @@ class _Run:
         return seen
 
 
-def _check_protocol(protocol: str, settings: dict) -> None:
-    """A known protocol, and settings that are the scene's or the protocol's."""
+def _check_protocol(protocol: str, settings: dict, scene: dict = SCENE) -> None:
+    """A known protocol, and settings that are the scene's (``scene``) or the protocol's."""
     if protocol not in PROTOCOLS:
         raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
-    unknown = sorted(set(settings) - set(SCENE) - set(PROTOCOLS[protocol]))
+    unknown = sorted(set(settings) - set(scene) - set(PROTOCOLS[protocol]))
     if unknown:
         raise InputError(f"unknown simulation settings: {', '.join(unknown)}")
 
@@ -274,12 +277,15 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
 
     Parameters
     ----------
-    task : cagegrasp.planner.physics.gripper_scene.GripperTask
+    task : GripperTask or HandTask
+        A parallel gripper's (:mod:`~cagegrasp.planner.physics.gripper_scene`) or a URDF
+        hand's (:mod:`~cagegrasp.planner.physics.hand_scene`).
     protocol : str
         ``"lift"``.
     settings : dict, optional
-        Overrides of :data:`~cagegrasp.planner.physics.gripper_scene.SCENE` and of the
-        protocol's settings.
+        Overrides of the task's scene settings (``task.settings``:
+        :data:`~cagegrasp.planner.physics.gripper_scene.SCENE` or
+        :data:`~cagegrasp.planner.physics.hand_scene.HAND_SCENE`) and of the protocol's.
 
     Returns
     -------
@@ -292,9 +298,9 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     """
     cpu0 = time.process_time()
     settings = settings or {}
-    _check_protocol(protocol, settings)
+    _check_protocol(protocol, settings, task.settings)
     p = {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}}
-    scene = build_scene(task, {k: v for k, v in settings.items() if k in SCENE})
+    scene = task.build({k: v for k, v in settings.items() if k in task.settings})
     run = _Run(scene, p)
     mj = run.mujoco
     geometry = task.geometry.note
@@ -315,7 +321,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
 
     # 1. start
     mj.mj_forward(run.m, run.d)
-    depth = settings.get("penetration_m", SCENE["penetration_m"])
+    depth = settings.get("penetration_m", task.settings["penetration_m"])
     obj, hand = scene.object_geoms, scene.hand_geoms
     for a, b, dist, _ in run.contacts():
         pair = {a, b}
@@ -363,11 +369,10 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     if failure is not None:
         return done("approach", "collided_on_approach", failure)
     # 4. close
-    closed = 0.5 * scene.open_width + p["close_overshoot_m"]
-    ramp = closed / p["close_speed_m_s"]
+    ramp = run.closing.ramp_s
 
     def close_to(t):
-        run.finger_target = min(closed, p["close_speed_m_s"] * t)
+        run.finger_target = min(ramp, t)
 
     run.run(ramp, close_to)
     run.run(p["squeeze_s"])
@@ -376,20 +381,16 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     if not all(f > 0.0 for f in squeeze):
         pos, _ = run.object_pose()
         moved = float(np.linalg.norm(pos - p0))
-        width = scene.open_width - 2.0 * float(run.d.qpos[scene.finger_qpos[0]])
-        which = " and ".join(f"finger {i}" for i in (0, 1) if squeeze[i] <= 0.0)
+        state = scene.finger_state(run.d)
+        labels = zip(scene.finger_labels, squeeze, strict=True)
+        which = " and ".join(n for n, f in labels if f <= 0.0)
         if moved > p["moved_m"]:
             return done(
                 "close",
                 "squeezed_out",
-                f"{which} lost the object while closing: it moved {moved * 1e3:.1f} mm "
-                f"(opening {width * 1e3:.1f} mm)",
+                f"{which} lost the object while closing: it moved {moved * 1e3:.1f} mm ({state})",
             )
-        return done(
-            "close",
-            "missed",
-            f"{which} closed without touching the object (opening {width * 1e3:.1f} mm)",
-        )
+        return done("close", "missed", f"{which} closed without touching the object ({state})")
     # 5-6. lift and hold (without a table the object was weightless until now)
     run.m.body_gravcomp[scene.object_body] = 0.0
     up = -task.gravity / max(float(np.linalg.norm(task.gravity)), 1e-12)
@@ -452,11 +453,53 @@ def _simulate_item(item) -> dict:
     return simulate_task(task, protocol, settings).to_dict()
 
 
+def _task_builder(doc):
+    """How ``simulate`` models a document's hand, ``(task_from_document, scene settings)``:
+    a parallel gripper's scene or a URDF hand's.  The one place the simulation tells hands
+    apart (the tasks and scenes do the rest).
+
+    Raises
+    ------
+    InputError
+        A hand it does not model (free fingertips), or a planar document.
+    """
+    from cagegrasp.objects.gripper import GripperModel
+    from cagegrasp.objects.urdf_hand import UrdfHandModel
+
+    if isinstance(doc.hand, UrdfHandModel):
+        from cagegrasp.planner.physics.hand_scene import (
+            HAND_SCENE,
+            check_hand_document,
+            hand_task_from_document,
+        )
+
+        check_hand_document(doc)
+        return hand_task_from_document, HAND_SCENE
+    if isinstance(doc.hand, GripperModel):
+        check_gripper_document(doc)
+        return task_from_document, SCENE
+    kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
+    raise InputError(
+        f"{doc.where}: not a gripper or URDF-hand document (its hand {doc.hand.name!r} is a "
+        f"{kind} hand): simulate models parallel-jaw grippers and URDF hands"
+    )
+
+
+def check_simulable(doc) -> None:
+    """Refuse, in one line, a document whose hand ``simulate`` does not model.
+
+    Raises
+    ------
+    InputError
+    """
+    _task_builder(doc)
+
+
 def simulate_document(
     doc, ranks, protocol: str = "lift", jobs: int = 1, progress=None, settings: dict | None = None
 ) -> list[SimulationOutcome]:
-    """Simulate the grasps of ``ranks`` of a parallel-gripper document, in ``jobs`` processes
-    (they end with this one; the outcomes do not depend on ``jobs``).
+    """Simulate the grasps of ``ranks`` of a parallel-gripper or URDF-hand document, in
+    ``jobs`` processes (they end with this one; the outcomes do not depend on ``jobs``).
 
     Parameters
     ----------
@@ -471,33 +514,37 @@ def simulate_document(
     Raises
     ------
     InputError
-        Not a parallel-gripper document, an unknown protocol or setting, or a rank it does
-        not have.
+        Not a gripper or URDF-hand document, an unknown protocol or setting, or a rank it
+        does not have.
     ExtraMissingError
         MuJoCo is not installed.
     """
     from cagegrasp.planner.workers import map_in_processes
 
-    _check_protocol(protocol, settings or {})
-    check_gripper_document(doc)
+    task_of, scene_settings = _task_builder(doc)
+    _check_protocol(protocol, settings or {}, scene_settings)
     _mujoco()  # the extra, before any work
     for r in ranks:
         doc.grasp(r)
     geometry = object_geometry(doc)
-    items = [(task_from_document(doc, r, geometry), protocol, settings) for r in ranks]
+    items = [(task_of(doc, r, geometry), protocol, settings) for r in ranks]
     outs = map_in_processes(_simulate_item, items, jobs, progress, chunksize=1)
     return [SimulationOutcome(**o) for o in outs]
 
 
-def simulation_section(outcome: SimulationOutcome, protocol: str = "lift", settings=None) -> dict:
-    """The ``simulation`` section of a grasp in the document: protocol, settings, MuJoCo's
-    version and the outcome (without CPU time: a document holds no timings)."""
+def simulation_section(
+    outcome: SimulationOutcome, protocol: str = "lift", settings=None, doc=None
+) -> dict:
+    """The ``simulation`` section of a grasp in the document: protocol, settings (the scene's
+    of ``doc``'s hand, a parallel gripper's without it), MuJoCo's version and the outcome
+    (without CPU time: a document holds no timings)."""
     mujoco = _mujoco()
     settings = settings or {}
+    scene = SCENE if doc is None else _task_builder(doc)[1]
     return {
         "protocol": protocol,
         "settings": {
-            "scene": {**SCENE, **{k: v for k, v in settings.items() if k in SCENE}},
+            "scene": {**scene, **{k: v for k, v in settings.items() if k in scene}},
             "protocol": {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in LIFT}},
         },
         "mujoco": mujoco.__version__,
