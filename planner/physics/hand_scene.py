@@ -308,18 +308,16 @@ class HandScene:
         return Closing(first + second, ctrl)
 
     def finger_state(self, data) -> str:
-        """Where the joints are against the planned grasp, for messages."""
-        q = np.asarray(data.qpos[self.joint_qpos], dtype=float)
-        off = np.abs(q - self.task.configuration)
-        k = int(np.argmax(off))
-        name = self.task_joint_names[k]
-        return f"joint {name} {off[k]:.3g} from its planned value"
-
-    @property
-    def task_joint_names(self) -> tuple:
+        """The closing joint farthest from its planned value and how far, for messages."""
         from cagegrasp.objects.urdf_hand import kinematic_hand
 
-        return kinematic_hand(self.task.hand).joint_names
+        names = kinematic_hand(self.task.hand).joint_names
+        q = np.asarray(data.qpos[self.joint_qpos], dtype=float)
+        off = (q - self.task.configuration) * self.joint_closing  # > 0: closed past the plan
+        k = int(np.argmax(np.abs(off)))
+        size, unit = (off[k] * 1e3, "mm") if self.joint_slide[k] else (off[k], "rad")
+        where = "past" if off[k] > 0 else "short of"
+        return f"{names[k]} {abs(size):.3g} {unit} {where} its planned value"
 
 
 def _palm_mass(hand, fallback: float) -> float:

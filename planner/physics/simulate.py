@@ -1,10 +1,13 @@
-"""Simulated execution of planned gripper grasps (``cagegrasp simulate``): does the object come
-along when the grasp is executed?
+"""Simulated execution of planned gripper and URDF-hand grasps (``cagegrasp simulate``): does the
+object come along when the grasp is executed?
 
 Protocol ``lift`` (:data:`LIFT`, each setting with its reason), on the scene of
-:mod:`~cagegrasp.planner.physics.gripper_scene`:
+:mod:`~cagegrasp.planner.physics.gripper_scene` (a parallel gripper) or of
+:mod:`~cagegrasp.planner.physics.hand_scene` (a URDF hand: the same steps and checks, its
+fingers those planned in contact, its set-points the scene's):
 
-1. **start**: the gripper at its pre-grasp, open to the stroke; a hand part overlapping the
+1. **start**: the gripper at its pre-grasp, open to the stroke (a URDF hand: its palm at the
+   document's pre-grasp, its joints at the pre-shape); a hand part overlapping the
    object or the table by more than ``penetration_m`` is ``penetrating_at_start``;
 2. **settle** the object on the table (``settle_s``), the gripper still (without a table the
    object floats, weightless until the fingers have closed: gravity acts from the lift on);
@@ -14,9 +17,12 @@ Protocol ``lift`` (:data:`LIFT`, each setting with its reason), on the scene of
    ``collided_on_approach``;
 4. **close** under force control at the hand's force limit: the fingers' set-points move
    through the object at ``close_speed_m_s`` to past the fully closed position, each
-   finger's force capped at ``tau_max``; then ``squeeze_s`` at the limit.  Both fingers must
-   touch the object: if not, ``squeezed_out`` when the object moved more than ``moved_m``,
-   else ``missed`` (the pads closed beside it);
+   finger's force capped at ``tau_max`` (a URDF hand: every joint's set-point from the
+   pre-shape through the planned grasp configuration to past it, each force-capped at its
+   limit, :meth:`~cagegrasp.planner.physics.hand_scene.HandScene.closing`); then
+   ``squeeze_s`` at the limit.  Both fingers (a URDF hand: every finger planned in contact)
+   must touch the object: if not, ``squeezed_out`` when the object moved more than
+   ``moved_m``, else ``missed`` (the pads closed beside it);
 5. **lift** the gripper ``lift_m`` against gravity (minimum jerk, ``lift_s``), then
 6. **hold** it there ``hold_s``.  During both, the object's COM position and orientation in
    the gripper frame are tracked from the end of the close: a finger out of touch with the
@@ -24,10 +30,10 @@ Protocol ``lift`` (:data:`LIFT`, each setting with its reason), on the scene of
    fails the grasp in that phase, as ``rotated_out`` when the object has turned more than
    ``rotated_rad`` in the grip, else ``slipped``.
 
-Success: through the hold, both fingers touch the object, its COM stays within
-``slip_limit_m`` in the gripper frame, and it has risen more than ``rise_fraction`` of the
-lift.  MuJoCo is deterministic given the model: the same document gives the same outcome
-(no randomness in the protocol).
+Success: through the hold, both fingers (every finger planned in contact) touch the object,
+its COM stays within ``slip_limit_m`` in the gripper frame, and it has risen more than
+``rise_fraction`` of the lift.  MuJoCo is deterministic given the model: the same document
+gives the same outcome (no randomness in the protocol).
 """
 
 from __future__ import annotations
@@ -414,7 +420,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
         if slip > p["slip_limit_m"] or lost:
             cause = "rotated_out" if rot > p["rotated_rad"] else "slipped"
             what = (
-                f"finger {' and '.join(map(str, lost))} lost the object"
+                f"{' and '.join(scene.finger_labels[i] for i in lost)} lost the object"
                 if lost
                 else f"the COM moved {slip * 1e3:.1f} mm in the gripper frame"
             )
