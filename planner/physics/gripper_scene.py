@@ -385,6 +385,8 @@ class GripperScene:
 
     #: The fingers, for messages.
     finger_labels = ("finger 0", "finger 1")
+    #: How many fingers must touch the object to hold it: both.
+    min_touching = 2
 
     def geom_label(self, gid: int) -> str:
         """A readable name of a geom (``palm``, ``finger0``, ``pad1``, ``object``, ``table``)."""

@@ -108,6 +108,13 @@ HAND_SCENE = {
     # saturation, as the gripper's 10 mm past the closed jaws against 2.3 mm); prismatic joints
     # go the protocol's close_overshoot_m past
     "close_overshoot_rad": 0.2,
+    # fingers planned in contact that must touch the object after the close and through the
+    # lift and hold (at most all of them): two hold an object between them, as the
+    # gripper's pads do, and the slip and rotation limits judge the rest; a third or fourth
+    # finger lifting off while the object stays in the grip (Allegro on the box: the ring
+    # finger, the object moving 2-6 mm) is not a failure.  A large number asks for every
+    # finger planned in contact
+    "min_fingers_touching": 2,
     # force caps of position-controlled joints (tau_max null): N (prismatic), N m (revolute)
     "position_cap_N": 1000.0,
     "position_cap_N_m": 50.0,
@@ -257,6 +264,9 @@ class HandScene:
     revolute_close : tuple (speed, overshoot)
         A revolute joint's set-point speed while closing (rad/s) and how far past the planned
         grasp it goes (rad): ``close_speed_rad_s`` and ``close_overshoot_rad``.
+    min_touching : int
+        How many of the fingers planned in contact must touch the object
+        (``min_fingers_touching``, at most all of them).
     """
 
     model: object
@@ -276,6 +286,7 @@ class HandScene:
     joint_slide: np.ndarray = field(repr=False)
     joint_closing: np.ndarray = field(repr=False)
     revolute_close: tuple = (1.0, 0.2)
+    min_touching: int = 2
 
     def geom_label(self, gid: int) -> str:
         """A readable name of a geom (its link, ``object`` or ``table``)."""
@@ -551,4 +562,5 @@ def build_hand_scene(task: HandTask, settings: dict | None = None) -> HandScene:
         joint_slide=np.array(slides, dtype=bool),
         joint_closing=np.array([closing_of[n] for n in kin.joint_names], dtype=float),
         revolute_close=(float(s["close_speed_rad_s"]), float(s["close_overshoot_rad"])),
+        min_touching=max(1, min(int(s["min_fingers_touching"]), len(task.fingers))),
     )

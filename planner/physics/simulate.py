@@ -20,20 +20,21 @@ fingers those planned in contact, its set-points the scene's):
    finger's force capped at ``tau_max`` (a URDF hand: every joint's set-point from the
    pre-shape through the planned grasp configuration to past it, each force-capped at its
    limit, :meth:`~cagegrasp.planner.physics.hand_scene.HandScene.closing`); then
-   ``squeeze_s`` at the limit.  Both fingers (a URDF hand: every finger planned in contact)
-   must touch the object: if not, ``squeezed_out`` when the object moved more than
-   ``moved_m``, else ``missed`` (the pads closed beside it);
+   ``squeeze_s`` at the limit.  Both fingers (a URDF hand: ``min_fingers_touching`` of those
+   planned in contact, two) must touch the object: if not, ``squeezed_out`` when the object
+   moved more than ``moved_m``, else ``missed`` (the pads closed beside it);
 5. **lift** the gripper ``lift_m`` against gravity (minimum jerk, ``lift_s``), then
 6. **hold** it there ``hold_s``.  During both, the object's COM position and orientation in
    the gripper frame are tracked from the end of the close: a finger out of touch with the
-   object for ``lost_s``, or the COM moving more than ``slip_limit_m`` in the gripper frame,
+   object for ``lost_s`` (a URDF hand: fewer than two of its fingers planned in contact
+   touching that long), or the COM moving more than ``slip_limit_m`` in the gripper frame,
    fails the grasp in that phase, as ``rotated_out`` when the object has turned more than
    ``rotated_rad`` in the grip, else ``slipped``.
 
-Success: through the hold, both fingers (every finger planned in contact) touch the object,
-its COM stays within ``slip_limit_m`` in the gripper frame, and it has risen more than
-``rise_fraction`` of the lift.  MuJoCo is deterministic given the model: the same document
-gives the same outcome (no randomness in the protocol).
+Success: through the hold, both fingers (a URDF hand: two of those planned in contact) touch
+the object, its COM stays within ``slip_limit_m`` in the gripper frame, and it has risen more
+than ``rise_fraction`` of the lift.  MuJoCo is deterministic given the model: the same
+document gives the same outcome (no randomness in the protocol).
 """
 
 from __future__ import annotations
@@ -252,6 +253,15 @@ class _Run:
     def touching(self) -> list[bool]:
         return [f > 0.0 for f in self.squeeze()]
 
+    def lost_fingers(self, touching: list[bool] | None = None) -> list[int]:
+        """The fingers out of touch when too few touch to hold (fewer than the scene's
+        ``min_touching``: a gripper's both, a hand's two of those planned in contact), else
+        none."""
+        touching = self.touching() if touching is None else touching
+        if sum(touching) >= self.scene.min_touching:
+            return []
+        return [i for i, t in enumerate(touching) if not t]
+
     def hand_table_contacts(self) -> list[str]:
         """The hand parts touching the table."""
         return self.hand_object_contacts({self.scene.table_geom})
@@ -384,7 +394,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     run.run(p["squeeze_s"])
     squeeze = run.squeeze()
     result["squeeze_N"] = [round(f, 6) for f in squeeze]
-    if not all(f > 0.0 for f in squeeze):
+    if run.lost_fingers([f > 0.0 for f in squeeze]):
         pos, _ = run.object_pose()
         moved = float(np.linalg.norm(pos - p0))
         state = scene.finger_state(run.d)
@@ -413,7 +423,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
         rot = _angle(rel_r0.T @ rr)
         worst["slip"] = max(worst["slip"], slip)
         worst["rot"] = max(worst["rot"], rot)
-        lost = [i for i, t in enumerate(run.touching()) if not t]
+        lost = run.lost_fingers()
         worst["apart"] = worst["apart"] + 1 if lost else 0
         if lost and worst["apart"] * p["chunk_steps"] * run.m.opt.timestep < p["lost_s"]:
             lost = []  # a contact point that moved between two convex parts for a moment
