@@ -422,11 +422,11 @@ def _validate(sub) -> None:
 def _simulate(sub) -> None:
     si = sub.add_parser(
         "simulate",
-        help="execute planned gripper grasps in MuJoCo: approach, close, lift, hold",
-        description="Simulate each grasp of a parallel-gripper document as a robot executes "
-        "it (MuJoCo, the 'physics' extra): approach from the pre-grasp, close at the force "
-        "limit, lift 20 cm, hold 1 s; success, the phase and cause of a failure, slip and "
-        "rotation in the grip (README, 'Simulated execution').",
+        help="execute planned gripper and URDF-hand grasps in MuJoCo: approach, close, lift, hold",
+        description="Simulate each grasp of a parallel-gripper or URDF-hand document as a "
+        "robot executes it (MuJoCo, the 'physics' extra): approach from the pre-grasp, close "
+        "at the force limit, lift 20 cm, hold 1 s; success, the phase and cause of a failure, "
+        "slip and rotation in the grip (README, 'Simulated execution').",
     )
     si.add_argument("grasps", metavar="GRASPS.json", help="a document written by 'plan -o'")
     which = si.add_mutually_exclusive_group()

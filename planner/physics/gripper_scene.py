@@ -303,8 +303,7 @@ def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -
 
 
 def check_gripper_document(doc) -> None:
-    """Refuse a document that is not of a 3D parallel gripper (``simulate`` models that hand
-    in this version).
+    """Refuse a document that is not of a 3D parallel gripper (this scene's hand).
 
     Raises
     ------
@@ -316,7 +315,7 @@ def check_gripper_document(doc) -> None:
         kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
         raise InputError(
             f"{doc.where}: not a parallel-gripper document (its hand {doc.hand.name!r} is "
-            f"a {kind} hand): simulate models the parallel-jaw gripper only in this version"
+            f"a {kind} hand)"
         )
     if doc.dimension != 3:
         raise InputError(f"{doc.where}: a planar document: simulate needs a 3D object")
