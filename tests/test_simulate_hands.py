@@ -176,6 +176,11 @@ def test_allegro_outcome_is_valid_and_deterministic(allegro_box):
             [f for f in doc.grasp(a.rank).data["fingers"] if f["name"] != "palm"]
         )
         assert a.cpu_time_s < 5.0
+    # every finger planned in contact touching is the stricter rule: what passes it passes
+    # the default (two of them)
+    strict = simulate_document(doc, [1, 2], jobs=1, settings={"min_fingers_touching": 99})
+    for a, b in zip(strict, one, strict=True):
+        assert b.success or not a.success
 
 
 @pytest.mark.slow
