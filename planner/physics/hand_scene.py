@@ -26,7 +26,8 @@ resting pose, table and friction).
   joints keep their servos, each capped at its own limit (the Panda's two 70 N jaws).  The
   servos get the armature (reflected motor inertia) that keeps their period at least
   ``servo_period_steps`` time steps: the links of the Allegro weigh 12-65 g, and a 15 N m
-  servo on them alone would be unstable at 1 ms.
+  servo on them alone would be unstable at 1 ms (and at 10 steps one rang with the palm's
+  mount, :data:`HAND_SCENE`).
 * **Contacts**: the hand's geoms collide with the object and the table, not with each other
   (``contype`` 2, ``conaffinity`` 1: the planner refuses grasps whose fingers collide, and
   a finger that misses passes the others instead of jamming); friction ``mu`` from the
@@ -97,9 +98,12 @@ HAND_SCENE = {
     # rad: a revolute joint's servo reaches its limit this far past its set-point (3 deg: 2.5-5
     # mm at a contact 5-10 cm from the joint, as the gripper's 2.3 mm)
     "joint_saturation_rad": 0.05,
-    # steps: the least period of a joint servo on its link and armature (at 10 steps the
-    # gripper's 0.1 kg fingers on their 3e4 N/m servos were stable)
-    "servo_period_steps": 10.0,
+    # steps: the least period of a joint servo on its link and armature: at 10 steps (the
+    # gripper's 0.1 kg fingers on 3e4 N/m) an Allegro hand squeezing a cylinder at its 15 N m
+    # limits rang: the palm shook on its mount at 35 mm/s rms through the hold (a 0.06 mm,
+    # 90 Hz vibration); at 30 steps 1.7 mm/s, at 60 1.5 mm/s, the other grasps tried (sphere,
+    # duck) unchanged at 1-2.5 mm/s
+    "servo_period_steps": 30.0,
     # rad/s: a revolute joint's set-point speed while closing (1 rad/s moves a contact 5-10
     # cm from the joint at 5-10 cm/s, the gripper's 5 cm/s); prismatic joints close at the
     # protocol's close_speed_m_s
