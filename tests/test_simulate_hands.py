@@ -106,9 +106,9 @@ def test_links_are_where_the_planner_puts_them(which, request):
             assert np.allclose(d.geom_xmat[gid].reshape(3, 3), p[:3, :3], atol=1e-9)
     # joint limits and force caps are the planner's
     for k, name in enumerate(kin.joint_names):
-        jid = m.joint(name).id
+        jid = m.joint(f"joint {name}").id
         assert tuple(m.jnt_range[jid]) == pytest.approx((kin.lower[k], kin.upper[k]))
-        cap = m.actuator(f"a {name}").forcerange[1]
+        cap = m.actuator(f"servo {name}").forcerange[1]
         finger = next(i for i, c in enumerate(kin.hand.chains) if name in c.joints)
         tau = kin.tau_max[finger][kin.hand.chains[finger].joints.index(name)]
         assert cap == pytest.approx(tau)
@@ -209,3 +209,29 @@ def test_settings_of_the_other_scene_are_refused(panda_box):
     doc = load_document(str(panda_box))
     with pytest.raises(InputError, match="unknown simulation settings: finger_kp_N_per_m"):
         simulate_document(doc, [1], settings={"finger_kp_N_per_m": 1e4})
+
+
+def test_a_hand_description_whose_names_meet_the_scenes(tmp_path):
+    """A URDF hand of one's own (the test mimic jaw) whose joints are named ``hx`` (the
+    mount's name) and ``a&"b`` (XML to escape): planned, simulated, lifted."""
+    import os
+
+    hands = os.path.join(os.path.dirname(__file__), "data", "hands")
+    text = open(os.path.join(hands, "mimic_jaw.urdf")).read()
+    text = text.replace('"slide0"', '"hx"').replace('"slide1"', '"a&amp;&quot;b"')
+    (tmp_path / "jaw.urdf").write_text(text)
+    data = json.load(open(os.path.join(hands, "mimic_jaw.hand.json")))
+    data["urdf"] = "jaw.urdf"
+    data["fingers"][0]["joints"] = ["hx"]
+    data["fingers"][1]["joints"] = ['a&"b']
+    (tmp_path / "jaw.hand.json").write_text(json.dumps(data))
+    path = tmp_path / "g.json"
+    argv = ["plan", "box", "--hand", str(tmp_path / "jaw.hand.json"), "--samples", "8"]
+    assert (
+        main([*argv, "--seed", "2", "--top", "1", "--jobs", "1", "--quiet", "-o", str(path)]) == 0
+    )
+    doc = load_document(str(path))
+    assert doc.grasp(1).data["status"] == "holds"
+    (out,) = simulate_document(doc, [1])
+    assert out.success, out.reason
+    assert out.squeeze_N == pytest.approx([70.0, 70.0], rel=0.03)

@@ -39,6 +39,7 @@ Lengths in m, angles in rad, masses in kg, forces in N, torques in N m.
 
 from __future__ import annotations
 
+import html
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -352,6 +353,18 @@ def _palm_mass(hand, fallback: float) -> float:
     return fallback
 
 
+def _name(kind: str, name: str) -> str:
+    """The MuJoCo name of a URDF joint (``kind`` ``"joint"``), its servo (``"servo"``), body
+    (``"link"``) or geometry (``"geom"``, ``"mesh"``): prefixed, so that no URDF name meets
+    the scene's own (``object``, ``hx``, ``palm``, ``table``)."""
+    return f"{kind} {name}"
+
+
+def _attr(name: str) -> str:
+    """A name as an XML attribute value (a URDF name may hold ``"`` or ``&``)."""
+    return html.escape(name, quote=True)
+
+
 def _pose_attrs(m: np.ndarray, mujoco) -> str:
     return f'pos="{_v(m[:3, 3])}" quat="{_v(_quat(m[:3, :3], mujoco))}"'
 
@@ -366,10 +379,10 @@ def _geom_xml(g, name: str, rel: np.ndarray, attrs: str, mujoco, assets: list) -
     elif g.shape in ("cylinder", "capsule"):
         shape = f'type="{g.shape}" size="{float(g.size[0]):.12g} {0.5 * float(g.size[1]):.12g}"'
     else:  # a mesh: its (scaled) vertices; MuJoCo collides their convex hull
-        mesh = f"mesh {name}"
+        mesh = _attr(_name("mesh", name))
         assets.append(f'<mesh name="{mesh}" vertex="{_v(g.vertices)}" inertia="convex"/>')
         shape = f'type="mesh" mesh="{mesh}"'
-    return f'<geom name="{name}" {shape} {where} {attrs}/>'
+    return f'<geom name="{_attr(_name("geom", name))}" {shape} {where} {attrs}/>'
 
 
 def _inertial_xml(inertia, s: dict) -> str:
@@ -471,7 +484,8 @@ def build_hand_scene(task: HandTask, settings: dict | None = None) -> HandScene:
         kp = tau / (s["joint_saturation_m"] if slide else s["joint_saturation_rad"])
         armature_of[j] = kp * period * period
         actuators.append(
-            f'<position name="a {name}" joint="{name}" kp="{kp:.12g}" dampratio="1" '
+            f'<position name="{_attr(_name("servo", name))}" joint="{_attr(_name("joint", name))}" '
+            f'kp="{kp:.12g}" dampratio="1" '
             f'forcelimited="true" forcerange="{-tau:.12g} {tau:.12g}"/>'
         )
 
@@ -482,8 +496,9 @@ def build_hand_scene(task: HandTask, settings: dict | None = None) -> HandScene:
         lo, hi = kin.lower[q_i], kin.upper[q_i]
         kids = "".join(body_xml(c) for c in range(1, model.njoints) if model.parents[c] == j)
         return (
-            f'<body name="link {name}" {_pose_attrs(rel, mujoco)} gravcomp="1">'
-            f'<joint name="{name}" type="{"slide" if slide else "hinge"}" axis="{_v(axis)}" '
+            f'<body name="{_attr(_name("link", name))}" {_pose_attrs(rel, mujoco)} gravcomp="1">'
+            f'<joint name="{_attr(_name("joint", name))}" type="{"slide" if slide else "hinge"}" '
+            f'axis="{_v(axis)}" '
             f'limited="true" range="{lo:.12g} {hi:.12g}" armature="{armature_of[j]:.12g}"/>'
             f"{_inertial_xml(model.inertias[j], s)}{''.join(geoms_of[j])}{kids}</body>"
         )
@@ -505,7 +520,8 @@ def build_hand_scene(task: HandTask, settings: dict | None = None) -> HandScene:
         f'<position name="a{j}" joint="h{j}" kp="{kp:.12g}" kv="{kv:.12g}"/>' for j in "xyz"
     )
     equality = "".join(
-        f'<joint joint1="{cp.follower}" joint2="{cp.leader}" '
+        f'<joint joint1="{_attr(_name("joint", cp.follower))}" '
+        f'joint2="{_attr(_name("joint", cp.leader))}" '
         f'polycoef="{cp.offset:.12g} {cp.multiplier:.12g} 0 0 0"/>'
         for cp in kin.couplings
     )
@@ -537,7 +553,7 @@ def build_hand_scene(task: HandTask, settings: dict | None = None) -> HandScene:
     obj_id = mj.body("object").id
     obj_geoms = {g for g in range(mj.ngeom) if mj.geom_bodyid[g] == obj_id}
     names = {g: "object" for g in obj_geoms}
-    ids = [mj.geom(n).id for n in gnames]
+    ids = [mj.geom(_name("geom", n)).id for n in gnames]
     for g, gid in zip(kin.geometries, ids, strict=True):
         names[gid] = g.link
     finger_geoms = tuple(
@@ -547,7 +563,9 @@ def build_hand_scene(task: HandTask, settings: dict | None = None) -> HandScene:
     table_geom = mj.geom("table").id if task.table else None
     if table_geom is not None:
         names[table_geom] = "table"
-    joint_qpos = np.array([int(mj.jnt_qposadr[mj.joint(n).id]) for n in kin.joint_names], dtype=int)
+    joint_qpos = np.array(
+        [int(mj.jnt_qposadr[mj.joint(_name("joint", n)).id]) for n in kin.joint_names], dtype=int
+    )
     return HandScene(
         model=mj,
         task=task,
