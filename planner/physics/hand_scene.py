@@ -117,7 +117,7 @@ HAND_SCENE = {
     # lift and hold (at most all of them): two hold an object between them, as the
     # gripper's pads do, and the slip and rotation limits judge the rest; a third or fourth
     # finger lifting off while the object stays in the grip (Allegro on the box: the ring
-    # finger, the object moving 2-6 mm) is not a failure.  A large number asks for every
+    # finger, the object moving 2-7 mm) is not a failure.  A large number asks for every
     # finger planned in contact
     "min_fingers_touching": 2,
     # force caps of position-controlled joints (tau_max null): N (prismatic), N m (revolute)
