@@ -493,7 +493,7 @@ def test_a_suite_that_simulates_stores_outcomes_and_reports_them(tmp_path):
     sims = [g["simulation"] for g in gripper["top"]]
     assert len(sims) == 3 and all(s["success"] for s in sims)  # the box at mu 0.5 lifts
     assert gripper["timings"]["simulation_s"] > 0
-    assert "not a parallel-gripper document" in tips["simulation"]["skipped"]
+    assert "not a gripper or URDF-hand document" in tips["simulation"]["skipped"]
     assert all(g["simulation"] is None for g in tips["top"])
     written = write_report(str(out))
     assert any(w.endswith("simulation.csv") for w in written)
