@@ -1,10 +1,13 @@
-"""Simulated execution of planned gripper grasps (``cagegrasp simulate``): does the object come
-along when the grasp is executed?
+"""Simulated execution of planned gripper and URDF-hand grasps (``cagegrasp simulate``): does the
+object come along when the grasp is executed?
 
 Protocol ``lift`` (:data:`LIFT`, each setting with its reason), on the scene of
-:mod:`~cagegrasp.planner.physics.gripper_scene`:
+:mod:`~cagegrasp.planner.physics.gripper_scene` (a parallel gripper) or of
+:mod:`~cagegrasp.planner.physics.hand_scene` (a URDF hand: the same steps and checks, its
+fingers those planned in contact, its set-points the scene's):
 
-1. **start**: the gripper at its pre-grasp, open to the stroke; a hand part overlapping the
+1. **start**: the gripper at its pre-grasp, open to the stroke (a URDF hand: its palm at the
+   document's pre-grasp, its joints at the pre-shape); a hand part overlapping the
    object or the table by more than ``penetration_m`` is ``penetrating_at_start``;
 2. **settle** the object on the table (``settle_s``), the gripper still (without a table the
    object floats, weightless until the fingers have closed: gravity acts from the lift on);
@@ -14,20 +17,24 @@ Protocol ``lift`` (:data:`LIFT`, each setting with its reason), on the scene of
    ``collided_on_approach``;
 4. **close** under force control at the hand's force limit: the fingers' set-points move
    through the object at ``close_speed_m_s`` to past the fully closed position, each
-   finger's force capped at ``tau_max``; then ``squeeze_s`` at the limit.  Both fingers must
-   touch the object: if not, ``squeezed_out`` when the object moved more than ``moved_m``,
-   else ``missed`` (the pads closed beside it);
+   finger's force capped at ``tau_max`` (a URDF hand: every joint's set-point from the
+   pre-shape through the planned grasp configuration to past it, each force-capped at its
+   limit, :meth:`~cagegrasp.planner.physics.hand_scene.HandScene.closing`); then
+   ``squeeze_s`` at the limit.  Both fingers (a URDF hand: ``min_fingers_touching`` of those
+   planned in contact, two) must touch the object: if not, ``squeezed_out`` when the object
+   moved more than ``moved_m``, else ``missed`` (the pads closed beside it);
 5. **lift** the gripper ``lift_m`` against gravity (minimum jerk, ``lift_s``), then
 6. **hold** it there ``hold_s``.  During both, the object's COM position and orientation in
    the gripper frame are tracked from the end of the close: a finger out of touch with the
-   object for ``lost_s``, or the COM moving more than ``slip_limit_m`` in the gripper frame,
+   object for ``lost_s`` (a URDF hand: fewer than two of its fingers planned in contact
+   touching that long), or the COM moving more than ``slip_limit_m`` in the gripper frame,
    fails the grasp in that phase, as ``rotated_out`` when the object has turned more than
    ``rotated_rad`` in the grip, else ``slipped``.
 
-Success: through the hold, both fingers touch the object, its COM stays within
-``slip_limit_m`` in the gripper frame, and it has risen more than ``rise_fraction`` of the
-lift.  MuJoCo is deterministic given the model: the same document gives the same outcome
-(no randomness in the protocol).
+Success: through the hold, both fingers (a URDF hand: two of those planned in contact) touch
+the object, its COM stays within ``slip_limit_m`` in the gripper frame, and it has risen more
+than ``rise_fraction`` of the lift.  MuJoCo is deterministic given the model: the same
+document gives the same outcome (no randomness in the protocol).
 
 Protocol ``tug`` (:data:`TUG`): the lift, then **pulls** on the held object (the disturbance
 tests of the field: GraspDataGen's tug at 1 g x mass, DexGraspBench's forces along +-x, +-y,
@@ -63,7 +70,6 @@ import numpy as np
 from cagegrasp.errors import InputError
 from cagegrasp.planner.physics.gripper_scene import (
     SCENE,
-    build_scene,
     check_gripper_document,
     object_geometry,
     task_from_document,
@@ -277,9 +283,12 @@ class _Run:
         self.m = scene.model
         self.d = self.mujoco.MjData(self.m)
         self.hand_target = np.zeros(3)  # mount set-point, relative to the pre-grasp
-        self.finger_target = 0.0
+        self.closing = scene.closing(protocol)
+        self.finger_target = 0.0  # time into the close, s (the closing's set-points)
         self.force = np.zeros(6)
         self.steps = 0  # steps simulated (the pulls of tug start again from one state)
+        for adr, value in scene.initial_qpos.items():  # a hand's pre-shape
+            self.d.qpos[adr] = value
 
     # -- stepping -----------------------------------------------------------------------------
     def run(self, seconds: float, setpoints=None, check=None):
@@ -293,7 +302,7 @@ class _Run:
             if setpoints is not None:
                 setpoints((k + 1) * dt)
             self.d.ctrl[0:3] = self.hand_target
-            self.d.ctrl[3] = self.d.ctrl[4] = self.finger_target
+            self.d.ctrl[3:] = self.closing.ctrl(self.finger_target)
             self.mujoco.mj_step(self.m, self.d)
             self.steps += 1
             if check is not None and (k + 1) % chunk == 0:
@@ -329,7 +338,7 @@ class _Run:
     def squeeze(self) -> list[float]:
         """Per finger, the normal force of its contacts with the object, N."""
         obj = self.scene.object_geoms
-        forces = [0.0, 0.0]
+        forces = [0.0] * len(self.scene.finger_geoms)
         for a, b, _, f in self.contacts():
             for i, geoms in enumerate(self.scene.finger_geoms):
                 if (a in geoms and b in obj) or (b in geoms and a in obj):
@@ -338,6 +347,15 @@ class _Run:
 
     def touching(self) -> list[bool]:
         return [f > 0.0 for f in self.squeeze()]
+
+    def lost_fingers(self, touching: list[bool] | None = None) -> list[int]:
+        """The fingers out of touch when too few touch to hold (fewer than the scene's
+        ``min_touching``: a gripper's both, a hand's two of those planned in contact), else
+        none."""
+        touching = self.touching() if touching is None else touching
+        if sum(touching) >= self.scene.min_touching:
+            return []
+        return [i for i, t in enumerate(touching) if not t]
 
     def hand_table_contacts(self) -> list[str]:
         """The hand parts touching the table."""
@@ -356,11 +374,11 @@ class _Run:
         return seen
 
 
-def _check_protocol(protocol: str, settings: dict) -> None:
-    """A known protocol, and settings that are the scene's or the protocol's."""
+def _check_protocol(protocol: str, settings: dict, scene: dict = SCENE) -> None:
+    """A known protocol, and settings that are the scene's (``scene``) or the protocol's."""
     if protocol not in PROTOCOLS:
         raise InputError(f"unknown protocol {protocol!r} (one of {', '.join(PROTOCOLS)})")
-    unknown = sorted(set(settings) - set(SCENE) - set(PROTOCOLS[protocol]))
+    unknown = sorted(set(settings) - set(scene) - set(PROTOCOLS[protocol]))
     if unknown:
         raise InputError(f"unknown simulation settings: {', '.join(unknown)}")
 
@@ -370,12 +388,15 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
 
     Parameters
     ----------
-    task : cagegrasp.planner.physics.gripper_scene.GripperTask
+    task : GripperTask or HandTask
+        A parallel gripper's (:mod:`~cagegrasp.planner.physics.gripper_scene`) or a URDF
+        hand's (:mod:`~cagegrasp.planner.physics.hand_scene`).
     protocol : str
         One of :data:`PROTOCOLS`: ``"lift"``, ``"tug"`` or ``"shake"``.
     settings : dict, optional
-        Overrides of :data:`~cagegrasp.planner.physics.gripper_scene.SCENE` and of the
-        protocol's settings.
+        Overrides of the task's scene settings (``task.settings``:
+        :data:`~cagegrasp.planner.physics.gripper_scene.SCENE` or
+        :data:`~cagegrasp.planner.physics.hand_scene.HAND_SCENE`) and of the protocol's.
 
     Returns
     -------
@@ -388,9 +409,9 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     """
     cpu0 = time.process_time()
     settings = settings or {}
-    _check_protocol(protocol, settings)
+    _check_protocol(protocol, settings, task.settings)
     p = {**PROTOCOLS[protocol], **{k: v for k, v in settings.items() if k in PROTOCOLS[protocol]}}
-    scene = build_scene(task, {k: v for k, v in settings.items() if k in SCENE})
+    scene = task.build({k: v for k, v in settings.items() if k in task.settings})
     run = _Run(scene, p)
     mj = run.mujoco
     geometry = task.geometry.note
@@ -413,7 +434,7 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
 
     # 1. start
     mj.mj_forward(run.m, run.d)
-    depth = settings.get("penetration_m", SCENE["penetration_m"])
+    depth = settings.get("penetration_m", task.settings["penetration_m"])
     obj, hand = scene.object_geoms, scene.hand_geoms
     for a, b, dist, _ in run.contacts():
         pair = {a, b}
@@ -461,33 +482,28 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
     if failure is not None:
         return done("approach", "collided_on_approach", failure)
     # 4. close
-    closed = 0.5 * scene.open_width + p["close_overshoot_m"]
-    ramp = closed / p["close_speed_m_s"]
+    ramp = run.closing.ramp_s
 
     def close_to(t):
-        run.finger_target = min(closed, p["close_speed_m_s"] * t)
+        run.finger_target = min(ramp, t)
 
     run.run(ramp, close_to)
     run.run(p["squeeze_s"])
     squeeze = run.squeeze()
     result["squeeze_N"] = [round(f, 6) for f in squeeze]
-    if not all(f > 0.0 for f in squeeze):
+    if run.lost_fingers([f > 0.0 for f in squeeze]):
         pos, _ = run.object_pose()
         moved = float(np.linalg.norm(pos - p0))
-        width = scene.open_width - 2.0 * float(run.d.qpos[scene.finger_qpos[0]])
-        which = " and ".join(f"finger {i}" for i in (0, 1) if squeeze[i] <= 0.0)
+        state = scene.finger_state(run.d)
+        labels = zip(scene.finger_labels, squeeze, strict=True)
+        which = " and ".join(n for n, f in labels if f <= 0.0)
         if moved > p["moved_m"]:
             return done(
                 "close",
                 "squeezed_out",
-                f"{which} lost the object while closing: it moved {moved * 1e3:.1f} mm "
-                f"(opening {width * 1e3:.1f} mm)",
+                f"{which} lost the object while closing: it moved {moved * 1e3:.1f} mm ({state})",
             )
-        return done(
-            "close",
-            "missed",
-            f"{which} closed without touching the object (opening {width * 1e3:.1f} mm)",
-        )
+        return done("close", "missed", f"{which} closed without touching the object ({state})")
     # 5-6. lift and hold (without a table the object was weightless until now)
     run.m.body_gravcomp[scene.object_body] = 0.0
     up = -task.gravity / max(float(np.linalg.norm(task.gravity)), 1e-12)
@@ -504,14 +520,14 @@ def simulate_task(task, protocol: str = "lift", settings: dict | None = None) ->
         rot = _angle(rel_r0.T @ rr)
         worst["slip"] = max(worst["slip"], slip)
         worst["rot"] = max(worst["rot"], rot)
-        lost = [i for i, t in enumerate(run.touching()) if not t]
+        lost = run.lost_fingers()
         worst["apart"] = worst["apart"] + 1 if lost else 0
         if lost and worst["apart"] * p["chunk_steps"] * run.m.opt.timestep < p["lost_s"]:
             lost = []  # a contact point that moved between two convex parts for a moment
         if slip > p["slip_limit_m"] or lost:
             cause = "rotated_out" if rot > p["rotated_rad"] else "slipped"
             what = (
-                f"finger {' and '.join(map(str, lost))} lost the object"
+                f"{' and '.join(scene.finger_labels[i] for i in lost)} lost the object"
                 if lost
                 else f"the COM moved {slip * 1e3:.1f} mm in the gripper frame"
             )
@@ -582,7 +598,7 @@ def _tug(run: _Run, weight: float, result: dict):
             rp, rr = run.relative_pose()
             last_p, last_r = state["pose"]
             state["pose"] = (rp, rr)
-            lost = not all(run.touching())
+            lost = bool(run.lost_fingers())
             state["apart"] = state["apart"] + 1 if lost else 0
             if (
                 float(np.linalg.norm(rp - last_p)) > p["tug_slip_speed_m_s"] * chunk_s
@@ -672,10 +688,47 @@ def _simulate_item(item) -> dict:
     return simulate_task(task, protocol, settings).to_dict()
 
 
+def _task_builder(doc):
+    """How ``simulate`` models a document's hand, ``(task_from_document, scene settings)``:
+    a parallel gripper's scene or a URDF hand's.  The one place the simulation tells hands
+    apart (the tasks and scenes do the rest).
+
+    Raises
+    ------
+    InputError
+        A hand it does not model (free fingertips), or a planar document.
+    """
+    from cagegrasp.objects.gripper import GripperModel
+    from cagegrasp.objects.urdf_hand import UrdfHandModel
+
+    if isinstance(doc.hand, UrdfHandModel):
+        from cagegrasp.planner.physics.hand_scene import (
+            HAND_SCENE,
+            check_hand_document,
+            hand_task_from_document,
+        )
+
+        check_hand_document(doc)
+        return hand_task_from_document, HAND_SCENE
+    if isinstance(doc.hand, GripperModel):
+        check_gripper_document(doc)
+        return task_from_document, SCENE
+    kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
+    raise InputError(
+        f"{doc.where}: not a gripper or URDF-hand document (its hand {doc.hand.name!r} is a "
+        f"{kind} hand): simulate models parallel-jaw grippers and URDF hands"
+    )
+
+
 def check_simulatable(doc) -> None:
     """Refuse, with a one-line :class:`InputError`, a document whose hand ``simulate`` does
-    not model (the parallel gripper in this version)."""
-    check_gripper_document(doc)
+    not model (free fingertips) or a planar one.
+
+    Raises
+    ------
+    InputError
+    """
+    _task_builder(doc)
 
 
 def simulate_document(
@@ -687,8 +740,8 @@ def simulate_document(
     settings: dict | None = None,
     geometry=None,
 ) -> list[SimulationOutcome]:
-    """Simulate the grasps of ``ranks`` of a parallel-gripper document, in ``jobs`` processes
-    (they end with this one; the outcomes do not depend on ``jobs``).
+    """Simulate the grasps of ``ranks`` of a parallel-gripper or URDF-hand document, in
+    ``jobs`` processes (they end with this one; the outcomes do not depend on ``jobs``).
 
     Parameters
     ----------
@@ -707,33 +760,37 @@ def simulate_document(
     Raises
     ------
     InputError
-        Not a parallel-gripper document, an unknown protocol or setting, or a rank it does
-        not have.
+        Not a gripper or URDF-hand document, an unknown protocol or setting, or a rank it
+        does not have.
     ExtraMissingError
         MuJoCo is not installed.
     """
     from cagegrasp.planner.workers import map_in_processes
 
-    _check_protocol(protocol, settings or {})
-    check_simulatable(doc)
+    task_of, scene_settings = _task_builder(doc)
+    _check_protocol(protocol, settings or {}, scene_settings)
     _mujoco()  # the extra, before any work
     for r in ranks:
         doc.grasp(r)
     geometry = object_geometry(doc) if geometry is None else geometry
-    items = [(task_from_document(doc, r, geometry), protocol, settings) for r in ranks]
+    items = [(task_of(doc, r, geometry), protocol, settings) for r in ranks]
     outs = map_in_processes(_simulate_item, items, jobs, progress, chunksize=1)
     return [SimulationOutcome(**o) for o in outs]
 
 
-def simulation_section(outcome: SimulationOutcome, protocol: str = "lift", settings=None) -> dict:
-    """The ``simulation`` section of a grasp in the document: protocol, settings, MuJoCo's
-    version and the outcome (without CPU time: a document holds no timings)."""
+def simulation_section(
+    outcome: SimulationOutcome, protocol: str = "lift", settings=None, doc=None
+) -> dict:
+    """The ``simulation`` section of a grasp in the document: protocol, settings (the scene's
+    of ``doc``'s hand, a parallel gripper's without it), MuJoCo's version and the outcome
+    (without CPU time: a document holds no timings)."""
     mujoco = _mujoco()
     settings = settings or {}
+    scene = SCENE if doc is None else _task_builder(doc)[1]
     return {
         "protocol": protocol,
         "settings": {
-            "scene": {**SCENE, **{k: v for k, v in settings.items() if k in SCENE}},
+            "scene": {**scene, **{k: v for k, v in settings.items() if k in scene}},
             "protocol": {
                 **PROTOCOLS[protocol],
                 **{k: v for k, v in settings.items() if k in PROTOCOLS[protocol]},
