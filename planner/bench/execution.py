@@ -4,8 +4,11 @@ simulated grasps (suite setting ``simulate``), per task and per hand.
 For each task, the *pool* is every grasp it kept and simulated (with ``top = samples``, every
 candidate it evaluated).  Within it:
 
-* **top-k by the measure**: the document's ranks 1..k (the project's ranking: holding grasps
-  first, by ``min``, ties by the sum);
+* **top-k by the measure**: the nominal ranks 1..k (the project's ranking at the planned
+  pose: holding grasps first, by ``min``, ties by the sum);
+* **top-k robust** (a suite with ``uncertainty``): the ranks 1..k of the ranking under
+  uncertainty (:mod:`cagegrasp.planner.uncertainty`), and the precision and recall of
+  "holds robustly";
 * **top-k by epsilon**: the k of highest Ferrari-Canny epsilon (ties by rank; a grasp without
   force closure counts as epsilon 0);
 * **top-k at random**: the expected successes of k grasps drawn from the pool without
@@ -45,7 +48,11 @@ SIMULATION_FIELDS = (
     "holds_succeeded",
     "precision",
     "recall",
-    *(f"top{k}_{by}" for k in TOP_K for by in ("of", "measure", "epsilon", "random")),
+    "robust_holds",
+    "robust_holds_succeeded",
+    "robust_precision",
+    "robust_recall",
+    *(f"top{k}_{by}" for k in TOP_K for by in ("of", "measure", "robust", "epsilon", "random")),
     "rho_measure",
     "rho_epsilon",
     "causes",
@@ -88,7 +95,9 @@ def _task_row(result: dict) -> dict | None:
     n, s = len(pool), sum(ok)
     holds = [g["status"] == "holds" for g in pool]
     held_ok = sum(1 for h, k in zip(holds, ok, strict=True) if h and k)
-    by_rank = sorted(pool, key=lambda g: g["rank"])
+    by_rank = sorted(pool, key=lambda g: g.get("nominal_rank") or g["rank"])
+    robust = all("robust" in g for g in pool)
+    by_robust = sorted(pool, key=lambda g: g["rank"]) if robust else []
     by_eps = sorted(pool, key=lambda g: (-(g["epsilon"] or 0.0), g["rank"]))
     row = {
         "object": spec["label"],
@@ -102,15 +111,33 @@ def _task_row(result: dict) -> dict | None:
         "precision": _ratio(held_ok, sum(holds)),
         "recall": _ratio(held_ok, s),
     }
+    if robust:
+        r_holds = [g["robust"]["holds"] for g in pool]
+        r_ok = sum(1 for h, k in zip(r_holds, ok, strict=True) if h and k)
+        row.update(
+            robust_holds=sum(r_holds),
+            robust_holds_succeeded=r_ok,
+            robust_precision=_ratio(r_ok, sum(r_holds)),
+            robust_recall=_ratio(r_ok, s),
+        )
+    else:
+        row.update(
+            robust_holds="", robust_holds_succeeded="", robust_precision="", robust_recall=""
+        )
     for k in TOP_K:
         m = min(k, n)
         row[f"top{k}_of"] = m
         row[f"top{k}_measure"] = sum(g["simulation"]["success"] for g in by_rank[:m])
+        row[f"top{k}_robust"] = (
+            sum(g["simulation"]["success"] for g in by_robust[:m]) if robust else ""
+        )
         row[f"top{k}_epsilon"] = sum(g["simulation"]["success"] for g in by_eps[:m])
         row[f"top{k}_random"] = round(m * s / n, 4)
     outcome = [g["simulation"].get("disturbance_N") for g in pool]
     if all(v is not None for v in outcome):
-        row["rho_measure"] = _spearman([-float(g["rank"]) for g in pool], outcome)
+        row["rho_measure"] = _spearman(
+            [-float(g.get("nominal_rank") or g["rank"]) for g in pool], outcome
+        )
         row["rho_epsilon"] = _spearman([g["epsilon"] or 0.0 for g in pool], outcome)
     else:
         row["rho_measure"] = row["rho_epsilon"] = ""
@@ -149,8 +176,20 @@ def simulation_rows(results: list[dict]) -> tuple[list[dict], list[dict]]:
             tot[key] = sum(r[key] for r in mine)
         tot["precision"] = _ratio(tot["holds_succeeded"], tot["holds"])
         tot["recall"] = _ratio(tot["holds_succeeded"], tot["succeeded"])
+        robust = all(r["robust_holds"] != "" for r in mine)
+        for key in ("robust_holds", "robust_holds_succeeded"):
+            tot[key] = sum(r[key] for r in mine) if robust else ""
+        tot["robust_precision"] = (
+            _ratio(tot["robust_holds_succeeded"], tot["robust_holds"]) if robust else ""
+        )
+        tot["robust_recall"] = (
+            _ratio(tot["robust_holds_succeeded"], tot["succeeded"]) if robust else ""
+        )
         for k in TOP_K:
-            for by in ("of", "measure", "epsilon", "random"):
+            for by in ("of", "measure", "robust", "epsilon", "random"):
+                if by == "robust" and not robust:
+                    tot[f"top{k}_{by}"] = ""
+                    continue
                 tot[f"top{k}_{by}"] = round(sum(r[f"top{k}_{by}"] for r in mine), 4)
         tot["rho_measure"] = tot["rho_epsilon"] = ""
         causes: dict[str, int] = {}

@@ -357,22 +357,25 @@ def write_report(
 def _execution_plot(plt, totals: list[dict], path: str) -> str:
     """Per hand, the simulated successes of the top-5 of each task by the measure, by
     epsilon and at random (expected), as shares of the top-5 grasps."""
-    fig, ax = plt.subplots(figsize=(6, 3.6), dpi=100)
-    width = 0.27
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=100)
     hands = [t["hand"] for t in totals]
-    for j, (by, color) in enumerate(
-        (("measure", "tab:green"), ("epsilon", "tab:blue"), ("random", "tab:gray"))
-    ):
+    series = [("measure", "tab:green"), ("epsilon", "tab:blue"), ("random", "tab:gray")]
+    if all(t["top5_robust"] != "" for t in totals):
+        series.insert(1, ("robust", "tab:olive"))
+    width = 0.8 / len(series)
+    for j, (by, color) in enumerate(series):
         shares = []
         for t in totals:
             asked = t["top5_of"]  # the grasps in the tasks' top-5s (a pool may be smaller)
             shares.append(100.0 * t[f"top5_{by}"] / asked if asked else 0.0)
-        xs = [i + (j - 1) * width for i in range(len(hands))]
+        xs = [i + (j - 0.5 * (len(series) - 1)) * width for i in range(len(hands))]
         ax.bar(
             xs,
             shares,
             width,
-            label=f"top-5 by {by}" if by != "random" else "5 at random (expected)",
+            label={"random": "5 at random (expected)", "robust": "top-5 robust"}.get(
+                by, f"top-5 by {by}"
+            ),
             color=color,
         )
         for x, share, t in zip(xs, shares, totals, strict=True):
@@ -385,7 +388,7 @@ def _execution_plot(plt, totals: list[dict], path: str) -> str:
     ax.set_ylim(0, 125)
     ax.set_yticks(range(0, 101, 20))
     ax.set_title("Do the top grasps work when executed? (MuJoCo)", fontsize=10)
-    ax.legend(fontsize=8, loc="upper center", ncol=3)
+    ax.legend(fontsize=7, loc="upper center", ncol=len(series))
     fig.tight_layout()
     return save_png(fig, path, "-o")
 

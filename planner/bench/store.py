@@ -225,6 +225,17 @@ def check_result(data, where: str, key: str | None = None) -> dict:
             flag(escape, "escaped", f"{at}.escape")
             if get(escape, "outcome", f"{at}.escape") not in OUTCOMES:
                 fail(f"{at}.escape.outcome", f"one of {', '.join(OUTCOMES)}")
+        if "robust" in g:
+            rob = table(g, "robust", at)
+            number(get(rob, "p_hold", f"{at}.robust"), f"{at}.robust.p_hold", 1.0)
+            number(
+                get(rob, "min_q_N", f"{at}.robust"),
+                f"{at}.robust.min_q_N",
+                MAX_FORCE_N,
+                nullable=True,
+            )
+            flag(rob, "holds", f"{at}.robust")
+            count(get(g, "nominal_rank", at), f"{at}.nominal_rank", 1)
         if "simulation" in g and g["simulation"] is not None:
             sim = table(g, "simulation", at)
             where = f"{at}.simulation"

@@ -21,6 +21,8 @@ tasks (one per object x hand x seed).
                               # parallel gripper's; MuJoCo, the 'physics' extra); with
                               # top = samples the report compares the measure, epsilon and
                               # random choice on every evaluated candidate
+    uncertainty = 0           # or N: plan --uncertainty N (the parallel gripper), and the
+                              # report compares the robust ranking too
 
     [[objects]]               # one of: names (built-in), path, glob
     names = ["box", "cup"]
@@ -82,6 +84,7 @@ _SETTINGS = {
     "escape_runs": 1,
     "escape_time": 0.5,
     "simulate": False,
+    "uncertainty": 0,
 }
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
@@ -116,6 +119,7 @@ def _setting_checks() -> dict:
             lambda v: v is False or (isinstance(v, str) and v in SIMULATION_PROTOCOLS),
             f"false or one of {', '.join(SIMULATION_PROTOCOLS)}",
         ),
+        "uncertainty": (lambda v: is_integer(v, 0, 1000), "an integer 0-1000 (0: off)"),
     }
 
 

@@ -11,6 +11,7 @@ crash of the suite.
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -58,6 +59,7 @@ def run_task(spec: dict) -> dict:
             directions=s["directions"],
             top=spec["top"],
             scene=Scene(table),
+            uncertainty={"samples": s["uncertainty"]} if s.get("uncertainty") else None,
         )
         top = []
         for pg in res.top:
@@ -71,6 +73,13 @@ def run_task(spec: dict) -> dict:
                 "contacts": pg.grasp.num_contacts,
                 "escape": None,
             }
+            if pg.robust is not None:
+                entry["nominal_rank"] = pg.nominal_rank
+                entry["robust"] = {
+                    "p_hold": pg.robust.p_hold,
+                    "min_q_N": None if math.isinf(pg.robust.min_q_N) else pg.robust.min_q_N,
+                    "holds": pg.robust.holds,
+                }
             if s["escape"] and pg.status == "holds":
                 entry["escape"] = _escape(res, pg, s)
             top.append(entry)

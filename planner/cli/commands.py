@@ -278,6 +278,7 @@ def cmd_plan(args) -> int:
             rolls=args.rolls,
             sample_time_s=args.sample_time,
             exhaustive=args.exhaustive,
+            uncertainty=None if args.uncertainty is None else {"samples": args.uncertainty},
         )
         progress.end()
         if args.escape:

@@ -118,13 +118,31 @@ def format_plan(result) -> str:
         f"  {'rank':>4} {'min z [N]':>10} {'sum [N]':>10} {'blocked':>8} {'epsilon':>8} "
         f"{'contacts':>8} {extra:>8}  weakest",
     ]
+    if s.uncertainty is not None:
+        u = s.uncertainty
+        lines.insert(
+            2,
+            f"  ranked under uncertainty: {u['samples']} perturbations per candidate (object "
+            f"{u['position_sigma_m'] * 1e3:g} mm, {math.degrees(u['rotation_sigma_rad']):g} deg "
+            f"off; mu up to {u['friction_drop'] * 100:g} % lower); robust: the "
+            f"{u['quantile'] * 100:g} % quantile of min ({t.get('uncertainty_s', 0.0):.2f} s)",
+        )
+
+    def robust(g) -> str:
+        if g.robust is None:
+            return ""
+        q = g.robust.min_q_N
+        held = round(g.robust.p_hold * g.robust.samples)
+        value = "blocked" if math.isinf(q) else f"{q:.3f} N"
+        return f"  robust {value}, {held}/{g.robust.samples} hold (nominal rank {g.nominal_rank})"
+
     for g in result.top:
         if g.status == "failed":
             lines.append(f"  {g.rank:>4} {'evaluation failed':>30}  {g.error}")
             continue
         r = g.result
         if not r.holds:
-            lines.append(f"  {g.rank:>4} {'does not hold':>30}")
+            lines.append(f"  {g.rank:>4} {'does not hold':>30}" + robust(g))
             continue
         z = "blocked" if math.isinf(r.min) else f"{r.min:.3f}"
         weak = r.profile[r.weakest].label if r.weakest is not None else "-"
@@ -141,6 +159,7 @@ def format_plan(result) -> str:
             f"{g.epsilon:>8.4f} {g.grasp.num_contacts:>8} {width:>8}  {weak}"
             + ("  (gaps)" if r.gaps else "")
             + esc
+            + robust(g)
         )
     return "\n".join(lines)
 

@@ -176,6 +176,14 @@ def _plan(sub) -> None:
         "it is below the top; the same top grasps)",
     )
     pl.add_argument(
+        "--uncertainty",
+        type=_count,
+        metavar="N",
+        help="evaluate each candidate again at N perturbed poses (the object 2 mm and 2 deg "
+        "off along the table, friction up to 20 %% lower; the pads close again) and rank by "
+        "the 10 %% quantile of min (the parallel gripper; README 'Uncertainty')",
+    )
+    pl.add_argument(
         "--jobs",
         type=_processes,
         help="processes evaluating candidates (default: the CPUs, at most 8; the output does "
