@@ -1,0 +1,153 @@
+"""The measure under uncertainty (``plan --uncertainty N``): seeded perturbations of the
+object's pose and of friction, the pads closed again, the measure again; the robust ranking.
+
+The known answer: a wedge pinched across its two faces inclined at ``alpha`` to the closing
+axis holds while ``alpha < atan(mu)`` (26.6 deg at mu 0.5).  At 24 deg it holds at the planned
+pose, and a 2 deg turn or a friction 10 % lower takes one face out of the cone: most
+perturbations do not hold.  At 10 deg every perturbation holds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from cagegrasp.errors import InputError
+from cagegrasp.objects.hands import load_hand
+from cagegrasp.objects.loading import load_object
+from cagegrasp.objects.meshes import Intake
+from cagegrasp.planner.cli import main
+from cagegrasp.planner.gripper_grasps import close_gripper
+from cagegrasp.planner.planning import grasp_of_candidate, plan
+from cagegrasp.planner.scene import Scene, table_for
+from cagegrasp.planner.uncertainty import (
+    UNCERTAINTY,
+    check_uncertainty,
+    evaluate_perturbed,
+    perturbations,
+    robust_stats,
+)
+from cagegrasp.quality import parse_directions, robustness
+
+
+def test_perturbations_on_a_table_stay_on_it_and_are_seeded():
+    s = check_uncertainty({"samples": 50})
+    up = np.array([0.0, 0.6, 0.8])
+    a = perturbations(3, 7, s, up)
+    assert len(a) == 50
+    b = perturbations(3, 7, s, up)
+    assert all(np.array_equal(x[0], y[0]) and x[1] == y[1] for x, y in zip(a, b, strict=True))
+    other = perturbations(3, 8, s, up)  # another candidate: other draws
+    assert not np.array_equal(a[0][0], other[0][0])
+    shifts, angles = [], []
+    for change, factor in a:
+        rot, t = change[:3, :3], change[:3, 3]
+        np.testing.assert_allclose(rot @ rot.T, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(rot @ up, up, atol=1e-12)  # turned about the table normal
+        assert abs(t @ up) < 1e-12  # moved along the table
+        assert 1.0 - s["friction_drop"] <= factor <= 1.0
+        shifts.append(np.linalg.norm(t))
+        angles.append(math.acos(min(1.0, (np.trace(rot) - 1) / 2)))
+    # 2 mm in each of the plane's two directions: the RMS distance is 2.8 mm
+    assert 0.002 < math.sqrt(np.mean(np.square(shifts))) < 0.0036
+    assert 0.02 < math.sqrt(np.mean(np.square(angles))) < 0.05  # about 2 deg
+    free = perturbations(3, 7, s, None)  # no table: full displacements
+    assert any(abs(c[:3, 3] @ up) > 1e-4 for c, _ in free)
+
+
+def test_the_quantile_is_the_inverted_empirical_cdf():
+    values = [3.0, 0.0, 5.0, 1.0, 2.0, 4.0, 9.0, 8.0, 7.0, 6.0]
+    outcomes = {"holds": 9, "does_not_hold": 1}
+    st = robust_stats(values, outcomes, 0.1)
+    assert st.min_q_N == 0.0 and st.p_hold == 0.9 and not st.holds  # the worst of 10
+    st = robust_stats(values + [10.0] * 10, {"holds": 19, "does_not_hold": 1}, 0.1)
+    assert st.min_q_N == 1.0  # the second of 20
+    assert robust_stats([math.inf] * 10, {"holds": 10}, 0.1).to_dict()["all_blocked_q"]
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"samples": 0}, "perturbations 1-1000"),
+        ({"position_sigma_m": -1.0}, "position_sigma_m"),
+        ({"friction_drop": 1.0}, r"friction_drop: a number in \[0, 1\)"),
+        ({"sigma": 1.0}, "unknown uncertainty setting 'sigma'"),
+    ],
+)
+def test_bad_uncertainty_settings(settings, message):
+    with pytest.raises(InputError, match=message):
+        check_uncertainty(settings)
+
+
+def _wedge(tmp_path, alpha_deg: float):
+    """A prism whose two side faces are inclined at +-alpha to the y axis, on a table."""
+    a, w0, h = 0.03, 0.025, 0.02
+    t = math.tan(math.radians(alpha_deg))
+    pts = [(x, s * (w0 - x * t), z) for x in (-a, a) for s in (-1, 1) for z in (-h, h)]
+    path = tmp_path / f"wedge{alpha_deg}.stl"
+    trimesh.convex.convex_hull(np.array(pts)).export(path)
+    return load_object(str(path), Intake(units="m"))
+
+
+@pytest.mark.parametrize(("alpha", "robust"), [(24.0, False), (10.0, True)])
+def test_a_grasp_just_inside_the_cone_is_fragile(tmp_path, alpha, robust):
+    obj = _wedge(tmp_path, alpha)
+    hand = load_hand("parallel")
+    table = table_for(obj, "stable")
+    rot = np.column_stack([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]])  # from above, across y
+    cand = close_gripper(obj, hand, np.zeros(3), rot)
+    for n in cand.normals:  # the pads touch the inclined faces
+        assert math.degrees(math.acos(abs(n[1]))) == pytest.approx(alpha, abs=1e-4)
+    dirs = parse_directions("paper", 3)
+    g = grasp_of_candidate(obj, hand, cand, 0.5, table.gravity())
+    assert robustness(g, dirs).holds  # at the planned pose it holds
+    s = check_uncertainty({"samples": 20})
+    job = (obj, hand, table, cand.pose, 0.5, table.gravity(), dirs, 60.0, 0, 0, s)
+    st = evaluate_perturbed(job)
+    assert st.samples == 20 and sum(st.outcomes.values()) == 20
+    if robust:
+        assert st.p_hold == 1.0 and st.min_q_N > 0 and st.holds
+    else:
+        assert st.p_hold <= 0.5 and st.min_q_N == 0.0 and not st.holds
+        assert st.outcomes["does_not_hold"] >= 10
+
+
+def test_plan_under_uncertainty_ranks_by_the_robust_value_and_same_bytes_for_jobs(tmp_path):
+    docs = []
+    for jobs in ("1", "2"):
+        path = tmp_path / f"u{jobs}.json"
+        argv = ["plan", "torus", "--samples", "8", "--top", "8", "--uncertainty", "4"]
+        assert main([*argv, "--jobs", jobs, "--quiet", "-o", str(path)]) == 0
+        docs.append(path.read_bytes())
+    assert docs[0] == docs[1]
+    doc = json.loads(docs[0])
+    assert doc["uncertainty"] == {**UNCERTAINTY, "samples": 4}
+    keys = []
+    for g in doc["grasps"]:
+        r = g["robust"]
+        assert r["samples"] == 4 and sum(r["outcomes"].values()) == 4
+        assert r["holds"] == (r["min_q_N"] is None or r["min_q_N"] > 0)
+        q = math.inf if r["min_q_N"] is None and r["all_blocked_q"] else r["min_q_N"]
+        keys.append((-q, -r["p_hold"], g["nominal_rank"]))
+    assert keys == sorted(keys)  # ranked by the quantile, the share held, the nominal rank
+    assert sorted(g["nominal_rank"] for g in doc["grasps"]) == list(range(1, 9))
+
+
+def test_uncertainty_without_it_leaves_the_document_as_it_was(tmp_path):
+    obj = load_object("box", Intake())
+    hand = load_hand("parallel")
+    scene = Scene(table_for(obj, "stable"))
+    plain = plan(obj, hand, samples=4, top=4, scene=scene).document()
+    assert "uncertainty" not in plain
+    assert all("robust" not in g and "nominal_rank" not in g for g in plain["grasps"])
+
+
+def test_uncertainty_with_fingertips_is_refused(capsys):
+    assert main(["plan", "box", "--hand", "three", "--samples", "2", "--uncertainty", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "--uncertainty applies to the parallel gripper" in err
+    assert len(err.strip().splitlines()) == 1
