@@ -109,6 +109,7 @@ def plan_document(result) -> dict:
         "failures": dict(result.failures),
         "epsilon_torque_length_m": result.epsilon_length,
         **({"uncertainty": dict(s.uncertainty)} if s.uncertainty is not None else {}),
+        **({"normals": s.normals} if s.normals != "facet" else {}),
         "warnings": list(result.warnings),
         "grasps": [grasp_entry(result.obj, result.hand, pg, s.directions) for pg in result.top],
     }

@@ -118,12 +118,12 @@ def palm_cannot_clear(gripper: GripperModel, tcp, rot, table: Table) -> bool:
     return low + rise < 0
 
 
-def lifted_closure(obj, gripper, tcp, rot, table: Table | None):
+def lifted_closure(obj, gripper, tcp, rot, table: Table | None, normals: str = "facet"):
     """:func:`close_gripper`, and when a table is in the way of a downward approach, again
     with the gripper backed off along ``-z`` just enough to clear it (by at most half the pad
     length, so the contact stays on the pad): the grasp a gripper makes as deep as the table
     lets it."""
-    cand = close_gripper(obj, gripper, tcp, rot)
+    cand = close_gripper(obj, gripper, tcp, rot, normals)
     if table is None or isinstance(cand, Closure):
         return cand
     low = _lowest(gripper, cand, table)
@@ -133,12 +133,13 @@ def lifted_closure(obj, gripper, tcp, rot, table: Table | None):
     back = (-low + 1e-3 * gripper.pad_length) / down
     if back > 0.5 * gripper.pad_length:
         return cand
-    return close_gripper(obj, gripper, tcp - back * rot[:, 2], rot)
+    return close_gripper(obj, gripper, tcp - back * rot[:, 2], rot, normals)
 
 
-def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base):
+def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base, smooth=False):
     """The contact patch of one pad: ``(first point, its normal, points, normals)`` or the
-    reason it gives none."""
+    reason it gives none; ``smooth``: the normals of the smooth surface
+    (:meth:`~cagegrasp.planner.raycast.ProjectedMesh.surface_normals`), else the facets'."""
     t, idx, entering = pm.first_hits(grid_uv, start, sign)
     if not np.isfinite(t).any():
         return "pad_misses_object"
@@ -149,7 +150,10 @@ def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base):
     y = rot[:, 1]
     depth = start + sign * t[near]
     pts = base[near] + depth[:, None] * y
-    nor = -pm.normals[idx[near]]  # inward
+    if smooth:
+        nor = -pm.surface_normals(grid_uv[near], idx[near])  # inward
+    else:
+        nor = -pm.normals[idx[near]]  # inward
     gx, gz = grid[near, 0], grid[near, 1]
     keep = []
     for dx, dz in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
@@ -161,9 +165,16 @@ def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base):
 
 
 def close_gripper(
-    obj: ObjectModel, gripper: GripperModel, tcp: np.ndarray, rot: np.ndarray
+    obj: ObjectModel,
+    gripper: GripperModel,
+    tcp: np.ndarray,
+    rot: np.ndarray,
+    normals: str = "facet",
 ) -> Candidate | Closure:
     """Close the open gripper at pose ``(rot, tcp)`` (COM frame) onto the object.
+
+    ``normals``: the contacts' normals, ``"facet"`` (the normal of the face each lies on) or
+    ``"surface"`` (of the smooth surface the mesh approximates, :mod:`cagegrasp.objects.normals`).
 
     Returns
     -------
@@ -181,12 +192,13 @@ def close_gripper(
         cv - 0.5 * gripper.pad_length - margin,
         cv + 0.5 * gripper.pad_length + margin,
     )
-    pm = contact_surface(obj).projected(y, x, z, window)  # its contact faces only
+    smooth = normals == "surface"
+    pm = contact_surface(obj).projected(y, x, z, window, smooth)  # its contact faces only
     base = grid_uv[:, :1] * x + grid_uv[:, 1:] * z  # points of the pad's lines at depth 0
     half = 0.5 * gripper.stroke
     sides = []
     for start, sign in ((cd - half, 1.0), (cd + half, -1.0)):
-        out = _patch(pm, grid_uv, grid, start, sign, rot, gripper.compliance, base)
+        out = _patch(pm, grid_uv, grid, start, sign, rot, gripper.compliance, base, smooth)
         if isinstance(out, str):
             return Closure(out)
         sides.append(out)
@@ -216,6 +228,7 @@ def gripper_stream(
     rng: np.random.Generator,
     rolls: int,
     table: Table | None = None,
+    normals: str = "facet",
 ) -> Iterator[Candidate | Closure]:
     """Endless candidate grasps (or the reason a drawn pose gives none), ``rolls`` per
     antipodal pair spread evenly about the closing axis; all randomness from ``rng``.  With a
@@ -251,7 +264,7 @@ def gripper_stream(
                     if table is not None and palm_cannot_clear(gripper, tcp, rot, table):
                         yield Closure("below_table")
                         continue
-                    closed = lifted_closure(obj, gripper, tcp, rot, table)
+                    closed = lifted_closure(obj, gripper, tcp, rot, table, normals)
                 except Exception as exc:  # one candidate's bug must not end the plan
                     closed = Closure.failure(exc)
                 yield closed

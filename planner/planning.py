@@ -24,6 +24,7 @@ from cagegrasp.errors import InputError, error_class, one_line_error
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.objects.normals import NORMALS
 from cagegrasp.objects.urdf_hand import UrdfHandModel
 from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.planner.collision import CollisionChecker, reject_reasons
@@ -106,6 +107,9 @@ class PlanSettings:
     uncertainty : dict or None
         The uncertainty model (:data:`~cagegrasp.planner.uncertainty.UNCERTAINTY`) when the
         plan evaluated perturbed grasps and ranks by them, else ``None``.
+    normals : str
+        The contacts' normals: ``"facet"`` or ``"surface"``
+        (:data:`~cagegrasp.objects.normals.NORMALS`).
     """
 
     samples: int
@@ -118,6 +122,7 @@ class PlanSettings:
     rolls: int | None = None
     sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S
     uncertainty: dict | None = None
+    normals: str = "facet"
 
 
 @dataclass
@@ -448,7 +453,15 @@ def _count_failure(failures: dict, stage: str, reason: str) -> None:
 
 
 def _stream(
-    obj: ObjectModel, hand, rng, points, rolls: int, scene: Scene, jobs: int = 1, deadline=None
+    obj: ObjectModel,
+    hand,
+    rng,
+    points,
+    rolls: int,
+    scene: Scene,
+    jobs: int = 1,
+    deadline=None,
+    normals: str = "facet",
 ):
     if isinstance(hand, UrdfHandModel):
         if points is not None:
@@ -457,7 +470,7 @@ def _stream(
     if isinstance(hand, GripperModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
-        return gripper_stream(obj, hand, rng, rolls, scene.table)
+        return gripper_stream(obj, hand, rng, rolls, scene.table, normals)
     if points is not None:
         return given_points_stream(hand.fingers, points)
     return spread_stream(obj, hand.fingers, rng)
@@ -482,6 +495,7 @@ def plan(
     sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S,
     exhaustive: bool = False,
     uncertainty: dict | None = None,
+    normals: str = "facet",
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
 
@@ -545,6 +559,10 @@ def plan(
         Evaluate each candidate under uncertainty too (:mod:`cagegrasp.planner.uncertainty`;
         overrides of its ``UNCERTAINTY``, ``{}`` for the defaults) and rank by it; every
         candidate is then evaluated in full.  The parallel gripper only.
+    normals : str
+        The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`): ``"facet"``
+        (each contact's face's) or ``"surface"`` (the smooth surface's,
+        :mod:`cagegrasp.objects.normals`; the parallel gripper only).
 
     Returns
     -------
@@ -574,6 +592,10 @@ def plan(
             "benchmark suite for larger studies)"
         )
     dirs = parse_directions(directions, d)  # validate before any work
+    if normals not in NORMALS:
+        raise InputError(f"--normals: one of {', '.join(NORMALS)}, got {normals!r}")
+    if normals != "facet" and not isinstance(hand, GripperModel):
+        raise InputError("--normals surface applies to the parallel gripper in this version")
     if uncertainty is not None:
         uncertainty = check_uncertainty(uncertainty)
         if not isinstance(hand, GripperModel):
@@ -594,11 +616,12 @@ def plan(
         rolls if is_gripper else None,
         None if sample_time_s is None else float(sample_time_s),
         uncertainty,
+        normals,
     )
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     deadline = math.inf if sample_time_s is None else t0 + sample_time_s
-    stream = _stream(obj, hand, rng, points, rolls, scene, jobs, deadline)
+    stream = _stream(obj, hand, rng, points, rolls, scene, jobs, deadline, normals)
     # a URDF hand closing in workers makes its poses in rounds: the stream ends itself at the
     # deadline (between rounds), so that a round made is not thrown away
     rounds = isinstance(hand, UrdfHandModel) and jobs > 1
@@ -726,6 +749,7 @@ def plan(
             uncertainty,
             jobs,
             progress,
+            normals,
         )
     t5 = time.perf_counter()
     result = PlanResult(
@@ -753,7 +777,19 @@ def plan(
 
 
 def _robust_ranking(
-    ranked, obj, hand, scene, friction, gravity, dirs, time_limit, seed, u, jobs, progress
+    ranked,
+    obj,
+    hand,
+    scene,
+    friction,
+    gravity,
+    dirs,
+    time_limit,
+    seed,
+    u,
+    jobs,
+    progress,
+    normals="facet",
 ) -> list[PlannedGrasp]:
     """Every evaluated candidate under uncertainty (:func:`~cagegrasp.planner.uncertainty.
     evaluate_perturbed`, in ``jobs`` processes), then ranked by ``min_q``, ``p_hold`` and the
@@ -772,6 +808,7 @@ def _robust_ranking(
             seed,
             pg.candidate_index,
             u,
+            normals,
         )
         for pg in todo
     ]

@@ -35,7 +35,7 @@ class ProjectedMesh:
         Only lines through this rectangle will be asked for; other triangles are dropped.
     """
 
-    def __init__(self, triangles, normals, direction, u, v, window):
+    def __init__(self, triangles, normals, direction, u, v, window, corners=None):
         basis = np.stack([u, v, direction], axis=1)  # (3, 3): columns u, v, d
         proj = triangles @ basis  # (F, 3, 3): (u, v, depth) per vertex
         lo = proj[:, :, :2].min(axis=1)
@@ -45,6 +45,26 @@ class ProjectedMesh:
         self.proj = proj[keep]
         self.normal_along = normals[keep] @ direction  # outward normal . direction
         self.normals = normals[keep]
+        self.corners = None if corners is None else corners[keep]
+
+    def surface_normals(self, points_uv: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """Outward normals of the smooth surface where the lines through ``points_uv``
+        (shape (K, 2)) cross triangles ``index`` (shape (K,), as :meth:`first_hits` gives
+        them): the corner normals (:func:`~cagegrasp.objects.normals.corner_normals`)
+        interpolated at the crossing.  Needs ``corners``."""
+        from cagegrasp.objects.normals import interpolate_normals
+
+        p = self.proj[index]  # (K, 3, 3)
+        a = p[:, 0, :2]
+        e1 = p[:, 1, :2] - a
+        e2 = p[:, 2, :2] - a
+        det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+        det = np.where(np.abs(det) > 1e-300, det, 1.0)
+        w = points_uv - a
+        b1 = (w[:, 0] * e2[:, 1] - w[:, 1] * e2[:, 0]) / det
+        b2 = (e1[:, 0] * w[:, 1] - e1[:, 1] * w[:, 0]) / det
+        bary = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
+        return interpolate_normals(self.corners[index], bary)
 
     def crossings(self, points_uv: np.ndarray):
         """Depths (along ``direction``) where the lines through ``points_uv`` (shape (R, 2))
@@ -103,25 +123,40 @@ class ContactSurface:
         Outward unit face normals.
     """
 
-    def __init__(self, triangles: np.ndarray, normals: np.ndarray):
+    def __init__(self, triangles: np.ndarray, normals: np.ndarray, corner_source=None):
         self.triangles = np.ascontiguousarray(triangles)
         self.normals = np.ascontiguousarray(normals)
+        self._corner_source = corner_source  # () -> (F, 3, 3) corner normals, on first use
+        self._corners = None
         self.centroids = self.triangles.mean(axis=1)  # (F, 3)
         # distance from the centroid to the farthest vertex, m: a projection onto a unit
         # axis moves a vertex from its centroid's projection by at most this
         self.radii = np.linalg.norm(self.triangles - self.centroids[:, None], axis=2).max(axis=1)
 
-    def projected(self, direction, u, v, window) -> ProjectedMesh:
+    @property
+    def corners(self) -> np.ndarray:
+        """The smooth surface's corner normals of these triangles, shape (F, 3, 3)
+        (:func:`~cagegrasp.objects.normals.corner_normals` of the whole mesh, so that the
+        faces beyond the contact faces count as neighbours), computed on first use."""
+        if self._corners is None:
+            self._corners = self._corner_source()
+        return self._corners
+
+    def projected(self, direction, u, v, window, smooth: bool = False) -> ProjectedMesh:
         """:class:`ProjectedMesh` of these triangles: the same triangles in the same order
         as from all of them, after a cheap test that drops, from the centroids' projections
         alone, triangles that lie wholly outside the window (a conservative test: the exact
-        one follows)."""
+        one follows).  ``smooth``: with the corner normals (for
+        :meth:`ProjectedMesh.surface_normals`)."""
         u0, u1, v0, v1 = window
         cu = self.centroids @ u
         cv = self.centroids @ v
         r = self.radii
         near = np.flatnonzero((cu + r >= u0) & (cu - r <= u1) & (cv + r >= v0) & (cv - r <= v1))
-        return ProjectedMesh(self.triangles[near], self.normals[near], direction, u, v, window)
+        corners = self.corners[near] if smooth else None
+        return ProjectedMesh(
+            self.triangles[near], self.normals[near], direction, u, v, window, corners
+        )
 
 
 _SURFACES: dict[int, tuple] = {}  # id(mesh) -> (weakref to it, surface, contact_faces)
@@ -136,9 +171,20 @@ def contact_surface(obj) -> ContactSurface:
     if hit is not None and hit[0]() is mesh and hit[2] is obj.contact_faces:
         return hit[1]
     tris, normals = mesh.triangles, mesh.face_normals
-    if obj.contact_faces is not None:  # pads touch the real surface only
-        tris, normals = tris[obj.contact_faces], normals[obj.contact_faces]
-    surface = ContactSurface(tris, normals)
+    faces = obj.contact_faces
+    # the arrays, not the mesh: the cache below must not keep the mesh alive
+    verts, all_faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    all_normals = np.asarray(normals)
+
+    def corners():
+        from cagegrasp.objects.normals import corner_normals
+
+        out = corner_normals(verts, all_faces, all_normals)
+        return out if faces is None else out[faces]
+
+    if faces is not None:  # pads touch the real surface only
+        tris, normals = tris[faces], normals[faces]
+    surface = ContactSurface(tris, normals, corners)
     key = id(mesh)
     _SURFACES[key] = (
         weakref.ref(mesh, lambda _ref, key=key: _SURFACES.pop(key, None)),

@@ -198,14 +198,16 @@ def evaluate_perturbed(job) -> RobustStats:
     """Worker: the perturbations of one planned gripper grasp, re-closed and evaluated.
 
     ``job``: ``(obj, hand, table, pose, friction, gravity, directions, time_limit_s, seed,
-    index, settings)``; ``pose`` the planned gripper frame in the COM frame (4 x 4).
+    index, settings[, normals])``; ``pose`` the planned gripper frame in the COM frame (4 x 4),
+    ``normals`` the plan's (``"facet"`` by default).
     """
     from cagegrasp.planner.collision import CollisionChecker
     from cagegrasp.planner.gripper_grasps import Closure, close_gripper
     from cagegrasp.planner.planning import grasp_of_candidate
     from cagegrasp.quality import robustness
 
-    obj, hand, table, pose, friction, gravity, dirs, time_limit, seed, index, s = job
+    obj, hand, table, pose, friction, gravity, dirs, time_limit, seed, index, s = job[:11]
+    normals = job[11] if len(job) > 11 else "facet"
     checker = CollisionChecker(obj, hand, table=table)
     values: list[float] = []
     outcomes = dict.fromkeys(
@@ -216,7 +218,7 @@ def evaluate_perturbed(job) -> RobustStats:
         moved = change @ pose
         value, outcome = 0.0, "failed"
         try:
-            cand = close_gripper(obj, hand, moved[:3, 3], moved[:3, :3])
+            cand = close_gripper(obj, hand, moved[:3, 3], moved[:3, :3], normals)
             if isinstance(cand, Closure):
                 outcome = "failed" if cand.error is not None else "closes_on_nothing"
             elif checker.check(cand) is not None:

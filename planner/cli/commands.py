@@ -279,6 +279,7 @@ def cmd_plan(args) -> int:
             sample_time_s=args.sample_time,
             exhaustive=args.exhaustive,
             uncertainty=None if args.uncertainty is None else {"samples": args.uncertainty},
+            normals=args.normals,
         )
         progress.end()
         if args.escape:

@@ -176,6 +176,13 @@ def _plan(sub) -> None:
         "it is below the top; the same top grasps)",
     )
     pl.add_argument(
+        "--normals",
+        choices=("facet", "surface"),
+        default="facet",
+        help="the contacts' normals: facet (of the face each lies on, default) or surface (of "
+        "the smooth surface the mesh approximates, real edges kept; the parallel gripper)",
+    )
+    pl.add_argument(
         "--uncertainty",
         type=_count,
         metavar="N",
