@@ -1,0 +1,137 @@
+"""Golden grasps documents (issue 24): a fixed set of plans through the command line, each
+held to its stored reference (``tests/data/golden/``).
+
+The set covers every hand kind (free fingertips ``three`` and ``four``, the parallel gripper,
+the Panda and Allegro URDF presets and a URDF hand file), built-in objects planar and solid,
+on the table and floating, two meshes of the pybullet suite (bunny, duck), and the escape
+search on two (SE(2) by default, SE(3) in the slow run).  The cases, what the comparison
+leaves out and why, its tolerance and how to regenerate the references (``python
+tests/golden.py --update`` or ``CAGEGRASP_UPDATE_GOLDEN=1``) are in :mod:`golden`'s docstring.
+"""
+
+import copy
+import json
+import os
+
+import pytest
+from golden import (
+    BY_NAME,
+    CASES,
+    EXCLUDED,
+    GOLDEN_DIR,
+    UPDATE_ENV,
+    differences,
+    input_change,
+    load_reference,
+    missing,
+    plan_document,
+    reference_path,
+    report,
+    write_reference,
+)
+
+UPDATING = os.environ.get(UPDATE_ENV) == "1"
+
+
+def _param(case):
+    return pytest.param(case, id=case.name, marks=[pytest.mark.slow] if case.slow else [])
+
+
+def _check(case, *extra):
+    absent = missing(case)
+    if absent is not None:
+        pytest.skip(f"{case.name} needs {absent} (an extra)")
+    doc = plan_document(case, *extra)
+    if UPDATING:
+        write_reference(case, doc)
+        pytest.skip(f"{UPDATE_ENV}=1: wrote {reference_path(case)}")
+    if not os.path.exists(reference_path(case)):
+        pytest.fail(f"no reference for {case.name}: python tests/golden.py --update {case.name}")
+    expected = load_reference(case)
+    found = list(differences(doc, expected))
+    if found:
+        why = input_change(doc, expected)
+        if why is not None:
+            pytest.skip(why)
+        pytest.fail(
+            f"{case.name}: {len(found)} differences from {reference_path(case)} (if the change "
+            f"is meant: python tests/golden.py --update {case.name})\n{report(found)}",
+            pytrace=False,
+        )
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CASES])
+def test_the_document_is_its_reference(case):
+    _check(case)
+
+
+@pytest.mark.slow  # test_planner holds the bytes across --jobs on every default run
+@pytest.mark.parametrize("name", ["box_parallel", "cylinder_allegro"])
+def test_two_processes_give_the_reference(name):
+    if UPDATING:
+        pytest.skip("regenerating: the references come from --jobs 1")
+    _check(BY_NAME[name], "--jobs", "2")
+
+
+def test_every_reference_is_a_case_and_normalised():
+    """No stale reference; none holds an excluded key or an absolute path."""
+    files = sorted(f[: -len(".json")] for f in os.listdir(GOLDEN_DIR) if f.endswith(".json"))
+    assert files == sorted(BY_NAME)
+    for case in CASES:
+        text = open(reference_path(case), encoding="utf-8").read()
+        doc = json.loads(text)
+        assert not set(EXCLUDED) & set(doc), case.name
+        assert '"/' not in text, f"{case.name}: an absolute path"
+        assert doc["seed"] >= 0 and doc["sample_time_s"] == 600.0, case.name
+
+
+# -- the comparison itself -------------------------------------------------------------------
+def _reference():
+    return load_reference(BY_NAME["box_parallel"])
+
+
+def test_a_document_equals_itself():
+    ref = _reference()
+    assert list(differences(copy.deepcopy(ref), ref)) == []
+
+
+def test_last_bit_differences_pass_and_real_ones_fail():
+    ref = _reference()
+    doc = copy.deepcopy(ref)
+    g = doc["grasps"][0]
+    g["min"] *= 1 + 1e-13  # another CPU's rounding
+    g["pose_com_m"][0][1] += 1e-17  # a zero up to rounding
+    assert list(differences(doc, ref)) == []
+    g["min"] *= 1 + 1e-7  # a changed tolerance or limit
+    found = list(differences(doc, ref))
+    assert len(found) == 1 and found[0].startswith("$.grasps[0].min: ")
+
+
+@pytest.mark.parametrize(
+    ("change", "says"),
+    [
+        (lambda d: d.update(seed=1.0), "$.seed: float 1.0, the reference has integer"),
+        (lambda d: d.update(sampling_stopped=0), "$.sampling_stopped: integer 0"),
+        (lambda d: d["grasps"][0].update(min=None), "$.grasps[0].min: null, the reference has"),
+        (lambda d: d["grasps"][0].update(error="x"), '$.grasps[0].error: string "x", the ref'),
+        (lambda d: d["grasps"][0].update(status="failed"), '$.grasps[0].status: "failed"'),
+        (lambda d: d["grasps"].pop(), "$.grasps: 2 items, the reference has 3"),
+        (lambda d: d["object"].pop("faces"), "$.object.faces: missing"),
+        (lambda d: d["hand"].update(extra=1), "$.hand.extra: not in the reference"),
+        (lambda d: d.update(schema=d.pop("schema")), "$: keys in another order"),
+    ],
+)
+def test_every_kind_of_difference_is_named(change, says):
+    ref = _reference()
+    doc = copy.deepcopy(ref)
+    change(doc)
+    found = list(differences(doc, ref))
+    assert found and found[0].startswith(says), found
+
+
+def test_an_input_of_another_release_is_named():
+    ref = load_reference(BY_NAME["box_panda"])
+    doc = copy.deepcopy(ref)
+    assert input_change(doc, ref) is None
+    doc["hand"]["urdf_sha256"] = "0" * 64
+    assert "hand.urdf_sha256" in input_change(doc, ref)
