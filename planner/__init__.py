@@ -23,7 +23,6 @@ _LAZY = {
     "SCHEMA": "cagegrasp.planner.document",
     "Scene": "cagegrasp.planner.scene",
     "agreement": "cagegrasp.planner.escape",
-    "candidates": "cagegrasp.planner.sampler",
     "edge_midpoints": "cagegrasp.planner.sampler",
     "escape_search": "cagegrasp.planner.escape",
     "hand_stream": "cagegrasp.planner.hand_grasps",
