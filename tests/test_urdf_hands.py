@@ -409,12 +409,19 @@ def test_the_document_does_not_depend_on_jobs(tmp_path):
     assert a.read_bytes() == b.read_bytes()
 
 
-def test_show_and_escape_use_the_links(tmp_path):
+def test_show_and_escape_use_the_links(tmp_path, capsys):
     out, _doc = _plan(tmp_path, "box", _hand_file("three_finger"), samples="4")
     png, html = tmp_path / "s.png", tmp_path / "s.html"
     assert main(["show", str(out), "--png", str(png), "--html", str(html), "--top", "2"]) == 0
     assert png.stat().st_size > 10_000 and "rank 1: " in html.read_text()
-    assert main(["escape", str(out), "--runs", "1", "--time", "0.5", "--json"]) in (0, 1)
+    capsys.readouterr()
+    # 0: escape succeeds whether or not it finds a path (exit 1 would be a failed worker or
+    # solver, i.e. the links' bodies not built for the search: the bug this checks for)
+    assert main(["escape", str(out), "--runs", "1", "--time", "0.5", "--json"]) == 0
+    (line,) = capsys.readouterr().out.splitlines()
+    found = json.loads(line)
+    assert found["rank"] == 1 and isinstance(found["escaped"], bool)
+    assert found["agreement"]["outcome"] != "contradiction", found["agreement"]
 
 
 def test_a_changed_urdf_is_refused(tmp_path):
