@@ -337,11 +337,16 @@ def test_a_task_past_its_limit_is_a_failure(monkeypatch):
 
 
 def test_a_task_row_names_its_rejections_as_shares():
-    from cagegrasp.planner.bench.report import _rejections
+    from cagegrasp.planner.bench.report import summary_rows
+
+    def rejected(counts: dict) -> str:
+        spec = {"label": "box", "hand": "parallel", "seed": 0, "samples": 10}
+        (row,) = summary_rows([{"spec": spec, "status": "ok", "counts": counts, "task": "t"}])
+        return row["rejected"]
 
     counts = {"candidates": 200, "rejected": {"below_table": 150, "a": 0, "b": 1, "c": 40}}
-    assert _rejections(counts) == "below_table 75 %, c 20 %, b <1 %"
-    assert _rejections({"candidates": 0, "rejected": {}}) == ""
+    assert rejected(counts) == "below_table 75 %, c 20 %, b <1 %"
+    assert rejected({"candidates": 0, "rejected": {}}) == ""
 
 
 def _listening(pids) -> list[str]:

@@ -10,10 +10,11 @@ import pytest
 
 from cagegrasp.objects.builtin import builtin_object
 from cagegrasp.objects.hands import hand_preset
+from cagegrasp.objects.rays import ray_caster
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.collision import CLEARANCE_FRACTION
 from cagegrasp.planner.planning import plan
-from cagegrasp.planner.sampler import _ray_hits, edge_midpoints
+from cagegrasp.planner.sampler import edge_midpoints
 from cagegrasp.planner.scene import Scene, table_for
 from cagegrasp.quality import robustness
 from cagegrasp.quality.spec import parse_spec
@@ -59,7 +60,7 @@ def _inside(mesh, point) -> bool:
         hits = 0
         origin = np.asarray(point, dtype=float)
         for _ in range(64):
-            t, k = _ray_hits(mesh, origin, d)
+            t, k = ray_caster(mesh).hit(origin, d)
             if k < 0:
                 break
             hits += 1

@@ -7,7 +7,7 @@ import pytest
 
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.document import GraspsDocument
-from cagegrasp.planner.show import _AIM_OBJECT, _apply, _clipped, _view_box, view_transform
+from cagegrasp.planner.show import _clipped, _view_box, view_transform
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +27,7 @@ def docs(tmp_path_factory):
 def test_the_view_frame_puts_the_object_on_a_horizontal_table(docs):
     _, doc = docs["table"]
     t = view_transform(doc)
-    v = _apply(t, doc.object.mesh.vertices)
+    v = doc.object.mesh.vertices @ t[:3, :3].T + t[:3, 3]
     assert v[:, 2].min() == pytest.approx(0.0, abs=1e-9)  # resting on z = 0
     up = t[:3, :3] @ doc.scene.table.normal
     np.testing.assert_allclose(up, [0, 0, 1], atol=1e-12)
@@ -65,5 +65,6 @@ def test_the_html_page_opens_on_the_object(docs, tmp_path):
     html, png = tmp_path / "g.html", tmp_path / "g.png"
     assert main(["show", str(path), "--html", str(html), "--png", str(png), "--quiet"]) == 0
     page = html.read_text()
-    assert _AIM_OBJECT in page  # the viewer aims at the object's node, not the scene's centre
+    # the viewer aims at the object's node, not the scene's centre
+    assert "centerControls(scene.getObjectByName('object')" in page
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -469,21 +469,18 @@ def test_the_robots_collision_meshes_are_found_and_counted():
     from importlib.metadata import PackageNotFoundError, distribution
 
     try:
-        distribution("example-robot-data")
+        dist = distribution("example-robot-data")
     except PackageNotFoundError:
         pytest.skip("the 'robots' extra (example-robot-data)")
-    from cagegrasp.objects.urdf_hand import (
-        _erd_share,
-        kinematic_hand,
-        urdf_hand_preset,
-        urdf_mesh_files,
-    )
+    from cagegrasp.objects.urdf_hand import kinematic_hand, urdf_hand_preset, urdf_mesh_files
+
+    share = str(dist.locate_file("cmeel.prefix/share"))  # where package:// URIs point
 
     for name in ("allegro", "panda"):
         hand = urdf_hand_preset(name)
         kin = kinematic_hand(hand)
         urdf = hand.urdf_path
-        dirs = [*hand.package_dirs, os.path.dirname(_erd_share(name)), os.path.dirname(urdf)]
+        dirs = [*hand.package_dirs, share, os.path.dirname(urdf)]
         found = {os.path.abspath(p) for _, p in urdf_mesh_files(urdf, dirs, collision_only=True)}
         assert found == set(kin.files[1:]), name  # the Allegro's collisions are primitives
     assert found  # the Panda's are meshes

@@ -71,10 +71,12 @@ def test_hand_description_numbers_are_one_line_errors(urdf_hand, capsys, field, 
     _one_line_error(capsys.readouterr().err, "h.hand.json", message)
 
 
-def test_a_huge_direction_is_still_a_direction():
-    from cagegrasp.objects.urdf_hand import _vec3
+def test_a_huge_direction_is_still_a_direction(urdf_hand):
+    from cagegrasp.objects.urdf_hand import urdf_hand_from_dict
 
-    assert _vec3([1e308, 1e308, 0], "approach", unit=True) == pytest.approx((2**-0.5, 2**-0.5, 0.0))
+    folder, desc = urdf_hand
+    hand = urdf_hand_from_dict({**desc, "approach": [1e308, 1e308, 0]}, base_dir=str(folder))
+    assert hand.approach == pytest.approx((2**-0.5, 2**-0.5, 0.0))
 
 
 @pytest.mark.parametrize(
