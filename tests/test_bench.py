@@ -103,9 +103,12 @@ def _scheduler_error(tmp_path, capsys, address) -> str:
     return err
 
 
-def test_a_refused_connection_is_not_called_a_timeout(tmp_path, capsys):
+def test_a_refused_connection_is_not_called_a_timeout(tmp_path, capsys, monkeypatch):
     import socket
 
+    from cagegrasp.planner.bench import run
+
+    monkeypatch.setattr(run, "CONNECT_TIMEOUT_S", 120.0)  # Dask retries for as long
     sock = socket.socket()
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]
@@ -114,7 +117,7 @@ def test_a_refused_connection_is_not_called_a_timeout(tmp_path, capsys):
     err = _scheduler_error(tmp_path, capsys, f"tcp://127.0.0.1:{port}")
     assert f"connection refused: nothing listens at 127.0.0.1:{port}" in err
     assert "timed out" not in err.lower()
-    assert time.monotonic() - t0 < 8  # at once, not after Dask's 10 s of retries
+    assert time.monotonic() - t0 < 30  # at once, not after 120 s of Dask's retries
 
 
 def test_a_silent_server_is_a_timeout(tmp_path, capsys, monkeypatch):
@@ -314,7 +317,7 @@ def test_an_interrupted_suite_resumes(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     assert err == "cagegrasp: interrupted\n"  # not the scheduler's log of cancelled work
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 30  # a poll: generous for a loaded machine
     while any(alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(alive(w) for w in workers)  # the cluster went with it

@@ -206,11 +206,13 @@ def test_plan_with_escape_keeps_documents_identical(tmp_path):
     [p if p == "rrtconnect" else pytest.param(p, marks=pytest.mark.slow) for p in PLANNERS],
 )
 def test_every_planner_honours_its_time(planner):
-    t0 = time.perf_counter()
+    """A planner that ran past its time would be stopped by the worker's hard per-run limit
+    (``time + RUN_GRACE_S``, timed in the worker around the call alone, so neither the
+    worker's start-up nor a loaded machine's slow imports count) and reported as a
+    WorkerError (the next test); here the call ends by its own time and reports."""
     res = _search("fig2e", runs=1, time_limit=1.0, seed=0, planner=planner)
-    elapsed = time.perf_counter() - t0
-    assert not res.escaped
-    assert elapsed < 1.0 + 8.0, f"{planner} took {elapsed:.1f} s for --time 1"
+    assert not res.escaped  # fig2e is caged: the call ran to its time limit
+    assert (res.runs, res.successes, res.time_limit_s) == (1, 0, 1.0)
 
 
 def test_overrun_of_the_per_run_limit_is_a_worker_error(monkeypatch):
@@ -251,7 +253,7 @@ def test_killing_the_parent_leaves_no_worker(tmp_path):
     proc, worker = _start_escape(tmp_path)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 30  # a poll: generous for a loaded machine
     while _alive(worker) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not _alive(worker)

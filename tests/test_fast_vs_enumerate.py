@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from time_budgets import ENUMERATE_TIME_S
 
 from cagegrasp.quality import paper_directions, random_grasp, robustness
 
@@ -60,7 +61,11 @@ def test_random_2d(chunk):
     """The first 20 grasps in the default run, the other 180 in the slow set."""
     for i in range(chunk * 20, chunk * 20 + 20):
         g = GRASPS_2D[i]
-        _assert_same(robustness(g), robustness(g, method="enumerate"), f"2D grasp {i}")
+        _assert_same(
+            robustness(g),
+            robustness(g, method="enumerate", time_limit_s=ENUMERATE_TIME_S),
+            f"2D grasp {i}",
+        )
 
 
 #: The 3D grasps picked for a quick check (one holding with a position-controlled finger,
@@ -72,7 +77,7 @@ QUICK_3D = (0, *(pytest.param(i, marks=pytest.mark.slow) for i in (8, 14)))
 def _check_3d(i):
     g = GRASPS_3D[i]
     fast = robustness(g, DIRS_3D)
-    ref = robustness(g, DIRS_3D, method="enumerate")
+    ref = robustness(g, DIRS_3D, method="enumerate", time_limit_s=ENUMERATE_TIME_S)
     _assert_same(fast, ref, f"3D grasp {i}")
 
 
@@ -93,7 +98,7 @@ def test_not_holding_is_not_ranked_by_eq13():
     must not carry them."""
     seen = 0
     for g in GRASPS_2D:
-        ref = robustness(g, method="enumerate")
+        ref = robustness(g, method="enumerate", time_limit_s=ENUMERATE_TIME_S)
         if not ref.holds and np.nanmax(ref.raw_values, initial=-1.0) > 0:
             seen += 1
             fast = robustness(g)
@@ -118,7 +123,7 @@ def test_gap_found_by_both_paths():
     g = held[3]
     dirs = paper_directions(3)[[4, 17, 20]]
     fast = robustness(g, dirs)
-    ref = robustness(g, dirs, method="enumerate")
+    ref = robustness(g, dirs, method="enumerate", time_limit_s=ENUMERATE_TIME_S)
     _assert_same(fast, ref, "gap grasp")
     assert fast.gaps == [0, 1]
     gap = fast.profile[0]

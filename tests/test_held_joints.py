@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from time_budgets import ENUMERATE_TIME_S
 
 from cagegrasp.errors import InputError
 from cagegrasp.quality import Contact, Finger, Grasp, paper_directions, random_grasp, robustness
@@ -51,7 +52,7 @@ def test_fast_equals_enumerate_with_held_joints(dimension):
     for _ in range(12 if dimension == 2 else 8):
         g = _with_held_joints(rng, random_grasp(rng, dimension, int(rng.choice([2, 3]))))
         fast = robustness(g, dirs)
-        _same(fast, robustness(g, dirs, method="enumerate"))
+        _same(fast, robustness(g, dirs, method="enumerate", time_limit_s=ENUMERATE_TIME_S))
         holding += fast.holds
     assert holding >= 1  # the comparison covered grasps that hold
 

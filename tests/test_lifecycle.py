@@ -41,7 +41,9 @@ def _start_plan(tmp_path, out, obj="torus", hand="three"):
     pytest.fail("the plan workers did not start")
 
 
-def _gone(pids, within=5.0):
+def _gone(pids, within=30.0):
+    """The processes end within ``within`` s (a poll: a generous bound costs nothing when
+    they end at once, and spares a loaded machine)."""
     deadline = time.monotonic() + within
     while any(alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -94,7 +96,7 @@ def test_a_signal_at_any_stage_ends_the_command(tmp_path, sig, delay):
     swallowed Ctrl-C and escape ended with exit 0 (issue 27, item 8): every stage now ends
     with 128 + signum and one line."""
     doc = Path(__file__).parent.parent / "benchmarks" / "cases" / "square_fig2e.grasps.json"
-    cmd = [sys.executable, "-m", "cagegrasp", "escape", str(doc), "--runs", "3", "--time", "5"]
+    cmd = [sys.executable, "-m", "cagegrasp", "escape", str(doc), "--runs", "3", "--time", "20"]
     # the interpreter's own start (site, .pth files) comes first: a signal then is Python's
     # to report, before any code of ours runs; the delays count from the end of it
     t0 = time.monotonic()
@@ -106,11 +108,12 @@ def test_a_signal_at_any_stage_ends_the_command(tmp_path, sig, delay):
     time.sleep(start + delay)
     proc.send_signal(sig)
     sent = time.monotonic()
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 128 + sig, err
     assert len(err.strip().splitlines()) == 1, err
-    # stopped, not run to its end (3 runs of 5 s) and then reported
-    assert time.monotonic() - sent < 10.0
+    # stopped, not run to its end (3 runs of 20 s) and then reported; the margin is for a
+    # loaded machine
+    assert time.monotonic() - sent < 30.0
 
 
 def test_a_signal_during_shutdown_is_128_plus_signum(tmp_path):

@@ -12,6 +12,7 @@ import pathlib
 
 import numpy as np
 import pytest
+from time_budgets import ENUMERATE_TIME_S
 
 from cagegrasp.quality import parse_directions, robustness
 from cagegrasp.quality.spec import parse_spec
@@ -31,6 +32,6 @@ def test_the_planned_bunny_grasp_matches_the_enumeration():
     spec = parse_spec(json.loads(BUNNY.read_text()))
     dirs = parse_directions("paper", 3)[:6]
     fast = robustness(spec.grasp, dirs)
-    ref = robustness(spec.grasp, dirs, method="enumerate")
+    ref = robustness(spec.grasp, dirs, method="enumerate", time_limit_s=ENUMERATE_TIME_S)
     assert fast.holds == ref.holds
     np.testing.assert_allclose(fast.values, ref.values, rtol=1e-6)

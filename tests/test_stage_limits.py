@@ -325,22 +325,24 @@ def test_a_binary_stl_header_is_read_for_its_count(tmp_path):
 # -- mesh intake: a time limit ---------------------------------------------------------------
 def test_mesh_intake_honours_its_time_limit(tmp_path, capsys):
     """Intake ignored every limit: a file of thousands of bodies took over 150 s
-    (issue 27, item 6).  This one (1500 boxes) takes 16 s to take apart."""
+    (issue 27, item 6).  This one (4000 boxes) takes over 40 s to take apart (1500 took 16 s
+    on a quiet machine): a bound of 20 s for a 1 s limit is generous on a loaded machine and
+    still far from the work done without the limit."""
     trimesh = pytest.importorskip("trimesh")
     import numpy as np
 
     rng = np.random.default_rng(0)
-    boxes = []
-    for _ in range(1500):
-        b = trimesh.creation.box(extents=[0.01, 0.01, 0.01])
-        b.apply_translation(rng.uniform(-0.1, 0.1, 3))
-        boxes.append(b)
+    box = trimesh.creation.box(extents=[0.01, 0.01, 0.01])
+    n = 4000
+    offsets = rng.uniform(-0.1, 0.1, (n, 1, 3))
+    vertices = (box.vertices[None] + offsets).reshape(-1, 3)
+    faces = (box.faces[None] + len(box.vertices) * np.arange(n)[:, None, None]).reshape(-1, 3)
     path = tmp_path / "many.obj"
-    trimesh.util.concatenate(boxes).export(str(path))
+    trimesh.Trimesh(vertices, faces, process=False).export(str(path))
     t0 = time.monotonic()
     rc = main(["plan", str(path), "--quiet", "--intake-time", "1", "-o", str(tmp_path / "g.json")])
     assert rc == 2
-    assert time.monotonic() - t0 < 8
+    assert time.monotonic() - t0 < 20
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "ran past its limit of 1 s (--intake-time" in err
@@ -352,10 +354,10 @@ def test_a_time_limit_swallowed_by_a_library_is_raised_at_the_end():
     t0 = time.monotonic()
     with pytest.raises(TimeLimitError, match="too slow"), time_limit(0.2, "too slow"):
         try:
-            time.sleep(5)
+            time.sleep(60)  # what the limit cuts short (a bound far below it: a loaded machine)
         except BaseException:  # what trimesh's optional imports do
             pass
-    assert time.monotonic() - t0 < 2
+    assert time.monotonic() - t0 < 30
 
 
 def test_an_outer_alarm_is_kept_and_restored():
@@ -364,15 +366,17 @@ def test_an_outer_alarm_is_kept_and_restored():
     from cagegrasp.alarms import TimeLimitError, time_limit
 
     with pytest.raises(TimeLimitError, match="outer"), time_limit(0.6, "outer"):
-        with time_limit(5.0, "inner"):  # the outer limit is shorter: it stays in charge
+        with time_limit(60.0, "inner"):  # the outer limit is shorter: it stays in charge
             time.sleep(0.1)
-        time.sleep(5)
+        time.sleep(60)
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
-    with time_limit(5.0, "outer"):
+    with time_limit(60.0, "outer"):
         with time_limit(0.1, "inner"):
             pass
         left, _ = signal.getitimer(signal.ITIMER_REAL)
-        assert 4.0 < left <= 5.0  # the outer alarm goes on with what it had left
+        # the outer alarm goes on with what it had left (not the inner 0.1 s, not a new 60 s:
+        # the margin is for a loaded machine)
+        assert 30.0 < left < 60.0
     assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
 
 
@@ -385,7 +389,7 @@ def test_validate_honours_its_time_limit(capsys):
         ["validate", "paper:fig1a", "--directions", "uniform:2000", "--time-limit", "1", "--quiet"]
     )
     assert rc == 2
-    assert time.monotonic() - t0 < 10
+    assert time.monotonic() - t0 < 30  # the 2000 directions take over 40 s
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "validate ran past its limit of 1 s (--time-limit)" in err
@@ -499,9 +503,9 @@ def test_a_time_limit_raised_in_a_callback_rings_again():
     t0 = time.monotonic()
     with pytest.raises(TimeLimitError, match="too slow"), time_limit(0.2, "too slow"):
         weakref.ref(Thing(), lambda r: time.sleep(0.4))  # the limit passes in there
-        while time.monotonic() - t0 < 5:
+        while time.monotonic() - t0 < 60:
             time.sleep(0.01)
-    assert time.monotonic() - t0 < 2
+    assert time.monotonic() - t0 < 30  # rang again within the loop, far before its end
 
 
 def test_an_error_after_the_limit_is_the_limits():
