@@ -46,12 +46,8 @@ def time_limit(seconds: float | None, message: str) -> Iterator[None]:
     An alarm armed before (the caller's own) is put back afterwards, with the time it has left;
     a block nested in another limited block keeps the shorter of the two limits.
     """
-    usable = (
-        seconds is not None
-        and hasattr(signal, "setitimer")
-        and threading.current_thread() is threading.main_thread()
-    )
-    if not usable:
+    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    if seconds is None or not usable:
         yield
         return
     fired: list[bool] = []

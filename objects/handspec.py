@@ -4,6 +4,7 @@ and the check of a force limit."""
 from __future__ import annotations
 
 from dataclasses import MISSING, asdict, fields, replace
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from cagegrasp.checks import is_finite_number
 from cagegrasp.errors import InputError
@@ -27,6 +28,9 @@ class HandSpec:
 
     A subclass names its presets' lookup in ``_preset`` (a static method taking the name).
     """
+
+    if TYPE_CHECKING:  # every subclass is a dataclass (what asdict, fields, replace take)
+        __dataclass_fields__: ClassVar[dict[str, Any]]
 
     @staticmethod
     def _preset(name: str):  # pragma: no cover - every subclass defines it

@@ -12,6 +12,7 @@ import hashlib
 import math
 import os
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from cagegrasp.fileio import check_input_file, check_system_folder, read_input_b
 from cagegrasp.limits import INTAKE_TIME_S
 from cagegrasp.objects.preflight import check_mesh_file
 from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
+
+if TYPE_CHECKING:
+    import trimesh
 
 __all__ = [
     "DEFAULT_MAX_FACES",
@@ -140,7 +144,8 @@ class Intake:
             ):
                 raise InputError(f"{where}.scale: expected a number, 3 numbers or null")
             data = {**data, "scale": None}
-            values_scale = tuple(float(v) for v in sc)
+            sx, sy, sz = (float(v) for v in sc)
+            values_scale: tuple[float, float, float] | None = (sx, sy, sz)
         else:
             values_scale = None
         for key in ("scale", "mass_kg", "density_kg_m3"):
@@ -200,7 +205,7 @@ class ObjectModel:
 
     name: str
     dimension: int
-    mesh: object
+    mesh: trimesh.Trimesh
     mass: float
     inertia: np.ndarray
     com_in_file: np.ndarray
@@ -222,7 +227,10 @@ class ObjectModel:
     def circumradius(self) -> float:
         """Largest distance of the object's surface from its COM, m (planar: of the
         outline)."""
-        points = self.polygon if self.dimension == 2 else self.mesh.vertices
+        points = self.mesh.vertices
+        if self.dimension == 2:
+            assert self.polygon is not None, self.name  # a planar object has its outline
+            points = self.polygon
         return float(np.max(np.linalg.norm(points, axis=1)))
 
     def to_dict(self) -> dict:
@@ -705,7 +713,7 @@ def triangulate_polygon(vertices: np.ndarray) -> np.ndarray:
     """
     v = np.asarray(vertices, dtype=float)
     idx = list(range(len(v)))
-    tris = []
+    tris: list[tuple[int, ...]] = []
 
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])

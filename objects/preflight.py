@@ -233,7 +233,7 @@ def _gltf_faces(data: dict, path: str) -> int:
         roots = [i for i in range(len(nodes)) if i not in children]
     total = 0
     # depth-first over placements, with the path's nodes to catch a node inside itself
-    stack = [(int(r), 1, frozenset()) for r in roots]
+    stack: list[tuple[int, int, frozenset[int]]] = [(int(r), 1, frozenset()) for r in roots]
     placements = 0
     while stack:
         index, depth, above = stack.pop()

@@ -99,6 +99,9 @@ class RayCaster:
         self._e2 = tri[:, 2] - tri[:, 0]
         starts = np.arange(0, self.faces, LEAF_FACES)
         self._starts = starts
+        #: Bounds of each leaf's faces (None: few faces, every one tried)
+        self._box_lo: np.ndarray | None
+        self._box_hi: np.ndarray | None
         if self.faces >= BRUTE_FORCE_FACES:
             lo_f, hi_f = tri.min(axis=1), tri.max(axis=1)
             self._box_lo = np.minimum.reduceat(lo_f, starts, axis=0)
@@ -150,7 +153,7 @@ class RayCaster:
         return best, k
 
 
-_CASTERS: dict = {}
+_CASTERS: dict[int, tuple] = {}
 
 
 def ray_caster(mesh) -> RayCaster:
@@ -163,5 +166,9 @@ def ray_caster(mesh) -> RayCaster:
     if hit is not None and hit[0]() is mesh:
         return hit[1]
     caster = RayCaster(mesh.triangles)
-    _CASTERS[key] = (weakref.ref(mesh, lambda _r, key=key: _CASTERS.pop(key, None)), caster)
+
+    def forget(_ref, key: int = key) -> None:
+        _CASTERS.pop(key, None)
+
+    _CASTERS[key] = (weakref.ref(mesh, forget), caster)
     return caster

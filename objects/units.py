@@ -234,7 +234,8 @@ class UnitReading:
             )
         ):
             raise InputError(f"{where}.extents_in_units: expected 3 finite numbers")
-        return cls(unit, basis, reason, tuple(float(x) for x in ext))
+        x, y, z = (float(v) for v in ext)
+        return cls(unit, basis, reason, (x, y, z))
 
 
 def size_rule(extent: float) -> str:
@@ -350,7 +351,8 @@ def read_units(
     from cagegrasp.objects.hulls import hull_points
 
     hull = hull_points(np.asarray(vertices, dtype=float) * np.asarray(scale, dtype=float))
-    extents = tuple(float(x) for x in oriented_extents(hull))
+    ex, ey, ez = (float(x) for x in oriented_extents(hull))
+    extents = (ex, ey, ez)
     if given != "auto":
         return UnitReading(given, "given", "--units", extents)
     said = declared_unit(path)

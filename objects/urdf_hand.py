@@ -133,7 +133,8 @@ def _vec3(
             _fail(where, "zero vector")
         v = v / big  # first onto [-1, 1]: the norm of 1e308-sized components overflows
         v = v / float(np.linalg.norm(v))
-    return tuple(float(x) for x in v)
+    x, y, z = (float(c) for c in v)
+    return x, y, z
 
 
 def _joint_values(value, where: str) -> dict[str, float]:
@@ -245,7 +246,7 @@ class UrdfHandModel:
     preshape: dict = field(default_factory=dict)
     closed: dict = field(default_factory=dict)
     locked: dict = field(default_factory=dict)
-    tau_max: object = "urdf"
+    tau_max: float | str | dict[str, float | str | None] | None = "urdf"
     depth: float = 0.03
     pregrasp: float = 0.05
     compliance: float = 0.001
@@ -618,8 +619,8 @@ class LinkGeometry:
 
 def _box_samples(size: np.ndarray) -> np.ndarray:
     g = np.linspace(-0.5, 0.5, SURFACE_GRID)
-    a, b = np.meshgrid(g, g, indexing="ij")
-    a, b = a.ravel(), b.ravel()
+    grid_a, grid_b = np.meshgrid(g, g, indexing="ij")
+    a, b = grid_a.ravel(), grid_b.ravel()
     pts = []
     for axis in range(3):
         u, v = [k for k in range(3) if k != axis]
@@ -1264,10 +1265,12 @@ def urdf_mimics(path: str) -> dict[str, tuple[str, float, float]]:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
         raise InputError(f"cannot read the <mimic> joints of {path}: {exc}") from None
-    out = {}
+    out: dict[str, tuple[str, float, float]] = {}
     for joint in root.iter("joint"):
         mimic = joint.find("mimic")
-        if mimic is None or joint.get("name") is None or mimic.get("joint") is None:
+        name = joint.get("name")
+        leader = None if mimic is None else mimic.get("joint")
+        if mimic is None or name is None or leader is None:
             continue
         try:
             mult = float(mimic.get("multiplier", "1"))
@@ -1278,7 +1281,7 @@ def urdf_mimics(path: str) -> dict[str, tuple[str, float, float]]:
             ) from None
         if not (math.isfinite(mult) and math.isfinite(offset)):
             raise InputError(f"{path}: joint {joint.get('name')}: <mimic> values not finite")
-        out[joint.get("name")] = (mimic.get("joint"), mult, offset)
+        out[name] = (leader, mult, offset)
     return out
 
 
@@ -1335,6 +1338,7 @@ def _thinnest(g: LinkGeometry) -> float:
         return float(g.size.min())
     if g.shape in ("sphere", "cylinder", "capsule"):
         return 2.0 * float(g.size[0])
+    assert g.vertices is not None, g.shape  # a mesh link: the one shape without a size
     ext = g.vertices.max(axis=0) - g.vertices.min(axis=0)
     return float(ext.min())
 

@@ -97,6 +97,12 @@ def box_corners(rot: np.ndarray, centre: np.ndarray, size: np.ndarray) -> np.nda
     return centre + (_CORNERS * size) @ rot.T
 
 
+def _opening(cand: Candidate) -> float:
+    """A gripper candidate's opening, m (every gripper candidate has one)."""
+    assert cand.width is not None
+    return cand.width
+
+
 class CollisionChecker:
     """FCL models of one object (a BVH of its mesh) and the checks of a hand's placements.
 
@@ -169,7 +175,9 @@ class CollisionChecker:
         """The gripper's boxes (palm, fingers) at opening ``width``, backed off ``back`` (m)
         along the approach, shrunk by the clearance: ``(FCL object, corners (8, 3))`` each."""
         fcl = self._fcl
-        rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3] - back * cand.pose[:3, 2]
+        pose = cand.pose
+        assert pose is not None  # a gripper's candidates have their pose
+        rot, tcp = pose[:3, :3], pose[:3, 3] - back * pose[:3, 2]
         out = []
         for _, centre, size in self.hand.boxes(width):
             c = tcp + rot @ centre
@@ -191,7 +199,7 @@ class CollisionChecker:
         if _is_urdf(self.hand):
             return self._placer().bodies(cand, self.clearance)
         if isinstance(self.hand, GripperModel):
-            return [b for b, _ in self.gripper_boxes(cand, cand.width)]
+            return [b for b, _ in self.gripper_boxes(cand, _opening(cand))]
         pairs, _ = self.finger_bodies(cand)
         return [b for pair in pairs for b in pair if b is not None]
 
@@ -200,7 +208,7 @@ class CollisionChecker:
         if _is_urdf(self.hand):
             return self._placer().reach(cand)
         if isinstance(self.hand, GripperModel):
-            corners = np.vstack([c for _, c in self.gripper_boxes(cand, cand.width)])
+            corners = np.vstack([c for _, c in self.gripper_boxes(cand, _opening(cand))])
             return float(np.max(np.linalg.norm(corners, axis=1)))
         _, segments = self.finger_bodies(cand)
         return max(
@@ -255,7 +263,7 @@ class CollisionChecker:
 
     def _check_gripper(self, cand: Candidate) -> str | None:
         g = self.hand
-        closed = self.gripper_boxes(cand, cand.width)
+        closed = self.gripper_boxes(cand, _opening(cand))
         if self._boxes_below_table(closed):
             return "below_table"
         if any(self._hit(b, self.object) for b, _ in closed):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING, Literal, cast, overload
 
 import numpy as np
 
@@ -36,6 +37,9 @@ from cagegrasp.planner.transforms import (
 )
 from cagegrasp.quality import Grasp
 from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
+
+if TYPE_CHECKING:
+    from cagegrasp.planner.hand_grasps import HandCandidate
 
 __all__ = [
     "SCHEMA",
@@ -202,8 +206,8 @@ def _finger_out(obj: ObjectModel, hand, cand: Candidate, k: int, finger) -> dict
         "normal": cand.normals[k].tolist(),
         "joint": cand.joints[k].tolist(),
     }
-    if getattr(hand, "kind", None) == "urdf":
-        i = cand.finger_ids[k]
+    if getattr(hand, "kind", None) == "urdf":  # a URDF hand's candidates are HandCandidates
+        i = cast("HandCandidate", cand).finger_ids[k]
         out["name"] = "palm" if i < 0 else hand.chains[i].name
         out["joints"] = [] if i < 0 else list(hand.chains[i].joints)
         out["tau_max"] = [_finite_or_none(float(t)) for t in finger.tau_max]
@@ -287,6 +291,10 @@ def _fail(where: str, message: str):
     raise InputError(f"{where}: {message}")
 
 
+@overload
+def _number(value, where: str, allow_none: Literal[False] = False) -> float: ...
+@overload
+def _number(value, where: str, allow_none: bool) -> float | None: ...
 def _number(value, where: str, allow_none: bool = False) -> float | None:
     if value is None and allow_none:
         return None

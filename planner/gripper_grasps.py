@@ -99,6 +99,7 @@ def top_down_angle(closing: np.ndarray, up: np.ndarray) -> float | None:
 
 def _lowest(gripper: GripperModel, cand: Candidate, table: Table) -> float:
     """Height of the closed gripper's lowest point above the table, m."""
+    assert cand.pose is not None and cand.width is not None  # a gripper's candidate
     rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
     corners = [box_corners(rot, tcp + rot @ c, size) for _, c, size in gripper.boxes(cand.width)]
     return float(table.heights(np.vstack(corners)).min())

@@ -296,6 +296,7 @@ class HandPlacer:
         for k in which:
             g = self.kin.geometries[k]
             pts = g.corners @ poses[k][:3, :3].T + poses[k][:3, 3]
+            assert self.table is not None  # called with a table only
             low = min(low, float(self.table.heights(pts).min()) - g.radius)
         return low
 
@@ -568,11 +569,11 @@ class HandPlacer:
                 jac = np.zeros((len(pts), 3, 0))
                 v = np.zeros(3)
             else:
-                jac = []
+                rows = []
                 for k, p in zip(gk, pts, strict=True):
                     p_palm = inv[:3, :3] @ p + inv[:3, 3]
-                    jac.append(rot @ kin.contact_jacobian(q, k, p_palm))
-                jac = np.array(jac)
+                    rows.append(rot @ kin.contact_jacobian(q, k, p_palm))
+                jac = np.array(rows)
                 # the first contact's motion as the finger closes (closing joints at unit rate)
                 v = jac[0] @ (kin.closing[i] != 0).astype(float)
             norm = float(np.linalg.norm(v))
@@ -607,6 +608,7 @@ class HandPlacer:
         """The hand's FCL bodies (every link) at the grasp, COM frame (new objects); the
         primitives shrunk by ``clearance`` (m), meshes as they are."""
         fcl = self._fcl
+        assert cand.pose is not None and cand.configuration is not None  # a closed grasp
         poses = [cand.pose @ m for m in self.kin.placements(cand.configuration)]
         out = []
         for g, m in zip(self.kin.geometries, poses, strict=True):
@@ -626,6 +628,7 @@ class HandPlacer:
 
     def reach(self, cand: HandCandidate) -> float:
         """Largest distance of the hand's link points at the grasp from the COM, m."""
+        assert cand.pose is not None and cand.configuration is not None  # a closed grasp
         poses = [cand.pose @ m for m in self.kin.placements(cand.configuration)]
         far = 0.0
         for g, m in zip(self.kin.geometries, poses, strict=True):
@@ -716,4 +719,5 @@ def _close(placer: HandPlacer, pose: np.ndarray) -> HandCandidate | Closure:
 
 def _close_in_worker(pose: np.ndarray):
     """Worker: the grasp at one palm pose (the placer comes with the fork)."""
+    assert _WORKER_PLACER is not None  # set before the fork
     return _close(_WORKER_PLACER, pose)

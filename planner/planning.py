@@ -17,6 +17,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -222,7 +223,7 @@ class PlanResult:
     """
 
     obj: ObjectModel
-    hand: HandModel
+    hand: HandModel | GripperModel | UrdfHandModel
     scene: Scene
     settings: PlanSettings
     candidates: int
@@ -325,7 +326,7 @@ def _evaluate(job: tuple[Grasp, np.ndarray, float | None], stop_below: float | N
     failure is that candidate's, never the plan's.  ``stop_below``: see
     :func:`cagegrasp.quality.robustness`."""
     grasp, directions, time_limit = job
-    below = {} if stop_below is None else {"stop_below": stop_below}  # (the call as before)
+    below: dict[str, Any] = {} if stop_below is None else {"stop_below": stop_below}  # as before
     try:
         return measure(grasp, directions, time_limit_s=time_limit, **below), None
     except Exception as exc:
@@ -578,7 +579,9 @@ def plan(
     rounds = isinstance(hand, UrdfHandModel) and jobs > 1
     checker = CollisionChecker(obj, hand, table=scene.table)
     rejected = dict.fromkeys(reject_reasons(hand), 0)
-    kept: list[tuple[int, Candidate, Grasp]] = []
+    # (candidate index, placement, its grasp: built here, or None when a worker builds it,
+    # or the one-line error of building it)
+    kept: list[tuple[int, Candidate, Grasp | str | None]] = []
     failures: dict[str, int] = {}
     attempts = 0
     check_s = 0.0
@@ -588,7 +591,7 @@ def plan(
     # workers (a URDF hand with jobs > 1): then after it, so that no fork meets a live pool.
     overlap = jobs > 1 and not isinstance(hand, UrdfHandModel)
     body = _Body(obj.dimension, obj.mass, obj.inertia)
-    pool = None
+    pool: OrderedPool | RoundPool | None = None
     if overlap and exhaustive:
         pool = OrderedPool(_build_and_evaluate, jobs)
     elif overlap:
@@ -626,9 +629,11 @@ def plan(
                 rejected[reason] += 1
                 continue
             if overlap:  # the worker builds the grasp too: the parent only samples
+                assert pool is not None  # made above when overlapping
                 kept.append((attempts - 1, item, None))
                 pool.submit((body, hand, item, friction, gravity, dirs, time_limit_s))
                 continue
+            grasp: Grasp | str
             try:
                 grasp = grasp_of_candidate(obj, hand, item, friction, gravity)
             except Exception as exc:  # counted below, as a worker's would be: it passed
@@ -643,6 +648,7 @@ def plan(
                 progress("evaluating", done, total, "candidates")
 
         if overlap:
+            assert pool is not None
             built = pool.results(evaluating)
             outcomes = []
             pairs = []
@@ -675,10 +681,10 @@ def plan(
         kept = pairs
     t3 = time.perf_counter()
     length = obj.circumradius
-    planned = [
-        PlannedGrasp(i, cand, g, res, err, epsilon_length=length)
-        for (i, cand, g), (res, err) in zip(kept, outcomes, strict=True)
-    ]
+    planned = []
+    for (i, cand, g), (res, err) in zip(kept, outcomes, strict=True):
+        assert isinstance(g, Grasp)  # failed builds were counted and left out above
+        planned.append(PlannedGrasp(i, cand, g, res, err, epsilon_length=length))
     for pg in planned:
         if pg.error is not None:
             _count_failure(failures, "evaluation", pg.error)

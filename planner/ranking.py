@@ -54,7 +54,7 @@ def rank_order(items: Sequence[T]) -> list[T]:
 
     def first_key(item: T):
         holds = item.rank_status == 0
-        return (item.rank_status, -item.z if holds else 0.0, item.candidate_index)
+        return (item.rank_status, -_held_z(item) if holds else 0.0, item.candidate_index)
 
     ordered = sorted(items, key=first_key)
     out: list[T] = []
@@ -62,9 +62,11 @@ def rank_order(items: Sequence[T]) -> list[T]:
     while k < len(ordered):
         end = k + 1
         if ordered[k].rank_status == 0:
-            lead = ordered[k].z
+            lead = _held_z(ordered[k])
             while (
-                end < len(ordered) and ordered[end].rank_status == 0 and _tied(lead, ordered[end].z)
+                end < len(ordered)
+                and ordered[end].rank_status == 0
+                and _tied(lead, _held_z(ordered[end]))
             ):
                 end += 1
         run = ordered[k:end]
@@ -73,6 +75,13 @@ def rank_order(items: Sequence[T]) -> list[T]:
         out.extend(run)
         k = end
     return out
+
+
+def _held_z(item: Rankable) -> float:
+    """The ``z`` of a grasp that holds (``rank_status`` 0), which has one."""
+    z = item.z
+    assert z is not None, "a grasp that holds has its z"
+    return z
 
 
 def _tied(lead: float, other: float) -> bool:

@@ -140,9 +140,9 @@ def contact_surface(obj) -> ContactSurface:
         tris, normals = tris[obj.contact_faces], normals[obj.contact_faces]
     surface = ContactSurface(tris, normals)
     key = id(mesh)
-    _SURFACES[key] = (
-        weakref.ref(mesh, lambda _ref, key=key: _SURFACES.pop(key, None)),
-        surface,
-        obj.contact_faces,
-    )
+
+    def forget(_ref, key: int = key) -> None:
+        _SURFACES.pop(key, None)
+
+    _SURFACES[key] = (weakref.ref(mesh, forget), surface, obj.contact_faces)
     return surface

@@ -107,6 +107,7 @@ def _boundary_points(poly, count, rng):
 
 def edge_midpoints(obj: ObjectModel):
     """Midpoints of a planar object's edges with their inward normals, shapes (E, 2)."""
+    assert obj.polygon is not None, "a planar object"
     a, d, _, inward = _edges(obj.polygon)
     return a + 0.5 * d, inward
 
@@ -116,6 +117,7 @@ def exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
     inward normal there; ``None`` if it does not."""
     eps = 1e-6 * obj.size
     if obj.dimension == 2:
+        assert obj.polygon is not None  # a planar object has its outline
         a, d, _, inward = _edges(obj.polygon)
         best = None
         for i in range(len(a)):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "matrix_from_quaternion",
@@ -57,7 +58,7 @@ def matrix_from_quaternion(q) -> np.ndarray:
     )
 
 
-def pose_matrix(rot: np.ndarray, translation: np.ndarray) -> np.ndarray:
+def pose_matrix(rot: ArrayLike, translation: ArrayLike) -> np.ndarray:
     """The 4x4 homogeneous matrix of a rotation and a translation."""
     out = np.eye(4)
     out[:3, :3] = rot

@@ -26,8 +26,12 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from cagegrasp import interrupts
+
+if TYPE_CHECKING:
+    import multiprocessing.pool
 
 __all__ = [
     "MAX_DEFAULT_JOBS",
@@ -164,7 +168,7 @@ class _PoolOwner:
     never): on leaving, its workers finish their work, or stop at once after an exception
     (Ctrl-C included), and are waited for."""
 
-    _pool = None
+    _pool: multiprocessing.pool.Pool | None = None
 
     def __enter__(self):
         return self

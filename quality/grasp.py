@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,11 @@ from cagegrasp.errors import InputError
 from cagegrasp.quality import limits
 from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.mechanics import cross3
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from numpy.typing import ArrayLike
 
 __all__ = ["Contact", "Finger", "Grasp", "default_tangent", "unit_vector", "wrench_dimension"]
 
@@ -106,8 +112,14 @@ class Contact:
 
     position: np.ndarray
     normal: np.ndarray
-    tangent: np.ndarray | None = None
+    tangent: np.ndarray | None = None  # None only before __post_init__, which sets it
     tangents: np.ndarray = field(init=False, repr=False)
+
+    if TYPE_CHECKING:  # what the constructor takes; the fields hold the checked arrays
+
+        def __init__(
+            self, position: ArrayLike, normal: ArrayLike, tangent: ArrayLike | None = None
+        ) -> None: ...
 
     def __post_init__(self):
         p = np.asarray(self.position, dtype=float) if self.position is not None else None
@@ -170,7 +182,18 @@ class Finger:
     jacobians: np.ndarray
     tau_max: np.ndarray
     name: str | None = None
-    tau_min: np.ndarray | None = None
+    tau_min: np.ndarray | None = None  # None only before __post_init__, which sets it
+
+    if TYPE_CHECKING:  # what the constructor takes; the fields hold the checked values
+
+        def __init__(
+            self,
+            contacts: Sequence[Contact],
+            jacobians: ArrayLike,
+            tau_max: ArrayLike,
+            name: str | None = None,
+            tau_min: ArrayLike | None = None,
+        ) -> None: ...
 
     def __post_init__(self):
         contacts = tuple(self.contacts)
@@ -301,6 +324,18 @@ class Grasp:
     known_wrench: np.ndarray
     friction: float
     cone_edges: int = 8
+
+    if TYPE_CHECKING:  # what the constructor takes; the fields hold the checked values
+
+        def __init__(
+            self,
+            fingers: Sequence[Finger],
+            mass: float,
+            inertia: ArrayLike,
+            known_wrench: ArrayLike,
+            friction: float,
+            cone_edges: int = 8,
+        ) -> None: ...
 
     def __post_init__(self):
         fingers = tuple(self.fingers)

@@ -41,7 +41,7 @@ def random_grasp(rng: np.random.Generator, dimension: int, num_contacts: int) ->
     d = dimension
     down = np.zeros(d)
     down[-1] = -1.0
-    contacts = []
+    contacts: list[Contact] = []
     for i in range(num_contacts):
         if i == 0 and rng.random() < 0.75:
             direction = _unit(down + 0.5 * rng.standard_normal(d))
@@ -69,6 +69,7 @@ def random_grasp(rng: np.random.Generator, dimension: int, num_contacts: int) ->
         fingers.append(Finger.prismatic(group, joint=joint, tau_max=tau))
         i += take
     mass = float(rng.uniform(0.5, 2.0))
+    inertia: float | np.ndarray
     if d == 2:
         inertia = float(mass * rng.uniform(0.2, 1.0))
         wrench = np.array([rng.normal(0, 1.0), -9.8 * mass, rng.normal(0, 0.3)])

@@ -114,6 +114,7 @@ def solve_eq13_literal(
     cost[0] = 1.0
     res = solve_dense(cost, a, row_lo, row_hi, col_lo, col_hi, maximize=maximize)
     if res.status == LPStatus.OPTIMAL:
+        assert res.value is not None  # an optimal LP has its value
         return res.value
     if res.status == LPStatus.UNBOUNDED:
         return math.inf

@@ -8,6 +8,7 @@ Units: a robustness value ``z_i`` is the magnitude ``zeta`` of the scaled distur
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -307,7 +308,7 @@ def _rebuild_columns(head, columns) -> RobustnessResult:
 
 
 def direction_results(
-    dirs: np.ndarray, values: list, blocked: list, modes: list, covered: list
+    dirs: np.ndarray, values: Sequence, blocked: Sequence, modes: Sequence, covered: Sequence
 ) -> tuple[DirectionResult, ...]:
     """``DirectionResult(dirs[i], values[i], blocked[i], modes[i], covered[i])`` for every
     ``i``: the same objects, filled without the frozen dataclass's ``__init__``, whose

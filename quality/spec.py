@@ -154,6 +154,7 @@ def parse_spec(obj) -> ParsedSpec:
     mass = _number(obj["mass"], "mass")
     if mass <= 0:
         raise SpecError(f"must be > 0, got {obj['mass']!r}", "mass")
+    inertia: float | np.ndarray
     if dim == 2:
         inertia = _number(obj["inertia"], "inertia")
         if inertia <= 0:
@@ -162,12 +163,13 @@ def parse_spec(obj) -> ParsedSpec:
         rows = obj["inertia"]
         if not isinstance(rows, list) or len(rows) != 3:
             raise SpecError(f"expected a 3x3 matrix, got {_show(rows)}", "inertia")
-        inertia = np.array([_vector(r, 3, f"inertia[{i}]") for i, r in enumerate(rows)])
-        scale = float(np.linalg.norm(inertia))
-        if scale == 0 or np.linalg.norm(inertia - inertia.T) > 1e-8 * scale:
+        matrix = np.array([_vector(r, 3, f"inertia[{i}]") for i, r in enumerate(rows)])
+        scale = float(np.linalg.norm(matrix))
+        if scale == 0 or np.linalg.norm(matrix - matrix.T) > 1e-8 * scale:
             raise SpecError("not symmetric", "inertia")
-        if np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0] <= 0:
+        if np.linalg.eigvalsh(0.5 * (matrix + matrix.T))[0] <= 0:
             raise SpecError("not positive definite", "inertia")
+        inertia = matrix
 
     com = _vector(obj["com"], dim, "com") if "com" in obj else np.zeros(dim)
     wrench = _vector(obj["known_wrench"], nw, "known_wrench")
@@ -268,7 +270,7 @@ def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
             f"expected one {dim}xL matrix per contact ({len(contacts)})", f"{fw}.jacobians"
         )
     mats = []
-    width = None
+    width: int | None = None
     for j, m in enumerate(jac_obj):
         jw = f"{fw}.jacobians[{j}]"
         if not isinstance(m, list) or len(m) != dim:
@@ -280,6 +282,7 @@ def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
             width = len(row) if width is None else width
             rows.append(_vector(row, width, f"{jw}[{r}]"))
         mats.append(np.array(rows))
+    assert width is not None  # one matrix per contact, and a finger has contacts
     jac = np.array(mats).reshape(len(mats), dim, width)
     if isinstance(tau, list):
         if len(tau) != width:
@@ -318,6 +321,7 @@ def grasp_to_spec(
     """
     fingers = []
     for f in grasp.fingers:
+        assert f.tau_min is not None  # set by Finger.__post_init__
         axis = f.jacobians[0, :, 0] if f.num_joints == 1 else None
         prismatic = (
             axis is not None
@@ -325,7 +329,7 @@ def grasp_to_spec(
             and np.array_equal(f.jacobians, np.repeat(f.jacobians[:1], len(f.contacts), axis=0))
             and not np.any(f.tau_min < 0)
         )
-        if prismatic:
+        if prismatic and axis is not None:
             entry = {
                 "joint": axis.tolist(),
                 "tau_max": None if math.isinf(f.tau_max[0]) else float(f.tau_max[0]),
@@ -343,7 +347,7 @@ def grasp_to_spec(
                     {
                         "position": c.position.tolist(),
                         "normal": c.normal.tolist(),
-                        "tangent": c.tangent.tolist(),
+                        "tangent": c.tangents[0].tolist(),  # the first tangent: t1
                     }
                     for c in f.contacts
                 ],

@@ -73,12 +73,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             _silence_stdout()
             return 0
         except CagegraspError as exc:
-            if received() is not None:  # an error the interruption caused (an import cut
-                return stopped(received())  # short reads as a missing extra): stopped
+            signum = received()
+            if signum is not None:  # an error the interruption caused (an import cut short
+                return stopped(signum)  # reads as a missing extra): stopped
             kind = "solver: " if type(exc).__name__ == "SolverError" else ""
             sys.stderr.write(f"{PROG}: error: {kind}{exc}\n")
             return exc.exit_code
         except Exception:
-            if received() is not None:  # as above: what breaks after a signal is its doing
-                return stopped(received())
+            signum = received()
+            if signum is not None:  # as above: what breaks after a signal is its doing
+                return stopped(signum)
             raise

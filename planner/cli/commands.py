@@ -10,6 +10,7 @@ import json
 import os
 import sys
 from collections.abc import Iterator, Sequence
+from typing import Any
 
 from cagegrasp.errors import CagegraspError, InputError
 from cagegrasp.fileio import json_text, parse_json_text, read_input_bytes, write_stdout
@@ -327,7 +328,7 @@ def cmd_escape(args) -> int:
 
     progress = progress_for(args.quiet)
     for g in entries:
-        out = {"rank": g.rank}
+        out: dict[str, Any] = {"rank": g.rank}
         with progress.step(f"escape search of rank {g.rank}"):
             out.update(
                 escape_report(

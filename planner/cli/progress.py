@@ -163,8 +163,8 @@ class Progress:
         elif self.live and self._printed:
             self._write(f"\r\033[K  {self._line(elapsed)}\n")
         elif not self.live and self._printed:
-            done = f"{self._text}, " if self._text else ""
-            self._write(f"{self.prefix}: {self._stage}: {done}done in {elapsed:.0f} s\n")
+            said = f"{self._text}, " if self._text else ""
+            self._write(f"{self.prefix}: {self._stage}: {said}done in {elapsed:.0f} s\n")
         self._stage = None
 
     def _line(self, elapsed: float) -> str:

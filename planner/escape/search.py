@@ -27,6 +27,7 @@ import signal
 import subprocess
 import sys
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -234,7 +235,7 @@ def escape_search(
         raise InputError(f"--seed must be an integer >= 0, got {seed!r}")
     if not np.all(np.isfinite(problem.gravity)):
         raise InputError("gravity: not finite")
-    job = {
+    job: dict[str, Any] = {
         "problem": problem,
         "runs": runs,
         "time_limit": float(time_limit),
