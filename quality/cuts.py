@@ -217,6 +217,7 @@ class PythonWrenchCuts:
                 stale = True
             self._col = column
         if stale or self._pending:  # a new direction, or this one's LPs since its last bound
+            assert self._col_list is not None  # set with the first column
             self._rate(self._col_list)
         if not self._ratio_now.size:
             return np.inf
@@ -286,8 +287,8 @@ class WrenchCuts:
         # The search calls these once per LP and once per node: the store's own bound
         # methods, set on the instance, so that no Python frame sits between (they shadow
         # the methods below, which document them).
-        self.add = self._impl.add
-        self.bound = self._impl.bound
+        self.add = self._impl.add  # type: ignore[method-assign]  # (see above)
+        self.bound = self._impl.bound  # type: ignore[method-assign]
 
     def __len__(self) -> int:
         """Cuts taken in so far (an LP's duals are taken in at the next bound)."""

@@ -31,6 +31,7 @@ from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.lp import (
     HighsFallback,
     LPClock,
+    LPModel,
     LPResult,
     LPStatus,
     compiled_call,
@@ -119,6 +120,15 @@ class ForceModel:
         (:class:`~cagegrasp.quality.lp.LPModel`).
     """
 
+    _backend: str | None
+    matrices: dict
+    #: The LP as first built: cost, A, row bounds, column bounds.
+    _data: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    cuts: WrenchCuts | None
+    _h: LPModel
+    #: The edge columns of every copy, with costs 1 and 0 (made by the first least-force solve)
+    _k_cols: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+
     def __init__(
         self,
         grasp: Grasp,
@@ -174,7 +184,8 @@ class ForceModel:
             self.cuts = None
 
     def _make_solver(self, data) -> None:
-        self._h = new_model(*data, backend=self._backend)
+        cost, a, row_lo, row_hi, col_lo, col_hi = data
+        self._h = new_model(cost, a, row_lo, row_hi, col_lo, col_hi, backend=self._backend)
 
     def like(self, copies: int = 1) -> ForceModel:
         """A new model of the same grasp, as first built (every mode free, no direction),
@@ -262,10 +273,11 @@ class ForceModel:
         """Solve; ``value`` is ``zeta`` of the last copy (N), ``x`` all columns.  With
         ``keep_cut`` (one copy only) an optimum's duals become a cut of :attr:`cuts`."""
         self.lp_count += 1
-        want_duals = keep_cut and self.copies == 1 and self.cuts is not None and self.cuts.keeping
+        cuts = self.cuts
+        want_duals = keep_cut and self.copies == 1 and cuts is not None and cuts.keeping
         res = self._h.solve(want_x=want_x, sense=-self._sense, want_duals=want_duals)
-        if want_duals and res.row_dual is not None:
-            self.cuts.add(res.row_dual, res.col_dual[1:])
+        if want_duals and cuts is not None and res.row_dual is not None:
+            cuts.add(res.row_dual, res.col_dual[1:])
         return res
 
     @property
@@ -333,11 +345,11 @@ class CompiledForceModel(ForceModel):
         self._f.primal_tol = tol.LP_FEASIBILITY_TOL
         self._f.dual_tol = tol.LP_FEASIBILITY_TOL
         self._f.iteration_limit = tol.LP_ITERATION_LIMIT
-        self._h = None
+        self._h = None  # type: ignore[assignment]  # no LPModel: its every user is overridden
         self._fallback = HighsFallback()
         self._f.lp.set_fallback(self._fallback)
-        self.basis = self._f.basis
-        self.set_basis = self._f.set_basis
+        self.basis = self._f.basis  # type: ignore[method-assign]  # the core's own, bound
+        self.set_basis = self._f.set_basis  # type: ignore[method-assign]
 
     def release(self) -> None:
         """Give the fallback's HiGHS instance back, if it took one."""
@@ -394,13 +406,14 @@ class CompiledForceModel(ForceModel):
     def solve(self, want_x: bool = False, keep_cut: bool = False) -> LPResult:
         f = self._f  # (f.solve counts and times the LP, a fallback included)
         status = compiled_call(f.solve)
-        want_duals = keep_cut and self.copies == 1 and self.cuts is not None and self.cuts.keeping
+        cuts = self.cuts
+        want_duals = keep_cut and self.copies == 1 and cuts is not None and cuts.keeping
         core = self._core
         if status == core.OPTIMAL:
             res = LPResult(LPStatus.OPTIMAL, f.value, f.col_values() if want_x else None)
-            if want_duals:
+            if want_duals and cuts is not None:
                 lp = f.lp
-                self.cuts.add(lp.row_duals().tolist(), lp.col_duals()[1:].tolist())
+                cuts.add(lp.row_duals().tolist(), lp.col_duals()[1:].tolist())
             return res
         if status == core.INFEASIBLE:
             return LPResult(LPStatus.INFEASIBLE)

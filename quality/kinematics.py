@@ -22,6 +22,7 @@ so ``t . u = s q, q >= 1`` is the same as ``s (t . u) >= 1``: the persistent mod
 from __future__ import annotations
 
 import itertools
+from typing import cast
 
 import numpy as np
 
@@ -229,7 +230,7 @@ class KinematicModel:
         self._full_free = full[:, col_lo < col_hi]
         self._certificates = np.zeros((0, len(full)))  # earlier dual rays, one per row
         # their positive and negative parts, and where each is nonzero
-        self._cert_parts = (np.zeros((0, len(full))),) * 4
+        self._cert_parts: tuple[np.ndarray, ...] = (np.zeros((0, len(full))),) * 4
         self._cert_margins = np.zeros(0)
         self._max_certificates = _CERTIFICATES
         self._refuted_count = 0  # queries refuted by an earlier certificate
@@ -363,7 +364,7 @@ class KinematicModel:
         query = (raw.shape, raw.tobytes())
         hit = self._query_cache.get(query, _MISS)
         if hit is not _MISS:  # the same query as before: no expansion needed
-            return hit
+            return cast("np.ndarray | None", hit)  # a value of the cache
         if self._core is None:
             x = self._reference_witness(raw)
         else:
@@ -382,6 +383,7 @@ class KinematicModel:
         key = codes.tobytes()
         if key in self._cache:
             return self._cache[key]
+        x: np.ndarray | None
         if not codes.any():
             x = np.zeros(self._rows.shape[1])
         elif (x := self._earlier_witness(codes)) is not None:

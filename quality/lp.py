@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -147,7 +148,7 @@ def release_highs(h) -> None:
 #: What to try, in order, when HiGHS ends in a state other than optimal / infeasible /
 #: unbounded (seen: "Unknown" from the dual simplex on small unbounded LPs): solve again from
 #: scratch, then with the primal simplex, then with presolve.  Options are restored after.
-_FALLBACKS = ({}, {"simplex_strategy": 4}, {"presolve": "on"})
+_FALLBACKS: tuple[dict[str, object], ...] = ({}, {"simplex_strategy": 4}, {"presolve": "on"})
 _DEFAULTS = {"simplex_strategy": 1, "presolve": "off"}
 
 
@@ -279,7 +280,7 @@ def solve_dense(
     return read_result(h, want_x=want_x, sense=sense)
 
 
-_SHARED = []
+_SHARED: list[Any] = []  # a HiGHS instance (highspy has no types)
 
 
 def _shared_highs():
@@ -345,6 +346,13 @@ class LPModel:
     """
 
     name = ""
+    clock: LPClock  # each backend makes its own
+
+    @property
+    def fallbacks(self) -> int:
+        """LPs the backend could not settle and HiGHS solved instead: none here (the compiled
+        backend counts its own)."""
+        return 0
 
     def set_coeff(self, row: int, col: int, value: float) -> None:
         raise NotImplementedError
@@ -391,7 +399,6 @@ class HighsModel(LPModel):
         self._h = new_highs()
         self._h.passModel(self._lp)
         self.clock = LPClock()
-        self.fallbacks = 0
 
     def set_coeff(self, row, col, value):
         self._h.changeCoeff(row, col, value)
