@@ -127,7 +127,7 @@ class ContactSurface:
         self.triangles = np.ascontiguousarray(triangles)
         self.normals = np.ascontiguousarray(normals)
         self._corner_source = corner_source  # () -> (F, 3, 3) corner normals, on first use
-        self._corners = None
+        self._corners: np.ndarray | None = None
         self.centroids = self.triangles.mean(axis=1)  # (F, 3)
         # distance from the centroid to the farthest vertex, m: a projection onto a unit
         # axis moves a vertex from its centroid's projection by at most this
@@ -139,7 +139,9 @@ class ContactSurface:
         (:func:`~cagegrasp.objects.normals.corner_normals` of the whole mesh, so that the
         faces beyond the contact faces count as neighbours), computed on first use."""
         if self._corners is None:
-            self._corners = self._corner_source()
+            if self._corner_source is None:
+                raise ValueError("this contact surface was made without its mesh's corners")
+            self._corners = np.asarray(self._corner_source(), dtype=float)
         return self._corners
 
     def projected(self, direction, u, v, window, smooth: bool = False) -> ProjectedMesh:

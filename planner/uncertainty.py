@@ -227,7 +227,8 @@ def evaluate_perturbed(job) -> RobustStats:
                 grasp = grasp_of_candidate(obj, hand, cand, friction * factor, gravity)
                 res = robustness(grasp, dirs, time_limit_s=time_limit)
                 if res.status == "holds":
-                    outcome, value = "holds", res.min
+                    assert res.min is not None  # a grasp that holds has its min
+                    outcome, value = "holds", float(res.min)
                 else:
                     outcome = "does_not_hold"
         except Exception as exc:  # one perturbation's failure is that perturbation's
