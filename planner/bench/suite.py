@@ -23,6 +23,7 @@ tasks (one per object x hand x seed).
                               # random choice on every evaluated candidate
     uncertainty = 0           # or N: plan --uncertainty N (the parallel gripper), and the
                               # report compares the robust ranking too
+    normals = "facet"         # or "surface": plan --normals surface (the parallel gripper)
 
     [[objects]]               # one of: names (built-in), path, glob
     names = ["box", "cup"]
@@ -85,6 +86,7 @@ _SETTINGS = {
     "escape_time": 0.5,
     "simulate": False,
     "uncertainty": 0,
+    "normals": "facet",
 }
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
@@ -120,6 +122,7 @@ def _setting_checks() -> dict:
             f"false or one of {', '.join(SIMULATION_PROTOCOLS)}",
         ),
         "uncertainty": (lambda v: is_integer(v, 0, 1000), "an integer 0-1000 (0: off)"),
+        "normals": (lambda v: v in ("facet", "surface"), "facet or surface"),
     }
 
 

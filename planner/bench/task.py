@@ -60,6 +60,7 @@ def run_task(spec: dict) -> dict:
             top=spec["top"],
             scene=Scene(table),
             uncertainty={"samples": s["uncertainty"]} if s.get("uncertainty") else None,
+            normals=s.get("normals", "facet"),
         )
         top = []
         for pg in res.top:
