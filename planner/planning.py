@@ -742,21 +742,8 @@ def plan(
         pg.rank = r
     t4 = time.perf_counter()
     if uncertainty is not None:
-        ranked = _robust_ranking(
-            ranked,
-            obj,
-            hand,
-            scene,
-            friction,
-            gravity,
-            dirs,
-            time_limit_s,
-            seed,
-            uncertainty,
-            jobs,
-            progress,
-            normals,
-        )
+        context = (obj, hand, scene.table, friction, gravity, dirs, time_limit_s, seed)
+        ranked = _robust_ranking(ranked, context, uncertainty, normals, jobs, progress)
     t5 = time.perf_counter()
     result = PlanResult(
         obj=obj,
@@ -783,40 +770,17 @@ def plan(
 
 
 def _robust_ranking(
-    ranked,
-    obj,
-    hand,
-    scene,
-    friction,
-    gravity,
-    dirs,
-    time_limit,
-    seed,
-    u,
-    jobs,
-    progress,
-    normals="facet",
+    ranked: list[PlannedGrasp], context: tuple, u: dict, normals: str, jobs: int, progress
 ) -> list[PlannedGrasp]:
     """Every evaluated candidate under uncertainty (:func:`~cagegrasp.planner.uncertainty.
     evaluate_perturbed`, in ``jobs`` processes), then ranked by ``min_q``, ``p_hold`` and the
     nominal rank; :attr:`PlannedGrasp.nominal_rank` keeps the nominal one."""
     todo = [pg for pg in ranked if pg.result is not None]
+    obj, hand, table, friction, gravity, dirs, time_limit, seed = context
     jobs_in = [
-        (
-            obj,
-            hand,
-            scene.table,
-            pg.candidate.pose,
-            friction,
-            gravity,
-            dirs,
-            time_limit,
-            seed,
-            pg.candidate_index,
-            u,
-            normals,
-        )
+        (obj, hand, table, pg.candidate.pose, friction, gravity, dirs, time_limit, seed, *tail)
         for pg in todo
+        for tail in [(pg.candidate_index, u, normals)]
     ]
     told = None
     if progress is not None:
