@@ -742,6 +742,8 @@ def plan(
         pg.rank = r
     t4 = time.perf_counter()
     if uncertainty is not None:
+        # the job of evaluate_perturbed: (obj, hand, table, POSE, friction, gravity,
+        # directions, time limit, seed, INDEX, settings, normals)
         context = (obj, hand, scene.table, friction, gravity, dirs, time_limit_s, seed)
         ranked = _robust_ranking(ranked, context, uncertainty, normals, jobs, progress)
     t5 = time.perf_counter()
@@ -776,12 +778,8 @@ def _robust_ranking(
     evaluate_perturbed`, in ``jobs`` processes), then ranked by ``min_q``, ``p_hold`` and the
     nominal rank; :attr:`PlannedGrasp.nominal_rank` keeps the nominal one."""
     todo = [pg for pg in ranked if pg.result is not None]
-    obj, hand, table, friction, gravity, dirs, time_limit, seed = context
-    jobs_in = [
-        (obj, hand, table, pg.candidate.pose, friction, gravity, dirs, time_limit, seed, *tail)
-        for pg in todo
-        for tail in [(pg.candidate_index, u, normals)]
-    ]
+    head, rest = context[:3], context[3:]  # (obj, hand, table), (friction, ..., seed)
+    jobs_in = [(*head, pg.candidate.pose, *rest, pg.candidate_index, u, normals) for pg in todo]
     told = None
     if progress is not None:
 
