@@ -94,7 +94,9 @@ def corner_normals(vertices, faces, face_normals, crease_rad: float = CREASE_RAD
     return out
 
 
-def interpolate_normals(corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
+def interpolate_normals(
+    corners: np.ndarray, bary: np.ndarray, fallback: np.ndarray | None = None
+) -> np.ndarray:
     """Normals at points of faces from their corner normals.
 
     Parameters
@@ -103,6 +105,9 @@ def interpolate_normals(corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
         The corner normals of each point's face (:func:`corner_normals`).
     bary : ndarray, shape (K, 3)
         Each point's barycentric coordinates in its face.
+    fallback : ndarray, shape (K, 3), optional
+        Where the interpolation vanishes (a degenerate face's zero normals), these (the
+        facets' normals); without it, such a point's normal is zero.
 
     Returns
     -------
@@ -113,4 +118,9 @@ def interpolate_normals(corners: np.ndarray, bary: np.ndarray) -> np.ndarray:
     s = w.sum(axis=1, keepdims=True)
     w = np.where(s > 0, w / np.where(s > 0, s, 1.0), 1.0 / 3.0)
     out = np.einsum("kc,kcj->kj", w, corners)
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    ok = norm > 1e-12
+    out = np.where(ok, out / np.where(ok, norm, 1.0), 0.0)
+    if fallback is not None:
+        out = np.where(ok, out, np.asarray(fallback, dtype=float))
+    return out

@@ -169,8 +169,9 @@ def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
     }
     if pg.escape is not None:
         entry["escape"] = pg.escape
-    if pg.robust is not None:
+    if pg.nominal_rank is not None:  # a plan under uncertainty: every grasp has one
         entry["nominal_rank"] = pg.nominal_rank
+    if pg.robust is not None:  # (not a grasp whose evaluation failed)
         entry["robust"] = pg.robust.to_dict()
     return entry
 

@@ -18,12 +18,13 @@
     ``simulation`` section (a document written by ``cagegrasp simulate -o``: MuJoCo, where
     ACRONYM's own labels come from FleX), else, for a grasp without one, 1 where it holds by
     the measure; ``grasps/qualities/cagegrasp/`` ``min_z_N``, ``sum_finite_N``, ``epsilon``,
-    ``holds``, ``rank``, ``simulated`` (which labels came from a simulation), ``protocol``
-    (per grasp, the simulation's protocol or ``""``); ``grasps/widths_m``; ``object/file``,
+    ``holds``, ``rank``, and when some grasp has a simulation ``simulated`` (which labels
+    came from one) and ``protocol`` (per grasp, its protocol or ``""``); ``grasps/widths_m``;
+    ``object/file``,
     ``object/scale``, ``object/mass``; ``gripper/type``.
 
 Only grasps that hold are exported unless ``include_all`` (then the others get score 0 and
-``object_in_gripper`` 0).
+``object_in_gripper`` 0, or their simulated success where they have a simulation).
 """
 
 from __future__ import annotations
@@ -148,10 +149,11 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
         f[q + "epsilon"] = np.array([g.data.get("epsilon") or 0.0 for g in grasps])
         f[q + "holds"] = np.array([g.holds for g in grasps], dtype=bool)
         f[q + "rank"] = np.array([g.rank for g in grasps], dtype=np.int64)
-        f[q + "simulated"] = np.array([sim is not None for sim in sims], dtype=bool)
-        f[q + "protocol"] = np.array(
-            ["" if sim is None else sim[0] for sim in sims], dtype=h5py.string_dtype()
-        )
+        if any(sim is not None for sim in sims):  # (a document never simulated: as before)
+            f[q + "simulated"] = np.array([sim is not None for sim in sims], dtype=bool)
+            f[q + "protocol"] = np.array(
+                ["" if sim is None else sim[0] for sim in sims], dtype=h5py.string_dtype()
+            )
         f["grasps/widths_m"] = np.array([g.data["width_m"] for g in grasps])
         f["object/file"] = str(o["source"])
         f["object/scale"] = np.asarray(o["scale_m_per_unit"], dtype=float)

@@ -64,7 +64,7 @@ class ProjectedMesh:
         b1 = (w[:, 0] * e2[:, 1] - w[:, 1] * e2[:, 0]) / det
         b2 = (e1[:, 0] * w[:, 1] - e1[:, 1] * w[:, 0]) / det
         bary = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
-        return interpolate_normals(self.corners[index], bary)
+        return interpolate_normals(self.corners[index], bary, self.normals[index])
 
     def crossings(self, points_uv: np.ndarray):
         """Depths (along ``direction``) where the lines through ``points_uv`` (shape (R, 2))

@@ -158,7 +158,8 @@ class RobustStats:
         The share whose re-closed grasp holds.
     min_q_N : float
         The ``quantile`` quantile of their ``min``, N, "does not hold" counted as 0 (``inf``
-        when at least that share of them is blocked in every direction).
+        when all but fewer than ``quantile`` x ``samples`` of them are blocked in every
+        direction: with 10 and the 10 % quantile, all ten).
     outcomes : dict
         Counts by outcome: ``holds``, ``does_not_hold``, ``closes_on_nothing`` (a pad
         misses or the object no longer fits), ``rejected`` (the plan's collision checks

@@ -568,12 +568,12 @@ def test_a_damaged_simulation_in_a_result_is_refused():
         ],
         "warnings": [],
     }
-    with pytest.raises(InputError, match=r"top\[0\]\.simulation\.cause: null on success"):
+    with pytest.raises(InputError, match=r"^r: top\[0\]\.simulation\.cause: null on success"):
         check_result(result, "r")
     result["top"][0]["simulation"]["cause"] = "slipped"
     check_result(result, "r")
     result["simulation"] = {"protocol": "wiggle", "skipped": None}
-    with pytest.raises(InputError, match=r"simulation\.protocol: one of lift, tug, shake"):
+    with pytest.raises(InputError, match=r"^r: simulation\.protocol: one of lift, tug, shake"):
         check_result(result, "r")
 
 
@@ -634,3 +634,48 @@ def test_the_execution_comparison_counts():
     assert [x["object"] for x in rows] == ["a", "b"]
     assert totals[0]["holds"] == 6 and totals[0]["holds_succeeded"] == 5
     assert totals[0]["top5_of"] == 7 and totals[0]["causes"] == "rotated_out 2, tugged_out 1"
+
+
+def test_settings_off_by_default_leave_the_task_hashes_alone(tmp_path):
+    """Settings that came later (simulate, uncertainty, normals) are in a task's spec only
+    when on: a suite that leaves them off keeps its tasks' hashes (its results resume)."""
+    text = 'name = "k"\nsamples = 2\n[[objects]]\nnames = ["box"]\n[[hands]]\nnames = ["three"]\n'
+    plain, off = tmp_path / "a.toml", tmp_path / "b.toml"
+    plain.write_text(text)
+    off.write_text(text.replace("samples = 2\n", "samples = 2\n[settings]\nuncertainty = 0\n"))
+    a, b = load_suite(str(plain)).tasks[0], load_suite(str(off)).tasks[0]
+    assert a.key == b.key
+    assert not {"simulate", "uncertainty", "normals"} & set(a.spec["settings"])
+
+
+def test_uncertainty_in_a_suite_applies_to_the_gripper_only():
+    from cagegrasp.planner.bench.task import run_task
+
+    spec = {
+        "object": "box",
+        "label": "box",
+        "intake": {},
+        "hand": "three",
+        "seed": 0,
+        "samples": 2,
+        "top": 2,
+        "time_limit": 120,
+        "settings": {
+            "friction": 0.5,
+            "table": True,
+            "pose": "stable",
+            "directions": "paper",
+            "escape": False,
+            "escape_runs": 1,
+            "escape_time": 0.5,
+            "uncertainty": 3,
+            "normals": "surface",
+        },
+    }
+    out = run_task(spec)
+    assert out["status"] == "ok", out.get("error")
+    notes = [w for w in out["warnings"] if "applies to the parallel gripper" in w]
+    assert len(notes) == 2 and all("planned without it" in w for w in notes)
+    assert all("robust" not in g and "nominal_rank" not in g for g in out["top"])
+    out = run_task({**spec, "hand": "parallel"})
+    assert out["status"] == "ok" and all("robust" in g for g in out["top"])

@@ -298,10 +298,14 @@ def test_non_convex_object_as_its_cached_coacd_parts(tmp_path, monkeypatch):
         again = object_geometry(load_document(str(path)))
     for a, b in zip(geo.parts, again.parts, strict=True):
         np.testing.assert_array_equal(a, b)
-    cached.write_bytes(b"not an npz")
-    parts, from_cache = decomposition.convex_parts(doc.object.mesh.vertices, doc.object.mesh.faces)
-    assert not from_cache and len(parts) == 2
-    assert decomposition.convex_parts(doc.object.mesh.vertices, doc.object.mesh.faces)[1]
+    whole = cached.read_bytes()
+    mesh = doc.object.mesh
+    for damaged in (b"not an npz", whole[: len(whole) // 2]):  # garbage, a truncated zip
+        cached.write_bytes(damaged)
+        parts, from_cache = decomposition.convex_parts(mesh.vertices, mesh.faces)
+        assert not from_cache and len(parts) == 2
+        assert len(decomposition._read(str(cached))) == 2  # rewritten whole
+    assert decomposition.convex_parts(mesh.vertices, mesh.faces)[1]
 
 
 def test_missing_coacd_names_the_extra(monkeypatch):

@@ -4,8 +4,10 @@ simulated grasps (suite setting ``simulate``), per task and per hand.
 For each task, the *pool* is every grasp it kept and simulated (with ``top = samples``, every
 candidate it evaluated).  Within it:
 
-* **top-k by the measure**: the nominal ranks 1..k (the project's ranking at the planned
-  pose: holding grasps first, by ``min``, ties by the sum);
+* **top-k by the measure**: the first k of the pool by nominal rank (the project's ranking
+  at the planned pose: holding grasps first, by ``min``, ties by the sum; with ``top =
+  samples`` the nominal ranks 1..k, with a smaller ``top`` under uncertainty the pool is the
+  robust ranking's first ``top``);
 * **top-k robust** (a suite with ``uncertainty``): the ranks 1..k of the ranking under
   uncertainty (:mod:`cagegrasp.planner.uncertainty`), and the precision and recall of
   "holds robustly";
@@ -96,7 +98,11 @@ def _task_row(result: dict) -> dict | None:
     holds = [g["status"] == "holds" for g in pool]
     held_ok = sum(1 for h, k in zip(holds, ok, strict=True) if h and k)
     by_rank = sorted(pool, key=lambda g: g.get("nominal_rank") or g["rank"])
-    robust = all("robust" in g for g in pool)
+    # a suite with uncertainty ranks robustly; a grasp without a robust entry (its
+    # evaluation failed) does not hold robustly
+    robust = bool((spec.get("settings") or {}).get("uncertainty")) and all(
+        "nominal_rank" in g for g in pool
+    )
     by_robust = sorted(pool, key=lambda g: g["rank"]) if robust else []
     by_eps = sorted(pool, key=lambda g: (-(g["epsilon"] or 0.0), g["rank"]))
     row = {
@@ -112,7 +118,7 @@ def _task_row(result: dict) -> dict | None:
         "recall": _ratio(held_ok, s),
     }
     if robust:
-        r_holds = [g["robust"]["holds"] for g in pool]
+        r_holds = [bool((g.get("robust") or {}).get("holds")) for g in pool]
         r_ok = sum(1 for h, k in zip(r_holds, ok, strict=True) if h and k)
         row.update(
             robust_holds=sum(r_holds),

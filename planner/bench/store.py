@@ -234,27 +234,31 @@ def check_result(data, where: str, key: str | None = None) -> dict:
                 MAX_FORCE_N,
                 nullable=True,
             )
-            flag(rob, "holds", f"{at}.robust")
-            count(get(g, "nominal_rank", at), f"{at}.nominal_rank", 1)
+            robust_holds = flag(rob, "holds", f"{at}.robust")
+            q = rob["min_q_N"]
+            if robust_holds != (q is None or q > 0):
+                fail(f"{at}.robust.holds", "must say whether min_q_N > 0 (null: blocked)")
+        if "nominal_rank" in g:
+            count(g["nominal_rank"], f"{at}.nominal_rank", 1)
         if "simulation" in g and g["simulation"] is not None:
             sim = table(g, "simulation", at)
-            where = f"{at}.simulation"
-            success = flag(sim, "success", where)
-            cause = get(sim, "cause", where)
+            sim_at = f"{at}.simulation"
+            success = flag(sim, "success", sim_at)
+            cause = get(sim, "cause", sim_at)
             if success != (cause is None) or (cause is not None and cause not in SIM_CAUSES):
                 fail(
-                    f"{where}.cause",
+                    f"{sim_at}.cause",
                     f"null on success, else one of {', '.join(SIM_CAUSES)}; got "
                     f"{short_repr(cause)}",
                 )
-            text(sim, "phase", where, nullable=success)
+            text(sim, "phase", sim_at, nullable=success)
             number(
-                get(sim, "disturbance_N", where),
-                f"{where}.disturbance_N",
+                get(sim, "disturbance_N", sim_at),
+                f"{sim_at}.disturbance_N",
                 MAX_FORCE_N,
                 nullable=True,
             )
-            number(get(sim, "cpu_time_s", where), f"{where}.cpu_time_s", MAX_SECONDS)
+            number(get(sim, "cpu_time_s", sim_at), f"{sim_at}.cpu_time_s", MAX_SECONDS)
     if "simulation" in data:
         sim = table(data, "simulation")
         if get(sim, "protocol", "simulation") not in SIM_PROTOCOLS:

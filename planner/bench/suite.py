@@ -18,7 +18,7 @@ tasks (one per object x hand x seed).
     escape_runs = 1
     escape_time = 0.5
     simulate = false          # or "lift", "tug", "shake": simulate every kept grasp (the
-                              # parallel gripper's; MuJoCo, the 'physics' extra); with
+                              # gripper's and URDF hands'; MuJoCo, the 'physics' extra); with
                               # top = samples the report compares the measure, epsilon and
                               # random choice on every evaluated candidate
     uncertainty = 0           # or N: plan --uncertainty N (the parallel gripper), and the
@@ -88,6 +88,10 @@ _SETTINGS = {
     "uncertainty": 0,
     "normals": "facet",
 }
+#: Settings that came after the first results were stored: a task's spec holds them only
+#: when they are on, so that the tasks of a suite that leaves them off keep their hashes (and
+#: a results folder of before resumes).  A task reads them with their defaults.
+_OFF_BY_DEFAULT = ("simulate", "uncertainty", "normals")
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
 _INTAKE_KEYS = ("units", "scale", "mass", "density", "repair", "remesh", "body")
@@ -399,6 +403,9 @@ def load_suite(name_or_path: str) -> Suite:
         if not ok(value):
             _fail(where, f"settings.{key}: expected {want}, got {short_repr(value)}")
         settings[key] = value
+    for key in _OFF_BY_DEFAULT:  # off: not in the spec, so tasks keep their hashes
+        if settings[key] == _SETTINGS[key]:
+            del settings[key]
     objects = _objects(data.get("objects"), base, where)
     hands = _hands(data.get("hands"), base, where)
     count = len(objects) * len(hands) * len(seeds)

@@ -26,6 +26,7 @@ STARTUP_S = 60.0
 def run_task(spec: dict) -> dict:
     """Plan one task (see :class:`~cagegrasp.planner.bench.suite.Task`) in this process."""
     from cagegrasp.errors import CagegraspError
+    from cagegrasp.objects.gripper import GripperModel
     from cagegrasp.objects.hands import load_hand
     from cagegrasp.objects.loading import load_object
     from cagegrasp.objects.meshes import Intake
@@ -50,6 +51,14 @@ def run_task(spec: dict) -> dict:
         if obj.dimension == 3 and s["table"]:
             table = table_for(obj, s["pose"])
         t1 = time.perf_counter()
+        # uncertainty and surface normals model the parallel gripper's pads: another hand of
+        # the suite plans without them, and its result says so
+        gripper = isinstance(hand, GripperModel)
+        unused = [
+            k
+            for k, off in (("uncertainty", 0), ("normals", "facet"))
+            if s.get(k, off) != off and not gripper
+        ]
         res = plan(
             obj,
             hand,
@@ -59,8 +68,8 @@ def run_task(spec: dict) -> dict:
             directions=s["directions"],
             top=spec["top"],
             scene=Scene(table),
-            uncertainty={"samples": s["uncertainty"]} if s.get("uncertainty") else None,
-            normals=s.get("normals", "facet"),
+            uncertainty={"samples": s["uncertainty"]} if gripper and s.get("uncertainty") else None,
+            normals=s.get("normals", "facet") if gripper else "facet",
         )
         top = []
         for pg in res.top:
@@ -74,8 +83,9 @@ def run_task(spec: dict) -> dict:
                 "contacts": pg.grasp.num_contacts,
                 "escape": None,
             }
-            if pg.robust is not None:
+            if pg.nominal_rank is not None:
                 entry["nominal_rank"] = pg.nominal_rank
+            if pg.robust is not None:
                 entry["robust"] = {
                     "p_hold": pg.robust.p_hold,
                     "min_q_N": None if math.isinf(pg.robust.min_q_N) else pg.robust.min_q_N,
@@ -107,7 +117,12 @@ def run_task(spec: dict) -> dict:
                 "failures": dict(res.failures),
             },
             top=top,
-            warnings=list(res.warnings),
+            warnings=list(res.warnings)
+            + [
+                f"settings.{k} applies to the parallel gripper: the {hand.name} hand planned "
+                "without it"
+                for k in unused
+            ],
             timings={"intake_s": t1 - t0, **res.timings},
         )
         if simulation is not None:

@@ -262,7 +262,8 @@ def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
     for g, o in rows:
         mm = "-" if o["slip_m"] is None else f"{o['slip_m'] * 1e3:.2f}"
         deg = "-" if o["rotation_rad"] is None else f"{math.degrees(o['rotation_rad']):.2f}"
-        verdict = "success" if o["success"] else f"{o['cause']} ({o['phase']})"
+        won = "success" if tug or shake else "lifted"
+        verdict = won if o["success"] else f"{o['cause']} ({o['phase']})"
         row = [
             str(g["rank"]),
             "yes" if g.get("holds") else "no",

@@ -88,7 +88,7 @@ def _read(path: str) -> list[np.ndarray] | None:
         with np.load(path, allow_pickle=False) as data:
             count = int(data["count"])
             parts = [np.asarray(data[f"part_{i}"], dtype=float) for i in range(count)]
-    except (OSError, KeyError, ValueError, EOFError):
+    except Exception:  # whatever a damaged file raises (a truncated zip: BadZipFile)
         return None
     if not parts or any(p.ndim != 2 or p.shape[1] != 3 or len(p) < 4 for p in parts):
         return None

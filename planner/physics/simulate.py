@@ -209,10 +209,10 @@ class SimulationOutcome:
     reason : str or None
         What happened, in numbers.
     slip_m : float or None
-        Largest displacement of the object's COM in the gripper frame during lift and hold,
-        m (``None`` when it did not get there).
+        Largest displacement of the object's COM in the gripper frame during lift and hold
+        (and the shake, for ``shake``), m (``None`` when it did not get there).
     rotation_rad : float or None
-        Largest rotation of the object relative to the gripper during lift and hold, rad.
+        Largest rotation of the object relative to the gripper then, rad.
     rise_m : float or None
         How far the object's COM rose from its resting place, m, at the end.
     squeeze_N : list of float or None
