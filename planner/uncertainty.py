@@ -21,12 +21,13 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
 3. **friction** ``mu (1 - friction_drop u)``, ``u ~ U(0, 1)``: never more than planned;
 4. **the measure** of the re-closed grasp (same directions, gravity and force limits).
 
-Per grasp (:class:`RobustStats`): ``p_hold``, the share of the perturbations whose grasp
-holds (a pad that closes on nothing, or a placement the checks reject, does not hold), and
-``min_q``, the ``quantile`` quantile of their ``min`` with "does not hold" as 0 (the inverted
-empirical CDF: with ``N = 10`` and the 10 % quantile, the smallest of the ten).  With
-uncertainty the plan ranks by ``min_q``, then ``p_hold``, then the nominal ranking (the
-measure at the planned pose); a grasp **holds robustly** when ``min_q > 0``.
+Per grasp (:class:`RobustStats`): ``p_hold``, the share of the perturbations whose grasp holds
+(a pad that closes on nothing, a pad that starts inside the moved object, or a placement the
+checks reject, does not hold), and ``min_q``, the ``quantile`` quantile of their ``min`` with
+"does not hold" as 0 (the inverted empirical CDF: with ``N = 10`` and the 10 % quantile, the
+smallest of the ten). With uncertainty the plan ranks by ``min_q``, then ``p_hold``, then the
+nominal ranking (the measure at the planned pose); a grasp **holds robustly** when ``min_q >
+0``.
 """
 
 from __future__ import annotations
@@ -56,6 +57,10 @@ UNCERTAINTY = {
     # the quantile of min that ranks: 10 % (the worst of 10)
     "quantile": 0.1,
 }
+
+#: A re-closing that gave no grasp, by its reason
+#: (:class:`~cagegrasp.planner.gripper_grasps.Closure`): the outcome it counts as.
+CLOSURE_OUTCOMES = {"pad_misses_object": "misses", "wider_than_stroke": "does_not_fit"}
 
 #: Most perturbations per candidate.
 MAX_SAMPLES = 1000
@@ -161,9 +166,10 @@ class RobustStats:
         when all but fewer than ``quantile`` x ``samples`` of them are blocked in every
         direction: with 10 and the 10 % quantile, all ten).
     outcomes : dict
-        Counts by outcome: ``holds``, ``does_not_hold``, ``closes_on_nothing`` (a pad
-        misses or the object no longer fits), ``rejected`` (the plan's collision checks
-        refuse the placement), ``failed`` (closing or the measure raised).
+        Counts by outcome: ``holds``, ``does_not_hold``, ``misses`` (a pad closes on
+        nothing), ``does_not_fit`` (a pad starts inside the moved object: it is as wide as
+        the stroke there), ``rejected`` (the plan's collision checks refuse the placement),
+        ``failed`` (closing or the measure raised).
     """
 
     samples: int
@@ -212,7 +218,7 @@ def evaluate_perturbed(job) -> RobustStats:
     checker = CollisionChecker(obj, hand, table=table)
     values: list[float] = []
     outcomes = dict.fromkeys(
-        ("holds", "does_not_hold", "closes_on_nothing", "rejected", "failed"), 0
+        ("holds", "does_not_hold", "misses", "does_not_fit", "rejected", "failed"), 0
     )
     up = None if table is None else table.normal
     for change, factor in perturbations(seed, index, s, up):
@@ -221,7 +227,7 @@ def evaluate_perturbed(job) -> RobustStats:
         try:
             cand = close_gripper(obj, hand, moved[:3, 3], moved[:3, :3], normals)
             if isinstance(cand, Closure):
-                outcome = "failed" if cand.error is not None else "closes_on_nothing"
+                outcome = CLOSURE_OUTCOMES.get(cand.reason, "failed")
             elif checker.check(cand) is not None:
                 outcome = "rejected"
             else:

@@ -42,15 +42,15 @@ tests of the field: GraspDataGen's tug at 1 g x mass, DexGraspBench's forces alo
 (world frame: the table's, ``z`` up, when the document has one; gravity still acts), a force on
 the object's COM ramped linearly from 0 to ``tug_max_g`` x m g over ``tug_ramp_s``; the pull
 **breaks away** as soon as the object moves faster than ``tug_slip_speed_m_s`` or turns faster
-than ``tug_turn_speed_rad_s`` in the gripper frame (a slide or a roll has begun: the force is
-read 2-3 % past its onset), has moved more than ``tug_slip_m`` or turned more than
-``tug_turn_rad`` since the pull began, or a finger lost the object (``lost_s``). Each pull
-starts again from the same state (the pulls are independent, and their order does not matter).
-The continuous outcome: ``disturbance_N``, the smallest break-away force over the six
-directions (the largest disturbance survived in every direction; ``tug_max_g`` x m g when none
-broke away, ``disturbance_capped``), and per direction in ``pulls``. Success: the lift
-succeeded and every pull held at least ``tug_g`` x m g (else ``tugged_out``, phase ``tug``). A
-grasp that failed before the pulls has ``disturbance_N`` 0.
+than ``tug_turn_speed_rad_s`` in the gripper frame for ``tug_fast_chunks`` chunks in a row (a
+slide or a roll has begun: the force is read 2-5 % past its onset), has moved more than
+``tug_slip_m`` or turned more than ``tug_turn_rad`` since the pull began, or a finger lost the
+object (``lost_s``). Each pull starts again from the same state (the pulls are independent, and
+their order does not matter). The continuous outcome: ``disturbance_N``, the smallest
+break-away force over the six directions (the largest disturbance survived in every direction;
+``tug_max_g`` x m g when none broke away, ``disturbance_capped``), and per direction in
+``pulls``. Success: the lift succeeded and every pull held at least ``tug_g`` x m g (else
+``tugged_out``, phase ``tug``). A grasp that failed before the pulls has ``disturbance_N`` 0.
 
 Protocol ``shake`` (:data:`SHAKE`): the lift, then the hand **shaken** along world ``x``,
 ``y``, ``z`` in turn, ``shake_amplitude_m`` at ``shake_hz`` for ``shake_s`` per axis (faded in
@@ -155,9 +155,12 @@ TUG = {
     # m/s and rad/s: the object moving this fast in the gripper frame (over a chunk of 10
     # ms) has broken away: the contacts' elastic give grows with the pull at under 0.1 mm/s;
     # an object sliding away passes 5 mm/s within 20-30 ms of the onset (the 0.24 kg box at
-    # 2.5 g/s: read 2-3 % past the break-away force)
+    # 2.5 g/s: read 2-5 % past the break-away force)
     "tug_slip_speed_m_s": 0.005,
     "tug_turn_speed_rad_s": 0.1,
+    # chunks in a row that fast: one chunk is a jolt (what is left of the hold's settling),
+    # a slide goes on (the force read one chunk, 0.025 g x mass, later)
+    "tug_fast_chunks": 2,
     # m and rad: a backstop, the COM moved or the object turned this much in the gripper
     # frame since the pull began (the pads' elastic give is 0.04-0.2 mm)
     "tug_slip_m": 0.002,
@@ -587,7 +590,7 @@ def _tug(run: _Run, weight: float, result: dict):
         mj.mj_copyData(run.d, run.m, start)
         rel_p0, rel_r0 = run.relative_pose()
         u = np.asarray(direction)
-        state = {"force": 0.0, "apart": 0, "pose": (rel_p0, rel_r0)}
+        state = {"force": 0.0, "apart": 0, "fast": 0, "pose": (rel_p0, rel_r0)}
         chunk_s = p["chunk_steps"] * run.m.opt.timestep
 
         def pull(t, u=u, state=state):
@@ -600,9 +603,13 @@ def _tug(run: _Run, weight: float, result: dict):
             state["pose"] = (rp, rr)
             lost = bool(run.lost_fingers())
             state["apart"] = state["apart"] + 1 if lost else 0
-            if (
+            fast = (
                 float(np.linalg.norm(rp - last_p)) > p["tug_slip_speed_m_s"] * chunk_s
                 or _angle(last_r.T @ rr) > p["tug_turn_speed_rad_s"] * chunk_s
+            )
+            state["fast"] = state["fast"] + 1 if fast else 0
+            if (
+                state["fast"] >= p["tug_fast_chunks"]
                 or float(np.linalg.norm(rp - rel_p0)) > p["tug_slip_m"]
                 or _angle(rel_r0.T @ rr) > p["tug_turn_rad"]
                 or state["apart"] >= lost_chunks
