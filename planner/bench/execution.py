@@ -11,8 +11,8 @@ candidate it evaluated).  Within it:
 * **top-k robust** (a suite with ``uncertainty``): the ranks 1..k of the ranking under
   uncertainty (:mod:`cagegrasp.planner.uncertainty`), and the precision and recall of
   "holds robustly";
-* **top-k by epsilon**: the k of highest Ferrari-Canny epsilon (ties by rank; a grasp without
-  force closure counts as epsilon 0);
+* **top-k by epsilon**: the k of highest Ferrari-Canny epsilon (ties by nominal rank; a grasp
+  without force closure counts as epsilon 0);
 * **top-k at random**: the expected successes of k grasps drawn from the pool without
   replacement, ``k s / n`` (``s`` successes among ``n``): an expectation, not a draw, so the
   figure has no seed;
@@ -97,14 +97,18 @@ def _task_row(result: dict) -> dict | None:
     n, s = len(pool), sum(ok)
     holds = [g["status"] == "holds" for g in pool]
     held_ok = sum(1 for h, k in zip(holds, ok, strict=True) if h and k)
-    by_rank = sorted(pool, key=lambda g: g.get("nominal_rank") or g["rank"])
+
+    def nominal(g) -> int:
+        return g.get("nominal_rank") or g["rank"]
+
+    by_rank = sorted(pool, key=nominal)
     # a suite with uncertainty ranks robustly; a grasp without a robust entry (its
     # evaluation failed) does not hold robustly
     robust = bool((spec.get("settings") or {}).get("uncertainty")) and all(
         "nominal_rank" in g for g in pool
     )
     by_robust = sorted(pool, key=lambda g: g["rank"]) if robust else []
-    by_eps = sorted(pool, key=lambda g: (-(g["epsilon"] or 0.0), g["rank"]))
+    by_eps = sorted(pool, key=lambda g: (-(g["epsilon"] or 0.0), nominal(g)))
     row = {
         "object": spec["label"],
         "hand": os.path.basename(spec["hand"]),
