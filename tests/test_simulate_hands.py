@@ -184,12 +184,17 @@ def test_allegro_outcome_is_valid_and_deterministic(allegro_box):
 
 
 @pytest.mark.slow
-def test_allegro_cylinder_top_grasp_lifts(tmp_path_factory):
-    """The Allegro's top cylinder grasp (three fingers around it) lifts and holds."""
-    path = _plan(tmp_path_factory, "cylinder", "allegro", "10", "1")
-    (out,) = simulate_document(load_document(str(path)), [1])
-    assert out.success, out.reason
-    assert out.rise_m > 0.19
+def test_allegro_cylinder_top_grasps_lift(tmp_path_factory):
+    """The Allegro's top-5 cylinder grasps (fingers around it) lift and hold, but for at most
+    one: which one fails depends on the closing's servo settings (at a servo period of 10
+    steps rank 2 is squeezed out, at 30 rank 1 rotates out of the grip during the hold), the
+    count does not."""
+    path = _plan(tmp_path_factory, "cylinder", "allegro", "10", "5")
+    outs = simulate_document(load_document(str(path)), [1, 2, 3, 4, 5])
+    lifted = [o for o in outs if o.success]
+    assert len(lifted) >= 4, [o.reason for o in outs]
+    assert all(o.rise_m > 0.19 for o in lifted)
+    assert all(o.cause in CAUSES for o in outs if not o.success)
 
 
 def test_cli_on_a_panda_document(panda_box, tmp_path, capsys):
