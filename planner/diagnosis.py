@@ -125,6 +125,9 @@ def diagnose(result) -> list[str]:
         out.append(line)
     if result.grasps and result.holding == 0:
         out.append(_nothing_holds(result))
+    edge = _edge_only_share(result)
+    if edge is not None:
+        out.append(edge)
     if result.failures:
         why = ", ".join(f"{k} {v}" for k, v in result.failures.items())
         classes = {k.split(": ", 1)[-1] for k in result.failures}
@@ -136,6 +139,27 @@ def diagnose(result) -> list[str]:
             what = "see each grasp's error"
         out.append(f"{result.failed} candidates failed ({why}), the others are ranked: {what}")
     return out
+
+
+#: The share of the kept grasps with a pad touching on its edge only above which the plan
+#: warns: most of them then touch where the object can roll about a pad's edge.
+EDGE_ONLY_WARN_SHARE = 0.5
+
+
+def _edge_only_share(result) -> str | None:
+    """A warning when most of the kept gripper grasps have a pad that touches on its edge or
+    corner only (:class:`~cagegrasp.planner.gripper_grasps.PatchQuality`), else ``None``."""
+    kept = [pg for pg in result.top if pg.candidate.patches is not None]
+    if not kept:
+        return None
+    edgy = sum(1 for pg in kept if any(p.edge_only for p in pg.candidate.patches))
+    if edgy <= EDGE_ONLY_WARN_SHARE * len(kept):
+        return None
+    return (
+        f"{edgy} of the {len(kept)} grasps kept have a pad touching on its edge or corner "
+        "only (fingers[].patch.edge_only): the object can roll about that edge when lifted; "
+        "more --samples, or another --pose, may find flatter contacts"
+    )
 
 
 def _nothing_holds(result) -> str:

@@ -220,6 +220,8 @@ def _finger_out(obj: ObjectModel, hand, cand: Candidate, k: int, finger) -> dict
         out["tau_min"] = [float(t) for t in finger.tau_min]
     else:
         out["tau_max"] = _finite_or_none(float(finger.tau_max[0]))
+    if cand.patches is not None:  # a gripper's pad: how it touches
+        out["patch"] = cand.patches[k].to_dict()
     return out
 
 

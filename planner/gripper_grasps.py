@@ -29,7 +29,15 @@ from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
 from cagegrasp.planner.scene import Table
 from cagegrasp.quality.mechanics import cross3
 
-__all__ = ["PAD_GRID", "PATCH_POINTS", "Closure", "close_gripper", "gripper_stream"]
+__all__ = [
+    "PAD_GRID",
+    "PATCH_POINTS",
+    "Closure",
+    "PatchQuality",
+    "close_gripper",
+    "gripper_stream",
+    "patch_quality",
+]
 
 #: Pad points tested per side of the pad (a PAD_GRID x PAD_GRID grid with the corners).
 PAD_GRID = 7
@@ -137,6 +145,57 @@ def lifted_closure(obj, gripper, tcp, rot, table: Table | None, normals: str = "
     return close_gripper(obj, gripper, tcp - back * rot[:, 2], rot, normals)
 
 
+@dataclass(frozen=True)
+class PatchQuality:
+    """How one pad touches the object: the pad points of its grid within the compliance of
+    the surface (:data:`PAD_GRID` x :data:`PAD_GRID` points over the pad face).
+
+    Attributes
+    ----------
+    points : int
+        Grid points touching (of ``PAD_GRID**2``).
+    area_m2 : float
+        The pad area they stand for (each point its share of the pad), m^2.
+    offset_m : tuple of float
+        Their centroid from the pad's centre, ``(x, z)`` in the gripper frame (``x`` across
+        the finger, ``z`` the approach), m.
+    edge_only : bool
+        Every touching point is on the pad's boundary (its grid's outer ring): the pad
+        touches on its edge or corner only, and the object can roll about that edge (the
+        failure the project's notes on execution simulation saw on real meshes).
+    """
+
+    points: int
+    area_m2: float
+    offset_m: tuple[float, float]
+    edge_only: bool
+
+    def to_dict(self) -> dict:
+        return {
+            "points": self.points,
+            "area_m2": self.area_m2,
+            "offset_m": list(self.offset_m),
+            "edge_only": self.edge_only,
+        }
+
+
+def patch_quality(touching: np.ndarray, gripper: GripperModel) -> PatchQuality:
+    """:class:`PatchQuality` of a pad's touching grid points ``touching`` (shape (K, 2), pad
+    coordinates ``(x, z)``, m, as :meth:`GripperModel.pad_grid` gives them)."""
+    hx, hz = 0.5 * gripper.pad_width, 0.5 * gripper.pad_length
+    step = min(gripper.pad_width, gripper.pad_length) / (PAD_GRID - 1)
+    on_ring = (np.abs(touching[:, 0]) > hx - 0.5 * step) | (
+        np.abs(touching[:, 1]) > hz - 0.5 * step
+    )
+    centroid = touching.mean(axis=0)
+    return PatchQuality(
+        points=len(touching),
+        area_m2=float(len(touching) * gripper.pad_width * gripper.pad_length / PAD_GRID**2),
+        offset_m=(float(centroid[0]), float(centroid[1])),
+        edge_only=bool(on_ring.all()),
+    )
+
+
 def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base, smooth=False):
     """The contact patch of one pad: ``(first point, its normal, points, normals)`` or the
     reason it gives none; ``smooth``: the normals of the smooth surface
@@ -162,7 +221,7 @@ def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base, smooth=False):
         if k not in keep:
             keep.append(k)
     first = int(np.argmin(t[near]))
-    return travel, pts[first], nor[first], pts[keep], nor[keep]
+    return travel, pts[first], nor[first], pts[keep], nor[keep], grid[near]
 
 
 def close_gripper(
@@ -203,7 +262,7 @@ def close_gripper(
         if isinstance(out, str):
             return Closure(out)
         sides.append(out)
-    (t0, p0, n0, pts0, nor0), (t1, p1, n1, pts1, nor1) = sides
+    (t0, p0, n0, pts0, nor0, g0), (t1, p1, n1, pts1, nor1, g1) = sides
     width = gripper.stroke - t0 - t1
     if not width > 0:
         return Closure("pad_misses_object")
@@ -220,6 +279,7 @@ def close_gripper(
         pad_normals=(nor0, nor1),
         pose=pose,
         width=float(width),
+        patches=(patch_quality(g0, gripper), patch_quality(g1, gripper)),
     )
 
 

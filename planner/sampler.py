@@ -50,6 +50,8 @@ class Candidate:
         :mod:`cagegrasp.objects.gripper`.
     width : float, optional
         The gripper's opening at the grasp, m.
+    patches : tuple of PatchQuality, optional
+        Per pad, how it touches (gripper hands).
     """
 
     positions: np.ndarray
@@ -59,6 +61,7 @@ class Candidate:
     pad_normals: tuple[np.ndarray, ...] | None = None
     pose: np.ndarray | None = None
     width: float | None = None
+    patches: tuple | None = None
 
     def finger_contacts(self, k: int) -> np.ndarray:
         """Contact positions of finger ``k``, shape (K, d)."""
