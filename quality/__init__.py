@@ -34,7 +34,7 @@ from cagegrasp.quality.modes import contact_states, mode_codes, mode_string
 from cagegrasp.quality.random_grasps import random_grasp
 from cagegrasp.quality.reference import robustness_enumerate
 from cagegrasp.quality.results import DirectionResult, RobustnessResult, SolveStats
-from cagegrasp.quality.robustness import METHODS, robustness
+from cagegrasp.quality.robustness import METHODS, robustness, robustness_batch
 
 __all__ = [
     "METHODS",
@@ -63,6 +63,7 @@ __all__ = [
     "point_velocity_matrix",
     "random_grasp",
     "robustness",
+    "robustness_batch",
     "robustness_enumerate",
     "uniform_directions",
     "wrench_dimension",

@@ -43,6 +43,7 @@ import functools
 import math
 import numbers
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -61,7 +62,7 @@ from cagegrasp.quality.results import (
     not_holding_profile,
 )
 
-__all__ = ["METHODS", "robustness"]
+__all__ = ["METHODS", "robustness", "robustness_batch"]
 
 METHODS = ("fast", "enumerate")
 
@@ -109,13 +110,7 @@ def robustness(
     """
     if not isinstance(grasp, Grasp):
         raise InputError("robustness: grasp must be a cagegrasp.quality.Grasp")
-    if stop_below is not None:
-        ok = isinstance(stop_below, numbers.Real) and not isinstance(stop_below, bool)
-        if not ok or not stop_below >= 0:  # (NaN fails the comparison)
-            raise InputError(
-                f"stop_below: a number >= 0 N (inf allowed) or None, got {stop_below!r}"
-            )
-        stop_below = float(stop_below)
+    stop_below = _check_stop_below(stop_below)
     dirs = parse_directions(directions, grasp.dimension)
     deadline = Deadline(time_limit_s)
     if method == "fast":
@@ -125,6 +120,163 @@ def robustness(
 
         return robustness_enumerate(grasp, dirs, deadline)
     raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+
+
+def robustness_batch(
+    grasps: Sequence[Grasp],
+    directions="paper",
+    method: str = "fast",
+    time_limit_s: float | None = DEFAULT_TIME_LIMIT_S,
+    stop_below=None,
+    threads: int = 1,
+    errors: str = "raise",
+) -> list:
+    """:func:`robustness` of many grasps in one call of the compiled core.
+
+    The grasps' LPs are built in Python, then the compiled measure runs them all without the
+    GIL, shared by ``threads`` workers (each grasp on one worker from start to end, so every
+    result is the one :func:`robustness` gives, whatever ``threads``; only the timings
+    differ), and the results come back in the order of ``grasps``.
+
+    Parameters
+    ----------
+    grasps : sequence of Grasp, length G
+    directions : str, array_like of shape (K, nw), or sequence of those of length G
+        One specification for every grasp (as in :func:`robustness`; parsed once per
+        dimension), or a list or tuple of G of them (each a string or a 2-D array), one per
+        grasp.
+    method : {"fast", "enumerate"}
+        ``"enumerate"`` evaluates the grasps one after the other with the literal reference.
+    time_limit_s : float or None
+        Each grasp's own wall-clock budget, s, counted from the start of its evaluation (a
+        grasp waiting for a worker spends none); ``None``: no limit.
+    stop_below : None, float, or sequence of G of those
+        :func:`robustness`'s ``stop_below``, for every grasp or one per grasp.
+    threads : int
+        Workers (``>= 1``; at most one per grasp are started).
+    errors : {"raise", "return"}
+        A grasp whose measure fails (:class:`~cagegrasp.errors.SolverError`: the time limit,
+        the node limit, an LP nothing settled): ``"raise"`` raises the first such error once
+        all are done; ``"return"`` puts the error in that grasp's place in the list.
+
+    Returns
+    -------
+    list of RobustnessResult (or SolverError with ``errors="return"``), length G
+
+    Raises
+    ------
+    InputError
+        Bad arguments.
+    SolverError
+        With ``errors="raise"``, the first grasp's failure (its message names the grasp's
+        index).
+    """
+    from cagegrasp.quality import _core
+    from cagegrasp.quality.search import compiled_settings
+
+    grasps = list(grasps)
+    for i, g in enumerate(grasps):
+        if not isinstance(g, Grasp):
+            raise InputError(f"robustness_batch: grasps[{i}] must be a cagegrasp.quality.Grasp")
+    n = len(grasps)
+    if isinstance(threads, bool) or not isinstance(threads, numbers.Integral) or threads < 1:
+        raise InputError(f"threads: an integer >= 1, got {threads!r}")
+    if errors not in ("raise", "return"):
+        raise InputError(f"errors must be 'raise' or 'return', got {errors!r}")
+    if method not in METHODS:
+        raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    per_dirs = _per_grasp(directions, n, "directions", _is_direction_spec)
+    per_stop = _per_grasp(stop_below, n, "stop_below", lambda v: not isinstance(v, list | tuple))
+    Deadline(time_limit_s)  # checks the value
+    parsed: dict = {}
+    dirs_of = []
+    for g, spec in zip(grasps, per_dirs, strict=True):
+        key = (id(spec), g.dimension)
+        if key not in parsed:
+            parsed[key] = parse_directions(spec, g.dimension)
+        dirs_of.append(parsed[key])
+    stops = [_check_stop_below(v) for v in per_stop]
+    if method == "enumerate":
+        out: list = []
+        for i, (g, dirs) in enumerate(zip(grasps, dirs_of, strict=True)):
+            try:
+                out.append(robustness(g, dirs, "enumerate", time_limit_s))
+            except SolverError as exc:
+                if errors == "raise":
+                    raise SolverError(f"grasps[{i}]: {exc}") from None
+                out.append(exc)
+        return out
+    if n == 0:
+        return []
+    backend = default_backend()
+    t_start = time.perf_counter()
+    built = [_problem(g, dirs, stop) for g, dirs, stop in zip(grasps, dirs_of, stops, strict=True)]
+    settings = compiled_settings(Deadline(None))
+    settings.update(_MEASURE_SETTINGS)
+    settings["iteration_limit"] = BACKENDS[backend].simplex_iteration_limit
+    workers = min(int(threads), n)
+    fallbacks = [HighsFallback() for _ in range(workers)]
+    t_built = time.perf_counter()
+    try:
+        outs = _core.measure_batch(
+            [problem for problem, _ in built],
+            settings,
+            0.0 if time_limit_s is None else float(time_limit_s),
+            workers,
+            fallbacks,
+        )
+    finally:
+        for fb in fallbacks:
+            fb.release()
+    # each grasp's share of the set-up, then its own run: the timings of one evaluation
+    t_each = (t_built - t_start) / n
+    results: list = []
+    for i, (g, dirs, (_, order), out) in enumerate(zip(grasps, dirs_of, built, outs, strict=True)):
+        kind = out.get("error")
+        if kind is not None:
+            if kind == "deadline":
+                message = Deadline(time_limit_s).error().args[0]
+            else:
+                message = str(out["message"])
+            err = SolverError(message)
+            if errors == "raise":
+                raise SolverError(f"grasps[{i}]: {message}")
+            results.append(err)
+            continue
+        t0 = time.perf_counter()
+        res = _result(g, dirs, order, out, backend, 0.0, t_each)
+        # the result's own Python time, and the run in the core in place of the wall clock
+        took = time.perf_counter() - t0
+        res.stats.set_times(
+            0.0, t_each, t_each + out["holds_seconds"], t_each + out["seconds"] + took
+        )
+        results.append(res)
+    return results
+
+
+def _is_direction_spec(v) -> bool:
+    """A per-grasp item of ``robustness_batch``'s ``directions``: a string or a 2-D array."""
+    return isinstance(v, str) or np.ndim(v) == 2
+
+
+def _per_grasp(value, n: int, name: str, is_item) -> list:
+    """``value`` for each of ``n`` grasps: a list or tuple of ``n`` items each passing
+    ``is_item`` is taken as one per grasp; anything else is repeated."""
+    if isinstance(value, list | tuple) and value and all(is_item(v) for v in value):
+        if len(value) != n:
+            raise InputError(f"{name}: {len(value)} given, one per grasp needs {n}")
+        return list(value)
+    return [value] * n
+
+
+def _check_stop_below(stop_below) -> float | None:
+    """:func:`robustness`'s check of ``stop_below``."""
+    if stop_below is None:
+        return None
+    ok = isinstance(stop_below, numbers.Real) and not isinstance(stop_below, bool)
+    if not ok or not stop_below >= 0:  # (NaN fails the comparison)
+        raise InputError(f"stop_below: a number >= 0 N (inf allowed) or None, got {stop_below!r}")
+    return float(stop_below)
 
 
 def _fast(
@@ -163,10 +315,36 @@ def _compiled(
         the simplex nor HiGHS settled (one line each, saying which).
     """
     from cagegrasp.quality import _core
-    from cagegrasp.quality.mechanics import disturbance_scaling
     from cagegrasp.quality.search import compiled_settings
 
     t_start = time.perf_counter()
+    problem, order = _problem(grasp, dirs, stop_below)
+    settings = compiled_settings(deadline)
+    settings.update(_MEASURE_SETTINGS)
+    settings["iteration_limit"] = BACKENDS[backend].simplex_iteration_limit
+    settings["cap"] = problem[14]
+    if stop_below is not None:
+        settings["stop_below"] = stop_below
+    t_modes = time.perf_counter()
+    fallback = HighsFallback()
+    try:
+        out = _core.measure(*problem[:14], settings, fallback)
+    except _core.DeadlineReached:
+        raise deadline.error() from None
+    except (_core.SearchGaveUp, _core.MeasureError, _core.NeedsFallback) as exc:
+        raise SolverError(str(exc)) from None
+    finally:
+        fallback.release()
+    return _result(grasp, dirs, order, out, backend, t_start, t_modes)
+
+
+def _problem(grasp: Grasp, dirs: np.ndarray, stop_below: float | None) -> tuple[tuple, np.ndarray]:
+    """The compiled measure's inputs for one grasp: ``_core.measure``'s first 14 arguments,
+    the cap on ``zeta`` and ``stop_below`` (the tuple ``_core.measure_batch`` takes), and the
+    tour (the order in which the directions are visited)."""
+    from cagegrasp.quality import _core
+    from cagegrasp.quality.mechanics import disturbance_scaling
+
     d = grasp.dimension
     q = grasp.known_wrench
     # the LP's matrices (forces.force_lp_matrices, forces.one_copy_lp,
@@ -182,40 +360,40 @@ def _compiled(
         grasp.tau_min,
         q,
     )
-    settings = compiled_settings(deadline)
-    settings.update(_MEASURE_SETTINGS)
-    settings["cap"] = _CAP_FACTOR * lp["force_scale"]
-    settings["iteration_limit"] = BACKENDS[backend].simplex_iteration_limit
-    if stop_below is not None:
-        settings["stop_below"] = stop_below
     order = direction_tour(dirs)
-    t_modes = time.perf_counter()
-    fallback = HighsFallback()
-    try:
-        out = _core.measure(
-            grasp.num_contacts,
-            d,
-            lp["a1"],
-            lp["row_lo"],
-            lp["row_hi"],
-            disturbance_scaling(grasp.mass, grasp.inertia, d),
-            lp["tangential"],
-            q,
-            lp["tau_max"],
-            lp["tau_min"],
-            lp["kin_full"],
-            lp["kin_lo"],
-            lp["kin_hi"],
-            np.ascontiguousarray(dirs[order]),
-            settings,
-            fallback,
-        )
-    except _core.DeadlineReached:
-        raise deadline.error() from None
-    except (_core.SearchGaveUp, _core.MeasureError, _core.NeedsFallback) as exc:
-        raise SolverError(str(exc)) from None
-    finally:
-        fallback.release()
+    problem = (
+        grasp.num_contacts,
+        d,
+        lp["a1"],
+        lp["row_lo"],
+        lp["row_hi"],
+        disturbance_scaling(grasp.mass, grasp.inertia, d),
+        lp["tangential"],
+        q,
+        lp["tau_max"],
+        lp["tau_min"],
+        lp["kin_full"],
+        lp["kin_lo"],
+        lp["kin_hi"],
+        np.ascontiguousarray(dirs[order]),
+        _CAP_FACTOR * lp["force_scale"],
+        stop_below,
+    )
+    return problem, order
+
+
+def _result(
+    grasp: Grasp,
+    dirs: np.ndarray,
+    order: np.ndarray,
+    out: dict,
+    backend: str,
+    t_start: float,
+    t_modes: float,
+) -> RobustnessResult:
+    """The :class:`RobustnessResult` of the compiled measure's output ``out`` (a dict of
+    ``_core.measure``), the profile back in the order of ``dirs``."""
+    d = grasp.dimension
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     bound = None
     if out["holds"]:

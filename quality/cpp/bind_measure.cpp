@@ -2,7 +2,14 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <limits>
 #include <stdexcept>
+#include <thread>
+#include <vector>
 #include <string>
 
 #include "measure.hpp"
@@ -21,12 +28,30 @@ void need(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("measure: " + what);
 }
 
-py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& row_lo,
-                 const Array& row_hi, const Array& scaling, const Array& tangential,
-                 const Array& known_wrench, const Array& tau_max, const Array& tau_min,
-                 const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
-                 const Array& dirs, const py::dict& settings, const py::object& fallback) {
+double steady_seconds() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+// One grasp's inputs, copied out of the Python arrays (so that the measure runs without the GIL).
+struct Problem {
+  int num_contacts = 0, dimension = 0;
+  ForceData data;
+  int kin_rows = 0, kin_cols = 0;
+  std::vector<double> kin_full, kin_lo, kin_hi;
+  std::vector<double> dirs;
+  int k = 0;
+  double cap = 0.0;
+  double stop_below = -std::numeric_limits<double>::infinity();
+};
+
+Problem make_problem(int num_contacts, int dimension, const Array& a1, const Array& row_lo,
+                     const Array& row_hi, const Array& scaling, const Array& tangential,
+                     const Array& known_wrench, const Array& tau_max, const Array& tau_min,
+                     const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
+                     const Array& dirs) {
   need(dimension == 2 || dimension == 3, "dimension 2 or 3");
+  need(num_contacts >= 1, "at least one contact");
   const int nw = dimension == 2 ? 3 : 6;
   const int nt = num_contacts * (dimension - 1);
   const int nb = static_cast<int>(tau_max.size());
@@ -40,55 +65,111 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
            kin_hi.size() == kin_full.shape(1),
        "kinematic rows and their column bounds");
   need(dirs.ndim() == 2 && dirs.shape(1) == nw && dirs.shape(0) >= 1, "directions (K, nw)");
+  Problem p;
+  p.num_contacts = num_contacts;
+  p.dimension = dimension;
+  p.data = ForceData{nw, nb, nt, r, vec(a1), vec(row_lo), vec(row_hi), vec(scaling),
+                     vec(tangential), vec(known_wrench), vec(tau_max), vec(tau_min)};
+  p.kin_rows = static_cast<int>(kin_full.shape(0));
+  p.kin_cols = static_cast<int>(kin_full.shape(1));
+  p.kin_full = vec(kin_full);
+  p.kin_lo = vec(kin_lo);
+  p.kin_hi = vec(kin_hi);
+  p.dirs = vec(dirs);
+  p.k = static_cast<int>(dirs.shape(0));
+  return p;
+}
 
-  ForceData data{nw, nb, nt, r, vec(a1), vec(row_lo), vec(row_hi), vec(scaling),
-                 vec(tangential), vec(known_wrench), vec(tau_max), vec(tau_min)};
+// The settings that do not depend on the grasp (robustness._measure_settings and
+// search.compiled_settings); the cap, stop_below and the fallback are set per grasp.
+struct Common {
   KinematicTolerances kt;
-  kt.feasibility = settings["lp_feasibility"].cast<double>();
-  kt.certificate_margin = settings["certificate_margin"].cast<double>();
-  kt.certificate_rounding = settings["certificate_rounding"].cast<double>();
-  kt.certificate_residual = settings["certificate_residual"].cast<double>();
-  kt.iteration_limit = settings["iteration_limit"].cast<int>();
   SearchSettings ss;
-  ss.lp_feasibility = kt.feasibility;
-  ss.mode_membership = settings["mode_membership"].cast<double>();
-  ss.upper_bound_rtol = settings["upper_bound_rtol"].cast<double>();
-  ss.cut_margin = settings["cut_margin"].cast<double>();
-  ss.max_nodes = settings["max_nodes"].cast<long>();
-  ss.preferred = settings["preferred"].cast<int>();
-  ss.use_cuts = settings["use_cuts"].cast<bool>();
-  ss.deadline = settings["deadline"].cast<double>();
-  CutTolerances ct{kt.feasibility, kt.certificate_rounding, settings["cut_min_cosine"].cast<double>()};
+  CutTolerances ct{};
   MeasureSettings ms;
-  ms.gap_tol = settings["gap_tol"].cast<double>();
-  ms.lp_feasibility = kt.feasibility;
-  ms.cap = settings["cap"].cast<double>();
-  ms.cap_factor = settings["cap_factor"].cast<double>();
-  ms.segment_tries = settings["segment_tries"].cast<int>();
-  ms.admitting_tries = settings["admitting_tries"].cast<int>();
-  ms.at_rest_size = settings["at_rest_size"].cast<int>();
-  ms.pool_tries = settings["pool_tries"].cast<int>();
-  ms.pool_size = settings["pool_size"].cast<int>();
-  ms.cut_capacity = settings["cut_capacity"].cast<int>();
-  ms.iteration_limit = kt.iteration_limit;
-  ms.fallback = python_fallback(fallback);
-  if (settings.contains("stop_below")) ms.stop_below = settings["stop_below"].cast<double>();
+};
 
-  ModeSearch search(num_contacts, dimension, static_cast<int>(kin_full.shape(0)),
-                    static_cast<int>(kin_full.shape(1)), kin_full.data(), kin_lo.data(),
-                    kin_hi.data(), kt, ss);
-  search.set_fallback(ms.fallback);
-  const int k = static_cast<int>(dirs.shape(0));
+Common make_common(const py::dict& settings) {
+  Common c;
+  c.kt.feasibility = settings["lp_feasibility"].cast<double>();
+  c.kt.certificate_margin = settings["certificate_margin"].cast<double>();
+  c.kt.certificate_rounding = settings["certificate_rounding"].cast<double>();
+  c.kt.certificate_residual = settings["certificate_residual"].cast<double>();
+  c.kt.iteration_limit = settings["iteration_limit"].cast<int>();
+  c.ss.lp_feasibility = c.kt.feasibility;
+  c.ss.mode_membership = settings["mode_membership"].cast<double>();
+  c.ss.upper_bound_rtol = settings["upper_bound_rtol"].cast<double>();
+  c.ss.cut_margin = settings["cut_margin"].cast<double>();
+  c.ss.max_nodes = settings["max_nodes"].cast<long>();
+  c.ss.preferred = settings["preferred"].cast<int>();
+  c.ss.use_cuts = settings["use_cuts"].cast<bool>();
+  if (settings.contains("deadline")) c.ss.deadline = settings["deadline"].cast<double>();
+  c.ct = CutTolerances{c.kt.feasibility, c.kt.certificate_rounding,
+                       settings["cut_min_cosine"].cast<double>()};
+  c.ms.gap_tol = settings["gap_tol"].cast<double>();
+  c.ms.lp_feasibility = c.kt.feasibility;
+  c.ms.cap_factor = settings["cap_factor"].cast<double>();
+  c.ms.segment_tries = settings["segment_tries"].cast<int>();
+  c.ms.admitting_tries = settings["admitting_tries"].cast<int>();
+  c.ms.at_rest_size = settings["at_rest_size"].cast<int>();
+  c.ms.pool_tries = settings["pool_tries"].cast<int>();
+  c.ms.pool_size = settings["pool_size"].cast<int>();
+  c.ms.cut_capacity = settings["cut_capacity"].cast<int>();
+  c.ms.iteration_limit = c.kt.iteration_limit;
+  return c;
+}
+
+// What one grasp's run gave: its outcome, or the failure the single entry point raises.
+enum class Failure : int { None = 0, Deadline, GaveUp, Measure, Fallback };
+
+struct Run {
   MeasureOutcome out;
-  long nodes, cut_hits, lp_kin;
-  {
-    py::gil_scoped_release release;
-    Measure m(std::move(data), ct, std::move(search), ms);
-    out = m.run(dirs.data(), k);
-    nodes = m.search.nodes;
-    cut_hits = m.search.cut_hits;
-    lp_kin = m.search.kinematic_lp_count();
+  long nodes = 0, cut_hits = 0, lp_kin = 0;
+  double seconds = 0.0;  // wall time of the run (steady clock)
+  Failure failure = Failure::None;
+  std::string message;
+};
+
+// Run the measure of one grasp (no Python: call it without the GIL).  `deadline`: steady-clock
+// seconds, <= 0 none.  The measure's own errors are caught into the Run; anything else (an
+// interrupt raised by the fallback's Python call, std::bad_alloc) propagates.
+Run run_problem(Problem& p, const Common& c, const LPFallback& fallback, double deadline) {
+  Run run;
+  const double t0 = steady_seconds();
+  SearchSettings ss = c.ss;
+  ss.deadline = deadline;
+  MeasureSettings ms = c.ms;
+  ms.cap = p.cap;
+  ms.stop_below = p.stop_below;
+  ms.fallback = fallback;
+  try {
+    ModeSearch search(p.num_contacts, p.dimension, p.kin_rows, p.kin_cols, p.kin_full.data(),
+                      p.kin_lo.data(), p.kin_hi.data(), c.kt, ss);
+    search.set_fallback(ms.fallback);
+    Measure m(std::move(p.data), c.ct, std::move(search), ms);
+    run.out = m.run(p.dirs.data(), p.k);
+    run.nodes = m.search.nodes;
+    run.cut_hits = m.search.cut_hits;
+    run.lp_kin = m.search.kinematic_lp_count();
+  } catch (const DeadlineReached& e) {
+    run.failure = Failure::Deadline;
+    run.message = e.what();
+  } catch (const SearchGaveUp& e) {
+    run.failure = Failure::GaveUp;
+    run.message = e.what();
+  } catch (const MeasureError& e) {
+    run.failure = Failure::Measure;
+    run.message = e.what();
+  } catch (const NeedsFallback& e) {
+    run.failure = Failure::Fallback;
+    run.message = e.what();
   }
+  run.seconds = steady_seconds() - t0;
+  return run;
+}
+
+py::dict outcome_dict(const Run& run, int num_contacts) {
+  const MeasureOutcome& out = run.out;
   py::dict res;
   res["holds"] = out.holds;
   res["stopped"] = out.stopped;
@@ -105,15 +186,126 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
   res["values"] = values;
   res["covered"] = covered;
   res["states"] = states;
-  res["nodes"] = nodes;
-  res["nodes_cut"] = cut_hits;
+  res["nodes"] = run.nodes;
+  res["nodes_cut"] = run.cut_hits;
   res["lp_force"] = out.lp_force;
-  res["lp_kinematic"] = lp_kin;
+  res["lp_kinematic"] = run.lp_kin;
   res["lp_fallbacks"] = out.lp_fallbacks;
   res["lp_seconds"] = out.lp_seconds;
   res["holds_seconds"] = out.holds_seconds;
   res["directions_seconds"] = out.directions_seconds;
+  res["seconds"] = run.seconds;
   return res;
+}
+
+const char* failure_name(Failure f) {
+  switch (f) {
+    case Failure::Deadline: return "deadline";
+    case Failure::GaveUp: return "gave_up";
+    case Failure::Measure: return "measure";
+    case Failure::Fallback: return "fallback";
+    default: return "";
+  }
+}
+
+py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& row_lo,
+                 const Array& row_hi, const Array& scaling, const Array& tangential,
+                 const Array& known_wrench, const Array& tau_max, const Array& tau_min,
+                 const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
+                 const Array& dirs, const py::dict& settings, const py::object& fallback) {
+  Problem p = make_problem(num_contacts, dimension, a1, row_lo, row_hi, scaling, tangential,
+                           known_wrench, tau_max, tau_min, kin_full, kin_lo, kin_hi, dirs);
+  const Common c = make_common(settings);
+  p.cap = settings["cap"].cast<double>();
+  if (settings.contains("stop_below")) p.stop_below = settings["stop_below"].cast<double>();
+  const LPFallback hook = python_fallback(fallback);
+  Run run;
+  {
+    py::gil_scoped_release release;
+    run = run_problem(p, c, hook, c.ss.deadline);
+  }
+  switch (run.failure) {
+    case Failure::Deadline: throw DeadlineReached();
+    case Failure::GaveUp: throw SearchGaveUp(run.message);
+    case Failure::Measure: throw MeasureError(run.message);
+    case Failure::Fallback: throw NeedsFallback(run.message);
+    default: break;
+  }
+  return outcome_dict(run, num_contacts);
+}
+
+// Many grasps in one call: each problem a tuple of measure()'s first 14 arguments, its cap and
+// its stop_below (None: none).  `threads` workers (at most one per problem) take the next
+// grasp in turn, without the GIL; worker t uses fallbacks[t].  `time_limit_s` is each grasp's
+// own budget from the moment its run starts (<= 0: none).  Returns one dict per problem, in
+// their order: measure()'s result, or {"error": kind, "message": text} for a grasp whose
+// measure failed (kind "deadline", "gave_up", "measure" or "fallback").  Anything else (an
+// interrupt in a fallback's Python call) stops the workers and is raised once they end.
+py::list measure_batch(const py::list& problems, const py::dict& settings, double time_limit_s,
+                       int threads, const py::list& fallbacks) {
+  const int n = static_cast<int>(problems.size());
+  need(threads >= 1, "threads >= 1");
+  const int workers = std::max(1, std::min(threads, n));
+  need(static_cast<int>(fallbacks.size()) >= workers, "one fallback per thread");
+  const Common c = make_common(settings);
+  std::vector<Problem> ps;
+  std::vector<int> contacts;
+  ps.reserve(n);
+  for (int i = 0; i < n; ++i) {
+    auto t = problems[i].cast<py::tuple>();
+    need(t.size() == 16, "a problem is 16 items (measure's 14, cap, stop_below)");
+    ps.push_back(make_problem(t[0].cast<int>(), t[1].cast<int>(), t[2].cast<Array>(),
+                              t[3].cast<Array>(), t[4].cast<Array>(), t[5].cast<Array>(),
+                              t[6].cast<Array>(), t[7].cast<Array>(), t[8].cast<Array>(),
+                              t[9].cast<Array>(), t[10].cast<Array>(), t[11].cast<Array>(),
+                              t[12].cast<Array>(), t[13].cast<Array>()));
+    ps.back().cap = t[14].cast<double>();
+    if (!t[15].is_none()) ps.back().stop_below = t[15].cast<double>();
+    contacts.push_back(ps.back().num_contacts);
+  }
+  std::vector<LPFallback> hooks;
+  for (int w = 0; w < workers; ++w) hooks.push_back(python_fallback(fallbacks[w]));
+  std::vector<Run> runs(n);
+  {
+    py::gil_scoped_release release;
+    std::atomic<int> next{0};
+    std::atomic<bool> stop{false};
+    std::vector<std::exception_ptr> errors(workers);
+    auto work = [&](int w) {
+      try {
+        for (int i = next++; i < n && !stop; i = next++) {
+          const double deadline = time_limit_s > 0 ? steady_seconds() + time_limit_s : 0.0;
+          runs[i] = run_problem(ps[i], c, hooks[w], deadline);
+        }
+      } catch (...) {
+        errors[w] = std::current_exception();
+        stop = true;
+      }
+    };
+    if (workers == 1) {
+      work(0);
+    } else {
+      std::vector<std::thread> pool;
+      for (int w = 0; w < workers; ++w) pool.emplace_back(work, w);
+      for (auto& th : pool) th.join();
+    }
+    hooks.clear();  // the hooks drop their references under the GIL themselves
+    for (auto& e : errors)
+      if (e) std::rethrow_exception(e);
+  }
+  py::list out;
+  for (int i = 0; i < n; ++i) {
+    if (runs[i].failure != Failure::None) {
+      py::dict d;
+      d["error"] = failure_name(runs[i].failure);
+      d["message"] = runs[i].message;
+      d["seconds"] = runs[i].seconds;
+      out.append(d);
+    } else {
+      out.append(outcome_dict(runs[i], contacts[i]));
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -133,4 +325,11 @@ void bind_measure(py::module_& m) {
         "cannot settle (quality/cpp/py_fallback.hpp; None: NeedsFallback instead); "
         "settings['stop_below'] (optional): stop at the first direction whose value is below "
         "it (result['stopped']).");
+  m.def("measure_batch", &measure_batch, py::arg("problems"), py::arg("settings"),
+        py::arg("time_limit_s"), py::arg("threads"), py::arg("fallbacks"),
+        "The measure of many grasps in one call, shared by `threads` workers without the GIL: "
+        "each problem a tuple of measure()'s first 14 arguments, the cap and stop_below (None: "
+        "none); `time_limit_s` per grasp from the start of its run (<= 0: none); worker t "
+        "solves what its simplex cannot settle with fallbacks[t].  One dict per problem, in "
+        "order: measure()'s result with 'seconds', or {'error', 'message', 'seconds'}.");
 }

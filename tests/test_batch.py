@@ -1,0 +1,124 @@
+"""``robustness_batch``: many grasps in one call of the compiled core, shared by threads.
+
+Each grasp's result must be the one :func:`robustness` gives (which the other tests hold to the
+literal enumeration), whatever the number of threads, with per-grasp directions, thresholds,
+time limits and the HiGHS fallback called from several threads at once.
+"""
+
+import numpy as np
+import pytest
+
+from cagegrasp.errors import InputError, SolverError
+from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
+from cagegrasp.quality import random_grasp, robustness, robustness_batch
+
+
+def _answer(result) -> dict:
+    """A result's JSON form without its timings and counts (the answer, not the work)."""
+    d = result.to_dict()
+    d.pop("stats", None)
+    d.pop("timings", None)
+    return d
+
+
+def _grasps() -> list:
+    rng = np.random.default_rng(20261217)
+    table1 = [square_case(k).grasp for k in SQUARE_CASES]
+    spatial = [random_grasp(rng, 3, int(rng.choice((2, 3)))) for _ in range(12)]
+    planar = [random_grasp(rng, 2, int(rng.choice((1, 2, 3, 4)))) for _ in range(20)]
+    return table1 + spatial + planar + [t_case_3d(True).grasp]
+
+
+GRASPS = _grasps()
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_batch_equals_one_by_one(threads):
+    single = [robustness(g) for g in GRASPS]
+    batch = robustness_batch(GRASPS, threads=threads)
+    assert len(batch) == len(GRASPS)
+    assert sum(r.holds for r in single) >= 12  # the set has grasps that hold, and some that do not
+    assert not all(r.holds for r in single)
+    for i, (b, s) in enumerate(zip(batch, single, strict=True)):
+        assert _answer(b) == _answer(s), i
+        assert b.stats.lp_force == s.stats.lp_force, i  # the same search, step for step
+        assert b.stats.time_total_s > 0
+
+
+def test_per_grasp_directions_and_thresholds():
+    grasps = [square_case(k).grasp for k in SQUARE_CASES]
+    dirs = ["paper", "uniform:20:3"] * 3 + ["uniform:8"]
+    full = [robustness(g, d) for g, d in zip(grasps, dirs, strict=True)]
+    # a threshold just above each holding grasp's z: every such grasp is pruned at its bound
+    stops = [None if not r.holds else 1.01 * r.min for r in full]
+    batch = robustness_batch(grasps, dirs, stop_below=stops, threads=2)
+    for g, b, d, stop in zip(grasps, batch, dirs, stops, strict=True):
+        one = robustness(g, d, stop_below=stop)
+        assert _answer(b) == _answer(one)
+        assert b.pruned == (stop is not None)
+        if b.pruned:
+            assert b.bound < stop
+
+
+def test_errors_in_place_or_raised():
+    t_case = t_case_3d(True).grasp
+    # each grasp's budget counts from its own start: a budget spent by the first grasp
+    # leaves the others theirs
+    # (about 8 ms each here: 80 of them take longer than one budget of 0.1 s)
+    ok = robustness_batch([t_case] * 80, time_limit_s=0.1, threads=1)
+    assert all(r.holds for r in ok)
+    assert sum(r.stats.time_total_s for r in ok) > 0.1
+    out = robustness_batch([t_case, t_case], time_limit_s=1e-9, threads=2, errors="return")
+    assert all(isinstance(r, SolverError) for r in out)
+    assert "time limit of 1e-09 s per grasp" in str(out[1])
+    with pytest.raises(SolverError, match=r"grasps\[0\]: .*time limit of 1e-09 s"):
+        robustness_batch([t_case, t_case], time_limit_s=1e-9)
+
+
+def test_fallback_from_several_threads(monkeypatch):
+    """``CAGEGRASP_LP=highs``: every LP goes to HiGHS, from each thread's own fallback under
+    the GIL; the answers stay those of the compiled simplex."""
+    grasps = GRASPS[:7] + GRASPS[-1:]
+    want = [_answer(robustness(g)) for g in grasps]
+    monkeypatch.setenv("CAGEGRASP_LP", "highs")
+    batch = robustness_batch(grasps, threads=2)
+    for b, w in zip(batch, want, strict=True):
+        assert b.stats.lp_backend == "highs"
+        assert b.stats.lp_fallbacks > 0
+        got = _answer(b)
+        if w["holds"]:
+            assert got["min"] == pytest.approx(w["min"], rel=1e-6)
+        assert got["holds"] == w["holds"]
+
+
+def test_enumerate_and_empty():
+    grasps = [square_case(k).grasp for k in list(SQUARE_CASES)[:2]]
+    ref = robustness_batch(grasps, method="enumerate")
+    fast = robustness_batch(grasps)
+    for r, f in zip(ref, fast, strict=True):
+        assert r.method == "enumerate"
+        assert r.min == pytest.approx(f.min, rel=1e-6)
+    assert robustness_batch([]) == []
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"threads": 0}, r"threads: an integer >= 1, got 0"),
+        ({"threads": 1.5}, r"threads: an integer >= 1"),
+        ({"errors": "ignore"}, r"errors must be 'raise' or 'return'"),
+        ({"method": "slow"}, r"method must be one of fast, enumerate"),
+        ({"directions": ["paper"]}, r"directions: 1 given, one per grasp needs 2"),
+        ({"stop_below": [1.0, -1.0]}, r"stop_below: a number >= 0 N"),
+        ({"time_limit_s": 0}, r"time_limit_s must be a positive number"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    grasps = [square_case(k).grasp for k in list(SQUARE_CASES)[:2]]
+    with pytest.raises(InputError, match=match):
+        robustness_batch(grasps, **kwargs)
+
+
+def test_not_a_grasp():
+    with pytest.raises(InputError, match=r"grasps\[1\] must be a cagegrasp.quality.Grasp"):
+        robustness_batch([square_case("fig1a").grasp, "box"])
