@@ -16,6 +16,11 @@ Targets (2-core machine, issue 23, the compiled core): Table 1 <= 0.15 ms median
 2 ms, 15 ms, 0.1 s, 50 ms).  The profile splits a grasp's time into its LPs (the compiled
 simplex, or HiGHS on ``CAGEGRASP_LP=highs``) and the rest.
 
+Each group is also timed through :func:`~cagegrasp.quality.robustness_batch` (one call for the
+group's grasps: the Table 1 grasps 20 times, the T both ways 10 times, the random and pad grasps
+once each), by 1 and 2 threads: the wall time of the call per grasp, the throughput ``plan`` and
+``evaluate`` get, against the latency of one :func:`robustness` call above.
+
 Usage: ``python benchmarks/robustness_speed.py [--repeats N] [--out FILE]``
 """
 
@@ -30,7 +35,10 @@ import numpy as np
 from _common import RESULTS, machine, write_results
 
 from cagegrasp.planner.paper import SQUARE_CASES, square_case, t_case_3d
-from cagegrasp.quality import random_grasp, robustness
+from cagegrasp.quality import random_grasp, robustness, robustness_batch
+
+#: Threads of the batch figures: one, and this 2-core machine's two.
+BATCH_THREADS = (1, 2)
 
 TARGETS_S = {"table1": 0.00015, "random3d": 0.0015, "t3d": 0.005, "pads": 0.005}
 
@@ -84,6 +92,18 @@ def _row(name, grasp, method, repeats):
     }
 
 
+def _batch(grasps: list, threads: int, repeats: int) -> float:
+    """Wall time per grasp of ``robustness_batch(grasps, threads=threads)``, median of
+    ``repeats`` calls (the throughput of one process; the grasps' answers are those of
+    :func:`robustness`)."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        robustness_batch(grasps, "paper", threads=threads)
+        times.append((time.perf_counter() - t0) / len(grasps))
+    return statistics.median(times)
+
+
 def _through_evaluate(repeats: int) -> dict:
     """Table 1 as 140 specs (the 7 grasps x 20) on one ``cagegrasp evaluate --json -``: wall
     time per grasp after subtracting the command's start (an empty input), median of
@@ -131,11 +151,13 @@ def main() -> None:
         rows.append(dict(_row(key, g, "fast", args.repeats), group="table1"))
         rows.append(dict(_row(key, g, "enumerate", 1), group="table1"))
     rng = np.random.default_rng(args.seed)
+    random3d = []
     for i in range(args.random_3d):
         g = random_grasp(rng, 3, 3)
         while not robustness(g, "paper").holds:  # time grasps that hold: the real work
             g = random_grasp(rng, 3, 3)
         rows.append(dict(_row(f"random3d-{i}", g, "fast", args.repeats), group="random3d"))
+        random3d.append(g)
         if i < args.enumerate_3d:
             rows.append(dict(_row(f"random3d-{i}", g, "enumerate", 1), group="random3d"))
     for upright in (False, True):
@@ -143,8 +165,15 @@ def main() -> None:
         rows.append(
             dict(_row(case.key, case.grasp, "fast", max(1, args.repeats // 2)), group="t3d")
         )
-    for name, g in pad_grasps():
+    pads = pad_grasps()
+    for name, g in pads:
         rows.append(dict(_row(name, g, "fast", max(1, args.repeats // 5)), group="pads"))
+    grasps_of = {
+        "table1": [square_case(k).grasp for k in SQUARE_CASES] * 20,
+        "random3d": random3d,
+        "t3d": [t_case_3d(u).grasp for u in (False, True)] * 10,
+        "pads": [g for _, g in pads],
+    }
 
     summary = {}
     for group in ("table1", "random3d", "t3d", "pads"):
@@ -170,6 +199,11 @@ def main() -> None:
             if method == "fast":
                 entry["target_s"] = TARGETS_S[group]
                 entry["meets_target"] = med <= TARGETS_S[group]
+                # one call for the group's grasps, by 1 and by 2 threads: per grasp
+                reps = max(1, args.repeats // 5)
+                entry["batch_s"] = {
+                    str(t): _batch(grasps_of[group], t, reps) for t in BATCH_THREADS
+                }
             summary[f"{group}/{method}"] = entry
 
     print(
@@ -210,6 +244,14 @@ def main() -> None:
             f"  max {e['max_s'] * 1e3:9.2f} ms"
             f"  LPs {e['median_lp_force']:.0f}+{e['median_lp_kinematic']:.0f}{tgt}"
         )
+        if "batch_s" in e:
+            print(
+                f"{'':<20} robustness_batch, one call for the group's grasps, per grasp: "
+                + ", ".join(
+                    f"{t} thread{'s' if t != '1' else ''} {v * 1e3:.2f} ms"
+                    for t, v in e["batch_s"].items()
+                )
+            )
         if "median_lp_s" in e:
             print(
                 f"{'':<20} profile: LPs {e['median_lp_s'] * 1e3:.2f} ms "

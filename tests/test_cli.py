@@ -168,3 +168,56 @@ def test_paper_json_with_enumerate(capsys):
     assert main(["paper", "--json", "--method", "enumerate"]) == 0
     docs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
     assert len(docs) == 11 and docs[0]["case"] == "fig1a" and docs[0]["method"] == "enumerate"
+
+
+def test_evaluate_answers_a_pipe_spec_by_spec():
+    """A client that waits for each answer before it sends the next spec gets it: the specs
+    are batched by what has arrived, never held back for a fuller batch."""
+    import select
+
+    spec = json.dumps(json.load(open(EXAMPLE))) + "\n"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cagegrasp", "evaluate", "--json", "-", "--jobs", "2"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        answers = []
+        for _ in range(3):
+            proc.stdin.write(spec)
+            proc.stdin.flush()
+            ready, _, _ = select.select([proc.stdout], [], [], 60)
+            assert ready, "no answer to a spec while the pipe stays open"
+            answers.append(json.loads(proc.stdout.readline()))
+        proc.stdin.close()
+        assert proc.wait(timeout=60) == 0
+    finally:
+        proc.kill()
+    assert [a["spec"] for a in answers] == ["stdin line 1", "stdin line 2", "stdin line 3"]
+    assert len({a["min"] for a in answers}) == 1
+
+
+def test_evaluate_keeps_the_order_of_a_batch_with_errors(tmp_path):
+    """Good and bad specs in one batch: one line each, in the input's order, the same values
+    for every --jobs."""
+    good = json.dumps(json.load(open(EXAMPLE)))
+    lines = [good, "{not json", good, json.dumps({"fingers": []}), good]
+    outs = {}
+    for jobs in ("1", "2"):
+        proc = subprocess.run(
+            [sys.executable, "-m", "cagegrasp", "evaluate", "--json", "-", "--jobs", jobs],
+            input="\n".join(lines) + "\n",
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert proc.returncode == 2, proc.stderr
+        got = [json.loads(x) for x in proc.stdout.splitlines()]
+        assert [g["spec"] for g in got] == [f"stdin line {i}" for i in range(1, 6)]
+        assert ["error" in g for g in got] == [False, True, False, True, False]
+        for g in got:
+            g.pop("timings", None)
+        outs[jobs] = got
+    assert outs["1"] == outs["2"]

@@ -94,33 +94,113 @@ def read_specs(sources: Sequence[str]) -> Iterator[tuple[str, object]]:
             yield src, InputError(str(exc).removeprefix(f"{src}: "))
 
 
+#: Most specs evaluated in one call of the compiled core (``robustness_batch``): enough that
+#: the call's crossing and the threads' start are paid once per many specs, few enough that the
+#: first results of a long file are written soon (a batch of Table 1 specs takes ~10 ms).
+EVALUATE_BATCH = 64
+
+
+def _arrived(items: Iterator, most: int) -> Iterator[list]:
+    """``items`` in lists of what has arrived: each list waits for one item, then takes those
+    already read, up to ``most``.  A daemon thread reads ``items`` ahead, so that a pipe's
+    specs are evaluated as they come (one at a time when they come one at a time) and a file's
+    in batches; an error of reading is raised where it happened in the order."""
+    import queue
+    import threading
+
+    done = object()
+    box: queue.Queue = queue.Queue(maxsize=4 * most)
+
+    def read() -> None:
+        try:
+            for item in items:
+                box.put((True, item))
+        except BaseException as exc:  # handed over to the consumer, raised there
+            box.put((False, exc))
+        box.put((True, done))
+
+    threading.Thread(target=read, name="cagegrasp-evaluate-reader", daemon=True).start()
+    while True:
+        batch = []
+        ok, item = box.get()
+        while True:
+            if not ok:
+                if batch:
+                    yield batch
+                raise item
+            if item is done:
+                if batch:
+                    yield batch
+                return
+            batch.append(item)
+            if len(batch) >= most:
+                break
+            try:
+                ok, item = box.get_nowait()
+            except queue.Empty:
+                break
+        yield batch
+
+
 def cmd_evaluate(args) -> int:
-    from cagegrasp.quality import parse_directions, robustness
+    from cagegrasp.planner.workers import default_jobs
+    from cagegrasp.quality import parse_directions, robustness_batch
     from cagegrasp.quality.spec import parse_spec
 
+    threads = args.jobs or default_jobs()
     status = 0
-    for label, obj in read_specs(args.specs):
-        try:
-            if isinstance(obj, Exception):
-                raise obj
-            spec = parse_spec(obj)
-            dirs = spec.directions
-            if args.directions:
-                dirs = parse_directions(args.directions, spec.grasp.dimension)
-            result = robustness(spec.grasp, dirs, method=args.method, time_limit_s=args.time_limit)
-        except CagegraspError as exc:
-            _err(f"{PROG}: error: {label}: {exc}")
-            if args.json:
-                _json_line({"spec": label, "error": str(exc)})
-            status = max(status, exc.exit_code)
-            continue
+
+    def failed(label: str, exc: CagegraspError) -> None:
+        nonlocal status
+        _err(f"{PROG}: error: {label}: {exc}")
         if args.json:
-            out = {"spec": label, "name": spec.name}
-            out.update(result.to_dict())
-            _json_line(out)
-        else:
-            _out(format_result(label if spec.name is None else f"{label} ({spec.name})", result))
-            _out()
+            _json_line({"spec": label, "error": str(exc)})
+        status = max(status, exc.exit_code)
+
+    for batch in _arrived(read_specs(args.specs), EVALUATE_BATCH):
+        # each spec parsed in order; those that parse are evaluated together
+        parsed: list = []
+        for label, obj in batch:
+            try:
+                if isinstance(obj, Exception):
+                    raise obj
+                spec = parse_spec(obj)
+                dirs = spec.directions
+                if args.directions:
+                    dirs = parse_directions(args.directions, spec.grasp.dimension)
+                parsed.append((label, spec, dirs))
+            except CagegraspError as exc:
+                parsed.append((label, exc, None))
+        good = [(spec, dirs) for _, spec, dirs in parsed if dirs is not None]
+        results = iter(
+            robustness_batch(
+                [spec.grasp for spec, _ in good],
+                [dirs for _, dirs in good],
+                method=args.method,
+                time_limit_s=args.time_limit,
+                threads=threads,
+                errors="return",
+            )
+            if good
+            else []
+        )
+        for label, spec, dirs in parsed:
+            if dirs is None:
+                failed(label, spec)
+                continue
+            result = next(results)
+            if isinstance(result, CagegraspError):
+                failed(label, result)
+                continue
+            if args.json:
+                out = {"spec": label, "name": spec.name}
+                out.update(result.to_dict())
+                _json_line(out)
+            else:
+                _out(
+                    format_result(label if spec.name is None else f"{label} ({spec.name})", result)
+                )
+                _out()
     return status
 
 

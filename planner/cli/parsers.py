@@ -132,6 +132,12 @@ def _evaluate(sub) -> None:
         metavar="D",
         help="override the specs' directions: 'paper', 'uniform:N' or 'uniform:N:SEED'",
     )
+    ev.add_argument(
+        "--jobs",
+        type=_processes,
+        help="threads sharing the specs that have arrived (default: the CPUs, at most 8; the "
+        "output, in the order of the input, does not depend on it)",
+    )
     _time_limit(ev, "per spec")
 
 
