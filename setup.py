@@ -27,7 +27,7 @@ core = Pybind11Extension(
     include_dirs=["quality/cpp"],
     cxx_std=17,
     # -pthread: measure_batch shares a batch of grasps among std::threads
-    extra_compile_args=["-O2", "-pthread"],
+    extra_compile_args=["-O3", "-pthread"],
     extra_link_args=["-pthread"],
 )
 
