@@ -1,4 +1,5 @@
-"""The robustness measure of caging grasps (Makita & Makihara), pure numerics: numpy + HiGHS.
+"""The robustness measure of caging grasps (Makita & Makihara), pure numerics: numpy and HiGHS
+(scipy for the epsilon metric), with a compiled core.
 
 >>> from cagegrasp.quality import Contact, Finger, Grasp, robustness
 >>> bottom = Finger.prismatic([Contact([0, -1], [0, 1])], joint=[0, 1], tau_max=40)

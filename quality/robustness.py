@@ -398,24 +398,14 @@ def _result(
     bound = None
     if out["holds"]:
         back = _inverse_tour(order)
-        states = out["states"]
         values = out["values"].tolist()
         covered = out["covered"].tolist()
-        row = states.shape[1] * states.itemsize
-        packed = states.tobytes()
-        names: dict[bytes, str] = {}
         # per tour position: the first `reached` were evaluated (all but when pruned); the
         # last of a pruned loop has no gap check
         reached = len(values)
         if out["stopped"]:
             bound = float(values[reached - 1])
-        modes: list = []
-        for i in range(reached):
-            key = packed[i * row : (i + 1) * row]
-            name = names.get(key)
-            if name is None:
-                name = names[key] = _mode_name(tuple(states[i].tolist()), d)
-            modes.append(name)
+        modes: list = [_mode_name(tuple(row), d) for row in out["states"].tolist()]
         missing = len(order) - reached
         values += [None] * missing
         modes += [None] * missing
