@@ -26,8 +26,10 @@ core = Pybind11Extension(
     ],
     include_dirs=["quality/cpp"],
     cxx_std=17,
-    # -pthread: measure_batch shares a batch of grasps among std::threads
-    extra_compile_args=["-O3", "-pthread"],
+    # -pthread: measure_batch shares a batch of grasps among std::threads; -ffp-contract=off:
+    # no multiply-add is fused, so the AVX2 clones of the simplex's loops (simplex.hpp,
+    # CAGEGRASP_VECTORISED) give the bits of the baseline build
+    extra_compile_args=["-O3", "-pthread", "-ffp-contract=off"],
     extra_link_args=["-pthread"],
 )
 

@@ -286,6 +286,7 @@ void DenseLP::index_column(int j) {
   nz_count_[j] = count;
 }
 
+CAGEGRASP_VECTORISED
 void DenseLP::ftran_column(int j, double* out) const {
   // B^-1 [A -I]_j over the nonzeros of the column only: the columns of these LPs are sparse
   // (a logical one is -e_i).  Skipping a zero term leaves every sum as it was (up to the
@@ -307,6 +308,7 @@ void DenseLP::ftran_column(int j, double* out) const {
   }
 }
 
+CAGEGRASP_VECTORISED
 bool DenseLP::factor() {
   // With the basic columns ordered (structural S, then logicals) and the rows (those whose
   // logical is nonbasic, Rb, then the others, R), B = [[A_RbS, 0], [A_RS, -I]], so
@@ -407,6 +409,7 @@ double DenseLP::nonbasic_value(int j) const {
   }
 }
 
+CAGEGRASP_VECTORISED
 void DenseLP::compute_primal() {
   // [A -I] x = 0  =>  B x_B = -N x_N
   std::vector<double>& rhs = rhs_;
@@ -441,6 +444,7 @@ void DenseLP::compute_primal() {
   }
 }
 
+CAGEGRASP_VECTORISED
 void DenseLP::compute_duals(const std::vector<double>& cost) {
   // y^T = c_B^T B^-1, d_j = c_j - y^T a_j
   std::fill(y_.begin(), y_.end(), 0.0);
@@ -467,6 +471,7 @@ void DenseLP::compute_duals(const std::vector<double>& cost) {
   }
 }
 
+CAGEGRASP_VECTORISED
 void DenseLP::update_inverse(int r, const double* alpha) {
   const int m = m_;
   const double piv = alpha[r];
@@ -546,6 +551,7 @@ bool DenseLP::dual_feasible_or_flip() {
 
 // -- primal simplex --------------------------------------------------------------------------
 
+CAGEGRASP_VECTORISED
 LPStatus DenseLP::primal(bool phase1) {
   const int total = n_ + m_;
   const double dtol = options.dual_tol, pivtol = options.pivot_tol;
@@ -698,6 +704,7 @@ LPStatus DenseLP::primal(bool phase1) {
 
 // -- dual simplex ----------------------------------------------------------------------------
 
+CAGEGRASP_VECTORISED
 LPStatus DenseLP::dual() {
   const int total = n_ + m_;
   const double dtol = options.dual_tol, pivtol = options.pivot_tol;
@@ -847,6 +854,7 @@ bool DenseLP::dual_feasible_check() const {
   return true;
 }
 
+CAGEGRASP_VECTORISED
 bool DenseLP::inverse_accurate() const {
   double scale = 1.0;
   for (double v : x_) scale = std::max(scale, std::fabs(v));

@@ -43,6 +43,17 @@
 #include <string>
 #include <vector>
 
+// The simplex's dense loops (row updates of B^-1, y^T A, the pivot row) compiled twice, for
+// AVX2 and for the baseline x86-64 (SSE2), the one to run chosen when the module loads
+// (GCC's target_clones, an ifunc): a wheel runs anywhere and uses the wider vectors where the
+// CPU has them.  The two give the same bits: only elementwise loops are vectorised (no sum is
+// reassociated without -ffast-math), and no FMA is enabled (-ffp-contract=off in setup.py).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define CAGEGRASP_VECTORISED __attribute__((target_clones("avx2", "default")))
+#else
+#define CAGEGRASP_VECTORISED
+#endif
+
 namespace cagegrasp {
 
 enum class LPStatus : int { Optimal = 0, Infeasible = 1, Unbounded = 2, NotSolved = 3 };
