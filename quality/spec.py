@@ -72,6 +72,11 @@ class ParsedSpec:
     name: str | None = None
 
 
+#: Integers the fast path of :func:`_vector` converts itself: those of at most 53 bits, which
+#: float64 holds exactly (a larger one goes through ``float()`` and its range check).
+_EXACT_INT = 2**53
+
+
 def _number(value, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise SpecError(f"expected a number, got {_show(value)}", where)
@@ -89,6 +94,16 @@ def _vector(value, n: int, where: str) -> np.ndarray:
         raise SpecError(f"expected a list of {n} numbers, got {_show(value)}", where)
     if len(value) != n:
         raise SpecError(f"expected {n} numbers, got {len(value)}", where)
+    # what JSON gives: finite floats and ints, converted at once (the same float64 values as
+    # float() of each); anything else goes number by number, to name the bad one
+    for x in value:
+        if type(x) is float:
+            if not math.isfinite(x):
+                break
+        elif type(x) is not int or not -_EXACT_INT <= x <= _EXACT_INT:
+            break
+    else:
+        return np.array(value, dtype=float)
     return np.array([_number(x, f"{where}[{i}]") for i, x in enumerate(value)])
 
 

@@ -218,3 +218,39 @@ def test_short_normals_outside_specs():
     np.testing.assert_array_equal(Table([0, 0, 1e-300], 0.0).normal, [0, 0, 1])
     with pytest.raises(InputError, match="table normal: zero vector"):
         Table([0, 0, 0], 0.0)
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        [0.25, -0.5],
+        [1, 2],  # ints: converted at once
+        [2**53, -(2**53)],  # the largest ints float64 holds exactly
+        [2**53 + 1, 3],  # beyond them: float() of each, rounded as Python rounds it
+        [10**30, 0.5],
+    ],
+)
+def test_numbers_convert_as_float_does(value):
+    """The fast conversion of a vector of JSON numbers (the spec's own ``_vector``, which every
+    vector of a spec goes through) gives float() of each, bit for bit."""
+    from cagegrasp.quality.spec import _vector
+
+    got = _vector(value, 2, "com")
+    assert got.dtype == np.float64
+    assert got.tolist() == [float(x) for x in value]
+
+
+@pytest.mark.parametrize(
+    ("com", "message"),
+    [
+        ([True, 0.0], r"com\[0\]: expected a number, got True"),
+        ([0.0, 10**400], r"com\[1\]: number out of range"),
+        ([0.0, math.inf], r"com\[1\]: not finite: inf"),
+        ([0.0, "1"], r"com\[1\]: expected a number, got '1'"),
+    ],
+)
+def test_a_bad_number_in_a_vector_is_named(com, message):
+    spec = copy.deepcopy(GOOD)
+    spec["com"] = com
+    with pytest.raises(SpecError, match=message):
+        parse_spec(spec)
