@@ -116,8 +116,10 @@ def new_highs():
     changes (presolve would discard the warm basis), and because without it HiGHS tells an
     unbounded LP from an infeasible one directly.
     """
-    if _FREE:
+    try:  # (not "if _FREE: pop": the workers of robustness_batch call this from threads)
         return _FREE.pop()
+    except IndexError:
+        pass
     h = _HighsClass()
     h.setOptionValue("output_flag", False)
     h.setOptionValue("presolve", "off")

@@ -148,16 +148,22 @@ def robustness_batch(
     method : {"fast", "enumerate"}
         ``"enumerate"`` evaluates the grasps one after the other with the literal reference.
     time_limit_s : float or None
-        Each grasp's own wall-clock budget, s, counted from the start of its evaluation (a
-        grasp waiting for a worker spends none); ``None``: no limit.
-    stop_below : None, float, or sequence of G of those
+        Each grasp's own wall-clock budget, s, counted from the start of its run in the
+        compiled core (a grasp waiting for a worker spends none, and the Python that builds
+        its LPs, which :func:`robustness` counts, is not counted; an LP solved by the HiGHS
+        fallback waits for the GIL, which the other workers' fallbacks may hold);
+        ``None``: no limit.
+    stop_below : None, float, or sequence (or 1-D array) of G of those
         :func:`robustness`'s ``stop_below``, for every grasp or one per grasp.
     threads : int
-        Workers (``>= 1``; at most one per grasp are started).
+        Workers (``>= 1``; at most one per grasp are started; ``"enumerate"`` runs in this
+        thread).  A Ctrl-C (any signal whose Python handler raises) stops the batch within
+        about 50 ms plus the time its searches take to reach their next node, and is raised.
     errors : {"raise", "return"}
         A grasp whose measure fails (:class:`~cagegrasp.errors.SolverError`: the time limit,
-        the node limit, an LP nothing settled): ``"raise"`` raises the first such error once
-        all are done; ``"return"`` puts the error in that grasp's place in the list.
+        the node limit, an LP nothing settled): ``"raise"`` raises the first such error, in
+        the order of ``grasps``; ``"return"`` puts the error in that grasp's place in the
+        list.
 
     Returns
     -------
@@ -185,7 +191,11 @@ def robustness_batch(
         raise InputError(f"errors must be 'raise' or 'return', got {errors!r}")
     if method not in METHODS:
         raise InputError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if n == 0:
+        return []
     per_dirs = _per_grasp(directions, n, "directions", _is_direction_spec)
+    if isinstance(stop_below, np.ndarray) and stop_below.ndim == 1:
+        stop_below = stop_below.tolist()
     per_stop = _per_grasp(stop_below, n, "stop_below", lambda v: not isinstance(v, list | tuple))
     Deadline(time_limit_s)  # checks the value
     parsed: dict = {}
@@ -194,7 +204,7 @@ def robustness_batch(
         key = (id(spec), g.dimension)
         if key not in parsed:
             parsed[key] = parse_directions(spec, g.dimension)
-        dirs_of.append(parsed[key])
+        dirs_of.append(parsed[key].copy())  # each result its own array, as robustness gives
     stops = [_check_stop_below(v) for v in per_stop]
     if method == "enumerate":
         out: list = []
@@ -206,8 +216,6 @@ def robustness_batch(
                     raise SolverError(f"grasps[{i}]: {exc}") from None
                 out.append(exc)
         return out
-    if n == 0:
-        return []
     backend = default_backend()
     t_start = time.perf_counter()
     built = [_problem(g, dirs, stop) for g, dirs, stop in zip(grasps, dirs_of, stops, strict=True)]
@@ -256,7 +264,12 @@ def robustness_batch(
 
 def _is_direction_spec(v) -> bool:
     """A per-grasp item of ``robustness_batch``'s ``directions``: a string or a 2-D array."""
-    return isinstance(v, str) or np.ndim(v) == 2
+    if isinstance(v, str):
+        return True
+    try:
+        return np.ndim(v) == 2
+    except ValueError:  # ragged: not an array (parse_directions says what is wrong with it)
+        return False
 
 
 def _per_grasp(value, n: int, name: str, is_item) -> list:

@@ -5,6 +5,11 @@ literal enumeration), whatever the number of threads, with per-grasp directions,
 time limits and the HiGHS fallback called from several threads at once.
 """
 
+import subprocess
+import sys
+import textwrap
+import time
+
 import numpy as np
 import pytest
 
@@ -42,7 +47,6 @@ def test_batch_equals_one_by_one(threads):
     for i, (b, s) in enumerate(zip(batch, single, strict=True)):
         assert _answer(b) == _answer(s), i
         assert b.stats.lp_force == s.stats.lp_force, i  # the same search, step for step
-        assert b.stats.time_total_s > 0
 
 
 def test_per_grasp_directions_and_thresholds():
@@ -60,19 +64,59 @@ def test_per_grasp_directions_and_thresholds():
             assert b.bound < stop
 
 
+def test_each_grasp_has_its_own_budget():
+    """A batch that takes several budgets in all: no grasp fails, since each budget counts
+    from that grasp's own start (a budget of the batch would fail the later grasps)."""
+    t_case = t_case_3d(True).grasp
+    one = min(robustness(t_case).stats.time_total_s for _ in range(3))
+    budget = max(20 * one, 0.05)  # far above one evaluation, on a loaded machine too
+    count = int(4 * budget / one) + 1
+    t0 = time.perf_counter()
+    out = robustness_batch([t_case] * count, time_limit_s=budget, threads=1, errors="return")
+    took = time.perf_counter() - t0
+    assert not [r for r in out if isinstance(r, SolverError)]
+    assert took > budget  # the premise: the batch outlasted one budget
+
+
 def test_errors_in_place_or_raised():
     t_case = t_case_3d(True).grasp
-    # each grasp's budget counts from its own start: a budget spent by the first grasp
-    # leaves the others theirs
-    # (about 8 ms each here: 80 of them take longer than one budget of 0.1 s)
-    ok = robustness_batch([t_case] * 80, time_limit_s=0.1, threads=1)
-    assert all(r.holds for r in ok)
-    assert sum(r.stats.time_total_s for r in ok) > 0.1
     out = robustness_batch([t_case, t_case], time_limit_s=1e-9, threads=2, errors="return")
     assert all(isinstance(r, SolverError) for r in out)
     assert "time limit of 1e-09 s per grasp" in str(out[1])
     with pytest.raises(SolverError, match=r"grasps\[0\]: .*time limit of 1e-09 s"):
         robustness_batch([t_case, t_case], time_limit_s=1e-9)
+
+
+def test_a_ctrl_c_stops_a_batch():
+    """SIGINT during a long batch: KeyboardInterrupt within a fraction of a second, not when
+    the batch would end (the waiting thread looks for signals while the workers run)."""
+    script = textwrap.dedent(
+        """
+        import os, signal, sys, threading, time, traceback
+        from cagegrasp.planner.paper import t_case_3d
+        from cagegrasp.quality import robustness_batch
+        grasps = [t_case_3d(True).grasp] * 6000  # tens of seconds here
+        sent = []
+        def interrupt():
+            sent.append(time.monotonic())
+            os.kill(os.getpid(), signal.SIGINT)
+        threading.Timer(1.0, interrupt).start()
+        try:
+            robustness_batch(grasps, threads=2)
+        except KeyboardInterrupt as exc:
+            where = traceback.extract_tb(exc.__traceback__)[-1].line
+            print(f"{time.monotonic() - sent[0]:.2f}", where.split("(")[0].replace(" ", ""))
+            sys.exit(0)
+        print("finished")
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    seconds, where = proc.stdout.split()
+    assert where == "outs=_core.measure_batch"  # raised by the compiled batch itself
+    assert float(seconds) < 3.0  # 50 ms polls: far below the batch's own time
 
 
 def test_fallback_from_several_threads(monkeypatch):

@@ -158,19 +158,19 @@ def _many_contacts_3d(count):
 
 
 def test_a_long_evaluation_stops_at_its_time_limit(tmp_path):
-    """The paper's 3D T (8 contacts, about 7 ms in the compiled core) against a 0.002 s
-    budget (counted from the start of its run, after its spec is read)."""
+    """The paper's 3D T (8 contacts) over 3,000 directions (about 0.2 s in the compiled core)
+    against a 0.01 s budget (counted from the start of its run, after its spec is read)."""
     from cagegrasp.planner.paper import t_case_3d
     from cagegrasp.quality.spec import grasp_to_spec
 
     p = tmp_path / "t3d.json"
-    p.write_text(json.dumps(grasp_to_spec(t_case_3d(True).grasp)))
+    p.write_text(json.dumps(grasp_to_spec(t_case_3d(True).grasp, "uniform:3000:1")))
     t0 = time.monotonic()
-    proc = _run("evaluate", str(p), EXAMPLE, "--json", "--time-limit", "0.002")
+    proc = _run("evaluate", str(p), EXAMPLE, "--json", "--time-limit", "0.01")
     assert time.monotonic() - t0 < 30
     assert proc.returncode == 1
     lines = [json.loads(x) for x in proc.stdout.splitlines()]
-    assert "time limit of 0.002 s" in lines[0]["error"] and "--time-limit" in lines[0]["error"]
+    assert "time limit of 0.01 s" in lines[0]["error"] and "--time-limit" in lines[0]["error"]
     assert len(lines) == 2 and lines[1]["spec"] == EXAMPLE  # the next spec still gets its line
     assert "time limit" in proc.stderr.splitlines()[0]
 

@@ -228,6 +228,7 @@ def test_short_normals_outside_specs():
         [2**53, -(2**53)],  # the largest ints float64 holds exactly
         [2**53 + 1, 3],  # beyond them: float() of each, rounded as Python rounds it
         [10**30, 0.5],
+        [-0.0, 0],  # the sign of a zero kept
     ],
 )
 def test_numbers_convert_as_float_does(value):
@@ -237,7 +238,8 @@ def test_numbers_convert_as_float_does(value):
 
     got = _vector(value, 2, "com")
     assert got.dtype == np.float64
-    assert got.tolist() == [float(x) for x in value]
+    want = np.array([float(x) for x in value])
+    assert got.view(np.uint64).tolist() == want.view(np.uint64).tolist()  # bit for bit
 
 
 @pytest.mark.parametrize(

@@ -41,6 +41,23 @@ def _json_line(obj) -> None:
 
 
 # -- evaluate ---------------------------------------------------------------------------------
+def _fd_lines(fd: int) -> Iterator[bytes]:
+    """The lines of a file descriptor, read with ``os.read``: no lock of Python's buffered
+    reader is held while it waits, so a reader thread blocked here (evaluate's, which reads
+    ahead) cannot stop the interpreter from exiting."""
+    rest = b""
+    while True:
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            break
+        rest += chunk
+        *lines, rest = rest.split(b"\n")
+        for line in lines:
+            yield line + b"\n"
+    if rest:
+        yield rest
+
+
 def _stdin_lines() -> Iterator[tuple[int, str | Exception]]:
     stream = sys.stdin
     if stream is None:
@@ -48,6 +65,10 @@ def _stdin_lines() -> Iterator[tuple[int, str | Exception]]:
     binary = getattr(stream, "buffer", None)
     try:
         source = binary if binary is not None else stream
+        try:  # the real standard input, by its descriptor (nothing has read from it yet)
+            source = _fd_lines(source.fileno())
+        except (AttributeError, OSError, ValueError):  # a stream without one (io.StringIO)
+            pass
         for lineno, raw in enumerate(source, start=1):
             if isinstance(raw, bytes):
                 try:
@@ -121,7 +142,7 @@ def _arrived(items: Iterator, most: int) -> Iterator[list]:
 
     threading.Thread(target=read, name="cagegrasp-evaluate-reader", daemon=True).start()
     while True:
-        batch = []
+        batch: list = []
         ok, item = box.get()
         while True:
             if not ok:

@@ -138,7 +138,7 @@ def _evaluate(sub) -> None:
         help="threads sharing the specs that have arrived (default: the CPUs, at most 8; the "
         "output, in the order of the input, does not depend on it)",
     )
-    _time_limit(ev, "per spec")
+    _time_limit(ev, "per spec, from the start of its evaluation")
 
 
 def _time_limit(parser, what: str) -> None:

@@ -8,6 +8,9 @@
 #include <exception>
 #include <limits>
 #include <stdexcept>
+#include <condition_variable>
+#include <mutex>
+#include <system_error>
 #include <thread>
 #include <vector>
 #include <string>
@@ -27,6 +30,10 @@ std::vector<double> vec(const Array& a) { return std::vector<double>(a.data(), a
 void need(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("measure: " + what);
 }
+
+// How often the thread that waits for a batch looks for signals: a Ctrl-C stops a batch
+// within this, plus the time its searches take to reach their next node.
+constexpr std::chrono::milliseconds kSignalPoll{50};
 
 double steady_seconds() {
   using namespace std::chrono;
@@ -266,33 +273,72 @@ py::list measure_batch(const py::list& problems, const py::dict& settings, doubl
   std::vector<LPFallback> hooks;
   for (int w = 0; w < workers; ++w) hooks.push_back(python_fallback(fallbacks[w]));
   std::vector<Run> runs(n);
+  std::atomic<bool> cancel{false};
+  Common common = c;
+  common.ss.cancel = &cancel;
+  bool interrupted = false;
   {
     py::gil_scoped_release release;
     std::atomic<int> next{0};
-    std::atomic<bool> stop{false};
     std::vector<std::exception_ptr> errors(workers);
+    std::mutex mu;
+    std::condition_variable finished;
+    int running = 0;
     auto work = [&](int w) {
       try {
-        for (int i = next++; i < n && !stop; i = next++) {
+        for (int i = next++; i < n && !cancel; i = next++) {
           const double deadline = time_limit_s > 0 ? steady_seconds() + time_limit_s : 0.0;
-          runs[i] = run_problem(ps[i], c, hooks[w], deadline);
+          runs[i] = run_problem(ps[i], common, hooks[w], deadline);
         }
       } catch (...) {
         errors[w] = std::current_exception();
-        stop = true;
+        cancel = true;
       }
+      std::lock_guard<std::mutex> lock(mu);
+      --running;
+      finished.notify_one();
     };
-    if (workers == 1) {
-      work(0);
-    } else {
-      std::vector<std::thread> pool;
-      for (int w = 0; w < workers; ++w) pool.emplace_back(work, w);
-      for (auto& th : pool) th.join();
+    // the workers run the grasps; this thread waits for them and looks for signals (Ctrl-C)
+    // every kSignalPoll: Python runs its handlers only in the main thread, between bytecodes
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) {
+      try {
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          ++running;
+        }
+        pool.emplace_back(work, w);
+      } catch (const std::system_error&) {  // no more threads (a process limit): fewer workers
+        std::lock_guard<std::mutex> lock(mu);
+        --running;
+        break;
+      }
     }
+    if (pool.empty()) {
+      ++running;
+      work(0);  // not even one: the grasps in this thread, without the signal checks
+    }
+    {
+      std::unique_lock<std::mutex> lock(mu);
+      while (running > 0) {
+        if (finished.wait_for(lock, kSignalPoll, [&] { return running == 0; })) break;
+        if (interrupted) continue;  // once: the error stays set until the workers end
+        lock.unlock();
+        {
+          py::gil_scoped_acquire gil;
+          if (PyErr_CheckSignals() != 0) interrupted = true;
+        }
+        if (interrupted) cancel = true;  // the searches stop at their next node
+        lock.lock();
+      }
+    }
+    for (auto& th : pool) th.join();
     hooks.clear();  // the hooks drop their references under the GIL themselves
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
+    if (!interrupted)
+      for (auto& e : errors)
+        if (e) std::rethrow_exception(e);
   }
+  if (interrupted) throw py::error_already_set();  // KeyboardInterrupt, or a handler's error
   py::list out;
   for (int i = 0; i < n; ++i) {
     if (runs[i].failure != Failure::None) {

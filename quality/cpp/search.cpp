@@ -745,6 +745,7 @@ bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const std::vector<
 }
 
 void ModeSearch::check_deadline() const {
+  if (settings.cancel && settings.cancel->load(std::memory_order_relaxed)) throw DeadlineReached();
   if (settings.deadline > 0.0 && now_seconds() > settings.deadline) throw DeadlineReached();
 }
 

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <atomic>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -38,6 +39,9 @@ struct SearchSettings {
   int preferred = 8;                // _PREFERRED
   bool use_cuts = true;             // USE_CUTS
   double deadline = 0.0;            // steady-clock seconds; <= 0: none
+  // set by another thread to stop the search at its next node (a batch interrupted: the
+  // search then throws DeadlineReached, whose answer the caller drops); null: none
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // Thrown when the deadline passed (the caller raises its own time-limit error).

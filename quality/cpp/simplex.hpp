@@ -48,7 +48,8 @@
 // (GCC's target_clones, an ifunc): a wheel runs anywhere and uses the wider vectors where the
 // CPU has them.  The two give the same bits: only elementwise loops are vectorised (no sum is
 // reassociated without -ffast-math), and no FMA is enabled (-ffp-contract=off in setup.py).
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+// (glibc only: the ifunc the clones need; musl has none)
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__)
 #define CAGEGRASP_VECTORISED __attribute__((target_clones("avx2", "default")))
 #else
 #define CAGEGRASP_VECTORISED
