@@ -150,6 +150,19 @@ class GripperModel(HandSpec):
             ),
         ]
 
+    def pad_boxes(self, width: float) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """The two pads at opening ``width`` (m) as boxes, ``(name, centre, size)`` each, in
+        the gripper frame, m: ``pad_width`` (x) by ``pad_thickness`` (y) by ``pad_length``
+        (z), on the fingers' inner faces, centred on ``z = 0``.  Not collision bodies (the
+        pads are the contact); the table's safety margin (``plan --clearance``) reads their
+        corners."""
+        y = 0.5 * width + 0.5 * self.pad_thickness
+        size = np.array([self.pad_width, self.pad_thickness, self.pad_length])
+        return [
+            ("pad0", np.array([0.0, -y, 0.0]), size),
+            ("pad1", np.array([0.0, y, 0.0]), size.copy()),
+        ]
+
     def pad_grid(self, count: int = 7) -> np.ndarray:
         """Points of a pad face in its own ``(x, z)`` coordinates (m, centred on the pad),
         a ``count`` by ``count`` grid with the corners, shape (count^2, 2)."""

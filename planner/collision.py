@@ -18,12 +18,34 @@ collides penetrates the object away from the contact.  The table (when the scene
 tested exactly: no point of a body may lie below its plane (a sphere's or capsule's lowest
 point, a box's corners).  Planar objects are tested as their prism with the fingers in the
 plane ``z = 0``.
+
+The **safety margin** (``plan --clearance``, :data:`SAFETY_MARGIN_M` by default; not the
+shrink above) is the room a real arm's positioning error needs.  Checked after the tests
+above, on the hand's real (unshrunk) bodies; a placement that passes those but not this is
+rejected as ``"clearance"``:
+
+* the table: no part of the hand (the pads and fingertips too) comes within the margin of
+  it, at the grasp, and for the gripper open at the grasp and at the pre-grasp (the approach
+  is a straight move, along which heights change linearly: its two ends bound it);
+* the object: no part of the hand other than the contact surfaces comes within the margin of
+  it, by FCL collision of the bodies grown by the margin: the gripper's palm on every side
+  and its fingers on every side but the pad's (along the closing axis the closing itself
+  takes up a positioning error; the pads may touch), closed at the grasp and open at every
+  step of the approach; a free fingertip's body behind its tip sphere (the capsule from the
+  sphere's back; the tip is the contact).  A box grown by ``m`` on each face holds every
+  point within ``m`` of the box, and the corners' regions up to ``m sqrt 3``: conservative.
+
+URDF hands apply the same margin while their grasps are made
+(:class:`~cagegrasp.planner.hand_grasps.HandPlacer`).  With a margin of 0 nothing of this
+runs: the checks are those of before it, exactly.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from cagegrasp.checks import is_finite_number, short_repr
+from cagegrasp.errors import InputError
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.sampler import Candidate
@@ -33,8 +55,12 @@ from cagegrasp.quality.mechanics import cross3
 __all__ = [
     "CLEARANCE_FRACTION",
     "GRIPPER_REJECT_REASONS",
+    "MAX_SAFETY_MARGIN_M",
+    "SAFETY_MARGIN_M",
     "SPREAD_REJECT_REASONS",
     "CollisionChecker",
+    "check_safety_margin",
+    "gripper_lowest",
     "object_bvh",
     "reject_reasons",
 ]
@@ -42,6 +68,52 @@ __all__ = [
 #: Shrink of hand bodies, as a fraction of the object's size, so that the intended contact
 #: does not count as a collision (1e-3: 0.1 mm on a 10 cm object).
 CLEARANCE_FRACTION = 1e-3
+
+#: The default safety margin of a plan (``plan --clearance``), m: the least distance between
+#: every part of the hand and the table, and between every part other than the contact
+#: surfaces and the object, at the grasp, along the approach and at the pre-grasp (module
+#: docstring).  Why a margin: a real arm's positioning error at the hand is a few mm (after
+#: hand-eye calibration; the uncertainty model's object pose error,
+#: ``UNCERTAINTY["position_sigma_m"]``, is 2 mm), and without one fingertips were planned
+#: 0.017 mm above the table.  Why 2 mm and not 3 (measured on the built-ins box, cylinder,
+#: sphere, cup, torus, L and the duck with parallel, three, panda and allegro, 100 samples,
+#: README "Clearance"): at 2 mm every plan that found holding grasps still finds them, every
+#: top 10 that held still holds; at 3 mm the torus with ``three`` loses its only holding
+#: grasp (1 at 0, 2 at 2 mm, 0 at 3 mm) and the Allegro draws 2-6 times the placements it
+#: draws at 0 (the cylinder: 540 at 0, 2062 at 2 mm, 3355 at 3 mm with only 24 passing in
+#: the 120 s sampling budget), its links near the object outside the contact patches.
+SAFETY_MARGIN_M = 0.002
+
+#: Largest safety margin accepted, m: beyond it a margin is no longer a tolerance but a
+#: different hand (and no grasp of a hand-sized object passes).
+MAX_SAFETY_MARGIN_M = 0.05
+
+
+def check_safety_margin(value, where: str = "--clearance") -> float:
+    """The safety margin ``value`` (m; a number, or a string of one from the command line)
+    as a float, checked.
+
+    Raises
+    ------
+    InputError
+        Not a number, not finite, negative or above :data:`MAX_SAFETY_MARGIN_M` (one line
+        naming ``where``).
+    """
+    x = value
+    if isinstance(value, str):
+        try:
+            x = float(value)
+        except ValueError:
+            raise InputError(
+                f"{where}: expected a distance in m (0-{MAX_SAFETY_MARGIN_M:g}), got {value!r}"
+            ) from None
+    if not is_finite_number(x) or not 0 <= x <= MAX_SAFETY_MARGIN_M:
+        raise InputError(
+            f"{where}: expected a distance in m (0-{MAX_SAFETY_MARGIN_M:g}), got "
+            f"{short_repr(value)}"
+        )
+    return float(x)
+
 
 SPREAD_REJECT_REASONS = ("finger_penetrates_object", "fingers_collide", "below_table")
 GRIPPER_REJECT_REASONS = (
@@ -57,13 +129,18 @@ def _is_urdf(hand) -> bool:
     return getattr(hand, "kind", None) == "urdf"
 
 
-def reject_reasons(hand) -> tuple[str, ...]:
-    """The rejection reasons a hand's placements can have, in a fixed order."""
+def reject_reasons(hand, safety_margin: float = 0.0) -> tuple[str, ...]:
+    """The rejection reasons a hand's placements can have, in a fixed order; with a
+    ``safety_margin`` > 0 (m) ``"clearance"`` last (a plan without one has no such key)."""
     if _is_urdf(hand):
         from cagegrasp.planner.hand_grasps import HAND_REJECT_REASONS
 
-        return HAND_REJECT_REASONS
-    return GRIPPER_REJECT_REASONS if isinstance(hand, GripperModel) else SPREAD_REJECT_REASONS
+        reasons: tuple[str, ...] = HAND_REJECT_REASONS
+    elif isinstance(hand, GripperModel):
+        reasons = GRIPPER_REJECT_REASONS
+    else:
+        reasons = SPREAD_REJECT_REASONS
+    return (*reasons, "clearance") if safety_margin > 0 else reasons
 
 
 def object_bvh(obj: ObjectModel):
@@ -114,6 +191,9 @@ class CollisionChecker:
     clearance : float, optional
         Shrink of the hand's bodies, m; default :data:`CLEARANCE_FRACTION` of the object's
         size.
+    safety_margin : float, optional
+        The safety margin (``plan --clearance``), m, default 0 (none: the checks of before
+        it): see the module docstring.  Rejections by it are ``"clearance"``.
     """
 
     def __init__(
@@ -122,6 +202,7 @@ class CollisionChecker:
         hand,
         table: Table | None = None,
         clearance: float | None = None,
+        safety_margin: float = 0.0,
     ):
         import fcl
 
@@ -132,6 +213,8 @@ class CollisionChecker:
         #: the object's FCL model (BVH of its mesh, COM frame)
         self.object = object_bvh(obj)
         self.clearance = CLEARANCE_FRACTION * obj.size if clearance is None else float(clearance)
+        #: the safety margin, m (0: none)
+        self.safety_margin = check_safety_margin(safety_margin, "safety margin")
 
     # -- bodies -------------------------------------------------------------------------------
     def _hit(self, a, b) -> bool:
@@ -254,7 +337,38 @@ class CollisionChecker:
             )
             if self._below_table(low):
                 return "below_table"
+        if self.safety_margin > 0 and self._spread_within_margin(segments):
+            return "clearance"
         return None
+
+    def _spread_within_margin(self, segments: np.ndarray) -> bool:
+        """Whether free fingertips (tip centres and body ends ``segments``, shape (N, 2, 3))
+        come within the safety margin: any tip or body of the table, or any body behind its
+        tip of the object (the real bodies, not shrunk)."""
+        h, m = self.hand, self.safety_margin
+        has_body = h.body_length > 0 and h.body_radius > 0
+        if self.table is not None:
+            tips = self.table.heights(segments[:, 0])
+            low = float(tips.min()) - h.tip_radius
+            if has_body:
+                ends = np.minimum(tips, self.table.heights(segments[:, 1]))
+                low = min(low, float(ends.min()) - h.body_radius)
+            if low < m:
+                return True
+        behind = h.body_length - h.tip_radius  # the body from the tip sphere's back
+        if not has_body or behind <= 0:
+            return False
+        fcl = self._fcl
+        for centre, end in segments:
+            axis = (centre - end) / h.body_length  # from the body's end towards the tip
+            start = centre - h.tip_radius * axis
+            body = fcl.CollisionObject(
+                fcl.Capsule(h.body_radius + m, behind),
+                fcl.Transform(rotation_z_to(axis), 0.5 * (start + end)),
+            )
+            if self._hit(body, self.object):
+                return True
+        return False
 
     def _boxes_below_table(self, boxes) -> bool:
         if self.table is None:
@@ -272,10 +386,71 @@ class CollisionChecker:
         # gripper part (nothing thicker can pass between two steps unseen)
         step = min(g.finger_thickness, g.finger_width, g.palm_depth)
         count = max(1, int(np.ceil(g.pregrasp / step)))
-        for back in np.linspace(0.0, g.pregrasp, count + 1):
+        backs = np.linspace(0.0, g.pregrasp, count + 1)
+        for back in backs:
             boxes = self.gripper_boxes(cand, g.stroke, back)
             if self._boxes_below_table(boxes):
                 return "below_table"
             if any(self._hit(b, self.object) for b, _ in boxes):
                 return "approach_blocked"
+        if self.safety_margin > 0 and self._gripper_within_margin(cand, backs):
+            return "clearance"
         return None
+
+    def grown_gripper_boxes(self, cand: Candidate, width: float, back: float = 0.0) -> list:
+        """The gripper's bodies grown by the safety margin, FCL objects: the palm by the
+        margin on every side, each finger on every side but its inner (pad) face, at opening
+        ``width``, backed off ``back`` (m) along the approach."""
+        fcl = self._fcl
+        m = self.safety_margin
+        pose = cand.pose
+        assert pose is not None  # a gripper's candidates have their pose
+        rot, tcp = pose[:3, :3], pose[:3, 3] - back * pose[:3, 2]
+        out = []
+        for name, centre, size in self.hand.boxes(width):
+            grow = np.array([2 * m, 2 * m, 2 * m])
+            c = centre.copy()
+            if name != "palm":  # a finger: not towards its pad, which may touch
+                grow[1] = m
+                c[1] += 0.5 * m * np.sign(centre[1])  # outwards
+            body = fcl.Box(*(size + grow))
+            out.append(fcl.CollisionObject(body, fcl.Transform(rot, tcp + rot @ c)))
+        return out
+
+    def _gripper_within_margin(self, cand: Candidate, backs: np.ndarray) -> bool:
+        """Whether the gripper comes within the safety margin: any part (the pads too) of the
+        table closed at the grasp, open there or open at the pre-grasp; the palm or a finger
+        (but for its pad face) of the object closed at the grasp or open at any of the
+        approach's steps ``backs`` (m behind the grasp)."""
+        g, m = self.hand, self.safety_margin
+        width = _opening(cand)
+        pose = cand.pose
+        assert pose is not None  # a gripper's candidates have their pose
+        if self.table is not None:
+            for w, back in ((width, 0.0), (g.stroke, 0.0), (g.stroke, g.pregrasp)):
+                if gripper_lowest(g, pose, w, self.table, back, pads=True) < m:
+                    return True
+        if any(self._hit(b, self.object) for b in self.grown_gripper_boxes(cand, width)):
+            return True
+        for back in backs:
+            grown = self.grown_gripper_boxes(cand, g.stroke, back)
+            if any(self._hit(b, self.object) for b in grown):
+                return True
+        return False
+
+
+def gripper_lowest(
+    gripper: GripperModel,
+    pose: np.ndarray,
+    width: float,
+    table: Table,
+    back: float = 0.0,
+    pads: bool = False,
+) -> float:
+    """Height of the gripper's lowest point above the table, m: its palm and fingers (and,
+    with ``pads``, its pads) at opening ``width``, at ``pose`` (4x4, COM frame) backed off
+    ``back`` (m) along the approach."""
+    rot, tcp = pose[:3, :3], pose[:3, 3] - back * pose[:3, 2]
+    parts = gripper.boxes(width) + (gripper.pad_boxes(width) if pads else [])
+    corners = [box_corners(rot, tcp + rot @ c, size) for _, c, size in parts]
+    return float(table.heights(np.vstack(corners)).min())

@@ -52,6 +52,11 @@ REJECTION_ADVICE = {
         "--units) or try more --rolls"
     ),
     "hand_penetrates_object": "the hand starts inside the object: a larger --pregrasp",
+    "clearance": (
+        "the hand would come within --clearance of the table (or, but for its pads, of the "
+        "object): another --pose, more --rolls, or a smaller --clearance if the arm is that "
+        "precise"
+    ),
 }
 
 

@@ -57,7 +57,8 @@ __all__ = [
 #: so a document rebuilds its object in the recorded unit) and ``failures``.  ``pruned`` (the
 #: count of grasps whose evaluation stopped below the top, issue 23) came within version 3:
 #: no reader needs it, and documents without it still read.  So did a grasp's ``simulation``
-#: (written by ``simulate -o``, issue 25).
+#: (written by ``simulate -o``, issue 25), and ``clearance_m`` (``plan --clearance``, issue 26:
+#: absent in a plan without the margin, as every document before it).
 SCHEMA = "cagegrasp.grasps/3"
 
 _GRASP_KEYS = (
@@ -114,6 +115,7 @@ def plan_document(result) -> dict:
         "epsilon_torque_length_m": result.epsilon_length,
         **({"uncertainty": dict(s.uncertainty)} if s.uncertainty is not None else {}),
         **({"normals": s.normals} if s.normals != "facet" else {}),
+        **({"clearance_m": s.safety_margin_m} if s.safety_margin_m > 0 else {}),
         "warnings": list(result.warnings),
         "grasps": [grasp_entry(result.obj, result.hand, pg, s.directions) for pg in result.top],
     }

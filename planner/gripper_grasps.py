@@ -23,7 +23,7 @@ import numpy as np
 
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
-from cagegrasp.planner.collision import box_corners
+from cagegrasp.planner.collision import box_corners, gripper_lowest
 from cagegrasp.planner.raycast import contact_surface
 from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
 from cagegrasp.planner.scene import Table
@@ -127,15 +127,26 @@ def palm_cannot_clear(gripper: GripperModel, tcp, rot, table: Table) -> bool:
     return low + rise < 0
 
 
-def lifted_closure(obj, gripper, tcp, rot, table: Table | None, normals: str = "facet"):
+def lifted_closure(
+    obj, gripper, tcp, rot, table: Table | None, normals: str = "facet", margin: float = 0.0
+):
     """:func:`close_gripper`, and when a table is in the way of a downward approach, again
     with the gripper backed off along ``-z`` just enough to clear it (by at most half the pad
     length, so the contact stays on the pad): the grasp a gripper makes as deep as the table
-    lets it."""
+    lets it.  With a safety ``margin`` (m, ``plan --clearance``) > 0 the table is in the way
+    when any part, the pads too, closed or open at the grasp, is within the margin of it."""
     cand = close_gripper(obj, gripper, tcp, rot, normals)
     if table is None or isinstance(cand, Closure):
         return cand
-    low = _lowest(gripper, cand, table)
+    if margin > 0:
+        assert cand.pose is not None and cand.width is not None  # a gripper's candidate
+        low = min(
+            gripper_lowest(gripper, cand.pose, w, table, pads=True)
+            for w in (cand.width, gripper.stroke)
+        )
+        low -= margin
+    else:
+        low = _lowest(gripper, cand, table)
     down = -float(rot[:, 2] @ table.normal)
     if low >= 0 or down < 0.1:
         return cand
@@ -290,11 +301,13 @@ def gripper_stream(
     rolls: int,
     table: Table | None = None,
     normals: str = "facet",
+    margin: float = 0.0,
 ) -> Iterator[Candidate | Closure]:
     """Endless candidate grasps (or the reason a drawn pose gives none), ``rolls`` per
     antipodal pair spread evenly about the closing axis; all randomness from ``rng``.  With a
     table the first roll is the one approaching most from above (:func:`top_down_angle`),
-    without one it is at a random angle."""
+    without one it is at a random angle; ``margin``: the safety margin (m) the gripper is
+    lifted to clear the table by (:func:`lifted_closure`)."""
     if obj.dimension != 3:
         from cagegrasp.errors import InputError
 
@@ -325,7 +338,7 @@ def gripper_stream(
                     if table is not None and palm_cannot_clear(gripper, tcp, rot, table):
                         yield Closure("below_table")
                         continue
-                    closed = lifted_closure(obj, gripper, tcp, rot, table, normals)
+                    closed = lifted_closure(obj, gripper, tcp, rot, table, normals, margin)
                 except Exception as exc:  # one candidate's bug must not end the plan
                     closed = Closure.failure(exc)
                 yield closed

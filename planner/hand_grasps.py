@@ -29,6 +29,16 @@ For each sampled surface point ``p`` (inward normal ``n``) and roll ``psi``:
    different fingers must not collide.  A finger stopped by the table touches the table, not
    the object.  Palm contacts are a body without joints (its contacts cannot move: eq. 2
    with ``L = 0``), listed last as finger ``"palm"``.
+6. **Safety margin** (``plan --clearance``, ``safety_margin`` m, 0: none and none of this).
+   The table counts as raised by the margin: the approach stops :attr:`HandPlacer.table_margin`
+   above that and the fingers close onto it, so no link comes within the margin of the real
+   table; then ``"clearance"`` rejects a grasp with a link within the margin of the table at
+   the grasp or at the pre-grasp (the open hand, backed off ``pregrasp``: the approach between
+   them is a straight move, along which heights change linearly), or a link other than the
+   contact links (those with a contact of the grasp: the hand's pads) within the margin of the
+   object at the grasp, at the pre-grasp, or along the approach in the pre-shape (by
+   conservative advancement: each step no longer than the links' distance beyond the margin,
+   at least :data:`APPROACH_STEP_FRACTION` of the margin).
 
 Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of the palm frame.
 """
@@ -51,6 +61,7 @@ from cagegrasp.planner.scene import Table
 from cagegrasp.planner.transforms import rotation_about, rotation_onto
 
 __all__ = [
+    "APPROACH_STEP_FRACTION",
     "HAND_REJECT_REASONS",
     "PATCH_POINTS",
     "TOUCH_FRACTION",
@@ -78,6 +89,12 @@ PATCH_POINTS = 4
 
 #: Surface points drawn at once.
 BATCH = 64
+
+#: The shortest step of the approach's safety-margin check, as a fraction of the margin:
+#: conservative advancement towards the margin itself would never end where a link runs
+#: along the object at the margin, so steps are at least this (between two steps a link's
+#: distance can dip below the larger of the two by half a step: 5 % of the margin).
+APPROACH_STEP_FRACTION = 0.1
 
 HAND_REJECT_REASONS = (
     "approach_blocked",
@@ -207,12 +224,22 @@ class HandPlacer:
         3D.
     hand : UrdfHandModel
     table : Table, optional
+    safety_margin : float, optional
+        The safety margin (``plan --clearance``), m; 0 (the default): none (module docstring,
+        step 6).
     """
 
-    def __init__(self, obj: ObjectModel, hand: UrdfHandModel, table: Table | None = None):
+    def __init__(
+        self,
+        obj: ObjectModel,
+        hand: UrdfHandModel,
+        table: Table | None = None,
+        safety_margin: float = 0.0,
+    ):
         import fcl
 
         from cagegrasp.errors import InputError
+        from cagegrasp.planner.collision import check_safety_margin
 
         if obj.dimension != 3:
             raise InputError("URDF hands apply to 3D objects (use --hand three for planar ones)")
@@ -235,6 +262,8 @@ class HandPlacer:
         #: the approach stops this far above the table (m), so that a finger the closing
         #: lifts off it is not taken for one the table stops
         self.table_margin = max(hand.compliance, 10 * self.touch)
+        #: the safety margin, m (0: none): the table counts as raised by it
+        self.safety_margin = check_safety_margin(safety_margin, "safety margin")
         # bounding spheres of the geometries (their own frames) and of the object's AABB,
         # for cheap lower bounds of the clearance
         self._centre_local = [
@@ -271,18 +300,19 @@ class HandPlacer:
             > 0
         )
 
-    def _distance(self, k: int, bound: bool = False) -> float:
+    def _distance(self, k: int, bound: bool = False, floor: float = 0.0) -> float:
         """FCL distance of geometry ``k`` (placed by the last :meth:`_place`) to the object
         (< 0 when they collide), m.  With ``bound``, a lower bound where that is cheaper and
-        still above the touch tolerance: the distance of the geometry's bounding sphere from
-        the object's bounding box (conservative advancement only needs a lower bound)."""
+        still above the touch tolerance (and above ``floor``, m): the distance of the
+        geometry's bounding sphere from the object's bounding box (conservative advancement
+        only needs a lower bound)."""
         fcl = self._fcl
         if bound:
             m = self._poses[k]
             c = m[:3, :3] @ self._centre_local[k] + m[:3, 3]
             gap = np.maximum(np.maximum(self._obj_lo - c, c - self._obj_hi), 0.0)
             lower = float(np.linalg.norm(gap)) - self._radius[k]
-            if lower > 2 * self.touch:
+            if lower > max(2 * self.touch, floor):
                 return lower
         if self._hits(k):
             return -1.0
@@ -331,7 +361,7 @@ class HandPlacer:
         penetrates)."""
         d = self._distance(k, bound=True)
         if self.table is not None:
-            d = min(d, self._lowest(poses, (k,)))
+            d = min(d, self._lowest(poses, (k,)) - self.safety_margin)
         return d
 
     def _moved_by(self, finger: int, active: np.ndarray) -> list[int]:
@@ -349,11 +379,13 @@ class HandPlacer:
         """The guarded approach along the palm pose's approach axis, by conservative
         advancement: from the pre-grasp pose, the open hand moves by its clearance (less the
         touch tolerance) at a time, so that no link ever penetrates, until it reaches
-        ``pose``, touches the object, or comes within :attr:`table_margin` of the table."""
+        ``pose``, touches the object, or comes within :attr:`table_margin` of the table (with
+        a safety margin: of the table raised by it; a start within it is ``"clearance"``)."""
         kin, hand = self.kin, self.hand
         a = pose[:3, :3] @ np.asarray(hand.approach, dtype=float)
         every = range(len(kin.geometries))
         margin = self.table_margin
+        safety = self.safety_margin
         back = hand.pregrasp
         for it in range(MAX_ADVANCES):
             p = pose.copy()
@@ -362,6 +394,9 @@ class HandPlacer:
             d_tab = math.inf if self.table is None else self._lowest(poses, every)
             if it == 0 and d_tab < 0:
                 return Closure("below_table")
+            if it == 0 and d_tab < safety:
+                return Closure("clearance")
+            d_tab -= safety
             d_obj = min(self._distance(k, bound=True) for k in every)
             if it == 0 and d_obj < 0:
                 return Closure("approach_blocked")
@@ -556,6 +591,12 @@ class HandPlacer:
                         > 0
                     ):
                         return Closure("fingers_collide")
+        if self.safety_margin > 0:
+            pad_links = {kin.geometries[k].link for i in touching for k, _, _ in patches[i]}
+            others = [k for k in every if kin.geometries[k].link not in pad_links]
+            if self._within_margin(pose, q, others):
+                return Closure("clearance")
+            poses = self._place(pose, q)  # as before the check, for what follows
         rot = pose[:3, :3]
         inv = np.linalg.inv(pose)
         kin.placements(q)  # the kinematic data at q, for the Jacobians
@@ -603,6 +644,41 @@ class HandPlacer:
             contact_geometries=tuple(geoms),
             jacobians=tuple(jacs),
         )
+
+    def _within_margin(self, pose: np.ndarray, q: np.ndarray, others: list[int]) -> bool:
+        """Whether the hand at palm ``pose`` and configuration ``q`` comes within the safety
+        margin (module docstring, step 6): any link of the table at the grasp or at the
+        pre-grasp, or any of the geometries ``others`` (not of a contact link) of the object
+        at the grasp, or in the pre-shape at the pre-grasp and along the approach to
+        ``pose``."""
+        kin, hand = self.kin, self.hand
+        m = self.safety_margin
+        every = range(len(kin.geometries))
+        a = pose[:3, :3] @ np.asarray(hand.approach, dtype=float)
+        pre = pose.copy()
+        pre[:3, 3] -= hand.pregrasp * a
+        if self.table is not None:
+            for p, qq in ((pose, q), (pre, kin.q_preshape)):
+                if self._lowest(self._place(p, qq), every) < m:
+                    return True
+        if not others:
+            return False
+        self._place(pose, q, others)
+        if min(self._distance(k, True, m) for k in others) < m:
+            return True
+        # the approach in the pre-shape, from the pre-grasp to the grasp
+        step_min = APPROACH_STEP_FRACTION * m
+        back = hand.pregrasp
+        while True:
+            p = pose.copy()
+            p[:3, 3] -= back * a
+            self._place(p, kin.q_preshape, others)
+            d = min(self._distance(k, True, m) for k in others)
+            if d < m:
+                return True
+            if back <= 0:
+                return False
+            back = max(0.0, back - max(d - m, step_min))
 
     def bodies(self, cand: HandCandidate, clearance: float = 0.0) -> list:
         """The hand's FCL bodies (every link) at the grasp, COM frame (new objects); the
@@ -663,13 +739,16 @@ def hand_stream(
     placer: HandPlacer | None = None,
     jobs: int = 1,
     deadline: float | None = None,
+    safety_margin: float = 0.0,
 ) -> Iterator[HandCandidate | Closure]:
     """Endless grasps of a URDF hand (or the reason a drawn palm pose gives none), one per
     pose of :func:`palm_poses`, in that order.  With ``jobs > 1`` the poses are closed in
     worker processes, in rounds growing to :data:`ROUND_PER_JOB` per worker (the parent draws
     them, so the stream is the same whatever ``jobs``).  With ``jobs > 1`` and a ``deadline``
-    (``time.perf_counter()`` seconds) the stream ends before a round that would start past it."""
-    placer = placer or HandPlacer(obj, hand, table)
+    (``time.perf_counter()`` seconds) the stream ends before a round that would start past it.
+    ``safety_margin``: of the placer made here (m, :class:`HandPlacer`); a given ``placer``
+    has its own."""
+    placer = placer or HandPlacer(obj, hand, table, safety_margin)
     poses = palm_poses(obj, hand, rng, rolls)
     if jobs <= 1 or not _can_fork():
         for pose in poses:

@@ -28,7 +28,12 @@ from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.normals import NORMALS
 from cagegrasp.objects.urdf_hand import UrdfHandModel
 from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
-from cagegrasp.planner.collision import CollisionChecker, reject_reasons
+from cagegrasp.planner.collision import (
+    SAFETY_MARGIN_M,
+    CollisionChecker,
+    check_safety_margin,
+    reject_reasons,
+)
 from cagegrasp.planner.diagnosis import diagnose
 from cagegrasp.planner.gripper_grasps import Closure, gripper_stream
 from cagegrasp.planner.hand_grasps import HandCandidate, hand_stream
@@ -111,6 +116,9 @@ class PlanSettings:
     normals : str
         The contacts' normals: ``"facet"`` or ``"surface"``
         (:data:`~cagegrasp.objects.normals.NORMALS`).
+    safety_margin_m : float
+        The safety margin between the hand and the table and object (``plan --clearance``;
+        :mod:`cagegrasp.planner.collision`), m; 0: none.
     """
 
     samples: int
@@ -124,6 +132,7 @@ class PlanSettings:
     sample_time_s: float | None = DEFAULT_SAMPLE_TIME_S
     uncertainty: dict | None = None
     normals: str = "facet"
+    safety_margin_m: float = 0.0
 
 
 @dataclass
@@ -463,15 +472,18 @@ def _stream(
     jobs: int = 1,
     deadline=None,
     normals: str = "facet",
+    margin: float = 0.0,
 ):
     if isinstance(hand, UrdfHandModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
-        return hand_stream(obj, hand, rng, rolls, scene.table, jobs=jobs, deadline=deadline)
+        return hand_stream(
+            obj, hand, rng, rolls, scene.table, jobs=jobs, deadline=deadline, safety_margin=margin
+        )
     if isinstance(hand, GripperModel):
         if points is not None:
             raise InputError("--midpoints applies to free fingertips (--hand three|four)")
-        return gripper_stream(obj, hand, rng, rolls, scene.table, normals)
+        return gripper_stream(obj, hand, rng, rolls, scene.table, normals, margin)
     if points is not None:
         return given_points_stream(hand.fingers, points)
     return spread_stream(obj, hand.fingers, rng)
@@ -497,6 +509,7 @@ def plan(
     exhaustive: bool = False,
     uncertainty: dict | None = None,
     normals: str = "facet",
+    safety_margin_m: float = SAFETY_MARGIN_M,
 ) -> PlanResult:
     """Plan grasps of ``obj`` with ``hand``.
 
@@ -564,6 +577,13 @@ def plan(
         The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`): ``"facet"``
         (each contact's face's) or ``"surface"`` (the smooth surface's,
         :mod:`cagegrasp.objects.normals`; the parallel gripper only).
+    safety_margin_m : float
+        The safety margin (``plan --clearance``), m, default
+        :data:`~cagegrasp.planner.collision.SAFETY_MARGIN_M`: no part of the hand within it of
+        the table, no part but the contact surfaces within it of the object, at the grasp,
+        along the approach and at the pre-grasp (:mod:`cagegrasp.planner.collision`); the
+        placements it rejects are counted as ``"clearance"``.  0: none (the checks of before
+        it, exactly).
 
     Returns
     -------
@@ -593,6 +613,7 @@ def plan(
             "benchmark suite for larger studies)"
         )
     dirs = parse_directions(directions, d)  # validate before any work
+    margin = check_safety_margin(safety_margin_m)
     if normals not in NORMALS:
         raise InputError(f"--normals: one of {', '.join(NORMALS)}, got {normals!r}")
     if normals != "facet" and not isinstance(hand, GripperModel):
@@ -618,16 +639,17 @@ def plan(
         None if sample_time_s is None else float(sample_time_s),
         uncertainty,
         normals,
+        margin,
     )
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     deadline = math.inf if sample_time_s is None else t0 + sample_time_s
-    stream = _stream(obj, hand, rng, points, rolls, scene, jobs, deadline, normals)
+    stream = _stream(obj, hand, rng, points, rolls, scene, jobs, deadline, normals, margin)
     # a URDF hand closing in workers makes its poses in rounds: the stream ends itself at the
     # deadline (between rounds), so that a round made is not thrown away
     rounds = isinstance(hand, UrdfHandModel) and jobs > 1
-    checker = CollisionChecker(obj, hand, table=scene.table)
-    rejected = dict.fromkeys(reject_reasons(hand), 0)
+    checker = CollisionChecker(obj, hand, table=scene.table, safety_margin=margin)
+    rejected = dict.fromkeys(reject_reasons(hand, margin), 0)
     # (candidate index, placement, its grasp: built here, or None when a worker builds it,
     # or the one-line error of building it)
     kept: list[tuple[int, Candidate, Grasp | str | None]] = []
@@ -743,9 +765,9 @@ def plan(
     t4 = time.perf_counter()
     if uncertainty is not None:
         # the job of evaluate_perturbed: (obj, hand, table, POSE, friction, gravity,
-        # directions, time limit, seed, INDEX, settings, normals)
+        # directions, time limit, seed, INDEX, settings, normals, safety margin)
         context = (obj, hand, scene.table, friction, gravity, dirs, time_limit_s, seed)
-        ranked = _robust_ranking(ranked, context, uncertainty, normals, jobs, progress)
+        ranked = _robust_ranking(ranked, context, uncertainty, normals, jobs, progress, margin)
     t5 = time.perf_counter()
     result = PlanResult(
         obj=obj,
@@ -772,14 +794,22 @@ def plan(
 
 
 def _robust_ranking(
-    ranked: list[PlannedGrasp], context: tuple, u: dict, normals: str, jobs: int, progress
+    ranked: list[PlannedGrasp],
+    context: tuple,
+    u: dict,
+    normals: str,
+    jobs: int,
+    progress,
+    margin: float = 0.0,
 ) -> list[PlannedGrasp]:
     """Every evaluated candidate under uncertainty (:func:`~cagegrasp.planner.uncertainty.
     evaluate_perturbed`, in ``jobs`` processes), then ranked by ``min_q``, ``p_hold`` and the
     nominal rank; :attr:`PlannedGrasp.nominal_rank` keeps the nominal one."""
     todo = [pg for pg in ranked if pg.result is not None]
     head, rest = context[:3], context[3:]  # (obj, hand, table), (friction, ..., seed)
-    jobs_in = [(*head, pg.candidate.pose, *rest, pg.candidate_index, u, normals) for pg in todo]
+    jobs_in = [
+        (*head, pg.candidate.pose, *rest, pg.candidate_index, u, normals, margin) for pg in todo
+    ]
     told = None
     if progress is not None:
 

@@ -17,7 +17,8 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    to its planned pose (and a table, which the displacement maps onto itself, stays);
 2. **re-close**: the gripper, open at that pose, closes again onto the object (the pads
    touch where they now meet it: :func:`~cagegrasp.planner.gripper_grasps.close_gripper`), and
-   the collision checks of the plan run on the new placement (the approach too);
+   the collision checks of the plan run on the new placement (the approach too, and the
+   plan's safety margin, ``plan --clearance``);
 3. **friction** ``mu (1 - friction_drop u)``, ``u ~ U(0, 1)``: never more than planned;
 4. **the measure** of the re-closed grasp (same directions, gravity and force limits).
 
@@ -205,8 +206,10 @@ def evaluate_perturbed(job) -> RobustStats:
     """Worker: the perturbations of one planned gripper grasp, re-closed and evaluated.
 
     ``job``: ``(obj, hand, table, pose, friction, gravity, directions, time_limit_s, seed,
-    index, settings[, normals])``; ``pose`` the planned gripper frame in the COM frame (4 x 4),
-    ``normals`` the plan's (``"facet"`` by default).
+    index, settings[, normals[, safety_margin]])``; ``pose`` the planned gripper frame in the
+    COM frame (4 x 4), ``normals`` the plan's (``"facet"`` by default), ``safety_margin`` the
+    plan's (m, ``plan --clearance``; 0 by default): the re-closed placement passes the plan's
+    checks, that margin included, or is ``rejected``.
     """
     from cagegrasp.planner.collision import CollisionChecker
     from cagegrasp.planner.gripper_grasps import Closure, close_gripper
@@ -215,7 +218,8 @@ def evaluate_perturbed(job) -> RobustStats:
 
     obj, hand, table, pose, friction, gravity, dirs, time_limit, seed, index, s = job[:11]
     normals = job[11] if len(job) > 11 else "facet"
-    checker = CollisionChecker(obj, hand, table=table)
+    margin = job[12] if len(job) > 12 else 0.0
+    checker = CollisionChecker(obj, hand, table=table, safety_margin=margin)
     values: list[float] = []
     outcomes = dict.fromkeys(
         ("holds", "does_not_hold", "misses", "does_not_fit", "rejected", "failed"), 0

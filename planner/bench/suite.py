@@ -24,6 +24,7 @@ tasks (one per object x hand x seed).
     uncertainty = 0           # or N: plan --uncertainty N (the parallel gripper), and the
                               # report compares the robust ranking too
     normals = "facet"         # or "surface": plan --normals surface (the parallel gripper)
+    clearance = 0.002         # m: plan --clearance (every hand; default plan's, 0: none)
 
     [[objects]]               # one of: names (built-in), path, glob
     names = ["box", "cup"]
@@ -58,6 +59,7 @@ from cagegrasp.errors import InputError
 from cagegrasp.fileio import check_input_file, read_input_bytes
 from cagegrasp.limits import MAX_GLOB_FILES, MAX_SUITE_BYTES, MAX_TASKS
 from cagegrasp.objects.meshes import check_mesh_path, file_sha256
+from cagegrasp.planner.collision import MAX_SAFETY_MARGIN_M, SAFETY_MARGIN_M
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
 
@@ -87,11 +89,17 @@ _SETTINGS = {
     "simulate": False,
     "uncertainty": 0,
     "normals": "facet",
+    "clearance": SAFETY_MARGIN_M,
 }
 #: Settings that came after the first results were stored: a task's spec holds them only
 #: when they are on, so that the tasks of a suite that leaves them off keep their hashes (and
 #: a results folder of before resumes).  A task reads them with their defaults.
 _OFF_BY_DEFAULT = ("simulate", "uncertainty", "normals")
+#: Settings that came later with a default that is on, and their value in the tasks planned
+#: before them: a task's spec holds one unless it has that value (``clearance = 0`` plans as
+#: before it and keeps the hashes; the default, a margin, plans otherwise, so its tasks get
+#: new hashes and results stored before are not taken for theirs).
+_LEGACY_VALUES = {"clearance": 0.0}
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
 _INTAKE_KEYS = ("units", "scale", "mass", "density", "repair", "remesh", "body")
@@ -127,6 +135,10 @@ def _setting_checks() -> dict:
         ),
         "uncertainty": (lambda v: is_integer(v, 0, 1000), "an integer 0-1000 (0: off)"),
         "normals": (lambda v: v in ("facet", "surface"), "facet or surface"),
+        "clearance": (
+            number(0.0, MAX_SAFETY_MARGIN_M),
+            f"a distance in m 0-{MAX_SAFETY_MARGIN_M:g} (plan --clearance; 0: none)",
+        ),
     }
 
 
@@ -405,6 +417,9 @@ def load_suite(name_or_path: str) -> Suite:
         settings[key] = value
     for key in _OFF_BY_DEFAULT:  # off: not in the spec, so tasks keep their hashes
         if settings[key] == _SETTINGS[key]:
+            del settings[key]
+    for key, legacy in _LEGACY_VALUES.items():  # as before it: the hashes of before
+        if settings[key] == legacy:
             del settings[key]
     objects = _objects(data.get("objects"), base, where)
     hands = _hands(data.get("hands"), base, where)

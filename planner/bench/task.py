@@ -70,6 +70,7 @@ def run_task(spec: dict) -> dict:
             scene=Scene(table),
             uncertainty={"samples": s["uncertainty"]} if gripper and s.get("uncertainty") else None,
             normals=s.get("normals", "facet") if gripper else "facet",
+            safety_margin_m=s.get("clearance", 0.0),  # absent: a task of before it
         )
         top = []
         for pg in res.top:

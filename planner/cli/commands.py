@@ -209,6 +209,9 @@ def _missing_inputs(args) -> None:
 
 
 def cmd_plan(args) -> int:
+    from cagegrasp.planner.collision import SAFETY_MARGIN_M, check_safety_margin
+
+    margin = SAFETY_MARGIN_M if args.clearance is None else check_safety_margin(args.clearance)
     _missing_inputs(args)
     from cagegrasp.fileio import check_output_path
     from cagegrasp.objects.hands import hand_files
@@ -281,6 +284,7 @@ def cmd_plan(args) -> int:
             exhaustive=args.exhaustive,
             uncertainty=None if args.uncertainty is None else {"samples": args.uncertainty},
             normals=args.normals,
+            safety_margin_m=margin,
         )
         progress.end()
         if args.escape:

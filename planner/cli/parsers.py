@@ -183,6 +183,13 @@ def _plan(sub) -> None:
         "the smooth surface the mesh approximates, real edges kept; the parallel gripper)",
     )
     pl.add_argument(
+        "--clearance",
+        metavar="M",
+        help="safety margin, m (default 0.002): no part of the hand within it of the table, no "
+        "part but the pads (contact links) within it of the object, at the grasp, along the "
+        "approach and at the pre-grasp; 0: none (README 'Clearance')",
+    )
+    pl.add_argument(
         "--uncertainty",
         type=_count,
         metavar="N",
