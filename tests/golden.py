@@ -130,6 +130,14 @@ CASES = [
         what="a built-in on the table, the parallel gripper (poses, widths, pre-grasps)",
     ),
     Case(
+        "box_parallel_no_clearance",
+        "box --hand parallel --samples 6 --top 3 --seed 1 --clearance 0",
+        what=(
+            "--clearance 0: the plan of before the safety margin, byte for byte (its reference "
+            "is box_parallel's from before it, issue 26)"
+        ),
+    ),
+    Case(
         "cylinder_four",
         "cylinder --hand four --samples 6 --top 3 --seed 2",
         what="a curved built-in, four free fingertips",
