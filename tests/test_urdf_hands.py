@@ -545,10 +545,24 @@ def test_allegro_holds_box_and_cylinder(tmp_path, obj):
 
 
 @needs_robots
-def test_allegro_holds_a_scanned_mesh(tmp_path):
+@pytest.mark.parametrize(
+    ("clearance", "samples"),
+    [
+        # Grasps of the 20 cm, 2.4 kg duck that hold are rare: without the safety margin 1 of
+        # the first 10 placements (and 1 of 40), with the default 2 mm none of the first 20
+        # and 2 of 40 (issue 26: its table raised by the margin, its links kept 2 mm off
+        # the duck).  The quick run plans the 10 without it, as before the margin; the slow
+        # one the 40 with it.
+        ("0", "10"),
+        pytest.param("0.002", "40", marks=pytest.mark.slow),
+    ],
+)
+def test_allegro_holds_a_scanned_mesh(tmp_path, clearance, samples):
     data = pytest.importorskip("pybullet_data", reason="the 'meshes' extra (pybullet_data)")
     duck = os.path.join(data.getDataPath(), "duck.obj")
-    _, doc = _plan(tmp_path, duck, "allegro", "--scale", "5", samples="10")
+    _, doc = _plan(
+        tmp_path, duck, "allegro", "--scale", "5", "--clearance", clearance, samples=samples
+    )
     assert doc["holding"] >= 1
     _check_executable(doc)
 
