@@ -176,7 +176,9 @@ PLANS = [
     ("box", "parallel", 40, 4),
     ("cylinder", "parallel", 40, 4),
     ("torus", "parallel", 32, 3),
-    ("torus", "four", 48, 4),
+    # 64: with the safety margin (2 mm, issue 26) 4 of the first 48 hold, as many as the top,
+    # and nothing can be pruned; 8 of 64 hold, 1 pruned (without it 6 of 48, 1 pruned)
+    ("torus", "four", 64, 4),
     ("cylinder", "four", 48, 4),
 ]
 
