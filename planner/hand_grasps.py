@@ -596,7 +596,7 @@ class HandPlacer:
             others = [k for k in every if kin.geometries[k].link not in pad_links]
             if self._within_margin(pose, q, others):
                 return Closure("clearance")
-            poses = self._place(pose, q)  # as before the check, for what follows
+            self._place(pose, q)  # the bodies at the grasp again, as before the check
         rot = pose[:3, :3]
         inv = np.linalg.inv(pose)
         kin.placements(q)  # the kinematic data at q, for the Jacobians
