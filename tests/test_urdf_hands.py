@@ -572,8 +572,12 @@ def test_allegro_holds_a_scanned_mesh(tmp_path, clearance, samples):
 @pytest.mark.parametrize("obj", ["sphere", "torus", "cup", "l"])
 def test_allegro_on_every_builtin_shape_is_executable_and_reproducible(tmp_path, obj):
     """The slow cross-check: Allegro grasps of the other built-in shapes, planned in two
-    processes, are executable (independent rebuild) and their specs give their profiles."""
-    _, doc = _plan(tmp_path, obj, "allegro", "--jobs", "2", samples="12")
+    processes, are executable (independent rebuild) and their specs give their profiles.  The
+    L without the safety margin: with the default 2 mm no Allegro placement of it passes (the
+    table raised by the margin, its fingers miss the 3 cm bar or touch it with one body; of
+    5000 drawn none, README "Clearance"), and there would be no grasp to check."""
+    extra = ("--clearance", "0") if obj == "l" else ()
+    _, doc = _plan(tmp_path, obj, "allegro", "--jobs", "2", *extra, samples="12")
     assert doc["grasps"], doc["warnings"]
     _check_executable(doc)
     for g in doc["grasps"]:
