@@ -112,6 +112,27 @@ def test_a_gripper_grasp_1_mm_above_the_table_is_rejected_at_2_mm():
     assert evaluate_perturbed((*job, 0.0)).outcomes["rejected"] == 0
 
 
+def test_a_gripper_palm_1_mm_from_the_object_is_rejected_at_2_mm():
+    """The palm is no contact: a side grasp of the box's end (approach along its length,
+    closing across its 6 cm) with the palm's face 1 mm from the box's end face, 5 mm above the
+    table, passes at 0 and 0.9 mm and is rejected at 2 mm."""
+    from clearance_check import _distance, _mesh_bvh, gripper_parts
+
+    obj, table = _box_on_table()  # COM frame: x +-0.05, y +-0.03, z +-0.02, the table z = -0.02
+    g = gripper_preset("franka")
+    y, z = np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])
+    rot = np.column_stack([np.cross(y, z), y, z])
+    front = g.tip_z - g.finger_length  # the palm's face, z in the gripper frame
+    cand = close_gripper(obj, g, np.array([-0.05 - 0.001 - front, 0.0, 0.015]), rot)
+    assert isinstance(cand, Candidate) and cand.width == pytest.approx(0.06)
+    palm = gripper_parts(g.to_dict(), cand.pose, cand.width)["palm"]
+    target = _mesh_bvh(obj.mesh.vertices, obj.mesh.faces)
+    assert _distance(palm, target) == pytest.approx(0.001, abs=1e-6)  # independently
+    assert CollisionChecker(obj, g, table).check(cand) is None
+    assert CollisionChecker(obj, g, table, safety_margin=0.0009).check(cand) is None
+    assert CollisionChecker(obj, g, table, safety_margin=MARGIN).check(cand) == "clearance"
+
+
 def test_a_fingertip_1_mm_above_the_table_is_rejected_at_2_mm():
     obj, table = _box_on_table()  # COM frame: x +-0.05, y +-0.03, z +-0.02, the table z = -0.02
     hand = hand_preset("three")
