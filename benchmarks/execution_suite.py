@@ -43,6 +43,34 @@ def _table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _error_table(rows: list[dict]) -> str:
+    """Under pose and friction error (``settings.simulate_trials``): expected successes of
+    the top-5 and top-10 (sums of success rates), precision of "holds" and "holds robustly"
+    against a success rate >= 0.5, CPU per trial."""
+
+    def cell(v, fmt="{:.3g}"):
+        return "-" if v == "" else fmt.format(v)
+
+    head = (
+        "| object | trials | succeed under error (rate >= 0.5) | top-5: robust / measure / "
+        "epsilon / random | top-10: robust / measure / epsilon / random | precision of holds "
+        "| of holds robustly | CPU s per trial |"
+    )
+    lines = [head, "|" + "---|" * 8]
+    for r in rows:
+        t5 = " / ".join(cell(r[f"top5_err_{by}"]) for by in ("robust", "measure", "epsilon"))
+        t10 = " / ".join(cell(r[f"top10_err_{by}"]) for by in ("robust", "measure", "epsilon"))
+        lines.append(
+            f"| {r['object']} | {r['trials']} | {r['err_succeeded']} of {r['simulated']} | "
+            f"{t5} / {cell(r['top5_err_random'])} of {r['top5_of']} | {t10} / "
+            f"{cell(r['top10_err_random'])} of {r['top10_of']} | "
+            f"{cell(r['err_precision'])} ({r['err_holds_succeeded']}/{r['holds']}) | "
+            f"{cell(r['err_robust_precision'])} ({r['err_robust_holds_succeeded']}/"
+            f"{r['robust_holds']}) | {cell(r['cpu_s_per_trial'], '{:.2f}')} |"
+        )
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", default="execution")
@@ -64,6 +92,9 @@ def main() -> None:
         if r["status"] != "ok"
     ]
     print(_table([*rows, *totals]))
+    if totals and all(t["trials"] != "" for t in totals):
+        print()
+        print(_error_table([*rows, *totals]))
     for line in failed:
         print(f"failed task: {line}")
     out = {

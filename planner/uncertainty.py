@@ -39,7 +39,15 @@ import numpy as np
 
 from cagegrasp.errors import InputError, one_line_error
 
-__all__ = ["UNCERTAINTY", "RobustStats", "check_uncertainty", "perturbations", "robust_stats"]
+__all__ = [
+    "TRIAL_SEED_TAG",
+    "UNCERTAINTY",
+    "RobustStats",
+    "check_uncertainty",
+    "displacement",
+    "perturbations",
+    "robust_stats",
+]
 
 #: The uncertainty model's defaults, each with its reason.
 UNCERTAINTY = {
@@ -67,6 +75,11 @@ MAX_SAMPLES = 1000
 
 #: The tag in the seeds of the perturbations (a stream of its own beside the sampler's).
 _SEED_TAG = 0x0C4_6E5
+
+#: The tag of the draws of ``simulate --trials`` (the object's pose and friction in the
+#: simulated executions): a stream of its own, so that a grasp's trials are not the
+#: perturbations the plan ranked it by.
+TRIAL_SEED_TAG = 0x7E1_A15
 
 
 def check_uncertainty(settings: dict) -> dict:
@@ -102,11 +115,12 @@ def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def perturbations(
-    seed: int, index: int, settings: dict, up: np.ndarray | None = None
+    seed: int, index: int, settings: dict, up: np.ndarray | None = None, tag: int = _SEED_TAG
 ) -> list[tuple[np.ndarray, float]]:
     """The perturbations of candidate ``index`` of a plan of ``seed``: per perturbation the
     gripper's pose change in the object's COM frame (a 4 x 4 rigid transform to apply on the
-    left of the planned pose) and the friction factor (module docstring).
+    left of the planned pose) and the friction factor (module docstring).  The object's
+    displacement itself is the inverse of that transform (:func:`displacement`).
 
     Parameters
     ----------
@@ -116,6 +130,9 @@ def perturbations(
     up : ndarray, shape (3,), optional
         The table's unit normal in the COM frame: displacements along the table and turns
         about it only.  ``None``: without a table, full displacements.
+    tag : int
+        The stream: the plan's perturbations by default; ``simulate --trials`` draws its own
+        (:data:`TRIAL_SEED_TAG`), independent of the plan's for the same seed and index.
 
     Returns
     -------
@@ -130,7 +147,7 @@ def perturbations(
         e1 /= float(np.linalg.norm(e1))
         e2 = np.cross(up, e1)
     for j in range(settings["samples"]):
-        rng = np.random.default_rng(np.random.SeedSequence([seed, index, j, _SEED_TAG]))
+        rng = np.random.default_rng(np.random.SeedSequence([seed, index, j, tag]))
         if up is None:
             t = rng.normal(0.0, settings["position_sigma_m"], 3)
             axis = rng.normal(size=3)
@@ -148,6 +165,15 @@ def perturbations(
         inverse[:3, :3] = moved[:3, :3].T
         inverse[:3, 3] = -moved[:3, :3].T @ t
         out.append((inverse, factor))
+    return out
+
+
+def displacement(change: np.ndarray) -> np.ndarray:
+    """The object's displacement about its COM (COM frame, 4 x 4) of a perturbation whose
+    gripper pose change is ``change`` (:func:`perturbations`): its inverse."""
+    out = np.eye(4)
+    out[:3, :3] = change[:3, :3].T
+    out[:3, 3] = -change[:3, :3].T @ change[:3, 3]
     return out
 
 

@@ -24,6 +24,20 @@ candidate it evaluated).  Within it:
   at least 3 grasps and the outcome varies;
 * the failure causes, and the median CPU time per simulated grasp.
 
+**Under pose and friction error** (suite setting ``simulate_trials``: each grasp also
+executed that many times with the object displaced, ``simulate --trials``), per task:
+
+* ``trials`` per grasp and ``cpu_s_per_trial`` (the median over the pool of a grasp's trials'
+  CPU time divided by their number);
+* **expected successes under error** of each ranking's top-k: the sum of the success rates
+  of its k grasps (``top5_err_measure`` ... ``top10_err_random``; at random ``k`` times the
+  pool's mean rate), the expected number of the k that succeed when executed on an object
+  that is not where it was seen;
+* a grasp **succeeds under error** when its success rate is at least
+  :data:`ERROR_SUCCESS_RATE` (0.5: it works more often than not);
+  ``err_succeeded`` counts them, ``err_precision`` / ``err_recall`` are those of "holds"
+  against it, ``err_robust_precision`` / ``err_robust_recall`` those of "holds robustly".
+
 The totals per hand add the counts over tasks (objects and seeds) and give the precision and
 recall of the pooled counts.
 """
@@ -34,10 +48,17 @@ import math
 import os
 import statistics
 
-__all__ = ["SIMULATION_FIELDS", "TOP_K", "simulation_rows"]
+__all__ = ["ERROR_SUCCESS_RATE", "SIMULATION_FIELDS", "TOP_K", "simulation_rows"]
 
 #: The k of the top-k comparisons.
 TOP_K = (5, 10)
+
+#: A grasp succeeds under pose and friction error when its trials' success rate is at least
+#: this: more often than not.
+ERROR_SUCCESS_RATE = 0.5
+
+#: The rankings compared.
+_BY = ("measure", "robust", "epsilon", "random")
 
 SIMULATION_FIELDS = (
     "object",
@@ -59,7 +80,20 @@ SIMULATION_FIELDS = (
     "rho_epsilon",
     "causes",
     "cpu_s_per_grasp",
+    "trials",
+    "err_succeeded",
+    "err_holds_succeeded",
+    "err_precision",
+    "err_recall",
+    "err_robust_holds_succeeded",
+    "err_robust_precision",
+    "err_robust_recall",
+    *(f"top{k}_err_{by}" for k in TOP_K for by in _BY),
+    "cpu_s_per_trial",
 )
+
+#: The fields of the trials, blank when a task has none.
+_ERROR_FIELDS = SIMULATION_FIELDS[SIMULATION_FIELDS.index("trials") :]
 
 
 def _ratio(a: int, b: int):
@@ -155,7 +189,70 @@ def _task_row(result: dict) -> dict | None:
     row["cpu_s_per_grasp"] = round(
         statistics.median(g["simulation"]["cpu_time_s"] for g in pool), 4
     )
+    row.update(dict.fromkeys(_ERROR_FIELDS, ""))
+    if all(g["simulation"].get("trials") for g in pool):
+        _error_row(row, pool, holds, robust, by_rank, by_robust, by_eps)
     return row
+
+
+def _error_row(row, pool, holds, robust, by_rank, by_robust, by_eps) -> None:
+    """The fields under pose and friction error (module docstring) into ``row``."""
+    rate = {id(g): g["simulation"]["trials"]["success_rate"] for g in pool}
+    ok = [rate[id(g)] >= ERROR_SUCCESS_RATE for g in pool]
+    n, s = len(pool), sum(ok)
+    held_ok = sum(1 for h, k in zip(holds, ok, strict=True) if h and k)
+    row.update(
+        trials=pool[0]["simulation"]["trials"]["count"],
+        err_succeeded=s,
+        err_holds_succeeded=held_ok,
+        err_precision=_ratio(held_ok, sum(holds)),
+        err_recall=_ratio(held_ok, s),
+    )
+    if robust:
+        r_holds = [bool((g.get("robust") or {}).get("holds")) for g in pool]
+        r_ok = sum(1 for h, k in zip(r_holds, ok, strict=True) if h and k)
+        row.update(
+            err_robust_holds_succeeded=r_ok,
+            err_robust_precision=_ratio(r_ok, sum(r_holds)),
+            err_robust_recall=_ratio(r_ok, s),
+        )
+    mean = sum(rate.values()) / n
+    for k in TOP_K:
+        m = min(k, n)
+        row[f"top{k}_err_measure"] = round(sum(rate[id(g)] for g in by_rank[:m]), 4)
+        row[f"top{k}_err_robust"] = (
+            round(sum(rate[id(g)] for g in by_robust[:m]), 4) if robust else ""
+        )
+        row[f"top{k}_err_epsilon"] = round(sum(rate[id(g)] for g in by_eps[:m]), 4)
+        row[f"top{k}_err_random"] = round(m * mean, 4)
+    row["cpu_s_per_trial"] = round(
+        statistics.median(
+            g["simulation"]["trials"]["cpu_time_s"] / g["simulation"]["trials"]["count"]
+            for g in pool
+        ),
+        4,
+    )
+
+
+def _error_totals(tot: dict, mine: list[dict], robust: bool) -> None:
+    """The totals of the fields under pose and friction error (sums of counts and of
+    expected successes; precision and recall of the sums; the median CPU per trial)."""
+    counts = sorted({r["trials"] for r in mine})
+    tot["trials"] = counts[0] if len(counts) == 1 else "/".join(map(str, counts))
+    for key in ("err_succeeded", "err_holds_succeeded"):
+        tot[key] = sum(r[key] for r in mine)
+    tot["err_precision"] = _ratio(tot["err_holds_succeeded"], tot["holds"])
+    tot["err_recall"] = _ratio(tot["err_holds_succeeded"], tot["err_succeeded"])
+    if robust:
+        tot["err_robust_holds_succeeded"] = sum(r["err_robust_holds_succeeded"] for r in mine)
+        tot["err_robust_precision"] = _ratio(tot["err_robust_holds_succeeded"], tot["robust_holds"])
+        tot["err_robust_recall"] = _ratio(tot["err_robust_holds_succeeded"], tot["err_succeeded"])
+    for k in TOP_K:
+        for by in _BY:
+            if by == "robust" and not robust:
+                continue
+            tot[f"top{k}_err_{by}"] = round(sum(r[f"top{k}_err_{by}"] for r in mine), 4)
+    tot["cpu_s_per_trial"] = round(statistics.median(r["cpu_s_per_trial"] for r in mine), 4)
 
 
 def simulation_rows(results: list[dict]) -> tuple[list[dict], list[dict]]:
@@ -209,5 +306,8 @@ def simulation_rows(results: list[dict]) -> tuple[list[dict], list[dict]]:
                 causes[name] = causes.get(name, 0) + int(count)
         tot["causes"] = _causes_text(dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))))
         tot["cpu_s_per_grasp"] = round(statistics.median(r["cpu_s_per_grasp"] for r in mine), 4)
+        tot.update(dict.fromkeys(_ERROR_FIELDS, ""))
+        if all(r["trials"] != "" for r in mine):
+            _error_totals(tot, mine, robust)
         totals.append(tot)
     return rows, totals

@@ -445,7 +445,10 @@ def _execution_table(sim_rows, skipped=()) -> str:
         f"<h2>Simulated execution ({html.escape(protocol)}, MuJoCo)</h2><p>Per task, the "
         "grasps it kept, simulated: successes of the top-5 and top-10 by the measure, by "
         "epsilon and at random (expected), the precision and recall of 'holds', rank "
-        "correlations with the largest pull held (tug), failure causes. simulation.csv "
-        "holds this table.</p>"
+        "correlations with the largest pull held (tug), failure causes; with trials under "
+        "pose and friction error (settings.simulate_trials), the err_ columns: each "
+        "ranking's top-k by the sum of its grasps' success rates under error, and the "
+        "precision and recall of 'holds' and 'holds robustly' against a success rate of at "
+        "least 0.5. simulation.csv holds this table.</p>"
         f"<table><tr>{head}</tr>{body}</table>{notes}"
     )

@@ -21,6 +21,10 @@ tasks (one per object x hand x seed).
                               # gripper's and URDF hands'; MuJoCo, the 'physics' extra); with
                               # top = samples the report compares the measure, epsilon and
                               # random choice on every evaluated candidate
+    simulate_trials = 0       # or N: with simulate, each grasp also executed N times (lift)
+                              # with the object displaced by the uncertainty model
+                              # (simulate --trials N); the report compares the rankings by
+                              # their success under that error
     uncertainty = 0           # or N: plan --uncertainty N (the parallel gripper), and the
                               # report compares the robust ranking too
     normals = "facet"         # or "surface": plan --normals surface (the parallel gripper)
@@ -85,13 +89,14 @@ _SETTINGS = {
     "escape_runs": 1,
     "escape_time": 0.5,
     "simulate": False,
+    "simulate_trials": 0,
     "uncertainty": 0,
     "normals": "facet",
 }
 #: Settings that came after the first results were stored: a task's spec holds them only
 #: when they are on, so that the tasks of a suite that leaves them off keep their hashes (and
 #: a results folder of before resumes).  A task reads them with their defaults.
-_OFF_BY_DEFAULT = ("simulate", "uncertainty", "normals")
+_OFF_BY_DEFAULT = ("simulate", "simulate_trials", "uncertainty", "normals")
 _OBJECT_KEYS = {"names", "path", "glob", "units", "scale", "mass", "density", "repair"}
 _OBJECT_KEYS |= {"remesh", "body"}
 _INTAKE_KEYS = ("units", "scale", "mass", "density", "repair", "remesh", "body")
@@ -125,6 +130,7 @@ def _setting_checks() -> dict:
             lambda v: v is False or (isinstance(v, str) and v in SIMULATION_PROTOCOLS),
             f"false or one of {', '.join(SIMULATION_PROTOCOLS)}",
         ),
+        "simulate_trials": (lambda v: is_integer(v, 0, 1000), "an integer 0-1000 (0: off)"),
         "uncertainty": (lambda v: is_integer(v, 0, 1000), "an integer 0-1000 (0: off)"),
         "normals": (lambda v: v in ("facet", "surface"), "facet or surface"),
     }
@@ -403,6 +409,8 @@ def load_suite(name_or_path: str) -> Suite:
         if not ok(value):
             _fail(where, f"settings.{key}: expected {want}, got {short_repr(value)}")
         settings[key] = value
+    if settings["simulate_trials"] and not settings["simulate"]:
+        _fail(where, "settings.simulate_trials: needs settings.simulate (a protocol)")
     for key in _OFF_BY_DEFAULT:  # off: not in the spec, so tasks keep their hashes
         if settings[key] == _SETTINGS[key]:
             del settings[key]

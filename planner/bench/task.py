@@ -96,7 +96,7 @@ def run_task(spec: dict) -> dict:
             top.append(entry)
         simulation = None
         if s.get("simulate"):
-            simulation = _simulate(res, obj, s["simulate"], top)
+            simulation = _simulate(res, obj, s["simulate"], top, s.get("simulate_trials", 0))
         out.update(
             object={
                 "name": obj.name,
@@ -144,11 +144,13 @@ def _escape(res, pg, s) -> dict:
     return {"escaped": found.escaped, "outcome": verdict.outcome}
 
 
-def _simulate(res, obj, protocol: str, top: list) -> dict:
+def _simulate(res, obj, protocol: str, top: list, trials: int = 0) -> dict:
     """Simulate every kept grasp of the plan under ``protocol`` (``cagegrasp simulate``, in
-    this process), each outcome into its ``top`` entry as ``simulation``; returns the task's
-    ``simulation`` section: ``protocol``, ``skipped`` (why no grasp was simulated, or
-    ``None``), and ``cpu_s`` (taken out into the timings)."""
+    this process), each outcome into its ``top`` entry as ``simulation`` (with ``trials``,
+    also ``trials`` executions under pose and friction error: ``simulation.trials``, as
+    ``simulate --trials`` gives them, with their CPU time); returns the task's
+    ``simulation`` section: ``protocol``, ``trials`` (when on), ``skipped`` (why no grasp was
+    simulated, or ``None``), and ``cpu_s`` (taken out into the timings)."""
     from cagegrasp.errors import InputError
     from cagegrasp.planner.document import GraspsDocument, plan_document
     from cagegrasp.planner.physics.simulate import check_simulatable, simulate_document
@@ -157,6 +159,8 @@ def _simulate(res, obj, protocol: str, top: list) -> dict:
     data = json.loads(json.dumps(plan_document(res)))  # the document as a file holds it
     doc = GraspsDocument(data, "the task's plan", obj=obj)
     section = {"protocol": protocol, "skipped": None, "cpu_s": 0.0}
+    if trials:
+        section["trials"] = trials
     for entry in top:
         entry["simulation"] = None
     try:
@@ -165,9 +169,11 @@ def _simulate(res, obj, protocol: str, top: list) -> dict:
         section["skipped"] = str(exc).removeprefix("the task's plan: ")
         return section
     if top:
-        outcomes = simulate_document(doc, [g["rank"] for g in top], protocol, jobs=1)
+        outcomes = simulate_document(doc, [g["rank"] for g in top], protocol, jobs=1, trials=trials)
         for entry, o in zip(top, outcomes, strict=True):
             entry["simulation"] = o.to_dict()
+            if o.trials is not None:
+                entry["simulation"]["trials"] = o.trials
     section["cpu_s"] = time.process_time() - t0
     return section
 

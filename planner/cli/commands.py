@@ -598,6 +598,7 @@ def cmd_simulate(args) -> int:
     from cagegrasp.planner.physics.model import _mujoco
     from cagegrasp.planner.physics.simulate import (
         check_simulatable,
+        check_trials,
         simulate_document,
         simulation_section,
     )
@@ -607,6 +608,7 @@ def cmd_simulate(args) -> int:
     inputs = [args.grasps]
     if args.output is not None:
         check_output_path(args.output, "-o", inputs)
+    check_trials(args.trials, args.trial_seed)
     doc = load_document(args.grasps)
     check_simulatable(doc)
     inputs += doc.input_files()
@@ -627,7 +629,7 @@ def cmd_simulate(args) -> int:
     if not ranks:
         raise InputError(f"{args.grasps}: the document holds no grasps")
     _mujoco()  # the physics extra, before any work
-    jobs = min(args.jobs or default_jobs(), len(ranks))
+    jobs = min(args.jobs or default_jobs(), len(ranks) * (1 + args.trials))
     with progress_for(args.quiet) as progress:
         with progress.step("rebuilding the object"):
             doc.object  # noqa: B018 - the mesh intake, timed as its own step
@@ -638,10 +640,15 @@ def cmd_simulate(args) -> int:
             ranks,
             args.protocol,
             jobs,
-            progress=lambda done, total: progress("simulating", done, total, "grasps"),
+            progress=lambda done, total: progress("simulating", done, total, "runs"),
             geometry=geometry,
+            trials=args.trials,
+            trial_seed=args.trial_seed,
         )
     rows = [(doc.grasp(o.rank).data, o.to_dict()) for o in outcomes]
+    if args.trials:
+        for (_, o), outcome in zip(rows, outcomes, strict=True):
+            o["trials"] = outcome.trials
     if args.json:
         for _, o in rows:
             _json_line({"protocol": args.protocol, **o})

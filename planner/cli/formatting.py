@@ -256,8 +256,17 @@ def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
     ok = sum(1 for _, o in rows if o["success"])
     tug = any(o.get("disturbance_N") is not None for _, o in rows)
     shake = any(o.get("shake_survived_s") is not None for _, o in rows)
+    trials = any(o.get("trials") for _, o in rows)
     done = "lifted and held" + (", held 1 g pulls" if tug else "") + (", shaken" if shake else "")
     lines = [f"{title}: {ok} of {len(rows)} grasps {done} (MuJoCo)"]
+    if trials:
+        runs = sum(o["trials"]["count"] for _, o in rows)
+        won = sum(o["trials"]["successes"] for _, o in rows)
+        n = rows[0][1]["trials"]["count"]
+        lines.append(
+            f"  under pose and friction error ({n} trials per grasp, lift): {won} of {runs} "
+            "executions lifted and held"
+        )
     cells = []
     for g, o in rows:
         mm = "-" if o["slip_m"] is None else f"{o['slip_m'] * 1e3:.2f}"
@@ -277,6 +286,9 @@ def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
             row.append(
                 "-" if f is None else (">=" if o.get("disturbance_capped") else "") + f"{f:.2f}"
             )
+        if trials:
+            t = o["trials"]
+            row.append(f"{t['successes']}/{t['count']}")
         row += [f"{o['cpu_time_s']:.2f}", o["reason"] or ""]
         cells.append(row)
     header = ["rank", "holds", "min z [N]", "outcome", "slip [mm]", "turn [deg]"]
@@ -284,6 +296,9 @@ def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
     if tug:
         header.append("pull held [N]")
         layout.append((">", 14))
+    if trials:
+        header.append("trials ok")
+        layout.append((">", 10))
     header.append("cpu [s]")
     layout.append((">", 8))
     lines += table(header, cells, layout)

@@ -459,6 +459,21 @@ def _simulate(sub) -> None:
         "along +-x, +-y, +-z; success at 1 g), shake (then +-2 cm at 2 Hz along x, y, z)",
     )
     si.add_argument(
+        "--trials",
+        type=_seed,
+        default=0,
+        metavar="N",
+        help="also execute each grasp N times (protocol lift) with the hand at its planned "
+        "pose and the object displaced by plan --uncertainty's error model (2 mm, 2 deg on "
+        "the table; friction up to 20 %% lower): the success rate under error (default 0)",
+    )
+    si.add_argument(
+        "--trial-seed",
+        type=_seed,
+        metavar="S",
+        help="seed of the trials' draws (default: the document's plan seed)",
+    )
+    si.add_argument(
         "--jobs",
         type=_processes,
         help="worker processes (default: the CPUs, at most 8; they end with simulate)",

@@ -57,13 +57,27 @@ Protocol ``shake`` (:data:`SHAKE`): the lift, then the hand **shaken** along wor
 over ``shake_fade_s``: a sine that starts at full speed would jerk), with the lift's checks
 (slip, rotation, contact); failing them is ``shaken_out`` (phase ``shake``).  ``shake_survived_s``
 is how long the object stayed in the grip (``3 shake_s`` when it did throughout).
+
+**Trials under pose and friction error** (``simulate --trials N``, :data:`TRIALS`): besides
+the run at the planned pose (unchanged), each grasp is executed ``N`` more times under the
+``lift`` protocol with the hand going to its *planned* pose and closing in the world while
+the object really is somewhere else: displaced on its table as
+:func:`cagegrasp.planner.uncertainty.perturbations` draws it (the model of ``plan
+--uncertainty``, :data:`~cagegrasp.planner.uncertainty.UNCERTAINTY`: ``N(0, 2 mm)`` along
+each of the table's directions, ``N(0, 2 deg)`` about the vertical through its COM; without
+a table a full displacement), and friction ``mu (1 - 0.2 u)`` on the object and the hand.
+The draws are the stream :data:`~cagegrasp.planner.uncertainty.TRIAL_SEED_TAG` of the seed
+(default the document's plan seed), the grasp's candidate index and the trial's: independent
+of the plan's perturbations, the same for every ``--jobs`` and whichever grasps are
+simulated.  Per grasp: ``successes`` and ``success_rate`` over the trials, and each trial's
+draw and outcome (:func:`trials_summary`).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -82,13 +96,17 @@ __all__ = [
     "PROTOCOLS",
     "PULL_DIRECTIONS",
     "SHAKE",
+    "TRIALS",
     "TUG",
     "SimulationOutcome",
     "check_simulatable",
+    "check_trials",
     "pull_verdict",
     "simulate_document",
     "simulate_task",
     "simulation_section",
+    "trial_tasks",
+    "trials_summary",
 ]
 
 #: Settings of the ``lift`` protocol, each with its reason.
@@ -183,6 +201,25 @@ SHAKE = {
 #: The protocols ``simulate`` offers.
 PROTOCOLS = {"lift": LIFT, "tug": TUG, "shake": SHAKE}
 
+#: Most trials per grasp (``simulate --trials``): 0.3 s of CPU each under ``lift``.
+MAX_TRIALS = 1000
+
+#: The trials of ``simulate --trials N`` (module docstring), each setting with its reason.
+TRIALS = {
+    # executions per grasp under pose and friction error: 0 (the default) leaves simulate as
+    # it was, the run at the planned pose only
+    "trials": 0,
+    # the protocol of the trials: lift (0.15-0.4 s of CPU per grasp; tug costs 1-3.5 s, five
+    # times as much, for the disturbance the nominal run already measures)
+    "protocol": "lift",
+    # the error model: plan --uncertainty's (planner/uncertainty.py UNCERTAINTY), so that
+    # the robust ranking is tested against the errors it assumes
+    "position_sigma_m": 0.002,
+    "rotation_sigma_rad": math.radians(2.0),
+    "friction_drop": 0.2,
+}
+
+
 #: Failure causes, with the phase each belongs to.
 CAUSES = {
     "penetrating_at_start": "start",
@@ -256,11 +293,16 @@ class SimulationOutcome:
     disturbance_capped: bool | None = None
     pulls: list | None = None
     shake_survived_s: float | None = None
+    #: ``simulate --trials``: the runs under pose and friction error (:func:`trials_summary`
+    #: of them, with timings), not part of :meth:`to_dict` (the document keeps them beside
+    #: the outcome).
+    trials: dict | None = field(default=None, repr=False, compare=False)
 
     def to_dict(self, timings: bool = True) -> dict:
         """JSON form; ``timings=False`` leaves out ``cpu_time_s`` (a document holds no
-        timings)."""
+        timings).  Without :attr:`trials` (the run at the planned pose only)."""
         out = asdict(self)
+        del out["trials"]
         if not timings:
             del out["cpu_time_s"]
         return out
@@ -689,6 +731,101 @@ def _shake(run: _Run, check, result: dict):
     return None
 
 
+def check_trials(trials, seed=None) -> None:
+    """Refuse a number of trials or a trial seed out of range (one line).
+
+    Raises
+    ------
+    InputError
+    """
+    if isinstance(trials, bool) or not isinstance(trials, int) or not 0 <= trials <= MAX_TRIALS:
+        raise InputError(f"--trials: an integer 0-{MAX_TRIALS}, got {trials!r}")
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63
+    ):
+        raise InputError(f"--trial-seed: an integer 0 to 2^63 - 1, got {seed!r}")
+
+
+def _signed_turn(rot: np.ndarray, axis: np.ndarray | None) -> float:
+    """The angle of a rotation, signed about ``axis`` (unsigned without one), rad."""
+    angle = _angle(rot)
+    if axis is None:
+        return angle
+    vee = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
+    return angle if float(vee @ axis) >= 0.0 else -angle
+
+
+def trial_tasks(task, seed: int, index: int, trials: int) -> list[tuple[object, dict]]:
+    """The tasks of the trials of one grasp (module docstring): ``(task, draw)`` per trial,
+    the task with the object at its displaced pose (its COM frame moved in the world), the
+    hand's pose in the object's frame changed so that it is the planned one in the world, and
+    friction lowered; ``draw`` what was drawn: ``trial`` (its index), ``offset_m`` (the
+    COM's displacement, world frame, m), ``turn_rad`` (about the table's normal, signed;
+    without a table the angle about the drawn axis) and ``friction`` (mu of the trial).
+
+    Parameters
+    ----------
+    task : GripperTask or HandTask
+        The grasp at its planned pose.
+    seed, index : int
+        The seed of the draws and the grasp's candidate index.
+    trials : int
+    """
+    from cagegrasp.planner.uncertainty import TRIAL_SEED_TAG, displacement, perturbations
+
+    model = {k: TRIALS[k] for k in ("position_sigma_m", "rotation_sigma_rad", "friction_drop")}
+    rot = np.asarray(task.object_pose, dtype=float)[:3, :3]
+    world_up = np.array([0.0, 0.0, 1.0])  # the table's normal, world frame
+    up = rot.T @ world_up if task.table else None
+    out = []
+    draws = perturbations(seed, index, {**model, "samples": trials}, up, TRIAL_SEED_TAG)
+    for j, (change, factor) in enumerate(draws):
+        moved = displacement(change)
+        new = replace(
+            task,
+            object_pose=task.object_pose @ moved,
+            pose=change @ task.pose,
+            friction=task.friction * factor,
+        )
+        draw = {
+            "trial": j,
+            "offset_m": [float(v) for v in rot @ moved[:3, 3]],
+            "turn_rad": _signed_turn(rot @ moved[:3, :3] @ rot.T, world_up if task.table else None),
+            "friction": task.friction * factor,
+        }
+        out.append((new, draw))
+    return out
+
+
+#: The fields of a trial's outcome the document keeps (the rest is the run's at the
+#: planned pose: geometry, the protocol's).
+_TRIAL_FIELDS = ("success", "phase", "cause", "reason", "slip_m", "rotation_rad", "rise_m")
+
+
+def trials_summary(draws: list[dict], outcomes: list[dict], seed: int, timings: bool) -> dict:
+    """The ``trials`` of a grasp's ``simulation`` section: ``count``, ``protocol``, ``seed``,
+    ``model`` (the error model's settings), ``successes``, ``success_rate`` (``successes /
+    count``), ``runs`` (per trial its draw, :func:`trial_tasks`, and its outcome: ``success``,
+    ``phase``, ``cause``, ``reason``, ``slip_m``, ``rotation_rad``, ``rise_m``), and with
+    ``timings`` ``cpu_time_s`` (of all the trials, s)."""
+    runs = [{**d, **{k: o[k] for k in _TRIAL_FIELDS}} for d, o in zip(draws, outcomes, strict=True)]
+    ok = sum(1 for r in runs if r["success"])
+    out = {
+        "count": len(runs),
+        "protocol": TRIALS["protocol"],
+        "seed": seed,
+        "model": {
+            k: TRIALS[k] for k in ("position_sigma_m", "rotation_sigma_rad", "friction_drop")
+        },
+        "successes": ok,
+        "success_rate": ok / len(runs) if runs else 0.0,
+        "runs": runs,
+    }
+    if timings:
+        out["cpu_time_s"] = sum(o["cpu_time_s"] for o in outcomes)
+    return out
+
+
 def _simulate_item(item) -> dict:
     """A worker's unit: ``(task, protocol, settings)`` -> the outcome's dict (with timings)."""
     task, protocol, settings = item
@@ -746,9 +883,13 @@ def simulate_document(
     progress=None,
     settings: dict | None = None,
     geometry=None,
+    trials: int = 0,
+    trial_seed: int | None = None,
 ) -> list[SimulationOutcome]:
     """Simulate the grasps of ``ranks`` of a parallel-gripper or URDF-hand document, in
     ``jobs`` processes (they end with this one; the outcomes do not depend on ``jobs``).
+    With ``trials``, each grasp also ``trials`` times under pose and friction error (module
+    docstring; the outcome's :attr:`~SimulationOutcome.trials`).
 
     Parameters
     ----------
@@ -763,12 +904,16 @@ def simulate_document(
         The object's collision geometry when the caller has made it
         (:func:`~cagegrasp.planner.physics.gripper_scene.object_geometry`: a convex
         decomposition takes seconds).
+    trials : int
+        Executions per grasp under pose and friction error (0: none).
+    trial_seed : int, optional
+        The seed of their draws (default: the document's plan seed).
 
     Raises
     ------
     InputError
-        Not a gripper or URDF-hand document, an unknown protocol or setting, or a rank it
-        does not have.
+        Not a gripper or URDF-hand document, an unknown protocol or setting, a rank it
+        does not have, or trials or a trial seed out of range.
     ExtraMissingError
         MuJoCo is not installed.
     """
@@ -776,13 +921,32 @@ def simulate_document(
 
     task_of, scene_settings = _task_builder(doc)
     _check_protocol(protocol, settings or {}, scene_settings)
+    check_trials(trials, trial_seed)
     _mujoco()  # the extra, before any work
     for r in ranks:
         doc.grasp(r)
     geometry = object_geometry(doc) if geometry is None else geometry
-    items = [(task_of(doc, r, geometry), protocol, settings) for r in ranks]
+    tasks = [task_of(doc, r, geometry) for r in ranks]
+    items = [(t, protocol, settings) for t in tasks]
+    seed = int(doc.data.get("seed") or 0) if trial_seed is None else trial_seed
+    draws: list[list[dict]] = []
+    if trials:
+        trial_settings = {k: v for k, v in (settings or {}).items() if k not in PROTOCOLS[protocol]}
+        trial_settings.update(
+            {k: v for k, v in (settings or {}).items() if k in PROTOCOLS[TRIALS["protocol"]]}
+        )
+        for r, t in zip(ranks, tasks, strict=True):
+            candidate = doc.grasp(r).data.get("candidate")
+            index = r if candidate is None else int(candidate)
+            mine = trial_tasks(t, seed, index, trials)
+            items += [(task, TRIALS["protocol"], trial_settings) for task, _ in mine]
+            draws.append([d for _, d in mine])
     outs = map_in_processes(_simulate_item, items, jobs, progress, chunksize=1)
-    return [SimulationOutcome(**o) for o in outs]
+    result = [SimulationOutcome(**o) for o in outs[: len(ranks)]]
+    for k, (outcome, mine) in enumerate(zip(result, draws, strict=False)):
+        start = len(ranks) + k * trials
+        outcome.trials = trials_summary(mine, outs[start : start + trials], seed, timings=True)
+    return result
 
 
 def simulation_section(
@@ -805,4 +969,9 @@ def simulation_section(
         },
         "mujoco": mujoco.__version__,
         "outcome": outcome.to_dict(timings=False),
+        **({"trials": _untimed(outcome.trials)} if outcome.trials is not None else {}),
     }
+
+
+def _untimed(trials: dict) -> dict:
+    return {k: v for k, v in trials.items() if k != "cpu_time_s"}
