@@ -73,6 +73,14 @@ def test_suite_expands_into_tasks(suite_file):
         ("seeds = [-1]\n[[objects]]\nnames = ['box']\n[[hands]]\nnames = ['three']", "seeds"),
         ("[settings]\nmu = 0.3\n[[objects]]\nnames = ['box']", "settings.mu: unknown key"),
         ("this is not toml", "not valid TOML"),
+        (
+            "[settings]\nsimulate_trials = 5\n[[objects]]\nnames = ['box']",
+            "settings.simulate_trials: needs settings.simulate",
+        ),
+        (
+            "[settings]\nsimulate = 'lift'\nsimulate_trials = -1\n[[objects]]\nnames = ['box']",
+            r"settings.simulate_trials: expected an integer 0-1000 \(0: off\), got -1",
+        ),
     ],
 )
 def test_bad_suites_are_one_line_errors(tmp_path, text, message):
@@ -577,11 +585,11 @@ def test_a_damaged_simulation_in_a_result_is_refused():
         check_result(result, "r")
 
 
-def _sim_result(label, grasps, hand="parallel", seed=0):
+def _sim_result(label, grasps, hand="parallel", seed=0, rates=None):
     """A stored result with simulated grasps ``(rank, holds, epsilon, success, pull_N,
-    cause)``."""
+    cause)`` (and with ``rates``, per grasp the success rate of 4 trials under error)."""
     top = []
-    for rank, holds, eps, ok, pull, cause in grasps:
+    for i, (rank, holds, eps, ok, pull, cause) in enumerate(grasps):
         top.append(
             {
                 "rank": rank,
@@ -595,6 +603,12 @@ def _sim_result(label, grasps, hand="parallel", seed=0):
                 },
             }
         )
+        if rates is not None:
+            top[-1]["simulation"]["trials"] = {
+                "count": 4,
+                "success_rate": rates[i],
+                "cpu_time_s": 0.8,
+            }
     return {
         "status": "ok",
         "spec": {"label": label, "hand": hand, "seed": seed},
@@ -636,6 +650,38 @@ def test_the_execution_comparison_counts():
     assert totals[0]["top5_of"] == 7 and totals[0]["causes"] == "rotated_out 2, tugged_out 1"
 
 
+def test_the_comparison_under_pose_and_friction_error():
+    from cagegrasp.planner.bench.execution import ERROR_SUCCESS_RATE, simulation_rows
+
+    grasps = [
+        (1, True, 0.1, True, 20.0, None),
+        (2, True, 0.2, True, 15.0, None),
+        (3, True, 0.3, True, 12.0, None),
+        (4, False, 0.9, True, 3.0, None),
+    ]
+    rates = [0.25, 1.0, 0.5, 0.75]
+    rows, totals = simulation_rows([_sim_result("a", grasps, rates=rates)])
+    (r,) = rows
+    assert ERROR_SUCCESS_RATE == 0.5
+    assert r["trials"] == 4 and r["cpu_s_per_trial"] == 0.2
+    # success under error: a rate of at least 0.5 (ranks 2, 3, 4)
+    assert r["err_succeeded"] == 3 and r["err_holds_succeeded"] == 2
+    assert r["err_precision"] == round(2 / 3, 4) and r["err_recall"] == round(2 / 3, 4)
+    assert r["top5_of"] == 4 and r["top5_err_measure"] == 2.5  # the sum of the rates
+    assert r["top10_err_epsilon"] == 2.5 and r["top5_err_random"] == 2.5
+    assert r["top5_err_robust"] == r["err_robust_precision"] == ""  # no uncertainty
+    # top-2: by rank 1.25, by epsilon (4, 3) 1.25; two tasks add up
+    rows, totals = simulation_rows(
+        [_sim_result("a", grasps, rates=rates), _sim_result("b", grasps, rates=rates)]
+    )
+    (t,) = totals
+    assert t["trials"] == 4 and t["err_succeeded"] == 6 and t["top5_err_measure"] == 5.0
+    assert t["err_precision"] == round(4 / 6, 4)
+    # without trials the columns are blank
+    rows, totals = simulation_rows([_sim_result("a", grasps)])
+    assert rows[0]["trials"] == rows[0]["top5_err_measure"] == totals[0]["err_precision"] == ""
+
+
 def test_settings_off_by_default_leave_the_task_hashes_alone(tmp_path):
     """Settings that came later (simulate, uncertainty, normals) are in a task's spec only
     when on: a suite that leaves them off keeps its tasks' hashes (its results resume)."""
@@ -645,7 +691,7 @@ def test_settings_off_by_default_leave_the_task_hashes_alone(tmp_path):
     off.write_text(text.replace("samples = 2\n", "samples = 2\n[settings]\nuncertainty = 0\n"))
     a, b = load_suite(str(plain)).tasks[0], load_suite(str(off)).tasks[0]
     assert a.key == b.key
-    assert not {"simulate", "uncertainty", "normals"} & set(a.spec["settings"])
+    assert not {"simulate", "simulate_trials", "uncertainty", "normals"} & set(a.spec["settings"])
 
 
 def test_uncertainty_in_a_suite_applies_to_the_gripper_only():
