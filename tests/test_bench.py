@@ -580,6 +580,11 @@ def test_a_damaged_simulation_in_a_result_is_refused():
         check_result(result, "r")
     result["top"][0]["simulation"]["cause"] = "slipped"
     check_result(result, "r")
+    result["top"][0]["simulation"]["trials"] = {"count": 5, "success_rate": 1.5, "cpu_time_s": 1}
+    with pytest.raises(InputError, match=r"^r: top\[0\]\.simulation\.trials\.success_rate"):
+        check_result(result, "r")
+    result["top"][0]["simulation"]["trials"]["success_rate"] = 0.4
+    check_result(result, "r")
     result["simulation"] = {"protocol": "wiggle", "skipped": None}
     with pytest.raises(InputError, match=r"^r: simulation\.protocol: one of lift, tug, shake"):
         check_result(result, "r")

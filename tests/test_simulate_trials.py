@@ -227,3 +227,15 @@ def test_check_trials():
         check_trials(2.5)
     with pytest.raises(InputError, match=r"--trial-seed: an integer 0 to 2\^63 - 1"):
         check_trials(1, 2**63)
+
+
+@pytest.mark.slow
+def test_urdf_hand_trials(tmp_path, capsys):
+    """A URDF hand's grasps take trials the same way (the Panda on the box)."""
+    path = tmp_path / "panda.json"
+    argv = ["plan", "box", "--hand", "panda", "--samples", "2", "--top", "1", "--jobs", "1"]
+    assert main([*argv, "--quiet", "-o", str(path)]) == 0
+    capsys.readouterr()
+    assert main(["simulate", str(path), "--trials", "2", "--jobs", "1", "--json"]) == 0
+    line = json.loads(capsys.readouterr().out)
+    assert line["trials"]["count"] == 2 and line["trials"]["successes"] == 2

@@ -259,6 +259,12 @@ def check_result(data, where: str, key: str | None = None) -> dict:
                 nullable=True,
             )
             number(get(sim, "cpu_time_s", sim_at), f"{sim_at}.cpu_time_s", MAX_SECONDS)
+            if "trials" in sim:  # settings.simulate_trials: runs under pose and friction error
+                trials = table(sim, "trials", sim_at)
+                t_at = f"{sim_at}.trials"
+                count(get(trials, "count", t_at), f"{t_at}.count", 1)
+                number(get(trials, "success_rate", t_at), f"{t_at}.success_rate", 1.0)
+                number(get(trials, "cpu_time_s", t_at), f"{t_at}.cpu_time_s", MAX_SECONDS)
     if "simulation" in data:
         sim = table(data, "simulation")
         if get(sim, "protocol", "simulation") not in SIM_PROTOCOLS:
