@@ -54,9 +54,9 @@ def _error_table(rows: list[dict]) -> str:
     head = (
         "| object | trials | succeed under error (rate >= 0.5) | top-5: robust / measure / "
         "epsilon / random | top-10: robust / measure / epsilon / random | precision of holds "
-        "| of holds robustly | CPU s per trial |"
+        "| of holds robustly | trials' failures | CPU s per trial |"
     )
-    lines = [head, "|" + "---|" * 8]
+    lines = [head, "|" + "---|" * 9]
     for r in rows:
         t5 = " / ".join(cell(r[f"top5_err_{by}"]) for by in ("robust", "measure", "epsilon"))
         t10 = " / ".join(cell(r[f"top10_err_{by}"]) for by in ("robust", "measure", "epsilon"))
@@ -66,7 +66,7 @@ def _error_table(rows: list[dict]) -> str:
             f"{cell(r['top10_err_random'])} of {r['top10_of']} | "
             f"{cell(r['err_precision'])} ({r['err_holds_succeeded']}/{r['holds']}) | "
             f"{cell(r['err_robust_precision'])} ({r['err_robust_holds_succeeded']}/"
-            f"{r['robust_holds']}) | {cell(r['cpu_s_per_trial'], '{:.2f}')} |"
+            f"{r['robust_holds']}) | {r['err_causes']} | {cell(r['cpu_s_per_trial'], '{:.2f}')} |"
         )
     return "\n".join(lines)
 

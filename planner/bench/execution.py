@@ -36,7 +36,8 @@ executed that many times with the object displaced, ``simulate --trials``), per 
 * a grasp **succeeds under error** when its success rate is at least
   :data:`ERROR_SUCCESS_RATE` (0.5: it works more often than not);
   ``err_succeeded`` counts them, ``err_precision`` / ``err_recall`` are those of "holds"
-  against it, ``err_robust_precision`` / ``err_robust_recall`` those of "holds robustly".
+  against it, ``err_robust_precision`` / ``err_robust_recall`` those of "holds robustly";
+* ``err_causes``: the failure causes of the trials.
 
 The totals per hand add the counts over tasks (objects and seeds) and give the precision and
 recall of the pooled counts.
@@ -89,6 +90,7 @@ SIMULATION_FIELDS = (
     "err_robust_precision",
     "err_robust_recall",
     *(f"top{k}_err_{by}" for k in TOP_K for by in _BY),
+    "err_causes",
     "cpu_s_per_trial",
 )
 
@@ -225,6 +227,12 @@ def _error_row(row, pool, holds, robust, by_rank, by_robust, by_eps) -> None:
         )
         row[f"top{k}_err_epsilon"] = round(sum(rate[id(g)] for g in by_eps[:m]), 4)
         row[f"top{k}_err_random"] = round(m * mean, 4)
+    causes: dict[str, int] = {}
+    for g in pool:
+        for run in g["simulation"]["trials"].get("runs", []):
+            if run.get("cause") is not None:
+                causes[run["cause"]] = causes.get(run["cause"], 0) + 1
+    row["err_causes"] = _causes_text(dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))))
     row["cpu_s_per_trial"] = round(
         statistics.median(
             g["simulation"]["trials"]["cpu_time_s"] / g["simulation"]["trials"]["count"]
@@ -252,6 +260,12 @@ def _error_totals(tot: dict, mine: list[dict], robust: bool) -> None:
             if by == "robust" and not robust:
                 continue
             tot[f"top{k}_err_{by}"] = round(sum(r[f"top{k}_err_{by}"] for r in mine), 4)
+    causes: dict[str, int] = {}
+    for r in mine:
+        for part in filter(None, r["err_causes"].split(", ")):
+            name, n = part.rsplit(" ", 1)
+            causes[name] = causes.get(name, 0) + int(n)
+    tot["err_causes"] = _causes_text(dict(sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))))
     tot["cpu_s_per_trial"] = round(statistics.median(r["cpu_s_per_trial"] for r in mine), 4)
 
 
