@@ -630,6 +630,7 @@ def cmd_simulate(args) -> int:
         raise InputError(f"{args.grasps}: the document holds no grasps")
     _mujoco()  # the physics extra, before any work
     jobs = min(args.jobs or default_jobs(), len(ranks) * (1 + args.trials))
+    unit = "runs" if args.trials else "grasps"  # with trials: each grasp's and its trials
     with progress_for(args.quiet) as progress:
         with progress.step("rebuilding the object"):
             doc.object  # noqa: B018 - the mesh intake, timed as its own step
@@ -640,7 +641,7 @@ def cmd_simulate(args) -> int:
             ranks,
             args.protocol,
             jobs,
-            progress=lambda done, total: progress("simulating", done, total, "runs"),
+            progress=lambda done, total: progress("simulating", done, total, unit),
             geometry=geometry,
             trials=args.trials,
             trial_seed=args.trial_seed,
