@@ -89,6 +89,7 @@ from cagegrasp.planner.physics.gripper_scene import (
     task_from_document,
 )
 from cagegrasp.planner.physics.model import _mujoco
+from cagegrasp.planner.uncertainty import UNCERTAINTY
 
 __all__ = [
     "CAUSES",
@@ -212,11 +213,10 @@ TRIALS = {
     # the protocol of the trials: lift (0.15-0.4 s of CPU per grasp; tug costs 1-3.5 s, five
     # times as much, for the disturbance the nominal run already measures)
     "protocol": "lift",
-    # the error model: plan --uncertainty's (planner/uncertainty.py UNCERTAINTY), so that
-    # the robust ranking is tested against the errors it assumes
-    "position_sigma_m": 0.002,
-    "rotation_sigma_rad": math.radians(2.0),
-    "friction_drop": 0.2,
+    # the error model: plan --uncertainty's (planner/uncertainty.py UNCERTAINTY: 2 mm, 2
+    # deg, friction up to 20 % lower), so that the robust ranking is tested against the
+    # errors it assumes
+    **{k: UNCERTAINTY[k] for k in ("position_sigma_m", "rotation_sigma_rad", "friction_drop")},
 }
 
 
