@@ -2,7 +2,10 @@
 parallel gripper on the built-in 3D objects and pybullet_data's meshes, every evaluated
 candidate executed in MuJoCo under the ``tug`` protocol), compared per object: the successes
 of the top-5 and top-10 by the measure, by epsilon and at random, the precision and recall of
-"holds", the failure causes, the CPU time per simulated grasp.
+"holds", the failure causes, the CPU time per simulated grasp; for a suite with
+``settings.simulate_trials`` (``benchmarks/execution_trials.toml``) a second table: the
+rankings' expected successes under pose and friction error, the precision of "holds" and
+"holds robustly" against success under error, the trials' failures and CPU per trial.
 
 Usage: ``python benchmarks/execution_suite.py [--suite execution] [--results DIR]
 [--workers 2] [--out FILE]``.  ``--results`` keeps the suite's results (a later run skips
