@@ -105,7 +105,7 @@ def _batch(grasps: list, threads: int, repeats: int) -> float:
 
 
 def _through_evaluate(repeats: int) -> dict:
-    """Table 1 as 140 specs (the 7 grasps x 20) on one ``cagegrasp evaluate --json -``: wall
+    """Table 1 as 1,400 specs (the 7 grasps x 200) on one ``cagegrasp evaluate --json -``: wall
     time per grasp after subtracting the command's start (an empty input), median of
     ``repeats``."""
     import json
@@ -114,7 +114,7 @@ def _through_evaluate(repeats: int) -> dict:
 
     from cagegrasp.quality.spec import grasp_to_spec
 
-    specs = [grasp_to_spec(square_case(k).grasp, "paper") for k in SQUARE_CASES] * 20
+    specs = [grasp_to_spec(square_case(k).grasp, "paper") for k in SQUARE_CASES] * 200
     text = "".join(json.dumps(s) + "\n" for s in specs)
     cmd = [sys.executable, "-m", "cagegrasp", "evaluate", "--json", "-"]
 
@@ -200,7 +200,7 @@ def main() -> None:
                 entry["target_s"] = TARGETS_S[group]
                 entry["meets_target"] = med <= TARGETS_S[group]
                 # one call for the group's grasps, by 1 and by 2 threads: per grasp
-                reps = max(1, args.repeats // 5)
+                reps = max(3, args.repeats // 2)
                 entry["batch_s"] = {
                     str(t): _batch(grasps_of[group], t, reps) for t in BATCH_THREADS
                 }
@@ -260,10 +260,10 @@ def main() -> None:
                 f"{e['median_nodes']:.0f} nodes"
                 f"; cuts bounded {e['median_nodes_cut']:.0f} nodes below their parent's bound"
             )
-    cli = _through_evaluate(max(1, args.repeats // 5))
+    cli = _through_evaluate(max(3, args.repeats // 2))
     summary["table1/evaluate"] = cli
     print(
-        f"table1 through `cagegrasp evaluate --json -` (140 specs, one process, start "
+        f"table1 through `cagegrasp evaluate --json -` ({cli['specs']} specs, one process, start "
         f"{cli['start_s'] * 1e3:.0f} ms subtracted): {cli['per_grasp_s'] * 1e3:.2f} ms per grasp "
         f"(in-process fast, same run: {summary['table1/fast']['median_s'] * 1e3:.2f} ms)"
     )
