@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 from clearance_check import gaps
+from extras import needs_robots
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects import builtin_object
@@ -29,21 +30,6 @@ from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene, table_for
 
 MARGIN = 0.002
-
-
-def _erd_available() -> bool:
-    from importlib.metadata import PackageNotFoundError, distribution
-
-    try:
-        distribution("example-robot-data")
-    except PackageNotFoundError:
-        return False
-    return True
-
-
-needs_robots = pytest.mark.skipif(
-    not _erd_available(), reason="the 'robots' extra (example-robot-data)"
-)
 
 
 def _plan(tmp_path, *args):

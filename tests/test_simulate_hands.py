@@ -14,25 +14,14 @@ import json
 
 import numpy as np
 import pytest
+from extras import needs_robots
 
 from cagegrasp.errors import InputError
 
 mujoco = pytest.importorskip("mujoco")
 
 
-def _erd_available() -> bool:
-    from importlib.metadata import PackageNotFoundError, distribution
-
-    try:
-        distribution("example-robot-data")
-    except PackageNotFoundError:
-        return False
-    return True
-
-
-pytestmark = pytest.mark.skipif(
-    not _erd_available(), reason="the 'robots' extra (example-robot-data)"
-)
+pytestmark = needs_robots
 
 from cagegrasp.objects.urdf_hand import kinematic_hand  # noqa: E402
 from cagegrasp.planner.cli import main  # noqa: E402

@@ -18,6 +18,7 @@ from dataclasses import replace
 import fcl
 import numpy as np
 import pytest
+from extras import needs_robots
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects import builtin_object
@@ -40,21 +41,6 @@ HANDS = os.path.join(os.path.dirname(__file__), "data", "hands")
 
 def _hand_file(name: str) -> str:
     return os.path.join(HANDS, f"{name}.hand.json")
-
-
-def _erd_available() -> bool:
-    from importlib.metadata import PackageNotFoundError, distribution
-
-    try:
-        distribution("example-robot-data")
-    except PackageNotFoundError:
-        return False
-    return True
-
-
-needs_robots = pytest.mark.skipif(
-    not _erd_available(), reason="the 'robots' extra (example-robot-data)"
-)
 
 
 # -- descriptions -------------------------------------------------------------------------------
