@@ -535,6 +535,16 @@ class GraspsDocument:
         self.scene = Scene.from_dict(_field(data, "scene", where), f"{where}: scene")
         d = self.dimension
         self.gravity = _vector(_field(data, "gravity_m_s2", where), d, f"{where}: gravity_m_s2")
+        if data.get("seed") is not None:  # (simulate --trials seeds its draws with it)
+            _integer(data["seed"], f"{where}: seed")
+        if "clearance_m" in data:
+            from cagegrasp.planner.collision import MAX_SAFETY_MARGIN_M
+
+            margin = _number(data["clearance_m"], f"{where}: clearance_m")
+            if not 0 <= margin <= MAX_SAFETY_MARGIN_M:
+                _fail(
+                    f"{where}: clearance_m", f"expected 0-{MAX_SAFETY_MARGIN_M:g} m, got {margin:g}"
+                )
         grasps = _field(data, "grasps", where)
         if not isinstance(grasps, list):
             _fail(f"{where}: grasps", "expected a list")
@@ -550,6 +560,8 @@ class GraspsDocument:
         if not isinstance(g, dict):
             _fail(where, "expected an object")
         rank = _integer(_field(g, "rank", where), f"{where}.rank", low=1)
+        if g.get("candidate") is not None:  # (simulate --trials keys its draws by it)
+            _integer(g["candidate"], f"{where}.candidate")
         fingers = _field(g, "fingers", where)
         if not isinstance(fingers, list) or not fingers:
             _fail(f"{where}.fingers", "expected a non-empty list")

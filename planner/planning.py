@@ -765,9 +765,12 @@ def plan(
     t4 = time.perf_counter()
     if uncertainty is not None:
         # the job of evaluate_perturbed: (obj, hand, table, POSE, friction, gravity,
-        # directions, time limit, seed, INDEX, settings, normals, safety margin)
+        # directions, time limit, seed, INDEX, settings, normals, safety margin).  The
+        # perturbed placements are checked without the margin: the perturbation is the
+        # positioning error the margin is there to absorb (a placement that comes within it
+        # without touching is no failure; counting it would charge the same error twice)
         context = (obj, hand, scene.table, friction, gravity, dirs, time_limit_s, seed)
-        ranked = _robust_ranking(ranked, context, uncertainty, normals, jobs, progress, margin)
+        ranked = _robust_ranking(ranked, context, uncertainty, normals, jobs, progress, 0.0)
     t5 = time.perf_counter()
     result = PlanResult(
         obj=obj,

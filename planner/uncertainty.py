@@ -17,8 +17,10 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    to its planned pose (and a table, which the displacement maps onto itself, stays);
 2. **re-close**: the gripper, open at that pose, closes again onto the object (the pads
    touch where they now meet it: :func:`~cagegrasp.planner.gripper_grasps.close_gripper`), and
-   the collision checks of the plan run on the new placement (the approach too, and the
-   plan's safety margin, ``plan --clearance``);
+   the collision checks of the plan run on the new placement (the approach too; the plan
+   passes no safety margin, ``plan --clearance``, here: the perturbation is the positioning
+   error the margin is there to absorb, and a placement within it that touches nothing is no
+   failure);
 3. **friction** ``mu (1 - friction_drop u)``, ``u ~ U(0, 1)``: never more than planned;
 4. **the measure** of the re-closed grasp (same directions, gravity and force limits).
 

@@ -185,12 +185,17 @@ def test_the_urdf_closing_stops_the_fingers_at_the_margin_above_the_table():
     from cagegrasp.planner.hand_grasps import palm_poses
 
     poses = palm_poses(obj, hand, rng, 2)
-    for _ in range(12):
+    closed = 0
+    for _ in range(200):  # (most poses do not reach the box: 3 of the first 35 do)
         reached = placer.approach(next(poses))
         if not isinstance(reached, np.ndarray):
             continue
         q = placer.close(reached)
+        closed += 1
         assert placer._lowest(placer._place(reached, q), every) > MARGIN
+        if closed == 3:
+            break
+    assert closed == 3  # the premise: poses that reach the box and close
 
 
 # -- settings, documents, rejections ----------------------------------------------------------

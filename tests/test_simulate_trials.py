@@ -158,7 +158,7 @@ def test_trials_seeded_and_in_the_document(box_doc, tmp_path, capsys):
     load_document(str(path))
     assert main(["simulate", str(box_doc), "--trials", "1", "--jobs", "1", "--quiet"]) == 0
     text = capsys.readouterr().out
-    assert "under pose and friction error (1 trials per grasp, lift)" in text
+    assert "under pose and friction error (1 trial per grasp, lift)" in text
     assert "trials ok" in text
 
 

@@ -265,6 +265,13 @@ def check_result(data, where: str, key: str | None = None) -> dict:
                 count(get(trials, "count", t_at), f"{t_at}.count", 1)
                 number(get(trials, "success_rate", t_at), f"{t_at}.success_rate", 1.0)
                 number(get(trials, "cpu_time_s", t_at), f"{t_at}.cpu_time_s", MAX_SECONDS)
+                runs = trials.get("runs", [])
+                if not isinstance(runs, list):
+                    fail(f"{t_at}.runs", "must be a list of the trials")
+                for j, run in enumerate(runs):
+                    if not isinstance(run, dict):
+                        fail(f"{t_at}.runs[{j}]", "must be an object")
+                    text(run, "cause", f"{t_at}.runs[{j}]", nullable=True)
     if "simulation" in data:
         sim = table(data, "simulation")
         if get(sim, "protocol", "simulation") not in SIM_PROTOCOLS:

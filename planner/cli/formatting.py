@@ -263,8 +263,9 @@ def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
         runs = sum(o["trials"]["count"] for _, o in rows)
         won = sum(o["trials"]["successes"] for _, o in rows)
         n = rows[0][1]["trials"]["count"]
+        per = f"{n} trial{'s' if n != 1 else ''} per grasp"
         lines.append(
-            f"  under pose and friction error ({n} trials per grasp, lift): {won} of {runs} "
+            f"  under pose and friction error ({per}, lift): {won} of {runs} "
             "executions lifted and held"
         )
     cells = []

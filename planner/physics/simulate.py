@@ -731,6 +731,16 @@ def _shake(run: _Run, check, result: dict):
     return None
 
 
+def _document_int(data: dict, key: str, where: str) -> int | None:
+    """A document's integer ``key`` (``>= 0``; absent or null: ``None``, a seed of 0)."""
+    value = data.get(key)
+    if value is None:
+        return 0 if key == "seed" else None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise InputError(f"{where}: {key} must be an integer >= 0, got {value!r}")
+    return value
+
+
 def check_trials(trials, seed=None) -> None:
     """Refuse a number of trials or a trial seed out of range (one line).
 
@@ -928,16 +938,16 @@ def simulate_document(
     geometry = object_geometry(doc) if geometry is None else geometry
     tasks = [task_of(doc, r, geometry) for r in ranks]
     items = [(t, protocol, settings) for t in tasks]
-    seed = int(doc.data.get("seed") or 0) if trial_seed is None else trial_seed
     draws: list[list[dict]] = []
     if trials:
+        seed = _document_int(doc.data, "seed", "the document") if trial_seed is None else trial_seed
         trial_settings = {k: v for k, v in (settings or {}).items() if k not in PROTOCOLS[protocol]}
         trial_settings.update(
             {k: v for k, v in (settings or {}).items() if k in PROTOCOLS[TRIALS["protocol"]]}
         )
         for r, t in zip(ranks, tasks, strict=True):
-            candidate = doc.grasp(r).data.get("candidate")
-            index = r if candidate is None else int(candidate)
+            candidate = _document_int(doc.grasp(r).data, "candidate", f"grasp {r}")
+            index = r if candidate is None else candidate
             mine = trial_tasks(t, seed, index, trials)
             items += [(task, TRIALS["protocol"], trial_settings) for task, _ in mine]
             draws.append([d for _, d in mine])
