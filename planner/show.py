@@ -181,7 +181,7 @@ def _panel_3d(ax, doc: GraspsDocument, obj, g: DocumentGrasp, colour: str) -> No
         quad = np.array(
             [[lo[0], lo[1], 0], [hi[0], lo[1], 0], [hi[0], hi[1], 0], [lo[0], hi[1], 0]]
         )
-        ax.add_collection3d(Poly3DCollection([quad], facecolor="tan", alpha=0.35))
+        ax.add_collection3d(Poly3DCollection([quad], facecolor="tan", alpha=0.35), autolim=False)
     v = _apply(t, obj.mesh.vertices)
     ax.plot_trisurf(
         v[:, 0], v[:, 1], v[:, 2], triangles=obj.mesh.faces, color="0.7", alpha=0.45, lw=0.0
@@ -190,8 +190,11 @@ def _panel_3d(ax, doc: GraspsDocument, obj, g: DocumentGrasp, colour: str) -> No
         part.apply_transform(t)
         polys = _clipped(part.triangles, lo, hi)
         if polys:
+            # (no autoscaling: the panel's limits are set below; matplotlib's autoscale of
+            # a 3D collection overflowed once in CI on a degenerate data box)
             ax.add_collection3d(
-                Poly3DCollection(polys, facecolor=colour, alpha=0.3, edgecolor="none")
+                Poly3DCollection(polys, facecolor=colour, alpha=0.3, edgecolor="none"),
+                autolim=False,
             )
     for k in range(len(cand.joints)):
         pts = _apply(t, cand.finger_contacts(k))
