@@ -28,7 +28,7 @@ from _common import RESULTS, machine, write_results
 
 from cagegrasp.objects.hands import load_hand
 from cagegrasp.objects.loading import load_object
-from cagegrasp.planner.hand_grasps import HandCandidate, HandPlacer, hand_stream
+from cagegrasp.planner.hands.urdf_closing import HandCandidate, HandPlacer, hand_stream
 from cagegrasp.planner.planning import grasp_of_candidate, plan
 from cagegrasp.planner.scene import Scene, table_for
 from cagegrasp.quality import parse_directions, robustness

@@ -176,11 +176,7 @@ def hand_files(hand, given: str | None = None) -> list[str]:
         desc = given[: -len(".urdf")] + ".hand.json"
         if os.path.isfile(desc):
             out.append(os.path.abspath(desc))
-    if getattr(hand, "kind", None) == "urdf":
-        from cagegrasp.objects.urdf_hand import kinematic_hand
-
-        out += kinematic_hand(hand).files
-    return out
+    return out + hand.source_files()
 
 
 def load_hand(name: str):

@@ -44,6 +44,10 @@ class HandSpec:
             clean["tau_max"] = None
         return replace(self, **clean)
 
+    def source_files(self) -> list[str]:
+        """The files the hand is built from beyond its description: none."""
+        return []
+
     def to_dict(self) -> dict:
         """JSON form (also the hand file format)."""
         return asdict(self)

@@ -299,6 +299,11 @@ class UrdfHandModel:
             out = replace(out, pregrasp=_length(pregrasp, "--pregrasp"))
         return out
 
+    def source_files(self) -> list[str]:
+        """The files the hand is built from: its URDF and every mesh it names (absolute
+        paths; loads the kinematic hand, the ``robots`` extra)."""
+        return list(kinematic_hand(self).files)
+
     def to_dict(self) -> dict:
         """JSON form (a hand description with the URDF path made absolute)."""
         out = {

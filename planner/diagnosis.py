@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from cagegrasp import errors
-from cagegrasp.objects.gripper import GripperModel
+from cagegrasp.planner.hands import hand_kind
 
 __all__ = ["REJECTION_ADVICE", "diagnose", "dominant_rejection"]
 
@@ -153,7 +153,7 @@ EDGE_ONLY_WARN_SHARE = 0.5
 
 def _edge_only_share(result) -> str | None:
     """A warning when most of the kept gripper grasps have a pad that touches on its edge or
-    corner only (:class:`~cagegrasp.planner.gripper_grasps.PatchQuality`), else ``None``."""
+    corner only (:class:`~cagegrasp.planner.hands.gripper_closing.PatchQuality`), else ``None``."""
     kept = [pg for pg in result.top if pg.candidate.patches is not None]
     if not kept:
         return None
@@ -172,12 +172,8 @@ def _nothing_holds(result) -> str:
     obj, hand, s = result.obj, result.hand, result.settings
     head = f"no grasp holds among the {len(result.grasps)} evaluated: "
     weight = obj.mass * float(np.linalg.norm(s.gravity))
-    tau = getattr(hand, "tau_max", None)
-    carry = None
-    if isinstance(hand, GripperModel) and tau is not None:
-        carry = (2.0 * s.friction * tau, f"2 x mu {s.friction:g} x {tau:g} N")
-    elif getattr(hand, "kind", None) == "spread" and tau is not None:
-        carry = (hand.fingers * tau, f"{hand.fingers} fingers x {tau:g} N")
+    kind = hand_kind(hand)
+    carry = kind.carry(s.friction)
     if carry is not None and weight > carry[0]:
         return (
             head + f"a {weight:.3g} N object, the grip carries at most {carry[1]} = "
@@ -187,13 +183,9 @@ def _nothing_holds(result) -> str:
     misfit = _misfit(result)
     if misfit is not None:
         return head + misfit
-    if isinstance(hand, GripperModel) and all(
-        all(len(g.candidate.finger_contacts(k)) == 1 for k in range(2)) for g in result.grasps
-    ):
-        return (
-            head + "every pinch touched at one point per pad, and two point contacts cannot "
-            "resist a torque about the jaw axis: a larger --compliance (a softer pad)"
-        )
+    pinch = kind.pinch_note([g.candidate for g in result.grasps])
+    if pinch is not None:
+        return head + pinch
     return (
         head + f"the contacts found cannot balance its {weight:.3g} N weight with mu "
         f"{s.friction:g}: more --samples, another hand, or --mu if the surfaces allow it"

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cached_property
-from typing import TYPE_CHECKING, Literal, cast, overload
+from functools import cached_property, partial
+from typing import Literal, overload
 
 import numpy as np
 
@@ -28,6 +28,7 @@ from cagegrasp.fileio import read_json_object, write_json
 from cagegrasp.objects.hands import hand_from_dict
 from cagegrasp.objects.meshes import Intake, ObjectModel
 from cagegrasp.objects.units import UnitReading
+from cagegrasp.planner.hands import hand_kind
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene
 from cagegrasp.planner.transforms import (
@@ -37,9 +38,6 @@ from cagegrasp.planner.transforms import (
 )
 from cagegrasp.quality import Grasp
 from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
-
-if TYPE_CHECKING:
-    from cagegrasp.planner.hand_grasps import HandCandidate
 
 __all__ = [
     "SCHEMA",
@@ -94,7 +92,7 @@ def plan_document(result) -> dict:
         "schema": SCHEMA,
         "generator": f"cagegrasp {__version__}",
         "object": result.obj.to_dict(),
-        "hand": _hand_out(result.hand),
+        "hand": hand_kind(result.hand).hand_out(),
         "scene": result.scene.to_dict(),
         "gravity_m_s2": list(s.gravity),
         "friction": s.friction,
@@ -121,21 +119,11 @@ def plan_document(result) -> dict:
     }
 
 
-def _hand_out(hand) -> dict:
-    """The hand's JSON form; a URDF hand's with the SHA-256 of the URDF it was planned with."""
-    out = hand.to_dict()
-    if getattr(hand, "kind", None) == "urdf":
-        from cagegrasp.objects.urdf_hand import kinematic_hand
-
-        out["urdf_sha256"] = kinematic_hand(hand).urdf_sha256
-    return out
-
-
 def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
     """The document's entry of one planned grasp (a
     :class:`~cagegrasp.planner.planning.PlannedGrasp`)."""
     cand = pg.candidate
-    is_urdf = getattr(hand, "kind", None) == "urdf"
+    kind = hand_kind(hand)
     res = pg.result
     if res is not None:
         values = res.to_dict()
@@ -163,9 +151,9 @@ def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
         "weakest": values["weakest"],
         "gaps": values["gaps"],
         "epsilon": pg.epsilon,
-        **(_hand_pose(obj, hand, cand) if is_urdf else _gripper_pose(obj, hand, cand)),
+        **kind.executable(partial(_pose_out, obj), cand),
         "contacts": _contacts_out(obj, cand),
-        "fingers": [_finger_out(obj, hand, cand, k, f) for k, f in enumerate(pg.grasp.fingers)],
+        "fingers": [_finger_out(obj, kind, cand, k, f) for k, f in enumerate(pg.grasp.fingers)],
         "profile": values["profile"],
         "spec": grasp_to_spec(pg.grasp, directions),
     }
@@ -188,70 +176,21 @@ def _pose_out(obj: ObjectModel, rot: np.ndarray, t_com: np.ndarray) -> dict:
     }
 
 
-def _gripper_pose(obj: ObjectModel, hand, cand: Candidate) -> dict:
-    """The executable part of a gripper grasp (empty for free fingertips)."""
-    if cand.pose is None:
-        return {}
-    rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
-    back = hand.pregrasp
-    return {
-        "pose": _pose_out(obj, rot, tcp),
-        "pose_com_m": cand.pose.tolist(),
-        "approach": rot[:, 2].tolist(),
-        "closing_axis": rot[:, 1].tolist(),
-        "width_m": cand.width,
-        "pregrasp": {**_pose_out(obj, rot, tcp - back * rot[:, 2]), "distance_m": back},
-    }
-
-
-def _finger_out(obj: ObjectModel, hand, cand: Candidate, k: int, finger) -> dict:
+def _finger_out(obj: ObjectModel, kind, cand: Candidate, k: int, finger) -> dict:
     """One finger of a grasp entry.  ``joint``: a prismatic finger's axis, or for a URDF
-    hand's finger the direction its first contact point moves as the finger closes."""
+    hand's finger the direction its first contact point moves as the finger closes; then the
+    hand kind's fields (:meth:`~cagegrasp.planner.hands.HandKind.finger_out`)."""
     out = {
         "finger": k,
         "position": _in_file(obj, cand.positions[k]),
         "position_com_m": cand.positions[k].tolist(),
         "normal": cand.normals[k].tolist(),
         "joint": cand.joints[k].tolist(),
+        **kind.finger_out(cand, k, finger),
     }
-    if getattr(hand, "kind", None) == "urdf":  # a URDF hand's candidates are HandCandidates
-        i = cast("HandCandidate", cand).finger_ids[k]
-        out["name"] = "palm" if i < 0 else hand.chains[i].name
-        out["joints"] = [] if i < 0 else list(hand.chains[i].joints)
-        out["tau_max"] = [_finite_or_none(float(t)) for t in finger.tau_max]
-        out["tau_min"] = [float(t) for t in finger.tau_min]
-    else:
-        out["tau_max"] = _finite_or_none(float(finger.tau_max[0]))
     if cand.patches is not None:  # a gripper's pad: how it touches
         out["patch"] = cand.patches[k].to_dict()
     return out
-
-
-def _hand_pose(obj: ObjectModel, hand, cand) -> dict:
-    """The executable part of a URDF hand's grasp: palm pose, joint configuration and
-    pre-grasp (pre-shape at the backed-off palm pose)."""
-    from cagegrasp.objects.urdf_hand import kinematic_hand
-
-    kin = kinematic_hand(hand)
-    rot, origin = cand.pose[:3, :3], cand.pose[:3, 3]
-    approach = rot @ np.asarray(hand.approach, dtype=float)
-    pre = cand.pregrasp_pose
-    return {
-        "pose": _pose_out(obj, rot, origin),
-        "pose_com_m": cand.pose.tolist(),
-        "approach": approach.tolist(),
-        "joint_names": list(kin.joint_names),
-        "joint_values": cand.configuration.tolist(),
-        "pregrasp": {
-            **_pose_out(obj, pre[:3, :3], pre[:3, 3]),
-            "distance_m": hand.pregrasp,
-            "joint_values": cand.preshape.tolist(),
-        },
-    }
-
-
-def _finite_or_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None
 
 
 def _in_file(obj: ObjectModel, p_com: np.ndarray) -> list[float]:
@@ -639,7 +578,7 @@ class GraspsDocument:
     def _hand_candidate(self, g, where, tips, normals, joints, points, point_normals):
         """A URDF hand's grasp: the candidate with its palm pose and joint configuration."""
         from cagegrasp.objects.urdf_hand import kinematic_hand
-        from cagegrasp.planner.hand_grasps import HandCandidate
+        from cagegrasp.planner.hands.urdf_closing import HandCandidate
 
         kin = kinematic_hand(self.hand)
         pose = _matrix(_field(g, "pose_com_m", where), 4, f"{where}.pose_com_m")

@@ -36,6 +36,7 @@ import numpy as np
 from cagegrasp.errors import ExtraMissingError, InputError
 from cagegrasp.fileio import write_bytes
 from cagegrasp.objects.gripper import GripperModel
+from cagegrasp.planner.hands import hand_kind
 
 __all__ = ["FORMATS", "acronym_transform", "export_grasps", "graspnet_rows"]
 
@@ -43,15 +44,9 @@ FORMATS = ("graspnet", "acronym")
 
 
 def _gripper_grasps(doc, include_all: bool) -> list:
-    if getattr(doc.hand, "kind", None) == "urdf":
-        raise InputError(
-            f"{doc.where}: graspnet and acronym are parallel-jaw formats; a URDF hand's grasps "
-            "are executable from the document itself (pose, joint_names, joint_values, pregrasp)"
-        )
-    if not isinstance(doc.hand, GripperModel):
-        raise InputError(
-            f"{doc.where}: export needs a gripper's grasps (the hand is {doc.hand.name!r})"
-        )
+    refusal = hand_kind(doc.hand).export_refusal()
+    if refusal is not None:
+        raise InputError(f"{doc.where}: {refusal}")
     out = [g for g in doc.grasps if include_all or g.holds]
     if not out:
         raise InputError(f"{doc.where}: no grasp that holds to export (--all exports every one)")

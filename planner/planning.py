@@ -28,21 +28,15 @@ from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.normals import NORMALS
 from cagegrasp.objects.urdf_hand import UrdfHandModel
 from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
-from cagegrasp.planner.collision import (
-    SAFETY_MARGIN_M,
-    CollisionChecker,
-    check_safety_margin,
-    reject_reasons,
-)
+from cagegrasp.planner.collision import SAFETY_MARGIN_M, check_safety_margin
 from cagegrasp.planner.diagnosis import diagnose
-from cagegrasp.planner.gripper_grasps import Closure, gripper_stream
-from cagegrasp.planner.hand_grasps import HandCandidate, hand_stream
+from cagegrasp.planner.hands import CollisionChecker, hand_kind
 from cagegrasp.planner.ranking import TIE_RTOL, rank_order
-from cagegrasp.planner.sampler import Candidate, given_points_stream, spread_stream
+from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Scene
 from cagegrasp.planner.uncertainty import RobustStats, check_uncertainty, evaluate_perturbed
 from cagegrasp.planner.workers import OrderedPool, RoundPool, map_in_processes
-from cagegrasp.quality import Contact, Finger, Grasp, RobustnessResult, parse_directions
+from cagegrasp.quality import Grasp, RobustnessResult, parse_directions
 from cagegrasp.quality import robustness as measure
 from cagegrasp.quality.epsilon import ferrari_canny_epsilon
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, check_range
@@ -298,31 +292,7 @@ def grasp_of_candidate(obj: ObjectModel, hand, cand: Candidate, friction: float,
     fingers have their joints: each contact's closing Jacobian (pinocchio, at the contact on
     its link) and a force limit per joint (eq. 2-3).  Of ``obj`` only ``dimension``,
     ``mass`` (kg) and ``inertia`` (kg m^2, about the COM) are read."""
-    fingers = []
-    if isinstance(cand, HandCandidate):
-        from cagegrasp.objects.urdf_hand import kinematic_hand
-
-        kin = kinematic_hand(hand)
-        for k, i in enumerate(cand.finger_ids):
-            contacts = [
-                Contact(p, n)
-                for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
-            ]
-            if i < 0:  # the palm: contacts that cannot move, no joint forces
-                fingers.append(Finger(contacts, cand.jacobians[k], np.zeros(0), name="palm"))
-                continue
-            name = hand.chains[i].name
-            fingers.append(
-                Finger(
-                    contacts, cand.jacobians[k], kin.tau_max[i], name=name, tau_min=kin.tau_min[i]
-                )
-            )
-    for k, m in enumerate([] if isinstance(cand, HandCandidate) else cand.joints):
-        contacts = [
-            Contact(p, n)
-            for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
-        ]
-        fingers.append(Finger.prismatic(contacts, joint=m, tau_max=hand.tau_max, name=f"f{k}"))
+    fingers = hand_kind(hand).fingers(cand)
     g = np.asarray(gravity, dtype=float)
     torque = np.zeros(1 if obj.dimension == 2 else 3)
     wrench = np.concatenate([obj.mass * g, torque])
@@ -462,33 +432,6 @@ def _count_failure(failures: dict, stage: str, reason: str) -> None:
     failures[key] = failures.get(key, 0) + 1
 
 
-def _stream(
-    obj: ObjectModel,
-    hand,
-    rng,
-    points,
-    rolls: int,
-    scene: Scene,
-    jobs: int = 1,
-    deadline=None,
-    normals: str = "facet",
-    margin: float = 0.0,
-):
-    if isinstance(hand, UrdfHandModel):
-        if points is not None:
-            raise InputError("--midpoints applies to free fingertips (--hand three|four)")
-        return hand_stream(
-            obj, hand, rng, rolls, scene.table, jobs=jobs, deadline=deadline, safety_margin=margin
-        )
-    if isinstance(hand, GripperModel):
-        if points is not None:
-            raise InputError("--midpoints applies to free fingertips (--hand three|four)")
-        return gripper_stream(obj, hand, rng, rolls, scene.table, normals, margin)
-    if points is not None:
-        return given_points_stream(hand.fingers, points)
-    return spread_stream(obj, hand.fingers, rng)
-
-
 def plan(
     obj: ObjectModel,
     hand: HandModel | GripperModel,
@@ -616,17 +559,17 @@ def plan(
     margin = check_safety_margin(safety_margin_m)
     if normals not in NORMALS:
         raise InputError(f"--normals: one of {', '.join(NORMALS)}, got {normals!r}")
-    if normals != "facet" and not isinstance(hand, GripperModel):
+    kind = hand_kind(hand)
+    if normals != "facet" and "normals" not in kind.options:
         raise InputError("--normals surface applies to the parallel gripper in this version")
     if uncertainty is not None:
         uncertainty = check_uncertainty(uncertainty)
-        if not isinstance(hand, GripperModel):
+        if "uncertainty" not in kind.options:
             raise InputError(
                 "--uncertainty applies to the parallel gripper in this version (its pads "
                 "close again on the moved object)"
             )
         exhaustive = True  # a pruned grasp's nominal bound says nothing of its robust value
-    is_gripper = isinstance(hand, GripperModel | UrdfHandModel)
     settings = PlanSettings(
         samples,
         seed,
@@ -635,7 +578,7 @@ def plan(
         directions,
         top,
         points_note,
-        rolls if is_gripper else None,
+        rolls if kind.has_rolls else None,
         None if sample_time_s is None else float(sample_time_s),
         uncertainty,
         normals,
@@ -644,12 +587,22 @@ def plan(
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     deadline = math.inf if sample_time_s is None else t0 + sample_time_s
-    stream = _stream(obj, hand, rng, points, rolls, scene, jobs, deadline, normals, margin)
-    # a URDF hand closing in workers makes its poses in rounds: the stream ends itself at the
-    # deadline (between rounds), so that a round made is not thrown away
-    rounds = isinstance(hand, UrdfHandModel) and jobs > 1
+    stream = kind.stream(
+        obj,
+        rng,
+        points=points,
+        rolls=rolls,
+        table=scene.table,
+        jobs=jobs,
+        deadline=deadline,
+        normals=normals,
+        safety_margin=margin,
+    )
+    # a stream closing in workers (a URDF hand) makes its poses in rounds: it ends itself at
+    # the deadline (between rounds), so that a round made is not thrown away
+    rounds = kind.closes_in_workers and jobs > 1
     checker = CollisionChecker(obj, hand, table=scene.table, safety_margin=margin)
-    rejected = dict.fromkeys(reject_reasons(hand, margin), 0)
+    rejected = dict.fromkeys(kind.reject_reasons(margin), 0)
     # (candidate index, placement, its grasp: built here, or None when a worker builds it,
     # or the one-line error of building it)
     kept: list[tuple[int, Candidate, Grasp | str | None]] = []
@@ -660,7 +613,7 @@ def plan(
     items = iter(stream)
     # Candidates are evaluated while sampling goes on, except when the stream itself forks
     # workers (a URDF hand with jobs > 1): then after it, so that no fork meets a live pool.
-    overlap = jobs > 1 and not isinstance(hand, UrdfHandModel)
+    overlap = jobs > 1 and not kind.closes_in_workers
     body = _Body(obj.dimension, obj.mass, obj.inertia)
     pool: OrderedPool | RoundPool | None = None
     if overlap and exhaustive:

@@ -1,17 +1,15 @@
-"""Candidate placements of free fingertips on an object, and the surface sampling every
-hand's sampler uses.
+"""What every hand kind's sampler shares: the placement types (:class:`Candidate`, a
+placement of the fingers; :class:`Closure`, a drawn placement that gave none, and why) and
+the surface sampling.
 
 Surface points are drawn area-weighted (3D: triangles; planar: boundary edges, length-weighted)
-with the face (edge) normal pointing into the object.  ``N`` spread fingers take ``N`` points
-at least a quarter of the object's size apart, each pushing along the inward normal.  The
-parallel-jaw gripper's grasps are in :mod:`cagegrasp.planner.gripper_grasps`.  All randomness
-comes from the ``numpy.random.Generator`` passed in.
+with the face (edge) normal pointing into the object.  Each hand kind's candidate stream is in
+its module of :mod:`cagegrasp.planner.hands`.  All randomness comes from the
+``numpy.random.Generator`` passed in.
 """
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,10 +19,9 @@ from cagegrasp.objects.rays import ray_caster
 
 __all__ = [
     "Candidate",
+    "Closure",
     "edge_midpoints",
     "exit_point",
-    "given_points_stream",
-    "spread_stream",
     "surface_points",
 ]
 
@@ -74,6 +71,30 @@ class Candidate:
         if self.pad_normals is not None:
             return self.pad_normals[k]
         return np.repeat(self.normals[k : k + 1], len(self.finger_contacts(k)), axis=0)
+
+
+@dataclass(frozen=True)
+class Closure:
+    """A closing that did not give a grasp: why.
+
+    Attributes
+    ----------
+    reason : str
+        A rejection reason (:meth:`~cagegrasp.planner.hands.HandKind.reject_reasons`), or
+        ``"failed"`` when closing raised (``error`` says what: one line of
+        :func:`~cagegrasp.errors.one_line_error`).
+    error : str or None
+    """
+
+    reason: str
+    error: str | None = None
+
+    @classmethod
+    def failure(cls, exc: BaseException) -> Closure:
+        """The closing of one candidate raised ``exc``: a failed candidate, not a lost plan."""
+        from cagegrasp.errors import one_line_error
+
+        return cls("failed", one_line_error(exc))
 
 
 def surface_points(obj: ObjectModel, count: int, rng: np.random.Generator):
@@ -143,39 +164,3 @@ def exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
 def _ray_hits(mesh, origin: np.ndarray, direction: np.ndarray) -> tuple[float, int]:
     """Nearest triangle of ``mesh`` hit by a ray: ``(distance, face)``, ``(inf, -1)``."""
     return ray_caster(mesh).hit(origin, direction)
-
-
-def given_points_stream(fingers: int, points: tuple[np.ndarray, np.ndarray]) -> Iterator[Candidate]:
-    """Every combination of ``fingers`` of the given points (in order), each finger pushing
-    along its point's inward normal: a finite stream.
-
-    Parameters
-    ----------
-    points : (positions, normals)
-        Shapes (P, d), COM frame (e.g. :func:`edge_midpoints`).
-    """
-    pos, nor = (np.asarray(x, dtype=float) for x in points)
-    for combo in itertools.combinations(range(len(pos)), fingers):
-        idx = list(combo)
-        yield Candidate(pos[idx], nor[idx], nor[idx])
-
-
-#: Surface points drawn at once by the spread sampler.
-SPREAD_BATCH = 256
-
-
-def spread_stream(obj: ObjectModel, fingers: int, rng: np.random.Generator) -> Iterator[Candidate]:
-    """Endless placements of ``fingers`` free fingertips at least a quarter of the object's
-    size apart, each pushing along the inward normal."""
-    min_gap = 0.25 * obj.size
-    while True:
-        pts, nor = surface_points(obj, SPREAD_BATCH, rng)
-        for _ in range(SPREAD_BATCH // fingers):
-            idx = rng.choice(SPREAD_BATCH, size=fingers, replace=False)
-            p = pts[idx]
-            gaps = [
-                np.linalg.norm(p[i] - p[j]) for i, j in itertools.combinations(range(fingers), 2)
-            ]
-            if gaps and min(gaps) < min_gap:
-                continue
-            yield Candidate(p, nor[idx], nor[idx])

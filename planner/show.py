@@ -19,10 +19,9 @@ from collections.abc import Iterable
 import numpy as np
 
 from cagegrasp.fileio import write_text
-from cagegrasp.objects.gripper import GripperModel
-from cagegrasp.planner.collision import rotation_z_to
 from cagegrasp.planner.document import DocumentGrasp, GraspsDocument
 from cagegrasp.planner.figures import plain_text, pyplot, save_png
+from cagegrasp.planner.hands import hand_kind
 from cagegrasp.planner.transforms import pose_matrix, rotation_onto
 
 __all__ = ["MAX_SHOW_TOP", "hand_meshes", "view_transform", "write_html", "write_png"]
@@ -37,55 +36,9 @@ MAX_SHOW_TOP = 12
 def hand_meshes(hand, cand) -> list:
     """The hand's parts at a grasp as trimesh meshes (COM frame, 3D): the gripper's palm and
     fingers (boxes), a URDF hand's link geometry at the grasp's joint configuration (placed by
-    pinocchio's forward kinematics), or each free finger's tip sphere and body capsule."""
-    import trimesh
-
-    out = []
-    if getattr(hand, "kind", None) == "urdf":
-        return _urdf_meshes(hand, cand)
-    if isinstance(hand, GripperModel):
-        rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
-        for _, centre, size in hand.boxes(cand.width):
-            box = trimesh.creation.box(size)
-            box.apply_transform(pose_matrix(rot, tcp + rot @ centre))
-            out.append(box)
-        return out
-    for p, n, m in zip(cand.positions, cand.normals, cand.joints, strict=True):
-        if p.shape == (2,):
-            p, n, m = (np.append(x, 0.0) for x in (p, n, m))
-        centre = p - hand.tip_radius * n
-        tip = trimesh.creation.icosphere(2, max(hand.tip_radius, 1e-4))
-        tip.apply_translation(centre)
-        out.append(tip)
-        if hand.body_length > 0 and hand.body_radius > 0:
-            cap = trimesh.creation.capsule(height=hand.body_length, radius=hand.body_radius)
-            t = pose_matrix(rotation_z_to(-m), centre - 0.5 * hand.body_length * m)
-            cap.apply_transform(t)
-            out.append(cap)
-    return out
-
-
-def _urdf_meshes(hand, cand) -> list:
-    import trimesh
-
-    from cagegrasp.objects.urdf_hand import kinematic_hand
-
-    kin = kinematic_hand(hand)
-    out = []
-    for g, m in zip(kin.geometries, kin.placements(cand.configuration), strict=True):
-        if g.shape == "box":
-            part = trimesh.creation.box(g.size)
-        elif g.shape == "sphere":
-            part = trimesh.creation.icosphere(2, float(g.size[0]))
-        elif g.shape == "cylinder":
-            part = trimesh.creation.cylinder(float(g.size[0]), float(g.size[1]))
-        elif g.shape == "capsule":
-            part = trimesh.creation.capsule(height=float(g.size[1]), radius=float(g.size[0]))
-        else:
-            part = trimesh.Trimesh(g.vertices, g.faces, process=False)
-        part.apply_transform(cand.pose @ m)
-        out.append(part)
-    return out
+    pinocchio's forward kinematics), or each free finger's tip sphere and body capsule
+    (:meth:`~cagegrasp.planner.hands.HandKind.meshes`)."""
+    return hand_kind(hand).meshes(cand)
 
 
 def view_transform(doc: GraspsDocument) -> np.ndarray:

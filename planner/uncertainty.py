@@ -16,7 +16,8 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    world, so in the object's frame the gripper is at the inverse of the displacement applied
    to its planned pose (and a table, which the displacement maps onto itself, stays);
 2. **re-close**: the gripper, open at that pose, closes again onto the object (the pads
-   touch where they now meet it: :func:`~cagegrasp.planner.gripper_grasps.close_gripper`), and
+   touch where they now meet it:
+   :func:`~cagegrasp.planner.hands.gripper_closing.close_gripper`), and
    the collision checks of the plan run on the new placement (the approach too; the plan
    passes no safety margin, ``plan --clearance``, here: the perturbation is the positioning
    error the margin is there to absorb, and a placement within it that touches nothing is no
@@ -70,7 +71,7 @@ UNCERTAINTY = {
 }
 
 #: A re-closing that gave no grasp, by its reason
-#: (:class:`~cagegrasp.planner.gripper_grasps.Closure`): the outcome it counts as.
+#: (:class:`~cagegrasp.planner.sampler.Closure`): the outcome it counts as.
 CLOSURE_OUTCOMES = {"pad_misses_object": "misses", "wider_than_stroke": "does_not_fit"}
 
 #: Most perturbations per candidate.
@@ -239,9 +240,10 @@ def evaluate_perturbed(job) -> RobustStats:
     plan's (m, ``plan --clearance``; 0 by default): the re-closed placement passes the plan's
     checks, that margin included, or is ``rejected``.
     """
-    from cagegrasp.planner.collision import CollisionChecker
-    from cagegrasp.planner.gripper_grasps import Closure, close_gripper
+    from cagegrasp.planner.hands import CollisionChecker
+    from cagegrasp.planner.hands.gripper_closing import close_gripper
     from cagegrasp.planner.planning import grasp_of_candidate
+    from cagegrasp.planner.sampler import Closure
     from cagegrasp.quality import robustness
 
     obj, hand, table, pose, friction, gravity, dirs, time_limit, seed, index, s = job[:11]

@@ -17,14 +17,9 @@ from cagegrasp.objects import builtin_object
 from cagegrasp.objects.gripper import gripper_preset
 from cagegrasp.objects.hands import hand_preset
 from cagegrasp.planner.cli import main
-from cagegrasp.planner.collision import (
-    MAX_SAFETY_MARGIN_M,
-    SAFETY_MARGIN_M,
-    CollisionChecker,
-    check_safety_margin,
-    reject_reasons,
-)
-from cagegrasp.planner.gripper_grasps import close_gripper
+from cagegrasp.planner.collision import MAX_SAFETY_MARGIN_M, SAFETY_MARGIN_M, check_safety_margin
+from cagegrasp.planner.hands import CollisionChecker, hand_kind
+from cagegrasp.planner.hands.gripper_closing import close_gripper
 from cagegrasp.planner.planning import plan
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene, table_for
@@ -153,7 +148,7 @@ def test_a_fingertip_body_near_the_object_is_rejected_but_not_its_tip():
 @needs_robots
 def test_a_panda_grasp_1_mm_above_the_table_is_rejected_at_2_mm():
     from cagegrasp.objects.hands import load_hand
-    from cagegrasp.planner.hand_grasps import HandCandidate, HandPlacer, palm_pose
+    from cagegrasp.planner.hands.urdf_closing import HandCandidate, HandPlacer, palm_pose
 
     obj, table = _box_on_table()
     hand = load_hand("panda")
@@ -174,7 +169,7 @@ def test_the_urdf_closing_stops_the_fingers_at_the_margin_above_the_table():
     """With a margin the table counts as raised by it: a finger closing towards the table
     stops above the margin instead of on the table (then rejected later for touching it)."""
     from cagegrasp.objects.hands import load_hand
-    from cagegrasp.planner.hand_grasps import HandPlacer
+    from cagegrasp.planner.hands.urdf_closing import HandPlacer
 
     obj, table = _box_on_table()
     hand = load_hand("allegro")
@@ -182,7 +177,7 @@ def test_the_urdf_closing_stops_the_fingers_at_the_margin_above_the_table():
     kin = placer.kin
     every = range(len(kin.geometries))
     rng = np.random.default_rng(0)
-    from cagegrasp.planner.hand_grasps import palm_poses
+    from cagegrasp.planner.hands.urdf_closing import palm_poses
 
     poses = palm_poses(obj, hand, rng, 2)
     closed = 0
@@ -205,9 +200,9 @@ def test_the_document_records_the_margin_and_counts_its_rejections():
     res = plan(obj, g, samples=10, top=3, scene=Scene(table), safety_margin_m=0.003)
     doc = res.document()
     assert doc["clearance_m"] == 0.003 and res.settings.safety_margin_m == 0.003
-    assert list(doc["rejected"]) == [*reject_reasons(g), "clearance"]
+    assert list(doc["rejected"]) == [*hand_kind(g).reject_reasons(), "clearance"]
     off = plan(obj, g, samples=10, top=3, scene=Scene(table), safety_margin_m=0.0).document()
-    assert "clearance_m" not in off and list(off["rejected"]) == list(reject_reasons(g))
+    assert "clearance_m" not in off and list(off["rejected"]) == list(hand_kind(g).reject_reasons())
 
 
 def test_the_default_is_the_constant_and_the_help_says_it(capsys):

@@ -8,7 +8,8 @@ import pytest
 from cagegrasp.errors import one_line_error
 from cagegrasp.objects.builtin import builtin_object
 from cagegrasp.objects.hands import hand_preset
-from cagegrasp.planner import gripper_grasps, planning
+from cagegrasp.planner import planning
+from cagegrasp.planner.hands import gripper_closing
 from cagegrasp.planner.planning import plan
 from cagegrasp.planner.scene import Scene, table_for
 
@@ -74,7 +75,7 @@ def test_a_failing_closing_is_counted_and_the_plan_goes_on(monkeypatch):
     obj = builtin_object("box")
     hand = hand_preset("parallel")
     calls = {"n": 0}
-    close = gripper_grasps.lifted_closure
+    close = gripper_closing.lifted_closure
 
     def flaky(*args):
         calls["n"] += 1
@@ -82,7 +83,7 @@ def test_a_failing_closing_is_counted_and_the_plan_goes_on(monkeypatch):
             raise RuntimeError("FCL said no")
         return close(*args)
 
-    monkeypatch.setattr(gripper_grasps, "lifted_closure", flaky)
+    monkeypatch.setattr(gripper_closing, "lifted_closure", flaky)
     res = plan(obj, hand, samples=3, seed=1, scene=Scene(table_for(obj)), jobs=1)
     assert res.failures == {"closing: RuntimeError": 1}
     assert len(res.grasps) == 3
@@ -102,7 +103,7 @@ def test_a_failing_urdf_closing_in_a_worker_is_counted(monkeypatch, jobs):
     import pathlib
 
     from cagegrasp.objects import urdf_hand_from_file
-    from cagegrasp.planner import hand_grasps
+    from cagegrasp.planner.hands import urdf_closing
 
     hand = urdf_hand_from_file(
         str(pathlib.Path(__file__).parent / "data" / "hands" / "three_finger.hand.json")
@@ -110,13 +111,13 @@ def test_a_failing_urdf_closing_in_a_worker_is_counted(monkeypatch, jobs):
     obj = builtin_object("box")
     scene = Scene(table_for(obj))
     poses = []
-    grasp = hand_grasps.HandPlacer.grasp
+    grasp = urdf_closing.HandPlacer.grasp
 
     def record(self, pose):
         poses.append(pose.copy())
         return grasp(self, pose)
 
-    monkeypatch.setattr(hand_grasps.HandPlacer, "grasp", record)
+    monkeypatch.setattr(urdf_closing.HandPlacer, "grasp", record)
     ref = plan(obj, hand, samples=3, seed=2, scene=scene, jobs=1)
     target = poses[1]
 
@@ -125,7 +126,7 @@ def test_a_failing_urdf_closing_in_a_worker_is_counted(monkeypatch, jobs):
             raise FloatingPointError("a singular Jacobian")
         return grasp(self, pose)
 
-    monkeypatch.setattr(hand_grasps.HandPlacer, "grasp", flaky)  # forked workers inherit it
+    monkeypatch.setattr(urdf_closing.HandPlacer, "grasp", flaky)  # forked workers inherit it
     res = plan(obj, hand, samples=3, seed=2, scene=scene, jobs=jobs)
     assert res.failures == {"closing: FloatingPointError": 1}
     assert res.candidates >= ref.candidates

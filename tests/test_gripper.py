@@ -14,7 +14,7 @@ from cagegrasp.objects.gripper import GRIPPER_PRESETS, gripper_preset
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.document import load_document
 from cagegrasp.planner.export import export_grasps
-from cagegrasp.planner.gripper_grasps import close_gripper, frame
+from cagegrasp.planner.hands.gripper_closing import close_gripper, frame
 from cagegrasp.planner.transforms import matrix_from_quaternion
 
 #: Directions of the measure in these tests (the paper's 76 are cheaper for pad grasps than

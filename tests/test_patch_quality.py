@@ -15,7 +15,7 @@ from cagegrasp.objects.loading import load_object
 from cagegrasp.objects.meshes import Intake
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.diagnosis import _edge_only_share
-from cagegrasp.planner.gripper_grasps import PAD_GRID, close_gripper
+from cagegrasp.planner.hands.gripper_closing import PAD_GRID, close_gripper
 
 ROT = np.column_stack([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]])  # from above, across y
 

@@ -21,7 +21,7 @@ from cagegrasp.objects.hands import load_hand
 from cagegrasp.objects.loading import load_object
 from cagegrasp.objects.meshes import Intake
 from cagegrasp.planner.cli import main
-from cagegrasp.planner.gripper_grasps import close_gripper
+from cagegrasp.planner.hands.gripper_closing import close_gripper
 from cagegrasp.planner.planning import grasp_of_candidate, plan
 from cagegrasp.planner.scene import Scene, table_for
 from cagegrasp.planner.uncertainty import (

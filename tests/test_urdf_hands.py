@@ -29,8 +29,8 @@ from cagegrasp.objects.urdf_hand import (
     urdf_hand_from_file,
 )
 from cagegrasp.planner.cli import main
-from cagegrasp.planner.gripper_grasps import close_gripper
-from cagegrasp.planner.hand_grasps import HandCandidate, HandPlacer
+from cagegrasp.planner.hands.gripper_closing import close_gripper
+from cagegrasp.planner.hands.urdf_closing import HandCandidate, HandPlacer
 from cagegrasp.planner.planning import grasp_of_candidate
 from cagegrasp.planner.transforms import rotation_onto
 from cagegrasp.quality import parse_directions, robustness

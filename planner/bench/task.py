@@ -26,10 +26,10 @@ STARTUP_S = 60.0
 def run_task(spec: dict) -> dict:
     """Plan one task (see :class:`~cagegrasp.planner.bench.suite.Task`) in this process."""
     from cagegrasp.errors import CagegraspError
-    from cagegrasp.objects.gripper import GripperModel
     from cagegrasp.objects.hands import load_hand
     from cagegrasp.objects.loading import load_object
     from cagegrasp.objects.meshes import Intake
+    from cagegrasp.planner.hands import hand_kind
     from cagegrasp.planner.planning import plan
     from cagegrasp.planner.scene import Scene, table_for
 
@@ -53,11 +53,11 @@ def run_task(spec: dict) -> dict:
         t1 = time.perf_counter()
         # uncertainty and surface normals model the parallel gripper's pads: another hand of
         # the suite plans without them, and its result says so
-        gripper = isinstance(hand, GripperModel)
+        kind = hand_kind(hand)
         unused = [
             k
             for k, off in (("uncertainty", 0), ("normals", "facet"))
-            if s.get(k, off) != off and not gripper
+            if s.get(k, off) != off and k not in kind.options
         ]
         res = plan(
             obj,
@@ -68,8 +68,12 @@ def run_task(spec: dict) -> dict:
             directions=s["directions"],
             top=spec["top"],
             scene=Scene(table),
-            uncertainty={"samples": s["uncertainty"]} if gripper and s.get("uncertainty") else None,
-            normals=s.get("normals", "facet") if gripper else "facet",
+            uncertainty=(
+                {"samples": s["uncertainty"]}
+                if "uncertainty" in kind.options and s.get("uncertainty")
+                else None
+            ),
+            normals=s.get("normals", "facet") if "normals" in kind.options else "facet",
             safety_margin_m=s.get("clearance", 0.0),  # absent: a task of before it
         )
         top = []

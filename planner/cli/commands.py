@@ -237,8 +237,8 @@ def cmd_objects(args) -> int:
 
 # -- plan -------------------------------------------------------------------------------------
 def _load_hand(args):
-    from cagegrasp.objects.gripper import GripperModel
     from cagegrasp.objects.hands import load_hand
+    from cagegrasp.planner.hands import hand_kind
 
     hand = load_hand(args.hand)
     tau = None
@@ -258,23 +258,7 @@ def _load_hand(args):
         "body_radius": args.finger_radius,
     }
     gripper = {"compliance": args.compliance, "pregrasp": args.pregrasp}
-    urdf = getattr(hand, "kind", None) == "urdf"
-    if urdf or isinstance(hand, GripperModel):  # pads or links: compliance and pre-grasp
-        given = [k for k, v in fingertip.items() if v is not None]
-        if given:
-            what = (
-                f"URDF hand {hand.name!r} (its links come from the URDF)"
-                if urdf
-                else f"gripper {hand.name!r}"
-            )
-            raise InputError(
-                f"--{given[0].replace('_', '-')}: applies to free fingertips, not to the {what}"
-            )
-        return hand.with_overrides(tau_max=tau, **gripper)
-    given = [k for k, v in gripper.items() if v is not None]
-    if given:
-        raise InputError(f"--{given[0]}: applies to the gripper, not to the hand {hand.name!r}")
-    return hand.with_overrides(tau_max=tau, **fingertip)
+    return hand_kind(hand).with_options(tau, fingertip, gripper)
 
 
 def _gravity(text: str | None):

@@ -107,8 +107,10 @@ def format_plan(result) -> str:
     pruned = f" ({result.pruned} of them below the top: pruned)" if result.pruned else ""
     table = result.scene.table
     where = "floating" if table is None else f"on a table ({table.pose})"
-    urdf = getattr(result.hand, "kind", None) == "urdf"
-    extra = "touching" if urdf else "width"  # a URDF hand: its touching fingers (P: palm)
+    from cagegrasp.planner.hands import hand_kind
+
+    kind = hand_kind(result.hand)
+    extra = kind.table_column  # the opening, or a URDF hand's touching fingers (P: palm)
     lines = [
         f"{o.name}: {o.dimension}D, {o.mass:.4g} kg, {len(o.mesh.faces)} faces, {where}; hand "
         f"{result.hand.name}; mu {s.friction}; seed {s.seed}",
@@ -149,11 +151,7 @@ def format_plan(result) -> str:
         esc = ""
         if g.escape is not None:
             esc = f"  escape: {g.escape['verdict']} ({g.escape['agreement']['outcome']})"
-        if urdf:
-            ids = g.candidate.finger_ids
-            width = f"{sum(i >= 0 for i in ids)}" + ("+P" if -1 in ids else "")
-        else:
-            width = "-" if g.candidate.width is None else f"{g.candidate.width * 1e3:.1f}mm"
+        width = kind.table_cell(g.candidate)
         lines.append(
             f"  {g.rank:>4} {z:>10} {r.sum_finite:>10.2f} {int(r.blocked.sum()):>8} "
             f"{g.epsilon:>8.4f} {g.grasp.num_contacts:>8} {width:>8}  {weak}"

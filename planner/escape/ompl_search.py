@@ -124,7 +124,7 @@ class OmplEscape:
     def __init__(self, problem, seed: int, run_limit_s: float = math.inf):
         import fcl
 
-        from cagegrasp.planner.collision import CollisionChecker
+        from cagegrasp.planner.hands import CollisionChecker
 
         self.fcl = fcl
         self.run_limit_s = run_limit_s
@@ -139,7 +139,7 @@ class OmplEscape:
         self.table = problem.scene.table
         self.hull = np.asarray(obj.mesh.convex_hull.vertices, dtype=float)
         mesh = obj.mesh
-        self.object = checker.object  # moved to each state's pose by the validity checker
+        self.object = checker.scene.object  # moved to each state's pose by the validity checker
         self.dimension = obj.dimension
         g = np.asarray(problem.gravity, dtype=float)
         self.gravity = np.append(g, 0.0) if g.shape == (2,) else g

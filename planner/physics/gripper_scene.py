@@ -289,13 +289,10 @@ def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -
     InputError
         Not a 3D parallel-gripper document, or no grasp of that rank.
     """
-    from cagegrasp.objects.gripper import GripperModel
-
     check_gripper_document(doc)
     g = doc.grasp(rank)
     if g.candidate.pose is None:
         raise InputError(f"{g.where}: the grasp has no gripper pose")
-    assert isinstance(doc.hand, GripperModel)
     return GripperTask(
         rank=rank,
         **object_fields(doc, geometry),
@@ -312,9 +309,9 @@ def check_gripper_document(doc) -> None:
     ------
     InputError
     """
-    from cagegrasp.objects.gripper import GripperModel
+    from cagegrasp.planner.hands import ParallelGripper
 
-    if not isinstance(doc.hand, GripperModel):
+    if doc.hand.kind != ParallelGripper.kind:
         kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
         raise InputError(
             f"{doc.where}: not a parallel-gripper document (its hand {doc.hand.name!r} is "

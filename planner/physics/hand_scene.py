@@ -133,9 +133,9 @@ def check_hand_document(doc) -> None:
     ------
     InputError
     """
-    from cagegrasp.objects.urdf_hand import UrdfHandModel
+    from cagegrasp.planner.hands import UrdfHand
 
-    if not isinstance(doc.hand, UrdfHandModel):
+    if doc.hand.kind != UrdfHand.kind:
         raise InputError(f"{doc.where}: not a URDF-hand document (its hand is {doc.hand.name!r})")
     if doc.dimension != 3:
         raise InputError(f"{doc.where}: a planar document: simulate needs a 3D object")

@@ -852,10 +852,10 @@ def _task_builder(doc):
     InputError
         A hand it does not model (free fingertips), or a planar document.
     """
-    from cagegrasp.objects.gripper import GripperModel
-    from cagegrasp.objects.urdf_hand import UrdfHandModel
+    from cagegrasp.planner.hands import ParallelGripper, UrdfHand
 
-    if isinstance(doc.hand, UrdfHandModel):
+    kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
+    if kind == UrdfHand.kind:
         from cagegrasp.planner.physics.hand_scene import (
             HAND_SCENE,
             check_hand_document,
@@ -864,10 +864,9 @@ def _task_builder(doc):
 
         check_hand_document(doc)
         return hand_task_from_document, HAND_SCENE
-    if isinstance(doc.hand, GripperModel):
+    if kind == ParallelGripper.kind:
         check_gripper_document(doc)
         return task_from_document, SCENE
-    kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
     raise InputError(
         f"{doc.where}: not a gripper or URDF-hand document (its hand {doc.hand.name!r} is a "
         f"{kind} hand): simulate models parallel-jaw grippers and URDF hands"

@@ -23,18 +23,18 @@ import numpy as np
 
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
-from cagegrasp.planner.collision import box_corners, gripper_lowest
+from cagegrasp.planner.collision import box_corners
 from cagegrasp.planner.raycast import contact_surface
-from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
+from cagegrasp.planner.sampler import Candidate, Closure, exit_point, surface_points
 from cagegrasp.planner.scene import Table
 from cagegrasp.quality.mechanics import cross3
 
 __all__ = [
     "PAD_GRID",
     "PATCH_POINTS",
-    "Closure",
     "PatchQuality",
     "close_gripper",
+    "gripper_lowest",
     "gripper_stream",
     "patch_quality",
 ]
@@ -49,30 +49,6 @@ PATCH_POINTS = 4
 
 #: Antipodal pairs drawn at once.
 BATCH = 64
-
-
-@dataclass(frozen=True)
-class Closure:
-    """A closing that did not give a grasp: why.
-
-    Attributes
-    ----------
-    reason : str
-        A rejection reason (:func:`~cagegrasp.planner.collision.reject_reasons`), or
-        ``"failed"`` when closing raised (``error`` says what: one line of
-        :func:`~cagegrasp.errors.one_line_error`).
-    error : str or None
-    """
-
-    reason: str
-    error: str | None = None
-
-    @classmethod
-    def failure(cls, exc: BaseException) -> Closure:
-        """The closing of one candidate raised ``exc``: a failed candidate, not a lost plan."""
-        from cagegrasp.errors import one_line_error
-
-        return cls("failed", one_line_error(exc))
 
 
 def _across(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -103,6 +79,23 @@ def top_down_angle(closing: np.ndarray, up: np.ndarray) -> float | None:
     if math.hypot(c1, c2) < 1e-6:
         return None
     return math.atan2(c2, c1)
+
+
+def gripper_lowest(
+    gripper: GripperModel,
+    pose: np.ndarray,
+    width: float,
+    table: Table,
+    back: float = 0.0,
+    pads: bool = False,
+) -> float:
+    """Height of the gripper's lowest point above the table, m: its palm and fingers (and,
+    with ``pads``, its pads) at opening ``width``, at ``pose`` (4x4, COM frame) backed off
+    ``back`` (m) along the approach."""
+    rot, tcp = pose[:3, :3], pose[:3, 3] - back * pose[:3, 2]
+    parts = gripper.boxes(width) + (gripper.pad_boxes(width) if pads else [])
+    corners = [box_corners(rot, tcp + rot @ c, size) for _, c, size in parts]
+    return float(table.heights(np.vstack(corners)).min())
 
 
 def _lowest(gripper: GripperModel, cand: Candidate, table: Table) -> float:

@@ -55,8 +55,7 @@ import numpy as np
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.urdf_hand import KinematicHand, UrdfHandModel, kinematic_hand
 from cagegrasp.planner.collision import object_bvh
-from cagegrasp.planner.gripper_grasps import Closure
-from cagegrasp.planner.sampler import Candidate, exit_point, surface_points
+from cagegrasp.planner.sampler import Candidate, Closure, exit_point, surface_points
 from cagegrasp.planner.scene import Table
 from cagegrasp.planner.transforms import rotation_about, rotation_onto
 

@@ -1,0 +1,203 @@
+"""The interface every hand kind implements: what the planner, the document, the pictures and
+the command line do differently for free fingertips, the parallel gripper and URDF hands.
+
+A hand model (``cagegrasp.objects``: a description, no planning) has a ``kind``; the table
+:data:`~cagegrasp.planner.hands.HAND_KINDS` gives the class implementing this interface for
+it, and :func:`~cagegrasp.planner.hands.hand_kind` an instance bound to the model.  The rest
+of the code asks the instance, never which kind it has.  Adding a hand kind is one module of
+:mod:`cagegrasp.planner.hands` (a subclass of :class:`HandKind`) and one row of the table.
+
+Everything is in the object's COM frame, SI units (m, N, rad).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import ClassVar
+
+import numpy as np
+
+from cagegrasp.errors import InputError
+from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.planner.collision import FclScene
+from cagegrasp.planner.sampler import Candidate, Closure
+from cagegrasp.planner.scene import Table
+from cagegrasp.quality import Contact, Finger
+
+__all__ = ["MIDPOINTS_FINGERTIPS_ONLY", "HandKind"]
+
+#: The error of ``--midpoints`` with a hand that is not free fingertips.
+MIDPOINTS_FINGERTIPS_ONLY = "--midpoints applies to free fingertips (--hand three|four)"
+
+
+class HandKind:
+    """One hand kind, bound to one hand model (:attr:`hand`).
+
+    Class attributes
+    ----------------
+    kind : str
+        The hand models' ``kind`` this class implements (the key of the table).
+    reasons : tuple of str
+        Why a placement of this hand is rejected, in a fixed order (the document's
+        ``rejected`` keys; ``"clearance"`` is added by :meth:`reject_reasons`).
+    options : frozenset of str
+        The plan options that model this hand only (``"normals"``: ``--normals surface``;
+        ``"uncertainty"``: ``--uncertainty``).
+    has_rolls : bool
+        Whether ``--rolls`` means something for it (the document records ``rolls``).
+    closes_in_workers : bool
+        Whether its candidate stream closes placements in worker processes itself with
+        ``jobs > 1`` (then the plan evaluates after sampling, so no fork meets a live pool,
+        and the stream ends itself at the sampling deadline, between rounds).
+    table_column : str
+        The header of the per-grasp column of the plan's table (:meth:`table_cell`).
+    """
+
+    kind: ClassVar[str] = ""
+    reasons: ClassVar[tuple[str, ...]] = ()
+    options: ClassVar[frozenset[str]] = frozenset()
+    has_rolls: ClassVar[bool] = False
+    closes_in_workers: ClassVar[bool] = False
+    table_column: ClassVar[str] = "width"
+
+    def __init__(self, hand):
+        self.hand = hand
+
+    # -- planning -----------------------------------------------------------------------------
+    def reject_reasons(self, safety_margin: float = 0.0) -> tuple[str, ...]:
+        """The rejection reasons of this hand's placements, in a fixed order; with a
+        ``safety_margin`` > 0 (m) ``"clearance"`` last (a plan without one has no such key)."""
+        return (*self.reasons, "clearance") if safety_margin > 0 else self.reasons
+
+    def stream(
+        self,
+        obj: ObjectModel,
+        rng: np.random.Generator,
+        *,
+        points: tuple[np.ndarray, np.ndarray] | None = None,
+        rolls: int = 1,
+        table: Table | None = None,
+        jobs: int = 1,
+        deadline: float | None = None,
+        normals: str = "facet",
+        safety_margin: float = 0.0,
+    ) -> Iterator[Candidate | Closure]:
+        """Candidate placements on ``obj`` (or the reason a drawn one gives none), in a fixed
+        order given ``rng``: every random choice comes from it.
+
+        Parameters
+        ----------
+        points : (positions, normals), optional
+            Restrict contacts to these points (free fingertips only), shapes (P, d).
+        rolls : int
+            Approach directions (or palm rolls) per surface point, for the hands that have them.
+        table : Table, optional
+        jobs : int
+            Worker processes the stream may close placements in (:attr:`closes_in_workers`).
+        deadline : float, optional
+            ``time.perf_counter()`` seconds after which a stream closing in workers ends.
+        normals : str
+            The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`).
+        safety_margin : float
+            m (:mod:`cagegrasp.planner.collision`).
+        """
+        raise NotImplementedError
+
+    def check(self, scene: FclScene, cand: Candidate) -> str | None:
+        """``None`` if the placement passes the collision checks in ``scene``, else the
+        reason (one of :meth:`reject_reasons`)."""
+        raise NotImplementedError
+
+    def fingers(self, cand: Candidate) -> list[Finger]:
+        """The measure's fingers of a placement (:class:`~cagegrasp.quality.Finger`: its
+        contacts, closing Jacobian and force limits)."""
+        raise NotImplementedError
+
+    # -- the hand's bodies at a grasp (escape search, pictures) ------------------------------
+    def bodies(self, scene: FclScene, cand: Candidate) -> list:
+        """The hand's FCL bodies at the grasp, shrunk by ``scene.clearance``."""
+        raise NotImplementedError
+
+    def reach(self, scene: FclScene, cand: Candidate) -> float:
+        """Largest distance of the hand's bodies at the grasp from the COM, m."""
+        raise NotImplementedError
+
+    def thinnest(self, scene: FclScene) -> float:
+        """The thinnest feature of the hand's bodies, m (the escape search's resolution)."""
+        raise NotImplementedError
+
+    def meshes(self, cand: Candidate) -> list:
+        """The hand's parts at a grasp as trimesh meshes (COM frame, 3D)."""
+        raise NotImplementedError
+
+    # -- the document ---------------------------------------------------------------------------
+    def hand_out(self) -> dict:
+        """The document's ``hand``: the hand's JSON form (and what pins its input files)."""
+        return self.hand.to_dict()
+
+    def executable(self, to_file, cand: Candidate) -> dict:
+        """The executable fields of a grasp entry (pose, opening or joint values, pre-grasp);
+        ``to_file(rot, t_com)`` gives a pose's ``position``/``quaternion_xyzw``/``matrix``
+        in the object file's frame and units."""
+        return {}
+
+    def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
+        """The per-kind fields of finger ``k`` of a grasp entry (its force limits, names)."""
+        return {"tau_max": _finite_or_none(float(finger.tau_max[0]))}
+
+    def table_cell(self, cand: Candidate) -> str:
+        """The plan table's :attr:`table_column` entry of a grasp."""
+        return "-" if cand.width is None else f"{cand.width * 1e3:.1f}mm"
+
+    def export_refusal(self) -> str | None:
+        """Why parallel-jaw exports (graspnet, acronym) cannot take this hand's grasps, or
+        ``None`` when they can."""
+        return f"export needs a gripper's grasps (the hand is {self.hand.name!r})"
+
+    # -- diagnosis and the command line ---------------------------------------------------------
+    def carry(self, friction: float) -> tuple[float, str] | None:
+        """The largest weight the grip can carry by its force limits (N, and how it is
+        reckoned), or ``None`` when no simple bound applies."""
+        return None
+
+    def pinch_note(self, cands: list[Candidate]) -> str | None:
+        """Why none of these placements can hold, when the hand itself says (else ``None``)."""
+        return None
+
+    def with_options(self, tau_max, fingertip: dict, gripper: dict):
+        """The hand with the command line's overrides (``None``: not given): ``tau_max`` (N or
+        ``"position"``), ``fingertip`` (``tip_radius``, ``body_length``, ``body_radius``) and
+        ``gripper`` (``compliance``, ``pregrasp``).
+
+        Raises
+        ------
+        InputError
+            An option given that does not apply to this hand.
+        """
+        raise NotImplementedError
+
+    # helpers for the subclasses
+    @staticmethod
+    def refuse_given(options: dict, what: str) -> None:
+        """Refuse the first option of ``options`` that was given: it applies to ``what``."""
+        given = [k for k, v in options.items() if v is not None]
+        if given:
+            raise InputError(f"--{given[0].replace('_', '-')}: applies to {what}")
+
+    @staticmethod
+    def prismatic_fingers(cand: Candidate, tau_max: float | None) -> list[Finger]:
+        """Each finger a prismatic joint along its axis with the force limit ``tau_max`` (N)
+        and its point contacts (a pad's patch: several, each with the normal there)."""
+        fingers = []
+        for k, m in enumerate(cand.joints):
+            contacts = [
+                Contact(p, n)
+                for p, n in zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
+            ]
+            fingers.append(Finger.prismatic(contacts, joint=m, tau_max=tau_max, name=f"f{k}"))
+        return fingers
+
+
+def _finite_or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None

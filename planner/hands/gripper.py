@@ -1,0 +1,226 @@
+"""The parallel-jaw gripper (:class:`~cagegrasp.objects.gripper.GripperModel`, ``kind:
+"gripper"``): two pads closing along one axis, the palm and the two fingers as boxes.
+
+Placements: :func:`~cagegrasp.planner.hands.gripper_closing.gripper_stream` (antipodal pairs,
+rolls about the closing axis, the pads closed onto the surface).  Checks, with every box shrunk
+by the scene's clearance: nothing below the table and nothing in the object, closed at the
+grasp width ("gripper_hits_object"), and open (at the full stroke) at every step of the
+approach from the pre-grasp pose to the grasp ("approach_blocked"), the steps no longer than
+the thinnest gripper part.  With a safety margin, on the real boxes: no part (the pads too)
+within it of the table closed at the grasp, open there, or open at the pre-grasp (the approach
+is a straight move, along which heights change linearly: its two ends bound it); the palm on
+every side and the fingers on every side but the pad's (along the closing axis the closing
+itself takes up a positioning error; the pads may touch) not within it of the object, closed
+at the grasp and open at every step of the approach.  A box grown by ``m`` on each face holds
+every point within ``m`` of the box, and the corners' regions up to ``m sqrt 3``:
+conservative.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from cagegrasp.planner.collision import FclScene, box_corners
+from cagegrasp.planner.hands.base import MIDPOINTS_FINGERTIPS_ONLY, HandKind
+from cagegrasp.planner.hands.gripper_closing import gripper_lowest, gripper_stream
+from cagegrasp.planner.sampler import Candidate, Closure
+from cagegrasp.planner.transforms import pose_matrix
+from cagegrasp.quality import Finger
+
+__all__ = ["GRIPPER_REJECT_REASONS", "ParallelGripper"]
+
+GRIPPER_REJECT_REASONS = (
+    "wider_than_stroke",
+    "pad_misses_object",
+    "gripper_hits_object",
+    "approach_blocked",
+    "below_table",
+)
+
+
+def _opening(cand: Candidate) -> float:
+    """A gripper candidate's opening, m (every gripper candidate has one)."""
+    assert cand.width is not None
+    return cand.width
+
+
+def _pose(cand: Candidate) -> np.ndarray:
+    """A gripper candidate's pose (every gripper candidate has one)."""
+    assert cand.pose is not None
+    return cand.pose
+
+
+class ParallelGripper(HandKind):
+    """The parallel-jaw gripper (see the module docstring)."""
+
+    kind = "gripper"
+    reasons = GRIPPER_REJECT_REASONS
+    options = frozenset({"normals", "uncertainty"})
+    has_rolls = True
+
+    def stream(
+        self,
+        obj,
+        rng,
+        *,
+        points=None,
+        rolls=1,
+        table=None,
+        jobs=1,
+        deadline=None,
+        normals="facet",
+        safety_margin=0.0,
+    ) -> Iterator[Candidate | Closure]:
+        if points is not None:
+            from cagegrasp.errors import InputError
+
+            raise InputError(MIDPOINTS_FINGERTIPS_ONLY)
+        return gripper_stream(obj, self.hand, rng, rolls, table, normals, safety_margin)
+
+    def fingers(self, cand: Candidate) -> list[Finger]:
+        return self.prismatic_fingers(cand, self.hand.tau_max)
+
+    # -- bodies ----------------------------------------------------------------------------
+    def boxes(self, scene: FclScene, cand: Candidate, width: float, back: float = 0.0):
+        """The gripper's boxes (palm, fingers) at opening ``width``, backed off ``back`` (m)
+        along the approach, shrunk by the scene's clearance: ``(FCL object, corners (8, 3))``
+        each."""
+        fcl = scene.fcl
+        pose = _pose(cand)
+        rot, tcp = pose[:3, :3], pose[:3, 3] - back * pose[:3, 2]
+        out = []
+        for _, centre, size in self.hand.boxes(width):
+            c = tcp + rot @ centre
+            shrunk = np.maximum(size - 2 * scene.clearance, 1e-9)
+            obj = fcl.CollisionObject(fcl.Box(*shrunk), fcl.Transform(rot, c))
+            out.append((obj, box_corners(rot, c, shrunk)))
+        return out
+
+    def grown_boxes(self, scene: FclScene, cand: Candidate, width: float, back: float = 0.0):
+        """The gripper's bodies grown by the safety margin, FCL objects: the palm by the
+        margin on every side, each finger on every side but its inner (pad) face, at opening
+        ``width``, backed off ``back`` (m) along the approach."""
+        fcl = scene.fcl
+        m = scene.safety_margin
+        pose = _pose(cand)
+        rot, tcp = pose[:3, :3], pose[:3, 3] - back * pose[:3, 2]
+        out = []
+        for name, centre, size in self.hand.boxes(width):
+            grow = np.array([2 * m, 2 * m, 2 * m])
+            c = centre.copy()
+            if name != "palm":  # a finger: not towards its pad, which may touch
+                grow[1] = m
+                c[1] += 0.5 * m * np.sign(centre[1])  # outwards
+            body = fcl.Box(*(size + grow))
+            out.append(fcl.CollisionObject(body, fcl.Transform(rot, tcp + rot @ c)))
+        return out
+
+    def bodies(self, scene: FclScene, cand: Candidate) -> list:
+        return [b for b, _ in self.boxes(scene, cand, _opening(cand))]
+
+    def reach(self, scene: FclScene, cand: Candidate) -> float:
+        corners = np.vstack([c for _, c in self.boxes(scene, cand, _opening(cand))])
+        return float(np.max(np.linalg.norm(corners, axis=1)))
+
+    def thinnest(self, scene: FclScene) -> float:
+        h = self.hand
+        return min(h.finger_thickness, h.finger_width, h.palm_depth, h.palm_width)
+
+    def meshes(self, cand: Candidate) -> list:
+        import trimesh
+
+        pose = _pose(cand)
+        rot, tcp = pose[:3, :3], pose[:3, 3]
+        out = []
+        for _, centre, size in self.hand.boxes(cand.width):
+            box = trimesh.creation.box(size)
+            box.apply_transform(pose_matrix(rot, tcp + rot @ centre))
+            out.append(box)
+        return out
+
+    # -- checks ----------------------------------------------------------------------------
+    def _below_table(self, scene: FclScene, boxes) -> bool:
+        if scene.table is None:
+            return False
+        return scene.below_table(min(float(scene.table.heights(c).min()) for _, c in boxes))
+
+    def check(self, scene: FclScene, cand: Candidate) -> str | None:
+        g = self.hand
+        closed = self.boxes(scene, cand, _opening(cand))
+        if self._below_table(scene, closed):
+            return "below_table"
+        if any(scene.hit(b, scene.object) for b, _ in closed):
+            return "gripper_hits_object"
+        # open, from the pre-grasp pose to the grasp, at steps no longer than the thinnest
+        # gripper part (nothing thicker can pass between two steps unseen)
+        step = min(g.finger_thickness, g.finger_width, g.palm_depth)
+        count = max(1, int(np.ceil(g.pregrasp / step)))
+        backs = np.linspace(0.0, g.pregrasp, count + 1)
+        for back in backs:
+            boxes = self.boxes(scene, cand, g.stroke, back)
+            if self._below_table(scene, boxes):
+                return "below_table"
+            if any(scene.hit(b, scene.object) for b, _ in boxes):
+                return "approach_blocked"
+        if scene.safety_margin > 0 and self._within_margin(scene, cand, backs):
+            return "clearance"
+        return None
+
+    def _within_margin(self, scene: FclScene, cand: Candidate, backs: np.ndarray) -> bool:
+        """Whether the gripper comes within the safety margin: any part (the pads too) of the
+        table closed at the grasp, open there or open at the pre-grasp; the palm or a finger
+        (but for its pad face) of the object closed at the grasp or open at any of the
+        approach's steps ``backs`` (m behind the grasp)."""
+        g, m = self.hand, scene.safety_margin
+        width = _opening(cand)
+        pose = _pose(cand)
+        if scene.table is not None:
+            for w, back in ((width, 0.0), (g.stroke, 0.0), (g.stroke, g.pregrasp)):
+                if gripper_lowest(g, pose, w, scene.table, back, pads=True) < m:
+                    return True
+        if any(scene.hit(b, scene.object) for b in self.grown_boxes(scene, cand, width)):
+            return True
+        for back in backs:
+            grown = self.grown_boxes(scene, cand, g.stroke, back)
+            if any(scene.hit(b, scene.object) for b in grown):
+                return True
+        return False
+
+    # -- the document ----------------------------------------------------------------------
+    def executable(self, to_file, cand: Candidate) -> dict:
+        if cand.pose is None:
+            return {}
+        rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
+        back = self.hand.pregrasp
+        return {
+            "pose": to_file(rot, tcp),
+            "pose_com_m": cand.pose.tolist(),
+            "approach": rot[:, 2].tolist(),
+            "closing_axis": rot[:, 1].tolist(),
+            "width_m": cand.width,
+            "pregrasp": {**to_file(rot, tcp - back * rot[:, 2]), "distance_m": back},
+        }
+
+    def export_refusal(self) -> str | None:
+        return None
+
+    # -- diagnosis and the command line ------------------------------------------------------
+    def carry(self, friction: float) -> tuple[float, str] | None:
+        tau = self.hand.tau_max
+        if tau is None:
+            return None
+        return 2.0 * friction * tau, f"2 x mu {friction:g} x {tau:g} N"
+
+    def pinch_note(self, cands: list[Candidate]) -> str | None:
+        if all(all(len(c.finger_contacts(k)) == 1 for k in range(2)) for c in cands):
+            return (
+                "every pinch touched at one point per pad, and two point contacts cannot "
+                "resist a torque about the jaw axis: a larger --compliance (a softer pad)"
+            )
+        return None
+
+    def with_options(self, tau_max, fingertip: dict, gripper: dict):
+        self.refuse_given(fingertip, f"free fingertips, not to the gripper {self.hand.name!r}")
+        return self.hand.with_overrides(tau_max=tau_max, **gripper)

@@ -1,0 +1,203 @@
+"""URDF hands (:class:`~cagegrasp.objects.urdf_hand.UrdfHandModel`, ``kind: "urdf"``): a
+kinematic hand from its URDF (pinocchio), its fingers' joints and links.
+
+Placements: :func:`~cagegrasp.planner.hands.urdf_closing.hand_stream` (palm poses over the
+surface, the approach and the closing of the fingers onto the object by conservative
+advancement, the contact patches on the links).  The collision checks (and the safety margin)
+are made while a grasp is closed (:class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer`),
+so :meth:`UrdfHand.check` passes every grasp it is given.  The document's executable fields
+are the palm pose, the joint configuration and the pre-grasp (the pre-shape at the backed-off
+palm pose).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from cagegrasp.planner.collision import FclScene
+from cagegrasp.planner.hands.base import MIDPOINTS_FINGERTIPS_ONLY, HandKind, _finite_or_none
+from cagegrasp.planner.hands.urdf_closing import (
+    HAND_REJECT_REASONS,
+    HandCandidate,
+    HandPlacer,
+    hand_stream,
+)
+from cagegrasp.planner.sampler import Candidate, Closure
+from cagegrasp.quality import Contact, Finger
+
+__all__ = ["UrdfHand"]
+
+
+def _closed(cand: Candidate) -> HandCandidate:
+    """A URDF hand's candidate (every one is a closed :class:`HandCandidate`)."""
+    assert isinstance(cand, HandCandidate)
+    return cand
+
+
+class UrdfHand(HandKind):
+    """A URDF hand (see the module docstring)."""
+
+    kind = "urdf"
+    reasons = HAND_REJECT_REASONS
+    has_rolls = True
+    closes_in_workers = True
+    table_column = "touching"
+
+    @property
+    def kin(self):
+        """The kinematic hand (pinocchio, the ``robots`` extra; built once per hand model)."""
+        from cagegrasp.objects.urdf_hand import kinematic_hand
+
+        return kinematic_hand(self.hand)
+
+    def stream(
+        self,
+        obj,
+        rng,
+        *,
+        points=None,
+        rolls=1,
+        table=None,
+        jobs=1,
+        deadline=None,
+        normals="facet",
+        safety_margin=0.0,
+    ) -> Iterator[HandCandidate | Closure]:
+        if points is not None:
+            from cagegrasp.errors import InputError
+
+            raise InputError(MIDPOINTS_FINGERTIPS_ONLY)
+        return hand_stream(
+            obj,
+            self.hand,
+            rng,
+            rolls,
+            table,
+            jobs=jobs,
+            deadline=deadline,
+            safety_margin=safety_margin,
+        )
+
+    def check(self, scene: FclScene, cand: Candidate) -> str | None:
+        return None  # checked while the grasp was closed (HandPlacer)
+
+    def fingers(self, cand: Candidate) -> list[Finger]:
+        """Each touching finger with its joints: each contact's closing Jacobian (pinocchio, at
+        the contact on its link) and a force limit per joint (eq. 2-3); the palm, if it
+        touches, a body whose contacts cannot move (no joint forces)."""
+        hc = _closed(cand)
+        kin = self.kin
+        fingers = []
+        for k, i in enumerate(hc.finger_ids):
+            contacts = [
+                Contact(p, n)
+                for p, n in zip(hc.finger_contacts(k), hc.finger_normals(k), strict=True)
+            ]
+            if i < 0:  # the palm: contacts that cannot move, no joint forces
+                fingers.append(Finger(contacts, hc.jacobians[k], np.zeros(0), name="palm"))
+                continue
+            name = self.hand.chains[i].name
+            fingers.append(
+                Finger(contacts, hc.jacobians[k], kin.tau_max[i], name=name, tau_min=kin.tau_min[i])
+            )
+        return fingers
+
+    # -- bodies ----------------------------------------------------------------------------
+    def _placer(self, scene: FclScene) -> HandPlacer:
+        return scene.cached("urdf placer", lambda: HandPlacer(scene.obj, self.hand, scene.table))
+
+    def bodies(self, scene: FclScene, cand: Candidate) -> list:
+        """Every link at the grasp; the primitives shrunk by the scene's clearance, meshes as
+        they are."""
+        return self._placer(scene).bodies(_closed(cand), scene.clearance)
+
+    def reach(self, scene: FclScene, cand: Candidate) -> float:
+        return self._placer(scene).reach(_closed(cand))
+
+    def thinnest(self, scene: FclScene) -> float:
+        return self.kin.thinnest
+
+    def meshes(self, cand: Candidate) -> list:
+        """Each link's geometry at the grasp's joint configuration (placed by pinocchio's
+        forward kinematics)."""
+        import trimesh
+
+        hc = _closed(cand)
+        assert hc.pose is not None and hc.configuration is not None  # a closed grasp
+        out = []
+        for g, m in zip(self.kin.geometries, self.kin.placements(hc.configuration), strict=True):
+            if g.shape == "box":
+                part = trimesh.creation.box(g.size)
+            elif g.shape == "sphere":
+                part = trimesh.creation.icosphere(2, float(g.size[0]))
+            elif g.shape == "cylinder":
+                part = trimesh.creation.cylinder(float(g.size[0]), float(g.size[1]))
+            elif g.shape == "capsule":
+                part = trimesh.creation.capsule(height=float(g.size[1]), radius=float(g.size[0]))
+            else:
+                part = trimesh.Trimesh(g.vertices, g.faces, process=False)
+            part.apply_transform(hc.pose @ m)
+            out.append(part)
+        return out
+
+    # -- the document ----------------------------------------------------------------------
+    def hand_out(self) -> dict:
+        """The hand's JSON form with the SHA-256 of the URDF it was planned with."""
+        out = self.hand.to_dict()
+        out["urdf_sha256"] = self.kin.urdf_sha256
+        return out
+
+    def executable(self, to_file, cand: Candidate) -> dict:
+        """The palm pose, the joint configuration and the pre-grasp (the pre-shape at the
+        backed-off palm pose)."""
+        hc = _closed(cand)
+        assert hc.pose is not None and hc.configuration is not None  # a closed grasp
+        assert hc.pregrasp_pose is not None and hc.preshape is not None
+        rot, origin = hc.pose[:3, :3], hc.pose[:3, 3]
+        approach = rot @ np.asarray(self.hand.approach, dtype=float)
+        pre = hc.pregrasp_pose
+        return {
+            "pose": to_file(rot, origin),
+            "pose_com_m": hc.pose.tolist(),
+            "approach": approach.tolist(),
+            "joint_names": list(self.kin.joint_names),
+            "joint_values": hc.configuration.tolist(),
+            "pregrasp": {
+                **to_file(pre[:3, :3], pre[:3, 3]),
+                "distance_m": self.hand.pregrasp,
+                "joint_values": hc.preshape.tolist(),
+            },
+        }
+
+    def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
+        """The finger's name (``"palm"``), its joints and a force limit per joint."""
+        i = _closed(cand).finger_ids[k]
+        assert finger.tau_min is not None  # set by Finger.__post_init__
+        return {
+            "name": "palm" if i < 0 else self.hand.chains[i].name,
+            "joints": [] if i < 0 else list(self.hand.chains[i].joints),
+            "tau_max": [_finite_or_none(float(t)) for t in finger.tau_max],
+            "tau_min": [float(t) for t in finger.tau_min],
+        }
+
+    def table_cell(self, cand: Candidate) -> str:
+        """The touching fingers (``+P``: and the palm)."""
+        ids = _closed(cand).finger_ids
+        return f"{sum(i >= 0 for i in ids)}" + ("+P" if -1 in ids else "")
+
+    def export_refusal(self) -> str | None:
+        return (
+            "graspnet and acronym are parallel-jaw formats; a URDF hand's grasps are executable "
+            "from the document itself (pose, joint_names, joint_values, pregrasp)"
+        )
+
+    # -- the command line ----------------------------------------------------------------------
+    def with_options(self, tau_max, fingertip: dict, gripper: dict):
+        self.refuse_given(
+            fingertip,
+            f"free fingertips, not to the URDF hand {self.hand.name!r} (its links come from "
+            "the URDF)",
+        )
+        return self.hand.with_overrides(tau_max=tau_max, **gripper)
