@@ -30,7 +30,7 @@ from cagegrasp.objects.urdf_hand import UrdfHandModel
 from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.planner.collision import SAFETY_MARGIN_M, check_safety_margin
 from cagegrasp.planner.diagnosis import diagnose
-from cagegrasp.planner.hands import CollisionChecker, hand_kind
+from cagegrasp.planner.hands import CollisionChecker, StreamOptions, hand_kind
 from cagegrasp.planner.ranking import TIE_RTOL, rank_order
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Scene
@@ -587,17 +587,8 @@ def plan(
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
     deadline = math.inf if sample_time_s is None else t0 + sample_time_s
-    stream = kind.stream(
-        obj,
-        rng,
-        points=points,
-        rolls=rolls,
-        table=scene.table,
-        jobs=jobs,
-        deadline=deadline,
-        normals=normals,
-        safety_margin=margin,
-    )
+    options = StreamOptions(points, rolls, scene.table, jobs, deadline, normals, margin)
+    stream = kind.stream(obj, rng, options)
     # a stream closing in workers (a URDF hand) makes its poses in rounds: it ends itself at
     # the deadline (between rounds), so that a round made is not thrown away
     rounds = kind.closes_in_workers and jobs > 1

@@ -2,7 +2,7 @@
 the parallel gripper, URDF hands), and the table that picks the implementation of a hand
 model (:func:`hand_kind`)."""
 
-from cagegrasp.planner.hands.base import HandKind
+from cagegrasp.planner.hands.base import HandKind, StreamOptions
 from cagegrasp.planner.hands.checker import CollisionChecker
 from cagegrasp.planner.hands.fingertips import Fingertips
 from cagegrasp.planner.hands.gripper import ParallelGripper
@@ -15,6 +15,7 @@ __all__ = [
     "Fingertips",
     "HandKind",
     "ParallelGripper",
+    "StreamOptions",
     "UrdfHand",
     "hand_kind",
 ]

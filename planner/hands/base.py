@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -25,10 +26,40 @@ from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Table
 from cagegrasp.quality import Contact, Finger
 
-__all__ = ["MIDPOINTS_FINGERTIPS_ONLY", "HandKind"]
+__all__ = ["MIDPOINTS_FINGERTIPS_ONLY", "HandKind", "StreamOptions"]
 
 #: The error of ``--midpoints`` with a hand that is not free fingertips.
 MIDPOINTS_FINGERTIPS_ONLY = "--midpoints applies to free fingertips (--hand three|four)"
+
+
+@dataclass(frozen=True)
+class StreamOptions:
+    """How a plan draws its placements (:meth:`HandKind.stream`).
+
+    Attributes
+    ----------
+    points : (positions, normals), optional
+        Restrict contacts to these points (free fingertips only), shapes (P, d), COM frame.
+    rolls : int
+        Approach directions (the gripper) or palm rolls (URDF hands) per surface point.
+    table : Table, optional
+    jobs : int
+        Worker processes the stream may close placements in (:attr:`HandKind.closes_in_workers`).
+    deadline : float, optional
+        ``time.perf_counter()`` seconds after which a stream closing in workers ends.
+    normals : str
+        The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`).
+    safety_margin : float
+        m (:mod:`cagegrasp.planner.collision`).
+    """
+
+    points: tuple[np.ndarray, np.ndarray] | None = None
+    rolls: int = 1
+    table: Table | None = None
+    jobs: int = 1
+    deadline: float | None = None
+    normals: str = "facet"
+    safety_margin: float = 0.0
 
 
 class HandKind:
@@ -52,6 +83,8 @@ class HandKind:
         and the stream ends itself at the sampling deadline, between rounds).
     table_column : str
         The header of the per-grasp column of the plan's table (:meth:`table_cell`).
+    takes_points : bool
+        Whether its placements can be restricted to given points (``--midpoints``).
     """
 
     kind: ClassVar[str] = ""
@@ -60,6 +93,7 @@ class HandKind:
     has_rolls: ClassVar[bool] = False
     closes_in_workers: ClassVar[bool] = False
     table_column: ClassVar[str] = "width"
+    takes_points: ClassVar[bool] = False
 
     def __init__(self, hand):
         self.hand = hand
@@ -71,37 +105,24 @@ class HandKind:
         return (*self.reasons, "clearance") if safety_margin > 0 else self.reasons
 
     def stream(
-        self,
-        obj: ObjectModel,
-        rng: np.random.Generator,
-        *,
-        points: tuple[np.ndarray, np.ndarray] | None = None,
-        rolls: int = 1,
-        table: Table | None = None,
-        jobs: int = 1,
-        deadline: float | None = None,
-        normals: str = "facet",
-        safety_margin: float = 0.0,
+        self, obj: ObjectModel, rng: np.random.Generator, options: StreamOptions
     ) -> Iterator[Candidate | Closure]:
         """Candidate placements on ``obj`` (or the reason a drawn one gives none), in a fixed
         order given ``rng``: every random choice comes from it.
 
-        Parameters
-        ----------
-        points : (positions, normals), optional
-            Restrict contacts to these points (free fingertips only), shapes (P, d).
-        rolls : int
-            Approach directions (or palm rolls) per surface point, for the hands that have them.
-        table : Table, optional
-        jobs : int
-            Worker processes the stream may close placements in (:attr:`closes_in_workers`).
-        deadline : float, optional
-            ``time.perf_counter()`` seconds after which a stream closing in workers ends.
-        normals : str
-            The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`).
-        safety_margin : float
-            m (:mod:`cagegrasp.planner.collision`).
+        Raises
+        ------
+        InputError
+            ``options.points`` given to a hand that is not free fingertips.
         """
+        if options.points is not None and not self.takes_points:
+            raise InputError(MIDPOINTS_FINGERTIPS_ONLY)
+        return self.placements(obj, rng, options)
+
+    def placements(
+        self, obj: ObjectModel, rng: np.random.Generator, options: StreamOptions
+    ) -> Iterator[Candidate | Closure]:
+        """The kind's candidate stream (:meth:`stream`, its options checked)."""
         raise NotImplementedError
 
     def check(self, scene: FclScene, cand: Candidate) -> str | None:

@@ -19,7 +19,7 @@ import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.collision import FclScene, rotation_z_to
-from cagegrasp.planner.hands.base import HandKind
+from cagegrasp.planner.hands.base import HandKind, StreamOptions
 from cagegrasp.planner.sampler import Candidate, surface_points
 from cagegrasp.planner.transforms import pose_matrix
 from cagegrasp.quality import Finger
@@ -75,22 +75,11 @@ class Fingertips(HandKind):
 
     kind = "spread"
     reasons = SPREAD_REJECT_REASONS
+    takes_points = True
 
-    def stream(
-        self,
-        obj,
-        rng,
-        *,
-        points=None,
-        rolls=1,
-        table=None,
-        jobs=1,
-        deadline=None,
-        normals="facet",
-        safety_margin=0.0,
-    ) -> Iterator[Candidate]:
-        if points is not None:
-            return given_points_stream(self.hand.fingers, points)
+    def placements(self, obj, rng, options: StreamOptions) -> Iterator[Candidate]:
+        if options.points is not None:
+            return given_points_stream(self.hand.fingers, options.points)
         return spread_stream(obj, self.hand.fingers, rng)
 
     def fingers(self, cand: Candidate) -> list[Finger]:

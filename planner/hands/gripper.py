@@ -23,7 +23,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from cagegrasp.planner.collision import FclScene, box_corners
-from cagegrasp.planner.hands.base import MIDPOINTS_FINGERTIPS_ONLY, HandKind
+from cagegrasp.planner.hands.base import HandKind, StreamOptions
 from cagegrasp.planner.hands.gripper_closing import gripper_lowest, gripper_stream
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.transforms import pose_matrix
@@ -60,24 +60,9 @@ class ParallelGripper(HandKind):
     options = frozenset({"normals", "uncertainty"})
     has_rolls = True
 
-    def stream(
-        self,
-        obj,
-        rng,
-        *,
-        points=None,
-        rolls=1,
-        table=None,
-        jobs=1,
-        deadline=None,
-        normals="facet",
-        safety_margin=0.0,
-    ) -> Iterator[Candidate | Closure]:
-        if points is not None:
-            from cagegrasp.errors import InputError
-
-            raise InputError(MIDPOINTS_FINGERTIPS_ONLY)
-        return gripper_stream(obj, self.hand, rng, rolls, table, normals, safety_margin)
+    def placements(self, obj, rng, options: StreamOptions) -> Iterator[Candidate | Closure]:
+        o = options
+        return gripper_stream(obj, self.hand, rng, o.rolls, o.table, o.normals, o.safety_margin)
 
     def fingers(self, cand: Candidate) -> list[Finger]:
         return self.prismatic_fingers(cand, self.hand.tau_max)

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from cagegrasp.planner.collision import FclScene
-from cagegrasp.planner.hands.base import MIDPOINTS_FINGERTIPS_ONLY, HandKind, _finite_or_none
+from cagegrasp.planner.hands.base import HandKind, StreamOptions, _finite_or_none
 from cagegrasp.planner.hands.urdf_closing import (
     HAND_REJECT_REASONS,
     HandCandidate,
@@ -52,32 +52,17 @@ class UrdfHand(HandKind):
 
         return kinematic_hand(self.hand)
 
-    def stream(
-        self,
-        obj,
-        rng,
-        *,
-        points=None,
-        rolls=1,
-        table=None,
-        jobs=1,
-        deadline=None,
-        normals="facet",
-        safety_margin=0.0,
-    ) -> Iterator[HandCandidate | Closure]:
-        if points is not None:
-            from cagegrasp.errors import InputError
-
-            raise InputError(MIDPOINTS_FINGERTIPS_ONLY)
+    def placements(self, obj, rng, options: StreamOptions) -> Iterator[HandCandidate | Closure]:
+        o = options
         return hand_stream(
             obj,
             self.hand,
             rng,
-            rolls,
-            table,
-            jobs=jobs,
-            deadline=deadline,
-            safety_margin=safety_margin,
+            o.rolls,
+            o.table,
+            jobs=o.jobs,
+            deadline=o.deadline,
+            safety_margin=o.safety_margin,
         )
 
     def check(self, scene: FclScene, cand: Candidate) -> str | None:
