@@ -10,6 +10,8 @@ its module of :mod:`cagegrasp.planner.hands`.  All randomness comes from the
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,12 +20,24 @@ from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.rays import ray_caster
 
 __all__ = [
+    "PATCH_POINTS",
+    "SURFACE_BATCH",
     "Candidate",
     "Closure",
+    "diagonal_extremes",
     "edge_midpoints",
     "exit_point",
+    "surface_draws",
     "surface_points",
 ]
+
+#: Surface points drawn at once by the samplers of :func:`surface_draws`.
+SURFACE_BATCH = 64
+
+#: Contacts a patch (a gripper pad's, a URDF link's) keeps at most: its extreme points along
+#: four diagonals (:func:`diagonal_extremes`).  More points describe the patch no better for
+#: the measure (its force set depends on the hull) and cost LP columns.
+PATCH_POINTS = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,3 +178,31 @@ def exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
 def _ray_hits(mesh, origin: np.ndarray, direction: np.ndarray) -> tuple[float, int]:
     """Nearest triangle of ``mesh`` hit by a ray: ``(distance, face)``, ``(inf, -1)``."""
     return ray_caster(mesh).hit(origin, direction)
+
+
+def surface_draws(obj: ObjectModel, rng: np.random.Generator) -> Iterator[tuple]:
+    """Endless ``(point, inward normal, angle)``: surface points (:func:`surface_points`)
+    drawn :data:`SURFACE_BATCH` at a time, each with a uniform angle in ``[0, 2 pi)`` (the
+    first roll about it); per batch the points are drawn first, then the angles."""
+    while True:
+        pts, nor = surface_points(obj, SURFACE_BATCH, rng)
+        offsets = rng.uniform(0.0, 2 * math.pi, size=SURFACE_BATCH)
+        yield from zip(pts, nor, offsets, strict=True)
+
+
+def diagonal_extremes(uv: np.ndarray) -> list[int]:
+    """Indices of the extreme points of a planar set along the four diagonals ``(1, 1), (1,
+    -1), (-1, -1), (-1, 1)``, in that order, each once (a rectangle's corners: at most
+    :data:`PATCH_POINTS`).
+
+    Parameters
+    ----------
+    uv : ndarray, shape (n, 2)
+        The points in a frame of the plane (e.g. a pad's axes), n >= 1.
+    """
+    keep: list[int] = []
+    for du, dv in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
+        k = int(np.argmax(du * uv[:, 0] + dv * uv[:, 1]))
+        if k not in keep:
+            keep.append(k)
+    return keep

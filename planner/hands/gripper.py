@@ -126,16 +126,20 @@ class ParallelGripper(HandKind):
         return out
 
     # -- checks ----------------------------------------------------------------------------
-    def _below_table(self, scene: FclScene, boxes) -> bool:
+    def _below_table(self, scene: FclScene, cand: Candidate, width: float, back: float = 0.0):
+        """Whether the shrunk boxes at opening ``width``, backed off ``back``, are below the
+        table."""
         if scene.table is None:
             return False
-        return scene.below_table(min(float(scene.table.heights(c).min()) for _, c in boxes))
+        shrink = scene.clearance
+        low = gripper_lowest(self.hand, _pose(cand), width, scene.table, back, shrink=shrink)
+        return scene.below_table(low)
 
     def check(self, scene: FclScene, cand: Candidate) -> str | None:
         g = self.hand
-        closed = self.boxes(scene, cand, _opening(cand))
-        if self._below_table(scene, closed):
+        if self._below_table(scene, cand, _opening(cand)):
             return "below_table"
+        closed = self.boxes(scene, cand, _opening(cand))
         if any(scene.hit(b, scene.object) for b, _ in closed):
             return "gripper_hits_object"
         # open, from the pre-grasp pose to the grasp, at steps no longer than the thinnest
@@ -144,9 +148,9 @@ class ParallelGripper(HandKind):
         count = max(1, int(np.ceil(g.pregrasp / step)))
         backs = np.linspace(0.0, g.pregrasp, count + 1)
         for back in backs:
-            boxes = self.boxes(scene, cand, g.stroke, back)
-            if self._below_table(scene, boxes):
+            if self._below_table(scene, cand, g.stroke, back):
                 return "below_table"
+            boxes = self.boxes(scene, cand, g.stroke, back)
             if any(scene.hit(b, scene.object) for b, _ in boxes):
                 return "approach_blocked"
         if scene.safety_margin > 0 and self._within_margin(scene, cand, backs):

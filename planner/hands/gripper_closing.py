@@ -25,13 +25,18 @@ from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.collision import box_corners
 from cagegrasp.planner.raycast import contact_surface
-from cagegrasp.planner.sampler import Candidate, Closure, exit_point, surface_points
+from cagegrasp.planner.sampler import (
+    Candidate,
+    Closure,
+    diagonal_extremes,
+    exit_point,
+    surface_draws,
+)
 from cagegrasp.planner.scene import Table
 from cagegrasp.quality.mechanics import cross3
 
 __all__ = [
     "PAD_GRID",
-    "PATCH_POINTS",
     "PatchQuality",
     "close_gripper",
     "gripper_lowest",
@@ -41,14 +46,6 @@ __all__ = [
 
 #: Pad points tested per side of the pad (a PAD_GRID x PAD_GRID grid with the corners).
 PAD_GRID = 7
-
-#: Contacts a patch keeps at most: its extreme points along the pad's four diagonals.  More
-#: points describe the patch no better for the measure (its force set depends on the hull) and
-#: cost LP columns.
-PATCH_POINTS = 4
-
-#: Antipodal pairs drawn at once.
-BATCH = 64
 
 
 def _across(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -88,21 +85,17 @@ def gripper_lowest(
     table: Table,
     back: float = 0.0,
     pads: bool = False,
+    shrink: float = 0.0,
 ) -> float:
     """Height of the gripper's lowest point above the table, m: its palm and fingers (and,
     with ``pads``, its pads) at opening ``width``, at ``pose`` (4x4, COM frame) backed off
-    ``back`` (m) along the approach."""
+    ``back`` (m) along the approach; with ``shrink`` (m) every box shrunk by it on each face
+    (the collision checks' clearance).  The one table test of the gripper's boxes."""
     rot, tcp = pose[:3, :3], pose[:3, 3] - back * pose[:3, 2]
     parts = gripper.boxes(width) + (gripper.pad_boxes(width) if pads else [])
+    if shrink > 0:
+        parts = [(name, c, np.maximum(size - 2 * shrink, 1e-9)) for name, c, size in parts]
     corners = [box_corners(rot, tcp + rot @ c, size) for _, c, size in parts]
-    return float(table.heights(np.vstack(corners)).min())
-
-
-def _lowest(gripper: GripperModel, cand: Candidate, table: Table) -> float:
-    """Height of the closed gripper's lowest point above the table, m."""
-    assert cand.pose is not None and cand.width is not None  # a gripper's candidate
-    rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
-    corners = [box_corners(rot, tcp + rot @ c, size) for _, c, size in gripper.boxes(cand.width)]
     return float(table.heights(np.vstack(corners)).min())
 
 
@@ -139,7 +132,8 @@ def lifted_closure(
         )
         low -= margin
     else:
-        low = _lowest(gripper, cand, table)
+        assert cand.pose is not None and cand.width is not None  # a gripper's candidate
+        low = gripper_lowest(gripper, cand.pose, cand.width, table)
     down = -float(rot[:, 2] @ table.normal)
     if low >= 0 or down < 0.1:
         return cand
@@ -218,12 +212,7 @@ def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base, smooth=False):
         nor = -pm.surface_normals(grid_uv[near], idx[near])  # inward
     else:
         nor = -pm.normals[idx[near]]  # inward
-    gx, gz = grid[near, 0], grid[near, 1]
-    keep = []
-    for dx, dz in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
-        k = int(np.argmax(dx * gx + dz * gz))
-        if k not in keep:
-            keep.append(k)
+    keep = diagonal_extremes(grid[near])
     first = int(np.argmin(t[near]))
     return travel, pts[first], nor[first], pts[keep], nor[keep], grid[near]
 
@@ -305,33 +294,30 @@ def gripper_stream(
         from cagegrasp.errors import InputError
 
         raise InputError("the parallel-jaw gripper applies to 3D objects (use --hand three)")
-    while True:
-        pts, nor = surface_points(obj, BATCH, rng)
-        offsets = rng.uniform(0.0, 2 * math.pi, size=BATCH)
-        for p, n, offset in zip(pts, nor, offsets, strict=True):
-            hit = exit_point(obj, p, n)
-            if hit is None:
-                for _ in range(rolls):
-                    yield Closure("pad_misses_object")
-                continue
-            q, _ = hit
-            length = float(np.linalg.norm(q - p))
-            if length > gripper.stroke:
-                for _ in range(rolls):
-                    yield Closure("wider_than_stroke")
-                continue
-            axis = (q - p) / length if length > 0 else n
-            tcp = 0.5 * (p + q)
-            if table is not None:
-                top = top_down_angle(axis, table.normal)
-                offset = offset if top is None else top
-            for k in range(rolls):
-                rot = frame(axis, offset + 2 * math.pi * k / rolls)
-                try:
-                    if table is not None and palm_cannot_clear(gripper, tcp, rot, table):
-                        yield Closure("below_table")
-                        continue
-                    closed = lifted_closure(obj, gripper, tcp, rot, table, normals, margin)
-                except Exception as exc:  # one candidate's bug must not end the plan
-                    closed = Closure.failure(exc)
-                yield closed
+    for p, n, offset in surface_draws(obj, rng):
+        hit = exit_point(obj, p, n)
+        if hit is None:
+            for _ in range(rolls):
+                yield Closure("pad_misses_object")
+            continue
+        q, _ = hit
+        length = float(np.linalg.norm(q - p))
+        if length > gripper.stroke:
+            for _ in range(rolls):
+                yield Closure("wider_than_stroke")
+            continue
+        axis = (q - p) / length if length > 0 else n
+        tcp = 0.5 * (p + q)
+        if table is not None:
+            top = top_down_angle(axis, table.normal)
+            offset = offset if top is None else top
+        for k in range(rolls):
+            rot = frame(axis, offset + 2 * math.pi * k / rolls)
+            try:
+                if table is not None and palm_cannot_clear(gripper, tcp, rot, table):
+                    yield Closure("below_table")
+                    continue
+                closed = lifted_closure(obj, gripper, tcp, rot, table, normals, margin)
+            except Exception as exc:  # one candidate's bug must not end the plan
+                closed = Closure.failure(exc)
+            yield closed

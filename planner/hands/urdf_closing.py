@@ -55,14 +55,20 @@ import numpy as np
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.urdf_hand import KinematicHand, UrdfHandModel, kinematic_hand
 from cagegrasp.planner.collision import object_bvh
-from cagegrasp.planner.sampler import Candidate, Closure, exit_point, surface_points
+from cagegrasp.planner.sampler import (
+    PATCH_POINTS,
+    Candidate,
+    Closure,
+    diagonal_extremes,
+    exit_point,
+    surface_draws,
+)
 from cagegrasp.planner.scene import Table
 from cagegrasp.planner.transforms import rotation_about, rotation_onto
 
 __all__ = [
     "APPROACH_STEP_FRACTION",
     "HAND_REJECT_REASONS",
-    "PATCH_POINTS",
     "TOUCH_FRACTION",
     "HandCandidate",
     "HandPlacer",
@@ -81,13 +87,6 @@ TOUCH_FRACTION = 1e-3
 #: step with the joint-speed bounds here), so a motion from 10 cm to the 0.05 mm tolerance
 #: takes about 15; the cap only guards against a degenerate bound.
 MAX_ADVANCES = 200
-
-#: Contacts one link's patch keeps at most (the measure's force set depends on the patch's
-#: hull; more points only cost LP columns).
-PATCH_POINTS = 4
-
-#: Surface points drawn at once.
-BATCH = 64
 
 #: The shortest step of the approach's safety-margin check, as a fraction of the margin:
 #: conservative advancement towards the margin itself would never end where a link runs
@@ -206,12 +205,7 @@ def _patch_keep(pts: np.ndarray, normal: np.ndarray) -> list[int]:
         hull = list(range(len(pts)))
     if len(hull) <= PATCH_POINTS:
         return sorted(set(hull))
-    keep: list[int] = []
-    for dx, dy in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
-        k = hull[int(np.argmax(dx * uv[hull, 0] + dy * uv[hull, 1]))]
-        if k not in keep:
-            keep.append(k)
-    return sorted(keep)
+    return sorted(hull[k] for k in diagonal_extremes(uv[hull]))
 
 
 class HandPlacer:
@@ -717,16 +711,14 @@ def palm_poses(
 ) -> Iterator[np.ndarray]:
     """Endless palm poses (4x4, COM frame): ``rolls`` palm rolls per sampled surface point,
     evenly spread from a random first angle, the centre aimed ``min(depth, chord / 2)`` in;
-    all randomness from ``rng`` (drawn :data:`BATCH` points at a time)."""
-    while True:
-        pts, nor = surface_points(obj, BATCH, rng)
-        offsets = rng.uniform(0.0, 2 * math.pi, size=BATCH)
-        for p, n, offset in zip(pts, nor, offsets, strict=True):
-            hit = exit_point(obj, p, n)
-            chord = float(np.linalg.norm(hit[0] - p)) if hit is not None else 0.0
-            depth = min(hand.depth, 0.5 * chord)
-            for k in range(rolls):
-                yield palm_pose(hand, p, n, offset + 2 * math.pi * k / rolls, depth)
+    all randomness from ``rng`` (:func:`~cagegrasp.planner.sampler.surface_draws`,
+    :data:`~cagegrasp.planner.sampler.SURFACE_BATCH` points at a time)."""
+    for p, n, offset in surface_draws(obj, rng):
+        hit = exit_point(obj, p, n)
+        chord = float(np.linalg.norm(hit[0] - p)) if hit is not None else 0.0
+        depth = min(hand.depth, 0.5 * chord)
+        for k in range(rolls):
+            yield palm_pose(hand, p, n, offset + 2 * math.pi * k / rolls, depth)
 
 
 def hand_stream(
