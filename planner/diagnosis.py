@@ -154,10 +154,11 @@ EDGE_ONLY_WARN_SHARE = 0.5
 def _edge_only_share(result) -> str | None:
     """A warning when most of the kept gripper grasps have a pad that touches on its edge or
     corner only (:class:`~cagegrasp.planner.hands.gripper_closing.PatchQuality`), else ``None``."""
-    kept = [pg for pg in result.top if pg.candidate.patches is not None]
+    kind = hand_kind(result.hand)
+    kept = [p for p in (kind.patches(pg.candidate) for pg in result.top) if p is not None]
     if not kept:
         return None
-    edgy = sum(1 for pg in kept if any(p.edge_only for p in pg.candidate.patches))
+    edgy = sum(1 for patches in kept if any(p.edge_only for p in patches))
     if edgy <= EDGE_ONLY_WARN_SHARE * len(kept):
         return None
     return (

@@ -180,7 +180,7 @@ def _finger_out(obj: ObjectModel, kind, cand: Candidate, k: int, finger) -> dict
     """One finger of a grasp entry.  ``joint``: a prismatic finger's axis, or for a URDF
     hand's finger the direction its first contact point moves as the finger closes; then the
     hand kind's fields (:meth:`~cagegrasp.planner.hands.HandKind.finger_out`)."""
-    out = {
+    return {
         "finger": k,
         "position": _in_file(obj, cand.positions[k]),
         "position_com_m": cand.positions[k].tolist(),
@@ -188,9 +188,6 @@ def _finger_out(obj: ObjectModel, kind, cand: Candidate, k: int, finger) -> dict
         "joint": cand.joints[k].tolist(),
         **kind.finger_out(cand, k, finger),
     }
-    if cand.patches is not None:  # a gripper's pad: how it touches
-        out["patch"] = cand.patches[k].to_dict()
-    return out
 
 
 def _in_file(obj: ObjectModel, p_com: np.ndarray) -> list[float]:
@@ -564,15 +561,19 @@ class GraspsDocument:
                 _fail(
                     f"{where}.width_m", f"{width:g} m is not an opening of the hand (0-{stroke} m)"
                 )
-        cand = Candidate(
+        contacts = (
             tips_arr,
             np.array(normals),
             np.array(joints),
             None if single else points,
             None if single else point_normals,
-            pose,
-            width,
         )
+        if pose is None:
+            cand = Candidate(*contacts)
+        else:
+            from cagegrasp.planner.hands.gripper_closing import GripperCandidate
+
+            cand = GripperCandidate(*contacts, pose=pose, width=width)
         return _parsed(DocumentGrasp(rank, g, cand, where))
 
     def _hand_candidate(self, g, where, tips, normals, joints, points, point_normals):
@@ -618,7 +619,6 @@ class GraspsDocument:
             points,
             point_normals,
             pose,
-            None,
             configuration=q,
             preshape=q0,
             pregrasp_pose=pre_pose,

@@ -754,8 +754,10 @@ def _robust_ranking(
     nominal rank; :attr:`PlannedGrasp.nominal_rank` keeps the nominal one."""
     todo = [pg for pg in ranked if pg.result is not None]
     head, rest = context[:3], context[3:]  # (obj, hand, table), (friction, ..., seed)
+    kind = hand_kind(context[1])
     jobs_in = [
-        (*head, pg.candidate.pose, *rest, pg.candidate_index, u, normals, margin) for pg in todo
+        (*head, kind.placement(pg.candidate), *rest, pg.candidate_index, u, normals, margin)
+        for pg in todo
     ]
     told = None
     if progress is not None:

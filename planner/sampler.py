@@ -42,7 +42,10 @@ PATCH_POINTS = 4
 
 @dataclass(frozen=True, eq=False)
 class Candidate:
-    """One placement of a hand's fingers on the object (COM frame, m).
+    """One placement of a hand's fingers on the object (COM frame, m): free fingertips' as it
+    is; each other hand kind's a subclass with what it adds (the gripper's
+    :class:`~cagegrasp.planner.hands.gripper_closing.GripperCandidate`, a URDF hand's
+    :class:`~cagegrasp.planner.hands.urdf_closing.HandCandidate`).
 
     Attributes
     ----------
@@ -56,13 +59,6 @@ class Candidate:
         Per finger all its point contacts (a pad's patch); default: the one at ``positions``.
     pad_normals : tuple of ndarray (K_i, d), optional
         Their inward normals; default: the finger's normal for each.
-    pose : ndarray, shape (4, 4), optional
-        The gripper frame in the COM frame (gripper hands), see
-        :mod:`cagegrasp.objects.gripper`.
-    width : float, optional
-        The gripper's opening at the grasp, m.
-    patches : tuple of PatchQuality, optional
-        Per pad, how it touches (gripper hands).
     """
 
     positions: np.ndarray
@@ -70,9 +66,6 @@ class Candidate:
     joints: np.ndarray
     pads: tuple[np.ndarray, ...] | None = None
     pad_normals: tuple[np.ndarray, ...] | None = None
-    pose: np.ndarray | None = None
-    width: float | None = None
-    patches: tuple | None = None
 
     def finger_contacts(self, k: int) -> np.ndarray:
         """Contact positions of finger ``k``, shape (K, d)."""

@@ -60,12 +60,13 @@ def test_the_document_records_the_patches_and_the_plan_warns(tmp_path, box_and_g
             assert set(f["patch"]) == {"points", "area_m2", "offset_m", "edge_only"}
     box, gripper = box_and_gripper
 
-    class _Planned:  # the two things the warning reads of a planned grasp
+    class _Planned:  # what the warning reads of a planned grasp
         def __init__(self, cand):
             self.candidate = cand
 
-    class _Result:
+    class _Result:  # what the warning reads of a plan: its hand and the grasps kept
         def __init__(self, cands):
+            self.hand = gripper
             self.top = [_Planned(c) for c in cands]
 
     x = 0.05 + 0.5 * gripper.pad_width - 0.001

@@ -135,6 +135,11 @@ class HandKind:
         contacts, closing Jacobian and force limits)."""
         raise NotImplementedError
 
+    def placement(self, cand: Candidate) -> np.ndarray | None:
+        """The hand's frame at the grasp (4x4, COM frame: the gripper frame, the palm frame),
+        or ``None`` for hands without one (free fingertips)."""
+        return None
+
     # -- the hand's bodies at a grasp (escape search, pictures) ------------------------------
     def bodies(self, scene: FclScene, cand: Candidate) -> list:
         """The hand's FCL bodies at the grasp, shrunk by ``scene.clearance``."""
@@ -169,7 +174,12 @@ class HandKind:
 
     def table_cell(self, cand: Candidate) -> str:
         """The plan table's :attr:`table_column` entry of a grasp."""
-        return "-" if cand.width is None else f"{cand.width * 1e3:.1f}mm"
+        return "-"
+
+    def patches(self, cand: Candidate) -> tuple | None:
+        """Per finger how its pad touches (:class:`~cagegrasp.planner.hands.gripper_closing.
+        PatchQuality`), for the hands with pads, else ``None``."""
+        return None
 
     def export_refusal(self) -> str | None:
         """Why parallel-jaw exports (graspnet, acronym) cannot take this hand's grasps, or

@@ -24,7 +24,12 @@ import numpy as np
 
 from cagegrasp.planner.collision import FclScene, box_corners
 from cagegrasp.planner.hands.base import HandKind, StreamOptions
-from cagegrasp.planner.hands.gripper_closing import gripper_lowest, gripper_stream
+from cagegrasp.planner.hands.gripper_closing import (
+    GripperCandidate,
+    PatchQuality,
+    gripper_lowest,
+    gripper_stream,
+)
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.transforms import pose_matrix
 from cagegrasp.quality import Finger
@@ -40,16 +45,24 @@ GRIPPER_REJECT_REASONS = (
 )
 
 
+def _gripper(cand: Candidate) -> GripperCandidate:
+    """A gripper's candidate (every one is a :class:`GripperCandidate`)."""
+    assert isinstance(cand, GripperCandidate)
+    return cand
+
+
 def _opening(cand: Candidate) -> float:
     """A gripper candidate's opening, m (every gripper candidate has one)."""
-    assert cand.width is not None
-    return cand.width
+    width = _gripper(cand).width
+    assert width is not None
+    return width
 
 
 def _pose(cand: Candidate) -> np.ndarray:
     """A gripper candidate's pose (every gripper candidate has one)."""
-    assert cand.pose is not None
-    return cand.pose
+    pose = _gripper(cand).pose
+    assert pose is not None
+    return pose
 
 
 class ParallelGripper(HandKind):
@@ -63,6 +76,9 @@ class ParallelGripper(HandKind):
     def placements(self, obj, rng, options: StreamOptions) -> Iterator[Candidate | Closure]:
         o = options
         return gripper_stream(obj, self.hand, rng, o.rolls, o.table, o.normals, o.safety_margin)
+
+    def placement(self, cand: Candidate) -> np.ndarray | None:
+        return _gripper(cand).pose
 
     def fingers(self, cand: Candidate) -> list[Finger]:
         return self.prismatic_fingers(cand, self.hand.tau_max)
@@ -119,7 +135,7 @@ class ParallelGripper(HandKind):
         pose = _pose(cand)
         rot, tcp = pose[:3, :3], pose[:3, 3]
         out = []
-        for _, centre, size in self.hand.boxes(cand.width):
+        for _, centre, size in self.hand.boxes(_opening(cand)):
             box = trimesh.creation.box(size)
             box.apply_transform(pose_matrix(rot, tcp + rot @ centre))
             out.append(box)
@@ -179,18 +195,35 @@ class ParallelGripper(HandKind):
 
     # -- the document ----------------------------------------------------------------------
     def executable(self, to_file, cand: Candidate) -> dict:
-        if cand.pose is None:
+        gc = _gripper(cand)
+        if gc.pose is None:
             return {}
-        rot, tcp = cand.pose[:3, :3], cand.pose[:3, 3]
+        rot, tcp = gc.pose[:3, :3], gc.pose[:3, 3]
         back = self.hand.pregrasp
         return {
             "pose": to_file(rot, tcp),
-            "pose_com_m": cand.pose.tolist(),
+            "pose_com_m": gc.pose.tolist(),
             "approach": rot[:, 2].tolist(),
             "closing_axis": rot[:, 1].tolist(),
-            "width_m": cand.width,
+            "width_m": gc.width,
             "pregrasp": {**to_file(rot, tcp - back * rot[:, 2]), "distance_m": back},
         }
+
+    def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
+        """The force limit, and the pad's patch (how it touches) when known."""
+        out = super().finger_out(cand, k, finger)
+        patches = self.patches(cand)
+        if patches is not None:
+            out["patch"] = patches[k].to_dict()
+        return out
+
+    def patches(self, cand: Candidate) -> tuple[PatchQuality, ...] | None:
+        return _gripper(cand).patches
+
+    def table_cell(self, cand: Candidate) -> str:
+        """The opening."""
+        width = _gripper(cand).width
+        return "-" if width is None else f"{width * 1e3:.1f}mm"
 
     def export_refusal(self) -> str | None:
         return None

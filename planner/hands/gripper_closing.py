@@ -37,6 +37,7 @@ from cagegrasp.quality.mechanics import cross3
 
 __all__ = [
     "PAD_GRID",
+    "GripperCandidate",
     "PatchQuality",
     "close_gripper",
     "gripper_lowest",
@@ -46,6 +47,27 @@ __all__ = [
 
 #: Pad points tested per side of the pad (a PAD_GRID x PAD_GRID grid with the corners).
 PAD_GRID = 7
+
+
+@dataclass(frozen=True, eq=False)
+class GripperCandidate(Candidate):
+    """A grasp of the parallel gripper (COM frame, m): the two pads' contacts (``positions``
+    and ``normals`` each pad's first touch, ``joints`` the closing directions ``y, -y``,
+    ``pads`` and ``pad_normals`` each patch's contacts) and the gripper's placement.
+
+    Attributes
+    ----------
+    pose : ndarray, shape (4, 4)
+        The gripper frame in the COM frame (:mod:`cagegrasp.objects.gripper`).
+    width : float
+        The opening at the grasp, m.
+    patches : tuple of PatchQuality, optional
+        Per pad, how it touches (``None`` for a grasp read back from a document).
+    """
+
+    pose: np.ndarray | None = None
+    width: float | None = None
+    patches: tuple[PatchQuality, ...] | None = None
 
 
 def _across(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -223,7 +245,7 @@ def close_gripper(
     tcp: np.ndarray,
     rot: np.ndarray,
     normals: str = "facet",
-) -> Candidate | Closure:
+) -> GripperCandidate | Closure:
     """Close the open gripper at pose ``(rot, tcp)`` (COM frame) onto the object.
 
     ``normals``: the contacts' normals, ``"facet"`` (the normal of the face each lies on) or
@@ -231,7 +253,7 @@ def close_gripper(
 
     Returns
     -------
-    Candidate or Closure
+    GripperCandidate or Closure
         The grasp (pose centred between the touches, width, patches) or why none.
     """
     x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
@@ -264,7 +286,7 @@ def close_gripper(
     pose = np.eye(4)
     pose[:3, :3] = rot
     pose[:3, 3] = centre
-    return Candidate(
+    return GripperCandidate(
         positions=np.array([p0, p1]),
         normals=np.array([n0, n1]),
         joints=np.array([y, -y]),
@@ -284,7 +306,7 @@ def gripper_stream(
     table: Table | None = None,
     normals: str = "facet",
     margin: float = 0.0,
-) -> Iterator[Candidate | Closure]:
+) -> Iterator[GripperCandidate | Closure]:
     """Endless candidate grasps (or the reason a drawn pose gives none), ``rolls`` per
     antipodal pair spread evenly about the closing axis; all randomness from ``rng``.  With a
     table the first roll is the one approaching most from above (:func:`top_down_angle`),

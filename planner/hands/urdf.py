@@ -65,6 +65,9 @@ class UrdfHand(HandKind):
             safety_margin=o.safety_margin,
         )
 
+    def placement(self, cand: Candidate) -> np.ndarray | None:
+        return _closed(cand).pose
+
     def check(self, scene: FclScene, cand: Candidate) -> str | None:
         return None  # checked while the grasp was closed (HandPlacer)
 

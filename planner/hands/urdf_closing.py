@@ -113,6 +113,8 @@ class HandCandidate(Candidate):
 
     Attributes
     ----------
+    pose : ndarray, shape (4, 4)
+        The palm frame in the COM frame.
     configuration : ndarray, shape (nq,)
         Joint values at the grasp (rad or m), in the order of ``KinematicHand.joint_names``.
     preshape : ndarray, shape (nq,)
@@ -131,6 +133,7 @@ class HandCandidate(Candidate):
         finger's joints in its chain order, ``theta = closing * q``).
     """
 
+    pose: np.ndarray | None = None
     configuration: np.ndarray | None = None
     preshape: np.ndarray | None = None
     pregrasp_pose: np.ndarray | None = None
@@ -628,7 +631,6 @@ class HandPlacer:
             pads=tuple(pads),
             pad_normals=tuple(pad_normals),
             pose=pose,
-            width=None,
             configuration=q,
             preshape=kin.q_preshape.copy(),
             pregrasp_pose=pre,
