@@ -137,8 +137,17 @@ def _boundary_points(poly, count, rng):
 
 
 def edge_midpoints(obj: ObjectModel):
-    """Midpoints of a planar object's edges with their inward normals, shapes (E, 2)."""
-    assert obj.polygon is not None, "a planar object"
+    """Midpoints of a planar object's edges with their inward normals, shapes (E, 2).
+
+    Raises
+    ------
+    InputError
+        A 3D object (``--midpoints`` is for polygons).
+    """
+    if obj.dimension != 2 or obj.polygon is None:
+        from cagegrasp.errors import InputError
+
+        raise InputError("--midpoints applies to planar objects only")
     a, d, _, inward = _edges(obj.polygon)
     return a + 0.5 * d, inward
 

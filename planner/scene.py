@@ -20,7 +20,15 @@ import numpy as np
 
 from cagegrasp.errors import InputError
 
-__all__ = ["GRAVITY_M_S2", "UP_AXES", "Scene", "Table", "table_for", "up_vector"]
+__all__ = [
+    "GRAVITY_M_S2",
+    "UP_AXES",
+    "Scene",
+    "Table",
+    "scene_for",
+    "table_for",
+    "up_vector",
+]
 
 #: ``--up``: the file's axis that points up.
 UP_AXES = ("x", "y", "z", "-x", "-y", "-z")
@@ -218,3 +226,34 @@ def table_for(obj, pose: str = "stable", up: str = "z") -> Table:
     u[np.abs(u) < 1e-12] = 0.0  # exact axes stay exact (no 1e-17)
     u = u + 0.0  # no -0.0
     return Table(u, float((vertices @ u).min()), f"stable:{k}", float(probs[k]))
+
+
+def scene_for(
+    obj, table: bool = True, pose: str = "stable", up: str = "z", gravity=None
+) -> tuple[Scene, list[float] | None]:
+    """A plan's scene and gravity by the command line's rules (``plan``, the benchmark
+    suites): a 3D object rests on a table in ``pose`` (gravity then into the table unless
+    given); without one gravity is the one given, else :data:`GRAVITY_M_S2` down the ``up``
+    axis; a planar object floats (its gravity the plan's default unless given).
+
+    Parameters
+    ----------
+    obj : ObjectModel
+    table : bool
+        Whether a 3D object rests on a table (``--no-table``: ``False``).
+    pose, up : str
+        The resting pose (``--pose``) and the file's up axis (``--up``).
+    gravity : list of float, optional
+        m/s^2 in the object's (file) axes, as given.
+
+    Returns
+    -------
+    (Scene, gravity)
+        ``gravity`` as given, the default of a 3D object without a table, or ``None`` (the
+        plan's default: into the table, or down).
+    """
+    if obj.dimension == 3 and table:
+        return Scene(table_for(obj, pose, up=up)), gravity
+    if obj.dimension == 3 and gravity is None:
+        gravity = (-GRAVITY_M_S2 * up_vector(up) + 0.0).tolist()
+    return Scene(None), gravity

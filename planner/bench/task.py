@@ -31,7 +31,7 @@ def run_task(spec: dict) -> dict:
     from cagegrasp.objects.meshes import Intake
     from cagegrasp.planner.hands import hand_kind
     from cagegrasp.planner.planning import plan
-    from cagegrasp.planner.scene import Scene, table_for
+    from cagegrasp.planner.scene import scene_for
 
     t0 = time.perf_counter()
     out = {"status": "ok", "error_class": None, "error": None}
@@ -47,9 +47,7 @@ def run_task(spec: dict) -> dict:
             graspable=hand.graspable(s["friction"]),
             time_limit_s=float(spec["time_limit"]),
         )
-        table = None
-        if obj.dimension == 3 and s["table"]:
-            table = table_for(obj, s["pose"])
+        scene, gravity = scene_for(obj, s["table"], s["pose"])
         t1 = time.perf_counter()
         # uncertainty and surface normals model the parallel gripper's pads: another hand of
         # the suite plans without them, and its result says so
@@ -67,7 +65,8 @@ def run_task(spec: dict) -> dict:
             friction=s["friction"],
             directions=s["directions"],
             top=spec["top"],
-            scene=Scene(table),
+            scene=scene,
+            gravity=gravity,
             uncertainty=(
                 {"samples": s["uncertainty"]}
                 if "uncertainty" in kind.options and s.get("uncertainty")

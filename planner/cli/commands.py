@@ -10,6 +10,7 @@ import json
 import os
 import sys
 from collections.abc import Iterator, Sequence
+from contextlib import nullcontext
 from typing import Any
 
 from cagegrasp.errors import CagegraspError, InputError
@@ -270,16 +271,6 @@ def _gravity(text: str | None):
         raise InputError(f"--gravity: comma-separated numbers, got {text!r}") from None
 
 
-def escape_report(problem, grasp, directions, runs, time_limit, seed, planner, energy, timings):
-    """An escape search of one grasp with its agreement, JSON form."""
-    from cagegrasp.planner.escape import agreement, escape_search
-
-    res = escape_search(problem, runs, time_limit, seed, planner, energy)
-    out = res.to_dict(timings=timings)
-    out["agreement"] = agreement(grasp, res.escaped, directions).to_dict()
-    return out
-
-
 def _missing_inputs(args) -> None:
     """Refuse a mesh or hand file that is not there, or is not a regular file (a named pipe, a
     device), before the heavy imports (trimesh, pinocchio: seconds on a cold start)."""
@@ -304,11 +295,11 @@ def cmd_plan(args) -> int:
     from cagegrasp.objects.meshes import Intake
     from cagegrasp.planner.cli.progress import progress_for
     from cagegrasp.planner.document import write_document
-    from cagegrasp.planner.escape import EscapeProblem
+    from cagegrasp.planner.escape import escape_plan
     from cagegrasp.planner.escape.search import check_settings
     from cagegrasp.planner.planning import plan
     from cagegrasp.planner.sampler import edge_midpoints
-    from cagegrasp.planner.scene import GRAVITY_M_S2, Scene, table_for, up_vector
+    from cagegrasp.planner.scene import scene_for
     from cagegrasp.planner.workers import default_jobs
 
     inputs = [p for p in (args.object, args.hand) if p and os.path.exists(p)]
@@ -339,16 +330,10 @@ def cmd_plan(args) -> int:
             _err(f"{PROG}: {obj.units.message()}")
         points = note = None
         if args.midpoints:
-            if obj.dimension != 2:
-                raise InputError("--midpoints applies to planar objects only")
             points, note = edge_midpoints(obj), "edge midpoints"
-        table = None
-        gravity = _gravity(args.gravity)
-        if obj.dimension == 3 and not args.no_table:
-            with progress.step("finding its resting pose on the table"):
-                table = table_for(obj, args.pose, up=args.up)
-        elif obj.dimension == 3 and gravity is None:
-            gravity = (-GRAVITY_M_S2 * up_vector(args.up) + 0.0).tolist()
+        rests = obj.dimension == 3 and not args.no_table
+        with progress.step("finding its resting pose on the table") if rests else nullcontext():
+            scene, gravity = scene_for(obj, rests, args.pose, args.up, _gravity(args.gravity))
         result = plan(
             obj,
             hand,
@@ -359,7 +344,7 @@ def cmd_plan(args) -> int:
             directions=args.directions,
             top=args.top,
             jobs=args.jobs or default_jobs(),
-            scene=Scene(table),
+            scene=scene,
             points=points,
             points_note=note,
             progress=progress,
@@ -373,19 +358,7 @@ def cmd_plan(args) -> int:
         )
         progress.end()
         if args.escape:
-            for pg in result.top:
-                with progress.step(f"escape search of rank {pg.rank}"):
-                    pg.escape = escape_report(
-                        EscapeProblem.from_plan(result, pg),
-                        pg.grasp,
-                        result.settings.directions,
-                        args.escape_runs,
-                        args.escape_time,
-                        args.seed,
-                        "rrtconnect",
-                        False,
-                        timings=False,
-                    )
+            escape_plan(result, args.escape_runs, args.escape_time, args.seed, progress.step)
         doc = result.document()
         if args.output:
             write_document(args.output, doc, inputs)
@@ -405,7 +378,7 @@ def cmd_plan(args) -> int:
 # -- escape -----------------------------------------------------------------------------------
 def cmd_escape(args) -> int:
     from cagegrasp.planner.document import load_document
-    from cagegrasp.planner.escape import EscapeProblem
+    from cagegrasp.planner.escape import EscapeProblem, escape_report
     from cagegrasp.planner.escape.search import check_settings
 
     check_settings(args.runs, args.time, args.planner)

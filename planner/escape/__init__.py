@@ -6,6 +6,7 @@ imported in the worker only.
 """
 
 from cagegrasp.planner.escape.agreement import OUTCOMES, Agreement, agreement, rigid_frictionless
+from cagegrasp.planner.escape.report import escape_plan, escape_report
 from cagegrasp.planner.escape.search import (
     MAX_TIME_S,
     PLANNERS,
@@ -25,6 +26,8 @@ __all__ = [
     "EscapeProblem",
     "EscapeResult",
     "agreement",
+    "escape_plan",
+    "escape_report",
     "escape_search",
     "hard_limit_s",
     "rigid_frictionless",
