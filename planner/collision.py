@@ -28,7 +28,6 @@ from cagegrasp.checks import is_finite_number, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.scene import Table
-from cagegrasp.quality.mechanics import cross3
 
 __all__ = [
     "CLEARANCE_FRACTION",
@@ -38,7 +37,6 @@ __all__ = [
     "box_corners",
     "check_safety_margin",
     "object_bvh",
-    "rotation_z_to",
 ]
 
 #: Shrink of hand bodies, as a fraction of the object's size, so that the intended contact
@@ -101,17 +99,6 @@ def object_bvh(obj: ObjectModel):
     bvh.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=int))
     bvh.endModel()
     return fcl.CollisionObject(bvh, fcl.Transform())
-
-
-def rotation_z_to(axis: np.ndarray) -> np.ndarray:
-    """A rotation taking +z to the unit vector ``axis``."""
-    z = np.array([0.0, 0.0, 1.0])
-    v = cross3(z, axis)
-    c = float(z @ axis)
-    if np.linalg.norm(v) < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
 
 
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * 0.5

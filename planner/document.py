@@ -27,15 +27,15 @@ from cagegrasp.errors import InputError, SpecError
 from cagegrasp.fileio import read_json_object, write_json
 from cagegrasp.objects.hands import hand_from_dict
 from cagegrasp.objects.meshes import Intake, ObjectModel
-from cagegrasp.objects.units import UnitReading
-from cagegrasp.planner.hands import hand_kind
-from cagegrasp.planner.sampler import Candidate
-from cagegrasp.planner.scene import Scene
-from cagegrasp.planner.transforms import (
+from cagegrasp.objects.transforms import (
     matrix_from_quaternion,
     pose_matrix,
     quaternion_from_matrix,
 )
+from cagegrasp.objects.units import UnitReading
+from cagegrasp.planner.hands import hand_kind
+from cagegrasp.planner.sampler import Candidate
+from cagegrasp.planner.scene import Scene
 from cagegrasp.quality import Grasp
 from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
 

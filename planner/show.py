@@ -19,10 +19,10 @@ from collections.abc import Iterable
 import numpy as np
 
 from cagegrasp.fileio import write_text
+from cagegrasp.objects.transforms import pose_matrix, rotation_onto
 from cagegrasp.planner.document import DocumentGrasp, GraspsDocument
 from cagegrasp.planner.figures import plain_text, pyplot, save_png
 from cagegrasp.planner.hands import hand_kind
-from cagegrasp.planner.transforms import pose_matrix, rotation_onto
 
 __all__ = ["MAX_SHOW_TOP", "hand_meshes", "view_transform", "write_html", "write_png"]
 

@@ -42,6 +42,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from cagegrasp.errors import InputError, one_line_error
+from cagegrasp.objects.transforms import rotation_about
 
 __all__ = [
     "TRIAL_SEED_TAG",
@@ -112,12 +113,6 @@ def check_uncertainty(settings: dict) -> dict:
     return {k: (float(v) if k != "samples" else v) for k, v in s.items()}
 
 
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation matrix about unit ``axis`` by ``angle`` (rad), Rodrigues."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
-
-
 def perturbations(
     seed: int, index: int, settings: dict, up: np.ndarray | None = None, tag: int = _SEED_TAG
 ) -> list[tuple[np.ndarray, float]]:
@@ -163,7 +158,7 @@ def perturbations(
         angle = float(rng.normal(0.0, settings["rotation_sigma_rad"]))
         factor = 1.0 - settings["friction_drop"] * float(rng.uniform())
         moved = np.eye(4)  # the object's displacement about its COM
-        moved[:3, :3] = _rotation(axis, angle)
+        moved[:3, :3] = rotation_about(axis, angle)
         moved[:3, 3] = t
         inverse = np.eye(4)  # the gripper relative to the moved object
         inverse[:3, :3] = moved[:3, :3].T

@@ -19,8 +19,8 @@ import warnings
 import fcl
 import numpy as np
 
+from cagegrasp.objects.transforms import rotation_onto
 from cagegrasp.planner.document import GraspsDocument
-from cagegrasp.planner.transforms import rotation_onto
 
 #: Thickness of the slab standing for the table below its plane, m.
 SLAB = 1.0

@@ -11,11 +11,11 @@ import pytest
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects.gripper import GRIPPER_PRESETS, gripper_preset
+from cagegrasp.objects.transforms import matrix_from_quaternion
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.document import load_document
 from cagegrasp.planner.export import export_grasps
 from cagegrasp.planner.hands.gripper_closing import close_gripper, frame
-from cagegrasp.planner.transforms import matrix_from_quaternion
 
 #: Directions of the measure in these tests (the paper's 76 are cheaper for pad grasps than
 #: fewer random ones: their symmetry lets the mode search stop early).
@@ -308,7 +308,7 @@ def test_contact_surface_window_keeps_what_the_full_projection_keeps():
     projection of every triangle, on random closing axes and windows."""
     import trimesh
 
-    from cagegrasp.planner.raycast import ContactSurface, ProjectedMesh
+    from cagegrasp.objects.parallel_rays import ContactSurface, ProjectedMesh
 
     mesh = trimesh.creation.torus(0.05, 0.02, major_sections=40, minor_sections=20)
     tris, normals = mesh.triangles, mesh.face_normals

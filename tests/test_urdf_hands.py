@@ -23,6 +23,7 @@ from extras import needs_robots
 from cagegrasp.errors import InputError
 from cagegrasp.objects import builtin_object
 from cagegrasp.objects.gripper import GRIPPER_PRESETS, GripperModel
+from cagegrasp.objects.transforms import rotation_onto
 from cagegrasp.objects.urdf_hand import (
     kinematic_hand,
     urdf_hand_from_dict,
@@ -32,7 +33,6 @@ from cagegrasp.planner.cli import main
 from cagegrasp.planner.hands.gripper_closing import close_gripper
 from cagegrasp.planner.hands.urdf_closing import HandCandidate, HandPlacer
 from cagegrasp.planner.planning import grasp_of_candidate
-from cagegrasp.planner.transforms import rotation_onto
 from cagegrasp.quality import parse_directions, robustness
 from cagegrasp.quality.spec import parse_spec
 

@@ -31,8 +31,8 @@ import time
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.objects.transforms import matrix_from_quaternion
 from cagegrasp.planner.escape.search import ENERGY_STEPS
-from cagegrasp.planner.transforms import matrix_from_quaternion
 
 __all__ = ["ESCAPE_CLEARANCE_FRACTION", "GOAL_SAMPLES", "OmplEscape", "run_search"]
 

@@ -18,10 +18,10 @@ from collections.abc import Iterator
 import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
-from cagegrasp.planner.collision import FclScene, rotation_z_to
+from cagegrasp.objects.transforms import pose_matrix, rotation_z_to
+from cagegrasp.planner.collision import FclScene
 from cagegrasp.planner.hands.base import HandKind, StreamOptions
 from cagegrasp.planner.sampler import Candidate, surface_points
-from cagegrasp.planner.transforms import pose_matrix
 from cagegrasp.quality import Finger
 
 __all__ = [

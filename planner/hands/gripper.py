@@ -22,6 +22,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from cagegrasp.objects.transforms import pose_matrix
 from cagegrasp.planner.collision import FclScene, box_corners
 from cagegrasp.planner.hands.base import HandKind, StreamOptions
 from cagegrasp.planner.hands.gripper_closing import (
@@ -31,7 +32,6 @@ from cagegrasp.planner.hands.gripper_closing import (
     gripper_stream,
 )
 from cagegrasp.planner.sampler import Candidate, Closure
-from cagegrasp.planner.transforms import pose_matrix
 from cagegrasp.quality import Finger
 
 __all__ = ["GRIPPER_REJECT_REASONS", "ParallelGripper"]

@@ -5,7 +5,7 @@ For each antipodal pair (a surface point and the point where the ray along its i
 leaves the object) the closing axis is the pair's line, and ``rolls`` approach directions
 are spread around it (the first at a random angle).  At each such pose the pads start fully
 open (``stroke`` apart) and close along the axis, every pad point along its own line
-(:class:`~cagegrasp.planner.raycast.ProjectedMesh`), until each pad first touches; the
+(:class:`~cagegrasp.objects.parallel_rays.ProjectedMesh`), until each pad first touches; the
 gripper is then centred between the two touches (a parallel gripper's fingers close
 together, so the pose is where both touch at once).  The pad points within ``compliance``
 of the surface are the contact patch: each a point contact with the surface normal there, and
@@ -23,8 +23,8 @@ import numpy as np
 
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.objects.parallel_rays import contact_surface
 from cagegrasp.planner.collision import box_corners
-from cagegrasp.planner.raycast import contact_surface
 from cagegrasp.planner.sampler import (
     Candidate,
     Closure,
@@ -33,6 +33,7 @@ from cagegrasp.planner.sampler import (
     surface_draws,
 )
 from cagegrasp.planner.scene import Table
+from cagegrasp.quality.grasp import default_tangent
 from cagegrasp.quality.mechanics import cross3
 
 __all__ = [
@@ -71,11 +72,9 @@ class GripperCandidate(Candidate):
 
 
 def _across(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors across ``y`` (a fixed choice), ``e1, e2 = y x e1``."""
-    ref = np.zeros(3)
-    ref[int(np.argmin(np.abs(y)))] = 1.0
-    e1 = cross3(y, ref)
-    e1 /= np.linalg.norm(e1)
+    """Two unit vectors across ``y`` (a fixed choice), ``e1 = default_tangent(y)``, ``e2 =
+    y x e1``."""
+    e1 = default_tangent(y)
     return e1, cross3(y, e1)
 
 
@@ -219,7 +218,7 @@ def patch_quality(touching: np.ndarray, gripper: GripperModel) -> PatchQuality:
 def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base, smooth=False):
     """The contact patch of one pad: ``(first point, its normal, points, normals)`` or the
     reason it gives none; ``smooth``: the normals of the smooth surface
-    (:meth:`~cagegrasp.planner.raycast.ProjectedMesh.surface_normals`), else the facets'."""
+    (:meth:`~cagegrasp.objects.parallel_rays.ProjectedMesh.surface_normals`), else the facets'."""
     t, idx, entering = pm.first_hits(grid_uv, start, sign)
     if not np.isfinite(t).any():
         return "pad_misses_object"

@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
+from cagegrasp.objects.transforms import rotation_about, rotation_onto
 from cagegrasp.objects.urdf_hand import KinematicHand, UrdfHandModel, kinematic_hand
 from cagegrasp.planner.collision import object_bvh
 from cagegrasp.planner.sampler import (
@@ -64,7 +65,6 @@ from cagegrasp.planner.sampler import (
     surface_draws,
 )
 from cagegrasp.planner.scene import Table
-from cagegrasp.planner.transforms import rotation_about, rotation_onto
 
 __all__ = [
     "APPROACH_STEP_FRACTION",

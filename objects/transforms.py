@@ -1,4 +1,5 @@
-"""Rotations and rigid poses: quaternions (``[x, y, z, w]`` order) and 4x4 matrices."""
+"""Rotations and rigid poses: quaternions (``[x, y, z, w]`` order), 4x4 matrices, and the
+rotations the hands are placed by (scipy's ``Rotation`` where it has them)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,9 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+from cagegrasp.quality.grasp import default_tangent
 
 __all__ = [
     "matrix_from_quaternion",
@@ -13,11 +17,16 @@ __all__ = [
     "quaternion_from_matrix",
     "rotation_about",
     "rotation_onto",
+    "rotation_z_to",
+    "skew",
 ]
 
 
 def quaternion_from_matrix(rot: np.ndarray) -> np.ndarray:
     """The unit quaternion ``[x, y, z, w]`` of a rotation matrix (``w >= 0``).
+
+    Shepperd's method, not scipy's ``Rotation.as_quat(canonical=True)``: at ``w = 0`` (a half
+    turn) the two pick opposite signs, and the documents' quaternions are these.
 
     Parameters
     ----------
@@ -47,15 +56,8 @@ def quaternion_from_matrix(rot: np.ndarray) -> np.ndarray:
 
 
 def matrix_from_quaternion(q) -> np.ndarray:
-    """The rotation matrix of a quaternion ``[x, y, z, w]`` (normalised first)."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    """The rotation matrix of a quaternion ``[x, y, z, w]`` (normalised first), shape (3, 3)."""
+    return Rotation.from_quat(np.asarray(q, dtype=float)).as_matrix()
 
 
 def pose_matrix(rot: ArrayLike, translation: ArrayLike) -> np.ndarray:
@@ -66,22 +68,39 @@ def pose_matrix(rot: ArrayLike, translation: ArrayLike) -> np.ndarray:
     return out
 
 
+def skew(v: np.ndarray) -> np.ndarray:
+    """The cross-product matrix ``[v]x`` of a 3-vector (``skew(v) @ u == v x u``)."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
 def rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A rotation taking the unit vector ``a`` to the unit vector ``b``."""
+    """The smallest rotation taking the unit vector ``a`` to the unit vector ``b`` (a half
+    turn about an axis across ``a`` when they are opposite), shape (3, 3)."""
     v = np.cross(a, b)
     c = float(a @ b)
     if np.linalg.norm(v) < 1e-12:
         if c > 0:
             return np.eye(3)
-        # a half turn about any axis across a
-        axis = np.cross(a, np.eye(3)[int(np.argmin(np.abs(a)))])
-        axis /= np.linalg.norm(axis)
+        axis = default_tangent(np.asarray(a, dtype=float))  # a half turn about an axis across a
         return 2 * np.outer(axis, axis) - np.eye(3)
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    vx = skew(v)
     return np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
 
 
+def rotation_z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation taking ``+z`` to the unit vector ``axis`` (:func:`rotation_onto`)."""
+    return rotation_onto(_Z, axis)
+
+
 def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` (rad) about the unit ``axis`` (Rodrigues)."""
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    """Rotation by ``angle`` (rad) about the unit ``axis`` (Rodrigues), shape (3, 3).
+
+    Not scipy's ``Rotation.from_rotvec``: its matrix differs in the last bits (1e-15), and on
+    symmetric objects (a box's faces) that moves which placements pass the exact-contact
+    checks and so which grasps a seed plans; this is the formula the documents were made
+    with."""
+    k = skew(axis)
     return np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+
+
+_Z = np.array([0.0, 0.0, 1.0])
