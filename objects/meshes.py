@@ -12,6 +12,7 @@ import hashlib
 import math
 import os
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,7 +21,9 @@ from cagegrasp.alarms import time_limit
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import check_input_file, check_system_folder, read_input_bytes
 from cagegrasp.limits import INTAKE_TIME_S
+from cagegrasp.objects.parallel_rays import ContactSurface, contact_surface
 from cagegrasp.objects.preflight import check_mesh_file
+from cagegrasp.objects.rays import RayCaster
 from cagegrasp.objects.units import UNITS, Graspable, UnitReading, read_units
 
 if TYPE_CHECKING:
@@ -166,6 +169,10 @@ class Intake:
         )
 
 
+#: The cached properties of :class:`ObjectModel` (left out when it is pickled).
+_CACHED = ("ray_caster", "contact_surface")
+
+
 @dataclass(frozen=True, eq=False)
 class ObjectModel:
     """A validated object in its centre-of-mass frame.
@@ -217,6 +224,27 @@ class ObjectModel:
     intake: Intake = field(default_factory=Intake)
     contact_faces: np.ndarray | None = None
     units: UnitReading | None = None
+
+    @cached_property
+    def ray_caster(self) -> RayCaster:
+        """The mesh's :class:`~cagegrasp.objects.rays.RayCaster`, built on first use (the
+        mesh is fixed once intake made it)."""
+        return RayCaster(self.mesh.triangles)
+
+    @cached_property
+    def contact_surface(self) -> ContactSurface:
+        """The faces a gripper's pads may touch
+        (:class:`~cagegrasp.objects.parallel_rays.ContactSurface`: ``contact_faces``, else
+        every face), built on first use."""
+        return contact_surface(self.mesh, self.contact_faces)
+
+    def __getstate__(self) -> dict:
+        """The fields without the caches (rebuilt on first use: a worker process gets the
+        object, not its ray structures)."""
+        state = dict(self.__dict__)
+        for key in _CACHED:
+            state.pop(key, None)
+        return state
 
     @property
     def size(self) -> float:

@@ -7,8 +7,6 @@ each ray cast into a 2D point-in-triangle test on the few triangles under the pa
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 
 __all__ = ["ContactSurface", "ProjectedMesh", "contact_surface"]
@@ -161,20 +159,12 @@ class ContactSurface:
         )
 
 
-_SURFACES: dict[int, tuple] = {}  # id(mesh) -> (weakref to it, surface, contact_faces)
-
-
-def contact_surface(obj) -> ContactSurface:
-    """The :class:`ContactSurface` of an object (its ``contact_faces`` when it has them),
-    built on first use and kept while the object's mesh lives.  An object's mesh is fixed at
-    intake (nothing changes it afterwards), so the mesh and the contact faces identify it."""
-    mesh = obj.mesh
-    hit = _SURFACES.get(id(mesh))
-    if hit is not None and hit[0]() is mesh and hit[2] is obj.contact_faces:
-        return hit[1]
+def contact_surface(mesh, contact_faces: np.ndarray | None = None) -> ContactSurface:
+    """The :class:`ContactSurface` of a mesh (its ``contact_faces`` only when given: the
+    faces pads may touch).  An object keeps its own
+    (:attr:`~cagegrasp.objects.meshes.ObjectModel.contact_surface`)."""
     tris, normals = mesh.triangles, mesh.face_normals
-    faces = obj.contact_faces
-    # the arrays, not the mesh: the cache below must not keep the mesh alive
+    # the arrays, not the mesh: the surface must not keep the mesh alive
     verts, all_faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
     all_normals = np.asarray(normals)
 
@@ -182,15 +172,8 @@ def contact_surface(obj) -> ContactSurface:
         from cagegrasp.objects.normals import corner_normals
 
         out = corner_normals(verts, all_faces, all_normals)
-        return out if faces is None else out[faces]
+        return out if contact_faces is None else out[contact_faces]
 
-    if faces is not None:  # pads touch the real surface only
-        tris, normals = tris[faces], normals[faces]
-    surface = ContactSurface(tris, normals, corners)
-    key = id(mesh)
-
-    def forget(_ref, key: int = key) -> None:
-        _SURFACES.pop(key, None)
-
-    _SURFACES[key] = (weakref.ref(mesh, forget), surface, obj.contact_faces)
-    return surface
+    if contact_faces is not None:  # pads touch the real surface only
+        tris, normals = tris[contact_faces], normals[contact_faces]
+    return ContactSurface(tris, normals, corners)

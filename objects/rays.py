@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-__all__ = ["LEAF_FACES", "RayCaster", "ray_caster", "ray_hit"]
+__all__ = ["LEAF_FACES", "RayCaster", "ray_hit"]
 
 
 def ray_hit(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> tuple[float, int]:
@@ -151,24 +151,3 @@ class RayCaster:
             return math.inf, -1
         k = int(index[t == best].min())  # ties: the smallest face index, as ray_hit
         return best, k
-
-
-_CASTERS: dict[int, tuple] = {}
-
-
-def ray_caster(mesh) -> RayCaster:
-    """The :class:`RayCaster` of a trimesh mesh, built on first use and kept while the mesh
-    lives (a mesh is fixed once intake made it)."""
-    import weakref
-
-    key = id(mesh)
-    hit = _CASTERS.get(key)
-    if hit is not None and hit[0]() is mesh:
-        return hit[1]
-    caster = RayCaster(mesh.triangles)
-
-    def forget(_ref, key: int = key) -> None:
-        _CASTERS.pop(key, None)
-
-    _CASTERS[key] = (weakref.ref(mesh, forget), caster)
-    return caster

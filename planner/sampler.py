@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
-from cagegrasp.objects.rays import ray_caster
 
 __all__ = [
     "PATCH_POINTS",
@@ -171,15 +170,10 @@ def exit_point(obj: ObjectModel, p: np.ndarray, n: np.ndarray):
             return None
         s, i = best
         return p + s * n, inward[i]
-    dist, tri = _ray_hits(obj.mesh, p + eps * n, n)
+    dist, tri = obj.ray_caster.hit(p + eps * n, n)
     if tri < 0:
         return None
     return p + (dist + eps) * n, -obj.mesh.face_normals[tri]
-
-
-def _ray_hits(mesh, origin: np.ndarray, direction: np.ndarray) -> tuple[float, int]:
-    """Nearest triangle of ``mesh`` hit by a ray: ``(distance, face)``, ``(inf, -1)``."""
-    return ray_caster(mesh).hit(origin, direction)
 
 
 def surface_draws(obj: ObjectModel, rng: np.random.Generator) -> Iterator[tuple]:

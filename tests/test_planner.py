@@ -10,7 +10,7 @@ import pytest
 
 from cagegrasp.objects.builtin import builtin_object
 from cagegrasp.objects.hands import hand_preset
-from cagegrasp.objects.rays import ray_caster
+from cagegrasp.objects.rays import RayCaster
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.collision import CLEARANCE_FRACTION
 from cagegrasp.planner.planning import plan
@@ -55,12 +55,13 @@ def _surface_distance(mesh, p):
 def _inside(mesh, point) -> bool:
     """Point in mesh by ray parity (three rays must agree), independent of FCL."""
     votes = 0
+    caster = RayCaster(mesh.triangles)
     for direction in ([0.577, 0.577, 0.578], [-0.3, 0.8, 0.52], [0.1, -0.2, -0.975]):
         d = np.asarray(direction) / np.linalg.norm(direction)
         hits = 0
         origin = np.asarray(point, dtype=float)
         for _ in range(64):
-            t, k = ray_caster(mesh).hit(origin, d)
+            t, k = caster.hit(origin, d)
             if k < 0:
                 break
             hits += 1

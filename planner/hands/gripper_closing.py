@@ -23,7 +23,6 @@ import numpy as np
 
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.objects.meshes import ObjectModel
-from cagegrasp.objects.parallel_rays import contact_surface
 from cagegrasp.planner.collision import box_corners
 from cagegrasp.planner.sampler import (
     Candidate,
@@ -267,7 +266,7 @@ def close_gripper(
         cv + 0.5 * gripper.pad_length + margin,
     )
     smooth = normals == "surface"
-    pm = contact_surface(obj).projected(y, x, z, window, smooth)  # its contact faces only
+    pm = obj.contact_surface.projected(y, x, z, window, smooth)  # its contact faces only
     base = grid_uv[:, :1] * x + grid_uv[:, 1:] * z  # points of the pad's lines at depth 0
     half = 0.5 * gripper.stroke
     sides = []
