@@ -13,6 +13,7 @@ __all__ = [
     "CagegraspError",
     "ExtraMissingError",
     "InputError",
+    "MeshError",
     "SolverError",
     "SpecError",
     "WorkerError",
@@ -34,6 +35,10 @@ class InputError(CagegraspError, ValueError):
     that cannot be read or a path that cannot be written ..."""
 
     exit_code = 2
+
+
+class MeshError(InputError):
+    """A mesh that cannot be used, with what is wrong."""
 
 
 class SpecError(InputError):

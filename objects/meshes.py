@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cagegrasp.alarms import time_limit
-from cagegrasp.errors import InputError
+from cagegrasp.errors import InputError, MeshError
 from cagegrasp.fileio import check_input_file, check_system_folder, read_input_bytes
 from cagegrasp.limits import INTAKE_TIME_S
 from cagegrasp.objects.parallel_rays import ContactSurface, contact_surface
@@ -56,10 +56,6 @@ MAX_EXTENT_M = 100.0
 #: A mesh whose volume is below this fraction of its extent cubed bounds no solid (a sheet,
 #: or a hole "filled" by faces lying on the surface): 1e-9 is a 5 cm part 0.05 nm thick.
 ZERO_VOLUME_FRACTION = 1e-9
-
-
-class MeshError(InputError):
-    """A mesh that cannot be used, with what is wrong."""
 
 
 @dataclass(frozen=True)

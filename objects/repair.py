@@ -20,8 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cagegrasp.errors import ExtraMissingError
-from cagegrasp.objects.meshes import MeshError
+from cagegrasp.errors import ExtraMissingError, MeshError
 from cagegrasp.objects.rays import RayCaster
 
 __all__ = [

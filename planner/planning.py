@@ -31,6 +31,7 @@ from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.planner.collision import SAFETY_MARGIN_M, check_safety_margin
 from cagegrasp.planner.diagnosis import diagnose
 from cagegrasp.planner.hands import CollisionChecker, StreamOptions, hand_kind
+from cagegrasp.planner.hands.grasp import grasp_of_candidate
 from cagegrasp.planner.ranking import TIE_RTOL, rank_order
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Scene
@@ -283,20 +284,6 @@ class PlanResult:
         from cagegrasp.planner.document import plan_document
 
         return plan_document(self)
-
-
-def grasp_of_candidate(obj: ObjectModel, hand, cand: Candidate, friction: float, gravity) -> Grasp:
-    """The grasp the measure evaluates for a placement: each finger a prismatic joint along
-    its axis with the hand's force limit and its point contacts (a pad's patch: several, each
-    with the surface normal there), the object's weight as the known wrench.  A URDF hand's
-    fingers have their joints: each contact's closing Jacobian (pinocchio, at the contact on
-    its link) and a force limit per joint (eq. 2-3).  Of ``obj`` only ``dimension``,
-    ``mass`` (kg) and ``inertia`` (kg m^2, about the COM) are read."""
-    fingers = hand_kind(hand).fingers(cand)
-    g = np.asarray(gravity, dtype=float)
-    torque = np.zeros(1 if obj.dimension == 2 else 3)
-    wrench = np.concatenate([obj.mass * g, torque])
-    return Grasp(fingers, obj.mass, obj.inertia, wrench, friction)
 
 
 def _gravity(gravity, d: int, scene: Scene) -> np.ndarray:

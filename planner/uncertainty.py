@@ -236,8 +236,8 @@ def evaluate_perturbed(job) -> RobustStats:
     checks, that margin included, or is ``rejected``.
     """
     from cagegrasp.planner.hands import CollisionChecker
+    from cagegrasp.planner.hands.grasp import grasp_of_candidate
     from cagegrasp.planner.hands.gripper_closing import close_gripper
-    from cagegrasp.planner.planning import grasp_of_candidate
     from cagegrasp.planner.sampler import Closure
     from cagegrasp.quality import robustness
 
