@@ -32,13 +32,12 @@ from cagegrasp.objects.polygons import (
 from cagegrasp.objects.urdf_hand import (
     URDF_HAND_PRESETS,
     FingerChain,
-    KinematicHand,
     UrdfHandModel,
-    kinematic_hand,
     urdf_hand_from_dict,
     urdf_hand_from_file,
     urdf_hand_preset,
 )
+from cagegrasp.objects.urdf_kinematics import KinematicHand, kinematic_hand
 
 __all__ = [
     "BUILTIN_OBJECTS",

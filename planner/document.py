@@ -578,7 +578,7 @@ class GraspsDocument:
 
     def _hand_candidate(self, g, where, tips, normals, joints, points, point_normals):
         """A URDF hand's grasp: the candidate with its palm pose and joint configuration."""
-        from cagegrasp.objects.urdf_hand import kinematic_hand
+        from cagegrasp.objects.urdf_kinematics import kinematic_hand
         from cagegrasp.planner.hands.urdf_closing import HandCandidate
 
         kin = kinematic_hand(self.hand)

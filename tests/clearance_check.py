@@ -87,7 +87,8 @@ class UrdfLinks:
     def __init__(self, hand_doc: dict):
         import pinocchio as pin
 
-        from cagegrasp.objects.urdf_hand import kinematic_hand, urdf_hand_from_dict
+        from cagegrasp.objects.urdf_hand import urdf_hand_from_dict
+        from cagegrasp.objects.urdf_kinematics import kinematic_hand
 
         self.pin = pin
         urdf = hand_doc["urdf"]

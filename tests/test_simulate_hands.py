@@ -23,7 +23,7 @@ mujoco = pytest.importorskip("mujoco")
 
 pytestmark = needs_robots
 
-from cagegrasp.objects.urdf_hand import kinematic_hand  # noqa: E402
+from cagegrasp.objects.urdf_kinematics import kinematic_hand  # noqa: E402
 from cagegrasp.planner.cli import main  # noqa: E402
 from cagegrasp.planner.document import load_document  # noqa: E402
 from cagegrasp.planner.physics.hand_scene import (  # noqa: E402

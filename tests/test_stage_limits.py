@@ -476,7 +476,8 @@ def test_the_robots_collision_meshes_are_found_and_counted():
         dist = distribution("example-robot-data")
     except PackageNotFoundError:
         pytest.skip("the 'robots' extra (example-robot-data)")
-    from cagegrasp.objects.urdf_hand import kinematic_hand, urdf_hand_preset, urdf_mesh_files
+    from cagegrasp.objects.urdf_hand import urdf_hand_preset
+    from cagegrasp.objects.urdf_kinematics import kinematic_hand, urdf_mesh_files
 
     share = str(dist.locate_file("cmeel.prefix/share"))  # where package:// URIs point
 

@@ -24,11 +24,8 @@ from cagegrasp.errors import InputError
 from cagegrasp.objects import builtin_object
 from cagegrasp.objects.gripper import GRIPPER_PRESETS, GripperModel
 from cagegrasp.objects.transforms import rotation_onto
-from cagegrasp.objects.urdf_hand import (
-    kinematic_hand,
-    urdf_hand_from_dict,
-    urdf_hand_from_file,
-)
+from cagegrasp.objects.urdf_hand import urdf_hand_from_dict, urdf_hand_from_file
+from cagegrasp.objects.urdf_kinematics import kinematic_hand
 from cagegrasp.planner.cli import main
 from cagegrasp.planner.hands.gripper_closing import close_gripper
 from cagegrasp.planner.hands.urdf_closing import HandCandidate, HandPlacer
@@ -416,7 +413,7 @@ def test_a_changed_urdf_is_refused(tmp_path):
     out, _ = _plan(tmp_path, "box", str(tmp_path / "three_finger.hand.json"), samples="2")
     urdf = tmp_path / "three_finger.urdf"
     urdf.write_text(urdf.read_text().replace('effort="2.0"', 'effort="3.0"'))
-    from cagegrasp.objects.urdf_hand import _cached
+    from cagegrasp.objects.urdf_kinematics import _cached
 
     _cached.cache_clear()
     assert main(["show", str(out), "--png", str(tmp_path / "x.png")]) == 2
@@ -499,7 +496,7 @@ def test_panda_from_urdf_equals_the_builtin_gripper():
 def test_a_preset_without_the_robots_extra_says_which_extra(monkeypatch, capsys):
     import importlib.metadata
 
-    from cagegrasp.objects.urdf_hand import _cached
+    from cagegrasp.objects.urdf_kinematics import _cached
 
     def missing(name):
         raise importlib.metadata.PackageNotFoundError(name)

@@ -48,7 +48,7 @@ class UrdfHand(HandKind):
     @property
     def kin(self):
         """The kinematic hand (pinocchio, the ``robots`` extra; built once per hand model)."""
-        from cagegrasp.objects.urdf_hand import kinematic_hand
+        from cagegrasp.objects.urdf_kinematics import kinematic_hand
 
         return kinematic_hand(self.hand)
 

@@ -54,7 +54,8 @@ import numpy as np
 
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.transforms import rotation_about, rotation_onto
-from cagegrasp.objects.urdf_hand import KinematicHand, UrdfHandModel, kinematic_hand
+from cagegrasp.objects.urdf_hand import UrdfHandModel
+from cagegrasp.objects.urdf_kinematics import KinematicHand, kinematic_hand
 from cagegrasp.planner.collision import object_bvh
 from cagegrasp.planner.sampler import (
     PATCH_POINTS,

@@ -325,7 +325,7 @@ class HandScene:
 
     def finger_state(self, data) -> str:
         """The closing joint farthest from its planned value and how far, for messages."""
-        from cagegrasp.objects.urdf_hand import kinematic_hand
+        from cagegrasp.objects.urdf_kinematics import kinematic_hand
 
         names = kinematic_hand(self.task.hand).joint_names
         q = np.asarray(data.qpos[self.joint_qpos], dtype=float)
@@ -418,7 +418,7 @@ def build_hand_scene(task: HandTask, settings: dict | None = None) -> HandScene:
     """
     import pinocchio as pin
 
-    from cagegrasp.objects.urdf_hand import kinematic_hand
+    from cagegrasp.objects.urdf_kinematics import kinematic_hand
 
     mujoco = _mujoco()
     s = {**HAND_SCENE, **(settings or {})}
