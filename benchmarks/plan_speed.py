@@ -33,7 +33,7 @@ import trimesh
 from _common import RESULTS, machine, write_results
 
 from cagegrasp.objects.hands import hand_preset
-from cagegrasp.objects.meshes import object_from_mesh
+from cagegrasp.objects.meshes import Intake, object_from_mesh
 from cagegrasp.planner import planning
 from cagegrasp.planner.planning import plan
 from cagegrasp.planner.scene import Scene, table_for
@@ -75,7 +75,9 @@ def main() -> None:
     args = parser.parse_args()
     print(f"machine: {machine()}")
     mesh = trimesh.creation.torus(0.05, 0.02, major_sections=100, minor_sections=50)
-    obj = object_from_mesh(mesh, name="torus-10k", source="benchmark:torus", density=1000.0)
+    obj = object_from_mesh(
+        mesh, name="torus-10k", source="benchmark:torus", intake=Intake(density=1000.0)
+    )
     rows = []
     default_round = planning.PRUNE_ROUND
     for name in args.hands:

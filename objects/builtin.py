@@ -98,7 +98,9 @@ def builtin_object(
         mesh = trimesh.creation.torus(0.05, 0.015, major_sections=48, minor_sections=24)
     else:  # cup
         mesh = trimesh.creation.revolve(_cup_profile(), sections=48)
-    obj = object_from_mesh(mesh, name=name, source=f"builtin:{name}", mass=mass, density=density)
+    obj = object_from_mesh(
+        mesh, name=name, source=f"builtin:{name}", intake=Intake(mass=mass, density=density)
+    )
     return replace(obj, notes=[], intake=intake)
 
 

@@ -63,7 +63,7 @@ def load_object(
     if is_mesh_path(name):
         return load_mesh(
             name,
-            **intake.mesh_options(),
+            intake,
             max_faces=max_faces,
             graspable=graspable,
             time_limit_s=time_limit_s,
@@ -109,7 +109,7 @@ def object_from_source(
     # no face limit: the file was accepted when it was planned
     return load_mesh(
         source,
-        **intake.mesh_options(),
+        intake,
         expect_sha256=sha256,
         max_faces=None,
         units_read=units_read,

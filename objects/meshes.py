@@ -90,18 +90,6 @@ class Intake:
     body: int | None = None
     remesh: bool = False
 
-    def mesh_options(self) -> dict:
-        """The keyword arguments of :func:`load_mesh` these options stand for."""
-        return {
-            "units": self.units,
-            "scale": self.scale,
-            "mass": self.mass,
-            "density": self.density,
-            "repair": self.repair,
-            "body": self.body,
-            "remesh": self.remesh,
-        }
-
     def to_dict(self) -> dict:
         """JSON form (the grasps document's ``object.intake``)."""
         return {
@@ -377,15 +365,10 @@ def stl_problem(path: str, exc: Exception | None = None) -> str | None:
 
 def load_mesh(
     path: str,
-    units: str = "auto",
-    scale: float | None = None,
-    mass: float | None = None,
-    density: float | None = None,
-    repair: bool = False,
+    intake: Intake | None = None,
+    *,
     expect_sha256: str | None = None,
     max_faces: int | None = DEFAULT_MAX_FACES,
-    body: int | None = None,
-    remesh: bool = False,
     graspable: Graspable | None = None,
     units_read: UnitReading | None = None,
     time_limit_s: float | None = INTAKE_TIME_S,
@@ -396,28 +379,21 @@ def load_mesh(
     ----------
     path : str
         STL, OBJ, PLY, OFF, GLB or GLTF file.
-    units : {"auto", "m", "cm", "mm", "in"}
-        Unit of the file's coordinates; ``auto`` reads it off the file, the hand and the
-        format (:func:`~cagegrasp.objects.units.read_units`), and says how in the object's
-        ``units``.
-    scale : float, optional
-        Extra factor applied after ``units`` (e.g. to resize a model).
-    mass : float, optional
-        kg; overrides ``density``.
-    density : float, optional
-        kg/m^3; default 1000 (water) when ``mass`` is not given either.
-    repair : bool
-        Let trimesh merge vertices, fix winding and normals, and fill small holes before the
-        checks (what it repaired is recorded in ``notes``).
+    intake : Intake, optional
+        How to read it (default ``Intake()``): ``units`` of the file's coordinates (``auto``
+        reads them off the file, the hand and the format,
+        :func:`~cagegrasp.objects.units.read_units`, and says how in the object's ``units``);
+        ``scale``, an extra factor after them; ``mass`` (kg, overrides ``density``) or
+        ``density`` (kg/m^3, default 1000, water); ``repair`` (trimesh merges vertices, fixes
+        winding and normals and fills small holes before the checks; what it repaired is in
+        ``notes``); ``body``, of a mesh made of separate pieces the one to take (0 the
+        largest); ``remesh``, make a solid of a mesh that repair cannot close
+        (:func:`~.repair.remesh_solid`).
     expect_sha256 : str, optional
         The file must have this SHA-256 (e.g. the one recorded when a grasps document was
         planned): a file changed since is refused, not silently taken for the same object.
     max_faces : int or None
         Refuse meshes with more faces (``None``: no limit).
-    body : int, optional
-        Of a mesh made of separate pieces, the one to take (0 the largest).
-    remesh : bool
-        Make a solid of a mesh that repair cannot close (:func:`~.repair.remesh_solid`).
     graspable : Graspable, optional
         What the hand in use can grasp (``--units auto`` prefers a reading that suits it).
     units_read : UnitReading, optional
@@ -453,37 +429,13 @@ def load_mesh(
         else ""
     )
     with time_limit(time_limit_s, message):
-        return _load_mesh(
-            path,
-            units,
-            scale,
-            mass,
-            density,
-            repair,
-            expect_sha256,
-            max_faces,
-            body,
-            remesh,
-            graspable,
-            units_read,
-        )
+        return _load_mesh(path, intake or Intake(), expect_sha256, max_faces, graspable, units_read)
 
 
-def _load_mesh(
-    path,
-    units,
-    scale,
-    mass,
-    density,
-    repair,
-    expect_sha256,
-    max_faces,
-    body,
-    remesh,
-    graspable,
-    units_read,
-) -> ObjectModel:
+def _load_mesh(path, intake, expect_sha256, max_faces, graspable, units_read) -> ObjectModel:
     import trimesh
+
+    units, scale, mass, density = intake.units, intake.scale, intake.mass, intake.density
 
     if units != "auto" and units not in UNITS:
         raise MeshError(f"--units must be auto or one of {', '.join(UNITS)}, got {units!r}")
@@ -534,23 +486,16 @@ def _load_mesh(
         raise MeshError(f"{path}: {bad} vertices with NaN or infinite coordinates")
     if units_read is None:
         units_read = read_units(path, vertices, units, extra, graspable, mass, density)
-    given_units = units
-    units = units_read.unit
     obj = object_from_mesh(
         mesh,
         name=os.path.basename(path),
         source=os.path.abspath(path),
         sha256=digest,
-        scale=UNITS[units] * extra,
-        mass=mass,
-        density=density,
-        repair=repair,
-        body=body,
-        remesh=remesh,
+        scale=UNITS[units_read.unit] * extra,
+        intake=intake,
     )
     recorded = None if scale is None else (extra if np.ndim(extra) == 0 else tuple(extra.tolist()))
-    intake = Intake(given_units, recorded, mass, density, repair, body, remesh)
-    return replace(obj, intake=intake, units=units_read)
+    return replace(obj, intake=replace(intake, scale=recorded), units=units_read)
 
 
 def _scale_factors(scale):
@@ -568,16 +513,14 @@ def object_from_mesh(
     name: str,
     source: str,
     sha256: str | None = None,
-    scale: float = 1.0,
-    mass: float | None = None,
-    density: float | None = None,
-    repair: bool = False,
-    body: int | None = None,
-    remesh: bool = False,
+    scale: float | np.ndarray = 1.0,
+    intake: Intake | None = None,
 ) -> ObjectModel:
     """Validate a trimesh mesh (file units), scale it to metres and move it to its COM frame.
 
-    See :func:`load_mesh` for the parameters and errors.
+    ``scale``: metres per file unit (per axis: shape (3,)); of ``intake`` (default
+    ``Intake()``) the mass, density, repair, body and remesh options are used (their units and
+    scale are the caller's: see :func:`load_mesh` for them and for the errors).
     """
     import trimesh
 
@@ -589,43 +532,14 @@ def object_from_mesh(
     faces = np.asarray(mesh.faces)
     if faces.ndim != 2 or faces.shape[1] != 3:
         raise MeshError(f"{where}: not a triangle mesh")
-    notes: list[str] = []
     with np.errstate(all="ignore"):  # degenerate meshes are reported below, not warned about
         return _validated(
-            trimesh,
-            mesh,
-            vertices,
-            faces,
-            where,
-            name,
-            source,
-            sha256,
-            scale,
-            mass,
-            density,
-            repair,
-            notes,
-            body,
-            remesh,
+            trimesh, mesh, vertices, faces, where, name, source, sha256, scale, intake or Intake()
         )
 
 
 def _validated(
-    trimesh,
-    mesh,
-    vertices,
-    faces,
-    where,
-    name,
-    source,
-    sha256,
-    scale,
-    mass,
-    density,
-    repair,
-    notes,
-    body=None,
-    remesh=False,
+    trimesh, mesh, vertices, faces, where, name, source, sha256, scale, intake: Intake
 ) -> ObjectModel:
     from cagegrasp.objects.repair import (
         TOUCH_FRACTION,
@@ -635,6 +549,15 @@ def _validated(
         remesh_solid,
         repair_mesh,
     )
+
+    mass, density, repair, body, remesh = (
+        intake.mass,
+        intake.density,
+        intake.repair,
+        intake.body,
+        intake.remesh,
+    )
+    notes: list[str] = []
 
     mesh = trimesh.Trimesh(vertices=vertices * scale, faces=faces, process=True)
     if len(mesh.faces) == 0:

@@ -741,13 +741,13 @@ def test_files_a_mesh_names_are_never_opened_when_pipes(tmp_path, never_blocks):
     (the glTF is refused, naming it)."""
     import trimesh
 
-    from cagegrasp.objects.meshes import MeshError, load_mesh
+    from cagegrasp.objects.meshes import Intake, MeshError, load_mesh
 
     box = trimesh.creation.box((0.05, 0.04, 0.03))
     obj = tmp_path / "part.obj"
     obj.write_text("mtllib part.mtl\nusemtl steel\n" + box.export(file_type="obj"))
     os.mkfifo(tmp_path / "part.mtl")
-    assert len(load_mesh(str(obj), units="m").mesh.faces) == 12
+    assert len(load_mesh(str(obj), Intake(units="m")).mesh.faces) == 12
     gltf = tmp_path / "part.gltf"
     box.export(gltf)
     buffers = sorted(p for p in os.listdir(tmp_path) if p.endswith(".bin"))
@@ -756,8 +756,8 @@ def test_files_a_mesh_names_are_never_opened_when_pipes(tmp_path, never_blocks):
         os.unlink(tmp_path / name)
         os.mkfifo(tmp_path / name)
     with pytest.raises(MeshError, match=r"part\.gltf: gltf_buffer_\d\.bin: is a named pipe"):
-        load_mesh(str(gltf), units="m")
+        load_mesh(str(gltf), Intake(units="m"))
     for name in buffers:
         os.unlink(tmp_path / name)
     with pytest.raises(MeshError, match=r"part\.gltf: a file it names is missing: gltf_buffer"):
-        load_mesh(str(gltf), units="m")
+        load_mesh(str(gltf), Intake(units="m"))

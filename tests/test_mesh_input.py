@@ -3,7 +3,7 @@
 import pytest
 import trimesh
 
-from cagegrasp.objects.meshes import MeshError, load_mesh
+from cagegrasp.objects.meshes import Intake, MeshError, load_mesh
 from cagegrasp.planner.cli import main
 
 
@@ -132,7 +132,7 @@ def test_an_ascii_stl_in_latin1_is_read(tmp_path):
     text = trimesh.exchange.stl.export_stl_ascii(trimesh.creation.box((0.05, 0.04, 0.03)))
     path = tmp_path / "part.stl"
     path.write_bytes(text.replace("solid", "solid caf\u00e9", 1).encode("latin-1"))
-    assert len(load_mesh(str(path), units="m").mesh.faces) == 12
+    assert len(load_mesh(str(path), Intake(units="m")).mesh.faces) == 12
 
 
 def test_missing_file_and_unknown_builtin(capsys):
@@ -145,8 +145,8 @@ def test_missing_file_and_unknown_builtin(capsys):
 def test_units_make_a_mm_part_valid(tmp_path):
     path = _write(tmp_path, "part.obj", _cube_obj(500.0))  # a 500 mm cube
     with pytest.raises(MeshError, match="absurd size"):
-        load_mesh(path, units="m")  # 500 m across: the units must be wrong
-    obj = load_mesh(path, units="mm", mass=0.2)
+        load_mesh(path, Intake(units="m"))  # 500 m across: the units must be wrong
+    obj = load_mesh(path, Intake(units="mm", mass=0.2))
     assert obj.size == pytest.approx(0.5)
     assert obj.mass == pytest.approx(0.2)
 
@@ -155,7 +155,7 @@ def test_repair_fixes_winding(tmp_path):
     path = _write(tmp_path, "winding.obj", CUBE_OBJ.replace("f 1 3 2", "f 1 2 3"))
     with pytest.raises(MeshError, match="winding"):
         load_mesh(path)
-    obj = load_mesh(path, repair=True)
+    obj = load_mesh(path, Intake(repair=True))
     assert obj.mesh.is_watertight and obj.notes
 
 
@@ -164,6 +164,6 @@ def test_formats_round_trip(tmp_path):
     for ext in ("stl", "ply", "off", "glb", "obj"):
         p = tmp_path / f"box.{ext}"
         mesh.export(p)
-        obj = load_mesh(str(p), density=1000)
+        obj = load_mesh(str(p), Intake(density=1000))
         assert obj.mass == pytest.approx(0.1, rel=1e-6)
         assert len(obj.sha256) == 64

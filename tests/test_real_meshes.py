@@ -9,7 +9,7 @@ import pytest
 import trimesh
 from test_planner import _inside
 
-from cagegrasp.objects.meshes import MeshError, load_mesh
+from cagegrasp.objects.meshes import Intake, MeshError, load_mesh
 from cagegrasp.objects.units import size_rule
 from cagegrasp.planner.cli import main
 
@@ -28,7 +28,7 @@ def _two_boxes(offset):
 
 
 def test_overlapping_bodies_are_merged_into_their_union(tmp_path):
-    obj = load_mesh(_export(tmp_path, _two_boxes(0.02)), units="m", density=1000)
+    obj = load_mesh(_export(tmp_path, _two_boxes(0.02)), Intake(units="m", density=1000))
     union = 0.04 * 0.04 * 0.06  # two 4 cm cubes overlapping by half
     assert obj.mass == pytest.approx(1000 * union, rel=1e-6)
     assert any("merged into one solid" in n for n in obj.notes)
@@ -40,11 +40,11 @@ def test_separate_pieces_are_an_error_unless_one_is_picked(tmp_path):
     far.apply_scale(1.0)
     path = _export(tmp_path, far)
     with pytest.raises(MeshError, match=r"2 separate pieces .*--body K"):
-        load_mesh(path, units="m")
-    one = load_mesh(path, units="m", body=0, density=1000)
+        load_mesh(path, Intake(units="m"))
+    one = load_mesh(path, Intake(units="m", body=0, density=1000))
     assert one.mass == pytest.approx(1000 * 0.04**3, rel=1e-6)
     with pytest.raises(MeshError, match="--body 5: the mesh has 2 pieces"):
-        load_mesh(path, units="m", body=5)
+        load_mesh(path, Intake(units="m", body=5))
 
 
 def _open_box(tmp_path):
@@ -56,15 +56,15 @@ def _open_box(tmp_path):
 def test_holes_are_counted_and_repaired(tmp_path):
     path = _open_box(tmp_path)
     with pytest.raises(MeshError, match=r"not a closed solid: 4 open edges in 1 holes"):
-        load_mesh(path, units="m")
-    obj = load_mesh(path, units="m", repair=True, density=1000)
+        load_mesh(path, Intake(units="m"))
+    obj = load_mesh(path, Intake(units="m", repair=True, density=1000))
     assert obj.mesh.is_watertight
     assert obj.mass == pytest.approx(1000 * 0.05 * 0.03 * 0.02, rel=1e-6)
     assert any("4 open edges in 1 holes -> no problems left" in n for n in obj.notes)
 
 
 def test_remesh_tries_the_repairs_first(tmp_path):
-    obj = load_mesh(_open_box(tmp_path), units="m", remesh=True, density=1000)
+    obj = load_mesh(_open_box(tmp_path), Intake(units="m", remesh=True, density=1000))
     assert obj.mesh.is_watertight
     assert any("repaired" in n for n in obj.notes) and not any("voxels" in n for n in obj.notes)
 
@@ -73,7 +73,7 @@ def test_remesh_tries_the_repairs_first(tmp_path):
 def test_remesh_by_voxels_when_repair_cannot_close_it(tmp_path):
     pytest.importorskip("skimage", reason="the 'remesh' extra")
     # a 3.2 cm brick (the file is in decimetres), non-manifold where repair cannot help
-    obj = load_mesh(_data("lego/lego.obj"), units="m", scale=0.1, remesh=True, density=1000)
+    obj = load_mesh(_data("lego/lego.obj"), Intake(units="m", scale=0.1, remesh=True, density=1000))
     assert obj.mesh.is_watertight and obj.contact_faces is None
     # the brick is open below: a shell, thickened (its volume well under its hull's)
     assert any(
@@ -91,14 +91,14 @@ def test_units_auto_without_a_hand_falls_back_on_the_size(extent, unit):
 
 def test_units_auto_says_what_it_read(tmp_path):
     box = trimesh.creation.box((8.0, 6.0, 4.0))  # 8 "m" in an OBJ, no hand: centimetres
-    obj = load_mesh(_export(tmp_path, box), density=1000)
+    obj = load_mesh(_export(tmp_path, box), Intake(density=1000))
     assert obj.size == pytest.approx(0.08) and obj.intake.units == "auto"
     assert (obj.units.unit, obj.units.basis) == ("cm", "size")
     assert obj.units.message().startswith(
         "read as cm: 4 x 6 x 8 units -> 40 x 60 x 80 mm (OBJ; fits a hand-sized object "
         "(5 mm to 0.5 m) best (so would mm, in)); --units to override"
     )
-    exact = load_mesh(_export(tmp_path, box), units="m", mass=1.0)
+    exact = load_mesh(_export(tmp_path, box), Intake(units="m", mass=1.0))
     assert exact.size == pytest.approx(8.0)
 
 
@@ -135,7 +135,7 @@ def test_real_meshes_plan_with_no_contact_inside(tmp_path, name, extra, note):
 
 def test_a_scale_per_axis(tmp_path):
     box = trimesh.creation.box((8.0, 6.0, 4.0))
-    obj = load_mesh(_export(tmp_path, box), units="cm", scale=(1.0, 2.0, 0.5), density=1000)
+    obj = load_mesh(_export(tmp_path, box), Intake(units="cm", scale=(1.0, 2.0, 0.5), density=1000))
     np.testing.assert_allclose(obj.mesh.extents, [0.08, 0.12, 0.02])
     assert obj.mass == pytest.approx(1000 * 0.08 * 0.12 * 0.02, rel=1e-6)
     assert obj.intake.scale == (1.0, 2.0, 0.5)
@@ -190,13 +190,13 @@ def test_two_open_sheets_lead_somewhere(tmp_path):
     pytest.importorskip("skimage", reason="the 'remesh' extra (scikit-image)")
     path = _two_sheets(tmp_path)
     with pytest.raises(MeshError, match="open surfaces: --remesh makes solids of them"):
-        load_mesh(path, units="mm")
+        load_mesh(path, Intake(units="mm"))
     with pytest.raises(MeshError, match=r"zero volume: a surface that bounds no solid \(--remesh"):
-        load_mesh(path, units="mm", body=0, repair=True)
+        load_mesh(path, Intake(units="mm", body=0, repair=True))
     # --remesh thickens them; their pieces then have volumes to choose by
     with pytest.raises(MeshError, match=r"2 separate pieces \(volumes 1\.\d+, 1\.\d+ cm\^3"):
-        load_mesh(path, units="mm", remesh=True)
-    obj = load_mesh(path, units="mm", remesh=True, body=0)
+        load_mesh(path, Intake(units="mm", remesh=True))
+    obj = load_mesh(path, Intake(units="mm", remesh=True, body=0))
     assert obj.mesh.is_watertight and obj.mesh.volume > 0
     assert any("a surface thickened into a solid" in n for n in obj.notes)
 
@@ -211,7 +211,7 @@ def test_the_remesh_note_states_the_distance_it_measured(tmp_path):
     from cagegrasp.objects.repair import surface_distance
 
     path = _two_sheets(tmp_path)
-    obj = load_mesh(path, units="mm", remesh=True, body=0)
+    obj = load_mesh(path, Intake(units="mm", remesh=True, body=0))
     note = next(n for n in obj.notes if "from voxels" in n)
     stated = float(re.search(r"([\d.]+) mm at most \(measured\)", note).group(1)) * 1e-3
     original = trimesh.load(path, force="mesh")

@@ -10,7 +10,7 @@ import trimesh
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects.hands import hand_preset
-from cagegrasp.objects.meshes import load_mesh
+from cagegrasp.objects.meshes import Intake, load_mesh
 from cagegrasp.objects.units import UNITS, UnitReading, declared_unit, read_units
 from cagegrasp.planner.cli import main
 
@@ -86,14 +86,14 @@ def test_units_auto_reads_the_true_size(
 
 def test_given_units_are_taken_and_said_as_given(tmp_path):
     path = _write(tmp_path, (0.02, 0.02, 0.02), "mm", "stl")
-    obj = load_mesh(path, units="cm")
+    obj = load_mesh(path, Intake(units="cm"))
     assert obj.size == pytest.approx(0.2)
     assert obj.units.basis == "given" and not obj.units.guessed
 
 
 def test_inches_can_be_given(tmp_path):
     path = _write(tmp_path, (0.0254, 0.0508, 0.0762), "in", "obj")
-    assert load_mesh(path, units="in").size == pytest.approx(0.0762)
+    assert load_mesh(path, Intake(units="in")).size == pytest.approx(0.0762)
 
 
 def test_a_20_cm_cube_is_no_reading_of_a_20_unit_stl_for_the_franka(tmp_path):
