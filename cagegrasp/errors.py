@@ -8,6 +8,7 @@ disk).  The command line prints every one of them as one line, ``cagegrasp: erro
 
 import os
 import traceback
+from typing import Self
 
 __all__ = [
     "CagegraspError",
@@ -35,6 +36,20 @@ class InputError(CagegraspError, ValueError):
 
     exit_code = 2
 
+    @classmethod
+    def at(cls, where: str | None, message: str) -> Self:
+        """The error for ``message`` about the value at ``where``: ``"where: message"``.
+
+        Parameters
+        ----------
+        where : str or None
+            The value's place, a path such as ``grasps[2].contacts[0].normal`` (the readers
+            of :mod:`cagegrasp.validate` write them); empty or ``None``: the input as a whole,
+            and the message stands alone.
+        message : str
+        """
+        return cls(f"{where}: {message}" if where else message)
+
 
 class SpecError(InputError):
     """A grasp spec (the JSON format of ``cagegrasp evaluate``) that is not valid.
@@ -51,6 +66,11 @@ class SpecError(InputError):
         self.where = where
         self.message = message
         super().__init__(f"{where}: {message}" if where else message)
+
+    @classmethod
+    def at(cls, where: str | None, message: str) -> Self:
+        """The error for ``message`` at ``where`` (kept as :attr:`where`)."""
+        return cls(message, where or None)
 
 
 class ExtraMissingError(CagegraspError, ImportError):

@@ -50,6 +50,7 @@ from cagegrasp.errors import InputError
 from cagegrasp.fileio import check_input_file
 from cagegrasp.objects.hulls import sphere_directions
 from cagegrasp.objects.units import Graspable
+from cagegrasp.validate import check_keys, direction, fail, required, vector
 
 __all__ = [
     "URDF_HAND_PRESETS",
@@ -99,40 +100,25 @@ _FINGER_KEYS = {"name", "joints", "closing"}
 _ERD = "example-robot-data:"
 
 
-def _fail(where: str, message: str):
-    raise InputError(f"{where}: {message}")
-
-
 def _length(value, where: str, low_open: bool = True) -> float:
     if not is_finite_number(value):
-        _fail(where, f"expected a length in m, got {short_repr(value)}")
+        fail(where, f"expected a length in m, got {short_repr(value)}")
     v = float(value)
     if (v <= 0 if low_open else v < 0) or v > MAX_URDF_HAND_LENGTH_M:
-        _fail(where, f"must be a length of 0-{MAX_URDF_HAND_LENGTH_M:g} m, got {short_repr(value)}")
+        fail(where, f"must be a length of 0-{MAX_URDF_HAND_LENGTH_M:g} m, got {short_repr(value)}")
     return v
 
 
 def _vec3(
     value, where: str, unit: bool = False, bound: float | None = None
 ) -> tuple[float, float, float]:
-    """Three finite numbers; ``unit``: a direction, returned normalised; ``bound``: each
-    component's largest magnitude (m)."""
-    if not isinstance(value, list | tuple) or len(value) != 3:
-        _fail(where, f"expected 3 numbers, got {short_repr(value)}")
-    out = []
-    for x in value:
-        if not is_finite_number(x):
-            _fail(where, f"expected 3 finite numbers, got {short_repr(value)}")
-        out.append(float(x))
-    v = np.array(out)
+    """Three finite numbers; ``unit``: a direction, returned normalised (overflow-safe: a huge
+    approach is still a direction); ``bound``: each component's largest magnitude (m)."""
+    v = vector(value, 3, where)
     if bound is not None and np.max(np.abs(v)) > bound:
-        _fail(where, f"each component must be within {bound:g} m, got {short_repr(value)}")
+        fail(where, f"each component must be within {bound:g} m, got {short_repr(value)}")
     if unit:
-        big = float(np.max(np.abs(v)))
-        if not big > 0:
-            _fail(where, "zero vector")
-        v = v / big  # first onto [-1, 1]: the norm of 1e308-sized components overflows
-        v = v / float(np.linalg.norm(v))
+        v = direction(v, where)
     x, y, z = (float(c) for c in v)
     return x, y, z
 
@@ -141,11 +127,11 @@ def _joint_values(value, where: str) -> dict[str, float]:
     if value is None:
         return {}
     if not isinstance(value, dict):
-        _fail(where, "expected an object {joint: value}")
+        fail(where, "expected an object {joint: value}")
     out = {}
     for k, v in value.items():
         if not is_finite_number(v):
-            _fail(f"{where}.{k}", f"expected a number (rad or m), got {short_repr(v)}")
+            fail(f"{where}.{k}", f"expected a number (rad or m), got {short_repr(v)}")
         out[str(k)] = float(v)
     return out
 
@@ -170,28 +156,24 @@ class FingerChain:
 
     @classmethod
     def from_dict(cls, data, where: str) -> FingerChain:
-        if not isinstance(data, dict):
-            _fail(where, "expected an object")
-        unknown = sorted(set(data) - _FINGER_KEYS)
-        if unknown:
-            _fail(where, f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_FINGER_KEYS))})")
+        check_keys(data, _FINGER_KEYS, where)
         name = data.get("name")
         if not isinstance(name, str) or not name:
-            _fail(f"{where}.name", "expected a non-empty string")
+            fail(f"{where}.name", "expected a non-empty string")
         joints = data.get("joints")
         if (
             not isinstance(joints, list)
             or not joints
             or not all(isinstance(j, str) for j in joints)
         ):
-            _fail(f"{where}.joints", "expected a non-empty list of joint names")
+            fail(f"{where}.joints", "expected a non-empty list of joint names")
         closing = data.get("closing")
         if not isinstance(closing, list) or len(closing) != len(joints):
-            _fail(f"{where}.closing", f"expected {len(joints)} entries of +1, -1 or 0")
+            fail(f"{where}.closing", f"expected {len(joints)} entries of +1, -1 or 0")
         if any(isinstance(c, bool) or c not in (-1, 0, 1) for c in closing):
-            _fail(f"{where}.closing", f"entries must be +1, -1 or 0, got {closing!r}")
+            fail(f"{where}.closing", f"entries must be +1, -1 or 0, got {closing!r}")
         if not any(closing):
-            _fail(f"{where}.closing", "no joint closes this finger (all 0)")
+            fail(f"{where}.closing", "no joint closes this finger (all 0)")
         return cls(name, tuple(joints), tuple(int(c) for c in closing))
 
     def to_dict(self) -> dict:
@@ -356,7 +338,7 @@ def _check_tau(value, where: str):
         if v is None or v == "urdf":
             return v
         if not (is_finite_number(v) and v >= 0):
-            _fail(w, f'expected "urdf", a number >= 0 (N m or N) or null, got {short_repr(v)}')
+            fail(w, f'expected "urdf", a number >= 0 (N m or N) or null, got {short_repr(v)}')
         return float(v)
 
     if isinstance(value, dict):
@@ -381,12 +363,8 @@ def urdf_hand_from_dict(data, where: str = "hand", base_dir: str | None = None) 
     InputError
     """
     if not isinstance(data, dict):
-        _fail(where, "expected a JSON object")
-    unknown = sorted(set(data) - _DESCRIPTION_KEYS)
-    if unknown:
-        _fail(
-            where, f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_DESCRIPTION_KEYS))})"
-        )
+        fail(where, "expected a JSON object")
+    check_keys(data, _DESCRIPTION_KEYS, where)
     data = dict(data)
     if "preset" in data:
         preset = data.pop("preset")
@@ -398,38 +376,37 @@ def urdf_hand_from_dict(data, where: str = "hand", base_dir: str | None = None) 
 
         return replace(hand, preset=preset)
     if data.get("kind", "urdf") != "urdf":
-        _fail(f"{where}.kind", "expected 'urdf'")
+        fail(f"{where}.kind", "expected 'urdf'")
     for key in ("name", "urdf", "palm", "fingers"):
-        if key not in data:
-            _fail(where, f"missing key {key!r}")
+        required(data, key, where)
     name = data["name"]
     if not isinstance(name, str) or not name:
-        _fail(f"{where}.name", "expected a non-empty string")
+        fail(f"{where}.name", "expected a non-empty string")
     base_dir = base_dir or os.getcwd()
     urdf = data["urdf"]
     if not isinstance(urdf, str) or not urdf:
-        _fail(f"{where}.urdf", "expected a path")
+        fail(f"{where}.urdf", "expected a path")
     if not urdf.startswith(_ERD):
         urdf = os.path.abspath(os.path.join(base_dir, urdf))
         check_input_file(urdf, f"{where}.urdf: {urdf}")
     dirs = data.get("package_dirs", [])
     if not isinstance(dirs, list) or not all(isinstance(p, str) for p in dirs):
-        _fail(f"{where}.package_dirs", "expected a list of directories")
+        fail(f"{where}.package_dirs", "expected a list of directories")
     dirs = tuple(os.path.abspath(os.path.join(base_dir, p)) for p in dirs)
     palm = data["palm"]
     if not isinstance(palm, str) or not palm:
-        _fail(f"{where}.palm", "expected a link name")
+        fail(f"{where}.palm", "expected a link name")
     fingers = data["fingers"]
     if not isinstance(fingers, list) or not fingers:
-        _fail(f"{where}.fingers", "expected a non-empty list of fingers")
+        fail(f"{where}.fingers", "expected a non-empty list of fingers")
     chains = tuple(FingerChain.from_dict(f, f"{where}.fingers[{i}]") for i, f in enumerate(fingers))
     names = [j for c in chains for j in c.joints]
     dup = sorted({j for j in names if names.count(j) > 1})
     if dup:
-        _fail(f"{where}.fingers", f"joint {dup[0]!r} is in more than one finger")
+        fail(f"{where}.fingers", f"joint {dup[0]!r} is in more than one finger")
     sha = data.get("urdf_sha256")
     if sha is not None and not isinstance(sha, str):
-        _fail(f"{where}.urdf_sha256", "expected a string or null")
+        fail(f"{where}.urdf_sha256", "expected a string or null")
     return UrdfHandModel(
         name=name,
         urdf=urdf,

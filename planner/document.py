@@ -18,11 +18,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING, Literal, cast, overload
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from cagegrasp import __version__
+from cagegrasp.checks import short_repr
 from cagegrasp.errors import InputError, SpecError
 from cagegrasp.fileio import read_json_object, write_json
 from cagegrasp.objects.hands import hand_from_dict
@@ -37,6 +38,16 @@ from cagegrasp.planner.transforms import (
 )
 from cagegrasp.quality import Grasp
 from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
+
+# the validators of cagegrasp.validate, by the names this module's readers use
+from cagegrasp.validate import fail as _fail
+from cagegrasp.validate import integer as _integer
+from cagegrasp.validate import matrix as _matrix
+from cagegrasp.validate import number as _number
+from cagegrasp.validate import optional_number as _optional_number
+from cagegrasp.validate import required as _field
+from cagegrasp.validate import unit as _unit
+from cagegrasp.validate import vector as _vector
 
 if TYPE_CHECKING:
     from cagegrasp.planner.hand_grasps import HandCandidate
@@ -297,55 +308,6 @@ def load_document(path: str) -> GraspsDocument:
     return GraspsDocument(read_json_object(path, "grasps document"), where=path)
 
 
-def _fail(where: str, message: str):
-    raise InputError(f"{where}: {message}")
-
-
-@overload
-def _number(value, where: str, allow_none: Literal[False] = False) -> float: ...
-@overload
-def _number(value, where: str, allow_none: bool) -> float | None: ...
-def _number(value, where: str, allow_none: bool = False) -> float | None:
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        _fail(where, f"expected a number, got {_show(value)}")
-    try:
-        x = float(value)
-    except OverflowError:
-        _fail(where, "number out of range")
-    if not math.isfinite(x):
-        _fail(where, f"not finite: {value!r}")
-    return x
-
-
-def _integer(value, where: str, low: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        _fail(where, f"expected an integer >= {low}, got {_show(value)}")
-    return value
-
-
-def _vector(value, n: int, where: str) -> np.ndarray:
-    if not isinstance(value, list) or len(value) != n:
-        _fail(where, f"expected a list of {n} numbers, got {_show(value)}")
-    return np.array([_number(x, f"{where}[{i}]") for i, x in enumerate(value)])
-
-
-def _matrix(value, n: int, where: str) -> np.ndarray:
-    if not isinstance(value, list) or len(value) != n:
-        _fail(where, f"expected a {n}x{n} matrix")
-    return np.array([_vector(row, n, f"{where}[{i}]") for i, row in enumerate(value)])
-
-
-def _unit(value, n: int, where: str) -> np.ndarray:
-    v = _vector(value, n, where)
-    scale = float(np.max(np.abs(v)))
-    if scale == 0:
-        _fail(where, "zero vector")
-    v = v / scale
-    return v / np.linalg.norm(v)
-
-
 def _rigid(value, where: str) -> np.ndarray:
     """A 4x4 rigid transform: finite, a rotation (orthonormal, determinant 1, to 1e-6) and a
     last row of (0, 0, 0, 1)."""
@@ -387,30 +349,19 @@ def _check_values(g: dict, where: str) -> None:
     ``epsilon`` (null or a number)."""
     status = g.get("status", "holds" if g.get("holds") else "does_not_hold")
     if status not in _STATUS:
-        _fail(f"{where}.status", f"one of {', '.join(_STATUS)}, got {_show(status)}")
+        _fail(f"{where}.status", f"one of {', '.join(_STATUS)}, got {short_repr(status)}")
     for key in ("holds", "all_blocked"):
         if key in g and not isinstance(g[key], bool):
-            _fail(f"{where}.{key}", f"expected true or false, got {_show(g[key])}")
+            _fail(f"{where}.{key}", f"expected true or false, got {short_repr(g[key])}")
     if "holds" in g and g["holds"] != _STATUS[status]:
         _fail(f"{where}.holds", f"{g['holds']} disagrees with the status {status!r}")
     for key in ("min", "sum_finite"):
-        v = _number(g.get(key), f"{where}.{key}", allow_none=True)
+        v = _optional_number(g.get(key), f"{where}.{key}")
         if v is not None and v < 0:
             _fail(f"{where}.{key}", f"expected a number >= 0 N, got {v:g}")
-    _number(g.get("epsilon"), f"{where}.epsilon", allow_none=True)
+    _optional_number(g.get("epsilon"), f"{where}.epsilon")
     if g.get("holds") and not g.get("all_blocked") and g.get("min") is None:
         _fail(f"{where}.min", "a grasp that holds, not all blocked, needs its min")
-
-
-def _field(obj: dict, key: str, where: str):
-    if key not in obj:
-        _fail(where, f"missing key {key!r}")
-    return obj[key]
-
-
-def _show(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
 
 
 @dataclass(frozen=True)
@@ -501,9 +452,10 @@ class GraspsDocument:
         o = _field(data, "object", where)
         if not isinstance(o, dict):
             _fail(f"{where}: object", "expected an object")
-        self.dimension = o.get("dimension")
-        if self.dimension not in (2, 3) or isinstance(self.dimension, bool):
+        dimension = o.get("dimension")
+        if dimension not in (2, 3) or isinstance(dimension, bool):
             _fail(f"{where}: object.dimension", "expected 2 or 3")
+        self.dimension: int = cast("int", dimension)
         source = _field(o, "source", f"{where}: object")
         if not isinstance(source, str) or not source:
             _fail(f"{where}: object.source", "expected a path or builtin:NAME")

@@ -21,6 +21,7 @@ from cagegrasp.errors import InputError
 from cagegrasp.quality import limits
 from cagegrasp.quality import tolerances as tol
 from cagegrasp.quality.mechanics import cross3
+from cagegrasp.validate import array, direction, unit_vector
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
@@ -33,43 +34,6 @@ __all__ = ["Contact", "Finger", "Grasp", "default_tangent", "unit_vector", "wren
 def wrench_dimension(dimension: int) -> int:
     """Number of wrench components: 3 in 2D ``(fx, fy, mz)``, 6 in 3D."""
     return 3 if dimension == 2 else 6
-
-
-def _vector(value, dim: int, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what}: expected {dim} numbers, got {value!r}") from None
-    if arr.shape != (dim,):
-        raise InputError(f"{what}: expected {dim} numbers, got shape {arr.shape}")
-    if not np.isfinite(arr).all():  # (the method: np.all's wrapper costs more on 3 numbers)
-        raise InputError(f"{what}: not finite: {arr.tolist()}")
-    return arr
-
-
-def unit_vector(arr: np.ndarray) -> np.ndarray | None:
-    """``arr / |arr|`` of a 1-D array, computed without overflow or underflow (the largest
-    component is divided out first), or ``None`` for the zero vector.
-
-    A direction is a direction however short: ``[1e-160, 1e-160]``, whose squared norm
-    underflows to 0, is ``[0.7071, 0.7071]``, exact to rounding, since dividing by the largest
-    component is exact in the exponent and leaves components in ``[-1, 1]``.  Only a vector of
-    zeros (or a non-finite one, refused before) has none."""
-    # (the ndarray methods and math.sqrt of the dot product: what np.max and np.linalg.norm
-    # compute for a 1-D float array, bit for bit, without their Python wrappers)
-    scale = float(np.abs(arr).max())
-    if not scale > 0:
-        return None
-    scaled = arr / scale
-    return scaled / math.sqrt(float(scaled.dot(scaled)))
-
-
-def _unit(value, dim: int, what: str) -> np.ndarray:
-    arr = _vector(value, dim, what)
-    out = unit_vector(arr)
-    if out is None:
-        raise InputError(f"{what}: zero vector")
-    return out
 
 
 def default_tangent(n: np.ndarray) -> np.ndarray:
@@ -126,12 +90,12 @@ class Contact:
         if p is None or p.ndim != 1 or p.shape[0] not in (2, 3):
             raise InputError(f"contact position: expected 2 or 3 numbers, got {self.position!r}")
         d = p.shape[0]
-        p = _vector(p, d, "contact position")
-        n = _unit(self.normal, d, "contact normal")
+        p = array(p, d, "contact position")
+        n = direction(array(self.normal, d, "contact normal"), "contact normal")
         if self.tangent is None:
             t = default_tangent(n)
         else:
-            t = _unit(self.tangent, d, "contact tangent")
+            t = direction(array(self.tangent, d, "contact tangent"), "contact tangent")
             if abs(float(t @ n)) > tol.MAX_TANGENT_NORMAL_COSINE:
                 raise InputError("contact tangent: parallel to the normal")
             t = t - (t @ n) * n
@@ -264,7 +228,7 @@ class Finger:
         if not contacts:
             raise InputError("finger: no contacts")
         d = contacts[0].dimension
-        m = _unit(joint, d, "finger joint")
+        m = direction(array(joint, d, "finger joint"), "finger joint")
         tau = math.inf if tau_max is None else float(tau_max)
         jac = np.repeat(m[None, :, None], len(contacts), axis=0)
         return cls(contacts, jac, np.array([tau]), name)
@@ -366,7 +330,7 @@ class Grasp:
             inertia = 0.5 * (inertia + inertia.T)
             if np.linalg.eigvalsh(inertia)[0] <= 0:
                 raise InputError("grasp: 3D inertia is not positive definite")
-        q = _vector(self.known_wrench, wrench_dimension(d), "grasp: known_wrench")
+        q = array(self.known_wrench, wrench_dimension(d), "grasp: known_wrench")
         mu = float(self.friction)
         if not math.isfinite(mu) or mu < 0:
             raise InputError(f"grasp: friction must be finite and >= 0, got {self.friction!r}")

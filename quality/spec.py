@@ -38,9 +38,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cagegrasp.checks import is_integer, short_repr
 from cagegrasp.errors import InputError, SpecError
 from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.grasp import Contact, Finger, Grasp
+from cagegrasp.validate import check_keys, matrix, nonzero, number, required, vector
 
 __all__ = ["ParsedSpec", "grasp_to_spec", "parse_spec"]
 
@@ -72,69 +74,10 @@ class ParsedSpec:
     name: str | None = None
 
 
-#: Integers the fast path of :func:`_vector` converts itself: those of at most 53 bits, which
-#: float64 holds exactly (a larger one goes through ``float()`` and its range check).
-_EXACT_INT = 2**53
-
-
-def _number(value, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SpecError(f"expected a number, got {_show(value)}", where)
-    try:
-        x = float(value)
-    except OverflowError:
-        raise SpecError("number out of range", where) from None
-    if not math.isfinite(x):
-        raise SpecError(f"not finite: {value!r}", where)
-    return x
-
-
-def _vector(value, n: int, where: str) -> np.ndarray:
-    if not isinstance(value, list | tuple):
-        raise SpecError(f"expected a list of {n} numbers, got {_show(value)}", where)
-    if len(value) != n:
-        raise SpecError(f"expected {n} numbers, got {len(value)}", where)
-    # what JSON gives: finite floats and ints, converted at once (the same float64 values as
-    # float() of each); anything else goes number by number, to name the bad one
-    for x in value:
-        if type(x) is float:
-            if not math.isfinite(x):
-                break
-        elif type(x) is not int or not -_EXACT_INT <= x <= _EXACT_INT:
-            break
-    else:
-        return np.array(value, dtype=float)
-    return np.array([_number(x, f"{where}[{i}]") for i, x in enumerate(value)])
-
-
-def _nonzero(vec: np.ndarray, where: str) -> np.ndarray:
-    # (finite, as _vector made it: the zero vector is exactly the one unit_vector refuses)
-    if not vec.any():
-        raise SpecError("zero vector", where)
-    return vec
-
-
-def _show(value) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def _check_keys(obj, allowed: set[str], where: str) -> None:
-    if not isinstance(obj, dict):
-        raise SpecError(f"expected an object, got {_show(obj)}", where or None)
-    unknown = sorted(set(obj) - allowed)
-    if unknown:
-        prefix = f"{where}." if where else ""
-        raise SpecError(
-            f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(allowed))})",
-            f"{prefix}{unknown[0]}",
-        )
-
-
 def _tau(value, where: str) -> float:
     if value is None:
         return math.inf
-    tau = _number(value, where)
+    tau = number(value, where, SpecError)
     if tau < 0:
         raise SpecError(f"must be >= 0 (null: position-controlled), got {value!r}", where)
     return tau
@@ -157,38 +100,33 @@ def parse_spec(obj) -> ParsedSpec:
     SpecError
         On any problem, naming where it is.
     """
-    _check_keys(obj, _TOP_KEYS, "")
+    check_keys(obj, _TOP_KEYS, "", SpecError, name_key=True)
     for key in _REQUIRED:
-        if key not in obj:
-            raise SpecError(f"missing key {key!r}", None)
+        required(obj, key, "", SpecError)
     dim = obj["dimension"]
     if isinstance(dim, bool) or not isinstance(dim, int) or dim not in (2, 3):
-        raise SpecError(f"must be 2 or 3, got {_show(dim)}", "dimension")
+        raise SpecError(f"must be 2 or 3, got {short_repr(dim)}", "dimension")
     nw = 3 if dim == 2 else 6
 
-    mass = _number(obj["mass"], "mass")
+    mass = number(obj["mass"], "mass", SpecError)
     if mass <= 0:
         raise SpecError(f"must be > 0, got {obj['mass']!r}", "mass")
     inertia: float | np.ndarray
     if dim == 2:
-        inertia = _number(obj["inertia"], "inertia")
+        inertia = number(obj["inertia"], "inertia", SpecError)
         if inertia <= 0:
             raise SpecError(f"must be > 0, got {obj['inertia']!r}", "inertia")
     else:
-        rows = obj["inertia"]
-        if not isinstance(rows, list) or len(rows) != 3:
-            raise SpecError(f"expected a 3x3 matrix, got {_show(rows)}", "inertia")
-        matrix = np.array([_vector(r, 3, f"inertia[{i}]") for i, r in enumerate(rows)])
-        scale = float(np.linalg.norm(matrix))
-        if scale == 0 or np.linalg.norm(matrix - matrix.T) > 1e-8 * scale:
+        inertia = matrix(obj["inertia"], 3, "inertia", SpecError)
+        scale = float(np.linalg.norm(inertia))
+        if scale == 0 or np.linalg.norm(inertia - inertia.T) > 1e-8 * scale:
             raise SpecError("not symmetric", "inertia")
-        if np.linalg.eigvalsh(0.5 * (matrix + matrix.T))[0] <= 0:
+        if np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0] <= 0:
             raise SpecError("not positive definite", "inertia")
-        inertia = matrix
 
-    com = _vector(obj["com"], dim, "com") if "com" in obj else np.zeros(dim)
-    wrench = _vector(obj["known_wrench"], nw, "known_wrench")
-    mu = _number(obj["friction"], "friction")
+    com = vector(obj["com"], dim, "com", SpecError) if "com" in obj else np.zeros(dim)
+    wrench = vector(obj["known_wrench"], nw, "known_wrench", SpecError)
+    mu = number(obj["friction"], "friction", SpecError)
     if mu < 0:
         raise SpecError(f"must be >= 0, got {obj['friction']!r}", "friction")
     edges = 8
@@ -196,8 +134,8 @@ def parse_spec(obj) -> ParsedSpec:
         if dim == 2:
             raise SpecError("applies to 3D only (a 2D friction cone has 2 edges)", "cone_edges")
         e = obj["cone_edges"]
-        if isinstance(e, bool) or not isinstance(e, int) or e < 3:
-            raise SpecError(f"must be an integer >= 3, got {_show(e)}", "cone_edges")
+        if not is_integer(e, 3):
+            raise SpecError(f"must be an integer >= 3, got {short_repr(e)}", "cone_edges")
         edges = e
     has_default_tau = "tau_max" in obj
     default_tau = _tau(obj["tau_max"], "tau_max") if has_default_tau else None
@@ -208,16 +146,16 @@ def parse_spec(obj) -> ParsedSpec:
     fingers = []
     for i, f in enumerate(fingers_obj):
         fw = f"fingers[{i}]"
-        _check_keys(f, _FINGER_KEYS, fw)
-        if "contacts" not in f:
-            raise SpecError("missing key 'contacts'", fw)
+        check_keys(f, _FINGER_KEYS, fw, SpecError, name_key=True)
+        required(f, "contacts", fw, SpecError)
         if "joint" not in f and "jacobians" not in f:
             raise SpecError("missing key 'joint' (a prismatic finger; or 'jacobians')", fw)
         if "joint" in f and "jacobians" in f:
             raise SpecError("give 'joint' (a prismatic finger) or 'jacobians', not both", fw)
         joint = None
         if "joint" in f:
-            joint = _nonzero(_vector(f["joint"], dim, f"{fw}.joint"), f"{fw}.joint")
+            jw = f"{fw}.joint"
+            joint = nonzero(vector(f["joint"], dim, jw, SpecError), jw, SpecError)
             if "tau_min" in f:
                 raise SpecError("applies to 'jacobians' fingers (held joints)", f"{fw}.tau_min")
         if "tau_max" in f:
@@ -235,22 +173,23 @@ def parse_spec(obj) -> ParsedSpec:
             )
         name = f.get("name")
         if name is not None and not isinstance(name, str):
-            raise SpecError(f"expected a string, got {_show(name)}", f"{fw}.name")
+            raise SpecError(f"expected a string, got {short_repr(name)}", f"{fw}.name")
         contacts_obj = f["contacts"]
         if not isinstance(contacts_obj, list) or not contacts_obj:
             raise SpecError("expected a non-empty list of contacts", f"{fw}.contacts")
         contacts = []
         for j, c in enumerate(contacts_obj):
             cw = f"{fw}.contacts[{j}]"
-            _check_keys(c, _CONTACT_KEYS, cw)
-            for key in ("position", "normal"):
-                if key not in c:
-                    raise SpecError(f"missing key {key!r}", cw)
-            p = _vector(c["position"], dim, f"{cw}.position") - com
-            n = _nonzero(_vector(c["normal"], dim, f"{cw}.normal"), f"{cw}.normal")
+            check_keys(c, _CONTACT_KEYS, cw, SpecError, name_key=True)
+            position = required(c, "position", cw, SpecError)
+            normal = required(c, "normal", cw, SpecError)
+            p = vector(position, dim, f"{cw}.position", SpecError) - com
+            at = f"{cw}.normal"
+            n = nonzero(vector(normal, dim, at, SpecError), at, SpecError)
             t = None
             if "tangent" in c:
-                t = _nonzero(_vector(c["tangent"], dim, f"{cw}.tangent"), f"{cw}.tangent")
+                at = f"{cw}.tangent"
+                t = nonzero(vector(c["tangent"], dim, at, SpecError), at, SpecError)
             try:
                 contacts.append(Contact(p, n, t))
             except InputError as exc:
@@ -273,7 +212,7 @@ def parse_spec(obj) -> ParsedSpec:
         raise SpecError(str(exc).removeprefix("grasp: "), None) from None
     name = obj.get("name")
     if name is not None and not isinstance(name, str):
-        raise SpecError(f"expected a string, got {_show(name)}", "name")
+        raise SpecError(f"expected a string, got {short_repr(name)}", "name")
     return ParsedSpec(grasp, directions, com, name)
 
 
@@ -295,7 +234,7 @@ def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
             if not isinstance(row, list):  # [] rows: a body without joints (a palm)
                 raise SpecError("expected a list of numbers", f"{jw}[{r}]")
             width = len(row) if width is None else width
-            rows.append(_vector(row, width, f"{jw}[{r}]"))
+            rows.append(vector(row, width, f"{jw}[{r}]", SpecError))
         mats.append(np.array(rows))
     assert width is not None  # one matrix per contact, and a finger has contacts
     jac = np.array(mats).reshape(len(mats), dim, width)
@@ -310,7 +249,7 @@ def _jacobian_finger(f: dict, contacts, tau, dim: int, name, fw: str) -> Finger:
         low = f["tau_min"]
         if not isinstance(low, list) or len(low) != width:
             raise SpecError(f"expected {width} numbers (one per joint)", f"{fw}.tau_min")
-        tau_min = np.array([_number(x, f"{fw}.tau_min[{j}]") for j, x in enumerate(low)])
+        tau_min = vector(low, width, f"{fw}.tau_min", SpecError)
     names = f.get("joint_names")
     if names is not None and (
         not isinstance(names, list)

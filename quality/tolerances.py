@@ -5,7 +5,8 @@ All quantities are dimensionless unless stated; forces are in N, torques in N m.
 
 #: (Input normals, tangents, joint axes and directions have no least norm: they are
 #: normalised after their largest component is divided out, which is exact, so a vector of
-#: 1e-160 keeps its direction; only the zero vector is refused. See ``grasp.unit_vector``.)
+#: 1e-160 keeps its direction; only the zero vector is refused.  See
+#: ``cagegrasp.validate.unit_vector``.)
 
 #: Largest |t . n| / |t| accepted for a user-given tangent before it is made orthogonal to the
 #: normal.  Gram-Schmidt fixes small misalignments; a tangent almost parallel to the normal

@@ -232,11 +232,11 @@ def test_short_normals_outside_specs():
     ],
 )
 def test_numbers_convert_as_float_does(value):
-    """The fast conversion of a vector of JSON numbers (the spec's own ``_vector``, which every
-    vector of a spec goes through) gives float() of each, bit for bit."""
-    from cagegrasp.quality.spec import _vector
+    """The fast conversion of a vector of JSON numbers (:func:`cagegrasp.validate.vector`, which
+    every vector of a spec goes through) gives float() of each, bit for bit."""
+    from cagegrasp.validate import vector
 
-    got = _vector(value, 2, "com")
+    got = vector(value, 2, "com")
     assert got.dtype == np.float64
     want = np.array([float(x) for x in value])
     assert got.view(np.uint64).tolist() == want.view(np.uint64).tolist()  # bit for bit

@@ -64,6 +64,7 @@ from cagegrasp.fileio import check_input_file, read_input_bytes
 from cagegrasp.limits import MAX_GLOB_FILES, MAX_SUITE_BYTES, MAX_TASKS
 from cagegrasp.objects.meshes import check_mesh_path, file_sha256
 from cagegrasp.planner.collision import MAX_SAFETY_MARGIN_M, SAFETY_MARGIN_M
+from cagegrasp.validate import check_keys, fail, integer
 
 __all__ = ["SHIPPED", "Suite", "Task", "load_suite"]
 
@@ -172,7 +173,7 @@ def _check_intake(intake: dict, where: str) -> None:
         else:  # body
             ok, want = is_integer(value, 0, MAX_BODY), f"an integer 0-{MAX_BODY}"
         if not ok:
-            _fail(where, f"{key}: expected {want}, got {short_repr(value)}")
+            fail(where, f"{key}: expected {want}, got {short_repr(value)}")
 
 
 @dataclass(frozen=True)
@@ -292,47 +293,41 @@ def _mesh_file(path: str, where: str) -> str:
     return os.path.abspath(path)
 
 
-def _fail(where: str, message: str):
-    raise InputError(f"{where}: {message}")
-
-
 def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
     """``(object, label, intake)`` per object of the suite."""
     if not isinstance(entries, list) or not entries:
-        _fail(where, "objects: expected a non-empty list of [[objects]] tables")
+        fail(where, "objects: expected a non-empty list of [[objects]] tables")
     out = []
     for i, e in enumerate(entries):
         w = f"{where}: objects[{i}]"
         if not isinstance(e, dict):
-            _fail(w, "expected a table")
-        unknown = sorted(set(e) - _OBJECT_KEYS)
-        if unknown:
-            _fail(w, f"unknown key {unknown[0]!r}")
+            fail(w, "expected a table")
+        check_keys(e, _OBJECT_KEYS, w)
         intake = {k: e[k] for k in _INTAKE_KEYS if k in e}
         _check_intake(intake, w)
         kinds = [k for k in ("names", "path", "glob") if k in e]
         if len(kinds) != 1:
-            _fail(w, "give exactly one of names, path, glob")
+            fail(w, "give exactly one of names, path, glob")
         if "names" in e:
             names = e["names"]
             if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-                _fail(w, "names: expected a list of built-in object names")
+                fail(w, "names: expected a list of built-in object names")
             out += [(n, n, intake) for n in names]
         elif "path" in e:
             if not isinstance(e["path"], str) or not e["path"]:
-                _fail(w, "path: expected a file name")
+                fail(w, "path: expected a file name")
             path = _resolve(e["path"], base, w)
             out.append((_mesh_file(path, w), os.path.basename(path), intake))
         else:
             if not isinstance(e["glob"], str) or not e["glob"]:
-                _fail(w, "glob: expected a pattern")
+                fail(w, "glob: expected a pattern")
             pattern = _resolve(e["glob"], base, w)
             _mesh_file(pattern, w)  # before the search: /proc/*/... is refused, not listed
             found = sorted(itertools.islice(globlib.iglob(pattern), MAX_GLOB_FILES + 1))
             if len(found) > MAX_GLOB_FILES:
-                _fail(w, f"glob {e['glob']!r} matches more than {MAX_GLOB_FILES} files")
+                fail(w, f"glob {e['glob']!r} matches more than {MAX_GLOB_FILES} files")
             if not found:
-                _fail(w, f"glob {e['glob']!r} matches no file")
+                fail(w, f"glob {e['glob']!r} matches no file")
             cut = min((pattern.find(c) for c in "*?[" if c in pattern), default=len(pattern))
             root = os.path.dirname(pattern[:cut])
             out += [(_mesh_file(f, w), os.path.relpath(f, root), intake) for f in found]
@@ -341,25 +336,18 @@ def _objects(entries, base: str, where: str) -> list[tuple[str, str, dict]]:
 
 def _hands(entries, base: str, where: str) -> list[str]:
     if not isinstance(entries, list) or not entries:
-        _fail(where, "hands: expected a non-empty list of [[hands]] tables")
+        fail(where, "hands: expected a non-empty list of [[hands]] tables")
     out = []
     for i, e in enumerate(entries):
         if not isinstance(e, dict) or set(e) != {"names"} or not isinstance(e["names"], list):
-            _fail(f"{where}: hands[{i}]", "expected names = [...]")
+            fail(f"{where}: hands[{i}]", "expected names = [...]")
         for n in e["names"]:
             if not isinstance(n, str):
-                _fail(f"{where}: hands[{i}]", "names: expected strings")
+                fail(f"{where}: hands[{i}]", "names: expected strings")
             path = n if os.path.isabs(n) else os.path.join(base, n)
             is_file = os.path.lexists(path) and not os.path.isdir(path)  # a pipe: refused later
             out.append(os.path.abspath(path) if is_file else n)
     return out
-
-
-def _positive_int(data: dict, key: str, default: int, high: int, where: str) -> int:
-    v = data.get(key, default)
-    if not is_integer(v, 1, high):
-        _fail(where, f"{key}: expected an integer 1-{high}, got {short_repr(v)}")
-    return v
 
 
 def load_suite(name_or_path: str) -> Suite:
@@ -396,33 +384,30 @@ def load_suite(name_or_path: str) -> Suite:
         raise InputError(f"{where}: not valid TOML: nested too deeply") from None
     except ValueError:  # Python reads no integer of more than 4300 digits
         raise InputError(f"{where}: not valid TOML: an integer of too many digits") from None
-    unknown = sorted(set(data) - _TOP)
-    if unknown:
-        _fail(where, f"unknown key {unknown[0]!r}")
+    check_keys(data, _TOP, where)
     seeds = data.get("seeds", [0])
     if (
         not isinstance(seeds, list)
         or not seeds
         or not all(is_integer(s, 0, MAX_SEED) for s in seeds)
     ):
-        _fail(where, f"seeds: expected a list of integers 0-{MAX_SEED}")
-    samples = _positive_int(data, "samples", 20, MAX_SAMPLES, where)
-    top = _positive_int(data, "top", 5, MAX_SAMPLES, where)
-    time_limit = _positive_int(data, "time_limit", 600, MAX_TASK_TIME_S, where)
+        fail(where, f"seeds: expected a list of integers 0-{MAX_SEED}")
+    samples = integer(data.get("samples", 20), f"{where}: samples", 1, MAX_SAMPLES)
+    top = integer(data.get("top", 5), f"{where}: top", 1, MAX_SAMPLES)
+    time_limit = integer(data.get("time_limit", 600), f"{where}: time_limit", 1, MAX_TASK_TIME_S)
     settings = dict(_SETTINGS)
     given = data.get("settings", {})
     if not isinstance(given, dict):
-        _fail(where, "settings: expected a table")
+        fail(where, "settings: expected a table")
+    check_keys(given, _SETTINGS.keys(), f"{where}: settings", name_key=True)
     checks = _setting_checks()
     for key, value in given.items():
-        if key not in _SETTINGS:
-            _fail(where, f"settings.{key}: unknown key")
         ok, want = checks[key]
         if not ok(value):
-            _fail(where, f"settings.{key}: expected {want}, got {short_repr(value)}")
+            fail(where, f"settings.{key}: expected {want}, got {short_repr(value)}")
         settings[key] = value
     if settings["simulate_trials"] and not settings["simulate"]:
-        _fail(where, "settings.simulate_trials: needs settings.simulate (a protocol)")
+        fail(where, "settings.simulate_trials: needs settings.simulate (a protocol)")
     for key in _OFF_BY_DEFAULT:  # off: not in the spec, so tasks keep their hashes
         if settings[key] == _SETTINGS[key]:
             del settings[key]
@@ -433,7 +418,7 @@ def load_suite(name_or_path: str) -> Suite:
     hands = _hands(data.get("hands"), base, where)
     count = len(objects) * len(hands) * len(seeds)
     if count > MAX_TASKS:
-        _fail(
+        fail(
             where,
             f"{len(objects)} objects x {len(hands)} hands x {len(seeds)} seeds = {count} "
             f"tasks, more than {MAX_TASKS}: split the suite",
