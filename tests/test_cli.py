@@ -131,12 +131,13 @@ def test_console_script_and_exit_code():
 
 
 def test_evaluate_imports_stay_light():
-    """evaluate must not pull in trimesh, FCL, OMPL, pinocchio or matplotlib."""
+    """evaluate must not pull in trimesh, FCL, OMPL, pinocchio or matplotlib (nor
+    importlib.metadata: the version is read for --version and the documents only)."""
     code = (
         "import sys; from cagegrasp.planner.cli import main; "
         f"main(['evaluate', {EXAMPLE!r}, '--json']); "
-        "heavy = [m for m in ('trimesh', 'fcl', 'ompl', 'pinocchio', 'matplotlib', 'scipy') "
-        "if m in sys.modules]; print(heavy, file=sys.stderr)"
+        "heavy = [m for m in ('trimesh', 'fcl', 'ompl', 'pinocchio', 'matplotlib', 'scipy', "
+        "'importlib.metadata') if m in sys.modules]; print(heavy, file=sys.stderr)"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
@@ -221,3 +222,18 @@ def test_evaluate_keeps_the_order_of_a_batch_with_errors(tmp_path):
             g.pop("timings", None)
         outs[jobs] = got
     assert outs["1"] == outs["2"]
+
+
+def test_the_version_has_one_source(capsys):
+    """The package's version is pyproject.toml's, through the installed metadata: no copy of
+    it in the code."""
+    import importlib.metadata
+    import tomllib
+
+    import cagegrasp
+
+    with open(os.path.join(ROOT, "pyproject.toml"), "rb") as fh:
+        written = tomllib.load(fh)["project"]["version"]
+    assert cagegrasp.__version__ == importlib.metadata.version("cagegrasp") == written
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"cagegrasp {written}\n"

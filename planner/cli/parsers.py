@@ -6,7 +6,6 @@ import argparse
 import math
 import sys
 
-from cagegrasp import __version__
 from cagegrasp.limits import INTAKE_TIME_S, VALIDATE_TIME_S
 from cagegrasp.objects.meshes import DEFAULT_MAX_FACES
 from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
@@ -23,6 +22,21 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):
         sys.stderr.write(f"{PROG}: error: {message} (see '{self.prog} --help')\n")
         raise SystemExit(2)
+
+
+class _Version(argparse.Action):
+    """``--version``: ``cagegrasp VERSION`` on stdout, and exit.  The version is read when asked
+    for (:data:`cagegrasp.__version__`, from the package's metadata), not by every command's
+    start-up."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=argparse.SUPPRESS, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from cagegrasp import __version__
+
+        sys.stdout.write(f"{parser.prog} {__version__}\n")
+        parser.exit()
 
 
 def _number(text: str, integer: bool = False) -> float | int:
@@ -93,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="Caging-aware grasp planner: the Makita-Makihara robustness measure.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--version", action=_Version, help="show program's version number and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     _evaluate(sub)
     _plan(sub)
