@@ -446,15 +446,18 @@ def test_no_helper_process_runs_code_from_the_working_directory(tmp_path):
 
 
 def test_pkg_paths_find_the_folder_without_importing(tmp_path):
-    from cagegrasp.planner.bench.suite import _resolve
+    def load(path: str):
+        suite = tmp_path / "s.toml"
+        suite.write_text(f'[[objects]]\npath = "{path}"\n[[hands]]\nnames = ["three"]\n')
+        return load_suite(str(suite))
 
     with pytest.raises(InputError, match="'this' is a module, not a package"):
-        _resolve("pkg:this/x", str(tmp_path))  # importing it would print the Zen of Python
+        load("pkg:this/x")  # importing it would print the Zen of Python
     assert "this" not in sys.modules or True  # (another test may have imported it)
     with pytest.raises(InputError, match="expected a top-level package name"):
-        _resolve("pkg:os.path/x", str(tmp_path))
-    root = _resolve("pkg:cagegrasp/x", str(tmp_path))
-    assert root.endswith(os.path.join("cagegrasp", "x"))
+        load("pkg:os.path/x")
+    root = load("pkg:cagegrasp/x.stl").tasks[0].spec["object"]  # (the file: read in the task)
+    assert root.endswith(os.path.join("cagegrasp", "x.stl"))
 
 
 @pytest.mark.slow  # three clusters started and stopped: 15-25 s; .ci/run runs it
