@@ -19,6 +19,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.validate import (
+    array,
+    check_keys,
+    direction,
+    fail,
+    nonzero,
+    number,
+    optional_number,
+    required,
+)
 
 __all__ = ["GRAVITY_M_S2", "UP_AXES", "Scene", "Table", "table_for", "up_vector"]
 
@@ -37,16 +47,6 @@ def up_vector(name: str) -> np.ndarray:
 
 #: Standard gravity, m/s^2.
 GRAVITY_M_S2 = 9.81
-
-
-def _vector3(value, where: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: expected 3 numbers") from None
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{where}: expected 3 finite numbers")
-    return arr
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,16 +71,11 @@ class Table:
     probability: float | None = None
 
     def __post_init__(self):
-        n = _vector3(self.normal, "table normal")
-        scale = float(np.max(np.abs(n)))  # divided out first: no underflow of a short normal
-        if not scale > 0:
-            raise InputError("table normal: zero vector")
-        n = n / scale
-        length = float(np.linalg.norm(n))
+        n = direction(array(self.normal, 3, "table normal"), "table normal")
         h = float(self.height)
         if not math.isfinite(h):
             raise InputError(f"table height: not finite: {self.height!r}")
-        object.__setattr__(self, "normal", n / length)
+        object.__setattr__(self, "normal", n)
         object.__setattr__(self, "height", h)
 
     def heights(self, points: np.ndarray) -> np.ndarray:
@@ -119,22 +114,15 @@ class Table:
     def from_dict(cls, data, where: str = "table") -> Table:
         """The inverse of :meth:`to_dict` (``object_pose`` is derived, not read)."""
         if not isinstance(data, dict):
-            raise InputError(f"{where}: expected an object")
+            fail(where, "expected an object")
         for key in ("normal", "height_m", "pose"):
-            if key not in data:
-                raise InputError(f"{where}: missing key {key!r}")
-        h = data["height_m"]
-        if isinstance(h, bool) or not isinstance(h, int | float):
-            raise InputError(f"{where}.height_m: expected a number")
-        p = data.get("probability")
-        if p is not None and (isinstance(p, bool) or not isinstance(p, int | float)):
-            raise InputError(f"{where}.probability: expected a number or null")
+            required(data, key, where)
+        normal = nonzero(array(data["normal"], 3, f"{where}.normal"), f"{where}.normal")
+        h = number(data["height_m"], f"{where}.height_m")
+        p = optional_number(data.get("probability"), f"{where}.probability")
         if not isinstance(data["pose"], str):
-            raise InputError(f"{where}.pose: expected a string")
-        try:
-            return cls(_vector3(data["normal"], f"{where}.normal"), h, data["pose"], p)
-        except InputError as exc:
-            raise InputError(f"{where}: {exc}") from None
+            fail(f"{where}.pose", "expected a string")
+        return cls(normal, h, data["pose"], p)
 
 
 @dataclass(frozen=True)
@@ -161,11 +149,7 @@ class Scene:
     @classmethod
     def from_dict(cls, data, where: str = "scene") -> Scene:
         """The inverse of :meth:`to_dict`."""
-        if not isinstance(data, dict):
-            raise InputError(f"{where}: expected an object")
-        unknown = sorted(set(data) - {"table"})
-        if unknown:
-            raise InputError(f"{where}.{unknown[0]}: unknown key")
+        check_keys(data, {"table"}, where, name_key=True)
         t = data.get("table")
         return cls(None if t is None else Table.from_dict(t, f"{where}.table"))
 
