@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from cagegrasp.checks import is_finite_number
 from cagegrasp.errors import InputError
+from cagegrasp.validate import check_keys
 
 __all__ = ["HandSpec", "check_tau_max"]
 
@@ -61,12 +62,7 @@ class HandSpec:
         if not isinstance(data, dict):
             raise InputError(f"{where}: expected a JSON object")
         data = dict(data)
-        keys = {f.name for f in fields(cls)} | {"preset"}
-        unknown = sorted(set(data) - keys)
-        if unknown:
-            raise InputError(
-                f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(sorted(keys))})"
-            )
+        check_keys(data, {f.name for f in fields(cls)} | {"preset"}, where)
         if "preset" in data:
             preset = data.pop("preset")
             if not isinstance(preset, str):
