@@ -89,23 +89,29 @@ def test_errors_in_place_or_raised():
 
 def test_a_ctrl_c_stops_a_batch():
     """SIGINT during a long batch: KeyboardInterrupt within a fraction of a second, not when
-    the batch would end (the waiting thread looks for signals while the workers run)."""
+    the batch would end (the waiting thread looks for signals while the workers run).  The
+    signal is sent 0.5 s after the compiled batch starts (a timer from the script's start
+    fired, on a loaded machine, while the batch's problems were still being built)."""
     script = textwrap.dedent(
         """
         import os, signal, sys, threading, time, traceback
         from cagegrasp.planner.paper import t_case_3d
-        from cagegrasp.quality import robustness_batch
+        from cagegrasp.quality import _core, robustness_batch
         grasps = [t_case_3d(True).grasp] * 6000  # tens of seconds here
         sent = []
         def interrupt():
             sent.append(time.monotonic())
             os.kill(os.getpid(), signal.SIGINT)
-        threading.Timer(1.0, interrupt).start()
+        compiled = _core.measure_batch
+        def measure_batch(*args):
+            threading.Timer(0.5, interrupt).start()
+            return compiled(*args)
+        _core.measure_batch = measure_batch
         try:
             robustness_batch(grasps, threads=2)
         except KeyboardInterrupt as exc:
-            where = traceback.extract_tb(exc.__traceback__)[-1].line
-            print(f"{time.monotonic() - sent[0]:.2f}", where.split("(")[0].replace(" ", ""))
+            where = traceback.extract_tb(exc.__traceback__)[-1].name  # the innermost frame
+            print(f"{time.monotonic() - sent[0]:.2f}", where)
             sys.exit(0)
         print("finished")
         """
@@ -115,7 +121,7 @@ def test_a_ctrl_c_stops_a_batch():
     )
     assert proc.returncode == 0, proc.stderr
     seconds, where = proc.stdout.split()
-    assert where == "outs=_core.measure_batch"  # raised by the compiled batch itself
+    assert where == "measure_batch"  # raised by the compiled batch itself, in its call
     assert float(seconds) < 3.0  # 50 ms polls: far below the batch's own time
 
 
