@@ -16,7 +16,9 @@ import json
 import os
 import stat
 from collections.abc import Callable
+from typing import NoReturn
 
+from cagegrasp import validate
 from cagegrasp.checks import is_finite_number, is_integer, short_repr
 from cagegrasp.errors import InputError
 from cagegrasp.fileio import check_input_file, json_text, parse_json_text, write_text
@@ -100,13 +102,14 @@ def check_result(data, where: str, key: str | None = None) -> dict:
         ``"<where>: <field>: <what is wrong>"``.
     """
 
-    def fail(path: str, problem: str):
-        raise InputError(f"{where}: {path}: {problem}" if path else f"{where}: {problem}")
+    def place(path: str) -> str:
+        return f"{where}: {path}" if path else where
+
+    def fail(path: str, problem: str) -> NoReturn:
+        validate.fail(place(path), problem)
 
     def get(obj: dict, name: str, parent: str):
-        if name not in obj:
-            fail(parent, f"missing key {name!r}")
-        return obj[name]
+        return validate.required(obj, name, place(parent))
 
     def join(parent: str, name: str) -> str:
         return f"{parent}.{name}" if parent else name
