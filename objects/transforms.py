@@ -10,8 +10,11 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from cagegrasp.quality.grasp import default_tangent
+from cagegrasp.validate import fail, matrix, required, vector
 
 __all__ = [
+    "check_pose",
+    "check_rigid",
     "matrix_from_quaternion",
     "pose_matrix",
     "quaternion_from_matrix",
@@ -104,3 +107,45 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 _Z = np.array([0.0, 0.0, 1.0])
+
+
+def check_rigid(value, where: str) -> np.ndarray:
+    """A 4x4 rigid transform read from JSON (``where`` names it in the one-line error): finite,
+    a rotation (orthonormal, determinant 1, to 1e-6) and a last row of (0, 0, 0, 1).
+
+    Raises
+    ------
+    InputError
+    """
+    m = matrix(value, 4, where)
+    rot = m[:3, :3]
+    if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+        fail(where, "not a rigid transform (its 3x3 block is no rotation)")
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12):
+        fail(where, "not a rigid transform (its last row must be 0, 0, 0, 1)")
+    return m
+
+
+def check_pose(value, where: str) -> None:
+    """A pose as the grasps document writes it: a rigid ``matrix``, its translation as
+    ``position``, its rotation as the unit ``quaternion_xyzw`` (each, where present, agreeing
+    with the matrix: a robot reads one of them).
+
+    Raises
+    ------
+    InputError
+        One line naming the field (``where``).
+    """
+    if not isinstance(value, dict):
+        fail(where, "expected an object (position, quaternion_xyzw, matrix)")
+    m = check_rigid(required(value, "matrix", where), f"{where}.matrix")
+    if "position" in value:
+        p = vector(value["position"], 3, f"{where}.position")
+        if not np.allclose(p, m[:3, 3], rtol=1e-9, atol=1e-12):
+            fail(f"{where}.position", "disagrees with the matrix's translation")
+    if "quaternion_xyzw" in value:
+        q = vector(value["quaternion_xyzw"], 4, f"{where}.quaternion_xyzw")
+        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
+            fail(f"{where}.quaternion_xyzw", "not a unit quaternion")
+        if not np.allclose(matrix_from_quaternion(q), m[:3, :3], atol=1e-6):
+            fail(f"{where}.quaternion_xyzw", "disagrees with the matrix's rotation")

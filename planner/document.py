@@ -29,12 +29,11 @@ from cagegrasp.fileio import read_json_object, write_json
 from cagegrasp.objects.hands import hand_from_dict
 from cagegrasp.objects.meshes import Intake, ObjectModel
 from cagegrasp.objects.transforms import (
-    matrix_from_quaternion,
     pose_matrix,
     quaternion_from_matrix,
 )
 from cagegrasp.objects.units import UnitReading
-from cagegrasp.planner.hands import hand_kind
+from cagegrasp.planner.hands import DocumentContacts, hand_kind
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene
 from cagegrasp.quality import Grasp
@@ -43,7 +42,6 @@ from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
 # the validators of cagegrasp.validate, by the names this module's readers use
 from cagegrasp.validate import fail as _fail
 from cagegrasp.validate import integer as _integer
-from cagegrasp.validate import matrix as _matrix
 from cagegrasp.validate import number as _number
 from cagegrasp.validate import optional_number as _optional_number
 from cagegrasp.validate import required as _field
@@ -242,37 +240,6 @@ def load_document(path: str) -> GraspsDocument:
         ``grasps[2].contacts[0].normal``).
     """
     return GraspsDocument(read_json_object(path, "grasps document"), where=path)
-
-
-def _rigid(value, where: str) -> np.ndarray:
-    """A 4x4 rigid transform: finite, a rotation (orthonormal, determinant 1, to 1e-6) and a
-    last row of (0, 0, 0, 1)."""
-    m = _matrix(value, 4, where)
-    rot = m[:3, :3]
-    if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
-        _fail(where, "not a rigid transform (its 3x3 block is no rotation)")
-    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12):
-        _fail(where, "not a rigid transform (its last row must be 0, 0, 0, 1)")
-    return m
-
-
-def _pose(value, where: str) -> None:
-    """A pose as :func:`_pose_out` writes it: a rigid ``matrix``, its translation as
-    ``position``, its rotation as the unit ``quaternion_xyzw`` (each, where present, agreeing
-    with the matrix: a robot reads one of them)."""
-    if not isinstance(value, dict):
-        _fail(where, "expected an object (position, quaternion_xyzw, matrix)")
-    m = _rigid(_field(value, "matrix", where), f"{where}.matrix")
-    if "position" in value:
-        p = _vector(value["position"], 3, f"{where}.position")
-        if not np.allclose(p, m[:3, 3], rtol=1e-9, atol=1e-12):
-            _fail(f"{where}.position", "disagrees with the matrix's translation")
-    if "quaternion_xyzw" in value:
-        q = _vector(value["quaternion_xyzw"], 4, f"{where}.quaternion_xyzw")
-        if abs(float(np.linalg.norm(q)) - 1.0) > 1e-6:
-            _fail(f"{where}.quaternion_xyzw", "not a unit quaternion")
-        if not np.allclose(matrix_from_quaternion(q), m[:3, :3], atol=1e-6):
-            _fail(f"{where}.quaternion_xyzw", "disagrees with the matrix's rotation")
 
 
 #: The grasp status values and whether each holds.
@@ -492,91 +459,11 @@ class GraspsDocument:
         single = all(
             len(x) == 1 and np.array_equal(x[0], t) for x, t in zip(points, tips_arr, strict=True)
         )
-        pose = width = None
-        if getattr(self.hand, "kind", None) == "urdf":
-            cand = self._hand_candidate(g, where, tips_arr, normals, joints, points, point_normals)
-            return _parsed(DocumentGrasp(rank, g, cand, where))
-        if "pose_com_m" in g:
-            pose = _rigid(g["pose_com_m"], f"{where}.pose_com_m")
-            _pose(_field(g, "pose", where), f"{where}.pose")
-            pre = _field(g, "pregrasp", where)
-            _pose(pre, f"{where}.pregrasp")
-            back = _number(_field(pre, "distance_m", f"{where}.pregrasp"), f"{where}.pregrasp")
-            if not 0.0 <= back <= 1.0:
-                _fail(f"{where}.pregrasp.distance_m", f"expected 0-1 m, got {back:g}")
-            for key in ("approach", "closing_axis"):
-                if key in g:
-                    _unit(g[key], 3, f"{where}.{key}")
-            width = _number(_field(g, "width_m", where), f"{where}.width_m")
-            stroke = getattr(self.hand, "stroke", None)
-            if not (0.0 <= width and (stroke is None or width <= stroke * (1 + 1e-6))):
-                _fail(
-                    f"{where}.width_m", f"{width:g} m is not an opening of the hand (0-{stroke} m)"
-                )
-        contacts = (
-            tips_arr,
-            np.array(normals),
-            np.array(joints),
-            None if single else points,
-            None if single else point_normals,
+        contacts = DocumentContacts(
+            tips_arr, np.array(normals), np.array(joints), points, point_normals, single
         )
-        if pose is None:
-            cand = Candidate(*contacts)
-        else:
-            from cagegrasp.planner.hands.gripper_closing import GripperCandidate
-
-            cand = GripperCandidate(*contacts, pose=pose, width=width)
+        cand = hand_kind(self.hand).read_candidate(g, where, contacts)
         return _parsed(DocumentGrasp(rank, g, cand, where))
-
-    def _hand_candidate(self, g, where, tips, normals, joints, points, point_normals):
-        """A URDF hand's grasp: the candidate with its palm pose and joint configuration."""
-        from cagegrasp.objects.urdf_kinematics import kinematic_hand
-        from cagegrasp.planner.hands.urdf_closing import HandCandidate
-
-        kin = kinematic_hand(self.hand)
-        pose = _matrix(_field(g, "pose_com_m", where), 4, f"{where}.pose_com_m")
-        names = _field(g, "joint_names", where)
-        if names != list(kin.joint_names):
-            _fail(f"{where}.joint_names", f"expected the hand's joints {list(kin.joint_names)}")
-        n = len(names)
-        q = _vector(_field(g, "joint_values", where), n, f"{where}.joint_values")
-        pre = _field(g, "pregrasp", where)
-        if not isinstance(pre, dict):
-            _fail(f"{where}.pregrasp", "expected an object")
-        q0 = _vector(_field(pre, "joint_values", f"{where}.pregrasp"), n, f"{where}.pregrasp")
-        if np.any(q < kin.lower - 1e-9) or np.any(q > kin.upper + 1e-9):
-            _fail(f"{where}.joint_values", "outside the URDF's joint limits")
-        ids = []
-        for j, f in enumerate(g["fingers"]):
-            name = _field(f, "name", f"{where}.fingers[{j}]")
-            chains = [c.name for c in self.hand.chains]
-            if name == "palm":
-                ids.append(-1)
-                continue
-            if name not in chains:
-                _fail(f"{where}.fingers[{j}].name", f"no finger {name!r} in the hand")
-            ids.append(chains.index(name))
-        links = []
-        per: dict[int, list] = {}
-        for c in g["contacts"]:
-            per.setdefault(c["finger"], []).append(c.get("link"))
-        links = tuple(tuple(per.get(k, ())) for k in range(len(ids)))
-        a = pose[:3, :3] @ np.asarray(self.hand.approach, dtype=float)
-        pre_pose = pose.copy()
-        pre_pose[:3, 3] -= self.hand.pregrasp * a
-        return HandCandidate(
-            tips,
-            np.array(normals),
-            np.array(joints),
-            points,
-            point_normals,
-            pose,
-            configuration=q,
-            preshape=q0,
-            pregrasp_pose=pre_pose,
-            finger_ids=tuple(ids),
-            contact_links=links,
-        )
 
     # -- access -------------------------------------------------------------------------------
     @property

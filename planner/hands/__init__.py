@@ -2,7 +2,7 @@
 the parallel gripper, URDF hands), and the table that picks the implementation of a hand
 model (:func:`hand_kind`)."""
 
-from cagegrasp.planner.hands.base import HandKind, StreamOptions
+from cagegrasp.planner.hands.base import DocumentContacts, HandKind, StreamOptions
 from cagegrasp.planner.hands.checker import CollisionChecker
 from cagegrasp.planner.hands.fingertips import Fingertips
 from cagegrasp.planner.hands.gripper import ParallelGripper
@@ -12,6 +12,7 @@ from cagegrasp.planner.hands.urdf import UrdfHand
 __all__ = [
     "HAND_KINDS",
     "CollisionChecker",
+    "DocumentContacts",
     "Fingertips",
     "HandKind",
     "ParallelGripper",

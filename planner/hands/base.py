@@ -26,7 +26,7 @@ from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Table
 from cagegrasp.quality import Contact, Finger
 
-__all__ = ["MIDPOINTS_FINGERTIPS_ONLY", "HandKind", "StreamOptions"]
+__all__ = ["MIDPOINTS_FINGERTIPS_ONLY", "DocumentContacts", "HandKind", "StreamOptions"]
 
 #: The error of ``--midpoints`` with a hand that is not free fingertips.
 MIDPOINTS_FINGERTIPS_ONLY = "--midpoints applies to free fingertips (--hand three|four)"
@@ -60,6 +60,37 @@ class StreamOptions:
     deadline: float | None = None
     normals: str = "facet"
     safety_margin: float = 0.0
+
+
+_Pads = tuple[np.ndarray, ...] | None
+
+
+@dataclass(frozen=True)
+class DocumentContacts:
+    """A grasp entry's contacts as a grasps document gives them, checked (COM frame, m).
+
+    Attributes
+    ----------
+    tips, normals, joints : ndarray, shape (N, d)
+        Per finger its first contact, the inward normal there and its joint axis.
+    points, point_normals : tuple of ndarray (K_i, d)
+        Per finger every contact and its inward normal.
+    single : bool
+        Whether every finger has one contact, at its tip.
+    """
+
+    tips: np.ndarray
+    normals: np.ndarray
+    joints: np.ndarray
+    points: tuple[np.ndarray, ...]
+    point_normals: tuple[np.ndarray, ...]
+    single: bool
+
+    def fields(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Pads, _Pads]:
+        """The :class:`~cagegrasp.planner.sampler.Candidate` fields of these contacts."""
+        if self.single:
+            return self.tips, self.normals, self.joints, None, None
+        return self.tips, self.normals, self.joints, self.points, self.point_normals
 
 
 class HandKind:
@@ -167,6 +198,12 @@ class HandKind:
         ``to_file(rot, t_com)`` gives a pose's ``position``/``quaternion_xyzw``/``matrix``
         in the object file's frame and units."""
         return {}
+
+    def read_candidate(self, g: dict, where: str, contacts: DocumentContacts) -> Candidate:
+        """The placement of a grasp entry read back (its contacts checked by the document;
+        the kind's executable fields checked here, one-line :class:`InputError` naming
+        ``where``)."""
+        return Candidate(*contacts.fields())
 
     def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
         """The per-kind fields of finger ``k`` of a grasp entry (its force limits, names)."""

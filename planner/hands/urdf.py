@@ -17,7 +17,12 @@ from collections.abc import Iterator
 import numpy as np
 
 from cagegrasp.planner.collision import FclScene
-from cagegrasp.planner.hands.base import HandKind, StreamOptions, _finite_or_none
+from cagegrasp.planner.hands.base import (
+    DocumentContacts,
+    HandKind,
+    StreamOptions,
+    _finite_or_none,
+)
 from cagegrasp.planner.hands.urdf_closing import (
     HAND_REJECT_REASONS,
     HandCandidate,
@@ -26,6 +31,7 @@ from cagegrasp.planner.hands.urdf_closing import (
 )
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.quality import Contact, Finger
+from cagegrasp.validate import fail, matrix, required, vector
 
 __all__ = ["UrdfHand"]
 
@@ -158,6 +164,53 @@ class UrdfHand(HandKind):
                 "joint_values": hc.preshape.tolist(),
             },
         }
+
+    def read_candidate(self, g: dict, where: str, contacts: DocumentContacts) -> Candidate:
+        """The palm pose, the joint configuration (the hand's joints, within the URDF's
+        limits) and pre-shape, and each touching finger by its name."""
+        kin = self.kin
+        pose = matrix(required(g, "pose_com_m", where), 4, f"{where}.pose_com_m")
+        names = required(g, "joint_names", where)
+        if names != list(kin.joint_names):
+            fail(f"{where}.joint_names", f"expected the hand's joints {list(kin.joint_names)}")
+        n = len(names)
+        q = vector(required(g, "joint_values", where), n, f"{where}.joint_values")
+        pre = required(g, "pregrasp", where)
+        if not isinstance(pre, dict):
+            fail(f"{where}.pregrasp", "expected an object")
+        q0 = vector(required(pre, "joint_values", f"{where}.pregrasp"), n, f"{where}.pregrasp")
+        if np.any(q < kin.lower - 1e-9) or np.any(q > kin.upper + 1e-9):
+            fail(f"{where}.joint_values", "outside the URDF's joint limits")
+        ids = []
+        for j, f in enumerate(g["fingers"]):
+            name = required(f, "name", f"{where}.fingers[{j}]")
+            chains = [c.name for c in self.hand.chains]
+            if name == "palm":
+                ids.append(-1)
+                continue
+            if name not in chains:
+                fail(f"{where}.fingers[{j}].name", f"no finger {name!r} in the hand")
+            ids.append(chains.index(name))
+        per: dict[int, list] = {}
+        for c in g["contacts"]:
+            per.setdefault(c["finger"], []).append(c.get("link"))
+        links = tuple(tuple(per.get(k, ())) for k in range(len(ids)))
+        a = pose[:3, :3] @ np.asarray(self.hand.approach, dtype=float)
+        pre_pose = pose.copy()
+        pre_pose[:3, 3] -= self.hand.pregrasp * a
+        return HandCandidate(
+            contacts.tips,
+            contacts.normals,
+            contacts.joints,
+            contacts.points,
+            contacts.point_normals,
+            pose,
+            configuration=q,
+            preshape=q0,
+            pregrasp_pose=pre_pose,
+            finger_ids=tuple(ids),
+            contact_links=links,
+        )
 
     def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
         """The finger's name (``"palm"``), its joints and a force limit per joint."""
