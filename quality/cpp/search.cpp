@@ -4,10 +4,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <limits>
-#include <numeric>
-#include <queue>
 
 namespace cagegrasp {
 
@@ -86,8 +85,11 @@ const int kSumSigns[kNumSums][2] = {{1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
 const double kLower[4] = {0.0, -kInf, 0.0, -kInf};
 const double kUpper[4] = {0.0, 0.0, kInf, kInf};
 
-std::string bytes_of(const std::vector<int>& v) {
-  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(int));
+// the index of nt slip signs (each -1, 0, 1) among the 3^nt sign vectors
+int state_code(const int* signs, int nt) {
+  int code = 0;
+  for (int m = 0; m < nt; ++m) code = 3 * code + (signs[m] + 1);
+  return code;
 }
 
 double now_seconds() {
@@ -96,12 +98,6 @@ double now_seconds() {
 }
 
 }  // namespace
-
-std::string ModeSearch::Node::key() const {
-  std::string k(b0.begin(), b0.end());
-  k.append(masks.begin(), masks.end());
-  return k;
-}
 
 ModeSearch::ModeSearch(int num_contacts, int dimension, int kin_rows, int kin_cols,
                        const double* kin_full, const double* kin_col_lo,
@@ -117,13 +113,18 @@ ModeSearch::ModeSearch(int num_contacts, int dimension, int kin_rows, int kin_co
       kin_full_(kin_full, kin_full + static_cast<std::size_t>(kin_rows) * kin_cols),
       kin_lo_(kin_col_lo, kin_col_lo + kin_cols),
       kin_hi_(kin_col_hi, kin_col_hi + kin_cols),
-      kin_tol_(kin_tol) {
+      kin_tol_(kin_tol),
+      nodes_(num_contacts * dimension),
+      forbid_words_((2 * num_contacts * (dimension - 1) + 63) / 64),
+      modes_(num_contacts),
+      realise_keys_(static_cast<int>(sizeof(int)) + num_contacts * dimension) {
   // the states of one contact (quality/modes.py contact_states): b = 0, then the sign
   // vectors of product((1, -1, 0), repeat = nt) without the zero one
   state_signs_.push_back({});
   state_codes_.push_back(std::vector<std::int8_t>(nt_, kCodeZero));
   const int vals[3] = {1, -1, 0};
   const int total = nt_ == 1 ? 3 : 9;
+  state_of_signs_.assign(total, -1);
   for (int idx = 0; idx < total; ++idx) {
     std::vector<int> signs(nt_);
     int rest = idx;
@@ -135,11 +136,59 @@ ModeSearch::ModeSearch(int num_contacts, int dimension, int kin_rows, int kin_co
     std::vector<std::int8_t> codes(nt_);
     for (int m = 0; m < nt_; ++m)
       codes[m] = signs[m] > 0 ? kCodePlus : signs[m] < 0 ? kCodeMinus : kCodeFree;
-    state_index_[bytes_of(signs)] = static_cast<int>(state_signs_.size());
+    state_of_signs_[state_code(signs.data(), nt_)] = static_cast<int>(state_signs_.size());
     state_signs_.push_back(signs);
     state_codes_.push_back(codes);
   }
   num_states_ = static_cast<int>(state_signs_.size());
+  // the piece cache by the bits of nt sign sets (3 bits each)
+  pieces_cache_.resize(std::size_t{1} << (3 * nt_));
+  pieces_known_.assign(pieces_cache_.size(), 0);
+  // the scratch buffers at their sizes (they only ever get as large as this)
+  const std::size_t per = static_cast<std::size_t>(m_) * nt_;
+  cons_.b0_ok.resize(m_);
+  cons_.cons.resize(per);
+  key_.resize(node_width());
+  child_.resize(node_width());
+  kept_.resize(node_width());
+  parent_.resize(node_width());
+  realise_key_.resize(realise_keys_.width());
+  size_.resize(m_);
+  order_.resize(m_);
+  rows_.resize(static_cast<std::size_t>(m_) * width_);
+  relaxed_.resize(rows_.size());
+  probe_rows_.resize(rows_.size());
+  signs_.resize(nt_);
+  found_.resize(m_);
+  rn_cons_.resize(per);
+  pieces_per_.resize(m_);
+  leaf_codes_.resize(per);
+}
+
+int ModeSearch::state_of(const int* signs) const { return state_of_signs_[state_code(signs, nt_)]; }
+
+int ModeSearch::intern_node(const std::uint8_t* key) {
+  bool added = false;
+  const int id = nodes_.intern(key, &added);
+  if (added) {  // its force codes (and unknown feasibility, no forbidden mask yet)
+    const std::size_t per = static_cast<std::size_t>(m_) * nt_;
+    node_codes_.resize(node_codes_.size() + per);
+    std::int8_t* codes = node_codes_.data() + static_cast<std::size_t>(id) * per;
+    for (int l = 0; l < m_; ++l)
+      contact_codes(key[l], key + m_ + static_cast<std::size_t>(l) * nt_, codes + l * nt_);
+    node_ok_.push_back(-1);
+    node_forbid_known_.push_back(0);
+  }
+  return id;
+}
+
+int ModeSearch::full_root() {
+  if (full_root_ < 0) {
+    std::fill(key_.begin(), key_.begin() + m_, 1);
+    std::fill(key_.begin() + m_, key_.end(), S_ALL);
+    full_root_ = intern_node(key_.data());
+  }
+  return full_root_;
 }
 
 // -- the kinematic model ---------------------------------------------------------------------
@@ -159,19 +208,20 @@ void ModeSearch::set_fallback(LPFallback fallback) {
   if (kin_) kin_->set_fallback(fallback_);
 }
 
-bool ModeSearch::witness(const std::vector<std::int8_t>& rows, std::vector<double>& x) {
+bool ModeSearch::witness(const std::int8_t* rows, std::vector<double>& x) {
   KinematicLP& kin = kinematic();
-  std::vector<std::int8_t> full(kin.num_rows());
-  kin.expand(rows.data(), width_, full.data());
+  full_codes_.resize(kin.num_rows());
+  kin.expand(rows, width_, full_codes_.data());
   x.assign(kin.num_cols(), 0.0);
-  const auto status = kin.witness(full.data(), x.data());
+  const auto status = kin.witness(full_codes_.data(), x.data());
   if (status == KinematicLP::Status::NotSolved) throw NeedsFallback();
   return status == KinematicLP::Status::Feasible;
 }
 
-bool ModeSearch::mode_feasible(const std::vector<int>& states) {
+bool ModeSearch::mode_feasible(const int* states) {
   // eq. 9 for one mode: b = 0 free; b = 1: n . u = 0 and s (t . u) >= 1 (= 0 where s = 0)
-  std::vector<std::int8_t> rows(static_cast<std::size_t>(m_) * width_, kRowFree);
+  std::vector<std::int8_t>& rows = probe_rows_;
+  std::fill(rows.begin(), rows.end(), kRowFree);
   for (int l = 0; l < m_; ++l) {
     const auto& signs = state_signs_[states[l]];
     if (signs.empty()) continue;
@@ -180,58 +230,44 @@ bool ModeSearch::mode_feasible(const std::vector<int>& states) {
       rows[static_cast<std::size_t>(l) * width_ + 1 + m] =
           signs[m] > 0 ? kRowGe1 : signs[m] < 0 ? kRowLe1 : kRowZero;
   }
-  std::vector<double> x;
-  return witness(rows, x);
+  return witness(rows.data(), probe_x_);
 }
 
 void ModeSearch::velocities(const std::vector<double>& x, std::vector<double>& out) {
   KinematicLP& kin = kinematic();
-  std::vector<double> all(kin.num_rows());
-  kin.row_values(x.data(), all.data());
-  out.assign(all.begin(), all.begin() + static_cast<std::size_t>(m_) * d_);
+  vel_all_.resize(kin.num_rows());
+  kin.row_values(x.data(), vel_all_.data());
+  out.assign(vel_all_.begin(), vel_all_.begin() + static_cast<std::size_t>(m_) * d_);
 }
 
 // -- domains ---------------------------------------------------------------------------------
 
-std::vector<std::int8_t> ModeSearch::contact_codes(bool b0, const std::uint8_t* masks) const {
-  std::vector<std::int8_t> out(nt_);
+void ModeSearch::contact_codes(bool b0, const std::uint8_t* masks, std::int8_t* out) const {
   const bool sl = slides(masks, nt_);
   for (int m = 0; m < nt_; ++m) {
     int codes = sl ? mask_code_set(masks[m]) : 0;
     if (b0) codes |= C_ZERO;
     out[m] = join(codes);
   }
-  return out;
 }
 
-const std::vector<std::int8_t>& ModeSearch::node_codes(const Node& node, const std::string& key) {
-  auto it = node_codes_.find(key);
-  if (it != node_codes_.end()) return it->second;
-  std::vector<std::int8_t> out;
-  out.reserve(static_cast<std::size_t>(m_) * nt_);
-  for (int l = 0; l < m_; ++l) {
-    auto c = contact_codes(node.b0[l], &node.masks[static_cast<std::size_t>(l) * nt_]);
-    out.insert(out.end(), c.begin(), c.end());
-  }
-  return node_codes_.emplace(key, std::move(out)).first->second;
-}
-
-bool ModeSearch::node_feasible(const Node& node, const std::string& key) {
-  auto it = node_ok_.find(key);
-  if (it != node_ok_.end()) return it->second;
+bool ModeSearch::node_feasible(int node) {
+  if (node_ok_[node] >= 0) return node_ok_[node] != 0;
   // the node's necessary kinematic condition: normal velocity zero where the contact must
   // slide, the slip signs common to all its states
-  std::vector<std::int8_t> rows(static_cast<std::size_t>(m_) * width_, kRowFree);
+  const std::uint8_t* b0 = node_b0(node);
+  const std::uint8_t* masks = node_masks(node);
+  std::vector<std::int8_t>& rows = probe_rows_;
+  std::fill(rows.begin(), rows.end(), kRowFree);
   for (int l = 0; l < m_; ++l) {
-    if (node.b0[l]) continue;
+    if (b0[l]) continue;
     rows[static_cast<std::size_t>(l) * width_] = kRowZero;
     for (int m = 0; m < nt_; ++m)
       rows[static_cast<std::size_t>(l) * width_ + 1 + m] =
-          mask_row(node.masks[static_cast<std::size_t>(l) * nt_ + m]);
+          mask_row(masks[static_cast<std::size_t>(l) * nt_ + m]);
   }
-  std::vector<double> x;
-  const bool ok = witness(rows, x);
-  node_ok_.emplace(key, ok);
+  const bool ok = witness(rows.data(), probe_x_);
+  node_ok_[node] = ok ? 1 : 0;
   return ok;
 }
 
@@ -244,44 +280,51 @@ double ModeSearch::with_margin(double bound) const {
   return bound != kInf ? bound + settings.cut_margin * std::max(1.0, std::fabs(bound)) : bound;
 }
 
-double ModeSearch::cut_bound(ForceLP& force, WrenchCuts* cuts, const Node& node,
-                             const std::string& key) {
+namespace {
+
+// the forbidden mask of force codes into the slot `id` of a per-id store of masks (words
+// each), computed the first time it is asked for
+const WrenchCuts::Word* forbidden_of(int id, const std::int8_t* codes, int n, int words,
+                                     std::vector<WrenchCuts::Word>& store,
+                                     std::vector<std::uint8_t>& known) {
+  if (known.size() <= static_cast<std::size_t>(id)) known.resize(id + 1, 0);
+  const std::size_t at = static_cast<std::size_t>(id) * words;
+  if (!known[id]) {
+    if (store.size() < at + words) store.resize(at + words, 0);
+    const auto mask = WrenchCuts::forbidden(codes, n);
+    std::copy(mask.begin(), mask.end(), store.begin() + at);
+    known[id] = 1;
+  }
+  return store.data() + at;
+}
+
+}  // namespace
+
+double ModeSearch::cut_bound(ForceLP& force, WrenchCuts* cuts, int node) {
   if (!cuts || !settings.use_cuts) return kInf;
   cuts->keeping = true;
-  auto it = node_forbid_.find(key);
-  if (it == node_forbid_.end()) {
-    const auto& c = node_codes(node, key);
-    it = node_forbid_.emplace(key, WrenchCuts::forbidden(c.data(), static_cast<int>(c.size())))
-             .first;
-  }
-  return with_margin(cuts->bound(force.direction_column().data(), it->second.data(),
-                                 static_cast<int>(it->second.size())));
+  const int n = m_ * nt_;
+  const WrenchCuts::Word* mask = forbidden_of(node, node_codes(node), n, forbid_words_,
+                                              node_forbid_, node_forbid_known_);
+  return with_margin(cuts->bound(force.direction_column().data(), mask, forbid_words_));
 }
 
 double ModeSearch::mode_cut_bound(ForceLP& force, WrenchCuts* cuts, const int* states) {
   if (!cuts || !settings.use_cuts) return kInf;
-  std::vector<int> st(states, states + m_);
-  const std::string key = bytes_of(st);
-  auto it = mode_forbid_.find(key);
-  if (it == mode_forbid_.end()) {
-    std::vector<std::int8_t> c(static_cast<std::size_t>(m_) * nt_);
-    codes(states, c.data());
-    it = mode_forbid_.emplace(key, WrenchCuts::forbidden(c.data(), static_cast<int>(c.size())))
-             .first;
-  }
-  return with_margin(cuts->bound(force.direction_column().data(), it->second.data(),
-                                 static_cast<int>(it->second.size())));
+  const int mode = intern_mode(states);
+  const int n = m_ * nt_;
+  codes(states, leaf_codes_.data());
+  const WrenchCuts::Word* mask = forbidden_of(mode, leaf_codes_.data(), n, forbid_words_,
+                                              mode_forbid_, mode_forbid_known_);
+  return with_margin(cuts->bound(force.direction_column().data(), mask, forbid_words_));
 }
 
 // -- realisation -----------------------------------------------------------------------------
 
-ModeSearch::Consistent ModeSearch::consistent(const std::vector<double>& g, int copies,
-                                              double eps) const {
+void ModeSearch::consistent(const std::vector<double>& g, int copies, double eps,
+                            Consistent& out) const {
   // per contact: whether b = 0 holds the forces g (copies x M x nt), and per tangent the
-  // slip signs whose friction constraint holds them
-  Consistent out;
-  out.b0_ok.assign(m_, 0);
-  out.cons.assign(static_cast<std::size_t>(m_) * nt_, 0);
+  // slip signs whose friction constraint holds them (out: sized M and M x nt)
   const std::size_t per_copy = static_cast<std::size_t>(m_) * nt_;
   for (int l = 0; l < m_; ++l) {
     bool all_free = true;
@@ -306,17 +349,19 @@ ModeSearch::Consistent ModeSearch::consistent(const std::vector<double>& g, int 
     }
     out.b0_ok[l] = all_free;
   }
-  return out;
 }
 
-const std::vector<ModeSearch::Piece>& ModeSearch::pieces(const std::vector<std::uint8_t>& masks) {
-  const std::string key(masks.begin(), masks.end());
-  auto it = pieces_cache_.find(key);
-  if (it != pieces_cache_.end()) return it->second;
-  return pieces_cache_.emplace(key, pieces_of(masks)).first->second;
+const std::vector<ModeSearch::Piece>& ModeSearch::pieces(const std::uint8_t* cons) {
+  std::size_t key = 0;  // the sign sets' bits, 3 per tangent
+  for (int m = 0; m < nt_; ++m) key |= static_cast<std::size_t>(cons[m]) << (3 * m);
+  if (!pieces_known_[key]) {
+    pieces_cache_[key] = pieces_of(cons);
+    pieces_known_[key] = 1;
+  }
+  return pieces_cache_[key];
 }
 
-std::vector<ModeSearch::Piece> ModeSearch::pieces_of(const std::vector<std::uint8_t>& masks) const {
+std::vector<ModeSearch::Piece> ModeSearch::pieces_of(const std::uint8_t* masks) const {
   // convex pieces of a product of sign sets minus the origin, each as width row codes
   std::vector<Piece> out;
   if (width_ > d_) {  // 3D: closed quadrants, one piece each
@@ -372,102 +417,111 @@ std::vector<ModeSearch::Piece> ModeSearch::pieces_of(const std::vector<std::uint
 }
 
 void ModeSearch::prefer(const int* states) {
-  std::vector<int> st(states, states + m_);
-  preferred_.erase(std::remove_if(preferred_.begin(), preferred_.end(),
-                                  [&](const auto& p) { return p.first == st; }),
-                   preferred_.end());
-  preferred_.insert(preferred_.begin(), {st, {}});
+  const int mode = intern_mode(states);
+  preferred_.erase(std::remove(preferred_.begin(), preferred_.end(), mode), preferred_.end());
+  preferred_.insert(preferred_.begin(), mode);
   if (static_cast<int>(preferred_.size()) > settings.preferred) preferred_.resize(settings.preferred);
 }
 
-std::optional<std::vector<int>> ModeSearch::preferred_in(const Node& node,
-                                                         const Consistent& c) const {
+int ModeSearch::preferred_in(int node, const Consistent& c) const {
   // a preferred mode in the node whose friction holds the forces of the pattern
   static const std::uint8_t sign_bit[3] = {S_NEG, S_ZERO, S_POS};  // by sign + 1
-  for (const auto& p : preferred_) {
-    const auto& states = p.first;
+  const std::uint8_t* b0 = node_b0(node);
+  const std::uint8_t* masks = node_masks(node);
+  for (const int mode : preferred_) {
+    const int* states = modes_.key(mode);
     bool ok = true;
     for (int l = 0; l < m_ && ok; ++l) {
       const auto& signs = state_signs_[states[l]];
       if (signs.empty()) {
-        ok = node.b0[l] && c.b0_ok[l];
+        ok = b0[l] && c.b0_ok[l];
         continue;
       }
       for (int m = 0; m < nt_ && ok; ++m) {
         const std::size_t i = static_cast<std::size_t>(l) * nt_ + m;
-        ok = (sign_bit[signs[m] + 1] & node.masks[i] & c.cons[i]) != 0;
+        ok = (sign_bit[signs[m] + 1] & masks[i] & c.cons[i]) != 0;
       }
     }
-    if (ok) return states;
+    if (ok) return mode;
   }
-  return std::nullopt;
+  return -1;
 }
 
-std::optional<std::vector<int>> ModeSearch::realise(const Node& node, const std::string& key,
-                                                    const Consistent& c) {
-  std::string k = key;
-  k.append(c.b0_ok.begin(), c.b0_ok.end());
-  k.append(c.cons.begin(), c.cons.end());
-  auto it = realise_cache_.find(k);
-  if (it != realise_cache_.end()) return it->second;
-  auto hit = preferred_in(node, c);
-  if (!hit) hit = realise_new(node, c);
-  realise_cache_.emplace(std::move(k), hit);
+int ModeSearch::realise(int node, const Consistent& c) {
+  // cached by (node, c): the first answer stays, as the preferred modes change
+  std::uint8_t* k = realise_key_.data();
+  std::memcpy(k, &node, sizeof node);
+  std::copy(c.b0_ok.begin(), c.b0_ok.end(), k + sizeof node);
+  std::copy(c.cons.begin(), c.cons.end(), k + sizeof node + m_);
+  const int known = realise_keys_.find(k);
+  if (known >= 0) return realise_mode_[known];
+  int hit = preferred_in(node, c);
+  if (hit < 0) hit = realise_new(node, c);
+  realise_keys_.intern(realise_key_.data());  // (realise_new does not use realise_key_)
+  realise_mode_.push_back(hit);
   return hit;
 }
 
-std::optional<std::vector<int>> ModeSearch::realise_new(const Node& node, const Consistent& c) {
-  std::vector<const std::vector<Piece>*> pieces_per(m_, nullptr);
-  std::vector<std::pair<int, std::vector<std::uint8_t>>> cons_per;
+int ModeSearch::realise_new(int node, const Consistent& c) {
+  // the contacts that must slide (b = 0 does not hold the forces, or is not in the node),
+  // each with its sign sets in the node that hold the forces, and their convex pieces
+  const std::uint8_t* b0 = node_b0(node);
+  const std::uint8_t* masks = node_masks(node);
+  std::vector<int>& sliding = sliding_;
+  sliding.clear();
   for (int l = 0; l < m_; ++l) {
-    if (node.b0[l] && c.b0_ok[l]) continue;  // b = 0 holds the forces and costs nothing
-    std::vector<std::uint8_t> cons(nt_);
+    pieces_per_[l] = nullptr;
+    if (b0[l] && c.b0_ok[l]) continue;  // b = 0 holds the forces and costs nothing
+    std::uint8_t* cons = &rn_cons_[static_cast<std::size_t>(l) * nt_];
     for (int m = 0; m < nt_; ++m) {
       const std::size_t i = static_cast<std::size_t>(l) * nt_ + m;
-      cons[m] = node.masks[i] & c.cons[i];
+      cons[m] = masks[i] & c.cons[i];
     }
-    if (!slides(cons.data(), nt_)) return std::nullopt;
-    pieces_per[l] = &pieces(cons);
-    cons_per.emplace_back(l, std::move(cons));
+    if (!slides(cons, nt_)) return -1;
+    pieces_per_[l] = &pieces(cons);
+    sliding.push_back(l);
   }
-  std::vector<int> sliding;
-  for (int l = 0; l < m_; ++l)
-    if (pieces_per[l]) sliding.push_back(l);
-  if (sliding.empty()) return std::vector<int>(m_, 0);
-  std::vector<std::int8_t> rows(static_cast<std::size_t>(m_) * width_, kRowFree);
+  if (sliding.empty()) {
+    std::fill(found_.begin(), found_.end(), 0);
+    return intern_mode(found_.data());
+  }
+  std::vector<std::int8_t>& rows = rows_;
+  std::fill(rows.begin(), rows.end(), kRowFree);
   auto set_row = [&](std::vector<std::int8_t>& r, int l, const Piece& piece) {
     std::copy(piece.begin(), piece.end(), r.begin() + static_cast<std::size_t>(l) * width_);
   };
-  for (int l : sliding) set_row(rows, l, (*pieces_per[l])[0]);
-  std::vector<double> x;
-  bool found = witness(rows, x);
+  for (int l : sliding) set_row(rows, l, (*pieces_per_[l])[0]);
+  std::vector<double>& x = x_;
+  bool found = witness(rows.data(), x);
   bool multi_any = false;
-  for (int l : sliding) multi_any = multi_any || pieces_per[l]->size() > 1;
+  for (int l : sliding) multi_any = multi_any || pieces_per_[l]->size() > 1;
   if (!found && multi_any) {
     // the contacts of several pieces relaxed to their closed sign sets (one cone each)
-    std::vector<std::int8_t> relaxed = rows;
-    std::vector<std::pair<int, const std::vector<std::uint8_t>*>> multi;
-    for (const auto& [l, cons] : cons_per) {
-      if (pieces_per[l]->size() <= 1) continue;
-      Piece piece(width_, 0);
+    std::vector<std::int8_t>& relaxed = relaxed_;
+    relaxed = rows;
+    for (int l : sliding) {
+      if (pieces_per_[l]->size() <= 1) continue;
+      const std::uint8_t* cons = &rn_cons_[static_cast<std::size_t>(l) * nt_];
+      std::int8_t* piece = &relaxed[static_cast<std::size_t>(l) * width_];
+      std::fill(piece, piece + width_, 0);
       piece[0] = kRowZero;
       for (int m = 0; m < nt_; ++m) piece[1 + m] = mask_row(cons[m]);
-      set_row(relaxed, l, piece);
-      multi.emplace_back(l, &cons);
     }
-    std::vector<double> xr;
-    if (!witness(relaxed, xr)) return std::nullopt;  // no combination of pieces can be met
-    std::vector<double> vel;
+    std::vector<double>& xr = xr_;
+    if (!witness(relaxed.data(), xr)) return -1;  // no combination of pieces can be met
+    std::vector<double>& vel = vel_;
     velocities(xr, vel);
     double big = 1.0;
     for (double v : vel) big = std::max(big, std::fabs(v));
     const double tiny = 1e-7 * big;
     bool realised = true;
-    for (const auto& [l, cons] : multi) {
+    for (int l : sliding) {  // the contacts of several pieces
+      if (pieces_per_[l]->size() <= 1) continue;
+      const std::uint8_t* cons = &rn_cons_[static_cast<std::size_t>(l) * nt_];
       bool slipping = false;
       for (int m = 0; m < nt_ && realised; ++m) {
         const double v = vel[static_cast<std::size_t>(l) * d_ + 1 + m];
-        const std::uint8_t mask = (*cons)[m];
+        const std::uint8_t mask = cons[m];
         if (std::fabs(v) <= tiny) {
           if (!(mask & S_ZERO)) realised = false;
         } else if (!(mask & (v > 0 ? S_POS : S_NEG))) {
@@ -489,12 +543,11 @@ std::optional<std::vector<int>> ModeSearch::realise_new(const Node& node, const 
       // the piece search, depth first over the sliding contacts
       std::fill(rows.begin(), rows.end(), kRowFree);
       std::function<bool(std::size_t)> visit = [&](std::size_t k) -> bool {
-        if (k == sliding.size()) return witness(rows, x);
+        if (k == sliding.size()) return witness(rows.data(), x);
         const int l = sliding[k];
-        for (const auto& piece : *pieces_per[l]) {
+        for (const auto& piece : *pieces_per_[l]) {
           set_row(rows, l, piece);
-          std::vector<double> xp;
-          if (witness(rows, xp) && visit(k + 1)) return true;
+          if (witness(rows.data(), probe_x_) && visit(k + 1)) return true;
         }
         std::fill(rows.begin() + static_cast<std::size_t>(l) * width_,
                   rows.begin() + static_cast<std::size_t>(l + 1) * width_, kRowFree);
@@ -503,25 +556,27 @@ std::optional<std::vector<int>> ModeSearch::realise_new(const Node& node, const 
       found = visit(0);
     }
   }
-  if (!found) return std::nullopt;
-  auto states = mode_from_witness(x, rows, sliding);
-  if (!states) states = exact_search(cons_per);
-  return states;
+  if (!found) return -1;
+  if (mode_from_witness(x, rows, sliding) || exact_search(sliding, rn_cons_.data()))
+    return intern_mode(found_.data());
+  return -1;
 }
 
-std::optional<std::vector<int>> ModeSearch::mode_from_witness(const std::vector<double>& x,
-                                                              const std::vector<std::int8_t>& rows,
-                                                              const std::vector<int>& sliding) {
-  std::vector<double> vel;
+bool ModeSearch::mode_from_witness(const std::vector<double>& x,
+                                   const std::vector<std::int8_t>& rows,
+                                   const std::vector<int>& sliding) {
+  std::vector<double>& vel = vel_;
   velocities(x, vel);
   double big = 1.0;
   for (double v : vel) big = std::max(big, std::fabs(v));
   const double tiny = 1e-7 * big;
-  std::vector<int> states(m_, 0);
+  std::vector<int>& states = found_;
+  std::fill(states.begin(), states.end(), 0);
   bool rounded = false;  // a sign taken from a slip below tiny: the mode must be checked
   bool exact = true;
+  std::vector<int>& signs = signs_;
   for (int l : sliding) {
-    std::vector<int> signs(nt_, 0);
+    std::fill(signs.begin(), signs.end(), 0);
     bool any = false;
     for (int m = 0; m < nt_; ++m) {
       const std::int8_t code = rows[static_cast<std::size_t>(l) * width_ + 1 + m];
@@ -542,26 +597,27 @@ std::optional<std::vector<int>> ModeSearch::mode_from_witness(const std::vector<
         const double v = std::fabs(vel[static_cast<std::size_t>(l) * d_ + 1 + m]);
         if (best < 0 || v > std::fabs(vel[static_cast<std::size_t>(l) * d_ + 1 + best])) best = m;
       }
-      if (best < 0) return std::nullopt;
+      if (best < 0) return false;
       const double v = vel[static_cast<std::size_t>(l) * d_ + 1 + best];
-      if (v == 0.0) return std::nullopt;  // no slip at all: not a realisation of this contact
+      if (v == 0.0) return false;  // no slip at all: not a realisation of this contact
       signs[best] = v > 0 ? 1 : -1;
       rounded = true;
     }
-    states[l] = state_index_.at(bytes_of(signs));
+    states[l] = state_of(signs.data());
   }
   exact = exact && !rounded;
   // with only strict or zero tangent rows the witness LP was the mode's own eq. 9
-  if (exact || mode_feasible(states)) return states;
-  return std::nullopt;  // rounding of the witness failed: not realised (branch instead)
+  if (exact || mode_feasible(states.data())) return true;
+  return false;  // rounding of the witness failed: not realised (branch instead)
 }
 
-std::optional<std::vector<int>> ModeSearch::exact_search(
-    const std::vector<std::pair<int, std::vector<std::uint8_t>>>& cons_per) {
+bool ModeSearch::exact_search(const std::vector<int>& sliding, const std::uint8_t* cons_all) {
   // a feasible mode with each sliding contact's signs in its sign sets (exact eq. 9)
-  std::vector<int> states(m_, 0);
+  std::vector<int>& states = found_;
+  std::fill(states.begin(), states.end(), 0);
   std::vector<std::pair<int, std::vector<int>>> options;
-  for (const auto& [l, cons] : cons_per) {
+  for (const int l : sliding) {
+    const std::uint8_t* cons = cons_all + static_cast<std::size_t>(l) * nt_;
     std::vector<std::vector<int>> allowed(nt_);
     for (int m = 0; m < nt_; ++m) {
       if (cons[m] & S_POS) allowed[m].push_back(1);
@@ -573,7 +629,7 @@ std::optional<std::vector<int>> ModeSearch::exact_search(
     std::function<void(int)> product = [&](int m) {
       if (m == nt_) {
         if (std::any_of(sg.begin(), sg.end(), [](int v) { return v != 0; }))
-          choices.push_back(state_index_.at(bytes_of(sg)));
+          choices.push_back(state_of(sg.data()));
         return;
       }
       for (int v : allowed[m]) {
@@ -589,78 +645,89 @@ std::optional<std::vector<int>> ModeSearch::exact_search(
     const int l = options[k].first;
     for (int st : options[k].second) {
       states[l] = st;
-      if (mode_feasible(states) && visit(k + 1)) return true;
+      if (mode_feasible(states.data()) && visit(k + 1)) return true;
     }
     states[l] = 0;
     return false;
   };
-  if (visit(0)) return states;
-  return std::nullopt;
+  return visit(0);
 }
 
 // -- branching -------------------------------------------------------------------------------
 
-std::vector<ModeSearch::Node> ModeSearch::children(const Node& node, const std::vector<double>& g,
-                                                   int copies, const Consistent& c) const {
+void ModeSearch::children(int node, const std::vector<double>& g, int copies,
+                          const Consistent& c, std::vector<int>& out) {
   // children of an unrealisable node; each excludes the node's optimal forces g
-  std::vector<double> size(m_, 0.0);
+  out.clear();
+  std::vector<double>& size = size_;
+  std::fill(size.begin(), size.end(), 0.0);
   const std::size_t per_copy = static_cast<std::size_t>(m_) * nt_;
   for (int cp = 0; cp < copies; ++cp)
     for (int l = 0; l < m_; ++l)
       for (int m = 0; m < nt_; ++m)
         size[l] = std::max(size[l], std::fabs(g[cp * per_copy + static_cast<std::size_t>(l) * nt_ + m]));
-  std::vector<int> order(m_);
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return size[a] > size[b]; });
-  std::vector<std::uint8_t> kept_b0 = node.b0, kept_masks = node.masks;
-  std::vector<Node> out;
+  // the contacts by decreasing size, ties in contact order (a stable insertion sort: no
+  // buffer, and M is small)
+  std::vector<int>& order = order_;
+  for (int l = 0; l < m_; ++l) {
+    int k = l;
+    for (; k > 0 && size[order[k - 1]] < size[l]; --k) order[k] = order[k - 1];
+    order[k] = l;
+  }
+  // the node's key copied out of nodes_ (which the children's keys may move)
+  std::copy(nodes_.key(node), nodes_.key(node) + node_width(), parent_.begin());
+  const std::uint8_t* node_b0 = parent_.data();
+  const std::uint8_t* node_masks = parent_.data() + m_;
+  std::copy(parent_.begin(), parent_.end(), kept_.begin());  // b0 (M), then masks (M x nt)
+  std::uint8_t* kept_b0 = kept_.data();
+  std::uint8_t* kept_masks = kept_.data() + m_;
+  // a child: the kept domains, with contact l's replaced by (b0_part, masks_part)
+  auto add_child = [&](int l, bool b0_part, const std::uint8_t* masks_part) {
+    std::copy(kept_.begin(), kept_.end(), child_.begin());
+    child_[l] = b0_part;
+    std::copy(masks_part, masks_part + nt_,
+              child_.begin() + m_ + static_cast<std::size_t>(l) * nt_);
+    out.push_back(intern_node(child_.data()));
+  };
+  std::uint8_t piece[2], inside[2];  // nt <= 2
   for (int l : order) {
-    const bool b0 = node.b0[l];
-    const std::uint8_t* masks = &node.masks[static_cast<std::size_t>(l) * nt_];
+    const bool b0 = node_b0[l];
+    const std::uint8_t* masks = &node_masks[static_cast<std::size_t>(l) * nt_];
     const std::uint8_t* cons = &c.cons[static_cast<std::size_t>(l) * nt_];
     const bool zero_force = c.b0_ok[l];
-    std::vector<std::pair<bool, std::vector<std::uint8_t>>> parts;
-    if (b0 && !zero_force) parts.emplace_back(true, std::vector<std::uint8_t>(nt_, 0));
+    if (b0 && !zero_force) {
+      const std::uint8_t none[2] = {0, 0};
+      add_child(l, true, none);
+    }
     if (slides(masks, nt_)) {
       for (int m = 0; m < nt_; ++m) {
         const std::uint8_t outside = masks[m] & ~cons[m] & S_ALL;
         for (std::uint8_t sign : {S_POS, S_NEG}) {
           if (!(outside & sign)) continue;
-          std::vector<std::uint8_t> piece(nt_);
           for (int j = 0; j < m; ++j) piece[j] = masks[j] & cons[j];
           piece[m] = sign;
           for (int j = m + 1; j < nt_; ++j) piece[j] = masks[j];
-          if (slides(piece.data(), nt_)) parts.emplace_back(false, std::move(piece));
+          if (slides(piece, nt_)) add_child(l, false, piece);
         }
       }
     }
-    for (auto& [b0_part, masks_part] : parts) {
-      Node child{kept_b0, kept_masks};
-      child.b0[l] = b0_part;
-      std::copy(masks_part.begin(), masks_part.end(),
-                child.masks.begin() + static_cast<std::size_t>(l) * nt_);
-      out.push_back(std::move(child));
-    }
     // later children keep this contact in the part that contains g
-    std::vector<std::uint8_t> inside(nt_);
     for (int j = 0; j < nt_; ++j) inside[j] = masks[j] & cons[j];
     kept_b0[l] = b0 && zero_force;
-    const bool inside_slides = slides(inside.data(), nt_);
+    const bool inside_slides = slides(inside, nt_);
     for (int j = 0; j < nt_; ++j)
       kept_masks[static_cast<std::size_t>(l) * nt_ + j] = inside_slides ? inside[j] : 0;
     if (!kept_b0[l] && !inside_slides) break;  // nothing of this contact contains g
   }
-  return out;
 }
 
 // -- the search ------------------------------------------------------------------------------
 
 std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* cuts,
-                                                    const std::vector<std::int8_t>& codes,
-                                                    double cap,
+                                                    const std::int8_t* codes, double cap,
                                                     const std::shared_ptr<const Basis>& basis,
                                                     bool keep_cut) {
-  force.set_codes(codes.data());
+  force.set_codes(codes);
   if (basis) force.lp().restore(*basis);
   ++nodes;
   const LPStatus st = force.solve();
@@ -694,13 +761,12 @@ std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* 
   return out;
 }
 
-bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const std::vector<int>& states,
-                            double cap, double bound, const std::vector<double>& g,
-                            double scale, int copies,
-                            const std::shared_ptr<const Basis>& basis, double& value,
-                            bool& has_forces, std::vector<double>& forces) {
-  std::vector<std::int8_t> c(static_cast<std::size_t>(m_) * nt_);
-  codes(states.data(), c.data());
+bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const int* states, double cap,
+                            double bound, const std::vector<double>& g, double scale,
+                            int copies, const std::shared_ptr<const Basis>& basis,
+                            double& value, bool& has_forces, std::vector<double>& forces) {
+  std::vector<std::int8_t>& c = leaf_codes_;
+  codes(states, c.data());
   const double slack = settings.lp_feasibility * scale;
   if (bound < cap * (1.0 - settings.upper_bound_rtol)) {
     // the node's optimum satisfies the mode's constraints: it is the mode's optimum too
@@ -718,7 +784,7 @@ bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const std::vector<
       return true;
     }
   }
-  auto out = solve(force, cuts, c, kInf, basis, true);
+  auto out = solve(force, cuts, c.data(), kInf, basis, true);
   if (!out) return false;
   value = out->value > 0 ? out->value : 0.0;  // zeta >= 0: clear -0.0 and rounding negatives
   if (value >= cap * (1.0 - settings.upper_bound_rtol)) {
@@ -749,40 +815,21 @@ void ModeSearch::check_deadline() const {
   if (settings.deadline > 0.0 && now_seconds() > settings.deadline) throw DeadlineReached();
 }
 
-namespace {
-
-// The heap key: (0, depth, -bound, needs_lp, counter) for a node that may reach the
-// target, else (1, 0, -bound, needs_lp, depth, counter); compared lexicographically.
-struct Key {
-  int group, k1;
-  double neg_bound;
-  int needs, k2;
-  long counter;
-  bool operator>(const Key& o) const {
-    if (group != o.group) return group > o.group;
-    if (k1 != o.k1) return k1 > o.k1;
-    if (neg_bound != o.neg_bound) return neg_bound > o.neg_bound;
-    if (needs != o.needs) return needs > o.needs;
-    if (k2 != o.k2) return k2 > o.k2;
-    return counter > o.counter;
-  }
-};
-
-}  // namespace
+bool ModeSearch::Key::operator>(const Key& o) const {
+  if (group != o.group) return group > o.group;
+  if (k1 != o.k1) return k1 > o.k1;
+  if (neg_bound != o.neg_bound) return neg_bound > o.neg_bound;
+  if (needs != o.needs) return needs > o.needs;
+  if (k2 != o.k2) return k2 > o.k2;
+  return counter > o.counter;
+}
 
 SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double cap, double target,
-                                     bool first_only, const Node* root_in, double floor) {
+                                     bool first_only, int root, double floor) {
   SearchOutcome best{-kInf, {}, false, {}};
-  Node root;
-  if (root_in) {
-    root = *root_in;
-  } else {
-    root.b0.assign(m_, 1);
-    root.masks.assign(static_cast<std::size_t>(m_) * nt_, S_ALL);
-  }
-  const std::string root_key = root.key();
-  if (floor > -kInf && cut_bound(force, cuts, root, root_key) < floor) return best;
-  auto first = solve(force, cuts, node_codes(root, root_key), cap, nullptr, true);
+  if (root < 0) root = full_root();
+  if (floor > -kInf && cut_bound(force, cuts, root) < floor) return best;
+  auto first = solve(force, cuts, node_codes(root), cap, nullptr, true);
   if (!first || first->value < floor) return best;
   const int copies = force.copies();
   long counter = 0;
@@ -790,20 +837,17 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
     if (bound >= target) return Key{0, depth, -bound, needs, 0, counter++};
     return Key{1, 0, -bound, needs, depth, counter++};
   };
-  struct Entry {
-    Key key;
-    Node node;
-    double bound;
-    std::shared_ptr<const std::vector<double>> g;
-    int needs_lp;  // 0: its LP solved; 1: not yet; 2: not yet, the cuts bounded it
-    int depth;     // minus the node's depth
-    std::shared_ptr<const Basis> basis;
-    double scale;  // of g's LP's values (Solved::scale)
-  };
+  // the heap (smallest key on top), as std::priority_queue keeps it, in a vector kept
+  // between searches
   auto cmp = [](const Entry& a, const Entry& b) { return a.key > b.key; };
-  std::priority_queue<Entry, std::vector<Entry>, decltype(cmp)> heap(cmp);
-  heap.push(Entry{key(first->value, 0, 0), root, first->value, first->g, 0, 0, first->basis,
-                  first->scale});
+  std::vector<Entry>& heap = heap_;
+  heap.clear();
+  auto push = [&](Entry&& e) {
+    heap.push_back(std::move(e));
+    std::push_heap(heap.begin(), heap.end(), cmp);
+  };
+  push(Entry{key(first->value, 0, 0), root, first->value, first->g, 0, 0, first->basis,
+             first->scale});
 
   auto beats = [&](double bound) {
     if (first_only) return best.states.empty();
@@ -819,58 +863,59 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
     if (nodes - start_nodes > settings.max_nodes)
       throw SearchGaveUp("mode search gave up after " + std::to_string(settings.max_nodes) +
                          " LPs (a plateau of equal bounds?)");
-    Entry e = heap.top();
-    heap.pop();
+    std::pop_heap(heap.begin(), heap.end(), cmp);
+    Entry e = std::move(heap.back());
+    heap.pop_back();
     if (best.value == kInf || !beats(e.bound)) {
       if (first_only) break;
       continue;
     }
-    const std::string nkey = e.node.key();
     if (e.needs_lp) {
       if (e.needs_lp == 1 && cuts) {
-        const double cut = cut_bound(force, cuts, e.node, nkey);
+        const double cut = cut_bound(force, cuts, e.node);
         if (cut < e.bound) {
           ++cut_hits;
           if (!beats(cut)) continue;
-          heap.push(Entry{key(cut, 1, e.depth), std::move(e.node), cut, nullptr, 2, e.depth,
-                          e.basis, 1.0});
+          push(Entry{key(cut, 1, e.depth), e.node, cut, nullptr, 2, e.depth, e.basis, 1.0});
           continue;
         }
       }
-      if (!node_feasible(e.node, nkey)) continue;
-      auto out = solve(force, cuts, node_codes(e.node, nkey), cap, e.basis, true);
+      if (!node_feasible(e.node)) continue;
+      auto out = solve(force, cuts, node_codes(e.node), cap, e.basis, true);
       if (out && beats(out->value))
-        heap.push(Entry{key(out->value, 0, e.depth), std::move(e.node), out->value, out->g, 0,
-                        e.depth, out->basis, out->scale});
+        push(Entry{key(out->value, 0, e.depth), e.node, out->value, out->g, 0, e.depth,
+                   out->basis, out->scale});
       continue;
     }
     const std::vector<double>& g = *e.g;
-    const Consistent cons = consistent(g, copies, settings.mode_membership * e.scale);
-    auto states = realise(e.node, nkey, cons);
-    if (states) {
+    consistent(g, copies, settings.mode_membership * e.scale, cons_);
+    const int mode = realise(e.node, cons_);
+    if (mode >= 0) {
+      leaf_states_.assign(modes_.key(mode), modes_.key(mode) + m_);
       double value;
       bool has_forces;
-      std::vector<double> forces;
-      if (leaf_value(force, cuts, *states, cap, e.bound, g, e.scale, copies, e.basis, value,
-                     has_forces, forces)) {
+      leaf_forces_.clear();  // (left empty when the leaf has no forces)
+      if (leaf_value(force, cuts, leaf_states_.data(), cap, e.bound, g, e.scale, copies,
+                     e.basis, value, has_forces, leaf_forces_)) {
         if (value > best.value || best.states.empty()) {
           best.value = value;
-          best.states = *states;
+          best.states = leaf_states_;
           best.has_forces = has_forces;
-          best.forces = std::move(forces);
+          best.forces = leaf_forces_;
         }
         continue;
       }
     }
-    for (auto& child : children(e.node, g, copies, cons))
-      heap.push(Entry{key(e.bound, 1, e.depth - 1), std::move(child), e.bound, nullptr, 1,
-                      e.depth - 1, e.basis, 1.0});
+    children(e.node, g, copies, cons_, children_);
+    for (const int child : children_)
+      push(Entry{key(e.bound, 1, e.depth - 1), child, e.bound, nullptr, 1, e.depth - 1,
+                 e.basis, 1.0});
   }
   return best;
 }
 
 SearchOutcome ModeSearch::maximize(ForceLP& force, WrenchCuts* cuts, double cap, double target) {
-  return best_first(force, cuts, cap, target, false, nullptr, -kInf);
+  return best_first(force, cuts, cap, target, false, -1, -kInf);
 }
 
 SearchOutcome ModeSearch::reach_admitting(ForceLP& force, WrenchCuts* cuts, double cap,
@@ -879,13 +924,14 @@ SearchOutcome ModeSearch::reach_admitting(ForceLP& force, WrenchCuts* cuts, doub
   std::vector<double> g(t, t + static_cast<std::size_t>(m_) * nt_);
   double big = 1.0;
   for (double v : g) big = std::max(big, std::fabs(v));
-  const Consistent c = consistent(g, 1, settings.lp_feasibility * big);
-  Node root{c.b0_ok, c.cons};
-  return best_first(force, cuts, cap, target, false, &root, target);
+  consistent(g, 1, settings.lp_feasibility * big, cons_);
+  std::copy(cons_.b0_ok.begin(), cons_.b0_ok.end(), key_.begin());
+  std::copy(cons_.cons.begin(), cons_.cons.end(), key_.begin() + m_);
+  return best_first(force, cuts, cap, target, false, intern_node(key_.data()), target);
 }
 
 SearchOutcome ModeSearch::find_feasible(ForceLP& force, WrenchCuts* cuts) {
-  return best_first(force, cuts, kInf, kInf, true, nullptr, -kInf);
+  return best_first(force, cuts, kInf, kInf, true, -1, -kInf);
 }
 
 }  // namespace cagegrasp

@@ -19,11 +19,11 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "cuts.hpp"
 #include "force_lp.hpp"
+#include "intern.hpp"
 #include "kinematics.hpp"
 
 namespace cagegrasp {
@@ -86,11 +86,10 @@ class ModeSearch {
   SearchSettings settings;
 
  private:
-  struct Node {
-    std::vector<std::uint8_t> b0;     // M
-    std::vector<std::uint8_t> masks;  // M x nt
-    std::string key() const;
-  };
+  // A node of the search is an interned key (intern.hpp) of node_width() bytes: per contact
+  // whether b = 0 is allowed (M bytes), then per contact and tangent its set of slip signs
+  // (M x nt bytes); its id indexes the per-node caches below.  The realisation cache is
+  // keyed by (node id, the consistent sign sets), the modes (M states) are interned too.
   struct Consistent {
     std::vector<std::uint8_t> b0_ok;  // M
     std::vector<std::uint8_t> cons;   // M x nt
@@ -102,43 +101,71 @@ class ModeSearch {
     double scale = 1.0;  // max(1, largest |value| of the solution g came from)
   };
   using Piece = std::vector<std::int8_t>;  // width row codes
+  // The heap key: (0, depth, -bound, needs_lp, counter) for a node that may reach the
+  // target, else (1, 0, -bound, needs_lp, depth, counter); compared lexicographically.
+  struct Key {
+    int group, k1;
+    double neg_bound;
+    int needs, k2;
+    long counter;
+    bool operator>(const Key& o) const;
+  };
+  struct Entry {
+    Key key;
+    int node;  // id in nodes_
+    double bound;
+    std::shared_ptr<const std::vector<double>> g;
+    int needs_lp;  // 0: its LP solved; 1: not yet; 2: not yet, the cuts bounded it
+    int depth;     // minus the node's depth
+    std::shared_ptr<const Basis> basis;
+    double scale;  // of g's LP's values (Solved::scale)
+  };
+
+  int node_width() const { return m_ * (1 + nt_); }
+  const std::uint8_t* node_b0(int node) const { return nodes_.key(node); }
+  const std::uint8_t* node_masks(int node) const { return nodes_.key(node) + m_; }
+  // the id of a node's key (node_width() bytes, not inside nodes_), its codes computed when new
+  int intern_node(const std::uint8_t* key);
+  int full_root();  // every contact b = 0 or any slip
+  int intern_mode(const int* states) { return modes_.intern(states); }
+  int state_of(const int* signs) const;  // the state of nt slip signs (not all zero)
 
   KinematicLP& kinematic();
-  bool witness(const std::vector<std::int8_t>& rows, std::vector<double>& x);
-  bool mode_feasible(const std::vector<int>& states);
+  bool witness(const std::int8_t* rows, std::vector<double>& x);
+  bool mode_feasible(const int* states);
   void velocities(const std::vector<double>& x, std::vector<double>& out);
 
-  std::vector<std::int8_t> contact_codes(bool b0, const std::uint8_t* masks) const;
-  const std::vector<std::int8_t>& node_codes(const Node& node, const std::string& key);
-  bool node_feasible(const Node& node, const std::string& key);
-  double cut_bound(ForceLP& force, WrenchCuts* cuts, const Node& node, const std::string& key);
+  void contact_codes(bool b0, const std::uint8_t* masks, std::int8_t* out) const;
+  const std::int8_t* node_codes(int node) const {
+    return node_codes_.data() + static_cast<std::size_t>(node) * m_ * nt_;
+  }
+  bool node_feasible(int node);
+  double cut_bound(ForceLP& force, WrenchCuts* cuts, int node);
   double with_margin(double bound) const;
 
-  Consistent consistent(const std::vector<double>& g, int copies, double eps) const;
-  std::optional<std::vector<int>> realise(const Node& node, const std::string& key,
-                                          const Consistent& c);
-  std::optional<std::vector<int>> preferred_in(const Node& node, const Consistent& c) const;
-  std::optional<std::vector<int>> realise_new(const Node& node, const Consistent& c);
-  const std::vector<Piece>& pieces(const std::vector<std::uint8_t>& masks);
-  std::vector<Piece> pieces_of(const std::vector<std::uint8_t>& masks) const;
-  std::optional<std::vector<int>> exact_search(
-      const std::vector<std::pair<int, std::vector<std::uint8_t>>>& cons_per_contact);
-  std::optional<std::vector<int>> mode_from_witness(const std::vector<double>& x,
-                                                    const std::vector<std::int8_t>& rows,
-                                                    const std::vector<int>& sliding);
-  std::vector<Node> children(const Node& node, const std::vector<double>& g, int copies,
-                             const Consistent& c) const;
+  void consistent(const std::vector<double>& g, int copies, double eps, Consistent& out) const;
+  int realise(int node, const Consistent& c);  // a mode id, -1: none
+  int preferred_in(int node, const Consistent& c) const;
+  int realise_new(int node, const Consistent& c);
+  const std::vector<Piece>& pieces(const std::uint8_t* cons);
+  std::vector<Piece> pieces_of(const std::uint8_t* masks) const;
+  // both: a mode into found_ (true), or none
+  bool exact_search(const std::vector<int>& sliding, const std::uint8_t* cons);
+  bool mode_from_witness(const std::vector<double>& x, const std::vector<std::int8_t>& rows,
+                         const std::vector<int>& sliding);
+  void children(int node, const std::vector<double>& g, int copies, const Consistent& c,
+                std::vector<int>& out);
 
-  std::optional<Solved> solve(ForceLP& force, WrenchCuts* cuts,
-                              const std::vector<std::int8_t>& codes, double cap,
-                              const std::shared_ptr<const Basis>& basis, bool keep_cut);
+  std::optional<Solved> solve(ForceLP& force, WrenchCuts* cuts, const std::int8_t* codes,
+                              double cap, const std::shared_ptr<const Basis>& basis,
+                              bool keep_cut);
   // the exact optimum of a realised mode; false: none (infeasible)
-  bool leaf_value(ForceLP& force, WrenchCuts* cuts, const std::vector<int>& states, double cap,
+  bool leaf_value(ForceLP& force, WrenchCuts* cuts, const int* states, double cap,
                   double bound, const std::vector<double>& g, double scale, int copies,
                   const std::shared_ptr<const Basis>& basis, double& value, bool& has_forces,
                   std::vector<double>& forces);
   SearchOutcome best_first(ForceLP& force, WrenchCuts* cuts, double cap, double target,
-                           bool first_only, const Node* root, double floor);
+                           bool first_only, int root, double floor);
   void check_deadline() const;
 
   int m_, d_, nt_, width_, num_states_;
@@ -151,15 +178,45 @@ class ModeSearch {
 
   std::vector<std::vector<int>> state_signs_;  // per state: nt signs (empty for b = 0)
   std::vector<std::vector<std::int8_t>> state_codes_;  // per state: nt force codes
-  std::unordered_map<std::string, int> state_index_;   // signs (as bytes) -> state
+  std::vector<int> state_of_signs_;  // by sum_m (sign_m + 1) 3^m: the state, -1: none
 
-  std::vector<std::pair<std::vector<int>, std::vector<std::uint8_t>>> preferred_;  // states, bits
-  std::unordered_map<std::string, std::vector<std::int8_t>> node_codes_;
-  std::unordered_map<std::string, bool> node_ok_;
-  std::unordered_map<std::string, std::vector<WrenchCuts::Word>> node_forbid_;
-  std::unordered_map<std::string, std::vector<WrenchCuts::Word>> mode_forbid_;
-  std::unordered_map<std::string, std::vector<Piece>> pieces_cache_;
-  std::unordered_map<std::string, std::optional<std::vector<int>>> realise_cache_;
+  // the caches of the grasp (every direction and search), by node or mode id
+  InternTable<std::uint8_t> nodes_;
+  int full_root_ = -1;
+  std::vector<std::int8_t> node_codes_;  // nodes x M x nt force codes
+  std::vector<std::int8_t> node_ok_;     // per node: kinematically feasible (1, 0), -1: unknown
+  int forbid_words_;                     // words of a forbidden mask (WrenchCuts::forbidden)
+  std::vector<WrenchCuts::Word> node_forbid_;  // nodes x forbid_words_
+  std::vector<std::uint8_t> node_forbid_known_;
+  InternTable<int> modes_;  // M states each
+  std::vector<WrenchCuts::Word> mode_forbid_;  // modes x forbid_words_
+  std::vector<std::uint8_t> mode_forbid_known_;
+  InternTable<std::uint8_t> realise_keys_;  // node id (4 bytes), b0_ok (M), cons (M x nt)
+  std::vector<int> realise_mode_;           // per realise key: the mode id, -1: none
+  std::vector<std::vector<Piece>> pieces_cache_;  // by the sign sets' bits (nt x 3 bits)
+  std::vector<std::uint8_t> pieces_known_;
+  std::vector<int> preferred_;  // mode ids, the newest first
+
+  // scratch of one call, kept so that the search allocates nothing once it has run a while
+  // (each is used only inside the function that fills it, or passed on to its callees)
+  std::vector<Entry> heap_;                      // best_first's heap (std::push_heap order)
+  std::vector<int> children_;                    // best_first: node ids of the children
+  Consistent cons_;                              // best_first, reach_admitting
+  std::vector<std::uint8_t> key_, child_, kept_;  // a node's key being built (children)
+  std::vector<std::uint8_t> parent_, realise_key_;
+  std::vector<double> size_;                     // children: per contact
+  std::vector<int> order_;                       // children
+  std::vector<std::int8_t> full_codes_;          // witness: every row's code
+  std::vector<std::int8_t> rows_, relaxed_, probe_rows_;  // witness queries (M x width)
+  std::vector<double> x_, xr_, probe_x_;         // witnesses
+  std::vector<double> vel_all_, vel_;            // velocities
+  std::vector<int> sliding_, signs_, found_;     // realise_new, mode_from_witness
+  std::vector<std::uint8_t> rn_cons_;            // realise_new: M x nt sign sets
+  std::vector<const std::vector<Piece>*> pieces_per_;  // realise_new: per contact
+  std::vector<std::int8_t> leaf_codes_;          // leaf_value
+  std::vector<int> leaf_states_;                 // best_first
+  std::vector<double> leaf_forces_;              // best_first
+  std::vector<double> x_col_;                    // solve
 };
 
 }  // namespace cagegrasp
