@@ -117,7 +117,7 @@ bool ForceLP::least_force(double zeta, std::vector<double>& x) {
     restore();
     throw;
   }
-  if (ok) x = lp_.col_values();
+  if (ok) x.assign(lp_.x().begin(), lp_.x().begin() + lp_.num_cols());  // (x's capacity reused)
   restore();
   return ok;
 }

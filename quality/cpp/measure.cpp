@@ -14,26 +14,23 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 const double kLower[4] = {0.0, -kInf, 0.0, -kInf};
 const double kUpper[4] = {0.0, 0.0, kInf, kInf};
 
-std::string key_of(const std::vector<int>& v) {
-  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(int));
-}
-
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-double max_abs(const std::vector<double>& v) {
+double max_abs(const double* v, int n) {
   double out = 0.0;
-  for (double x : v) out = std::max(out, std::fabs(x));
+  for (int i = 0; i < n; ++i) out = std::max(out, std::fabs(v[i]));
   return out;
 }
 
-// the lam in [0, 1] with t0 + lam (t1 - t0) inside [lo, hi] up to slack; from > to: none
-void segment_part(const std::vector<double>& t0, const std::vector<double>& t1,
-                  const std::vector<std::int8_t>& codes, double slack, double& from, double& to) {
+// the lam in [0, 1] with t0 + lam (t1 - t0) inside [lo, hi] up to slack (n values each);
+// from > to: none
+void segment_part(const double* t0, const double* t1, int n, const std::int8_t* codes,
+                  double slack, double& from, double& to) {
   from = 0.0;
   to = 1.0;
-  for (std::size_t i = 0; i < t0.size(); ++i) {
+  for (int i = 0; i < n; ++i) {
     const double a = t0[i], d = t1[i] - a;
     const double below = kLower[codes[i]] - slack - a, above = kUpper[codes[i]] + slack - a;
     if (d > 0) {
@@ -59,6 +56,7 @@ Measure::Measure(ForceData data, const CutTolerances& cut_tol, ModeSearch&& s,
   nt_rows_ = d_.nt;
   const int dim = d_.nw == 3 ? 2 : 3;
   m_ = nt_rows_ / (dim - 1);
+  modes_ = InternTable<int>(m_);
   cuts_ = std::make_unique<WrenchCuts>(d_.known_wrench, d_.tau_max, d_.tau_min, d_.nt,
                                        s_.cut_capacity, cut_tol_);
 }
@@ -97,37 +95,50 @@ ForceLP& Measure::ready(std::unique_ptr<ForceLP>& model, int copies, bool maximi
   return *model;
 }
 
-std::vector<std::int8_t> Measure::codes(const std::vector<int>& states) const {
-  std::vector<std::int8_t> out(nt_rows_);
-  search.codes(states.data(), out.data());
-  return out;
+const std::int8_t* Measure::codes(const int* states, std::vector<std::int8_t>& out) const {
+  out.resize(nt_rows_);
+  search.codes(states, out.data());
+  return out.data();
 }
 
-void Measure::pool_front(const std::vector<int>& states) {
-  pool_.insert(pool_.begin(), states);
+void Measure::pool_front(int mode) {
+  pool_.insert(pool_.begin(), mode);
   if (static_cast<int>(pool_.size()) > s_.pool_size) pool_.resize(s_.pool_size);
 }
 
-void Measure::keep_at_rest(const std::vector<double>& t) {
-  at_rest_.push_back(t);
+void Measure::keep_at_rest(const double* t) {
+  at_rest_.emplace_back(t, t + nt_rows_);
   if (static_cast<int>(at_rest_.size()) > s_.at_rest_size)
     at_rest_.erase(at_rest_.begin(), at_rest_.end() - s_.at_rest_size);
 }
 
-double Measure::lower_end(const std::vector<int>& states, double cap, bool at_rest,
+void Measure::set_rest(int mode, const std::vector<double>& t) {
+  if (rest_of_.size() <= static_cast<std::size_t>(mode)) {
+    rest_of_.resize(mode + 1);
+    has_rest_.resize(mode + 1, 0);
+  }
+  rest_of_[mode] = t;
+  has_rest_[mode] = 1;
+}
+
+const std::vector<double>* Measure::rest_of(int mode) const {
+  if (has_rest_.size() <= static_cast<std::size_t>(mode) || !has_rest_[mode]) return nullptr;
+  return &rest_of_[mode];
+}
+
+double Measure::lower_end(const int* states, double cap, bool at_rest,
                           std::vector<double>* rest) {
   ForceLP& low = ready(low_, 1, false);
   low.set_zeta_bounds(0.0, cap, 0);
-  low.set_codes(codes(states).data());
+  low.set_codes(codes(states, codes_a_));
   const LPStatus st = low.solve();
   if (st == LPStatus::NotSolved) throw NeedsFallback();
   if (st != LPStatus::Optimal) throw MeasureError("lower end of the winning mode's interval not found");
   const double v = low.value();
   if (rest) rest->clear();
   if (at_rest && rest && v <= s_.lp_feasibility) {
-    const auto x = low.lp().col_values();
     rest->assign(nt_rows_, 0.0);
-    low.tangential_forces(x.data(), rest->data());
+    low.tangential_forces(low.lp().x().data(), rest->data());  // (the columns come first)
   }
   return v > 0 ? v : 0.0;
 }
@@ -137,20 +148,22 @@ bool Measure::segment_covers(const SearchOutcome& out) {
   // of the rows that do not depend on the mode; where both modes admit a common point of it
   // their intervals of zeta join (robustness.py's docstring, step 4a)
   if (!std::isfinite(out.value)) return false;
-  const std::vector<double> t1(out.forces.begin(), out.forces.begin() + nt_rows_);
-  const auto w_codes = codes(out.states);
+  const int n_t = nt_rows_;
+  const double* t1 = out.forces.data();  // (the first copy's)
+  const std::int8_t* w_codes = codes(out.states.data(), codes_a_);
   int tried = 0;
   const int n = std::min<int>(static_cast<int>(pool_.size()), s_.pool_tries);
   for (int i = 0; i < n; ++i) {
-    auto it = rest_of_.find(key_of(pool_[i]));
-    if (it == rest_of_.end()) continue;
-    const auto& t0 = it->second;
-    const double slack = s_.lp_feasibility * std::max({1.0, max_abs(t0), max_abs(t1)});
+    const std::vector<double>* rest = rest_of(pool_[i]);
+    if (!rest) continue;
+    const double* t0 = rest->data();
+    const double slack =
+        s_.lp_feasibility * std::max({1.0, max_abs(t0, n_t), max_abs(t1, n_t)});
     double w_from, w_to;
-    segment_part(t0, t1, w_codes, slack, w_from, w_to);
+    segment_part(t0, t1, n_t, w_codes, slack, w_from, w_to);
     if (w_from <= w_to) {
       double h_from, h_to;
-      segment_part(t0, t1, codes(pool_[i]), slack, h_from, h_to);
+      segment_part(t0, t1, n_t, codes(modes_.key(pool_[i]), codes_b_), slack, h_from, h_to);
       if (std::max(h_from, w_from) <= std::min(h_to, w_to)) {
         auto mode = pool_[i];
         pool_.erase(pool_.begin() + i);
@@ -172,15 +185,15 @@ double Measure::sweep(double lo_w, double value, double& cap) {
     ForceLP& probe = ready(probe_, 1, true);
     const int n = std::min<int>(static_cast<int>(pool_.size()), s_.pool_tries);
     for (int i = 0; i < n; ++i) {
-      if (search.mode_cut_bound(probe, cuts, pool_[i].data()) < joined) continue;
+      if (search.mode_cut_bound(probe, cuts, modes_.key(pool_[i])) < joined) continue;
       probe.set_zeta_bounds(0.0, cap, 0);
-      probe.set_codes(codes(pool_[i]).data());
+      probe.set_codes(codes(modes_.key(pool_[i]), codes_a_));
       const LPStatus st = probe.solve();
       if (st == LPStatus::NotSolved) throw NeedsFallback();
       if (st == LPStatus::Optimal && cuts->keeping) {
-        const auto y = probe.lp().row_duals();
-        const auto z = probe.lp().col_duals();
-        cuts->add(y.data(), z.data() + 1, static_cast<int>(z.size()) - 1);
+        probe.lp().col_duals_into(col_duals_);
+        cuts->add(probe.lp().row_dual_values().data(), col_duals_.data() + 1,
+                  static_cast<int>(col_duals_.size()) - 1);
       }
       if (st == LPStatus::Unbounded || (st == LPStatus::Optimal && probe.value() >= joined)) {
         auto mode = pool_[i];
@@ -192,12 +205,12 @@ double Measure::sweep(double lo_w, double value, double& cap) {
   }
   const int tries = std::min<int>(static_cast<int>(at_rest_.size()), s_.admitting_tries);
   for (int k = 0; k < tries; ++k) {  // the newest first
-    const auto t0 = at_rest_[at_rest_.size() - 1 - k];
+    const std::vector<double>& t0 = at_rest_[at_rest_.size() - 1 - k];
     ForceLP& probe = ready(probe_, 1, true);
     probe.set_zeta_bounds(0.0, cap, 0);
     auto out = search.reach_admitting(probe, cuts, cap, joined, t0.data());
     if (!out.states.empty()) {  // a mode that holds (it admits t0) reaches lo_w
-      pool_front(out.states);
+      pool_front(mode_id(out.states));
       return value;
     }
   }
@@ -209,9 +222,8 @@ double Measure::sweep(double lo_w, double value, double& cap) {
     auto out = search.maximize(pair, cuts, cap, lo_w);
     const double reach = out.value;
     if (c == 0.0 && !out.states.empty()) {  // a mode that holds: worth trying again
-      pool_front(out.states);
-      if (out.has_forces)  // and its forces at rest (the first copy's)
-        keep_at_rest(std::vector<double>(out.forces.begin(), out.forces.begin() + nt_rows_));
+      pool_front(mode_id(out.states));
+      if (out.has_forces) keep_at_rest(out.forces.data());  // and its forces at rest (copy 0)
     }
     if (reach >= joined) return value;
     if (reach <= c + s_.gap_tol * std::max(1.0, std::fabs(c))) return c;
@@ -229,16 +241,17 @@ MeasureOutcome Measure::run(const double* dirs, int k) {
   force.set_zeta_bounds(0.0, 0.0, 0);
   SearchOutcome found = search.find_feasible(force, cuts);
   result.holds = !found.states.empty();
-  if (found.has_forces)
-    at_rest_.push_back(std::vector<double>(found.forces.begin(), found.forces.begin() + nt_rows_));
-  if (result.holds && !at_rest_.empty()) rest_of_[key_of(found.states)] = at_rest_[0];
+  if (found.has_forces) at_rest_.emplace_back(found.forces.begin(), found.forces.begin() + nt_rows_);
+  if (result.holds && !at_rest_.empty()) set_rest(mode_id(found.states), at_rest_[0]);
   result.holds_seconds = seconds_since(t0);
   const auto t1 = std::chrono::steady_clock::now();
   if (result.holds) {
-    std::unordered_map<std::string, bool> holding;
-    std::vector<std::vector<std::int8_t>> held;  // codes of the modes known to hold
-    pool_.push_back(found.states);
-    held.push_back(codes(found.states));
+    holding_.clear();  // per mode id: whether it holds, -1 not known yet
+    held_.clear();     // codes of the modes known to hold, nt_rows_ each
+    pool_.push_back(mode_id(found.states));
+    codes(found.states.data(), codes_a_);
+    held_.insert(held_.end(), codes_a_.begin(), codes_a_.end());
+    result.directions.reserve(k);
     double cap = s_.cap;
     for (int i = 0; i < k; ++i) {
       direction_ = dirs + static_cast<std::size_t>(i) * nw;
@@ -254,34 +267,34 @@ MeasureOutcome Measure::run(const double* dirs, int k) {
         throw MeasureError("no mode feasible for a direction although the grasp holds");
       const double value = out.value;
       if (value < s_.stop_below) {  // the grasp's min is below it: no gap check, no more
-        result.directions.push_back(DirectionOutcome{value, out.states, value});
+        result.directions.push_back(DirectionOutcome{value, std::move(out.states), value});
         result.stopped = true;
         break;
       }
-      const std::string key = key_of(out.states);
+      const int mode = mode_id(out.states);
+      if (holding_.size() <= static_cast<std::size_t>(mode)) holding_.resize(mode + 1, -1);
       double lo_w = -1.0;  // < 0: not computed
-      auto hit = holding.find(key);
-      if (hit == holding.end()) {
-        const auto c = codes(out.states);
+      if (holding_[mode] < 0) {
+        const std::int8_t* c = codes(out.states.data(), codes_b_);
         bool holds_now = false;
         // a force distribution at rest that the mode's friction rows admit
         for (const auto& t : at_rest_) {
-          const double slack = s_.lp_feasibility * std::max(1.0, max_abs(t));
+          const double slack = s_.lp_feasibility * std::max(1.0, max_abs(t.data(), nt_rows_));
           bool ok = true;
           for (int j = 0; j < nt_rows_ && ok; ++j)
             ok = t[j] >= kLower[c[j]] - slack && t[j] <= kUpper[c[j]] + slack;
           if (ok) {
             holds_now = true;
-            rest_of_[key] = t;
+            set_rest(mode, t);
             break;
           }
         }
         if (!holds_now) {
           // friction rows looser than those of a mode that holds: the same forces at rest
-          for (const auto& h : held) {
+          for (std::size_t h = 0; h < held_.size(); h += nt_rows_) {
             bool looser = true;
             for (int j = 0; j < nt_rows_ && looser; ++j)
-              looser = kLower[c[j]] <= kLower[h[j]] && kUpper[c[j]] >= kUpper[h[j]];
+              looser = kLower[c[j]] <= kLower[held_[h + j]] && kUpper[c[j]] >= kUpper[held_[h + j]];
             if (looser) {
               holds_now = true;
               break;
@@ -289,30 +302,29 @@ MeasureOutcome Measure::run(const double* dirs, int k) {
           }
         }
         if (!holds_now) {
-          std::vector<double> rest;
-          lo_w = lower_end(out.states, cap, true, &rest);
+          std::vector<double>& rest = rest_;
+          lo_w = lower_end(out.states.data(), cap, true, &rest);
           holds_now = lo_w <= s_.gap_tol;
           if (!rest.empty()) {
-            keep_at_rest(rest);
-            rest_of_[key] = rest;
+            keep_at_rest(rest.data());
+            set_rest(mode, rest);
           }
         }
-        hit = holding.emplace(key, holds_now).first;
-        if (holds_now) held.push_back(c);
+        holding_[mode] = holds_now ? 1 : 0;
+        if (holds_now) held_.insert(held_.end(), c, c + nt_rows_);
       }
       double covered;
-      if (hit->second) {
+      if (holding_[mode]) {
         covered = value;
         search.prefer(out.states.data());
-        if (std::find(pool_.begin(), pool_.end(), out.states) == pool_.end())
-          pool_front(out.states);
+        if (std::find(pool_.begin(), pool_.end(), mode) == pool_.end()) pool_front(mode);
       } else if (out.has_forces && segment_covers(out)) {
         covered = value;
       } else {
-        if (lo_w < 0.0) lo_w = lower_end(out.states, cap, false, nullptr);
+        if (lo_w < 0.0) lo_w = lower_end(out.states.data(), cap, false, nullptr);
         covered = sweep(lo_w, value, cap);
       }
-      result.directions.push_back(DirectionOutcome{value, out.states, covered});
+      result.directions.push_back(DirectionOutcome{value, std::move(out.states), covered});
     }
   }
   result.directions_seconds = seconds_since(t1);

@@ -8,11 +8,11 @@
 #include <limits>
 #include <memory>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "cuts.hpp"
 #include "force_lp.hpp"
+#include "intern.hpp"
 #include "search.hpp"
 
 namespace cagegrasp {
@@ -81,14 +81,17 @@ class Measure {
  private:
   std::unique_ptr<ForceLP> make(int copies, bool maximize) const;
   ForceLP& ready(std::unique_ptr<ForceLP>& model, int copies, bool maximize);
-  std::vector<std::int8_t> codes(const std::vector<int>& states) const;
+  // the force codes of a mode (M states) into out (nt_rows_ of them), returned
+  const std::int8_t* codes(const int* states, std::vector<std::int8_t>& out) const;
   // the lower end of a mode's interval; at_rest: also the forces when it is at zeta = 0
-  double lower_end(const std::vector<int>& states, double cap, bool at_rest,
-                   std::vector<double>* rest);
+  double lower_end(const int* states, double cap, bool at_rest, std::vector<double>* rest);
   bool segment_covers(const SearchOutcome& out);
   double sweep(double lo_w, double value, double& cap);
-  void pool_front(const std::vector<int>& states);  // insert at the front, keep pool_size
-  void keep_at_rest(const std::vector<double>& t);
+  int mode_id(const std::vector<int>& states) { return modes_.intern(states.data()); }
+  void pool_front(int mode);  // insert at the front, keep pool_size
+  void keep_at_rest(const double* t);  // nt_rows_ values
+  void set_rest(int mode, const std::vector<double>& t);
+  const std::vector<double>* rest_of(int mode) const;
 
   ForceData d_;
   CutTolerances cut_tol_;
@@ -97,9 +100,18 @@ class Measure {
   std::unique_ptr<WrenchCuts> cuts_;
   std::unique_ptr<ForceLP> force_, low_, probe_, pair_;
   const double* direction_ = nullptr;  // the current direction (nw)
-  std::vector<std::vector<int>> pool_;           // modes known to hold, most useful first
+  // the modes met (M states each), interned (intern.hpp): the per-mode data below and the
+  // pool refer to them by id
+  InternTable<int> modes_;
+  std::vector<int> pool_;                        // modes known to hold, most useful first
   std::vector<std::vector<double>> at_rest_;     // forces at zeta = 0, oldest first
-  std::unordered_map<std::string, std::vector<double>> rest_of_;  // per holding mode
+  std::vector<std::vector<double>> rest_of_;     // per mode: its forces at rest, if known
+  std::vector<std::uint8_t> has_rest_;           // per mode
+  std::vector<std::int8_t> holding_;             // per mode: holds (1, 0), -1: not known yet
+  std::vector<std::int8_t> held_;                // the codes of the modes known to hold
+  // scratch
+  std::vector<std::int8_t> codes_a_, codes_b_;
+  std::vector<double> col_duals_, rest_;
 };
 
 }  // namespace cagegrasp

@@ -725,8 +725,7 @@ void ModeSearch::children(int node, const std::vector<double>& g, int copies,
 
 std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* cuts,
                                                     const std::int8_t* codes, double cap,
-                                                    const std::shared_ptr<const Basis>& basis,
-                                                    bool keep_cut) {
+                                                    const Basis* basis, bool keep_cut) {
   force.set_codes(codes);
   if (basis) force.lp().restore(*basis);
   ++nodes;
@@ -734,14 +733,18 @@ std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* 
   if (st == LPStatus::NotSolved) throw NeedsFallback();
   if (st != LPStatus::Optimal) return std::nullopt;
   if (keep_cut && settings.use_cuts && cuts && cuts->keeping && force.copies() == 1) {
-    const auto y = force.lp().row_duals();
-    const auto z = force.lp().col_duals();
-    cuts->add(y.data(), z.data() + 1, static_cast<int>(z.size()) - 1);
+    force.lp().col_duals_into(col_duals_);
+    cuts->add(force.lp().row_dual_values().data(), col_duals_.data() + 1,
+              static_cast<int>(col_duals_.size()) - 1);
   }
   Solved out;
   out.value = force.value();
-  out.basis = std::make_shared<const Basis>(force.lp().snapshot());
-  std::vector<double> x = force.lp().col_values();
+  Solution* sol;
+  out.sol = solutions_->make(sol);
+  force.lp().snapshot_into(sol->basis);
+  const std::vector<double>& all = force.lp().x();
+  std::vector<double>& x = x_col_;
+  x.assign(all.begin(), all.begin() + force.lp().num_cols());
   // the scale of the LP's tolerances (simplex.hpp: relative to the largest value), which
   // the membership tests of these forces must follow: at the cap of zeta the values are
   // 1e7 and more, the LP's rounding 1e-9 of that, and an absolute test would exclude
@@ -749,22 +752,20 @@ std::optional<ModeSearch::Solved> ModeSearch::solve(ForceLP& force, WrenchCuts* 
   out.scale = force.lp().value_scale();
   if (out.value >= cap * (1.0 - settings.upper_bound_rtol)) {
     // at the cap the optimum is a whole face: its least-force point
-    std::vector<double> least;
-    if (force.least_force(out.value, least)) {
-      x = least;
+    if (force.least_force(out.value, least_)) {
+      x = least_;
       out.scale = force.lp().value_scale();
     }
   }
-  auto g = std::make_shared<std::vector<double>>(static_cast<std::size_t>(force.copies()) * m_ * nt_);
-  force.tangential_forces(x.data(), g->data());
-  out.g = g;
+  sol->g.resize(static_cast<std::size_t>(force.copies()) * m_ * nt_);
+  force.tangential_forces(x.data(), sol->g.data());
   return out;
 }
 
 bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const int* states, double cap,
                             double bound, const std::vector<double>& g, double scale,
-                            int copies, const std::shared_ptr<const Basis>& basis,
-                            double& value, bool& has_forces, std::vector<double>& forces) {
+                            int copies, const Basis* basis, double& value, bool& has_forces,
+                            std::vector<double>& forces) {
   std::vector<std::int8_t>& c = leaf_codes_;
   codes(states, c.data());
   const double slack = settings.lp_feasibility * scale;
@@ -806,7 +807,7 @@ bool ModeSearch::leaf_value(ForceLP& force, WrenchCuts* cuts, const int* states,
     return false;
   }
   has_forces = true;
-  forces = *out->g;
+  forces = out->sol->g;
   return true;
 }
 
@@ -846,7 +847,7 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
     heap.push_back(std::move(e));
     std::push_heap(heap.begin(), heap.end(), cmp);
   };
-  push(Entry{key(first->value, 0, 0), root, first->value, first->g, 0, 0, first->basis,
+  push(Entry{key(first->value, 0, 0), root, first->value, std::move(first->sol), 0, 0,
              first->scale});
 
   auto beats = [&](double bound) {
@@ -876,18 +877,18 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
         if (cut < e.bound) {
           ++cut_hits;
           if (!beats(cut)) continue;
-          push(Entry{key(cut, 1, e.depth), e.node, cut, nullptr, 2, e.depth, e.basis, 1.0});
+          push(Entry{key(cut, 1, e.depth), e.node, cut, std::move(e.sol), 2, e.depth, 1.0});
           continue;
         }
       }
       if (!node_feasible(e.node)) continue;
-      auto out = solve(force, cuts, node_codes(e.node), cap, e.basis, true);
+      auto out = solve(force, cuts, node_codes(e.node), cap, e.basis(), true);
       if (out && beats(out->value))
-        push(Entry{key(out->value, 0, e.depth), e.node, out->value, out->g, 0, e.depth,
-                   out->basis, out->scale});
+        push(Entry{key(out->value, 0, e.depth), e.node, out->value, std::move(out->sol), 0,
+                   e.depth, out->scale});
       continue;
     }
-    const std::vector<double>& g = *e.g;
+    const std::vector<double>& g = e.sol->g;
     consistent(g, copies, settings.mode_membership * e.scale, cons_);
     const int mode = realise(e.node, cons_);
     if (mode >= 0) {
@@ -896,7 +897,7 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
       bool has_forces;
       leaf_forces_.clear();  // (left empty when the leaf has no forces)
       if (leaf_value(force, cuts, leaf_states_.data(), cap, e.bound, g, e.scale, copies,
-                     e.basis, value, has_forces, leaf_forces_)) {
+                     e.basis(), value, has_forces, leaf_forces_)) {
         if (value > best.value || best.states.empty()) {
           best.value = value;
           best.states = leaf_states_;
@@ -908,9 +909,9 @@ SearchOutcome ModeSearch::best_first(ForceLP& force, WrenchCuts* cuts, double ca
     }
     children(e.node, g, copies, cons_, children_);
     for (const int child : children_)
-      push(Entry{key(e.bound, 1, e.depth - 1), child, e.bound, nullptr, 1, e.depth - 1,
-                 e.basis, 1.0});
+      push(Entry{key(e.bound, 1, e.depth - 1), child, e.bound, e.sol, 1, e.depth - 1, 1.0});
   }
+  heap.clear();  // (a search stopped at its first leaf leaves entries)
   return best;
 }
 

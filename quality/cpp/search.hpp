@@ -24,6 +24,7 @@
 #include "cuts.hpp"
 #include "force_lp.hpp"
 #include "intern.hpp"
+#include "pool.hpp"
 #include "kinematics.hpp"
 
 namespace cagegrasp {
@@ -94,10 +95,16 @@ class ModeSearch {
     std::vector<std::uint8_t> b0_ok;  // M
     std::vector<std::uint8_t> cons;   // M x nt
   };
+  // A solved node's LP: its optimal tangential forces and its basis, shared by the node's
+  // heap entry (which needs g) and its children's (which start from the basis).
+  struct Solution {
+    std::vector<double> g;  // copies x M x nt
+    Basis basis;
+  };
+  using SolutionRef = SharedPool<Solution>::Ref;
   struct Solved {
     double value;
-    std::shared_ptr<const std::vector<double>> g;  // copies x M x nt
-    std::shared_ptr<const Basis> basis;
+    SolutionRef sol;
     double scale = 1.0;  // max(1, largest |value| of the solution g came from)
   };
   using Piece = std::vector<std::int8_t>;  // width row codes
@@ -114,11 +121,11 @@ class ModeSearch {
     Key key;
     int node;  // id in nodes_
     double bound;
-    std::shared_ptr<const std::vector<double>> g;
+    SolutionRef sol;  // its LP's (needs_lp 0), else its parent's (the basis to start from)
     int needs_lp;  // 0: its LP solved; 1: not yet; 2: not yet, the cuts bounded it
     int depth;     // minus the node's depth
-    std::shared_ptr<const Basis> basis;
     double scale;  // of g's LP's values (Solved::scale)
+    const Basis* basis() const { return sol ? &sol->basis : nullptr; }
   };
 
   int node_width() const { return m_ * (1 + nt_); }
@@ -157,12 +164,11 @@ class ModeSearch {
                 std::vector<int>& out);
 
   std::optional<Solved> solve(ForceLP& force, WrenchCuts* cuts, const std::int8_t* codes,
-                              double cap, const std::shared_ptr<const Basis>& basis,
-                              bool keep_cut);
+                              double cap, const Basis* basis, bool keep_cut);
   // the exact optimum of a realised mode; false: none (infeasible)
   bool leaf_value(ForceLP& force, WrenchCuts* cuts, const int* states, double cap,
                   double bound, const std::vector<double>& g, double scale, int copies,
-                  const std::shared_ptr<const Basis>& basis, double& value, bool& has_forces,
+                  const Basis* basis, double& value, bool& has_forces,
                   std::vector<double>& forces);
   SearchOutcome best_first(ForceLP& force, WrenchCuts* cuts, double cap, double target,
                            bool first_only, int root, double floor);
@@ -197,6 +203,9 @@ class ModeSearch {
   std::vector<std::uint8_t> pieces_known_;
   std::vector<int> preferred_;  // mode ids, the newest first
 
+  // the solved nodes' LPs (declared before heap_, whose entries refer to them)
+  std::unique_ptr<SharedPool<Solution>> solutions_ = std::make_unique<SharedPool<Solution>>();
+
   // scratch of one call, kept so that the search allocates nothing once it has run a while
   // (each is used only inside the function that fills it, or passed on to its callees)
   std::vector<Entry> heap_;                      // best_first's heap (std::push_heap order)
@@ -216,7 +225,7 @@ class ModeSearch {
   std::vector<std::int8_t> leaf_codes_;          // leaf_value
   std::vector<int> leaf_states_;                 // best_first
   std::vector<double> leaf_forces_;              // best_first
-  std::vector<double> x_col_;                    // solve
+  std::vector<double> x_col_, least_, col_duals_;  // solve
 };
 
 }  // namespace cagegrasp

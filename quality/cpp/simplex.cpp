@@ -192,14 +192,22 @@ std::vector<std::int8_t> DenseLP::basis() const { return status_var_; }
 
 Basis DenseLP::snapshot() const {
   Basis b;
+  snapshot_into(b);
+  return b;
+}
+
+void DenseLP::snapshot_into(Basis& b) const {
   b.status = status_var_;
   b.head = head_;
   if (basis_valid_) {
     b.binv = binv_;
     b.matrix_version = matrix_version_;
     b.since_refactor = since_refactor_;
+  } else {
+    b.binv.clear();
+    b.matrix_version = -1;
+    b.since_refactor = 0;
   }
-  return b;
 }
 
 bool DenseLP::restore(const Basis& b) {
@@ -995,12 +1003,17 @@ std::vector<double> DenseLP::col_values() const {
 std::vector<double> DenseLP::row_duals() const { return y_; }
 
 std::vector<double> DenseLP::col_duals() const {
-  std::vector<double> out(n_);
+  std::vector<double> out;
+  col_duals_into(out);
+  return out;
+}
+
+void DenseLP::col_duals_into(std::vector<double>& out) const {
+  out.resize(n_);
   // c_j - y^T a_j for every column (basic ones: zero up to rounding): y^T A is ya_ unless
   // A changed since the duals were computed
   const bool fresh = ya_version_ == matrix_version_;
   for (int j = 0; j < n_; ++j) out[j] = c_[j] - (fresh ? ya_[j] : row_times_column(y_.data(), j));
-  return out;
 }
 
 }  // namespace cagegrasp

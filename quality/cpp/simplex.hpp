@@ -134,6 +134,7 @@ class DenseLP {
   // -- basis: one status per variable (columns, then rows) --
   std::vector<std::int8_t> basis() const;
   Basis snapshot() const;
+  void snapshot_into(Basis& b) const;  // the same into b, reusing the capacity of its vectors
   bool restore(const Basis& b);  // as set_basis, reusing the inverse when it still holds
   // Start the next solve from this basis.  A basis of the wrong size, with the wrong number
   // of basic variables or singular is replaced by the slack basis (returns false).
@@ -148,6 +149,9 @@ class DenseLP {
   std::vector<double> col_values() const;
   std::vector<double> row_duals() const;  // y, m
   std::vector<double> col_duals() const;  // c - A^T y, n
+  // the same without a copy, or into out (its capacity reused)
+  const std::vector<double>& row_dual_values() const { return y_; }
+  void col_duals_into(std::vector<double>& out) const;
   bool has_dual_ray() const { return !ray_.empty(); }
   const std::vector<double>& dual_ray() const { return ray_; }  // over the rows, m
   int iterations() const { return iterations_; }  // of the last solve
