@@ -57,12 +57,8 @@ WrenchCuts::WrenchCuts(std::vector<double> known_wrench, std::vector<double> tau
       throw CutsInputError("WrenchCuts: tau_max and tau_min must not be NaN");
   if (!(tol_.feasibility >= 0.0 && tol_.rounding >= 0.0 && tol_.min_cosine >= 0.0))
     throw CutsInputError("WrenchCuts: tolerances must be >= 0");
-  const auto cap = static_cast<std::size_t>(capacity_);
-  y_.assign(cap * nw_, 0.0);
-  y_norm_.assign(cap, 0.0);
-  b_.assign(cap, 0.0);
-  need_.assign(cap * words_, 0);
-  ratio_.assign(cap, kInf);
+  // the per-cut arrays grow with the cuts taken in (take_in), up to the capacity: a grasp
+  // that keeps few cuts does not clear (and allocate) room for 512 of them
   column_.assign(nw_, std::numeric_limits<double>::quiet_NaN());
 }
 
@@ -106,6 +102,16 @@ void WrenchCuts::take_in() {
     std::copy(ratio_.begin() + drop, ratio_.begin() + size_, ratio_.begin());
     rated_ = std::max(0, rated_ - drop);
     size_ = half;
+  }
+  if (static_cast<int>(b_.size()) < size_ + rows) {  // room for the new cuts (never read
+    // beyond size_: every entry is written below or by rate() before it is read)
+    const auto n = static_cast<std::size_t>(
+        std::min(capacity_, std::max(size_ + rows, 2 * static_cast<int>(b_.size()))));
+    y_.resize(n * nw_, 0.0);
+    y_norm_.resize(n, 0.0);
+    b_.resize(n, 0.0);
+    need_.resize(n * words_, 0);
+    ratio_.resize(n, kInf);
   }
   for (int r = 0; r < rows; ++r) {
     const double* row = first + static_cast<std::size_t>(r) * len;

@@ -20,10 +20,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kRowLo[kNumRowCodes] = {-kInf, 0.0, 0.0, -kInf, 1.0, -kInf};
 constexpr double kRowHi[kNumRowCodes] = {kInf, 0.0, kInf, 0.0, kInf, -1.0};
 
-std::string key_of(const std::int8_t* codes, int n) {
-  return std::string(reinterpret_cast<const char*>(codes), static_cast<std::size_t>(n));
-}
-
 }  // namespace
 
 KinematicLP::KinematicLP(int rows, int cols, const double* full, const double* col_lo,
@@ -39,7 +35,8 @@ KinematicLP::KinematicLP(int rows, int cols, const double* full, const double* c
       // min 0 subject to the rows, all free until a query bounds them
       lp_(rows, cols, full, std::vector<double>(cols, 0.0).data(), col_lo, col_hi,
           std::vector<double>(rows, -kInf).data(), std::vector<double>(rows, kInf).data()),
-      current_(rows, kRowFree) {
+      current_(rows, kRowFree),
+      cache_keys_(rows) {
   // The layout is checked after the members are built (the DenseLP only needs rows x cols);
   // an inconsistent one is a caller's bug, reported before any query.
   if (dimension != 2 && dimension != 3) throw std::invalid_argument("dimension must be 2 or 3");
@@ -106,11 +103,11 @@ void KinematicLP::row_values(const double* x, double* out) const {
 }
 
 KinematicLP::Status KinematicLP::witness(const std::int8_t* codes, double* x) {
-  const std::string key = key_of(codes, rows_);
-  auto hit = cache_.find(key);
-  if (hit != cache_.end()) {
-    if (!hit->second.feasible) return Status::Infeasible;
-    std::copy(hit->second.x.begin(), hit->second.x.end(), x);
+  const int hit = cache_keys_.find(codes);
+  if (hit >= 0) {
+    if (!cache_feasible_[hit]) return Status::Infeasible;
+    const double* known = cache_x_.data() + static_cast<std::size_t>(hit) * cols_;
+    std::copy(known, known + cols_, x);
     return Status::Feasible;
   }
   if (std::all_of(codes, codes + rows_, [](std::int8_t c) { return c == kRowFree; })) {
@@ -142,8 +139,7 @@ KinematicLP::Status KinematicLP::witness(const std::int8_t* codes, double* x) {
   ++solve_runs;
   switch (status) {
     case LPStatus::Optimal: {
-      const std::vector<double> values = lp_.col_values();
-      std::copy(values.begin(), values.end(), x);
+      std::copy(lp_.x().begin(), lp_.x().begin() + cols_, x);  // (the columns come first)
       if (max_witnesses > 0) keep_witness(x);
       store(codes, true, x);
       return Status::Feasible;
@@ -177,9 +173,12 @@ void KinematicLP::record_infeasible(const std::int8_t* codes, const double* ray)
 }
 
 void KinematicLP::store(const std::int8_t* codes, bool feasible, const double* x) {
-  Answer a{feasible, {}};
-  if (feasible) a.x.assign(x, x + cols_);
-  cache_.emplace(key_of(codes, rows_), std::move(a));
+  bool added = false;
+  cache_keys_.intern(codes, &added);
+  if (!added) return;  // the first answer stays (as a map's emplace keeps it)
+  cache_feasible_.push_back(feasible ? 1 : 0);
+  if (feasible) cache_x_.insert(cache_x_.end(), x, x + cols_);
+  else cache_x_.resize(cache_x_.size() + cols_, 0.0);
 }
 
 // _keep_witness: the witness with, per row, the codes its value meets to the LP's tolerance

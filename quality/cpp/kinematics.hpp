@@ -29,9 +29,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
+#include "intern.hpp"
 #include "simplex.hpp"
 
 namespace cagegrasp {
@@ -119,13 +119,9 @@ class KinematicLP {
 
   int num_witnesses() const { return static_cast<int>(witnesses_.size()); }
   int num_certificates() const { return static_cast<int>(certificates_.size()); }
-  std::size_t cache_size() const { return cache_.size(); }
+  std::size_t cache_size() const { return static_cast<std::size_t>(cache_keys_.size()); }
 
  private:
-  struct Answer {
-    bool feasible;
-    std::vector<double> x;  // cols_ values when feasible
-  };
   struct Witness {
     std::vector<double> x;            // cols_
     std::vector<std::uint8_t> meets;  // rows_: bit c set when the row meets code c
@@ -151,7 +147,11 @@ class KinematicLP {
   std::vector<std::int8_t> current_;  // codes whose bounds the LP has now
   std::vector<Witness> witnesses_;    // newest first
   std::vector<Certificate> certificates_;  // newest first
-  std::unordered_map<std::string, Answer> cache_;
+  // the cache of answers by the codes of every row (intern.hpp: ids, full-contents
+  // comparison), and per id whether feasible and its witness (cols_ values, 0 if not)
+  InternTable<std::int8_t> cache_keys_;
+  std::vector<std::uint8_t> cache_feasible_;
+  std::vector<double> cache_x_;
 };
 
 }  // namespace cagegrasp
