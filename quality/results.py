@@ -316,14 +316,19 @@ def direction_results(
     compiled core (and 0.4 ms of a 76-direction one)."""
     new, cls = object.__new__, DirectionResult
     out = []
+    append = out.append
     for direction, value, block, mode, cov in zip(
         dirs, values, blocked, modes, covered, strict=True
     ):
         entry = new(cls)
-        entry.__dict__.update(
-            direction=direction, value=value, blocked=block, mode=mode, covered_to=cov
-        )
-        out.append(entry)
+        # the fields in their order, stored into the instance dict (no keyword dict built)
+        fields = entry.__dict__
+        fields["direction"] = direction
+        fields["value"] = value
+        fields["blocked"] = block
+        fields["mode"] = mode
+        fields["covered_to"] = cov
+        append(entry)
     return tuple(out)
 
 
