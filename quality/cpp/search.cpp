@@ -120,27 +120,27 @@ ModeSearch::ModeSearch(int num_contacts, int dimension, int kin_rows, int kin_co
       realise_keys_(static_cast<int>(sizeof(int)) + num_contacts * dimension) {
   // the states of one contact (quality/modes.py contact_states): b = 0, then the sign
   // vectors of product((1, -1, 0), repeat = nt) without the zero one
-  state_signs_.push_back({});
-  state_codes_.push_back(std::vector<std::int8_t>(nt_, kCodeZero));
+  // (flat, nt per state; state 0, b = 0, has zero signs and ZERO codes)
+  state_signs_.assign(nt_, 0);
+  state_codes_.assign(nt_, kCodeZero);
   const int vals[3] = {1, -1, 0};
   const int total = nt_ == 1 ? 3 : 9;
   state_of_signs_.assign(total, -1);
+  int signs[2], count = 1;  // nt <= 2
   for (int idx = 0; idx < total; ++idx) {
-    std::vector<int> signs(nt_);
     int rest = idx;
     for (int m = nt_ - 1; m >= 0; --m) {
       signs[m] = vals[rest % 3];
       rest /= 3;
     }
-    if (std::all_of(signs.begin(), signs.end(), [](int v) { return v == 0; })) continue;
-    std::vector<std::int8_t> codes(nt_);
-    for (int m = 0; m < nt_; ++m)
-      codes[m] = signs[m] > 0 ? kCodePlus : signs[m] < 0 ? kCodeMinus : kCodeFree;
-    state_of_signs_[state_code(signs.data(), nt_)] = static_cast<int>(state_signs_.size());
-    state_signs_.push_back(signs);
-    state_codes_.push_back(codes);
+    if (std::all_of(signs, signs + nt_, [](int v) { return v == 0; })) continue;
+    state_of_signs_[state_code(signs, nt_)] = count++;
+    for (int m = 0; m < nt_; ++m) {
+      state_signs_.push_back(signs[m]);
+      state_codes_.push_back(signs[m] > 0 ? kCodePlus : signs[m] < 0 ? kCodeMinus : kCodeFree);
+    }
   }
-  num_states_ = static_cast<int>(state_signs_.size());
+  num_states_ = count;
   // the piece cache by the bits of nt sign sets (3 bits each)
   pieces_cache_.resize(std::size_t{1} << (3 * nt_));
   pieces_known_.assign(pieces_cache_.size(), 0);
@@ -223,8 +223,8 @@ bool ModeSearch::mode_feasible(const int* states) {
   std::vector<std::int8_t>& rows = probe_rows_;
   std::fill(rows.begin(), rows.end(), kRowFree);
   for (int l = 0; l < m_; ++l) {
-    const auto& signs = state_signs_[states[l]];
-    if (signs.empty()) continue;
+    if (states[l] == 0) continue;
+    const int* signs = state_signs(states[l]);
     rows[static_cast<std::size_t>(l) * width_] = kRowZero;
     for (int m = 0; m < nt_; ++m)
       rows[static_cast<std::size_t>(l) * width_ + 1 + m] =
@@ -273,7 +273,7 @@ bool ModeSearch::node_feasible(int node) {
 
 void ModeSearch::codes(const int* states, std::int8_t* out) const {
   for (int l = 0; l < m_; ++l)
-    for (int m = 0; m < nt_; ++m) out[l * nt_ + m] = state_codes_[states[l]][m];
+    for (int m = 0; m < nt_; ++m) out[l * nt_ + m] = state_codes_[states[l] * nt_ + m];
 }
 
 double ModeSearch::with_margin(double bound) const {
@@ -432,11 +432,11 @@ int ModeSearch::preferred_in(int node, const Consistent& c) const {
     const int* states = modes_.key(mode);
     bool ok = true;
     for (int l = 0; l < m_ && ok; ++l) {
-      const auto& signs = state_signs_[states[l]];
-      if (signs.empty()) {
+      if (states[l] == 0) {  // b = 0
         ok = b0[l] && c.b0_ok[l];
         continue;
       }
+      const int* signs = state_signs(states[l]);
       for (int m = 0; m < nt_ && ok; ++m) {
         const std::size_t i = static_cast<std::size_t>(l) * nt_ + m;
         ok = (sign_bit[signs[m] + 1] & masks[i] & c.cons[i]) != 0;

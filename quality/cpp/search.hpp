@@ -182,8 +182,9 @@ class ModeSearch {
   std::unique_ptr<KinematicLP> kin_;
   LPFallback fallback_;
 
-  std::vector<std::vector<int>> state_signs_;  // per state: nt signs (empty for b = 0)
-  std::vector<std::vector<std::int8_t>> state_codes_;  // per state: nt force codes
+  std::vector<int> state_signs_;  // per state, nt signs (state 0, b = 0: zeros)
+  std::vector<std::int8_t> state_codes_;  // per state, nt force codes
+  const int* state_signs(int state) const { return state_signs_.data() + state * nt_; }
   std::vector<int> state_of_signs_;  // by sum_m (sign_m + 1) 3^m: the state, -1: none
 
   // the caches of the grasp (every direction and search), by node or mode id
