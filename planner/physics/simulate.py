@@ -82,6 +82,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from cagegrasp.errors import InputError
+from cagegrasp.planner.hands import ParallelGripper, UrdfHand
 from cagegrasp.planner.physics.gripper_scene import (
     SCENE,
     check_gripper_document,
@@ -842,35 +843,44 @@ def _simulate_item(item) -> dict:
     return simulate_task(task, protocol, settings).to_dict()
 
 
+def _hand_scene():
+    from cagegrasp.planner.physics.hand_scene import (
+        HAND_SCENE,
+        check_hand_document,
+        hand_task_from_document,
+    )
+
+    return check_hand_document, hand_task_from_document, HAND_SCENE
+
+
+def _gripper_scene():
+    return check_gripper_document, task_from_document, SCENE
+
+
+#: The hand kinds ``simulate`` models (:data:`~cagegrasp.planner.hands.HAND_KINDS`' keys),
+#: each with its scene: ``() -> (check of a document, task of a grasp, scene settings)``.
+SIMULATED_KINDS = {ParallelGripper.kind: _gripper_scene, UrdfHand.kind: _hand_scene}
+
+
 def _task_builder(doc):
     """How ``simulate`` models a document's hand, ``(task_from_document, scene settings)``:
-    a parallel gripper's scene or a URDF hand's.  The one place the simulation tells hands
-    apart (the tasks and scenes do the rest).
+    its kind's row of :data:`SIMULATED_KINDS` (the tasks and scenes do the rest).
 
     Raises
     ------
     InputError
         A hand it does not model (free fingertips), or a planar document.
     """
-    from cagegrasp.planner.hands import ParallelGripper, UrdfHand
-
     kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
-    if kind == UrdfHand.kind:
-        from cagegrasp.planner.physics.hand_scene import (
-            HAND_SCENE,
-            check_hand_document,
-            hand_task_from_document,
+    scene = SIMULATED_KINDS.get(kind)
+    if scene is None:
+        raise InputError(
+            f"{doc.where}: not a gripper or URDF-hand document (its hand {doc.hand.name!r} is a "
+            f"{kind} hand): simulate models parallel-jaw grippers and URDF hands"
         )
-
-        check_hand_document(doc)
-        return hand_task_from_document, HAND_SCENE
-    if kind == ParallelGripper.kind:
-        check_gripper_document(doc)
-        return task_from_document, SCENE
-    raise InputError(
-        f"{doc.where}: not a gripper or URDF-hand document (its hand {doc.hand.name!r} is a "
-        f"{kind} hand): simulate models parallel-jaw grippers and URDF hands"
-    )
+    check, task_of, settings = scene()
+    check(doc)
+    return task_of, settings
 
 
 def check_simulatable(doc) -> None:
