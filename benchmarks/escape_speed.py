@@ -38,10 +38,10 @@ def main() -> None:
     problems = []
     for key in ("fig1a", "fig1b", "fig2a", "fig2b", "fig2c", "fig2d", "fig2e"):
         doc = load_document(os.path.join(HERE, "cases", f"square_{key}.grasps.json"))
-        problems.append((f"square {key}", EscapeProblem.from_document(doc, 1), True))
+        problems.append((f"square {key}", EscapeProblem.of(doc, doc.grasp(1)), True))
     cup = plan(builtin_object("cup"), hand_preset("three"), samples=60, seed=0, top=20)
     for pg in [g for g in cup.top if g.status == "holds"][:3]:
-        problems.append((f"cup rank {pg.rank}", EscapeProblem.from_plan(cup, pg), False))
+        problems.append((f"cup rank {pg.rank}", EscapeProblem.of(cup, pg), False))
     for name, problem, energy in problems:
         t0 = time.perf_counter()
         res = escape_search(problem, runs=args.runs, time_limit=args.time, seed=0)

@@ -257,6 +257,16 @@ class PlanResult:
     sampling_stopped: bool = False
 
     @property
+    def object(self) -> ObjectModel:
+        """The object planned for (:attr:`obj`; the name a read-back document gives it)."""
+        return self.obj
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Gravity, m/s^2 in the object's (file) axes, shape (d,)."""
+        return np.asarray(self.settings.gravity, dtype=float)
+
+    @property
     def holding(self) -> int:
         """Grasps that hold (the pruned ones included: holding is decided before any
         direction, and pruning does not change this count)."""

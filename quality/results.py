@@ -315,7 +315,7 @@ def direction_results(
     five guarded attribute stores cost a third of a Table 1 grasp's evaluation on the
     compiled core (and 0.4 ms of a 76-direction one)."""
     new, cls = object.__new__, DirectionResult
-    out = []
+    out: list[DirectionResult] = []
     append = out.append
     for direction, value, block, mode, cov in zip(
         dirs, values, blocked, modes, covered, strict=True

@@ -105,8 +105,8 @@ def test_table_travels_with_the_document():
     table = _side_grasp_doc(Table([0.0, 0.0, 1.0], -0.021))  # just below the bottom face
     assert table.scene.table.height == -0.021
     assert table.scene.table.normal.tolist() == [0.0, 0.0, 1.0]
-    down = escape_search(EscapeProblem.from_document(free, 1), runs=1, time_limit=0.3)
-    up = escape_search(EscapeProblem.from_document(table, 1), runs=1, time_limit=0.3)
+    down = escape_search(EscapeProblem.of(free, free.grasp(1)), runs=1, time_limit=0.3)
+    up = escape_search(EscapeProblem.of(table, table.grasp(1)), runs=1, time_limit=0.3)
     assert down.escaped and up.escaped
     assert down.path[-1][2] < 0  # with nothing below, it falls out
     assert up.path[-1][2] > 0  # the plane leaves only the way up

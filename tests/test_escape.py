@@ -44,7 +44,8 @@ def _doc(key) -> GraspsDocument:
 
 
 def _search(key, **kw):
-    return escape_search(EscapeProblem.from_document(_doc(key), 1), **kw)
+    doc = _doc(key)
+    return escape_search(EscapeProblem.of(doc, doc.grasp(1)), **kw)
 
 
 @pytest.mark.parametrize("key", list(SQUARE_CASES))
@@ -155,12 +156,12 @@ def _box_doc(directions) -> GraspsDocument:
 
 def test_box_open_along_one_axis_escapes_and_closed_does_not():
     four = _box_doc([(0, 1), (0, -1), (1, 1), (1, -1)])
-    res = escape_search(EscapeProblem.from_document(four, 1), runs=2, time_limit=0.5, seed=2)
+    res = escape_search(EscapeProblem.of(four, four.grasp(1)), runs=2, time_limit=0.5, seed=2)
     assert res.escaped
     end = np.array(res.path[-1][:3])
     assert abs(end[2]) > 0.9 * np.linalg.norm(end)  # out along z, the open axis
     six = _box_doc([(0, 1), (0, -1), (1, 1), (1, -1), (2, 1), (2, -1)])
-    closed = escape_search(EscapeProblem.from_document(six, 1), runs=2, time_limit=0.5, seed=2)
+    closed = escape_search(EscapeProblem.of(six, six.grasp(1)), runs=2, time_limit=0.5, seed=2)
     assert not closed.escaped
     g4, g6 = four.grasp(1), six.grasp(1)
     assert agreement(g4.grasp, res.escaped, g4.directions).outcome == "agree"

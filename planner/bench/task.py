@@ -142,7 +142,7 @@ def _escape(res, pg, s) -> dict:
     from cagegrasp.planner.escape import EscapeProblem, agreement, escape_search
 
     found = escape_search(
-        EscapeProblem.from_plan(res, pg), runs=s["escape_runs"], time_limit=s["escape_time"]
+        EscapeProblem.of(res, pg), runs=s["escape_runs"], time_limit=s["escape_time"]
     )
     verdict = agreement(pg.grasp, found.escaped, res.settings.directions)
     return {"escaped": found.escaped, "outcome": verdict.outcome}

@@ -396,7 +396,7 @@ def cmd_escape(args) -> int:
         with progress.step(f"escape search of rank {g.rank}"):
             out.update(
                 escape_report(
-                    EscapeProblem.from_document(doc, g.rank),
+                    EscapeProblem.of(doc, g),
                     g.grasp,
                     g.directions,
                     args.runs,

@@ -60,7 +60,7 @@ def escape_plan(
     for pg in result.top:
         with (step or _no_step)(f"escape search of rank {pg.rank}"):
             pg.escape = escape_report(
-                EscapeProblem.from_plan(result, pg),
+                EscapeProblem.of(result, pg),
                 pg.grasp,
                 result.settings.directions,
                 runs,

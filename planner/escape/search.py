@@ -95,22 +95,20 @@ class EscapeProblem:
     gravity: np.ndarray
 
     @classmethod
-    def from_document(cls, doc, rank: int) -> EscapeProblem:
-        """The problem of grasp ``rank`` of a :class:`~cagegrasp.planner.document.GraspsDocument`
-        (the object rebuilt as planned, the document's scene)."""
-        g = doc.grasp(rank)
-        return cls(doc.object, doc.hand, g.candidate, doc.scene, np.asarray(doc.gravity))
-
-    @classmethod
-    def from_plan(cls, result, planned) -> EscapeProblem:
-        """The problem of one :class:`~cagegrasp.planner.planning.PlannedGrasp` of a
-        :class:`~cagegrasp.planner.planning.PlanResult`."""
+    def of(cls, planned, grasp) -> EscapeProblem:
+        """The problem of one grasp of a plan: a
+        :class:`~cagegrasp.planner.planning.PlanResult` and one of its
+        :class:`~cagegrasp.planner.planning.PlannedGrasp`, or a
+        :class:`~cagegrasp.planner.document.GraspsDocument` (the object rebuilt as planned)
+        and one of its :class:`~cagegrasp.planner.document.DocumentGrasp`: both give the
+        ``object``, ``hand``, ``scene`` and ``gravity`` (m/s^2) of the plan, and the grasp its
+        ``candidate``."""
         return cls(
-            result.obj,
-            result.hand,
-            planned.candidate,
-            result.scene,
-            np.asarray(result.settings.gravity, dtype=float),
+            planned.object,
+            planned.hand,
+            grasp.candidate,
+            planned.scene,
+            np.asarray(planned.gravity, dtype=float),
         )
 
 
