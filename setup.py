@@ -4,6 +4,8 @@ Everything else about the package is in ``pyproject.toml``; setuptools reads bot
 sources live beside the Python module they serve, in ``quality/cpp/``.
 """
 
+from glob import glob
+
 from pybind11.setup_helpers import Pybind11Extension
 from setuptools import setup
 
@@ -25,6 +27,7 @@ core = Pybind11Extension(
         "quality/cpp/bind_grasp_lp.cpp",
     ],
     include_dirs=["quality/cpp"],
+    depends=sorted(glob("quality/cpp/*.hpp")),  # an edited header rebuilds what includes it
     cxx_std=17,
     # -pthread: measure_batch shares a batch of grasps among std::threads; -ffp-contract=off:
     # no multiply-add is fused, so the AVX2 clones of the simplex's loops (simplex.hpp,

@@ -164,7 +164,7 @@ def contact_surface(mesh, contact_faces: np.ndarray | None = None) -> ContactSur
     faces pads may touch).  An object keeps its own
     (:attr:`~cagegrasp.objects.meshes.ObjectModel.contact_surface`)."""
     tris, normals = mesh.triangles, mesh.face_normals
-    # the arrays, not the mesh: the surface must not keep the mesh alive
+    # the corner normals' source keeps the arrays it needs, not the mesh
     verts, all_faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
     all_normals = np.asarray(normals)
 

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 from cagegrasp.quality.grasp import default_tangent
 from cagegrasp.validate import fail, matrix, required, vector
@@ -60,6 +59,8 @@ def quaternion_from_matrix(rot: np.ndarray) -> np.ndarray:
 
 def matrix_from_quaternion(q) -> np.ndarray:
     """The rotation matrix of a quaternion ``[x, y, z, w]`` (normalised first), shape (3, 3)."""
+    from scipy.spatial.transform import Rotation  # (scipy.spatial: 0.3 s, on first use only)
+
     return Rotation.from_quat(np.asarray(q, dtype=float)).as_matrix()
 
 
@@ -91,7 +92,10 @@ def rotation_onto(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def rotation_z_to(axis: np.ndarray) -> np.ndarray:
-    """A rotation taking ``+z`` to the unit vector ``axis`` (:func:`rotation_onto`)."""
+    """A rotation taking ``+z`` to the unit vector ``axis`` (:func:`rotation_onto`; for
+    ``-z`` the half turn about ``x``, ``diag(1, -1, -1)``)."""
+    if np.linalg.norm(np.cross(_Z, axis)) < 1e-12 and float(axis[2]) <= 0:
+        return np.diag([1.0, -1.0, -1.0])
     return rotation_onto(_Z, axis)
 
 

@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from cagegrasp.errors import InputError, one_line_error
-from cagegrasp.objects.transforms import rotation_about
+from cagegrasp.objects.transforms import skew
 
 __all__ = [
     "TRIAL_SEED_TAG",
@@ -113,6 +113,15 @@ def check_uncertainty(settings: dict) -> dict:
     return {k: (float(v) if k != "samples" else v) for k, v in s.items()}
 
 
+def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix about unit ``axis`` by ``angle`` (rad), Rodrigues with ``(1 - cos)``
+    times ``k @ k``: not :func:`~cagegrasp.objects.transforms.rotation_about`, whose product
+    is bracketed the other way and rounds 5 % of these poses differently in the last bit
+    (the perturbations of a seed are the ones the figures were measured with)."""
+    k = skew(axis)
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
 def perturbations(
     seed: int, index: int, settings: dict, up: np.ndarray | None = None, tag: int = _SEED_TAG
 ) -> list[tuple[np.ndarray, float]]:
@@ -158,7 +167,7 @@ def perturbations(
         angle = float(rng.normal(0.0, settings["rotation_sigma_rad"]))
         factor = 1.0 - settings["friction_drop"] * float(rng.uniform())
         moved = np.eye(4)  # the object's displacement about its COM
-        moved[:3, :3] = rotation_about(axis, angle)
+        moved[:3, :3] = _rotation(axis, angle)
         moved[:3, 3] = t
         inverse = np.eye(4)  # the gripper relative to the moved object
         inverse[:3, :3] = moved[:3, :3].T

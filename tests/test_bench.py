@@ -453,7 +453,6 @@ def test_pkg_paths_find_the_folder_without_importing(tmp_path):
 
     with pytest.raises(InputError, match="'this' is a module, not a package"):
         load("pkg:this/x")  # importing it would print the Zen of Python
-    assert "this" not in sys.modules or True  # (another test may have imported it)
     with pytest.raises(InputError, match="expected a top-level package name"):
         load("pkg:os.path/x")
     root = load("pkg:cagegrasp/x.stl").tasks[0].spec["object"]  # (the file: read in the task)

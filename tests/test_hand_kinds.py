@@ -19,7 +19,16 @@ from cagegrasp.planner.planning import plan
 from cagegrasp.planner.sampler import Candidate
 
 #: The methods a kind must give (the base's raise NotImplementedError).
-REQUIRED = ("placements", "check", "fingers", "bodies", "reach", "thinnest", "meshes")
+REQUIRED = (
+    "placements",
+    "check",
+    "fingers",
+    "bodies",
+    "reach",
+    "thinnest",
+    "meshes",
+    "with_options",
+)
 
 
 @pytest.mark.parametrize("kind", sorted(HAND_KINDS))
@@ -117,3 +126,16 @@ def test_a_new_kind_is_a_model_a_subclass_and_a_row(monkeypatch):
     lines = format_plan(res).splitlines()
     assert lines[2].split()[-2] == "span"
     assert lines[3].split()[-2].endswith("mm")  # rank 1 holds: its row has every column
+
+
+def test_a_fingertips_document_with_a_bad_pose_is_refused():
+    """A fingertips document has no pose; a hand-edited one that has a malformed one is
+    refused on reading (as a gripper pose is checked), not silently read."""
+    from cagegrasp.planner.document import GraspsDocument
+
+    res = plan(builtin_object("square"), hand_preset("three"), samples=4, seed=1, top=1)
+    doc = json.loads(json.dumps(res.document()))
+    GraspsDocument(json.loads(json.dumps(doc)), "ok.json")  # as written: read
+    doc["grasps"][0]["pose_com_m"] = "garbage"
+    with pytest.raises(InputError, match=r"bad.json: grasps\[0\]\.pose_com_m"):
+        GraspsDocument(doc, "bad.json")

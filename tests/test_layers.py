@@ -144,19 +144,31 @@ def test_imports_go_down_the_layers(module):
     assert wrong == [], f"{module} imports {wrong}"
 
 
+#: The hand kinds' names: a comparison with one of them is a hand kind asked by name.
+KIND_NAMES = {"urdf", "gripper", "spread"}
+
+
 def _asks_the_hand_type(path: str) -> list[int]:
-    """Lines of ``isinstance(x, <a hand model class>)`` and of comparisons with the string
-    ``"urdf"``, ``"gripper"`` or ``"spread"`` (a hand kind by name)."""
+    """Lines of ``isinstance(x, <a hand model class>)`` (by name or through its module) and of
+    comparisons with a hand kind's name (``==``, ``!=``, ``in`` a literal collection).  A
+    comparison with a kind class's own ``kind`` (``h.kind != ParallelGripper.kind``: a
+    simulated scene checking that a document is of its kind) is the table's vocabulary, and
+    allowed."""
     lines = []
     for node in ast.walk(ast.parse(open(path).read())):
         if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "isinstance":
             names = {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)}
+            names |= {n.attr for n in ast.walk(node.args[1]) if isinstance(n, ast.Attribute)}
             if names & HAND_TYPES:
                 lines.append(node.lineno)
         if isinstance(node, ast.Compare):
-            for side in (node.left, *node.comparators):
-                if isinstance(side, ast.Constant) and side.value in ("urdf", "gripper", "spread"):
-                    lines.append(node.lineno)
+            sides = [node.left, *node.comparators]
+            values = [s.value for s in sides if isinstance(s, ast.Constant)]
+            for s in sides:
+                if isinstance(s, ast.Tuple | ast.List | ast.Set):
+                    values += [e.value for e in s.elts if isinstance(e, ast.Constant)]
+            if KIND_NAMES & {v for v in values if isinstance(v, str)}:
+                lines.append(node.lineno)
     return lines
 
 
@@ -173,5 +185,7 @@ def test_the_hand_type_check_finds_what_it_looks_for(tmp_path):
     src = tmp_path / "x.py"
     src.write_text(
         "if isinstance(h, GripperModel | UrdfHandModel):\n    pass\nk = h.kind == 'urdf'\n"
+        "isinstance(h, gripper.GripperModel)\nk = h.kind in ('gripper', 'x')\n"
+        "k = h.kind == ParallelGripper.kind\nk = h.name == 'three'\n"
     )
-    assert _asks_the_hand_type(str(src)) == [1, 3]
+    assert _asks_the_hand_type(str(src)) == [1, 3, 4, 5]

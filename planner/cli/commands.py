@@ -332,8 +332,9 @@ def cmd_plan(args) -> int:
         if args.midpoints:
             points, note = edge_midpoints(obj), "edge midpoints"
         rests = obj.dimension == 3 and not args.no_table
+        given = _gravity(args.gravity)
         with progress.step("finding its resting pose on the table") if rests else nullcontext():
-            scene, gravity = scene_for(obj, rests, args.pose, args.up, _gravity(args.gravity))
+            scene, gravity = scene_for(obj, rests, args.pose, args.up, given)
         result = plan(
             obj,
             hand,

@@ -26,7 +26,13 @@ from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Table
 from cagegrasp.quality import Contact, Finger
 
-__all__ = ["MIDPOINTS_FINGERTIPS_ONLY", "DocumentContacts", "HandKind", "StreamOptions"]
+__all__ = [
+    "MIDPOINTS_FINGERTIPS_ONLY",
+    "DocumentContacts",
+    "HandKind",
+    "StreamOptions",
+    "read_gripper_pose",
+]
 
 #: The error of ``--midpoints`` with a hand that is not free fingertips.
 MIDPOINTS_FINGERTIPS_ONLY = "--midpoints applies to free fingertips (--hand three|four)"
@@ -265,6 +271,36 @@ class HandKind:
             ]
             fingers.append(Finger.prismatic(contacts, joint=m, tau_max=tau_max, name=f"f{k}"))
         return fingers
+
+
+def read_gripper_pose(g: dict, where: str, stroke: float | None) -> tuple[np.ndarray, float]:
+    """A grasp entry's gripper pose read back, checked: the rigid ``pose_com_m`` (returned,
+    4x4, COM frame), ``pose`` and ``pregrasp`` (as the document writes poses, the pre-grasp
+    0-1 m back), the unit ``approach`` and ``closing_axis``, and the opening ``width_m``
+    (returned, m; within ``stroke`` when given).
+
+    Raises
+    ------
+    InputError
+        One line naming the field.
+    """
+    from cagegrasp.objects.transforms import check_pose, check_rigid
+    from cagegrasp.validate import fail, number, required, unit
+
+    pose = check_rigid(g["pose_com_m"], f"{where}.pose_com_m")
+    check_pose(required(g, "pose", where), f"{where}.pose")
+    pre = required(g, "pregrasp", where)
+    check_pose(pre, f"{where}.pregrasp")
+    back = number(required(pre, "distance_m", f"{where}.pregrasp"), f"{where}.pregrasp")
+    if not 0.0 <= back <= 1.0:
+        fail(f"{where}.pregrasp.distance_m", f"expected 0-1 m, got {back:g}")
+    for key in ("approach", "closing_axis"):
+        if key in g:
+            unit(g[key], 3, f"{where}.{key}")
+    width = number(required(g, "width_m", where), f"{where}.width_m")
+    if not (0.0 <= width and (stroke is None or width <= stroke * (1 + 1e-6))):
+        fail(f"{where}.width_m", f"{width:g} m is not an opening of the hand (0-{stroke} m)")
+    return pose, width
 
 
 def _finite_or_none(x: float) -> float | None:

@@ -20,7 +20,12 @@ import numpy as np
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.transforms import pose_matrix, rotation_z_to
 from cagegrasp.planner.collision import FclScene
-from cagegrasp.planner.hands.base import HandKind, StreamOptions
+from cagegrasp.planner.hands.base import (
+    DocumentContacts,
+    HandKind,
+    StreamOptions,
+    read_gripper_pose,
+)
 from cagegrasp.planner.sampler import Candidate, surface_points
 from cagegrasp.quality import Finger
 
@@ -81,6 +86,14 @@ class Fingertips(HandKind):
         if options.points is not None:
             return given_points_stream(self.hand.fingers, options.points)
         return spread_stream(obj, self.hand.fingers, rng)
+
+    def read_candidate(self, g: dict, where: str, contacts: DocumentContacts) -> Candidate:
+        """The contacts; pose fields, which a fingertips document does not have, are still
+        checked when present (as a gripper pose's: a hand-edited entry is refused, not
+        ignored, as before the hand kinds)."""
+        if "pose_com_m" in g:
+            read_gripper_pose(g, where, None)
+        return Candidate(*contacts.fields())
 
     def fingers(self, cand: Candidate) -> list[Finger]:
         return self.prismatic_fingers(cand, self.hand.tau_max)

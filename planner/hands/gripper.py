@@ -22,9 +22,14 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from cagegrasp.objects.transforms import check_pose, check_rigid, pose_matrix
+from cagegrasp.objects.transforms import pose_matrix
 from cagegrasp.planner.collision import FclScene, box_corners
-from cagegrasp.planner.hands.base import DocumentContacts, HandKind, StreamOptions
+from cagegrasp.planner.hands.base import (
+    DocumentContacts,
+    HandKind,
+    StreamOptions,
+    read_gripper_pose,
+)
 from cagegrasp.planner.hands.gripper_closing import (
     GripperCandidate,
     PatchQuality,
@@ -33,7 +38,6 @@ from cagegrasp.planner.hands.gripper_closing import (
 )
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.quality import Finger
-from cagegrasp.validate import fail, number, required, unit
 
 __all__ = ["GRIPPER_REJECT_REASONS", "ParallelGripper"]
 
@@ -234,20 +238,7 @@ class ParallelGripper(HandKind):
         frame), the approach and closing axes, and an opening within the stroke."""
         if "pose_com_m" not in g:
             return GripperCandidate(*contacts.fields())
-        pose = check_rigid(g["pose_com_m"], f"{where}.pose_com_m")
-        check_pose(required(g, "pose", where), f"{where}.pose")
-        pre = required(g, "pregrasp", where)
-        check_pose(pre, f"{where}.pregrasp")
-        back = number(required(pre, "distance_m", f"{where}.pregrasp"), f"{where}.pregrasp")
-        if not 0.0 <= back <= 1.0:
-            fail(f"{where}.pregrasp.distance_m", f"expected 0-1 m, got {back:g}")
-        for key in ("approach", "closing_axis"):
-            if key in g:
-                unit(g[key], 3, f"{where}.{key}")
-        width = number(required(g, "width_m", where), f"{where}.width_m")
-        stroke = self.hand.stroke
-        if not (0.0 <= width <= stroke * (1 + 1e-6)):
-            fail(f"{where}.width_m", f"{width:g} m is not an opening of the hand (0-{stroke} m)")
+        pose, width = read_gripper_pose(g, where, self.hand.stroke)
         return GripperCandidate(*contacts.fields(), pose=pose, width=width)
 
     # -- diagnosis and the command line ------------------------------------------------------

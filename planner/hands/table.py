@@ -27,11 +27,11 @@ def hand_kind(hand) -> HandKind:
     InputError
         A model whose ``kind`` no implementation has.
     """
-    try:
-        return HAND_KINDS[hand.kind](hand)
-    except (AttributeError, KeyError, TypeError):
+    cls = HAND_KINDS.get(getattr(hand, "kind", None))  # type: ignore[arg-type]
+    if cls is None:
         kinds = ", ".join(HAND_KINDS)
         raise InputError(
             f"hand {getattr(hand, 'name', hand)!r}: kind {getattr(hand, 'kind', None)!r} is "
             f"not a hand kind ({kinds})"
-        ) from None
+        )
+    return cls(hand)

@@ -312,10 +312,9 @@ def check_gripper_document(doc) -> None:
     from cagegrasp.planner.hands import ParallelGripper
 
     if doc.hand.kind != ParallelGripper.kind:
-        kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
         raise InputError(
             f"{doc.where}: not a parallel-gripper document (its hand {doc.hand.name!r} is "
-            f"a {kind} hand)"
+            f"a {doc.hand.kind} hand)"
         )
     if doc.dimension != 3:
         raise InputError(f"{doc.where}: a planar document: simulate needs a 3D object")

@@ -97,10 +97,10 @@ class WrenchCuts {
   std::vector<double> q_, tau_hi_, tau_lo_;
   std::vector<double> pending_;  // row duals not yet taken in, row_length() each
   int size_ = 0;
-  std::vector<double> y_;       // capacity x nw: y_eq per cut
+  std::vector<double> y_;       // size_ x nw (grown as cuts come): y_eq per cut
   std::vector<double> y_norm_;  // |y_eq|
   std::vector<double> b_;       // B(y)
-  std::vector<Word> need_;      // capacity x words_: signs needed
+  std::vector<Word> need_;      // size_ x words_ (grown as cuts come): signs needed
   std::vector<double> ratio_;   // B / (y_eq . s) where the cut applies, else +inf
   std::vector<double> column_;  // the column of the ratios (NaN: none yet)
   int rated_ = 0;               // cuts [0, rated_) have their ratio for column_

@@ -67,6 +67,12 @@ class ModeSearch {
   ModeSearch(int num_contacts, int dimension, int kin_rows, int kin_cols, const double* kin_full,
              const double* kin_col_lo, const double* kin_col_hi,
              const KinematicTolerances& kin_tol, const SearchSettings& settings);
+  // Movable (members in declaration order: the solutions' pool before the heap that refers to
+  // it), never assigned: an assignment would free the old pool before the heap's references.
+  ModeSearch(ModeSearch&&) = default;
+  ModeSearch& operator=(ModeSearch&&) = delete;
+  ModeSearch(const ModeSearch&) = delete;
+  ModeSearch& operator=(const ModeSearch&) = delete;
 
   SearchOutcome maximize(ForceLP& force, WrenchCuts* cuts, double cap, double target);
   SearchOutcome reach_admitting(ForceLP& force, WrenchCuts* cuts, double cap, double target,
