@@ -91,11 +91,30 @@ class Contact:
             raise InputError(f"contact position: expected 2 or 3 numbers, got {self.position!r}")
         d = p.shape[0]
         p = array(p, d, "contact position")
-        n = direction(array(self.normal, d, "contact normal"), "contact normal")
-        if self.tangent is None:
+        n = array(self.normal, d, "contact normal")
+        t = None if self.tangent is None else array(self.tangent, d, "contact tangent")
+        self._store(p, n, t)
+
+    @classmethod
+    def _from_checked(
+        cls, position: np.ndarray, normal: np.ndarray, tangent: np.ndarray | None = None
+    ) -> Contact:
+        """``Contact(position, normal, tangent)`` of arrays a reader has checked as the
+        constructor would (float64, shape (d,) with d 2 or 3, finite; the grasp spec's): the
+        same contact, the normal and tangent normalised alike, without checking the arrays a
+        second time.  The arrays become the contact's own (read-only)."""
+        contact = object.__new__(cls)
+        contact._store(position, normal, tangent)
+        return contact
+
+    def _store(self, p: np.ndarray, n: np.ndarray, t: np.ndarray | None) -> None:
+        """Normalise the checked arrays (see :meth:`_from_checked`) and set the fields."""
+        d = p.shape[0]
+        n = direction(n, "contact normal")
+        if t is None:
             t = default_tangent(n)
         else:
-            t = direction(array(self.tangent, d, "contact tangent"), "contact tangent")
+            t = direction(t, "contact tangent")
             if abs(float(t @ n)) > tol.MAX_TANGENT_NORMAL_COSINE:
                 raise InputError("contact tangent: parallel to the normal")
             t = t - (t @ n) * n
@@ -197,12 +216,24 @@ class Finger:
             if ((low < 0) & ~np.isfinite(tau)).any():
                 raise InputError("finger: a held joint (tau_min < 0) needs a finite tau_max")
             low = low + 0.0  # no -0.0
+        self._store(contacts, jac, tau, self.name, low)
+
+    def _store(
+        self,
+        contacts: tuple[Contact, ...],
+        jac: np.ndarray,
+        tau: np.ndarray,
+        name: str | None,
+        low: np.ndarray,
+    ) -> None:
+        """Set the fields to the checked values (the arrays become read-only)."""
         jac.setflags(write=False)
         tau.setflags(write=False)
         low.setflags(write=False)
         object.__setattr__(self, "contacts", contacts)
         object.__setattr__(self, "jacobians", jac)
         object.__setattr__(self, "tau_max", tau)
+        object.__setattr__(self, "name", name)
         object.__setattr__(self, "tau_min", low)
 
     @classmethod
@@ -230,8 +261,25 @@ class Finger:
         d = contacts[0].dimension
         m = direction(array(joint, d, "finger joint"), "finger joint")
         tau = math.inf if tau_max is None else float(tau_max)
-        jac = np.repeat(m[None, :, None], len(contacts), axis=0)
-        return cls(contacts, jac, np.array([tau]), name)
+        return cls(contacts, _along(m, len(contacts)), np.array([tau]), name)
+
+    @classmethod
+    def _prismatic_checked(
+        cls,
+        contacts: tuple[Contact, ...],
+        joint: np.ndarray,
+        tau_max: float,
+        name: str | None,
+    ) -> Finger:
+        """:meth:`prismatic` of values a reader has checked as the constructor would (the
+        grasp spec's): ``contacts`` a non-empty tuple of :class:`Contact` of one dimension
+        ``d``, ``joint`` a float64 array of shape (d,), finite and not zero, ``tau_max`` a
+        float ``>= 0`` (``inf``: position control).  The same finger, without the checks."""
+        m = direction(joint, "finger joint")
+        finger = object.__new__(cls)
+        tau = np.array([tau_max])
+        finger._store(contacts, _along(m, len(contacts)), tau, name, np.zeros_like(tau))
+        return finger
 
     @property
     def num_joints(self) -> int:
@@ -239,27 +287,38 @@ class Finger:
         return int(self.jacobians.shape[2])
 
 
+def _along(axis: np.ndarray, count: int) -> np.ndarray:
+    """The Jacobians of a prismatic finger of ``count`` contacts: each the unit ``axis`` as
+    one column, shape (count, d, 1)."""
+    return np.repeat(axis[None, :, None], count, axis=0)
+
+
 def _check_magnitudes(fingers, mass, inertia, wrench, mu) -> None:
-    """The physical inputs within :data:`cagegrasp.quality.limits.RANGES` (units)."""
+    """The physical inputs within :data:`cagegrasp.quality.limits.RANGES` (units).
+
+    The arrays are checked ones (finite, no NaN in ``tau_max``): their extremes are taken
+    over ``tolist()`` by Python's ``max`` and ``min``, the same numbers as numpy's reductions,
+    which cost more on a few entries each than the rest of the checks."""
     count = sum(len(f.contacts) for f in fingers)
     if count > limits.MAX_CONTACTS:
         raise InputError(
             f"grasp: {count} contacts is above the limit of {limits.MAX_CONTACTS} per grasp"
         )
     limits.check_range("mass", mass, "grasp: mass")
-    moments = np.atleast_1d(np.linalg.eigvalsh(inertia) if inertia.ndim == 2 else inertia)
-    for j in (float(moments.min()), float(moments.max())):
+    moments = np.linalg.eigvalsh(inertia).tolist() if inertia.ndim == 2 else [float(inertia)]
+    for j in (min(moments), max(moments)):
         limits.check_range("gyration", math.sqrt(j / mass), "grasp: radius of gyration (m)")
-    reach = max(float(np.abs(c.position).max()) for f in fingers for c in f.contacts)
+    reach = max(abs(x) for f in fingers for c in f.contacts for x in c.position.tolist())
     limits.check_range("position", reach, "grasp: contact distance from the COM (m)")
     limits.check_range("friction", mu, "grasp: friction")
-    limits.check_range("force", float(np.abs(wrench).max()), "grasp: known_wrench (N, N m)")
+    limits.check_range("force", max(map(abs, wrench.tolist())), "grasp: known_wrench (N, N m)")
     for f in fingers:
-        finite = f.tau_max[np.isfinite(f.tau_max)]
-        if finite.size:
-            limits.check_range("force", float(finite.max()), "finger: tau_max (N)")
-        if (f.tau_min < 0).any():
-            limits.check_range("force", float(-f.tau_min.min()), "finger: tau_min (N)")
+        finite = [t for t in f.tau_max.tolist() if math.isfinite(t)]
+        if finite:
+            limits.check_range("force", max(finite), "finger: tau_max (N)")
+        low = f.tau_min.tolist()
+        if low and min(low) < 0:
+            limits.check_range("force", -min(low), "finger: tau_min (N)")
 
 
 @dataclass(frozen=True, eq=False)

@@ -7,6 +7,7 @@ Units: a robustness value ``z_i`` is the magnitude ``zeta`` of the scaled distur
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -53,11 +54,7 @@ class DirectionResult:
     @property
     def gap(self) -> bool:
         """Whether the modes' intervals leave a gap below ``value``."""
-        if self.value is None or self.covered_to is None:
-            return False
-        if math.isinf(self.value):
-            return not math.isinf(self.covered_to)
-        return bool(self.covered_to < self.value - GAP_TOL * max(1.0, abs(self.value)))
+        return _gap(self.value, self.covered_to)
 
     def to_dict(self) -> dict:
         """JSON form; ``value`` and ``covered_to`` are ``null`` when blocked or not holding."""
@@ -256,11 +253,7 @@ class RobustnessResult:
         directions whose values differ in the last digits do not swap with the solver);
         ``None`` when the grasp does not hold, every direction is blocked or the evaluation
         was :attr:`pruned`."""
-        v = self.values
-        if v is None or not np.isfinite(v).any():
-            return None
-        low = float(v.min())
-        return int(np.flatnonzero(v <= low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low)))[0])
+        return _weakest(self.values)
 
     @property
     def gaps(self) -> list[int]:
@@ -268,17 +261,23 @@ class RobustnessResult:
         return [i for i, d in enumerate(self.profile) if d.gap]
 
     def to_dict(self) -> dict:
-        """The JSON form (see the README, "evaluate output")."""
-        w = self.weakest
+        """The JSON form (see the README, "evaluate output").
+
+        The same document as the properties and :meth:`DirectionResult.to_dict` give, built
+        in one pass over the profile (the values array once, the labels of all the
+        directions in one look-up): ``cagegrasp evaluate`` writes one per spec."""
+        v = self.values
+        w = _weakest(v)
+        m = None if v is None else float(v.min())
+        profile, num_blocked, gaps = _profile_dicts(self.profile)
         weakest = None
         if w is not None:
             weakest = {
                 "index": w,
-                "label": self.profile[w].label,
-                "direction": [float(x) for x in self.profile[w].direction],
+                "label": profile[w]["label"],
+                "direction": list(profile[w]["direction"]),
                 "value": self.profile[w].value,
             }
-        m = self.min
         out = {
             "holds": self.holds,
             "status": self.status,
@@ -287,15 +286,74 @@ class RobustnessResult:
             "method": self.method,
             "min": _finite_or_none(m),
             "all_blocked": bool(self.holds and m is not None and math.isinf(m)),
-            "sum_finite": self.sum_finite,
+            "sum_finite": None if v is None else float(v[np.isfinite(v)].sum()),
             # of a pruned result only a part of the directions is known: no count of them
-            "num_blocked": None if self.pruned else int(self.blocked.sum()),
+            "num_blocked": None if self.pruned else num_blocked,
             "weakest": weakest,
-            "gaps": None if self.pruned else self.gaps,
-            "profile": [d.to_dict() for d in self.profile],
+            "gaps": None if self.pruned else gaps,
+            "profile": profile,
         }
         out.update(self.stats.to_dict())
         return out
+
+
+def _gap(value: float | None, covered_to: float | None) -> bool:
+    """:attr:`DirectionResult.gap` of a direction's ``value`` and ``covered_to``."""
+    if value is None or covered_to is None:
+        return False
+    if math.isinf(value):
+        return not math.isinf(covered_to)
+    return bool(covered_to < value - GAP_TOL * max(1.0, abs(value)))
+
+
+def _weakest(v: np.ndarray | None) -> int | None:
+    """:attr:`RobustnessResult.weakest` of its :attr:`~RobustnessResult.values`."""
+    if v is None or not np.isfinite(v).any():
+        return None
+    low = float(v.min())
+    return int(np.flatnonzero(v <= low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low)))[0])
+
+
+def _profile_dicts(profile: Sequence[DirectionResult]) -> tuple[list[dict], int, list[int]]:
+    """``[d.to_dict() for d in profile]``, the count of blocked entries and the indices of
+    those with a gap, in one pass: the directions converted as one array and labelled in one
+    look-up (:func:`_labels`)."""
+    rows = [np.asarray(d.direction, dtype=float) for d in profile]
+    if not rows or len({r.shape for r in rows}) > 1:  # none, or of mixed lengths: one by one
+        dicts = [d.to_dict() for d in profile]
+        return dicts, sum(e["blocked"] for e in dicts), [i for i, e in enumerate(dicts) if e["gap"]]
+    stacked = np.array(rows, dtype=float).reshape(len(rows), -1)
+    labels = _labels(stacked.tobytes(), stacked.shape[1])
+    out: list[dict] = []
+    blocked = 0
+    gaps: list[int] = []
+    for i, (d, direction, label) in enumerate(zip(profile, stacked.tolist(), labels, strict=True)):
+        gap = _gap(d.value, d.covered_to)
+        block = bool(d.blocked)
+        out.append(
+            {
+                "direction": direction,
+                "label": label,
+                "value": _finite_or_none(d.value),
+                "blocked": block,
+                "mode": d.mode,
+                "covered_to": _finite_or_none(d.covered_to),
+                "gap": gap,
+            }
+        )
+        blocked += block
+        if gap:
+            gaps.append(i)
+    return out, blocked, gaps
+
+
+@functools.lru_cache(maxsize=64)
+def _labels(raw: bytes, n: int) -> tuple[str, ...]:
+    """:func:`~cagegrasp.quality.directions.direction_label` of each row of a (K, n) float
+    array given by its bytes (cached: a plan or a file of specs labels the same directions
+    for every grasp)."""
+    rows = np.frombuffer(raw, dtype=float).reshape(-1, n)
+    return tuple(direction_label(row) for row in rows)
 
 
 def _rebuild_columns(head, columns) -> RobustnessResult:
@@ -315,7 +373,7 @@ def direction_results(
     five guarded attribute stores cost a third of a Table 1 grasp's evaluation on the
     compiled core (and 0.4 ms of a 76-direction one)."""
     new, cls = object.__new__, DirectionResult
-    out = []
+    out: list[DirectionResult] = []
     append = out.append
     for direction, value, block, mode, cov in zip(
         dirs, values, blocked, modes, covered, strict=True

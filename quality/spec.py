@@ -190,12 +190,12 @@ def parse_spec(obj) -> ParsedSpec:
             if "tangent" in c:
                 at = f"{cw}.tangent"
                 t = nonzero(vector(c["tangent"], dim, at, SpecError), at, SpecError)
-            try:
-                contacts.append(Contact(p, n, t))
+            try:  # the vectors checked above: not checked again
+                contacts.append(Contact._from_checked(p, n, t))
             except InputError as exc:
                 raise SpecError(str(exc).removeprefix("contact "), cw) from None
         if joint is not None:
-            fingers.append(Finger.prismatic(contacts, joint=joint, tau_max=tau, name=name))
+            fingers.append(Finger._prismatic_checked(tuple(contacts), joint, tau, name))
         else:
             fingers.append(_jacobian_finger(f, contacts, tau, dim, name, fw))
 

@@ -38,7 +38,12 @@ def _err(text: str) -> None:
 
 
 def _json_line(obj) -> None:
-    write_stdout(json.dumps(obj, allow_nan=False) + "\n")
+    write_stdout(_JSON_LINE.encode(obj) + "\n")
+
+
+#: ``json.dumps(obj, allow_nan=False)``'s encoder, made once (``json.dumps`` makes one per call
+#: for any argument but the defaults: a tenth of a line of ``evaluate --json``).
+_JSON_LINE = json.JSONEncoder(allow_nan=False)
 
 
 # -- evaluate ---------------------------------------------------------------------------------
