@@ -283,7 +283,8 @@ def array(value: ArrayLike, n: int, where: str, error: type[InputError] = InputE
 def nonzero(vec: np.ndarray, where: str, error: type[InputError] = InputError) -> np.ndarray:
     """``vec`` (finite, as :func:`vector` or :func:`array` made it) unless it is the zero
     vector: ``zero vector``, the one vector that has no direction (see :func:`unit_vector`)."""
-    if not vec.any():
+    # (a 1-D vector's numbers by Python's truth: what ndarray.any says, without its reduction)
+    if not (any(vec.tolist()) if vec.ndim == 1 else vec.any()):
         fail(where, "zero vector", error)
     return vec
 
@@ -312,8 +313,13 @@ def unit_vector(arr: np.ndarray) -> np.ndarray | None:
     component is exact in the exponent and leaves components in ``[-1, 1]``.  Only a vector of
     zeros (or a non-finite one, refused before) has none."""
     # (the ndarray methods and math.sqrt of the dot product: what np.max and np.linalg.norm
-    # compute for a 1-D float array, bit for bit, without their Python wrappers)
-    scale = float(np.abs(arr).max())
+    # compute for a 1-D float array, bit for bit, without their Python wrappers; the largest
+    # magnitude of finite numbers by Python's max, the same number without numpy's reduction)
+    values = arr.tolist() if arr.ndim == 1 else None
+    if values and all(map(math.isfinite, values)):
+        scale = max(map(abs, values))
+    else:  # (NaN, which np.max propagates and max does not, an empty or a 2-D array)
+        scale = float(np.abs(arr).max())
     if not scale > 0:
         return None
     scaled = arr / scale

@@ -239,7 +239,7 @@ def robustness_batch(
     # each grasp's share of the set-up, then its own run: the timings of one evaluation
     t_each = (t_built - t_start) / n
     results: list = []
-    for i, (g, dirs, (_, order), out) in enumerate(zip(grasps, dirs_of, built, outs, strict=True)):
+    for i, (g, dirs, (_, back), out) in enumerate(zip(grasps, dirs_of, built, outs, strict=True)):
         kind = out.get("error")
         if kind is not None:
             if kind == "deadline":
@@ -252,7 +252,7 @@ def robustness_batch(
             results.append(err)
             continue
         t0 = time.perf_counter()
-        res = _result(g, dirs, order, out, backend, 0.0, t_each)
+        res = _result(g, dirs, back, out, backend, 0.0, t_each)
         # the result's own Python time, and the run in the core in place of the wall clock
         took = time.perf_counter() - t0
         res.stats.set_times(
@@ -331,7 +331,7 @@ def _compiled(
     from cagegrasp.quality.search import compiled_settings
 
     t_start = time.perf_counter()
-    problem, order = _problem(grasp, dirs, stop_below)
+    problem, back = _problem(grasp, dirs, stop_below)
     settings = compiled_settings(deadline)
     settings.update(_MEASURE_SETTINGS)
     settings["iteration_limit"] = BACKENDS[backend].simplex_iteration_limit
@@ -348,13 +348,14 @@ def _compiled(
         raise SolverError(str(exc)) from None
     finally:
         fallback.release()
-    return _result(grasp, dirs, order, out, backend, t_start, t_modes)
+    return _result(grasp, dirs, back, out, backend, t_start, t_modes)
 
 
-def _problem(grasp: Grasp, dirs: np.ndarray, stop_below: float | None) -> tuple[tuple, np.ndarray]:
+def _problem(grasp: Grasp, dirs: np.ndarray, stop_below: float | None) -> tuple[tuple, list]:
     """The compiled measure's inputs for one grasp: ``_core.measure``'s first 14 arguments,
     the cap on ``zeta`` and ``stop_below`` (the tuple ``_core.measure_batch`` takes), and the
-    tour (the order in which the directions are visited)."""
+    position of each direction in the tour (the order in which they are visited; see
+    :func:`_tour_of`)."""
     from cagegrasp.quality import _core
     from cagegrasp.quality.mechanics import disturbance_scaling
 
@@ -373,7 +374,7 @@ def _problem(grasp: Grasp, dirs: np.ndarray, stop_below: float | None) -> tuple[
         grasp.tau_min,
         q,
     )
-    order = direction_tour(dirs)
+    _, back, toured = _tour_of(dirs)
     problem = (
         grasp.num_contacts,
         d,
@@ -388,29 +389,29 @@ def _problem(grasp: Grasp, dirs: np.ndarray, stop_below: float | None) -> tuple[
         lp["kin_full"],
         lp["kin_lo"],
         lp["kin_hi"],
-        np.ascontiguousarray(dirs[order]),
+        toured,
         _CAP_FACTOR * lp["force_scale"],
         stop_below,
     )
-    return problem, order
+    return problem, back
 
 
 def _result(
     grasp: Grasp,
     dirs: np.ndarray,
-    order: np.ndarray,
+    back: list,
     out: dict,
     backend: str,
     t_start: float,
     t_modes: float,
 ) -> RobustnessResult:
     """The :class:`RobustnessResult` of the compiled measure's output ``out`` (a dict of
-    ``_core.measure``), the profile back in the order of ``dirs``."""
+    ``_core.measure``), the profile back in the order of ``dirs`` (``back``: the position of
+    each in the tour)."""
     d = grasp.dimension
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     bound = None
     if out["holds"]:
-        back = _inverse_tour(order)
         values = out["values"].tolist()
         covered = out["covered"].tolist()
         # per tour position: the first `reached` were evaluated (all but when pruned); the
@@ -419,18 +420,17 @@ def _result(
         if out["stopped"]:
             bound = float(values[reached - 1])
         modes: list = [_mode_name(tuple(row), d) for row in out["states"].tolist()]
-        missing = len(order) - reached
+        missing = len(back) - reached
         values += [None] * missing
         modes += [None] * missing
-        covered += [None] * (len(order) - len(covered))
-        pos = back.tolist()
-        values = [values[p] for p in pos]
+        covered += [None] * (len(back) - len(covered))
+        values = [values[p] for p in back]
         profile = direction_results(
             dirs,
             values,
             [v == math.inf for v in values],
-            [modes[p] for p in pos],
-            [covered[p] for p in pos],
+            [modes[p] for p in back],
+            [covered[p] for p in back],
         )
     else:
         profile = not_holding_profile(dirs)
@@ -483,11 +483,21 @@ def direction_tour(dirs: np.ndarray) -> np.ndarray:
     start from a neighbour's basis and its winning mode, which are most often right again.
     The profile is reported in the given order; the answers do not depend on it.  The last
     few tours are kept (a plan evaluates every candidate over the same directions)."""
+    return _tour_of(dirs)[0]
+
+
+def _tour_of(dirs: np.ndarray) -> tuple[np.ndarray, list[int], np.ndarray]:
+    """:func:`direction_tour`, the position of each direction in it (the inverse
+    permutation, a list of K ints) and the directions in its order (C-contiguous, shape (K,
+    nw)): what a grasp's evaluation takes of the tour, kept with it (the arrays read-only)."""
     key = (dirs.shape, dirs.tobytes())
     hit = _TOURS.get(key)
     if hit is None:
-        hit = _TOURS[key] = _tour(dirs)
-        hit.flags.writeable = False
+        order = _tour(dirs)
+        toured = np.ascontiguousarray(dirs[order])
+        order.flags.writeable = False
+        toured.flags.writeable = False
+        hit = _TOURS[key] = (order, _inverse_tour(order).tolist(), toured)
         while len(_TOURS) > _TOURS_KEPT:
             del _TOURS[next(iter(_TOURS))]
     return hit
