@@ -8,6 +8,7 @@ Units: a robustness value ``z_i`` is the magnitude ``zeta`` of the scaled distur
 from __future__ import annotations
 
 import functools
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -265,20 +266,53 @@ class RobustnessResult:
 
         The same document as the properties and :meth:`DirectionResult.to_dict` give, built
         in one pass over the profile (the values array once, the labels of all the
-        directions in one look-up): ``cagegrasp evaluate`` writes one per spec."""
+        directions in one look-up)."""
+        profile, num_blocked, gaps = _profile_dicts(self.profile)
+        out = self._head(num_blocked, gaps)
+        out["profile"] = profile
+        out.update(self.stats.to_dict())
+        return out
+
+    def to_json(self, prefix: dict | None = None) -> str:
+        """``json.dumps(doc, allow_nan=False)`` of ``doc``, the keys of ``prefix`` (none of
+        :meth:`to_dict`'s) followed by :meth:`to_dict`'s: the same text, the profile's part
+        written from cached pieces (each direction's ``"direction"`` and ``"label"`` are the
+        same for every grasp evaluated on those directions; ``cagegrasp evaluate --json``
+        writes a line per spec).
+
+        Raises
+        ------
+        ValueError
+            A number JSON cannot hold (as ``json.dumps``).
+        """
+        written = _profile_json(self.profile)
+        if written is None:  # a profile of unusual entries: the document as to_dict has it
+            doc = dict(prefix) if prefix else {}
+            doc.update(self.to_dict())
+            return _JSON.encode(doc)
+        profile, num_blocked, gaps = written
+        head = dict(prefix) if prefix else {}
+        head.update(self._head(num_blocked, gaps))
+        # a JSON object's text is "{" + its items joined by ", " + "}": the head's items, the
+        # profile, then the stats' items
+        tail = _JSON.encode(self.stats.to_dict())
+        return _JSON.encode(head)[:-1] + ', "profile": ' + profile + ", " + tail[1:]
+
+    def _head(self, num_blocked: int, gaps: list[int]) -> dict:
+        """The items of :meth:`to_dict` before ``"profile"``, given the count of blocked
+        directions and the indices of those with a gap."""
         v = self.values
         w = _weakest(v)
         m = None if v is None else float(v.min())
-        profile, num_blocked, gaps = _profile_dicts(self.profile)
         weakest = None
         if w is not None:
             weakest = {
                 "index": w,
-                "label": profile[w]["label"],
-                "direction": list(profile[w]["direction"]),
+                "label": self.profile[w].label,
+                "direction": [float(x) for x in self.profile[w].direction],
                 "value": self.profile[w].value,
             }
-        out = {
+        return {
             "holds": self.holds,
             "status": self.status,
             "bound": self.bound,
@@ -291,10 +325,7 @@ class RobustnessResult:
             "num_blocked": None if self.pruned else num_blocked,
             "weakest": weakest,
             "gaps": None if self.pruned else gaps,
-            "profile": profile,
         }
-        out.update(self.stats.to_dict())
-        return out
 
 
 def _gap(value: float | None, covered_to: float | None) -> bool:
@@ -354,6 +385,67 @@ def _labels(raw: bytes, n: int) -> tuple[str, ...]:
     for every grasp)."""
     rows = np.frombuffer(raw, dtype=float).reshape(-1, n)
     return tuple(direction_label(row) for row in rows)
+
+
+def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[int]] | None:
+    """The JSON text of ``[d.to_dict() for d in profile]`` (as ``json.dumps`` writes it), the
+    count of blocked entries and the indices of those with a gap; ``None`` for a profile this
+    does not write (directions of mixed lengths or not finite, a mode not a string)."""
+    rows = [np.asarray(d.direction, dtype=float) for d in profile]
+    if not rows or len({r.shape for r in rows}) > 1:
+        return None
+    stacked = np.array(rows, dtype=float).reshape(len(rows), -1)
+    pieces = _direction_pieces(stacked.tobytes(), stacked.shape[1])
+    if pieces is None:
+        return None
+    out = []
+    blocked = 0
+    gaps: list[int] = []
+    for i, (d, piece) in enumerate(zip(profile, pieces, strict=True)):
+        mode = d.mode
+        if mode is not None and type(mode) is not str:
+            return None
+        gap = _gap(d.value, d.covered_to)
+        block = bool(d.blocked)
+        out.append(
+            piece
+            + _number_json(d.value)
+            + (', "blocked": true, "mode": ' if block else ', "blocked": false, "mode": ')
+            + ("null" if mode is None else _string_json(mode))
+            + ', "covered_to": '
+            + _number_json(d.covered_to)
+            + (', "gap": true}' if gap else ', "gap": false}')
+        )
+        blocked += block
+        if gap:
+            gaps.append(i)
+    return "[" + ", ".join(out) + "]", blocked, gaps
+
+
+@functools.lru_cache(maxsize=64)
+def _direction_pieces(raw: bytes, n: int) -> tuple[str, ...] | None:
+    """Per row of a (K, n) float array given by its bytes, the start of its profile entry's
+    JSON text up to its ``"value"``: ``{"direction": [...], "label": "...", "value": ``
+    (cached as :func:`_labels`); ``None`` if a number is not finite (JSON has none)."""
+    rows = np.frombuffer(raw, dtype=float).reshape(-1, n)
+    if not np.isfinite(rows).all():
+        return None
+    return tuple(
+        '{"direction": ' + _JSON.encode(row) + ', "label": ' + _string_json(label) + ', "value": '
+        for row, label in zip(rows.tolist(), _labels(raw, n), strict=True)
+    )
+
+
+def _number_json(x: float | None) -> str:
+    """A profile entry's ``value`` or ``covered_to`` as its JSON text (``null`` when blocked
+    or not known; see :func:`_finite_or_none`)."""
+    x = _finite_or_none(x)
+    return "null" if x is None else float.__repr__(x)
+
+
+#: The encoder of ``json.dumps(..., allow_nan=False)``; its string writer.
+_JSON = json.JSONEncoder(allow_nan=False)
+_string_json = json.encoder.encode_basestring_ascii
 
 
 def _rebuild_columns(head, columns) -> RobustnessResult:

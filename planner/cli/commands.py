@@ -171,64 +171,81 @@ def _arrived(items: Iterator, most: int) -> Iterator[list]:
 
 def cmd_evaluate(args) -> int:
     from cagegrasp.planner.workers import default_jobs
-    from cagegrasp.quality import parse_directions, robustness_batch
-    from cagegrasp.quality.spec import parse_spec
 
     threads = args.jobs or default_jobs()
     status = 0
+    # a batch's JSON lines, written together (one write and flush for the batch's results,
+    # which are all known at once), and before any error message, so that the two streams
+    # are written in the order of the specs as one line at a time would
+    lines: list[str] = []
+
+    def write_lines() -> None:
+        if lines:
+            write_stdout("".join(lines))
+            lines.clear()
 
     def failed(label: str, exc: CagegraspError) -> None:
         nonlocal status
+        write_lines()
         _err(f"{PROG}: error: {label}: {exc}")
         if args.json:
-            _json_line({"spec": label, "error": str(exc)})
+            lines.append(_JSON_LINE.encode({"spec": label, "error": str(exc)}) + "\n")
         status = max(status, exc.exit_code)
 
     for batch in _arrived(read_specs(args.specs), EVALUATE_BATCH):
-        # each spec parsed in order; those that parse are evaluated together
-        parsed: list = []
-        for label, obj in batch:
-            try:
-                if isinstance(obj, Exception):
-                    raise obj
-                spec = parse_spec(obj)
-                dirs = spec.directions
-                if args.directions:
-                    dirs = parse_directions(args.directions, spec.grasp.dimension)
-                parsed.append((label, spec, dirs))
-            except CagegraspError as exc:
-                parsed.append((label, exc, None))
-        good = [(spec, dirs) for _, spec, dirs in parsed if dirs is not None]
-        results = iter(
-            robustness_batch(
-                [spec.grasp for spec, _ in good],
-                [dirs for _, dirs in good],
-                method=args.method,
-                time_limit_s=args.time_limit,
-                threads=threads,
-                errors="return",
-            )
-            if good
-            else []
-        )
-        for label, spec, dirs in parsed:
-            if dirs is None:
-                failed(label, spec)
-                continue
-            result = next(results)
-            if isinstance(result, CagegraspError):
-                failed(label, result)
-                continue
-            if args.json:
-                out = {"spec": label, "name": spec.name}
-                out.update(result.to_dict())
-                _json_line(out)
-            else:
-                _out(
-                    format_result(label if spec.name is None else f"{label} ({spec.name})", result)
-                )
-                _out()
+        try:
+            _evaluate_batch(batch, args, threads, lines, failed)
+        finally:
+            write_lines()
     return status
+
+
+def _evaluate_batch(batch: list, args, threads: int, lines: list[str], failed) -> None:
+    """``cmd_evaluate`` on one batch of ``(label, decoded spec or error)``: each spec parsed
+    in order, those that parse evaluated together; ``--json`` lines appended to ``lines``,
+    the text form written, a failure given to ``failed(label, error)``."""
+    from cagegrasp.quality import parse_directions, robustness_batch
+    from cagegrasp.quality.spec import parse_spec
+
+    # each spec parsed in order; those that parse are evaluated together
+    parsed: list = []
+    for label, obj in batch:
+        try:
+            if isinstance(obj, Exception):
+                raise obj
+            spec = parse_spec(obj)
+            dirs = spec.directions
+            if args.directions:
+                dirs = parse_directions(args.directions, spec.grasp.dimension)
+            parsed.append((label, spec, dirs))
+        except CagegraspError as exc:
+            parsed.append((label, exc, None))
+    good = [(spec, dirs) for _, spec, dirs in parsed if dirs is not None]
+    results = iter(
+        robustness_batch(
+            [spec.grasp for spec, _ in good],
+            [dirs for _, dirs in good],
+            method=args.method,
+            time_limit_s=args.time_limit,
+            threads=threads,
+            errors="return",
+        )
+        if good
+        else []
+    )
+    for label, spec, dirs in parsed:
+        if dirs is None:
+            failed(label, spec)
+            continue
+        result = next(results)
+        if isinstance(result, CagegraspError):
+            failed(label, result)
+            continue
+        if args.json:  # json.dumps of {"spec", "name", **result.to_dict()}
+            lines.append(result.to_json({"spec": label, "name": spec.name}) + "\n")
+        else:
+            _out(format_result(label if spec.name is None else f"{label} ({spec.name})", result))
+            _out()
 
 
 # -- objects ----------------------------------------------------------------------------------
