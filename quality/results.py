@@ -338,11 +338,22 @@ def _gap(value: float | None, covered_to: float | None) -> bool:
 
 
 def _weakest(v: np.ndarray | None) -> int | None:
-    """:attr:`RobustnessResult.weakest` of its :attr:`~RobustnessResult.values`."""
-    if v is None or not np.isfinite(v).any():
+    """:attr:`RobustnessResult.weakest` of its :attr:`~RobustnessResult.values` (on the
+    numbers as Python floats: the same minimum and comparisons as numpy's, without five
+    reductions on a few values; numpy's for a NaN, which ``min`` does not propagate)."""
+    if v is None:
         return None
-    low = float(v.min())
-    return int(np.flatnonzero(v <= low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low)))[0])
+    values = v.tolist()
+    if any(map(math.isnan, values)):
+        if not np.isfinite(v).any():
+            return None
+        low = float(v.min())
+        return int(np.flatnonzero(v <= low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low)))[0])
+    if not any(map(math.isfinite, values)):
+        return None
+    low = min(values)
+    cut = low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low))
+    return next(i for i, x in enumerate(values) if x <= cut)
 
 
 def _profile_dicts(profile: Sequence[DirectionResult]) -> tuple[list[dict], int, list[int]]:

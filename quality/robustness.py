@@ -419,7 +419,8 @@ def _result(
         reached = len(values)
         if out["stopped"]:
             bound = float(values[reached - 1])
-        modes: list = [_mode_name(tuple(row), d) for row in out["states"].tolist()]
+        states = np.ascontiguousarray(out["states"], dtype=np.int64)
+        modes: list = list(_mode_names(states.tobytes(), states.shape[1], d))
         missing = len(back) - reached
         values += [None] * missing
         modes += [None] * missing
@@ -475,6 +476,15 @@ def _measure_settings() -> dict:
 def _mode_name(states: tuple[int, ...], dimension: int) -> str:
     """:func:`~cagegrasp.quality.modes.mode_string`, kept for the modes met again."""
     return mode_string(states, dimension)
+
+
+@functools.lru_cache(maxsize=256)
+def _mode_names(raw: bytes, contacts: int, dimension: int) -> tuple[str, ...]:
+    """The modes (:func:`_mode_name`) of the rows of the measure's ``states`` (the winning
+    state of each contact per direction, shape (K, contacts), int64), given by their bytes:
+    one look-up for a grasp evaluated again, or one of a file's repeated specs."""
+    rows = np.frombuffer(raw, dtype=np.int64).reshape(-1, contacts)
+    return tuple(_mode_name(tuple(row), dimension) for row in rows.tolist())
 
 
 def direction_tour(dirs: np.ndarray) -> np.ndarray:
