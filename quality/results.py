@@ -7,6 +7,8 @@ Units: a robustness value ``z_i`` is the magnitude ``zeta`` of the scaled distur
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -53,11 +55,7 @@ class DirectionResult:
     @property
     def gap(self) -> bool:
         """Whether the modes' intervals leave a gap below ``value``."""
-        if self.value is None or self.covered_to is None:
-            return False
-        if math.isinf(self.value):
-            return not math.isinf(self.covered_to)
-        return bool(self.covered_to < self.value - GAP_TOL * max(1.0, abs(self.value)))
+        return _gap(self.value, self.covered_to)
 
     def to_dict(self) -> dict:
         """JSON form; ``value`` and ``covered_to`` are ``null`` when blocked or not holding."""
@@ -256,11 +254,7 @@ class RobustnessResult:
         directions whose values differ in the last digits do not swap with the solver);
         ``None`` when the grasp does not hold, every direction is blocked or the evaluation
         was :attr:`pruned`."""
-        v = self.values
-        if v is None or not np.isfinite(v).any():
-            return None
-        low = float(v.min())
-        return int(np.flatnonzero(v <= low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low)))[0])
+        return _weakest(self.values)
 
     @property
     def gaps(self) -> list[int]:
@@ -268,8 +262,48 @@ class RobustnessResult:
         return [i for i, d in enumerate(self.profile) if d.gap]
 
     def to_dict(self) -> dict:
-        """The JSON form (see the README, "evaluate output")."""
-        w = self.weakest
+        """The JSON form (see the README, "evaluate output").
+
+        The same document as the properties and :meth:`DirectionResult.to_dict` give, built
+        in one pass over the profile (the values array once, the labels of all the
+        directions in one look-up)."""
+        profile, num_blocked, gaps = _profile_dicts(self.profile)
+        out = self._head(num_blocked, gaps)
+        out["profile"] = profile
+        out.update(self.stats.to_dict())
+        return out
+
+    def to_json(self, prefix: dict | None = None) -> str:
+        """``json.dumps(doc, allow_nan=False)`` of ``doc``, the keys of ``prefix`` (none of
+        :meth:`to_dict`'s) followed by :meth:`to_dict`'s: the same text, the profile's part
+        written from cached pieces (each direction's ``"direction"`` and ``"label"`` are the
+        same for every grasp evaluated on those directions; ``cagegrasp evaluate --json``
+        writes a line per spec).
+
+        Raises
+        ------
+        ValueError
+            A number JSON cannot hold (as ``json.dumps``).
+        """
+        written = _profile_json(self.profile)
+        if written is None:  # a profile of unusual entries: the document as to_dict has it
+            doc = dict(prefix) if prefix else {}
+            doc.update(self.to_dict())
+            return _JSON.encode(doc)
+        profile, num_blocked, gaps = written
+        head = dict(prefix) if prefix else {}
+        head.update(self._head(num_blocked, gaps))
+        # a JSON object's text is "{" + its items joined by ", " + "}": the head's items, the
+        # profile, then the stats' items
+        tail = _JSON.encode(self.stats.to_dict())
+        return _JSON.encode(head)[:-1] + ', "profile": ' + profile + ", " + tail[1:]
+
+    def _head(self, num_blocked: int, gaps: list[int]) -> dict:
+        """The items of :meth:`to_dict` before ``"profile"``, given the count of blocked
+        directions and the indices of those with a gap."""
+        v = self.values
+        w = _weakest(v)
+        m = None if v is None else float(v.min())
         weakest = None
         if w is not None:
             weakest = {
@@ -278,8 +312,7 @@ class RobustnessResult:
                 "direction": [float(x) for x in self.profile[w].direction],
                 "value": self.profile[w].value,
             }
-        m = self.min
-        out = {
+        return {
             "holds": self.holds,
             "status": self.status,
             "bound": self.bound,
@@ -287,15 +320,143 @@ class RobustnessResult:
             "method": self.method,
             "min": _finite_or_none(m),
             "all_blocked": bool(self.holds and m is not None and math.isinf(m)),
-            "sum_finite": self.sum_finite,
+            "sum_finite": None if v is None else float(v[np.isfinite(v)].sum()),
             # of a pruned result only a part of the directions is known: no count of them
-            "num_blocked": None if self.pruned else int(self.blocked.sum()),
+            "num_blocked": None if self.pruned else num_blocked,
             "weakest": weakest,
-            "gaps": None if self.pruned else self.gaps,
-            "profile": [d.to_dict() for d in self.profile],
+            "gaps": None if self.pruned else gaps,
         }
-        out.update(self.stats.to_dict())
-        return out
+
+
+def _gap(value: float | None, covered_to: float | None) -> bool:
+    """:attr:`DirectionResult.gap` of a direction's ``value`` and ``covered_to``."""
+    if value is None or covered_to is None:
+        return False
+    if math.isinf(value):
+        return not math.isinf(covered_to)
+    return bool(covered_to < value - GAP_TOL * max(1.0, abs(value)))
+
+
+def _weakest(v: np.ndarray | None) -> int | None:
+    """:attr:`RobustnessResult.weakest` of its :attr:`~RobustnessResult.values` (on the
+    numbers as Python floats: the same minimum and comparisons as numpy's, without five
+    reductions on a few values; numpy's for a NaN, which ``min`` does not propagate)."""
+    if v is None:
+        return None
+    values = v.tolist()
+    if any(map(math.isnan, values)):
+        if not np.isfinite(v).any():
+            return None
+        low = float(v.min())
+        return int(np.flatnonzero(v <= low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low)))[0])
+    if not any(map(math.isfinite, values)):
+        return None
+    low = min(values)
+    cut = low + tol.WEAKEST_TIE_RTOL * max(1.0, abs(low))
+    return next(i for i, x in enumerate(values) if x <= cut)
+
+
+def _profile_dicts(profile: Sequence[DirectionResult]) -> tuple[list[dict], int, list[int]]:
+    """``[d.to_dict() for d in profile]``, the count of blocked entries and the indices of
+    those with a gap, in one pass: the directions converted as one array and labelled in one
+    look-up (:func:`_labels`)."""
+    rows = [np.asarray(d.direction, dtype=float) for d in profile]
+    if not rows or len({r.shape for r in rows}) > 1:  # none, or of mixed lengths: one by one
+        dicts = [d.to_dict() for d in profile]
+        return dicts, sum(e["blocked"] for e in dicts), [i for i, e in enumerate(dicts) if e["gap"]]
+    stacked = np.array(rows, dtype=float).reshape(len(rows), -1)
+    labels = _labels(stacked.tobytes(), stacked.shape[1])
+    out: list[dict] = []
+    blocked = 0
+    gaps: list[int] = []
+    for i, (d, direction, label) in enumerate(zip(profile, stacked.tolist(), labels, strict=True)):
+        gap = _gap(d.value, d.covered_to)
+        block = bool(d.blocked)
+        out.append(
+            {
+                "direction": direction,
+                "label": label,
+                "value": _finite_or_none(d.value),
+                "blocked": block,
+                "mode": d.mode,
+                "covered_to": _finite_or_none(d.covered_to),
+                "gap": gap,
+            }
+        )
+        blocked += block
+        if gap:
+            gaps.append(i)
+    return out, blocked, gaps
+
+
+@functools.lru_cache(maxsize=64)
+def _labels(raw: bytes, n: int) -> tuple[str, ...]:
+    """:func:`~cagegrasp.quality.directions.direction_label` of each row of a (K, n) float
+    array given by its bytes (cached: a plan or a file of specs labels the same directions
+    for every grasp)."""
+    rows = np.frombuffer(raw, dtype=float).reshape(-1, n)
+    return tuple(direction_label(row) for row in rows)
+
+
+def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[int]] | None:
+    """The JSON text of ``[d.to_dict() for d in profile]`` (as ``json.dumps`` writes it), the
+    count of blocked entries and the indices of those with a gap; ``None`` for a profile this
+    does not write (directions of mixed lengths or not finite, a mode not a string)."""
+    rows = [np.asarray(d.direction, dtype=float) for d in profile]
+    if not rows or len({r.shape for r in rows}) > 1:
+        return None
+    stacked = np.array(rows, dtype=float).reshape(len(rows), -1)
+    pieces = _direction_pieces(stacked.tobytes(), stacked.shape[1])
+    if pieces is None:
+        return None
+    out = []
+    blocked = 0
+    gaps: list[int] = []
+    for i, (d, piece) in enumerate(zip(profile, pieces, strict=True)):
+        mode = d.mode
+        if mode is not None and type(mode) is not str:
+            return None
+        gap = _gap(d.value, d.covered_to)
+        block = bool(d.blocked)
+        out.append(
+            piece
+            + _number_json(d.value)
+            + (', "blocked": true, "mode": ' if block else ', "blocked": false, "mode": ')
+            + ("null" if mode is None else _string_json(mode))
+            + ', "covered_to": '
+            + _number_json(d.covered_to)
+            + (', "gap": true}' if gap else ', "gap": false}')
+        )
+        blocked += block
+        if gap:
+            gaps.append(i)
+    return "[" + ", ".join(out) + "]", blocked, gaps
+
+
+@functools.lru_cache(maxsize=64)
+def _direction_pieces(raw: bytes, n: int) -> tuple[str, ...] | None:
+    """Per row of a (K, n) float array given by its bytes, the start of its profile entry's
+    JSON text up to its ``"value"``: ``{"direction": [...], "label": "...", "value": ``
+    (cached as :func:`_labels`); ``None`` if a number is not finite (JSON has none)."""
+    rows = np.frombuffer(raw, dtype=float).reshape(-1, n)
+    if not np.isfinite(rows).all():
+        return None
+    return tuple(
+        '{"direction": ' + _JSON.encode(row) + ', "label": ' + _string_json(label) + ', "value": '
+        for row, label in zip(rows.tolist(), _labels(raw, n), strict=True)
+    )
+
+
+def _number_json(x: float | None) -> str:
+    """A profile entry's ``value`` or ``covered_to`` as its JSON text (``null`` when blocked
+    or not known; see :func:`_finite_or_none`)."""
+    x = _finite_or_none(x)
+    return "null" if x is None else float.__repr__(x)
+
+
+#: The encoder of ``json.dumps(..., allow_nan=False)``; its string writer.
+_JSON = json.JSONEncoder(allow_nan=False)
+_string_json = json.encoder.encode_basestring_ascii
 
 
 def _rebuild_columns(head, columns) -> RobustnessResult:
