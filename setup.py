@@ -4,6 +4,7 @@ Everything else about the package is in ``pyproject.toml``; setuptools reads bot
 sources live beside the Python module they serve, in ``quality/cpp/``.
 """
 
+import os
 from glob import glob
 
 from pybind11.setup_helpers import Pybind11Extension
@@ -32,7 +33,10 @@ core = Pybind11Extension(
     # -pthread: measure_batch shares a batch of grasps among std::threads; -ffp-contract=off:
     # no multiply-add is fused, so the AVX2 clones of the simplex's loops (simplex.hpp,
     # CAGEGRASP_VECTORISED) give the bits of the baseline build
-    extra_compile_args=["-O3", "-pthread", "-ffp-contract=off"],
+    # CAGEGRASP_NO_CLONES=1 in the environment: the baseline x86-64 code alone, no AVX2 clone
+    # (.ci/run builds it beside the default to hold the two equal: tests/test_core_clones.py)
+    extra_compile_args=["-O3", "-pthread", "-ffp-contract=off"]
+    + (["-DCAGEGRASP_NO_CLONES"] if os.environ.get("CAGEGRASP_NO_CLONES") else []),
     extra_link_args=["-pthread"],
 )
 

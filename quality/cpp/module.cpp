@@ -186,6 +186,8 @@ PYBIND11_MODULE(_core, m) {
   bind_measure(m);
   bind_grasp_lp(m);
 
+  // whether the simplex's hot loops were compiled twice (AVX2 and baseline), picked at load
+  m.attr("VECTORISED_CLONES") = static_cast<bool>(CAGEGRASP_HAS_CLONES);
   m.attr("OPTIMAL") = static_cast<int>(cagegrasp::LPStatus::Optimal);
   m.attr("INFEASIBLE") = static_cast<int>(cagegrasp::LPStatus::Infeasible);
   m.attr("UNBOUNDED") = static_cast<int>(cagegrasp::LPStatus::Unbounded);

@@ -48,11 +48,16 @@
 // (GCC's target_clones, an ifunc): a wheel runs anywhere and uses the wider vectors where the
 // CPU has them.  The two give the same bits: only elementwise loops are vectorised (no sum is
 // reassociated without -ffast-math), and no FMA is enabled (-ffp-contract=off in setup.py).
-// (glibc only: the ifunc the clones need; musl has none)
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__)
+// (glibc only: the ifunc the clones need; musl has none).  CAGEGRASP_NO_CLONES (setup.py, from
+// the environment variable of that name) builds the baseline alone: .ci/run holds the two
+// builds' answers equal bit for bit (tests/test_core_clones.py).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__) && \
+    !defined(CAGEGRASP_NO_CLONES)
 #define CAGEGRASP_VECTORISED __attribute__((target_clones("avx2", "default")))
+#define CAGEGRASP_HAS_CLONES 1
 #else
 #define CAGEGRASP_VECTORISED
+#define CAGEGRASP_HAS_CLONES 0
 #endif
 
 namespace cagegrasp {
