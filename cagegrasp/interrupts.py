@@ -66,10 +66,13 @@ def forget() -> None:
 @contextlib.contextmanager
 def handled() -> Iterator[None]:
     """Within the block the signals raise :class:`Interrupted` and are remembered (main thread
-    only; the previous handlers and an empty memory come back after)."""
+    only).  After it the previous handlers and the previous memory come back: a signal the
+    block received is the block's (its caller has read it with :func:`received` or had it
+    raised), and a later checkpoint outside any block does not raise it again."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    outer = list(_received)
     _received.clear()
     old = {num: signal.signal(num, _handler) for num in SIGNALS}
     old_hook = sys.unraisablehook
@@ -88,6 +91,7 @@ def handled() -> Iterator[None]:
         sys.unraisablehook = old_hook
         for num, handler in old.items():
             signal.signal(num, handler)
+        _received[:] = outer
 
 
 def quiet_shutdown() -> None:

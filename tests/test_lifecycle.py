@@ -178,3 +178,25 @@ def test_an_error_the_interruption_caused_reads_as_stopped(monkeypatch, capsys):
     monkeypatch.setitem(commands.COMMANDS, "objects", broken)
     assert main(["objects"]) == 128 + signal.SIGTERM
     assert capsys.readouterr().err == "cagegrasp: stopped by SIGTERM\n"
+
+
+def test_a_signal_a_command_received_is_not_raised_again_after_it(monkeypatch, capsys, tmp_path):
+    """A command that ended on a signal left it remembered, and a later file write in the
+    same process (the next in-process test) raised it again as a KeyboardInterrupt: the
+    memory of a block is the block's."""
+    from cagegrasp import fileio, interrupts
+    from cagegrasp.planner.cli import commands
+
+    def swallowed(args):
+        try:
+            signal.raise_signal(signal.SIGTERM)
+        except BaseException:  # an optional import's guard
+            pass
+        return 0
+
+    monkeypatch.setitem(commands.COMMANDS, "objects", swallowed)
+    assert main(["objects"]) == 128 + signal.SIGTERM
+    assert interrupts.received() is None
+    interrupts.check()  # does not raise
+    fileio.write_text(str(tmp_path / "out.txt"), "after\n")
+    assert (tmp_path / "out.txt").read_text() == "after\n"
