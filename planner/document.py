@@ -121,6 +121,7 @@ def plan_document(result) -> dict:
         "failures": dict(result.failures),
         "epsilon_torque_length_m": result.epsilon_length,
         **({"uncertainty": dict(s.uncertainty)} if s.uncertainty is not None else {}),
+        **({"perturbed": result.perturbed} if s.uncertainty is not None else {}),
         **({"normals": s.normals} if s.normals != "facet" else {}),
         **({"clearance_m": s.safety_margin_m} if s.safety_margin_m > 0 else {}),
         "warnings": list(result.warnings),

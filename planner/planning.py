@@ -285,6 +285,12 @@ class PlanResult:
         return sum(self.failures.values())
 
     @property
+    def perturbed(self) -> int:
+        """Grasps evaluated under uncertainty (as many as the top needs, or all with
+        ``exhaustive``; 0 without uncertainty)."""
+        return sum(1 for g in self.grasps if g.robust is not None)
+
+    @property
     def top(self) -> list[PlannedGrasp]:
         """The grasps the document keeps."""
         return self.grasps[: self.settings.top]
@@ -508,11 +514,14 @@ def plan(
         The sampler's time budget, s (``None``: none): past it, sampling ends with the
         placements found so far, and a warning names the most frequent rejection.
     exhaustive : bool
-        Evaluate every candidate in full (no pruning; the same ``top`` grasps, slower).
+        Evaluate every candidate in full (no pruning; the same ``top`` grasps, slower); with
+        ``uncertainty``, perturb every candidate too.
     uncertainty : dict, optional
-        Evaluate each candidate under uncertainty too (:mod:`cagegrasp.planner.uncertainty`;
-        overrides of its ``UNCERTAINTY``, ``{}`` for the defaults) and rank by it; every
-        candidate is then evaluated in full.  The parallel gripper only.
+        Evaluate the candidates under uncertainty too (:mod:`cagegrasp.planner.uncertainty`;
+        overrides of its ``UNCERTAINTY``, ``{}`` for the defaults) and rank by it: every
+        candidate is then evaluated in full, and perturbed in nominal order until ``top`` of
+        them hold robustly (every one with ``exhaustive``; the same ``top`` grasps).  The
+        parallel gripper only.
     normals : str
         The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`): ``"facet"``
         (each contact's face's) or ``"surface"`` (the smooth surface's,
@@ -566,6 +575,7 @@ def plan(
                 "--uncertainty applies to the parallel gripper in this version (its pads "
                 "close again on the moved object)"
             )
+        perturb_all = exhaustive  # else only as many as the top needs (_robust_ranking)
         exhaustive = True  # a pruned grasp's nominal bound says nothing of its robust value
     settings = PlanSettings(
         samples,
@@ -711,7 +721,9 @@ def plan(
         # positioning error the margin is there to absorb (a placement that comes within it
         # without touching is no failure; counting it would charge the same error twice)
         context = (obj, hand, scene.table, friction, gravity, dirs, time_limit_s, seed)
-        ranked = _robust_ranking(ranked, context, uncertainty, normals, jobs, progress, 0.0)
+        ranked = _robust_ranking(
+            ranked, context, uncertainty, normals, jobs, progress, 0.0, None if perturb_all else top
+        )
     t5 = time.perf_counter()
     result = PlanResult(
         obj=obj,
@@ -745,36 +757,48 @@ def _robust_ranking(
     jobs: int,
     progress,
     margin: float = 0.0,
+    top: int | None = None,
 ) -> list[PlannedGrasp]:
-    """Every evaluated candidate under uncertainty (:func:`~cagegrasp.planner.uncertainty.
-    evaluate_perturbed`, in ``jobs`` processes), then ranked by ``min_q``, ``p_hold`` and the
-    nominal rank; :attr:`PlannedGrasp.nominal_rank` keeps the nominal one."""
+    """The candidates under uncertainty (:func:`~cagegrasp.planner.uncertainty.
+    evaluate_perturbed`, in ``jobs`` processes), then ranked: those that hold robustly
+    (:attr:`~cagegrasp.planner.uncertainty.RobustStats.holds`) first, each group in the
+    nominal order; :attr:`PlannedGrasp.nominal_rank` keeps the nominal rank.
+
+    Since the nominal order orders each group, the first ``top`` of this ranking are the first
+    ``top`` candidates in nominal order that hold robustly (or, when fewer do, all of those
+    and then the first of the rest): the candidates are perturbed in nominal order, in rounds
+    of as many as are still missing, until ``top`` hold robustly or none is left.  The ranks
+    1..``top`` are those of perturbing every candidate (``top=None``, ``plan(...,
+    exhaustive=True)``); a candidate that was not perturbed has ``robust`` ``None`` and ranks
+    below them.  The rounds do not depend on ``jobs``.
+    """
     todo = [pg for pg in ranked if pg.result is not None]
     head, rest = context[:3], context[3:]  # (obj, hand, table), (friction, ..., seed)
     kind = hand_kind(context[1])
-    jobs_in = [
-        (*head, kind.placement(pg.candidate), *rest, pg.candidate_index, u, normals, margin)
-        for pg in todo
-    ]
-    told = None
-    if progress is not None:
+    want = len(todo) if top is None else top
+    done = found = 0
+    while done < len(todo) and found < want:
+        batch = todo[done : done + (len(todo) if top is None else want - found)]
+        jobs_in = [
+            (*head, kind.placement(pg.candidate), *rest, pg.candidate_index, u, normals, margin)
+            for pg in batch
+        ]
+        told = None
+        if progress is not None:
 
-        def told(done: int, total: int) -> None:
-            progress("perturbing", done, total, f"candidates x {u['samples']}")
+            def told(k: int, n: int, before: int = done) -> None:
+                progress("perturbing", before + k, before + n, f"candidates x {u['samples']}")
 
-    stats = map_in_processes(evaluate_perturbed, jobs_in, jobs, told, chunksize=1)
-    for pg, st in zip(todo, stats, strict=True):
-        pg.robust = st
+        stats = map_in_processes(evaluate_perturbed, jobs_in, jobs, told, chunksize=1)
+        for pg, st in zip(batch, stats, strict=True):
+            pg.robust = st
+            found += st.holds
+        done += len(batch)
     for pg in ranked:
         pg.nominal_rank = pg.rank
     order = sorted(
         ranked,
-        key=lambda pg: (
-            pg.robust is None,
-            -(pg.robust.min_q_N if pg.robust else 0.0),
-            -(pg.robust.p_hold if pg.robust else 0.0),
-            pg.nominal_rank,
-        ),
+        key=lambda pg: (not (pg.robust is not None and pg.robust.holds), pg.nominal_rank),
     )
     for r, pg in enumerate(order, start=1):
         pg.rank = r

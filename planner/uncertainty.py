@@ -29,9 +29,19 @@ Per grasp (:class:`RobustStats`): ``p_hold``, the share of the perturbations who
 (a pad that closes on nothing, a pad that starts inside the moved object, or a placement the
 checks reject, does not hold), and ``min_q``, the ``quantile`` quantile of their ``min`` with
 "does not hold" as 0 (the inverted empirical CDF: with ``N = 10`` and the 10 % quantile, the
-smallest of the ten). With uncertainty the plan ranks by ``min_q``, then ``p_hold``, then the
-nominal ranking (the measure at the planned pose); a grasp **holds robustly** when ``min_q >
-0``.
+smallest of the ten).  A grasp **holds robustly** when it holds under at least half of the
+perturbations (``p_hold >= ROBUST_HOLD_SHARE``, 0.5).  With uncertainty the plan ranks the
+grasps that hold robustly first, then the others, each group by the nominal ranking (the
+measure at the planned pose): the verdict under error sorts, the measure orders.
+
+Why this rule (the execution suite's trials, ``benchmarks/execution_trials.toml`` with seeds
+0 and 1: every grasp executed 5 times in MuJoCo under the same error model, from draws of
+its own): the perturbed ``min`` values scatter with the draws, and ordering by their low
+quantile put grasps with a weaker nominal measure ahead (its top-5 expected 153.8 successes
+of 170 against the nominal 156.4).  As a filter, "holds in most perturbations" is as precise
+as "holds in all" (0.977 and 0.985 of the grasps so called succeed under error in most of
+their trials, against 0.976 and 0.988) and finds 0.87-0.88 of those that do instead of
+0.54-0.56; its top-5 expects 156.4 successes, the nominal ranking's too (README, "Uncertainty").
 """
 
 from __future__ import annotations
@@ -45,6 +55,7 @@ from cagegrasp.errors import InputError, one_line_error
 from cagegrasp.objects.transforms import skew
 
 __all__ = [
+    "ROBUST_HOLD_SHARE",
     "TRIAL_SEED_TAG",
     "UNCERTAINTY",
     "RobustStats",
@@ -70,6 +81,11 @@ UNCERTAINTY = {
     # the quantile of min that ranks: 10 % (the worst of 10)
     "quantile": 0.1,
 }
+
+#: The share of the perturbations a grasp must hold in to **hold robustly**: more often
+#: than not under the error model (the simulated trials call a grasp successful under error
+#: when it succeeds in at least half of its trials: the same majority).
+ROBUST_HOLD_SHARE = 0.5
 
 #: A re-closing that gave no grasp, by its reason
 #: (:class:`~cagegrasp.planner.sampler.Closure`): the outcome it counts as.
@@ -213,8 +229,9 @@ class RobustStats:
 
     @property
     def holds(self) -> bool:
-        """Whether it holds robustly: ``min_q_N > 0``."""
-        return self.min_q_N > 0
+        """Whether it holds robustly: under at least ``ROBUST_HOLD_SHARE`` of the
+        perturbations."""
+        return self.samples > 0 and self.p_hold >= ROBUST_HOLD_SHARE
 
     def to_dict(self) -> dict:
         out = asdict(self)

@@ -63,7 +63,10 @@ def test_the_quantile_is_the_inverted_empirical_cdf():
     values = [3.0, 0.0, 5.0, 1.0, 2.0, 4.0, 9.0, 8.0, 7.0, 6.0]
     outcomes = {"holds": 9, "does_not_hold": 1}
     st = robust_stats(values, outcomes, 0.1)
-    assert st.min_q_N == 0.0 and st.p_hold == 0.9 and not st.holds  # the worst of 10
+    assert st.min_q_N == 0.0 and st.p_hold == 0.9  # the worst of 10
+    assert st.holds  # it holds robustly: in 9 of 10 (at least half)
+    assert robust_stats([1.0] * 5 + [0.0] * 5, {"holds": 5, "does_not_hold": 5}, 0.1).holds
+    assert not robust_stats([1.0] * 4 + [0.0] * 6, {"holds": 4, "misses": 6}, 0.1).holds
     st = robust_stats(values + [10.0] * 10, {"holds": 19, "does_not_hold": 1}, 0.1)
     assert st.min_q_N == 1.0  # the second of 20
     assert robust_stats([math.inf] * 10, {"holds": 10}, 0.1).to_dict()["all_blocked_q"]
@@ -112,7 +115,7 @@ def test_a_grasp_just_inside_the_cone_is_fragile(tmp_path, alpha, robust):
     if robust:
         assert st.p_hold == 1.0 and st.min_q_N > 0 and st.holds
     else:
-        assert st.p_hold <= 0.5 and st.min_q_N == 0.0 and not st.holds
+        assert st.p_hold < 0.5 and st.min_q_N == 0.0 and not st.holds
         assert st.outcomes["does_not_hold"] >= 10
 
 
@@ -130,10 +133,10 @@ def test_plan_under_uncertainty_ranks_by_the_robust_value_and_same_bytes_for_job
     for g in doc["grasps"]:
         r = g["robust"]
         assert r["samples"] == 4 and sum(r["outcomes"].values()) == 4
-        assert r["holds"] == (r["min_q_N"] is None or r["min_q_N"] > 0)
-        q = math.inf if r["min_q_N"] is None and r["all_blocked_q"] else r["min_q_N"]
-        keys.append((-q, -r["p_hold"], g["nominal_rank"]))
-    assert keys == sorted(keys)  # ranked by the quantile, the share held, the nominal rank
+        assert r["holds"] == (r["p_hold"] >= 0.5)
+        keys.append((not r["holds"], g["nominal_rank"]))
+    assert keys == sorted(keys)  # those that hold robustly first, each group in nominal order
+    assert any(k[0] for k in keys) and not all(k[0] for k in keys)  # the rule sorted some
     assert sorted(g["nominal_rank"] for g in doc["grasps"]) == list(range(1, 9))
 
 
@@ -151,3 +154,20 @@ def test_uncertainty_with_fingertips_is_refused(capsys):
     err = capsys.readouterr().err
     assert "--uncertainty applies to the parallel gripper" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_perturbing_as_many_as_the_top_needs_gives_the_top_of_perturbing_all(tmp_path):
+    """The robust ranking orders each group by the nominal one, so its top ``k`` are the
+    first ``k`` that hold robustly in nominal order: perturbing candidates in that order until
+    ``k`` do gives the top of perturbing every one (``--exhaustive``), for less work."""
+    docs = {}
+    for extra in ([], ["--exhaustive"]):
+        path = tmp_path / f"u{len(extra)}.json"
+        argv = ["plan", "torus", "--samples", "12", "--top", "3", "--uncertainty", "4"]
+        assert main([*argv, *extra, "--quiet", "--jobs", "2", "-o", str(path)]) == 0
+        docs[bool(extra)] = json.loads(path.read_text())
+    lazy, every = docs[False], docs[True]
+    assert 3 <= lazy["perturbed"] < every["perturbed"] <= every["evaluated"]
+    assert all(g["robust"]["holds"] for g in lazy["grasps"])
+    assert lazy.pop("perturbed") and every.pop("perturbed")
+    assert lazy == every  # the same grasps, ranks, robust values: the same document

@@ -28,6 +28,7 @@ from cagegrasp.planner.bench.suite import (
     MAX_TASK_TIME_S,
 )
 from cagegrasp.planner.bench.suite import SIMULATION_PROTOCOLS as SIM_PROTOCOLS
+from cagegrasp.planner.uncertainty import ROBUST_HOLD_SHARE
 
 __all__ = ["ResultStore", "check_result", "read_result"]
 
@@ -238,9 +239,11 @@ def check_result(data, where: str, key: str | None = None) -> dict:
                 nullable=True,
             )
             robust_holds = flag(rob, "holds", f"{at}.robust")
-            q = rob["min_q_N"]
-            if robust_holds != (q is None or q > 0):
-                fail(f"{at}.robust.holds", "must say whether min_q_N > 0 (null: blocked)")
+            if robust_holds != (rob["p_hold"] >= ROBUST_HOLD_SHARE):
+                fail(
+                    f"{at}.robust.holds",
+                    f"must say whether p_hold >= {ROBUST_HOLD_SHARE:g} (holds robustly)",
+                )
         if "nominal_rank" in g:
             count(g["nominal_rank"], f"{at}.nominal_rank", 1)
         if "simulation" in g and g["simulation"] is not None:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from cagegrasp.planner.uncertainty import ROBUST_HOLD_SHARE
+
 __all__ = [
     "fmt",
     "format_escape",
@@ -124,9 +126,11 @@ def format_plan(result) -> str:
         u = s.uncertainty
         lines.insert(
             2,
-            f"  ranked under uncertainty: {u['samples']} perturbations per candidate (object "
+            f"  ranked under uncertainty: {u['samples']} perturbations of each of "
+            f"{result.perturbed} candidates (object "
             f"{u['position_sigma_m'] * 1e3:g} mm, {math.degrees(u['rotation_sigma_rad']):g} deg "
-            f"off; mu up to {u['friction_drop'] * 100:g} % lower); robust: the "
+            f"off; mu up to {u['friction_drop'] * 100:g} % lower): first those that hold in "
+            f"at least {ROBUST_HOLD_SHARE * 100:g} % of them; robust: the "
             f"{u['quantile'] * 100:g} % quantile of min ({t.get('uncertainty_s', 0.0):.2f} s)",
         )
 

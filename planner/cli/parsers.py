@@ -213,9 +213,10 @@ def _plan(sub) -> None:
         "--uncertainty",
         type=_count,
         metavar="N",
-        help="evaluate each candidate again at N perturbed poses (the object 2 mm and 2 deg "
-        "off along the table, friction up to 20 %% lower; the pads close again) and rank by "
-        "the 10 %% quantile of min (the parallel gripper; README 'Uncertainty')",
+        help="evaluate the candidates again at N perturbed poses each (the object 2 mm and "
+        "2 deg off along the table, friction up to 20 %% lower; the pads close again), in "
+        "nominal order until --top of them hold in at least half (all with --exhaustive), "
+        "and rank those first (the parallel gripper; README 'Uncertainty')",
     )
     pl.add_argument(
         "--jobs",
