@@ -13,6 +13,8 @@ _LAZY = {
     "DocumentGrasp": "cagegrasp.planner.document",
     "EscapeProblem": "cagegrasp.planner.escape",
     "EscapeResult": "cagegrasp.planner.escape",
+    "FileFrame": "cagegrasp.planner.record",
+    "GraspRecord": "cagegrasp.planner.record",
     "GraspsDocument": "cagegrasp.planner.document",
     "HAND_KINDS": "cagegrasp.planner.hands",
     "HandCandidate": "cagegrasp.planner.hands.urdf_closing",

@@ -7,51 +7,44 @@ with a one-line error for each thing that is wrong, including rebuilding the obj
 it was planned: the same source, the same intake options (units, scale, mass or density,
 repair), and a source file whose SHA-256 is still the recorded one.
 
-The format is documented in the README ("Grasps document").  Positions are given twice: in the
-file's frame and units (``position``) and in the object's COM frame in metres
-(``position_com_m``); normals point into the object.  The document holds no timings or dates:
-the same inputs and seed give the same bytes.
+The format is documented in the README ("Grasps document").  Each grasp is a
+:class:`~cagegrasp.planner.record.GraspRecord`, written and read back beside each other in
+:mod:`cagegrasp.planner.record`; its ``spec`` (the object's COM frame, m) is the one source of
+its contacts, and the document's ``object.com_in_file`` and ``object.scale_m_per_unit`` give
+them in the file's frame and units (:class:`~cagegrasp.planner.record.FileFrame`); normals
+point into the object.  Poses are given in both frames.  The document holds no timings or
+dates: the same inputs and seed give the same bytes.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from functools import cached_property, partial
+from functools import cached_property
 from typing import cast
 
-import numpy as np
-
 from cagegrasp import __version__
-from cagegrasp.checks import short_repr
-from cagegrasp.errors import InputError, SpecError
+from cagegrasp.errors import InputError
 from cagegrasp.fileio import read_json_object, write_json
 from cagegrasp.objects.hands import hand_from_dict
 from cagegrasp.objects.meshes import Intake, ObjectModel
-from cagegrasp.objects.transforms import (
-    pose_matrix,
-    quaternion_from_matrix,
-)
 from cagegrasp.objects.units import UnitReading
-from cagegrasp.planner.hands import DocumentContacts, hand_kind
-from cagegrasp.planner.sampler import Candidate
+from cagegrasp.planner.hands import hand_kind
+from cagegrasp.planner.record import FileFrame, GraspRecord, read_frame
 from cagegrasp.planner.scene import Scene
-from cagegrasp.quality import Grasp
-from cagegrasp.quality.spec import ParsedSpec, grasp_to_spec, parse_spec
 
 # the validators of cagegrasp.validate, by the names this module's readers use
 from cagegrasp.validate import fail as _fail
 from cagegrasp.validate import integer as _integer
 from cagegrasp.validate import number as _number
-from cagegrasp.validate import optional_number as _optional_number
 from cagegrasp.validate import required as _field
-from cagegrasp.validate import unit as _unit
 from cagegrasp.validate import vector as _vector
 
 __all__ = [
     "SCHEMA",
     "DocumentGrasp",
+    "GraspRecord",
     "GraspsDocument",
+    "grasp_records",
     "load_document",
     "plan_document",
     "write_document",
@@ -65,27 +58,15 @@ __all__ = [
 #: count of grasps whose evaluation stopped below the top, issue 23) came within version 3:
 #: no reader needs it, and documents without it still read.  So did a grasp's ``simulation``
 #: (written by ``simulate -o``, issue 25), and ``clearance_m`` (``plan --clearance``, issue 26:
-#: absent in a plan without the margin, as every document before it).
-SCHEMA = "cagegrasp.grasps/3"
+#: absent in a plan without the margin, as every document before it).  Version 4 (issue 24)
+#: made the grasp's ``spec`` the one source of its contacts: ``contacts`` went, and of
+#: ``fingers`` only what the spec does not hold stayed (a gripper pad's first touch and patch,
+#: a URDF finger's contact links); the README's "Grasps document" says where each field went.
+SCHEMA = "cagegrasp.grasps/4"
 
-_GRASP_KEYS = (
-    "rank",
-    "candidate",
-    "status",
-    "error",
-    "holds",
-    "min",
-    "all_blocked",
-    "sum_finite",
-    "num_blocked",
-    "weakest",
-    "gaps",
-    "epsilon",
-    "contacts",
-    "fingers",
-    "profile",
-    "spec",
-)
+#: The former name of :class:`~cagegrasp.planner.record.GraspRecord` (a grasp of a loaded
+#: document).
+DocumentGrasp = GraspRecord
 
 
 # -- writing ----------------------------------------------------------------------------------
@@ -124,103 +105,17 @@ def plan_document(result) -> dict:
         **({"normals": s.normals} if s.normals != "facet" else {}),
         **({"clearance_m": s.safety_margin_m} if s.safety_margin_m > 0 else {}),
         "warnings": list(result.warnings),
-        "grasps": [grasp_entry(result.obj, result.hand, pg, s.directions) for pg in result.top],
+        "grasps": [r.to_dict() for r in grasp_records(result)],
     }
 
 
-def grasp_entry(obj: ObjectModel, hand, pg, directions: str) -> dict:
-    """The document's entry of one planned grasp (a
-    :class:`~cagegrasp.planner.planning.PlannedGrasp`)."""
-    cand = pg.candidate
-    kind = hand_kind(hand)
-    res = pg.result
-    if res is not None:
-        values = res.to_dict()
-    else:
-        values = {
-            "holds": False,
-            "min": None,
-            "all_blocked": False,
-            "sum_finite": None,
-            "num_blocked": 0,
-            "weakest": None,
-            "gaps": [],
-            "profile": [],
-        }
-    entry = {
-        "rank": pg.rank,
-        "candidate": pg.candidate_index,
-        "status": pg.status,
-        "error": pg.error,
-        "holds": values["holds"],
-        "min": values["min"],
-        "all_blocked": values["all_blocked"],
-        "sum_finite": values["sum_finite"],
-        "num_blocked": values["num_blocked"],
-        "weakest": values["weakest"],
-        "gaps": values["gaps"],
-        "epsilon": pg.epsilon,
-        **kind.executable(partial(_pose_out, obj), cand),
-        "contacts": _contacts_out(obj, cand),
-        "fingers": [_finger_out(obj, kind, cand, k, f) for k, f in enumerate(pg.grasp.fingers)],
-        "profile": values["profile"],
-        "spec": grasp_to_spec(pg.grasp, directions),
-    }
-    if pg.escape is not None:
-        entry["escape"] = pg.escape
-    if pg.nominal_rank is not None:  # a plan under uncertainty: every grasp has one
-        entry["nominal_rank"] = pg.nominal_rank
-    if pg.robust is not None:  # (not a grasp whose evaluation failed)
-        entry["robust"] = pg.robust.to_dict()
-    return entry
-
-
-def _pose_out(obj: ObjectModel, rot: np.ndarray, t_com: np.ndarray) -> dict:
-    """A pose in the object file's frame and units: position, quaternion, 4x4 matrix."""
-    position = np.asarray(_in_file(obj, t_com))
-    return {
-        "position": position.tolist(),
-        "quaternion_xyzw": quaternion_from_matrix(rot).tolist(),
-        "matrix": pose_matrix(rot, position).tolist(),
-    }
-
-
-def _finger_out(obj: ObjectModel, kind, cand: Candidate, k: int, finger) -> dict:
-    """One finger of a grasp entry.  ``joint``: a prismatic finger's axis, or for a URDF
-    hand's finger the direction its first contact point moves as the finger closes; then the
-    hand kind's fields (:meth:`~cagegrasp.planner.hands.HandKind.finger_out`)."""
-    return {
-        "finger": k,
-        "position": _in_file(obj, cand.positions[k]),
-        "position_com_m": cand.positions[k].tolist(),
-        "normal": cand.normals[k].tolist(),
-        "joint": cand.joints[k].tolist(),
-        **kind.finger_out(cand, k, finger),
-    }
-
-
-def _in_file(obj: ObjectModel, p_com: np.ndarray) -> list[float]:
-    """A COM-frame point (m) in the object file's frame and units."""
-    return (p_com / obj.scale + np.asarray(obj.com_in_file, dtype=float)).tolist()
-
-
-def _contacts_out(obj: ObjectModel, cand: Candidate) -> list[dict]:
-    links = getattr(cand, "contact_links", ())
-    out = []
-    for k in range(len(cand.joints)):
-        for j, (p, n) in enumerate(
-            zip(cand.finger_contacts(k), cand.finger_normals(k), strict=True)
-        ):
-            entry = {
-                "finger": k,
-                "position": _in_file(obj, p),
-                "normal": n.tolist(),
-                "position_com_m": p.tolist(),
-            }
-            if links:
-                entry["link"] = links[k][j]
-            out.append(entry)
-    return out
+def grasp_records(result) -> list[GraspRecord]:
+    """The records of the grasps a plan's document keeps (:attr:`PlanResult.top
+    <cagegrasp.planner.planning.PlanResult.top>`), best first."""
+    kind = hand_kind(result.hand)
+    frame = FileFrame.of(result.obj)
+    directions = result.settings.directions
+    return [GraspRecord.of(pg, kind, frame, directions) for pg in result.top]
 
 
 def write_document(path: str, document: dict, inputs=()) -> str:
@@ -237,85 +132,9 @@ def load_document(path: str) -> GraspsDocument:
     InputError
         The file cannot be read, is not a grasps document of this version, or a field is
         missing or of the wrong kind (the message names it, e.g.
-        ``grasps[2].contacts[0].normal``).
+        ``grasps[2].spec: fingers[0].contacts[1].normal``).
     """
     return GraspsDocument(read_json_object(path, "grasps document"), where=path)
-
-
-#: The grasp status values and whether each holds.
-_STATUS = {"holds": True, "does_not_hold": False, "failed": False}
-
-
-def _check_values(g: dict, where: str) -> None:
-    """The values of a grasp entry that export and the pictures read: ``status``, ``holds``,
-    ``all_blocked`` (booleans that agree), ``min``, ``sum_finite`` (null or a number >= 0),
-    ``epsilon`` (null or a number)."""
-    status = g.get("status", "holds" if g.get("holds") else "does_not_hold")
-    if status not in _STATUS:
-        _fail(f"{where}.status", f"one of {', '.join(_STATUS)}, got {short_repr(status)}")
-    for key in ("holds", "all_blocked"):
-        if key in g and not isinstance(g[key], bool):
-            _fail(f"{where}.{key}", f"expected true or false, got {short_repr(g[key])}")
-    if "holds" in g and g["holds"] != _STATUS[status]:
-        _fail(f"{where}.holds", f"{g['holds']} disagrees with the status {status!r}")
-    for key in ("min", "sum_finite"):
-        v = _optional_number(g.get(key), f"{where}.{key}")
-        if v is not None and v < 0:
-            _fail(f"{where}.{key}", f"expected a number >= 0 N, got {v:g}")
-    _optional_number(g.get("epsilon"), f"{where}.epsilon")
-    if g.get("holds") and not g.get("all_blocked") and g.get("min") is None:
-        _fail(f"{where}.min", "a grasp that holds, not all blocked, needs its min")
-
-
-@dataclass(frozen=True)
-class DocumentGrasp:
-    """One grasp of a loaded document.
-
-    Attributes
-    ----------
-    rank : int
-    data : dict
-        The entry as written (profile, values, spec ...).
-    candidate : Candidate
-        The placement: per finger the point its tip touches, the normal there and its joint
-        axis, and its point contacts (a pad's several), COM frame, m.
-    where : str
-        Its place in the file, for messages.
-    """
-
-    rank: int
-    data: dict
-    candidate: Candidate
-    where: str
-
-    @cached_property
-    def parsed(self) -> ParsedSpec:
-        """Its ``spec``, parsed (what the measure evaluated)."""
-        try:
-            return parse_spec(self.data["spec"])
-        except SpecError as exc:
-            raise InputError(f"{self.where}.spec: {exc}") from None
-
-    @property
-    def grasp(self) -> Grasp:
-        """The grasp the measure evaluated."""
-        return self.parsed.grasp
-
-    @property
-    def directions(self) -> np.ndarray:
-        """The disturbance directions it was evaluated on, shape (K, nw)."""
-        return self.parsed.directions
-
-    @property
-    def holds(self) -> bool:
-        return bool(self.data.get("holds"))
-
-
-def _parsed(dg: DocumentGrasp) -> DocumentGrasp:
-    """``dg`` with its spec parsed now: a damaged spec is the document's error whatever the
-    command (``show`` and ``export`` read no spec, and took a damaged one without a word)."""
-    dg.parsed  # noqa: B018 - parsed and cached, or InputError
-    return dg
 
 
 class GraspsDocument:
@@ -374,12 +193,7 @@ class GraspsDocument:
             _field(o, "intake", f"{where}: object"), f"{where}: object.intake"
         )
         self.mass = _number(_field(o, "mass_kg", f"{where}: object"), f"{where}: object.mass_kg")
-        scale = o.get("scale_m_per_unit", 1.0)
-        scales = scale if isinstance(scale, list) and len(scale) == 3 else [scale]
-        for x in scales:
-            v = _number(x, f"{where}: object.scale_m_per_unit")
-            if not v > 0:
-                _fail(f"{where}: object.scale_m_per_unit", f"expected > 0, got {v:g}")
+        self.frame: FileFrame = read_frame(o, self.dimension, f"{where}: object")
         units = _field(o, "units", f"{where}: object")
         self.units = (
             None if units is None else UnitReading.from_dict(units, f"{where}: object.units")
@@ -403,67 +217,13 @@ class GraspsDocument:
         grasps = _field(data, "grasps", where)
         if not isinstance(grasps, list):
             _fail(f"{where}: grasps", "expected a list")
-        self._grasps: dict[int, DocumentGrasp] = {}
+        self._grasps: dict[int, GraspRecord] = {}
+        kind = hand_kind(self.hand)
         for i, g in enumerate(grasps):
-            entry = self._check_grasp(g, f"{where}: grasps[{i}]")
+            entry = GraspRecord.from_dict(g, f"{where}: grasps[{i}]", kind, d, self.frame)
             if entry.rank in self._grasps:
                 _fail(f"{where}: grasps[{i}].rank", f"rank {entry.rank} appears twice")
             self._grasps[entry.rank] = entry
-
-    def _check_grasp(self, g, where: str) -> DocumentGrasp:
-        d = self.dimension
-        if not isinstance(g, dict):
-            _fail(where, "expected an object")
-        rank = _integer(_field(g, "rank", where), f"{where}.rank", low=1)
-        if g.get("candidate") is not None:  # (simulate --trials keys its draws by it)
-            _integer(g["candidate"], f"{where}.candidate")
-        fingers = _field(g, "fingers", where)
-        if not isinstance(fingers, list) or not fingers:
-            _fail(f"{where}.fingers", "expected a non-empty list")
-        ids, tips, normals, joints = [], [], [], []
-        for j, f in enumerate(fingers):
-            fw = f"{where}.fingers[{j}]"
-            if not isinstance(f, dict):
-                _fail(fw, "expected an object")
-            ids.append(_integer(_field(f, "finger", fw), f"{fw}.finger"))
-            tips.append(_vector(_field(f, "position_com_m", fw), d, f"{fw}.position_com_m"))
-            normals.append(_unit(_field(f, "normal", fw), d, f"{fw}.normal"))
-            joints.append(_unit(_field(f, "joint", fw), d, f"{fw}.joint"))
-        contacts = _field(g, "contacts", where)
-        if not isinstance(contacts, list) or not contacts:
-            _fail(f"{where}.contacts", "expected a non-empty list")
-        per_finger: dict[int, list] = {k: [] for k in ids}
-        for j, c in enumerate(contacts):
-            cw = f"{where}.contacts[{j}]"
-            if not isinstance(c, dict):
-                _fail(cw, "expected an object")
-            k = _integer(_field(c, "finger", cw), f"{cw}.finger")
-            if k not in per_finger:
-                _fail(f"{cw}.finger", f"no finger {k} in fingers")
-            p = _vector(_field(c, "position_com_m", cw), d, f"{cw}.position_com_m")
-            n = _unit(_field(c, "normal", cw), d, f"{cw}.normal")
-            per_finger[k].append((p, n))
-        for k, pts in per_finger.items():
-            if not pts:
-                _fail(f"{where}.contacts", f"finger {k} has no contact")
-        spec = _field(g, "spec", where)
-        if not isinstance(spec, dict):
-            _fail(f"{where}.spec", "expected an object (a grasp spec)")
-        _check_values(g, where)
-        profile = g.get("profile", [])
-        if not isinstance(profile, list) or not all(isinstance(p, dict) for p in profile):
-            _fail(f"{where}.profile", "expected a list of objects")
-        points = tuple(np.array([p for p, _ in per_finger[k]]) for k in ids)
-        point_normals = tuple(np.array([n for _, n in per_finger[k]]) for k in ids)
-        tips_arr = np.array(tips)
-        single = all(
-            len(x) == 1 and np.array_equal(x[0], t) for x, t in zip(points, tips_arr, strict=True)
-        )
-        contacts = DocumentContacts(
-            tips_arr, np.array(normals), np.array(joints), points, point_normals, single
-        )
-        cand = hand_kind(self.hand).read_candidate(g, where, contacts)
-        return _parsed(DocumentGrasp(rank, g, cand, where))
 
     # -- access -------------------------------------------------------------------------------
     @property
@@ -471,7 +231,7 @@ class GraspsDocument:
         """Ranks of the grasps in the document, in order."""
         return sorted(self._grasps)
 
-    def grasp(self, rank: int) -> DocumentGrasp:
+    def grasp(self, rank: int) -> GraspRecord:
         """The grasp of ``rank``.
 
         Raises
@@ -486,7 +246,7 @@ class GraspsDocument:
         return self._grasps[rank]
 
     @property
-    def grasps(self) -> list[DocumentGrasp]:
+    def grasps(self) -> list[GraspRecord]:
         """Every grasp, best first."""
         return [self._grasps[r] for r in self.ranks]
 

@@ -37,13 +37,14 @@ from cagegrasp.errors import ExtraMissingError, InputError
 from cagegrasp.fileio import write_bytes
 from cagegrasp.objects.gripper import GripperModel
 from cagegrasp.planner.hands import hand_kind
+from cagegrasp.planner.record import GraspRecord
 
 __all__ = ["FORMATS", "acronym_transform", "export_grasps", "graspnet_rows"]
 
 FORMATS = ("graspnet", "acronym")
 
 
-def _gripper_grasps(doc, include_all: bool) -> list:
+def _gripper_grasps(doc, include_all: bool) -> list[GraspRecord]:
     refusal = hand_kind(doc.hand).export_refusal()
     if refusal is not None:
         raise InputError(f"{doc.where}: {refusal}")
@@ -53,18 +54,28 @@ def _gripper_grasps(doc, include_all: bool) -> list:
     return out
 
 
-def _pose_m(doc, g) -> np.ndarray:
+def _pose_m(g: GraspRecord) -> np.ndarray:
     """The grasp's gripper frame in the file's frame scaled to metres (4x4)."""
-    m = np.array(g.data["pose"]["matrix"], dtype=float)
-    m[:3, 3] *= np.asarray(doc.data["object"]["scale_m_per_unit"], dtype=float)
+    m = g.pose_in_file()
+    if m is None:
+        raise InputError(f"{g.where}: the grasp has no gripper pose")
+    m[:3, 3] *= np.asarray(g.frame.scale, dtype=float)
     return m
 
 
-def _score(g) -> float:
-    d = g.data
-    if not d.get("holds"):
-        return 0.0
-    return np.inf if d.get("all_blocked") else float(d["min"])
+def _score(g: GraspRecord) -> float:
+    """The measure's ``min`` (N; ``inf`` where every direction is blocked), 0 where it does
+    not hold."""
+    z = g.z
+    return 0.0 if z is None else float(z)
+
+
+def _width(g: GraspRecord) -> float:
+    """The grasp's opening, m."""
+    width = g.width_m
+    if width is None:
+        raise InputError(f"{g.where}: the grasp has no width_m")
+    return width
 
 
 def graspnet_rows(doc, include_all: bool = False, object_id: int = 0) -> np.ndarray:
@@ -72,13 +83,13 @@ def graspnet_rows(doc, include_all: bool = False, object_id: int = 0) -> np.ndar
     hand = doc.hand
     rows = []
     for g in _gripper_grasps(doc, include_all):
-        m = _pose_m(doc, g)
+        m = _pose_m(g)
         y, z = m[:3, 1], m[:3, 2]
         rot = np.column_stack([z, y, np.cross(z, y)])
         rows.append(
             [
                 _score(g),
-                float(g.data["width_m"]),
+                _width(g),
                 hand.finger_width,
                 hand.tip_z,
                 *rot.ravel(),
@@ -98,7 +109,7 @@ def acronym_transform(pose_m: np.ndarray, hand: GripperModel) -> np.ndarray:
     return out
 
 
-def _simulated(g) -> tuple[str, bool] | None:
+def _simulated(g: GraspRecord) -> tuple[str, bool] | None:
     """``(protocol, success)`` of a grasp's ``simulation`` section, ``None`` without one.
 
     Raises
@@ -106,7 +117,7 @@ def _simulated(g) -> tuple[str, bool] | None:
     InputError
         A section without a protocol name or a true/false ``outcome.success``.
     """
-    sim = g.data.get("simulation")
+    sim = g.simulation
     if sim is None:
         return None
     outcome = sim.get("outcome") if isinstance(sim, dict) else None
@@ -128,7 +139,7 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
             "export --format acronym needs h5py: pip install 'cagegrasp[export]'"
         ) from None
     grasps = _gripper_grasps(doc, include_all)
-    transforms = np.array([acronym_transform(_pose_m(doc, g), doc.hand) for g in grasps])
+    transforms = np.array([acronym_transform(_pose_m(g), doc.hand) for g in grasps])
     o = doc.data["object"]
     buf = io.BytesIO()
     with h5py.File(buf, "w") as f:
@@ -140,8 +151,8 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
         )
         q = "grasps/qualities/cagegrasp/"
         f[q + "min_z_N"] = np.array([_score(g) for g in grasps])
-        f[q + "sum_finite_N"] = np.array([g.data.get("sum_finite") or 0.0 for g in grasps])
-        f[q + "epsilon"] = np.array([g.data.get("epsilon") or 0.0 for g in grasps])
+        f[q + "sum_finite_N"] = np.array([g.sum_finite or 0.0 for g in grasps])
+        f[q + "epsilon"] = np.array([g.epsilon or 0.0 for g in grasps])
         f[q + "holds"] = np.array([g.holds for g in grasps], dtype=bool)
         f[q + "rank"] = np.array([g.rank for g in grasps], dtype=np.int64)
         if any(sim is not None for sim in sims):  # (a document never simulated: as before)
@@ -149,7 +160,7 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
             f[q + "protocol"] = np.array(
                 ["" if sim is None else sim[0] for sim in sims], dtype=h5py.string_dtype()
             )
-        f["grasps/widths_m"] = np.array([g.data["width_m"] for g in grasps])
+        f["grasps/widths_m"] = np.array([_width(g) for g in grasps])
         f["object/file"] = str(o["source"])
         f["object/scale"] = np.asarray(o["scale_m_per_unit"], dtype=float)
         f["object/mass"] = float(o["mass_kg"])

@@ -132,7 +132,9 @@ class PlanSettings:
 
 @dataclass
 class PlannedGrasp:
-    """One evaluated candidate.
+    """One evaluated candidate: what a document's grasp is made of
+    (:meth:`cagegrasp.planner.record.GraspRecord.of`), and the interface it shares with a
+    grasp read back from one (:class:`~cagegrasp.planner.record.GraspView`).
 
     Attributes
     ----------
@@ -200,6 +202,23 @@ class PlannedGrasp:
         holds and was evaluated in full (a pruned grasp's upper bound:
         ``result.bound``)."""
         return None if self.result is None else self.result.min
+
+    @property
+    def holds(self) -> bool:
+        """Whether it holds (a pruned grasp does; a failed one does not)."""
+        return self.result is not None and bool(self.result.holds)
+
+    @property
+    def all_blocked(self) -> bool:
+        """Whether every direction is blocked (``z`` is ``inf``)."""
+        return self.z == math.inf
+
+    @property
+    def min(self) -> float | None:
+        """``min_i z_i``, N, as a document gives it: ``None`` when it does not hold, was
+        pruned, or every direction is blocked (:attr:`all_blocked`)."""
+        z = self.z
+        return None if z is None or z == math.inf else z
 
     @property
     def sum_finite(self) -> float | None:

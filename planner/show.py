@@ -20,9 +20,10 @@ import numpy as np
 
 from cagegrasp.fileio import write_text
 from cagegrasp.objects.transforms import pose_matrix, rotation_onto
-from cagegrasp.planner.document import DocumentGrasp, GraspsDocument
+from cagegrasp.planner.document import GraspsDocument
 from cagegrasp.planner.figures import plain_text, pyplot, save_png
 from cagegrasp.planner.hands import hand_kind
+from cagegrasp.planner.record import GraspRecord
 
 __all__ = ["MAX_SHOW_TOP", "hand_meshes", "view_transform", "write_html", "write_png"]
 
@@ -105,22 +106,21 @@ def _clipped(triangles: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[np.n
     return out
 
 
-def _grasp_title(g: DocumentGrasp) -> str:
-    d = g.data
-    if d.get("status") == "failed":
+def _grasp_title(g: GraspRecord) -> str:
+    if g.status == "failed":
         value = "evaluation failed"
-    elif not d.get("holds"):
+    elif not g.holds:
         value = "does not hold"
-    elif d.get("all_blocked"):
+    elif g.all_blocked:
         value = "min z: all blocked"
     else:
-        value = f"min z {d['min']:.2f} N"
-    width = d.get("width_m")
+        value = f"min z {g.min:.2f} N"
+    width = g.width_m
     extra = "" if width is None else f", width {width * 1e3:.1f} mm"
     return f"rank {g.rank}: {value}{extra}"
 
 
-def _panel_3d(ax, doc: GraspsDocument, obj, g: DocumentGrasp, colour: str) -> None:
+def _panel_3d(ax, doc: GraspsDocument, obj, g: GraspRecord, colour: str) -> None:
     """The object, the hand at the grasp (cut at the panel's box), the contacts with their
     inward normals and the table, in the view frame, fitted to the object and the contacts."""
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -168,7 +168,7 @@ def _panel_3d(ax, doc: GraspsDocument, obj, g: DocumentGrasp, colour: str) -> No
     ax.set_title(_grasp_title(g), fontsize=9)
 
 
-def _panel_2d(ax, doc: GraspsDocument, obj, g: DocumentGrasp, colour: str) -> None:
+def _panel_2d(ax, doc: GraspsDocument, obj, g: GraspRecord, colour: str) -> None:
     poly = np.vstack([obj.polygon, obj.polygon[:1]])
     ax.fill(poly[:, 0], poly[:, 1], color="0.85", edgecolor="0.3")
     hand = doc.hand
@@ -194,7 +194,7 @@ def _circle(centre, radius, colour):
     return Circle(tuple(centre[:2]), radius, color=colour, alpha=0.6)
 
 
-def _profile_strips(fig, ax, grasps: list[DocumentGrasp], dimension: int) -> None:
+def _profile_strips(fig, ax, grasps: list[GraspRecord], dimension: int) -> None:
     """One strip per grasp: ``z_i`` per direction as a colour (log scale), the axis
     directions labelled, the combined ones after them; blocked directions black, a grasp that
     does not hold grey, each grasp's weakest direction marked with a white cross."""
@@ -204,12 +204,12 @@ def _profile_strips(fig, ax, grasps: list[DocumentGrasp], dimension: int) -> Non
     if not grasps:
         ax.set_axis_off()
         return
-    labels = [p.get("label", str(i)) for i, p in enumerate(grasps[0].data["profile"])] or [""]
-    n = max(len(g.data["profile"]) for g in grasps) or 1
+    labels = [p.get("label", str(i)) for i, p in enumerate(grasps[0].profile)] or [""]
+    n = max(len(g.profile) for g in grasps) or 1
     values = np.full((len(grasps), n), np.nan)
     blocked = np.zeros((len(grasps), n), dtype=bool)
     for r, g in enumerate(grasps):
-        for i, p in enumerate(g.data["profile"]):
+        for i, p in enumerate(g.profile):
             if p.get("blocked"):
                 blocked[r, i] = True
             elif p.get("value") is not None:
@@ -237,7 +237,7 @@ def _profile_strips(fig, ax, grasps: list[DocumentGrasp], dimension: int) -> Non
             cmap=ListedColormap([colour]),
         )
     for r, g in enumerate(grasps):
-        weak = g.data.get("weakest")
+        weak = g.weakest
         if weak is not None:
             x = centres[weak["index"]]
             ax.plot(x, r, marker="x", color="white", ms=7, mew=2.2)

@@ -186,7 +186,7 @@ def gaps(doc: dict) -> list[dict]:
             pose = np.asarray(g["pose_com_m"], dtype=float)
             pre = pose.copy()
             pre[:3, 3] -= g["pregrasp"]["distance_m"] * (pose[:3, :3] @ np.asarray(h["approach"]))
-            contact_links = {c["link"] for c in g["contacts"]}
+            contact_links = {link for f in g["fingers"] for link in f["links"]}
             names = g["joint_names"]
             for p, values in ((pose, g["joint_values"]), (pre, g["pregrasp"]["joint_values"])):
                 for link, bodies in urdf.links(names, values, p).items():
@@ -195,9 +195,10 @@ def gaps(doc: dict) -> list[dict]:
                         at_object += bodies
         else:  # free fingertips: a tip sphere on each contact, the body behind it
             r, rb, length = h["tip_radius"], h["body_radius"], h["body_length"]
-            for f in g["fingers"]:
-                p = np.asarray(f["position_com_m"], dtype=float)
-                n = np.asarray(f["normal"], dtype=float)
+            for f in g["spec"]["fingers"]:  # one contact each: the fingertip's
+                (c,) = f["contacts"]
+                p = np.asarray(c["position"], dtype=float)
+                n = np.asarray(c["normal"], dtype=float)
                 m = np.asarray(f["joint"], dtype=float)
                 if len(p) == 2:
                     p, n, m = (np.append(x, 0.0) for x in (p, n, m))

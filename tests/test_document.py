@@ -137,13 +137,25 @@ def box_document(tmp_path_factory):
         (lambda d: d.pop("scene"), "missing key 'scene'"),
         (lambda d: d["grasps"][0].pop("spec"), "grasps[0]: missing key 'spec'"),
         (
-            lambda d: d["grasps"][0]["contacts"][0].update(normal=[0, 0, 0]),
-            "grasps[0].contacts[0].normal: zero vector",
+            lambda d: d.update(schema="cagegrasp.grasps/3"),
+            "a cagegrasp.grasps/3 document: this cagegrasp reads cagegrasp.grasps/4; plan it again",
         ),
         (
-            lambda d: d["grasps"][0]["contacts"][0].update(position_com_m=[0, "x", 0]),
-            "position_com_m[1]: expected a number",
+            lambda d: d["grasps"][0]["spec"]["fingers"][0]["contacts"][0].update(normal=[0, 0, 0]),
+            "grasps[0].spec: fingers[0].contacts[0].normal: zero vector",
         ),
+        (
+            lambda d: d["grasps"][0]["spec"]["fingers"][0]["contacts"][0].update(
+                position=[0, "x", 0]
+            ),
+            "grasps[0].spec: fingers[0].contacts[0].position[1]: expected a number",
+        ),
+        (
+            lambda d: d["grasps"][0]["fingers"][1].update(first_touch_normal=[0, 0, 0]),
+            "grasps[0].fingers[1].first_touch_normal: zero vector",
+        ),
+        (lambda d: d["grasps"][0]["fingers"].pop(), "grasps[0].fingers: expected a list of 2"),
+        (lambda d: d["object"].update(com_in_file=[0, 0]), "object.com_in_file"),
         (lambda d: d["hand"].update(stroke=True), "stroke must be a length"),
         (lambda d: d["object"]["intake"].update(units="inch"), "intake.units"),
         (lambda d: d["scene"]["table"].update(height_m="low"), "table.height_m"),

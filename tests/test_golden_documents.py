@@ -13,13 +13,16 @@ import copy
 import json
 import os
 
+import numpy as np
 import pytest
 from golden import (
     BY_NAME,
     CASES,
     EXCLUDED,
     GOLDEN_DIR,
+    HANDS,
     UPDATE_ENV,
+    Case,
     differences,
     input_change,
     load_reference,
@@ -135,3 +138,68 @@ def test_an_input_of_another_release_is_named():
     assert input_change(doc, ref) is None
     doc["hand"]["urdf_sha256"] = "0" * 64
     assert "hand.urdf_sha256" in input_change(doc, ref)
+
+
+# -- the schema change of issue 24 (/3 -> /4) ------------------------------------------------
+def _hand_plan(name):
+    """A small plan of each hand kind (Python API): ``(plan, its document, read back)``."""
+    from cagegrasp.objects.builtin import builtin_object
+    from cagegrasp.objects.hands import load_hand
+    from cagegrasp.planner.document import GraspsDocument
+    from cagegrasp.planner.planning import plan
+    from cagegrasp.planner.scene import Scene, table_for
+
+    hands = {  # (object, hand, the distribution of an extra it needs)
+        "three": ("square", "three", None),
+        "parallel": ("box", "parallel", None),
+        "panda": ("box", "panda", "example-robot-data"),
+        "urdf_file": ("box", os.path.join(HANDS, "three_finger.hand.json"), "pin"),
+    }
+    obj_name, hand_name, needs = hands[name]
+    absent = missing(Case(name, "", needs=(needs,) if needs else ()))
+    if absent is not None:
+        pytest.skip(f"needs {absent} (an extra)")
+    obj = builtin_object(obj_name)
+    hand = load_hand(hand_name)
+    scene = Scene(table_for(obj)) if obj.dimension == 3 else Scene()
+    res = plan(obj, hand, samples=4, seed=2, top=3, scene=scene)
+    raw = json.loads(json.dumps(res.document()))
+    return res, raw, GraspsDocument(raw, "the plan", obj=obj)
+
+
+@pytest.mark.parametrize("name", ["three", "parallel", "panda", "urdf_file"])
+def test_the_fields_schema_3_wrote_come_back_from_the_spec(name):
+    """Every field /4 no longer writes (``contacts``, most of ``fingers``) is re-derived from
+    what it does write (the spec, the file frame, the per-finger fields left, the hand) as
+    the README says, equal to what the /3 writer gave (normals and joint axes: the spec's,
+    normalised again, to 1e-12)."""
+    from schema3 import ATOL, v3_fields, written_v3
+
+    res, raw, doc = _hand_plan(name)
+    assert raw["schema"] == "cagegrasp.grasps/4" and raw["grasps"]
+    for pg, g in zip(res.top, raw["grasps"], strict=True):
+        assert "contacts" not in g
+        rebuilt = v3_fields(doc.grasp(pg.rank), g["spec"], raw["hand"])
+        expected = written_v3(res.obj, res.hand, pg)
+        assert list(differences(list(rebuilt), list(expected), rtol=0.0, atol=ATOL)) == []
+
+
+@pytest.mark.parametrize("name", ["three", "parallel", "panda", "urdf_file"])
+def test_a_record_reads_back_as_it_was_written(name):
+    """``GraspRecord.from_dict(to_dict())``: the same entry, byte for byte; the read-back
+    record and the planned grasp share the interface the readers use."""
+    from cagegrasp.planner.document import grasp_records
+
+    res, raw, doc = _hand_plan(name)
+    for record, pg, g in zip(grasp_records(res), res.top, raw["grasps"], strict=True):
+        back = doc.grasp(pg.rank)
+        assert json.dumps(back.to_dict()) == json.dumps(g) == json.dumps(record.to_dict())
+        for key in ("rank", "candidate_index", "status", "holds", "all_blocked", "min", "z"):
+            assert getattr(back, key) == getattr(pg, key), key
+        assert back.sum_finite == pg.sum_finite and back.epsilon == pg.epsilon
+        assert back.grasp.num_contacts == pg.grasp.num_contacts
+        np.testing.assert_allclose(back.candidate.positions, pg.candidate.positions, atol=1e-15)
+        file_frame = back.contacts_in_file(0)
+        com = np.asarray(raw["object"]["com_in_file"])
+        scale = raw["object"]["scale_m_per_unit"]
+        np.testing.assert_array_equal(file_frame, back.finger_contacts(0) / scale + com)

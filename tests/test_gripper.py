@@ -8,6 +8,7 @@ import os
 import fcl
 import numpy as np
 import pytest
+from schema3 import contacts_of
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects.gripper import GRIPPER_PRESETS, gripper_preset
@@ -65,11 +66,11 @@ def _check_grasp(doc, g, obj, bvh):
     w = g["width_m"]
     assert 0 < w <= hand.stroke
     tol = 1e-6 * max(doc["object"]["extents_m"])
-    for f in g["fingers"]:  # where each pad first touches: on the pad's face
-        local = rot.T @ (np.array(f["position_com_m"]) - tcp)
-        side = -1.0 if f["finger"] == 0 else 1.0
+    for k, f in enumerate(g["fingers"]):  # where each pad first touches: on the pad's face
+        local = rot.T @ (np.array(f["first_touch_com_m"]) - tcp)
+        side = -1.0 if k == 0 else 1.0
         assert side * local[1] == pytest.approx(0.5 * w, abs=tol)
-    for c in g["contacts"]:
+    for c in contacts_of(g):
         local = rot.T @ (np.array(c["position_com_m"]) - tcp)
         side = -1.0 if c["finger"] == 0 else 1.0
         gap = side * local[1] - 0.5 * w  # <= 0: inside the pad plane, by at most the compliance
@@ -112,7 +113,7 @@ def test_holding_grasps_on_builtin_objects(tmp_path, name):
     obj, bvh = _mesh_bvh(doc)
     for g in holding:
         _check_grasp(doc, g, obj, bvh)
-        assert len(g["contacts"]) >= 3  # patches, not two point contacts
+        assert len(contacts_of(g)) >= 3  # patches, not two point contacts
 
 
 SCANNED = [

@@ -121,8 +121,9 @@ def test_a_new_kind_is_a_model_a_subclass_and_a_row(monkeypatch):
     doc = json.loads(json.dumps(res.document()))
     assert doc["hand"] == {"name": "tripod", "kind": "tripod", "fingers": 3}
     for g in doc["grasps"]:
-        assert len(g["fingers"]) == 3 and "pose" not in g
-        assert all(f["tau_max"] == 20.0 for f in g["fingers"])
+        assert "fingers" not in g and "pose" not in g  # no per-finger fields: the spec's
+        assert len(g["spec"]["fingers"]) == 3
+        assert all(f["tau_max"] == 20.0 for f in g["spec"]["fingers"])
     lines = format_plan(res).splitlines()
     assert lines[2].split()[-2] == "span"
     assert lines[3].split()[-2].endswith("mm")  # rank 1 holds: its row has every column

@@ -56,7 +56,7 @@ def test_output_to_a_device_writes_through():
 def test_output_to_dev_stdout_goes_to_the_pipe():
     proc = _run(*PLAN, "-o", "/dev/stdout")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["schema"] == "cagegrasp.grasps/3"
+    assert json.loads(proc.stdout)["schema"] == "cagegrasp.grasps/4"
     assert os.path.islink("/dev/stdout") or not os.path.isfile("/dev/stdout")
 
 
@@ -68,7 +68,7 @@ def test_output_through_a_link_keeps_the_link_and_the_mode(tmp_path):
     link.symlink_to(target)
     assert main([*PLAN, "-o", str(link)]) == 0
     assert link.is_symlink()
-    assert json.loads(target.read_text())["schema"] == "cagegrasp.grasps/3"
+    assert json.loads(target.read_text())["schema"] == "cagegrasp.grasps/4"
     assert stat.S_IMODE(os.stat(target).st_mode) == 0o640
 
 
@@ -672,16 +672,18 @@ def test_a_documents_short_normal_keeps_its_direction(box_doc, capsys):
     from cagegrasp.planner.document import GraspsDocument
 
     doc = copy.deepcopy(box_doc)
-    entry = doc["grasps"][0]  # its contacts, and the spec the measure evaluated
+    entry = doc["grasps"][0]  # the spec the measure evaluated: the one source of its contacts
     spec_contacts = [c for f in entry["spec"]["fingers"] for c in f["contacts"]]
-    for c in entry["contacts"] + spec_contacts:
+    for c in spec_contacts:
         c["normal"] = [1e-160 * x for x in c["normal"]]
     short, plain = GraspsDocument(doc).grasp(1).grasp, GraspsDocument(box_doc).grasp(1).grasp
     for fa, fb in zip(short.fingers, plain.fingers, strict=True):
         for ca, cb in zip(fa.contacts, fb.contacts, strict=True):
             np.testing.assert_allclose(ca.normal, cb.normal, rtol=0, atol=1e-15)
-    doc["grasps"][0]["contacts"][0]["normal"] = [0.0, -0.0, 0.0]
-    with pytest.raises(InputError, match=r"grasps\[0\]\.contacts\[0\]\.normal: zero vector"):
+    doc["grasps"][0]["spec"]["fingers"][0]["contacts"][0]["normal"] = [0.0, -0.0, 0.0]
+    with pytest.raises(
+        InputError, match=r"grasps\[0\]\.spec: fingers\[0\]\.contacts\[0\]\.normal: zero vector"
+    ):
         GraspsDocument(doc)
 
 

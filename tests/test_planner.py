@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from schema3 import contacts_of, fingertips_of
 
 from cagegrasp.objects.builtin import builtin_object
 from cagegrasp.objects.hands import hand_preset
@@ -75,7 +76,7 @@ def test_contacts_on_surface_with_inward_normals(plans, case):
     obj, doc = plans[case]
     assert doc["grasps"]
     for g in doc["grasps"]:
-        for c in g["contacts"]:
+        for c in contacts_of(g):
             p = np.array(c["position_com_m"])
             dist, inward = _surface_distance(obj.mesh, p)
             assert dist <= 1e-6 * obj.size
@@ -89,8 +90,8 @@ def test_no_finger_penetrates(plans, case):
     shrink = CLEARANCE_FRACTION * obj.size
     for g in doc["grasps"]:
         segs = []
-        for f in g["fingers"]:
-            p, n, m = (np.array(f[k]) for k in ("position_com_m", "normal", "joint"))
+        for f in fingertips_of(g):
+            p, n, m = (np.array(x) for x in f)
             centre = p - hand.tip_radius * n
             segs.append((centre, centre - hand.body_length * m))
             # points of the finger's axis (inside its body) must lie outside the object
@@ -159,7 +160,7 @@ def test_same_seed_same_bytes_across_jobs(tmp_path):
     assert main([*args, "-o", str(other), "--quiet"]) == 0
     assert other.read_bytes() != outs[0]
     doc = json.loads(outs[0])
-    assert doc["schema"] == "cagegrasp.grasps/3"
+    assert doc["schema"] == "cagegrasp.grasps/4"
     assert doc["object"]["source"] == "builtin:box"
 
 
@@ -175,7 +176,7 @@ def test_paper_square_midpoints_ranking():
 
     def edges(g):
         names = {(0, -1): "bottom", (-1, 0): "left", (0, 1): "top", (1, 0): "right"}
-        return {names[tuple(np.round(c["position"]).astype(int))] for c in g["contacts"]}
+        return {names[tuple(np.round(c["position_com_m"]).astype(int))] for c in contacts_of(g)}
 
     assert edges(grasps[0]) == {"bottom", "left", "right"}  # Fig. 1(a)
     assert edges(grasps[-1]) == {"left", "top", "right"}  # Fig. 1(b)
@@ -221,7 +222,7 @@ def test_show_rejects_other_json(tmp_path, capsys):
     p = tmp_path / "x.json"
     p.write_text('{"schema": "something else"}')
     assert main(["show", str(p)]) == 2
-    assert "not a cagegrasp.grasps/3 document" in capsys.readouterr().err
+    assert "not a cagegrasp.grasps/4 document" in capsys.readouterr().err
 
 
 def test_hand_file(tmp_path, capsys):

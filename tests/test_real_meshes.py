@@ -7,6 +7,7 @@ import os
 import numpy as np
 import pytest
 import trimesh
+from schema3 import contacts_of
 from test_planner import _inside
 
 from cagegrasp.objects.meshes import Intake, MeshError, load_mesh
@@ -128,7 +129,7 @@ def test_real_meshes_plan_with_no_contact_inside(tmp_path, name, extra, note):
     eps = 1e-3 * obj.size
     assert doc["grasps"]
     for g in doc["grasps"]:
-        for c in g["contacts"]:
+        for c in contacts_of(g):
             outside = np.array(c["position_com_m"]) - eps * np.array(c["normal"])
             assert not _inside(obj.mesh, outside), (name, c)
 

@@ -242,7 +242,7 @@ def test_cli_bad_input(tmp_path, capsys):
     spec = tmp_path / "spec.json"
     spec.write_text('{"dimension": 2}')
     assert main(["simulate", str(spec)]) == 2
-    assert "not a cagegrasp.grasps/3 document" in capsys.readouterr().err
+    assert "not a cagegrasp.grasps/4 document" in capsys.readouterr().err
 
 
 def test_cli_refuses_fingertip_document(tmp_path, capsys):

@@ -162,7 +162,7 @@ def test_allegro_outcome_is_valid_and_deterministic(allegro_box):
         assert a.success or a.cause in CAUSES
         assert a.success == (a.cause is None)
         assert a.squeeze_N is None or len(a.squeeze_N) == len(
-            [f for f in doc.grasp(a.rank).data["fingers"] if f["name"] != "palm"]
+            [f for f in doc.grasp(a.rank).grasp.fingers if f.name != "palm"]
         )
         assert a.cpu_time_s < 5.0
     # every finger planned in contact touching is the stricter rule: what passes it passes
@@ -225,7 +225,7 @@ def test_a_hand_description_whose_names_meet_the_scenes(tmp_path):
         main([*argv, "--seed", "2", "--top", "1", "--jobs", "1", "--quiet", "-o", str(path)]) == 0
     )
     doc = load_document(str(path))
-    assert doc.grasp(1).data["status"] == "holds"
+    assert doc.grasp(1).status == "holds"
     (out,) = simulate_document(doc, [1])
     assert out.success, out.reason
     assert out.squeeze_N == pytest.approx([70.0, 70.0], rel=0.03)

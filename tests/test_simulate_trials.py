@@ -126,7 +126,7 @@ def test_trials_seeded_and_in_the_document(box_doc, tmp_path, capsys):
     assert t["cpu_time_s"] > 0
     # the draws are trial_tasks' for the grasp's candidate index
     task = task_from_document(doc, 1)
-    draws = [d for _, d in trial_tasks(task, doc.data["seed"], doc.grasp(1).data["candidate"], 2)]
+    draws = [d for _, d in trial_tasks(task, doc.data["seed"], doc.grasp(1).candidate_index, 2)]
     assert [{k: r[k] for k in draws[0]} for r in t["runs"]] == draws
     # the document's section holds the same, without timings; the outcome at the planned
     # pose is today's (the trials beside it)

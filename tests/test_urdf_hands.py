@@ -19,6 +19,7 @@ import fcl
 import numpy as np
 import pytest
 from extras import needs_robots
+from schema3 import contacts_of
 
 from cagegrasp.errors import InputError
 from cagegrasp.objects import builtin_object
@@ -277,7 +278,7 @@ def _check_executable(doc):
                     slab = fcl.CollisionObject(fcl.Box(10.0, 10.0, 1.0), fcl.Transform(rot, centre))
                     below = fcl.collide(body, slab, fcl.CollisionRequest(), fcl.CollisionResult())
                     assert below == 0, (g["rank"], link, "below the table")
-        for c in g["contacts"]:
+        for c in contacts_of(g):
             point = fcl.CollisionObject(
                 fcl.Sphere(1e-9), fcl.Transform(np.array(c["position_com_m"]))
             )
@@ -304,17 +305,23 @@ def test_urdf_hand_grasps_hold_and_are_executable(tmp_path, obj, hand, samples):
     g = doc["grasps"][0]
     assert g["status"] == "holds"
     assert set(g["pregrasp"]) >= {"position", "quaternion_xyzw", "matrix", "joint_values"}
-    assert all(
-        f["name"] and f["joints"] and len(f["tau_max"]) == len(f["joints"]) for f in g["fingers"]
-    )
-    assert all(c["link"] for c in g["contacts"])
+    chains = {c["name"]: c["joints"] for c in doc["hand"]["fingers"]}
+    for f in g["spec"]["fingers"]:  # each a finger of the hand, a force limit per joint
+        tau = f["tau_max"] if isinstance(f["tau_max"], list) else [f["tau_max"]]
+        assert chains[f["name"]] and len(tau) == len(chains[f["name"]])
+    assert all(c["link"] for c in contacts_of(g))
 
 
 def test_command_line_overrides_of_a_urdf_hand(tmp_path, capsys):
     hand = _hand_file("three_finger")
     _, doc = _plan(tmp_path, "box", hand, "--compliance", "0.002", "--tau-max", "1.5", samples="2")
     assert doc["hand"]["compliance"] == 0.002 and doc["hand"]["tau_max"] == 1.5
-    assert all(t == 1.5 for g in doc["grasps"] for f in g["fingers"] for t in f["tau_max"])
+    assert all(
+        t == 1.5
+        for g in doc["grasps"]
+        for f in g["spec"]["fingers"]
+        for t in (f["tau_max"] if isinstance(f["tau_max"], list) else [f["tau_max"]])
+    )
     assert main(["plan", "box", "--hand", hand, "--tip-radius", "0.01", "--quiet"]) == 2
     assert "--tip-radius: applies to free fingertips" in capsys.readouterr().err
 
@@ -346,9 +353,10 @@ def test_a_palm_contact_is_a_body_that_blocks_motion_into_the_palm(tmp_path):
         tmp_path, "sphere", str(desc), "--no-table", "--directions", "uniform:6", samples="4"
     )
     for g in doc["grasps"]:
-        palm = [f for f in g["fingers"] if f["name"] == "palm"]
-        assert palm and palm[0]["joints"] == [] and palm[0]["tau_max"] == []
-        assert any(c["link"] == "palm" for c in g["contacts"])
+        palm = [f for f in g["spec"]["fingers"] if f["name"] == "palm"]
+        assert palm and palm[0]["tau_max"] == []  # no joints
+        assert "palm" not in {c["name"] for c in doc["hand"]["fingers"]}
+        assert any(c["link"] == "palm" for c in contacts_of(g))
         # a push along -approach presses the object into the palm: it cannot move that way
         parsed = parse_spec(g["spec"])
         assert parsed.grasp.fingers[-1].num_joints == 0
@@ -586,7 +594,7 @@ def test_a_mimic_jaw_closes_with_its_leader_and_the_grasp_is_executable(tmp_path
         assert g["pregrasp"]["joint_values"][0] == g["pregrasp"]["joint_values"][1]
     for g in doc["grasps"]:
         if g["status"] == "holds":
-            assert {c["link"] for c in g["contacts"]} == {"jaw0", "jaw1"}
+            assert {c["link"] for c in contacts_of(g)} == {"jaw0", "jaw1"}
     _check_executable(doc)
 
 

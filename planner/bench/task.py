@@ -80,8 +80,8 @@ def run_task(spec: dict) -> dict:
             entry = {
                 "rank": pg.rank,
                 "status": pg.status,
-                "min": None if pg.z is None or pg.z == float("inf") else pg.z,
-                "all_blocked": pg.z == float("inf"),
+                "min": pg.min,
+                "all_blocked": pg.all_blocked,
                 "sum_finite": pg.sum_finite,
                 "epsilon": pg.epsilon,
                 "contacts": pg.grasp.num_contacts,

@@ -731,7 +731,7 @@ def cmd_simulate(args) -> int:
             trials=args.trials,
             trial_seed=args.trial_seed,
         )
-    rows = [(doc.grasp(o.rank).data, o.to_dict()) for o in outcomes]
+    rows = [(doc.grasp(o.rank), o.to_dict()) for o in outcomes]
     if args.trials:
         for (_, o), outcome in zip(rows, outcomes, strict=True):
             o["trials"] = outcome.trials

@@ -248,8 +248,9 @@ def format_physics(title: str, check) -> str:
     return "\n".join(lines)
 
 
-def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
-    """The table of ``simulate``: per grasp its document entry and its outcome (a
+def format_simulation(title: str, rows: list[tuple]) -> str:
+    """The table of ``simulate``: per grasp its record
+    (:class:`~cagegrasp.planner.record.GraspRecord`) and its outcome (a
     :meth:`~cagegrasp.planner.physics.simulate.SimulationOutcome.to_dict`)."""
     ok = sum(1 for _, o in rows if o["success"])
     tug = any(o.get("disturbance_N") is not None for _, o in rows)
@@ -273,9 +274,9 @@ def format_simulation(title: str, rows: list[tuple[dict, dict]]) -> str:
         won = "success" if tug or shake else "lifted"
         verdict = won if o["success"] else f"{o['cause']} ({o['phase']})"
         row = [
-            str(g["rank"]),
-            "yes" if g.get("holds") else "no",
-            fmt(g.get("min"), 0).strip() if g.get("holds") else "-",
+            str(g.rank),
+            "yes" if g.holds else "no",
+            fmt(g.min, 0).strip() if g.holds else "-",
             verdict,
             mm,
             deg,

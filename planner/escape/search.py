@@ -27,7 +27,7 @@ import signal
 import subprocess
 import sys
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from cagegrasp.objects.hands import HandModel
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.sampler import Candidate
 from cagegrasp.planner.scene import Scene
+
+if TYPE_CHECKING:
+    from cagegrasp.planner.record import GraspView, PlanView
 
 __all__ = [
     "ENERGY_STEPS",
@@ -95,14 +98,14 @@ class EscapeProblem:
     gravity: np.ndarray
 
     @classmethod
-    def of(cls, planned, grasp) -> EscapeProblem:
-        """The problem of one grasp of a plan: a
-        :class:`~cagegrasp.planner.planning.PlanResult` and one of its
-        :class:`~cagegrasp.planner.planning.PlannedGrasp`, or a
-        :class:`~cagegrasp.planner.document.GraspsDocument` (the object rebuilt as planned)
-        and one of its :class:`~cagegrasp.planner.document.DocumentGrasp`: both give the
-        ``object``, ``hand``, ``scene`` and ``gravity`` (m/s^2) of the plan, and the grasp its
-        ``candidate``."""
+    def of(cls, planned: PlanView, grasp: GraspView) -> EscapeProblem:
+        """The problem of one grasp of a plan (:class:`~cagegrasp.planner.record.PlanView`:
+        a :class:`~cagegrasp.planner.planning.PlanResult`, or a
+        :class:`~cagegrasp.planner.document.GraspsDocument`, its object rebuilt as planned)
+        and one of its grasps (:class:`~cagegrasp.planner.record.GraspView`: a
+        :class:`~cagegrasp.planner.planning.PlannedGrasp` or a
+        :class:`~cagegrasp.planner.record.GraspRecord`): the plan's ``object``, ``hand``,
+        ``scene`` and ``gravity`` (m/s^2), and the grasp's ``candidate`` (COM frame, m)."""
         return cls(
             planned.object,
             planned.hand,

@@ -12,7 +12,6 @@ Everything is in the object's COM frame, SI units (m, N, rad).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import ClassVar
@@ -73,30 +72,62 @@ _Pads = tuple[np.ndarray, ...] | None
 
 @dataclass(frozen=True)
 class DocumentContacts:
-    """A grasp entry's contacts as a grasps document gives them, checked (COM frame, m).
+    """A grasp entry's contacts as its spec gives them, checked (COM frame, m): the one
+    source of a read-back placement's contacts.
 
     Attributes
     ----------
-    tips, normals, joints : ndarray, shape (N, d)
-        Per finger its first contact, the inward normal there and its joint axis.
     points, point_normals : tuple of ndarray (K_i, d)
-        Per finger every contact and its inward normal.
-    single : bool
-        Whether every finger has one contact, at its tip.
+        Per finger of the spec every contact and its inward unit normal, as the measure
+        evaluated them.
+    fingers : tuple of Finger
+        The spec's fingers (their Jacobians, force limits and names).
+    entries : tuple of dict
+        Per finger the entry's ``fingers[k]``: the hand kind's fields beyond the spec
+        (:meth:`HandKind.finger_out`; ``{}`` each when the entry has none).
     """
 
-    tips: np.ndarray
-    normals: np.ndarray
-    joints: np.ndarray
     points: tuple[np.ndarray, ...]
     point_normals: tuple[np.ndarray, ...]
-    single: bool
+    fingers: tuple[Finger, ...]
+    entries: tuple[dict, ...]
 
-    def fields(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Pads, _Pads]:
-        """The :class:`~cagegrasp.planner.sampler.Candidate` fields of these contacts."""
-        if self.single:
-            return self.tips, self.normals, self.joints, None, None
-        return self.tips, self.normals, self.joints, self.points, self.point_normals
+    @classmethod
+    def of(cls, grasp, entries: tuple[dict, ...]) -> DocumentContacts:
+        """The contacts of a parsed spec's grasp (:class:`~cagegrasp.quality.Grasp`) and the
+        entry's per-finger fields."""
+        fingers = tuple(grasp.fingers)
+        points = tuple(np.array([c.position for c in f.contacts]) for f in fingers)
+        normals = tuple(np.array([c.normal for c in f.contacts]) for f in fingers)
+        return cls(points, normals, fingers, entries)
+
+    @property
+    def tips(self) -> np.ndarray:
+        """Per finger its first contact, shape (N, d)."""
+        return np.array([p[0] for p in self.points])
+
+    @property
+    def tip_normals(self) -> np.ndarray:
+        """Per finger the inward normal at its first contact, shape (N, d)."""
+        return np.array([n[0] for n in self.point_normals])
+
+    def axes(self) -> np.ndarray:
+        """Per finger the first column of its first contact's Jacobian, shape (N, d): a
+        prismatic finger's joint axis (the spec's ``joint``, as the measure normalised it)."""
+        return np.array([f.jacobians[0][:, 0] for f in self.fingers])
+
+    def fields(
+        self, tips: np.ndarray, normals: np.ndarray, joints: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Pads, _Pads]:
+        """The :class:`~cagegrasp.planner.sampler.Candidate` fields of these contacts, with
+        per finger the point its tip (or pad) first touches, the normal there and its joint
+        axis, shapes (N, d): no ``pads`` when every finger has one contact, at its tip."""
+        single = all(
+            len(x) == 1 and np.array_equal(x[0], t) for x, t in zip(self.points, tips, strict=True)
+        )
+        if single:
+            return tips, normals, joints, None, None
+        return tips, normals, joints, self.points, self.point_normals
 
 
 class HandKind:
@@ -202,18 +233,23 @@ class HandKind:
     def executable(self, to_file, cand: Candidate) -> dict:
         """The executable fields of a grasp entry (pose, opening or joint values, pre-grasp);
         ``to_file(rot, t_com)`` gives a pose's ``position``/``quaternion_xyzw``/``matrix``
-        in the object file's frame and units."""
+        in the object file's frame and units
+        (:meth:`~cagegrasp.planner.record.FileFrame.pose`)."""
         return {}
 
     def read_candidate(self, g: dict, where: str, contacts: DocumentContacts) -> Candidate:
-        """The placement of a grasp entry read back (its contacts checked by the document;
-        the kind's executable fields checked here, one-line :class:`InputError` naming
-        ``where``)."""
-        return Candidate(*contacts.fields())
+        """The placement of a grasp entry read back: its contacts from the spec
+        (``contacts``, checked by the record), the kind's executable fields of ``g`` and its
+        per-finger fields (``contacts.entries``) checked here, one-line :class:`InputError`
+        naming ``where``.  By default each finger's tip is its first contact and its joint
+        the spec's axis (a prismatic finger's)."""
+        return Candidate(*contacts.fields(contacts.tips, contacts.tip_normals, contacts.axes()))
 
     def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
-        """The per-kind fields of finger ``k`` of a grasp entry (its force limits, names)."""
-        return {"tau_max": _finite_or_none(float(finger.tau_max[0]))}
+        """The per-kind fields of finger ``k`` of a grasp entry that its spec does not hold
+        (a pad's first touch and patch, a URDF finger's contact links); none by default.
+        Its contacts, joint axis or Jacobians, force limits and name are the spec's."""
+        return {}
 
     def table_cell(self, cand: Candidate) -> str:
         """The plan table's :attr:`table_column` entry of a grasp."""
@@ -301,7 +337,3 @@ def read_gripper_pose(g: dict, where: str, stroke: float | None) -> tuple[np.nda
     if not (0.0 <= width and (stroke is None or width <= stroke * (1 + 1e-6))):
         fail(f"{where}.width_m", f"{width:g} m is not an opening of the hand (0-{stroke} m)")
     return pose, width
-
-
-def _finite_or_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None

@@ -93,7 +93,7 @@ class Fingertips(HandKind):
         ignored, as before the hand kinds)."""
         if "pose_com_m" in g:
             read_gripper_pose(g, where, None)
-        return Candidate(*contacts.fields())
+        return super().read_candidate(g, where, contacts)
 
     def fingers(self, cand: Candidate) -> list[Finger]:
         return self.prismatic_fingers(cand, self.hand.tau_max)

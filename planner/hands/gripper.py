@@ -38,6 +38,7 @@ from cagegrasp.planner.hands.gripper_closing import (
 )
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.quality import Finger
+from cagegrasp.validate import required, unit, vector
 
 __all__ = ["GRIPPER_REJECT_REASONS", "ParallelGripper"]
 
@@ -215,8 +216,12 @@ class ParallelGripper(HandKind):
         }
 
     def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
-        """The force limit, and the pad's patch (how it touches) when known."""
-        out = super().finger_out(cand, k, finger)
+        """Where the pad first touched as it closed (``first_touch_com_m``, COM frame, m, and
+        the inward ``first_touch_normal`` there: a point of the pad's patch, not one of the
+        spec's contacts, which are the patch's extremes), and the pad's patch (how it touches)
+        when known."""
+        out = {"first_touch_com_m": cand.positions[k].tolist()}
+        out["first_touch_normal"] = cand.normals[k].tolist()
         patches = self.patches(cand)
         if patches is not None:
             out["patch"] = patches[k].to_dict()
@@ -235,11 +240,20 @@ class ParallelGripper(HandKind):
 
     def read_candidate(self, g: dict, where: str, contacts: DocumentContacts) -> Candidate:
         """The pose (as a rigid ``pose_com_m``, and as ``pose`` and ``pregrasp`` in the file's
-        frame), the approach and closing axes, and an opening within the stroke."""
+        frame), the approach and closing axes, an opening within the stroke, and each pad's
+        first touch (``fingers[k].first_touch_com_m`` and ``first_touch_normal``)."""
+        tips, normals = [], []
+        for k, f in enumerate(contacts.entries):
+            fw = f"{where}.fingers[{k}]"
+            tips.append(vector(required(f, "first_touch_com_m", fw), 3, f"{fw}.first_touch_com_m"))
+            normals.append(
+                unit(required(f, "first_touch_normal", fw), 3, f"{fw}.first_touch_normal")
+            )
+        fields = contacts.fields(np.array(tips), np.array(normals), contacts.axes())
         if "pose_com_m" not in g:
-            return GripperCandidate(*contacts.fields())
+            return GripperCandidate(*fields)
         pose, width = read_gripper_pose(g, where, self.hand.stroke)
-        return GripperCandidate(*contacts.fields(), pose=pose, width=width)
+        return GripperCandidate(*fields, pose=pose, width=width)
 
     # -- diagnosis and the command line ------------------------------------------------------
     def carry(self, friction: float) -> tuple[float, str] | None:

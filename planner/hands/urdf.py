@@ -21,7 +21,6 @@ from cagegrasp.planner.hands.base import (
     DocumentContacts,
     HandKind,
     StreamOptions,
-    _finite_or_none,
 )
 from cagegrasp.planner.hands.urdf_closing import (
     HAND_REJECT_REASONS,
@@ -167,7 +166,10 @@ class UrdfHand(HandKind):
 
     def read_candidate(self, g: dict, where: str, contacts: DocumentContacts) -> Candidate:
         """The palm pose, the joint configuration (the hand's joints, within the URDF's
-        limits) and pre-shape, and each touching finger by its name."""
+        limits) and pre-shape, each touching finger by its spec name (a finger of the hand or
+        ``"palm"``) and the link of each of its contacts (``fingers[k].links``).  A finger's
+        joint direction is the motion of its first contact as it closes (its closing joints at
+        unit rate, through the spec's Jacobian; the palm's: its normal), as when planned."""
         kin = self.kin
         pose = matrix(required(g, "pose_com_m", where), 4, f"{where}.pose_com_m")
         names = required(g, "joint_names", where)
@@ -181,27 +183,36 @@ class UrdfHand(HandKind):
         q0 = vector(required(pre, "joint_values", f"{where}.pregrasp"), n, f"{where}.pregrasp")
         if np.any(q < kin.lower - 1e-9) or np.any(q > kin.upper + 1e-9):
             fail(f"{where}.joint_values", "outside the URDF's joint limits")
-        ids = []
-        for j, f in enumerate(g["fingers"]):
-            name = required(f, "name", f"{where}.fingers[{j}]")
-            chains = [c.name for c in self.hand.chains]
-            if name == "palm":
-                ids.append(-1)
-                continue
-            if name not in chains:
-                fail(f"{where}.fingers[{j}].name", f"no finger {name!r} in the hand")
-            ids.append(chains.index(name))
-        per: dict[int, list] = {}
-        for c in g["contacts"]:
-            per.setdefault(c["finger"], []).append(c.get("link"))
-        links = tuple(tuple(per.get(k, ())) for k in range(len(ids)))
+        chains = [c.name for c in self.hand.chains]
+        ids, links, joints = [], [], []
+        for k, finger in enumerate(contacts.fingers):
+            name = finger.name
+            if name != "palm" and name not in chains:
+                fail(f"{where}.spec.fingers[{k}].name", f"no finger {name!r} in the hand")
+            i = -1 if name == "palm" else chains.index(name)
+            fw = f"{where}.fingers[{k}]"
+            have = required(contacts.entries[k], "links", fw)
+            count = len(contacts.points[k])
+            if not (
+                isinstance(have, list)
+                and len(have) == count
+                and all(isinstance(x, str) and x for x in have)
+            ):
+                fail(f"{fw}.links", f"expected {count} link names, one per contact of the spec")
+            ids.append(i)
+            links.append(tuple(have))
+            v = np.zeros(3)
+            if i >= 0:
+                v = finger.jacobians[0] @ (kin.closing[i] != 0).astype(float)
+            norm = float(np.linalg.norm(v))
+            joints.append(v / norm if norm > 1e-12 else contacts.point_normals[k][0])
         a = pose[:3, :3] @ np.asarray(self.hand.approach, dtype=float)
         pre_pose = pose.copy()
         pre_pose[:3, 3] -= self.hand.pregrasp * a
         return HandCandidate(
             contacts.tips,
-            contacts.normals,
-            contacts.joints,
+            contacts.tip_normals,
+            np.array(joints),
             contacts.points,
             contacts.point_normals,
             pose,
@@ -209,19 +220,13 @@ class UrdfHand(HandKind):
             preshape=q0,
             pregrasp_pose=pre_pose,
             finger_ids=tuple(ids),
-            contact_links=links,
+            contact_links=tuple(links),
         )
 
     def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
-        """The finger's name (``"palm"``), its joints and a force limit per joint."""
-        i = _closed(cand).finger_ids[k]
-        assert finger.tau_min is not None  # set by Finger.__post_init__
-        return {
-            "name": "palm" if i < 0 else self.hand.chains[i].name,
-            "joints": [] if i < 0 else list(self.hand.chains[i].joints),
-            "tau_max": [_finite_or_none(float(t)) for t in finger.tau_max],
-            "tau_min": [float(t) for t in finger.tau_min],
-        }
+        """The link each of the finger's contacts is on (its name, joints, force limits and
+        Jacobians are the spec's)."""
+        return {"links": list(_closed(cand).contact_links[k])}
 
     def table_cell(self, cand: Candidate) -> str:
         """The touching fingers (``+P``: and the palm)."""

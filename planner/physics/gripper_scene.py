@@ -281,6 +281,14 @@ def object_fields(doc, geometry: ObjectGeometry | None = None) -> dict:
     }
 
 
+def _pregrasp(g) -> float:
+    """How far a read-back grasp's pre-grasp backs off, m."""
+    back = g.pregrasp_m
+    if back is None:
+        raise InputError(f"{g.where}: the grasp has no pregrasp")
+    return back
+
+
 def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -> GripperTask:
     """The simulation task of the grasp of ``rank`` in a parallel-gripper document.
 
@@ -298,7 +306,7 @@ def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -
         **object_fields(doc, geometry),
         hand=doc.hand,
         pose=np.asarray(g.candidate.pose, dtype=float),
-        pregrasp_m=float(g.data["pregrasp"]["distance_m"]),
+        pregrasp_m=_pregrasp(g),
     )
 
 

@@ -210,6 +210,14 @@ class HandTask:
         return build_hand_scene(self, settings)
 
 
+def _pregrasp(g) -> float:
+    """How far a read-back grasp's pre-grasp backs off, m."""
+    back = g.pregrasp_m
+    if back is None:
+        raise InputError(f"{g.where}: the grasp has no pregrasp")
+    return back
+
+
 def hand_task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -> HandTask:
     """The simulation task of the grasp of ``rank`` in a URDF-hand document.
 
@@ -226,7 +234,7 @@ def hand_task_from_document(doc, rank: int, geometry: ObjectGeometry | None = No
         **object_fields(doc, geometry),
         hand=doc.hand,
         pose=np.asarray(cand.pose, dtype=float),
-        pregrasp_m=float(g.data["pregrasp"]["distance_m"]),
+        pregrasp_m=_pregrasp(g),
         configuration=np.asarray(cand.configuration, dtype=float),
         preshape=np.asarray(cand.preshape, dtype=float),
         fingers=tuple(int(i) for i in cand.finger_ids if i >= 0),
