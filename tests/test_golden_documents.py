@@ -7,6 +7,8 @@ on the table and floating, two meshes of the pybullet suite (bunny, duck), and t
 search on two (SE(2) by default, SE(3) in the slow run).  The cases, what the comparison
 leaves out and why, its tolerance and how to regenerate the references (``python
 tests/golden.py --update`` or ``CAGEGRASP_UPDATE_GOLDEN=1``) are in :mod:`golden`'s docstring.
+The references are schema 4 documents since issue 24's move 2 (one grasp record): the last
+tests below hold the fields schema 3 wrote to what schema 4 still writes (:mod:`schema3`).
 """
 
 import copy
