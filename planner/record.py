@@ -43,7 +43,15 @@ if TYPE_CHECKING:
     from cagegrasp.planner.planning import PlannedGrasp
     from cagegrasp.planner.scene import Scene
 
-__all__ = ["FileFrame", "GraspRecord", "GraspView", "PlanView"]
+__all__ = [
+    "STATUS",
+    "FileFrame",
+    "GraspRecord",
+    "GraspView",
+    "PlanView",
+    "check_values",
+    "read_frame",
+]
 
 #: The grasp status values a document holds and whether each holds.
 STATUS = {"holds": True, "does_not_hold": False, "failed": False}
@@ -501,7 +509,8 @@ class GraspRecord:
     def pregrasp_m(self) -> float | None:
         """How far the pre-grasp backs off along the approach, m (``None``: no pre-grasp)."""
         pre = self.executable.get("pregrasp")
-        return None if not isinstance(pre, dict) else float(pre["distance_m"])
+        back = pre.get("distance_m") if isinstance(pre, dict) else None
+        return None if back is None else float(back)
 
     def pose_in_file(self) -> np.ndarray | None:
         """The hand's frame at the grasp (a gripper's, a URDF hand's palm) in the object
@@ -553,3 +562,14 @@ def read_frame(o: dict, dimension: int, where: str) -> FileFrame:
         if not v > 0:
             fail(f"{where}.scale_m_per_unit", f"expected > 0, got {v:g}")
     return FileFrame(com, np.asarray(scale, dtype=float) if isinstance(scale, list) else scale)
+
+
+if TYPE_CHECKING:  # the type checker holds both kinds of plan and grasp to their interface
+    from cagegrasp.planner.document import GraspsDocument
+    from cagegrasp.planner.planning import PlanResult
+
+    def _interfaces(
+        pg: PlannedGrasp, record: GraspRecord, plan: PlanResult, doc: GraspsDocument
+    ) -> None:
+        _grasps: list[GraspView] = [pg, record]
+        _plans: list[PlanView] = [plan, doc]

@@ -55,6 +55,7 @@ __all__ = [
     "build_scene",
     "object_fields",
     "object_geometry",
+    "pregrasp_of",
     "task_from_document",
 ]
 
@@ -281,8 +282,15 @@ def object_fields(doc, geometry: ObjectGeometry | None = None) -> dict:
     }
 
 
-def _pregrasp(g) -> float:
-    """How far a read-back grasp's pre-grasp backs off, m."""
+def pregrasp_of(g) -> float:
+    """How far a read-back grasp (:class:`~cagegrasp.planner.record.GraspRecord`) backs off
+    to its pre-grasp along the approach, m.
+
+    Raises
+    ------
+    InputError
+        The grasp has no pre-grasp.
+    """
     back = g.pregrasp_m
     if back is None:
         raise InputError(f"{g.where}: the grasp has no pregrasp")
@@ -306,7 +314,7 @@ def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -
         **object_fields(doc, geometry),
         hand=doc.hand,
         pose=np.asarray(g.candidate.pose, dtype=float),
-        pregrasp_m=_pregrasp(g),
+        pregrasp_m=pregrasp_of(g),
     )
 
 

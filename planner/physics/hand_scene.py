@@ -55,6 +55,7 @@ from cagegrasp.planner.physics.gripper_scene import (
     _object_xml,
     _quat,
     object_fields,
+    pregrasp_of,
 )
 from cagegrasp.planner.physics.model import _mujoco, _v
 
@@ -210,14 +211,6 @@ class HandTask:
         return build_hand_scene(self, settings)
 
 
-def _pregrasp(g) -> float:
-    """How far a read-back grasp's pre-grasp backs off, m."""
-    back = g.pregrasp_m
-    if back is None:
-        raise InputError(f"{g.where}: the grasp has no pregrasp")
-    return back
-
-
 def hand_task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -> HandTask:
     """The simulation task of the grasp of ``rank`` in a URDF-hand document.
 
@@ -234,7 +227,7 @@ def hand_task_from_document(doc, rank: int, geometry: ObjectGeometry | None = No
         **object_fields(doc, geometry),
         hand=doc.hand,
         pose=np.asarray(cand.pose, dtype=float),
-        pregrasp_m=_pregrasp(g),
+        pregrasp_m=pregrasp_of(g),
         configuration=np.asarray(cand.configuration, dtype=float),
         preshape=np.asarray(cand.preshape, dtype=float),
         fingers=tuple(int(i) for i in cand.finger_ids if i >= 0),
