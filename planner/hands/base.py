@@ -23,7 +23,7 @@ from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.collision import FclScene
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Table
-from cagegrasp.quality import Contact, Finger
+from cagegrasp.quality import Contact, Finger, Grasp
 
 __all__ = [
     "MIDPOINTS_FINGERTIPS_ONLY",
@@ -93,7 +93,7 @@ class DocumentContacts:
     entries: tuple[dict, ...]
 
     @classmethod
-    def of(cls, grasp, entries: tuple[dict, ...]) -> DocumentContacts:
+    def of(cls, grasp: Grasp, entries: tuple[dict, ...]) -> DocumentContacts:
         """The contacts of a parsed spec's grasp (:class:`~cagegrasp.quality.Grasp`) and the
         entry's per-finger fields."""
         fingers = tuple(grasp.fingers)
