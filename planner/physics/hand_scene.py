@@ -55,6 +55,7 @@ from cagegrasp.planner.physics.gripper_scene import (
     _object_xml,
     _quat,
     object_fields,
+    pregrasp_of,
 )
 from cagegrasp.planner.physics.model import _mujoco, _v
 
@@ -226,7 +227,7 @@ def hand_task_from_document(doc, rank: int, geometry: ObjectGeometry | None = No
         **object_fields(doc, geometry),
         hand=doc.hand,
         pose=np.asarray(cand.pose, dtype=float),
-        pregrasp_m=float(g.data["pregrasp"]["distance_m"]),
+        pregrasp_m=pregrasp_of(g),
         configuration=np.asarray(cand.configuration, dtype=float),
         preshape=np.asarray(cand.preshape, dtype=float),
         fingers=tuple(int(i) for i in cand.finger_ids if i >= 0),
