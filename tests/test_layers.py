@@ -149,11 +149,11 @@ KIND_NAMES = {"urdf", "gripper", "spread"}
 
 
 def _asks_the_hand_type(path: str) -> list[int]:
-    """Lines of ``isinstance(x, <a hand model class>)`` (by name or through its module) and of
-    comparisons with a hand kind's name (``==``, ``!=``, ``in`` a literal collection).  A
-    comparison with a kind class's own ``kind`` (``h.kind != ParallelGripper.kind``: a
-    simulated scene checking that a document is of its kind) is the table's vocabulary, and
-    allowed."""
+    """Lines of ``isinstance(x, <a hand model class>)`` (by name or through its module), of
+    ``getattr(x, "kind", ...)``, and of comparisons with a hand kind's name (``==``, ``!=``,
+    ``in`` a literal collection).  A comparison with a kind class's own ``kind``
+    (``h.kind != ParallelGripper.kind``: a simulated scene checking that a document is of its
+    kind) is the table's vocabulary, and allowed."""
     lines = []
     for node in ast.walk(ast.parse(open(path).read())):
         if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "isinstance":
@@ -161,6 +161,14 @@ def _asks_the_hand_type(path: str) -> list[int]:
             names |= {n.attr for n in ast.walk(node.args[1]) if isinstance(n, ast.Attribute)}
             if names & HAND_TYPES:
                 lines.append(node.lineno)
+        if (
+            isinstance(node, ast.Call)
+            and getattr(node.func, "id", None) == "getattr"
+            and len(node.args) > 1
+            and isinstance(node.args[1], ast.Constant)
+            and node.args[1].value == "kind"
+        ):  # a kind read past the table (``hand_kind(h).kind`` is the table's)
+            lines.append(node.lineno)
         if isinstance(node, ast.Compare):
             sides = [node.left, *node.comparators]
             values = [s.value for s in sides if isinstance(s, ast.Constant)]
@@ -187,5 +195,6 @@ def test_the_hand_type_check_finds_what_it_looks_for(tmp_path):
         "if isinstance(h, GripperModel | UrdfHandModel):\n    pass\nk = h.kind == 'urdf'\n"
         "isinstance(h, gripper.GripperModel)\nk = h.kind in ('gripper', 'x')\n"
         "k = h.kind == ParallelGripper.kind\nk = h.name == 'three'\n"
+        "k = getattr(h, 'kind', None)\n"
     )
-    assert _asks_the_hand_type(str(src)) == [1, 3, 4, 5]
+    assert _asks_the_hand_type(str(src)) == [1, 3, 4, 5, 8]

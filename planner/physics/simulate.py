@@ -82,7 +82,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from cagegrasp.errors import InputError
-from cagegrasp.planner.hands import ParallelGripper, UrdfHand
+from cagegrasp.planner.hands import ParallelGripper, UrdfHand, hand_kind
 from cagegrasp.planner.physics.gripper_scene import (
     SCENE,
     check_gripper_document,
@@ -871,7 +871,7 @@ def _task_builder(doc):
     InputError
         A hand it does not model (free fingertips), or a planar document.
     """
-    kind = getattr(doc.hand, "kind", type(doc.hand).__name__)
+    kind = hand_kind(doc.hand).kind
     scene = SIMULATED_KINDS.get(kind)
     if scene is None:
         raise InputError(
