@@ -768,6 +768,12 @@ def plan(
     return result
 
 
+#: Fewest candidates perturbed in a round of the robust ranking (:func:`_robust_ranking`):
+#: a round of one or two would leave workers idle and start a pool for each; a constant, so
+#: that the rounds, and the document's ``perturbed``, do not depend on ``--jobs``.
+ROBUST_ROUND = 4
+
+
 def _robust_ranking(
     ranked: list[PlannedGrasp],
     context: tuple,
@@ -786,7 +792,8 @@ def _robust_ranking(
     Since the nominal order orders each group, the first ``top`` of this ranking are the first
     ``top`` candidates in nominal order that hold robustly (or, when fewer do, all of those
     and then the first of the rest): the candidates are perturbed in nominal order, in rounds
-    of as many as are still missing, until ``top`` hold robustly or none is left.  The ranks
+    of as many as are still missing (at least :data:`ROBUST_ROUND`), until ``top`` hold
+    robustly or none is left.  The ranks
     1..``top`` are those of perturbing every candidate (``top=None``, ``plan(...,
     exhaustive=True)``); a candidate that was not perturbed has ``robust`` ``None`` and ranks
     below them.  The rounds do not depend on ``jobs``.
@@ -797,7 +804,8 @@ def _robust_ranking(
     want = len(todo) if top is None else top
     done = found = 0
     while done < len(todo) and found < want:
-        batch = todo[done : done + (len(todo) if top is None else want - found)]
+        size = len(todo) if top is None else max(want - found, ROBUST_ROUND)
+        batch = todo[done : done + size]
         jobs_in = [
             (*head, kind.placement(pg.candidate), *rest, pg.candidate_index, u, normals, margin)
             for pg in batch
@@ -806,7 +814,8 @@ def _robust_ranking(
         if progress is not None:
 
             def told(k: int, n: int, before: int = done) -> None:
-                progress("perturbing", before + k, before + n, f"candidates x {u['samples']}")
+                until = "" if top is None else f", until {want} hold robustly"
+                progress("perturbing", before + k, len(todo), f"candidates x {u['samples']}{until}")
 
         stats = map_in_processes(evaluate_perturbed, jobs_in, jobs, told, chunksize=1)
         for pg, st in zip(batch, stats, strict=True):

@@ -56,6 +56,7 @@ from cagegrasp.objects.transforms import skew
 
 __all__ = [
     "ROBUST_HOLD_SHARE",
+    "ROBUST_RULE",
     "TRIAL_SEED_TAG",
     "UNCERTAINTY",
     "RobustStats",
@@ -86,6 +87,11 @@ UNCERTAINTY = {
 #: than not under the error model (the simulated trials call a grasp successful under error
 #: when it succeeds in at least half of its trials: the same majority).
 ROBUST_HOLD_SHARE = 0.5
+
+#: The version of the robust verdict and ranking, in the hash of a bench task planned under
+#: uncertainty (a result of another rule is not that task's): 1, ``min_q_N > 0`` and ranked by
+#: ``min_q_N`` (before 2026-12-18); 2, ``p_hold >= ROBUST_HOLD_SHARE``, then the nominal order.
+ROBUST_RULE = 2
 
 #: A re-closing that gave no grasp, by its reason
 #: (:class:`~cagegrasp.planner.sampler.Closure`): the outcome it counts as.

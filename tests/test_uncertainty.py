@@ -171,3 +171,62 @@ def test_perturbing_as_many_as_the_top_needs_gives_the_top_of_perturbing_all(tmp
     assert all(g["robust"]["holds"] for g in lazy["grasps"])
     assert lazy.pop("perturbed") and every.pop("perturbed")
     assert lazy == every  # the same grasps, ranks, robust values: the same document
+
+
+def test_a_bench_result_ranked_by_another_robust_rule_is_not_the_tasks(monkeypatch):
+    """The robust verdict and ranking changed (min_q_N > 0 -> p_hold >= 0.5): a bench task
+    planned under uncertainty hashes the rule's version, so a result of the old rule is not
+    reused; a task without uncertainty keeps its key."""
+    from cagegrasp.planner import uncertainty
+    from cagegrasp.planner.bench.suite import task_key
+
+    robust = {"object": "box", "hand": "parallel", "settings": {"uncertainty": 10}}
+    nominal = {"object": "box", "hand": "parallel", "settings": {"uncertainty": 0}}
+    before = task_key(robust), task_key(nominal)
+    monkeypatch.setattr(uncertainty, "ROBUST_RULE", uncertainty.ROBUST_RULE - 1)
+    assert task_key(robust) != before[0]
+    assert task_key(nominal) == before[1]
+
+
+def test_the_rounds_perturb_in_nominal_order_until_the_top_holds_robustly(monkeypatch):
+    """Rounds past the first (the lazy path's other branch): with every third candidate
+    holding robustly (a stub for the perturbations), the rounds go on in nominal order until
+    ``top`` hold, each of at least ``ROBUST_ROUND``, and give the top of perturbing all."""
+    from cagegrasp.planner import planning
+    from cagegrasp.planner.uncertainty import RobustStats
+
+    calls: list[int] = []
+
+    def stub(job):
+        index = job[9]
+        calls.append(index)
+        held = 4 if index % 3 == 0 else 1
+        return RobustStats(4, held / 4, 1.0 if held == 4 else 0.0, {"holds": held})
+
+    monkeypatch.setattr(planning, "evaluate_perturbed", stub)
+    obj = load_object("torus")
+    hand = load_hand("parallel")
+    runs = {}
+    for exhaustive in (False, True):
+        calls.clear()
+        res = plan(
+            obj,
+            hand,
+            samples=16,
+            top=3,
+            seed=2,
+            jobs=1,
+            uncertainty={"samples": 4},
+            exhaustive=exhaustive,
+        )
+        runs[exhaustive] = (list(calls), res)
+    (lazy_calls, lazy), (all_calls, every) = runs[False], runs[True]
+    order = [pg.candidate_index for pg in sorted(lazy.grasps, key=lambda pg: pg.nominal_rank)]
+    evaluated = [i for i in order if i in set(all_calls)]
+    assert all_calls == evaluated  # perturbing all: every evaluated one, in nominal order
+    assert lazy_calls == evaluated[: len(lazy_calls)]  # the rounds: a prefix of that order
+    assert planning.ROBUST_ROUND < len(lazy_calls) < len(all_calls)  # more than one round
+    assert sum(i % 3 == 0 for i in lazy_calls) >= 3 and lazy.perturbed == len(lazy_calls)
+    top = [(pg.candidate_index, pg.rank, pg.robust) for pg in lazy.top]
+    assert top == [(pg.candidate_index, pg.rank, pg.robust) for pg in every.top]
+    assert all(pg.robust is not None and pg.robust.holds for pg in lazy.top)

@@ -205,8 +205,10 @@ class Suite:
 
 
 def task_key(spec: dict, hashes: dict | None = None) -> str:
-    """The hash of a task: its spec, the object file's contents, the cagegrasp version
-    (``hashes``: the files' SHA-256 known so far, by path, filled on the way)."""
+    """The hash of a task: its spec, the object file's contents, the cagegrasp version, and
+    for a task planned under uncertainty the robust rule's version
+    (:data:`~cagegrasp.planner.uncertainty.ROBUST_RULE`) (``hashes``: the files' SHA-256 known
+    so far, by path, filled on the way)."""
     content = None
     obj = spec["object"]
     if os.path.isabs(obj) and os.path.isfile(obj):
@@ -214,9 +216,12 @@ def task_key(spec: dict, hashes: dict | None = None) -> str:
         if obj not in hashes:
             hashes[obj] = file_sha256(obj)
         content = hashes[obj]
-    blob = json.dumps(
-        {"spec": spec, "file": content, "version": __version__}, sort_keys=True
-    ).encode()
+    key = {"spec": spec, "file": content, "version": __version__}
+    if (spec.get("settings") or {}).get("uncertainty"):
+        from cagegrasp.planner.uncertainty import ROBUST_RULE
+
+        key["robust_rule"] = ROBUST_RULE  # a result ranked by another rule is not this task's
+    blob = json.dumps(key, sort_keys=True).encode()
     return hashlib.sha256(blob).hexdigest()[:24]
 
 

@@ -193,7 +193,8 @@ def _plan(sub) -> None:
         "--exhaustive",
         action="store_true",
         help="evaluate every candidate in full (default: a candidate's evaluation stops once "
-        "it is below the top; the same top grasps)",
+        "it is below the top; the same top grasps); with --uncertainty, perturb every "
+        "candidate too (default: until --top hold robustly; the same top grasps)",
     )
     pl.add_argument(
         "--normals",
