@@ -144,6 +144,14 @@ def disturbance_scaling(mass: float, inertia: np.ndarray | float, dimension: int
     s : ndarray, shape (nw, nw)
         2D ``diag(1, 1, sqrt(J0 / M0))``; 3D ``blockdiag(I3, (J0 / M0)^(1/2))``.
     """
+    return shared_disturbance_scaling(mass, inertia, dimension).copy()
+
+
+def shared_disturbance_scaling(
+    mass: float, inertia: np.ndarray | float, dimension: int
+) -> np.ndarray:
+    """:func:`disturbance_scaling`, the cached read-only array itself (not a copy): for the
+    compiled measure, which copies what it takes."""
     j = np.asarray(inertia, dtype=float)
     key = (dimension, float(mass), j.tobytes())
     hit = _SCALING_CACHE.get(key)
@@ -159,7 +167,7 @@ def disturbance_scaling(mass: float, inertia: np.ndarray | float, dimension: int
         if len(_SCALING_CACHE) >= 64:  # the grasps of one object share it: a few suffice
             _SCALING_CACHE.clear()
         _SCALING_CACHE[key] = hit
-    return hit.copy()
+    return hit
 
 
 #: Scalings by (dimension, mass, inertia bytes): a plan evaluates hundreds of grasps of one

@@ -54,6 +54,7 @@ from cagegrasp.quality.directions import parse_directions
 from cagegrasp.quality.grasp import Grasp
 from cagegrasp.quality.limits import DEFAULT_TIME_LIMIT_S, Deadline
 from cagegrasp.quality.lp import BACKENDS, HighsFallback, default_backend
+from cagegrasp.quality.mechanics import shared_disturbance_scaling
 from cagegrasp.quality.modes import contact_states, mode_string
 from cagegrasp.quality.results import (
     RobustnessResult,
@@ -335,13 +336,12 @@ def _compiled(
     settings = compiled_settings(deadline)
     settings.update(_MEASURE_SETTINGS)
     settings["iteration_limit"] = BACKENDS[backend].simplex_iteration_limit
-    settings["cap"] = problem[14]
     if stop_below is not None:
         settings["stop_below"] = stop_below
     t_modes = time.perf_counter()
     fallback = HighsFallback()
     try:
-        out = _core.measure(*problem[:14], settings, fallback)
+        out = _core.measure_grasp(*problem[:11], settings, fallback)
     except _core.DeadlineReached:
         raise deadline.error() from None
     except (_core.SearchGaveUp, _core.MeasureError, _core.NeedsFallback) as exc:
@@ -352,18 +352,18 @@ def _compiled(
 
 
 def _problem(grasp: Grasp, dirs: np.ndarray, stop_below: float | None) -> tuple[tuple, list]:
-    """The compiled measure's inputs for one grasp: ``_core.measure``'s first 14 arguments,
-    the cap on ``zeta`` and ``stop_below`` (the tuple ``_core.measure_batch`` takes), and the
-    position of each direction in the tour (the order in which they are visited; see
-    :func:`_tour_of`)."""
-    from cagegrasp.quality import _core
-    from cagegrasp.quality.mechanics import disturbance_scaling
+    """The compiled measure's inputs for one grasp: ``_core.measure_grasp``'s first 11
+    arguments (the grasp's stacked arrays, friction and cone edges, its disturbance scaling
+    and the directions in the order of the tour) and ``stop_below`` (the tuple
+    ``_core.measure_batch`` takes), and the position of each direction in the tour (the order
+    in which they are visited; see :func:`_tour_of`).
 
-    d = grasp.dimension
-    q = grasp.known_wrench
-    # the LP's matrices (forces.force_lp_matrices, forces.one_copy_lp,
-    # kinematics.kinematic_rows) built in C++: numpy took longer than the measure on small grasps
-    lp = _core.grasp_lp(
+    The LP's matrices (forces.force_lp_matrices, forces.one_copy_lp,
+    kinematics.kinematic_rows; ``_core.grasp_lp`` gives them to Python) are built by the core
+    from these arrays, and the cap on ``zeta`` is ``_CAP_FACTOR`` times the grasp's force
+    scale there (the settings' ``cap_factor``): no array goes through numpy and back."""
+    _, back, toured = _tour_of(dirs)
+    problem = (
         grasp.p,
         grasp.n,
         grasp.t,
@@ -372,25 +372,9 @@ def _problem(grasp: Grasp, dirs: np.ndarray, stop_below: float | None) -> tuple[
         grasp.jacobian,
         grasp.tau_max,
         grasp.tau_min,
-        q,
-    )
-    _, back, toured = _tour_of(dirs)
-    problem = (
-        grasp.num_contacts,
-        d,
-        lp["a1"],
-        lp["row_lo"],
-        lp["row_hi"],
-        disturbance_scaling(grasp.mass, grasp.inertia, d),
-        lp["tangential"],
-        q,
-        lp["tau_max"],
-        lp["tau_min"],
-        lp["kin_full"],
-        lp["kin_lo"],
-        lp["kin_hi"],
+        grasp.known_wrench,
+        shared_disturbance_scaling(grasp.mass, grasp.inertia, grasp.dimension),
         toured,
-        _CAP_FACTOR * lp["force_scale"],
         stop_below,
     )
     return problem, back
@@ -412,15 +396,14 @@ def _result(
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
     bound = None
     if out["holds"]:
-        values = out["values"].tolist()
-        covered = out["covered"].tolist()
+        values = out["values"]
+        covered = out["covered"]
         # per tour position: the first `reached` were evaluated (all but when pruned); the
         # last of a pruned loop has no gap check
         reached = len(values)
         if out["stopped"]:
             bound = float(values[reached - 1])
-        states = np.ascontiguousarray(out["states"], dtype=np.int64)
-        modes: list = list(_mode_names(states.tobytes(), states.shape[1], d))
+        modes: list = list(_mode_names(out["states"], grasp.num_contacts, d))
         missing = len(back) - reached
         values += [None] * missing
         modes += [None] * missing

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "grasp_lp.hpp"
+#include "bind_grasp_lp.hpp"
 
 namespace py = pybind11;
 using namespace cagegrasp;
@@ -30,9 +30,23 @@ py::array_t<double> vector(const std::vector<double>& v) {
   return out;
 }
 
-py::dict grasp_lp(const Array& p, const Array& n, const Array& t, double friction,
-                  int cone_edges, const Array& jacobian, const Array& tau_max,
-                  const Array& tau_min, const Array& known_wrench) {
+}  // namespace
+
+namespace cagegrasp {
+
+// The checks of grasp_lp's arrays and the GraspArrays that point into them (valid while the
+// arrays live): shared with the measure's entry points that take a grasp's arrays
+// (bind_measure.cpp), which build the LP without handing it to Python and back.
+GraspArrays checked_grasp_arrays(const GraspArrayArgs& a) {
+  const Array& p = a.p;
+  const Array& n = a.n;
+  const Array& t = a.t;
+  const Array& jacobian = a.jacobian;
+  const Array& tau_max = a.tau_max;
+  const Array& tau_min = a.tau_min;
+  const Array& known_wrench = a.known_wrench;
+  const double friction = a.friction;
+  const int cone_edges = a.cone_edges;
   need(p.ndim() == 2 && (p.shape(1) == 2 || p.shape(1) == 3) && p.shape(0) >= 1,
        "p has shape (M, d), d 2 or 3");
   const int m = static_cast<int>(p.shape(0)), d = static_cast<int>(p.shape(1));
@@ -61,6 +75,19 @@ py::dict grasp_lp(const Array& p, const Array& n, const Array& t, double frictio
   g.tau_max = tau_max.data();
   g.tau_min = tau_min.data();
   g.known_wrench = known_wrench.data();
+  return g;
+}
+
+}  // namespace cagegrasp
+
+namespace {
+
+py::dict grasp_lp(const Array& p, const Array& n, const Array& t, double friction,
+                  int cone_edges, const Array& jacobian, const Array& tau_max,
+                  const Array& tau_min, const Array& known_wrench) {
+  const GraspArrays g =
+      checked_grasp_arrays({p, n, t, friction, cone_edges, jacobian, tau_max, tau_min, known_wrench});
+  const int m = g.contacts, d = g.dimension, L = g.joints;
   GraspLP lp = build_grasp_lp(g);
   py::dict out;
   out["edges"] = matrix(lp.edges, static_cast<py::ssize_t>(m) * cone_edges, d)

@@ -15,6 +15,7 @@
 #include <vector>
 #include <string>
 
+#include "bind_grasp_lp.hpp"
 #include "measure.hpp"
 #include "py_fallback.hpp"
 
@@ -82,6 +83,43 @@ Problem make_problem(int num_contacts, int dimension, const Array& a1, const Arr
   p.kin_full = vec(kin_full);
   p.kin_lo = vec(kin_lo);
   p.kin_hi = vec(kin_hi);
+  p.dirs = vec(dirs);
+  p.k = static_cast<int>(dirs.shape(0));
+  return p;
+}
+
+// One grasp's inputs from its stacked arrays (quality.grasp.Grasp's), its scaling R^(-1/2)
+// (nw x nw) and its directions (K, nw) in the order to visit them: the LP that grasp_lp gives
+// Python (bind_grasp_lp.cpp) built here and moved into the problem, the cap on zeta
+// cap_factor x its force scale (robustness._problem's, the same product).
+Problem grasp_problem(const GraspArrayArgs& arrays, const Array& scaling, const Array& dirs,
+                      double cap_factor) {
+  const GraspArrays g = checked_grasp_arrays(arrays);
+  GraspLP lp = build_grasp_lp(g);
+  const int nw = lp.nw;
+  need(scaling.size() == nw * nw, "scaling nw x nw");
+  need(dirs.ndim() == 2 && dirs.shape(1) == nw && dirs.shape(0) >= 1, "directions (K, nw)");
+  Problem p;
+  p.num_contacts = g.contacts;
+  p.dimension = g.dimension;
+  p.kin_rows = lp.kin_rows;
+  p.kin_cols = nw + g.joints;
+  p.kin_full = std::move(lp.kin_full);
+  p.kin_lo = std::move(lp.kin_lo);
+  p.kin_hi = std::move(lp.kin_hi);
+  p.cap = cap_factor * lp.force_scale;
+  p.data = ForceData{nw,
+                     lp.nb,
+                     lp.nt,
+                     lp.r,
+                     std::move(lp.a1),
+                     std::move(lp.row_lo),
+                     std::move(lp.row_hi),
+                     vec(scaling),
+                     std::move(lp.tangential),
+                     std::vector<double>(g.known_wrench, g.known_wrench + nw),
+                     std::move(lp.tau_max),
+                     std::move(lp.tau_min)};
   p.dirs = vec(dirs);
   p.k = static_cast<int>(dirs.shape(0));
   return p;
@@ -175,24 +213,29 @@ Run run_problem(Problem& p, const Common& c, const LPFallback& fallback, double 
   return run;
 }
 
+// The outcome as Python objects: "values" and "covered" lists of floats (covered: one per
+// direction whose gap check ran, all but the last when stopped), "states" the winning state of
+// each contact per direction as the bytes of a (K, M) int64 array (robustness._mode_names
+// looks their names up by them), and the counts and timings.
 py::dict outcome_dict(const Run& run, int num_contacts) {
   const MeasureOutcome& out = run.out;
   py::dict res;
   res["holds"] = out.holds;
   res["stopped"] = out.stopped;
-  const py::ssize_t kd = static_cast<py::ssize_t>(out.directions.size());
-  // covered: one per direction whose gap check ran (all but the last when stopped)
-  const py::ssize_t kc = out.stopped ? kd - 1 : kd;
-  py::array_t<double> values(kd), covered(kc);
-  py::array_t<long> states({kd, static_cast<py::ssize_t>(num_contacts)});
-  for (py::ssize_t i = 0; i < kd; ++i) {
-    values.mutable_at(i) = out.directions[i].value;
-    if (i < kc) covered.mutable_at(i) = out.directions[i].covered_to;
-    for (int l = 0; l < num_contacts; ++l) states.mutable_at(i, l) = out.directions[i].states[l];
+  const std::size_t kd = out.directions.size();
+  const std::size_t kc = out.stopped ? kd - 1 : kd;
+  py::list values(kd), covered(kc);
+  std::vector<std::int64_t> states(kd * static_cast<std::size_t>(num_contacts));
+  for (std::size_t i = 0; i < kd; ++i) {
+    const DirectionOutcome& d = out.directions[i];
+    values[i] = py::float_(d.value);
+    if (i < kc) covered[i] = py::float_(d.covered_to);
+    for (int l = 0; l < num_contacts; ++l) states[i * num_contacts + l] = d.states[l];
   }
   res["values"] = values;
   res["covered"] = covered;
-  res["states"] = states;
+  res["states"] = py::bytes(reinterpret_cast<const char*>(states.data()),
+                            states.size() * sizeof(std::int64_t));
   res["nodes"] = run.nodes;
   res["nodes_cut"] = run.cut_hits;
   res["lp_force"] = out.lp_force;
@@ -215,15 +258,9 @@ const char* failure_name(Failure f) {
   }
 }
 
-py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& row_lo,
-                 const Array& row_hi, const Array& scaling, const Array& tangential,
-                 const Array& known_wrench, const Array& tau_max, const Array& tau_min,
-                 const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
-                 const Array& dirs, const py::dict& settings, const py::object& fallback) {
-  Problem p = make_problem(num_contacts, dimension, a1, row_lo, row_hi, scaling, tangential,
-                           known_wrench, tau_max, tau_min, kin_full, kin_lo, kin_hi, dirs);
+// Run one problem without the GIL and give its outcome, or raise its failure.
+py::dict measure_one(Problem& p, const py::dict& settings, const py::object& fallback) {
   const Common c = make_common(settings);
-  p.cap = settings["cap"].cast<double>();
   if (settings.contains("stop_below")) p.stop_below = settings["stop_below"].cast<double>();
   const LPFallback hook = python_fallback(fallback);
   Run run;
@@ -238,11 +275,35 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
     case Failure::Fallback: throw NeedsFallback(run.message);
     default: break;
   }
-  return outcome_dict(run, num_contacts);
+  return outcome_dict(run, p.num_contacts);
+}
+
+py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& row_lo,
+                 const Array& row_hi, const Array& scaling, const Array& tangential,
+                 const Array& known_wrench, const Array& tau_max, const Array& tau_min,
+                 const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
+                 const Array& dirs, const py::dict& settings, const py::object& fallback) {
+  Problem p = make_problem(num_contacts, dimension, a1, row_lo, row_hi, scaling, tangential,
+                           known_wrench, tau_max, tau_min, kin_full, kin_lo, kin_hi, dirs);
+  p.cap = settings["cap"].cast<double>();
+  return measure_one(p, settings, fallback);
+}
+
+// measure() of a grasp given by its arrays (grasp_problem): its LP built here; the cap is
+// settings["cap_factor"] x its force scale.
+py::dict measure_grasp(const Array& p, const Array& n, const Array& t, double friction,
+                       int cone_edges, const Array& jacobian, const Array& tau_max,
+                       const Array& tau_min, const Array& known_wrench, const Array& scaling,
+                       const Array& dirs, const py::dict& settings, const py::object& fallback) {
+  Problem prob = grasp_problem(
+      {p, n, t, friction, cone_edges, jacobian, tau_max, tau_min, known_wrench}, scaling, dirs,
+      settings["cap_factor"].cast<double>());
+  return measure_one(prob, settings, fallback);
 }
 
 // Many grasps in one call: each problem a tuple of measure()'s first 14 arguments, its cap and
-// its stop_below (None: none).  `threads` workers (at most one per problem) take the next
+// its stop_below (None: none), or of measure_grasp()'s first 11 and its stop_below (the cap
+// settings["cap_factor"] x its force scale).  `threads` workers (at most one per problem) take the next
 // grasp in turn, without the GIL; worker t uses fallbacks[t].  `time_limit_s` is each grasp's
 // own budget from the moment its run starts (<= 0: none).  Returns one dict per problem, in
 // their order: measure()'s result, or {"error": kind, "message": text} for a grasp whose
@@ -255,12 +316,24 @@ py::list measure_batch(const py::list& problems, const py::dict& settings, doubl
   const int workers = std::max(1, std::min(threads, n));
   need(static_cast<int>(fallbacks.size()) >= workers, "one fallback per thread");
   const Common c = make_common(settings);
+  const double cap_factor = settings["cap_factor"].cast<double>();
   std::vector<Problem> ps;
   std::vector<int> contacts;
   ps.reserve(n);
   for (int i = 0; i < n; ++i) {
     auto t = problems[i].cast<py::tuple>();
-    need(t.size() == 16, "a problem is 16 items (measure's 14, cap, stop_below)");
+    if (t.size() == 12) {  // measure_grasp's first 11 arguments and stop_below
+      ps.push_back(grasp_problem({t[0].cast<Array>(), t[1].cast<Array>(), t[2].cast<Array>(),
+                                  t[3].cast<double>(), t[4].cast<int>(), t[5].cast<Array>(),
+                                  t[6].cast<Array>(), t[7].cast<Array>(), t[8].cast<Array>()},
+                                 t[9].cast<Array>(), t[10].cast<Array>(), cap_factor));
+      if (!t[11].is_none()) ps.back().stop_below = t[11].cast<double>();
+      contacts.push_back(ps.back().num_contacts);
+      continue;
+    }
+    need(t.size() == 16,
+         "a problem is 16 items (measure's 14, cap, stop_below) or 12 (measure_grasp's 11, "
+         "stop_below)");
     ps.push_back(make_problem(t[0].cast<int>(), t[1].cast<int>(), t[2].cast<Array>(),
                               t[3].cast<Array>(), t[4].cast<Array>(), t[5].cast<Array>(),
                               t[6].cast<Array>(), t[7].cast<Array>(), t[8].cast<Array>(),
@@ -371,6 +444,13 @@ void bind_measure(py::module_& m) {
         "cannot settle (quality/cpp/py_fallback.hpp; None: NeedsFallback instead); "
         "settings['stop_below'] (optional): stop at the first direction whose value is below "
         "it (result['stopped']).");
+  m.def("measure_grasp", &measure_grasp, py::arg("p"), py::arg("n"), py::arg("t"),
+        py::arg("friction"), py::arg("cone_edges"), py::arg("jacobian"), py::arg("tau_max"),
+        py::arg("tau_min"), py::arg("known_wrench"), py::arg("scaling"), py::arg("dirs"),
+        py::arg("settings"), py::arg("fallback") = py::none(),
+        "measure() of a grasp given by its stacked arrays (those grasp_lp takes), its scaling "
+        "R^(-1/2) and its directions: the LP built in the core, the cap on zeta "
+        "settings['cap_factor'] x its force scale.");
   m.def("measure_batch", &measure_batch, py::arg("problems"), py::arg("settings"),
         py::arg("time_limit_s"), py::arg("threads"), py::arg("fallbacks"),
         "The measure of many grasps in one call, shared by `threads` workers without the GIL: "
