@@ -41,6 +41,15 @@ ForceLP::ForceLP(int copies, int nw, int nb, int nt, int r, const double* a, con
     zeta_hi_[c] = col_hi[zeta_col(c)];
   }
   sense_ = cost[zeta_col(copies - 1)] < 0.0 ? 1.0 : -1.0;
+  // the nonzeros of each row of T^T C (a contact's tangents meet its own edges only)
+  tangential_nz_.resize(static_cast<std::size_t>(nt) * r);
+  tangential_count_.assign(nt, 0);
+  for (int t = 0; t < nt; ++t) {
+    const double* row = &tangential_[static_cast<std::size_t>(t) * r];
+    int* nz = &tangential_nz_[static_cast<std::size_t>(t) * r];
+    for (int e = 0; e < r; ++e)
+      if (row[e] != 0.0) nz[tangential_count_[t]++] = e;
+  }
 }
 
 void ForceLP::set_direction(const double* l) {
@@ -126,9 +135,13 @@ void ForceLP::tangential_forces(const double* x, double* out) const {
   for (int c = 0; c < copies_; ++c) {
     const double* k = x + static_cast<std::size_t>(c) * ncol1_ + 1;
     for (int t = 0; t < nt_; ++t) {
+      // over the row's nonzeros only, in the same order: a skipped term is an exact zero,
+      // which leaves the sum as it was (it starts at +0 and never becomes -0)
       const double* row = &tangential_[static_cast<std::size_t>(t) * r_];
+      const int* nz = &tangential_nz_[static_cast<std::size_t>(t) * r_];
+      const int count = tangential_count_[t];
       double s = 0.0;
-      for (int e = 0; e < r_; ++e) s += row[e] * k[e];
+      for (int i = 0; i < count; ++i) s += row[nz[i]] * k[nz[i]];
       out[static_cast<std::size_t>(c) * nt_ + t] = s;
     }
   }

@@ -59,6 +59,7 @@ class ForceLP {
   int copies_, nw_, nb_, nt_, r_, nrow1_, ncol1_;
   DenseLP lp_;
   std::vector<double> scaling_, tangential_;
+  std::vector<int> tangential_nz_, tangential_count_;  // per row of tangential_: its nonzeros
   std::vector<double> column_;  // current R^(-1/2) l (NaN before the first direction)
   std::vector<std::int8_t> codes_;
   std::vector<double> zeta_lo_, zeta_hi_;

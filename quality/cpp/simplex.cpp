@@ -97,6 +97,7 @@ void DenseLP::set_coeff(int row, int col, double value) {
   at_[static_cast<std::size_t>(col) * m_ + row] = value;
   index_column(col);
   ++matrix_version_;
+  duals_fresh_ = false;
   if (pos_[col] >= 0) basis_valid_ = false;  // a column of B changed
 }
 
@@ -121,6 +122,7 @@ void DenseLP::set_column_entries(int col, int count, const int* rows, const doub
   index_column(col);
   // a snapshot taken before holds the old inverse: it must not be restored as it is
   ++matrix_version_;
+  duals_fresh_ = false;
   if (p < 0 || !basis_valid_) return;  // a nonbasic column: B is unchanged
   // Sherman-Morrison: B'^-1 = B^-1 - w (e_p^T B^-1) / (1 + w_p), which is the pivot on
   // alpha = B^-1 a'_col = e_p + w at position p.  A small 1 + w_p means B' is (nearly)
@@ -161,7 +163,10 @@ void DenseLP::set_col_bounds(int col, double lo, double hi) {
   fix_nonbasic_status(status_var_[col], lo, hi);
 }
 
-void DenseLP::set_cost(int col, double value) { c_[col] = value; }
+void DenseLP::set_cost(int col, double value) {
+  c_[col] = value;
+  duals_fresh_ = false;
+}
 
 // -- basis -----------------------------------------------------------------------------------
 
@@ -186,6 +191,7 @@ void DenseLP::reset_basis() {
   for (int i = 0; i < m_; ++i) binv_[static_cast<std::size_t>(i) * m_ + i] = -1.0;
   basis_valid_ = true;
   since_refactor_ = 0;
+  duals_fresh_ = false;
 }
 
 std::vector<std::int8_t> DenseLP::basis() const { return status_var_; }
@@ -212,6 +218,7 @@ void DenseLP::snapshot_into(Basis& b) const {
 
 bool DenseLP::restore(const Basis& b) {
   const int total = n_ + m_;
+  duals_fresh_ = false;
   if (b.matrix_version != matrix_version_ || static_cast<int>(b.status.size()) != total ||
       static_cast<int>(b.head.size()) != m_ || b.binv.size() != binv_.size()) {
     return set_basis(b.status);
@@ -231,6 +238,7 @@ bool DenseLP::restore(const Basis& b) {
 
 bool DenseLP::set_basis(const std::vector<std::int8_t>& status) {
   const int total = n_ + m_;
+  duals_fresh_ = false;
   if (static_cast<int>(status.size()) != total) {
     reset_basis();
     return false;
@@ -325,6 +333,7 @@ bool DenseLP::factor() {
   // rather than O(m^3): the kinematic LPs have tens of rows and at most nw + L structural
   // columns in a basis, and most bases of the force LPs keep many logicals.
   const int m = m_;
+  duals_fresh_ = false;  // B^-1 recomputed: the duals are computed again from it
   int* cols = fac_cols_.data();  // S: the structural basic columns
   int* where = fac_where_.data();  // their basis positions
   int* rows = fac_rows_.data();  // Rb
@@ -455,6 +464,7 @@ void DenseLP::compute_primal() {
 CAGEGRASP_VECTORISED
 void DenseLP::compute_duals(const std::vector<double>& cost) {
   // y^T = c_B^T B^-1, d_j = c_j - y^T a_j
+  duals_fresh_ = &cost == &c_;
   std::fill(y_.begin(), y_.end(), 0.0);
   for (int k = 0; k < m_; ++k) {
     const double cb = cost[head_[k]];
@@ -495,6 +505,7 @@ void DenseLP::update_inverse(int r, const double* alpha) {
 }
 
 void DenseLP::pivot(int r, int q, const double* alpha_q) {
+  duals_fresh_ = false;
   update_inverse(r, alpha_q);
   const int p = head_[r];
   pos_[p] = -1;
@@ -590,7 +601,7 @@ LPStatus DenseLP::primal(bool phase1) {
       if (!any) return LPStatus::Optimal;  // feasible: phase 1 is over
       compute_duals(cost);
     } else {
-      compute_duals(c_);
+      refresh_duals();  // (fresh when only bounds flipped since, or solve() just computed them)
     }
     const bool bland = degenerate > kDegenerateRun;
     // pricing
@@ -902,7 +913,7 @@ LPStatus DenseLP::solve() {
       reset_basis();
     }
     compute_primal();
-    compute_duals(c_);
+    refresh_duals();
     ray_.clear();
     if (primal_feasible()) {
       st = primal(false);
@@ -915,9 +926,9 @@ LPStatus DenseLP::solve() {
     if (st == LPStatus::NotSolved) break;
     // the answer on freshly computed values: the basic values from the nonbasic ones (the
     // updates drift, above all after a bound flip), through a fresh B^-1 once the product
-    // form has grown
+    // form has grown (the duals again only if a pivot or a factorisation has made them stale)
     compute_primal();
-    compute_duals(c_);
+    refresh_duals();
     if (since_refactor_ > 0 && !inverse_accurate()) {
       if (!factor()) {
         st = LPStatus::NotSolved;
@@ -980,6 +991,7 @@ LPStatus DenseLP::use_fallback() {
   reset_basis();
   if (answer.status == LPStatus::Infeasible) ray_ = std::move(answer.ray);
   else ray_.clear();
+  duals_fresh_ = false;  // y_ is the fallback's
   if (answer.status == LPStatus::Optimal) {
     std::copy(answer.x.begin(), answer.x.end(), x_.begin());
     std::copy(answer.row_dual.begin(), answer.row_dual.end(), y_.begin());

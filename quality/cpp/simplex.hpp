@@ -173,6 +173,10 @@ class DenseLP {
   bool factor();  // B^-1 from scratch; false if singular
   void compute_primal();
   void compute_duals(const std::vector<double>& cost_full);
+  // compute_duals(c_) unless duals_fresh_: its y_, d_ and ya_ would be the same numbers
+  void refresh_duals() {
+    if (!duals_fresh_) compute_duals(c_);
+  }
   void update_inverse(int r, const double* alpha);  // B^-1 after column r -> B^-1 alpha
   void pivot(int r, int q, const double* alpha_q);
   double nonbasic_value(int j) const;
@@ -218,6 +222,11 @@ class DenseLP {
   std::vector<int> nz_count_;          // n: their number
   mutable std::vector<int> nz_;        // max(m, n): nonzero positions of a dense vector
   long ya_version_ = -1;               // matrix_version_ when ya_ was computed
+  // y_, d_ and ya_ are those compute_duals(c_) gives now: set by it, cleared by every change
+  // of what they depend on (A, c, the basic set and B^-1: a pivot, a factorisation, a
+  // restored or reset basis; a fallback's answer; phase 1's costs).  Bound changes and bound
+  // flips of nonbasic variables leave them as they are: the duals do not depend on them.
+  bool duals_fresh_ = false;
   LPFallback fallback_;
   long fallbacks_ = 0;
 };
