@@ -120,9 +120,13 @@ class Contact:
             t = t - (t @ n) * n
             t = t / math.sqrt(float(t.dot(t)))  # np.linalg.norm's own sum, bit for bit
         ts = t[None, :] if d == 2 else np.stack([t, cross3(n, t)])
-        for name, value in (("position", p), ("normal", n), ("tangent", t), ("tangents", ts)):
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
+        p.flags.writeable = n.flags.writeable = t.flags.writeable = ts.flags.writeable = False
+        # the fields in their order, as object.__setattr__ stores them (the class is frozen)
+        fields = self.__dict__
+        fields["position"] = p
+        fields["normal"] = n
+        fields["tangent"] = t
+        fields["tangents"] = ts
 
     @property
     def dimension(self) -> int:
@@ -278,7 +282,7 @@ class Finger:
         m = direction(joint, "finger joint")
         finger = object.__new__(cls)
         tau = np.array([tau_max])
-        finger._store(contacts, _along(m, len(contacts)), tau, name, np.zeros_like(tau))
+        finger._store(contacts, _along(m, len(contacts)), tau, name, np.zeros(1))
         return finger
 
     @property

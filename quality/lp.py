@@ -599,11 +599,18 @@ class HighsFallback:
 
 
 def _compiled_available() -> bool:
+    global _COMPILED_FOUND
+    if _COMPILED_FOUND:  # once imported, it stays (only a failed import is tried again)
+        return True
     try:
         from cagegrasp.quality import _core  # noqa: F401
     except ImportError:
         return False
+    _COMPILED_FOUND = True
     return True
+
+
+_COMPILED_FOUND = False
 
 
 @dataclass(frozen=True)

@@ -410,21 +410,30 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
     if pieces is None:
         return None
     out = []
+    append = out.append
     blocked = 0
     gaps: list[int] = []
+    isfinite, isinf, number = math.isfinite, math.isinf, float.__repr__
+    # (_number_json and _gap inlined: the same texts and tests, without two calls per number)
     for i, (d, piece) in enumerate(zip(profile, pieces, strict=True)):
         mode = d.mode
         if mode is not None and type(mode) is not str:
             return None
-        gap = _gap(d.value, d.covered_to)
+        value, cov = d.value, d.covered_to
+        if value is None or cov is None:
+            gap = False
+        elif isinf(value):
+            gap = not isinf(cov)
+        else:
+            gap = bool(cov < value - GAP_TOL * max(1.0, abs(value)))
         block = bool(d.blocked)
-        out.append(
+        append(
             piece
-            + _number_json(d.value)
+            + ("null" if value is None or not isfinite(value) else number(float(value)))
             + (', "blocked": true, "mode": ' if block else ', "blocked": false, "mode": ')
             + ("null" if mode is None else _string_json(mode))
             + ', "covered_to": '
-            + _number_json(d.covered_to)
+            + ("null" if cov is None or not isfinite(cov) else number(float(cov)))
             + (', "gap": true}' if gap else ', "gap": false}')
         )
         blocked += block
