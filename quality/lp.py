@@ -524,7 +524,7 @@ class HighsFallback:
     settle (its iteration limit, a basis it could not repair, an answer failing its check),
     as it stands, solved cold by HiGHS (:func:`new_highs`, the retries of :func:`read_result`).
 
-    The core calls it (``DenseLP.set_fallback``, ``_core.measure(..., fallback)``; see
+    The core calls it (``DenseLP.set_fallback``, ``_core.measure_grasp(..., fallback)``; see
     ``quality/cpp/py_fallback.hpp``) with the GIL taken, and installs the answer as the
     simplex's own: status, values, duals, ray; the simplex counts it and starts its next solve
     from the slack basis.  One instance serves one evaluation or one model at a time: it keeps

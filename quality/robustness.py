@@ -390,7 +390,7 @@ def _result(
     t_modes: float,
 ) -> RobustnessResult:
     """The :class:`RobustnessResult` of the compiled measure's output ``out`` (a dict of
-    ``_core.measure``), the profile back in the order of ``dirs`` (``back``: the position of
+    ``_core.measure_grasp``), the profile back in the order of ``dirs`` (``back``: the position of
     each in the tour)."""
     d = grasp.dimension
     stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)

@@ -59,7 +59,7 @@ _PREFERRED = 8
 
 def compiled_settings(deadline: Deadline) -> dict:
     """The tolerances and limits the compiled search (``quality/cpp/search.hpp``, run by
-    :func:`cagegrasp.quality.robustness.robustness` through ``_core.measure``) takes (from
+    :func:`cagegrasp.quality.robustness.robustness` through ``_core.measure_grasp``) takes (from
     :mod:`~cagegrasp.quality.tolerances` and this module, the one place they are defined),
     with the deadline as steady-clock seconds (C++'s steady_clock and Python's
     ``time.monotonic`` are the same clock, CLOCK_MONOTONIC, on Linux; 0: none)."""
