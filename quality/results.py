@@ -409,7 +409,7 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
     pieces = _direction_pieces(stacked.tobytes(), stacked.shape[1])
     if pieces is None:
         return None
-    out = []
+    out: list[str] = []
     append = out.append
     blocked = 0
     gaps: list[int] = []
