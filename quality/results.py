@@ -502,6 +502,29 @@ def direction_results(
     return tuple(out)
 
 
+def toured_direction_results(
+    dirs: np.ndarray, back: Sequence[int], values: Sequence, modes: Sequence, covered: Sequence
+) -> tuple[DirectionResult, ...]:
+    """:func:`direction_results` of values given in another order: entry ``i`` is
+    ``DirectionResult(dirs[i], values[p], values[p] == inf, modes[p], covered[p])`` with ``p =
+    back[i]`` (the compiled measure's outputs, in the order of its direction tour), built in
+    one pass without the four reordered lists."""
+    new, cls, inf = object.__new__, DirectionResult, math.inf
+    out: list[DirectionResult] = []
+    append = out.append
+    for direction, p in zip(dirs, back, strict=True):
+        value = values[p]
+        entry = new(cls)
+        fields = entry.__dict__  # (as direction_results stores them)
+        fields["direction"] = direction
+        fields["value"] = value
+        fields["blocked"] = value == inf
+        fields["mode"] = modes[p]
+        fields["covered_to"] = covered[p]
+        append(entry)
+    return tuple(out)
+
+
 def _rebuild_plain(state: dict) -> RobustnessResult:
     return RobustnessResult(**state)
 

@@ -40,7 +40,6 @@ HiGHS, LP by LP (:class:`~cagegrasp.quality.lp.HighsFallback`), and counted in
 from __future__ import annotations
 
 import functools
-import math
 import numbers
 import time
 from collections.abc import Sequence
@@ -59,8 +58,8 @@ from cagegrasp.quality.modes import contact_states, mode_string
 from cagegrasp.quality.results import (
     RobustnessResult,
     SolveStats,
-    direction_results,
     not_holding_profile,
+    toured_direction_results,
 )
 
 __all__ = ["METHODS", "robustness", "robustness_batch"]
@@ -408,14 +407,7 @@ def _result(
         values += [None] * missing
         modes += [None] * missing
         covered += [None] * (len(back) - len(covered))
-        values = [values[p] for p in back]
-        profile = direction_results(
-            dirs,
-            values,
-            [v == math.inf for v in values],
-            [modes[p] for p in back],
-            [covered[p] for p in back],
-        )
+        profile = toured_direction_results(dirs, back, values, modes, covered)
     else:
         profile = not_holding_profile(dirs)
     stats.nodes = out["nodes"]
@@ -432,7 +424,7 @@ def _result(
         holds=bool(out["holds"]),
         dimension=d,
         directions=dirs,
-        profile=tuple(profile),
+        profile=profile,
         method="fast",
         stats=stats,
         bound=bound,
