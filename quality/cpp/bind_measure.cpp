@@ -41,6 +41,45 @@ double steady_seconds() {
   return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
+// A dict key made once, as an interned str (never freed: it lives as long as the module):
+// the settings and the outcome are read and written without making each key's str again.
+class Key {
+ public:
+  explicit Key(const char* name) : name_(name), obj_(PyUnicode_InternFromString(name)) {
+    if (!obj_) throw py::error_already_set();
+  }
+  const char* name() const { return name_; }
+  PyObject* ptr() const { return obj_; }
+
+ private:
+  const char* name_;
+  PyObject* obj_;
+};
+
+// d[key], KeyError when it is not there (as d[name] would raise)
+py::object item(const py::dict& d, const Key& key) {
+  PyObject* v = PyDict_GetItemWithError(d.ptr(), key.ptr());
+  if (!v) {
+    if (PyErr_Occurred()) throw py::error_already_set();
+    throw py::key_error(key.name());
+  }
+  return py::reinterpret_borrow<py::object>(v);
+}
+
+bool has(const py::dict& d, const Key& key) {
+  PyObject* v = PyDict_GetItemWithError(d.ptr(), key.ptr());
+  if (!v && PyErr_Occurred()) throw py::error_already_set();
+  return v != nullptr;
+}
+
+void put(py::dict& d, const Key& key, const py::object& value) {
+  if (PyDict_SetItem(d.ptr(), key.ptr(), value.ptr()) != 0) throw py::error_already_set();
+}
+
+// The key of a literal name, made on first use at this place (under the GIL).
+#define CAGEGRASP_KEY(name) ([]() -> const Key& { static const Key key(name); return key; }())
+#define SETTING(name) item(settings, CAGEGRASP_KEY(name))
+
 // One grasp's inputs, copied out of the Python arrays (so that the measure runs without the GIL).
 struct Problem {
   int num_contacts = 0, dimension = 0;
@@ -136,30 +175,31 @@ struct Common {
 
 Common make_common(const py::dict& settings) {
   Common c;
-  c.kt.feasibility = settings["lp_feasibility"].cast<double>();
-  c.kt.certificate_margin = settings["certificate_margin"].cast<double>();
-  c.kt.certificate_rounding = settings["certificate_rounding"].cast<double>();
-  c.kt.certificate_residual = settings["certificate_residual"].cast<double>();
-  c.kt.iteration_limit = settings["iteration_limit"].cast<int>();
+  c.kt.feasibility = SETTING("lp_feasibility").cast<double>();
+  c.kt.certificate_margin = SETTING("certificate_margin").cast<double>();
+  c.kt.certificate_rounding = SETTING("certificate_rounding").cast<double>();
+  c.kt.certificate_residual = SETTING("certificate_residual").cast<double>();
+  c.kt.iteration_limit = SETTING("iteration_limit").cast<int>();
   c.ss.lp_feasibility = c.kt.feasibility;
-  c.ss.mode_membership = settings["mode_membership"].cast<double>();
-  c.ss.upper_bound_rtol = settings["upper_bound_rtol"].cast<double>();
-  c.ss.cut_margin = settings["cut_margin"].cast<double>();
-  c.ss.max_nodes = settings["max_nodes"].cast<long>();
-  c.ss.preferred = settings["preferred"].cast<int>();
-  c.ss.use_cuts = settings["use_cuts"].cast<bool>();
-  if (settings.contains("deadline")) c.ss.deadline = settings["deadline"].cast<double>();
+  c.ss.mode_membership = SETTING("mode_membership").cast<double>();
+  c.ss.upper_bound_rtol = SETTING("upper_bound_rtol").cast<double>();
+  c.ss.cut_margin = SETTING("cut_margin").cast<double>();
+  c.ss.max_nodes = SETTING("max_nodes").cast<long>();
+  c.ss.preferred = SETTING("preferred").cast<int>();
+  c.ss.use_cuts = SETTING("use_cuts").cast<bool>();
+  if (has(settings, CAGEGRASP_KEY("deadline")))
+    c.ss.deadline = SETTING("deadline").cast<double>();
   c.ct = CutTolerances{c.kt.feasibility, c.kt.certificate_rounding,
-                       settings["cut_min_cosine"].cast<double>()};
-  c.ms.gap_tol = settings["gap_tol"].cast<double>();
+                       SETTING("cut_min_cosine").cast<double>()};
+  c.ms.gap_tol = SETTING("gap_tol").cast<double>();
   c.ms.lp_feasibility = c.kt.feasibility;
-  c.ms.cap_factor = settings["cap_factor"].cast<double>();
-  c.ms.segment_tries = settings["segment_tries"].cast<int>();
-  c.ms.admitting_tries = settings["admitting_tries"].cast<int>();
-  c.ms.at_rest_size = settings["at_rest_size"].cast<int>();
-  c.ms.pool_tries = settings["pool_tries"].cast<int>();
-  c.ms.pool_size = settings["pool_size"].cast<int>();
-  c.ms.cut_capacity = settings["cut_capacity"].cast<int>();
+  c.ms.cap_factor = SETTING("cap_factor").cast<double>();
+  c.ms.segment_tries = SETTING("segment_tries").cast<int>();
+  c.ms.admitting_tries = SETTING("admitting_tries").cast<int>();
+  c.ms.at_rest_size = SETTING("at_rest_size").cast<int>();
+  c.ms.pool_tries = SETTING("pool_tries").cast<int>();
+  c.ms.pool_size = SETTING("pool_size").cast<int>();
+  c.ms.cut_capacity = SETTING("cut_capacity").cast<int>();
   c.ms.iteration_limit = c.kt.iteration_limit;
   return c;
 }
@@ -220,8 +260,8 @@ Run run_problem(Problem& p, const Common& c, const LPFallback& fallback, double 
 py::dict outcome_dict(const Run& run, int num_contacts) {
   const MeasureOutcome& out = run.out;
   py::dict res;
-  res["holds"] = out.holds;
-  res["stopped"] = out.stopped;
+  put(res, CAGEGRASP_KEY("holds"), py::cast(out.holds));
+  put(res, CAGEGRASP_KEY("stopped"), py::cast(out.stopped));
   const std::size_t kd = out.directions.size();
   const std::size_t kc = out.stopped ? kd - 1 : kd;
   py::list values(kd), covered(kc);
@@ -232,19 +272,19 @@ py::dict outcome_dict(const Run& run, int num_contacts) {
     if (i < kc) covered[i] = py::float_(d.covered_to);
     for (int l = 0; l < num_contacts; ++l) states[i * num_contacts + l] = d.states[l];
   }
-  res["values"] = values;
-  res["covered"] = covered;
+  put(res, CAGEGRASP_KEY("values"), values);
+  put(res, CAGEGRASP_KEY("covered"), covered);
   res["states"] = py::bytes(reinterpret_cast<const char*>(states.data()),
                             states.size() * sizeof(std::int64_t));
-  res["nodes"] = run.nodes;
-  res["nodes_cut"] = run.cut_hits;
-  res["lp_force"] = out.lp_force;
-  res["lp_kinematic"] = run.lp_kin;
-  res["lp_fallbacks"] = out.lp_fallbacks;
-  res["lp_seconds"] = out.lp_seconds;
-  res["holds_seconds"] = out.holds_seconds;
-  res["directions_seconds"] = out.directions_seconds;
-  res["seconds"] = run.seconds;
+  put(res, CAGEGRASP_KEY("nodes"), py::cast(run.nodes));
+  put(res, CAGEGRASP_KEY("nodes_cut"), py::cast(run.cut_hits));
+  put(res, CAGEGRASP_KEY("lp_force"), py::cast(out.lp_force));
+  put(res, CAGEGRASP_KEY("lp_kinematic"), py::cast(run.lp_kin));
+  put(res, CAGEGRASP_KEY("lp_fallbacks"), py::cast(out.lp_fallbacks));
+  put(res, CAGEGRASP_KEY("lp_seconds"), py::cast(out.lp_seconds));
+  put(res, CAGEGRASP_KEY("holds_seconds"), py::cast(out.holds_seconds));
+  put(res, CAGEGRASP_KEY("directions_seconds"), py::cast(out.directions_seconds));
+  put(res, CAGEGRASP_KEY("seconds"), py::cast(run.seconds));
   return res;
 }
 
@@ -261,7 +301,8 @@ const char* failure_name(Failure f) {
 // Run one problem without the GIL and give its outcome, or raise its failure.
 py::dict measure_one(Problem& p, const py::dict& settings, const py::object& fallback) {
   const Common c = make_common(settings);
-  if (settings.contains("stop_below")) p.stop_below = settings["stop_below"].cast<double>();
+  if (has(settings, CAGEGRASP_KEY("stop_below")))
+    p.stop_below = SETTING("stop_below").cast<double>();
   const LPFallback hook = python_fallback(fallback);
   Run run;
   {
@@ -285,7 +326,7 @@ py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& 
                  const Array& dirs, const py::dict& settings, const py::object& fallback) {
   Problem p = make_problem(num_contacts, dimension, a1, row_lo, row_hi, scaling, tangential,
                            known_wrench, tau_max, tau_min, kin_full, kin_lo, kin_hi, dirs);
-  p.cap = settings["cap"].cast<double>();
+  p.cap = SETTING("cap").cast<double>();
   return measure_one(p, settings, fallback);
 }
 
@@ -297,7 +338,7 @@ py::dict measure_grasp(const Array& p, const Array& n, const Array& t, double fr
                        const Array& dirs, const py::dict& settings, const py::object& fallback) {
   Problem prob = grasp_problem(
       {p, n, t, friction, cone_edges, jacobian, tau_max, tau_min, known_wrench}, scaling, dirs,
-      settings["cap_factor"].cast<double>());
+      SETTING("cap_factor").cast<double>());
   return measure_one(prob, settings, fallback);
 }
 
@@ -316,7 +357,7 @@ py::list measure_batch(const py::list& problems, const py::dict& settings, doubl
   const int workers = std::max(1, std::min(threads, n));
   need(static_cast<int>(fallbacks.size()) >= workers, "one fallback per thread");
   const Common c = make_common(settings);
-  const double cap_factor = settings["cap_factor"].cast<double>();
+  const double cap_factor = SETTING("cap_factor").cast<double>();
   std::vector<Problem> ps;
   std::vector<int> contacts;
   ps.reserve(n);
