@@ -409,22 +409,31 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
     pieces = _direction_pieces(stacked.tobytes(), stacked.shape[1])
     if pieces is None:
         return None
-    out = []
+    out: list[str] = []
+    append = out.append
     blocked = 0
     gaps: list[int] = []
+    isfinite, isinf, number = math.isfinite, math.isinf, float.__repr__
+    # (_number_json and _gap inlined: the same texts and tests, without two calls per number)
     for i, (d, piece) in enumerate(zip(profile, pieces, strict=True)):
         mode = d.mode
         if mode is not None and type(mode) is not str:
             return None
-        gap = _gap(d.value, d.covered_to)
+        value, cov = d.value, d.covered_to
+        if value is None or cov is None:
+            gap = False
+        elif isinf(value):
+            gap = not isinf(cov)
+        else:
+            gap = bool(cov < value - GAP_TOL * max(1.0, abs(value)))
         block = bool(d.blocked)
-        out.append(
+        append(
             piece
-            + _number_json(d.value)
+            + ("null" if value is None or not isfinite(value) else number(float(value)))
             + (', "blocked": true, "mode": ' if block else ', "blocked": false, "mode": ')
             + ("null" if mode is None else _string_json(mode))
             + ', "covered_to": '
-            + _number_json(d.covered_to)
+            + ("null" if cov is None or not isfinite(cov) else number(float(cov)))
             + (', "gap": true}' if gap else ', "gap": false}')
         )
         blocked += block
@@ -489,6 +498,29 @@ def direction_results(
         fields["blocked"] = block
         fields["mode"] = mode
         fields["covered_to"] = cov
+        append(entry)
+    return tuple(out)
+
+
+def toured_direction_results(
+    dirs: np.ndarray, back: Sequence[int], values: Sequence, modes: Sequence, covered: Sequence
+) -> tuple[DirectionResult, ...]:
+    """:func:`direction_results` of values given in another order: entry ``i`` is
+    ``DirectionResult(dirs[i], values[p], values[p] == inf, modes[p], covered[p])`` with ``p =
+    back[i]`` (the compiled measure's outputs, in the order of its direction tour), built in
+    one pass without the four reordered lists."""
+    new, cls, inf = object.__new__, DirectionResult, math.inf
+    out: list[DirectionResult] = []
+    append = out.append
+    for direction, p in zip(dirs, back, strict=True):
+        value = values[p]
+        entry = new(cls)
+        fields = entry.__dict__  # (as direction_results stores them)
+        fields["direction"] = direction
+        fields["value"] = value
+        fields["blocked"] = value == inf
+        fields["mode"] = modes[p]
+        fields["covered_to"] = covered[p]
         append(entry)
     return tuple(out)
 
