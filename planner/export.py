@@ -58,7 +58,7 @@ def _pose_m(g: GraspRecord) -> np.ndarray:
     """The grasp's gripper frame in the file's frame scaled to metres (4x4)."""
     m = g.pose_in_file()
     if m is None:
-        raise InputError(f"{g.where}: the grasp has no gripper pose")
+        raise InputError(f"{g.where}.pose: missing (the grasp has no gripper pose)")
     m[:3, 3] *= np.asarray(g.frame.scale, dtype=float)
     return m
 
@@ -162,7 +162,7 @@ def _acronym_bytes(doc, include_all: bool) -> bytes:
             )
         f["grasps/widths_m"] = np.array([_width(g) for g in grasps])
         f["object/file"] = str(o["source"])
-        f["object/scale"] = np.asarray(o["scale_m_per_unit"], dtype=float)
+        f["object/scale"] = np.asarray(doc.frame.scale, dtype=float)
         f["object/mass"] = float(o["mass_kg"])
         f["gripper/type"] = doc.hand.name
     return buf.getvalue()

@@ -22,6 +22,7 @@ escape search, the export, the pictures, the simulation and the benchmarks read 
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -56,20 +57,29 @@ __all__ = [
 #: The grasp status values a document holds and whether each holds.
 STATUS = {"holds": True, "does_not_hold": False, "failed": False}
 
-#: The values of a grasp whose evaluation failed (no measure).
-_NO_VALUES: dict[str, Any] = {
-    "holds": False,
-    "min": None,
-    "all_blocked": False,
-    "sum_finite": None,
-    "num_blocked": 0,
-    "weakest": None,
-    "gaps": [],
-    "profile": [],
-}
 
-#: The keys of an entry the record reads itself; every other key is the hand kind's
-#: executable fields (:meth:`~cagegrasp.planner.hands.HandKind.executable`).
+def _no_values() -> dict[str, Any]:
+    """The values of a grasp whose evaluation failed (no measure): a fresh dict (and lists)
+    each call, so no two records share them."""
+    return {
+        "holds": False,
+        "min": None,
+        "all_blocked": False,
+        "sum_finite": None,
+        "num_blocked": 0,
+        "weakest": None,
+        "gaps": [],
+        "profile": [],
+    }
+
+
+def _status(g: dict) -> Any:
+    """An entry's ``status`` as given, or by default the one its ``holds`` says."""
+    return g.get("status", "holds" if g.get("holds") else "does_not_hold")
+
+
+#: The keys of an entry the record reads itself; the others are the hand kind's executable
+#: fields (:attr:`~cagegrasp.planner.hands.HandKind.executable_keys`), any other is refused.
 _RECORD_KEYS = frozenset(
     {
         "rank",
@@ -309,7 +319,7 @@ class GraspRecord:
         directions : str
             The plan's disturbance directions (the spec's ``directions``).
         """
-        values: dict[str, Any] = _NO_VALUES if pg.result is None else pg.result.to_dict()
+        values: dict[str, Any] = _no_values() if pg.result is None else pg.result.to_dict()
         cand = pg.candidate
         return cls(
             rank=pg.rank,
@@ -339,7 +349,8 @@ class GraspRecord:
     def to_dict(self) -> dict:
         """The entry, JSON-ready, its keys in the document's order: the identity and the
         values, the executable fields, ``fingers`` (when some finger has a field), ``profile``,
-        ``spec``, then the sections present."""
+        ``spec``, then the sections present.  A fresh copy each call: changing it in place
+        changes neither the record nor another entry."""
         out = {
             "rank": self.rank,
             "candidate": self.candidate_index,
@@ -350,19 +361,19 @@ class GraspRecord:
             "all_blocked": self.all_blocked,
             "sum_finite": self.sum_finite,
             "num_blocked": self.num_blocked,
-            "weakest": self.weakest,
-            "gaps": self.gaps,
+            "weakest": copy.deepcopy(self.weakest),
+            "gaps": list(self.gaps),
             "epsilon": self.epsilon,
-            **self.executable,
+            **copy.deepcopy(self.executable),
         }
         if any(self.fingers):
-            out["fingers"] = [dict(f) for f in self.fingers]
-        out["profile"] = self.profile
-        out["spec"] = self.spec
+            out["fingers"] = copy.deepcopy([dict(f) for f in self.fingers])
+        out["profile"] = copy.deepcopy(self.profile)
+        out["spec"] = copy.deepcopy(self.spec)
         for key in _SECTIONS:
             value = getattr(self, key)
             if value is not None:
-                out[key] = value
+                out[key] = copy.deepcopy(value)
         return out
 
     # -- reading --------------------------------------------------------------------------------
@@ -413,6 +424,14 @@ class GraspRecord:
         profile = g.get("profile", [])
         if not isinstance(profile, list) or not all(isinstance(p, dict) for p in profile):
             fail(f"{where}.profile", "expected a list of objects")
+        _check_typed(g, where, len(profile))
+        kind_keys = kind.executable_keys
+        for key in g:
+            if key in _RECORD_KEYS or key in kind_keys:
+                continue
+            if key == "contacts":
+                fail(f"{where}.contacts", "a schema 3 field: plan it again")
+            fail(f"{where}.{key}", f"not a field of a grasp of the hand kind {kind.kind!r}")
         count = len(parsed.grasp.fingers)
         fingers = g.get("fingers")
         if fingers is None:
@@ -424,7 +443,7 @@ class GraspRecord:
                 fail(f"{where}.fingers[{j}]", "expected an object")
         contacts = DocumentContacts.of(parsed.grasp, tuple(fingers))
         candidate = kind.read_candidate(g, where, contacts)
-        status = g.get("status", "holds" if g.get("holds") else "does_not_hold")
+        status = _status(g)
         nominal = g.get("nominal_rank")
         if nominal is not None:
             nominal = integer(nominal, f"{where}.nominal_rank", low=1)
@@ -441,7 +460,7 @@ class GraspRecord:
             weakest=g.get("weakest"),
             gaps=g.get("gaps", []),
             epsilon=g.get("epsilon"),
-            executable={k: v for k, v in g.items() if k not in _RECORD_KEYS},
+            executable={k: v for k, v in g.items() if k in kind_keys},
             fingers=tuple(fingers),
             profile=profile,
             spec=spec,
@@ -529,7 +548,7 @@ def check_values(g: dict, where: str) -> None:
     InputError
         One line naming the field.
     """
-    status = g.get("status", "holds" if g.get("holds") else "does_not_hold")
+    status = _status(g)
     if status not in STATUS:
         fail(f"{where}.status", f"one of {', '.join(STATUS)}, got {short_repr(status)}")
     for key in ("holds", "all_blocked"):
@@ -546,6 +565,45 @@ def check_values(g: dict, where: str) -> None:
         fail(f"{where}.min", "a grasp that holds, not all blocked, needs its min")
 
 
+def _check_typed(g: dict, where: str, directions: int) -> None:
+    """The typed fields of an entry beyond :func:`check_values`: ``error`` (null or a
+    string), ``num_blocked`` (an integer 0-``directions``), ``gaps`` (indices of the
+    ``directions`` of ``profile``), ``weakest`` (null or an object whose ``index`` is one of
+    them and whose ``value`` is a number), ``escape``, ``robust`` and ``simulation`` (null or
+    objects).
+
+    Raises
+    ------
+    InputError
+        One line naming the field.
+    """
+    error = g.get("error")
+    if error is not None and not isinstance(error, str):
+        fail(f"{where}.error", f"expected null or a string, got {short_repr(error)}")
+    integer(g.get("num_blocked", 0), f"{where}.num_blocked", high=directions)
+    gaps = g.get("gaps", [])
+    if not isinstance(gaps, list):
+        fail(f"{where}.gaps", f"expected a list of direction indices, got {short_repr(gaps)}")
+    for j, i in enumerate(gaps):
+        integer(i, f"{where}.gaps[{j}]", high=directions - 1)
+    weak = g.get("weakest")
+    if weak is not None:
+        if not isinstance(weak, dict):
+            fail(f"{where}.weakest", f"expected null or an object, got {short_repr(weak)}")
+        if directions == 0:
+            fail(f"{where}.weakest", "expected null: the grasp has no profile")
+        integer(
+            required(weak, "index", f"{where}.weakest"),
+            f"{where}.weakest.index",
+            high=directions - 1,
+        )
+        optional_number(weak.get("value"), f"{where}.weakest.value")
+    for key in _SECTIONS:
+        value = g.get(key)
+        if key != "nominal_rank" and value is not None and not isinstance(value, dict):
+            fail(f"{where}.{key}", f"expected null or an object, got {short_repr(value)}")
+
+
 def read_frame(o: dict, dimension: int, where: str) -> FileFrame:
     """The file frame of a document's ``object`` (``com_in_file``, ``scale_m_per_unit``).
 
@@ -556,6 +614,8 @@ def read_frame(o: dict, dimension: int, where: str) -> FileFrame:
     """
     com = vector(required(o, "com_in_file", where), dimension, f"{where}.com_in_file")
     scale = o.get("scale_m_per_unit", 1.0)
+    if dimension == 2 and isinstance(scale, list):
+        fail(f"{where}.scale_m_per_unit", "expected one number for a planar object")
     values = scale if isinstance(scale, list) and len(scale) == 3 else [scale]
     for x in values:
         v = number(x, f"{where}.scale_m_per_unit")

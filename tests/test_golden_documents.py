@@ -12,6 +12,7 @@ tests below hold the fields schema 3 wrote to what schema 4 still writes (:mod:`
 """
 
 import copy
+import hashlib
 import json
 import os
 
@@ -205,3 +206,88 @@ def test_a_record_reads_back_as_it_was_written(name):
         com = np.asarray(raw["object"]["com_in_file"])
         scale = raw["object"]["scale_m_per_unit"]
         np.testing.assert_array_equal(file_frame, back.finger_contacts(0) / scale + com)
+
+
+def _distances_to_triangles(points: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Per point its distance to the nearest of the triangles ``tri`` (T, 3, 3), brute force
+    (Ericson's closest point on a triangle, every region)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac = b - a, c - a
+    out = []
+    for p in points:
+        ap, bp, cp = p - a, p - b, p - c
+        d1, d2 = np.einsum("ij,ij->i", ab, ap), np.einsum("ij,ij->i", ac, ap)
+        d3, d4 = np.einsum("ij,ij->i", ab, bp), np.einsum("ij,ij->i", ac, bp)
+        d5, d6 = np.einsum("ij,ij->i", ab, cp), np.einsum("ij,ij->i", ac, cp)
+        va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            denom = va + vb + vc
+            v, w = vb / denom, vc / denom
+            q = a + ab * v[:, None] + ac * w[:, None]  # inside the face
+            edges = [
+                ((vc <= 0) & (d1 >= 0) & (d3 <= 0), a + ab * (d1 / (d1 - d3))[:, None]),
+                ((vb <= 0) & (d2 >= 0) & (d6 <= 0), a + ac * (d2 / (d2 - d6))[:, None]),
+                (
+                    (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0),
+                    b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)))[:, None],
+                ),
+            ]
+        for mask, at in edges:  # then the corners: those regions come first
+            q = np.where(mask[:, None], at, q)
+        corners = [
+            ((d1 <= 0) & (d2 <= 0), a),
+            ((d3 >= 0) & (d4 <= d3), b),
+            ((d6 >= 0) & (d5 <= d6), c),
+        ]
+        for mask, at in corners:
+            q = np.where(mask[:, None], at, q)
+        out.append(float(np.nanmin(np.linalg.norm(q - p, axis=1))))
+    return np.array(out)
+
+
+def test_the_distance_to_triangles_is_right():
+    tri = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]])
+    points = np.array([[0.2, 0.2, 0.5], [-1, -1, 0], [2, 0, 0], [0.5, 0.5, 0], [0.5, -1, 0]])
+    expected = [0.5, np.sqrt(2), 1.0, 0.0, 1.0]
+    np.testing.assert_allclose(_distances_to_triangles(points, tri), expected, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("name", "tolerance"),
+    [
+        ("bunny_parallel", 1e-9),  # the file's triangles themselves (1e-16 found)
+        ("duck_four", 1e-7),  # five bodies merged by a boolean union: its new vertices, 1e-8
+    ],
+)
+def test_contacts_in_file_lie_on_the_file_mesh(name, tolerance):
+    """A scaled mesh, its COM away from the file's origin: every contact of the reference,
+    taken to the file's frame and units (``contacts_in_file``), lies on the raw file's
+    triangles (to ``tolerance`` of the mesh's size), as schema 3's ``contacts[].position``
+    did."""
+    trimesh = pytest.importorskip("trimesh")
+    from golden import roots
+
+    from cagegrasp.planner.document import GraspsDocument
+
+    case = BY_NAME[name]
+    ref = load_reference(case)
+    source = ref["object"]["source"]
+    folders = roots()
+    mark = source.split("/")[0]
+    if mark not in folders:
+        pytest.skip(f"{name} needs {case.needs} (an extra)")
+    path = folders[mark] + source[len(mark) :]
+    with open(path, "rb") as fh:
+        if hashlib.sha256(fh.read()).hexdigest() != ref["object"]["sha256"]:
+            pytest.skip(f"{name}: another release of its input file")
+    mesh = trimesh.load(path, force="mesh", process=False)
+    tri = np.asarray(mesh.triangles, dtype=float)
+    size = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+    scale = ref["object"]["scale_m_per_unit"]
+    assert scale != 1.0 and np.linalg.norm(ref["object"]["com_in_file"]) > 1e-3 * size
+    doc = GraspsDocument(ref, f"{name}.json")
+    for rank in doc.ranks:
+        g = doc.grasp(rank)
+        for k in range(len(g.grasp.fingers)):
+            points = g.contacts_in_file(k)
+            assert np.max(_distances_to_triangles(points, tri)) < tolerance * size, (rank, k)

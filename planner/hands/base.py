@@ -111,10 +111,42 @@ class DocumentContacts:
         """Per finger the inward normal at its first contact, shape (N, d)."""
         return np.array([n[0] for n in self.point_normals])
 
-    def axes(self) -> np.ndarray:
-        """Per finger the first column of its first contact's Jacobian, shape (N, d): a
-        prismatic finger's joint axis (the spec's ``joint``, as the measure normalised it)."""
-        return np.array([f.jacobians[0][:, 0] for f in self.fingers])
+    def axes(self, where: str) -> np.ndarray:
+        """Per finger its joint axis, shape (N, d): the one column of its contacts' Jacobian
+        (the spec's ``joint``, as the measure normalised it), for a hand of prismatic fingers.
+
+        Raises
+        ------
+        InputError
+            A finger of the spec that is not prismatic (not one joint, the same non-zero
+            column at every contact), naming ``{where}.spec.fingers[k]``.
+        """
+        from cagegrasp.validate import fail
+
+        out = []
+        for k, f in enumerate(self.fingers):
+            jac = f.jacobians
+            if (
+                f.num_joints != 1
+                or not np.any(jac[0][:, 0])
+                or not all(np.array_equal(j, jac[0]) for j in jac[1:])
+            ):
+                fail(
+                    f"{where}.spec.fingers[{k}]",
+                    "expected a prismatic finger ('joint') for this hand",
+                )
+            out.append(jac[0][:, 0])
+        return np.array(out)
+
+    def check_count(self, where: str, count: int) -> None:
+        """Refuse a spec whose number of fingers is not the hand's ``count``."""
+        if len(self.fingers) != count:
+            from cagegrasp.validate import fail
+
+            fail(
+                f"{where}.spec.fingers",
+                f"expected {count} fingers, the hand's, got {len(self.fingers)}",
+            )
 
     def fields(
         self, tips: np.ndarray, normals: np.ndarray, joints: np.ndarray
@@ -153,6 +185,9 @@ class HandKind:
         The header of the per-grasp column of the plan's table (:meth:`table_cell`).
     takes_points : bool
         Whether its placements can be restricted to given points (``--midpoints``).
+    executable_keys : frozenset of str
+        The keys of a grasp entry :meth:`executable` writes: a document's entry with any
+        other key the record does not read is refused.
     """
 
     kind: ClassVar[str] = ""
@@ -162,6 +197,7 @@ class HandKind:
     closes_in_workers: ClassVar[bool] = False
     table_column: ClassVar[str] = "width"
     takes_points: ClassVar[bool] = False
+    executable_keys: ClassVar[frozenset[str]] = frozenset()
 
     def __init__(self, hand):
         self.hand = hand
@@ -243,7 +279,8 @@ class HandKind:
         per-finger fields (``contacts.entries``) checked here, one-line :class:`InputError`
         naming ``where``.  By default each finger's tip is its first contact and its joint
         the spec's axis (a prismatic finger's)."""
-        return Candidate(*contacts.fields(contacts.tips, contacts.tip_normals, contacts.axes()))
+        joints = contacts.axes(where)
+        return Candidate(*contacts.fields(contacts.tips, contacts.tip_normals, joints))
 
     def finger_out(self, cand: Candidate, k: int, finger: Finger) -> dict:
         """The per-kind fields of finger ``k`` of a grasp entry that its spec does not hold

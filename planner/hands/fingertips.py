@@ -20,12 +20,7 @@ import numpy as np
 from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.transforms import pose_matrix, rotation_z_to
 from cagegrasp.planner.collision import FclScene
-from cagegrasp.planner.hands.base import (
-    DocumentContacts,
-    HandKind,
-    StreamOptions,
-    read_gripper_pose,
-)
+from cagegrasp.planner.hands.base import DocumentContacts, HandKind, StreamOptions
 from cagegrasp.planner.sampler import Candidate, surface_points
 from cagegrasp.quality import Finger
 
@@ -88,11 +83,9 @@ class Fingertips(HandKind):
         return spread_stream(obj, self.hand.fingers, rng)
 
     def read_candidate(self, g: dict, where: str, contacts: DocumentContacts) -> Candidate:
-        """The contacts; pose fields, which a fingertips document does not have, are still
-        checked when present (as a gripper pose's: a hand-edited entry is refused, not
-        ignored, as before the hand kinds)."""
-        if "pose_com_m" in g:
-            read_gripper_pose(g, where, None)
+        """The contacts, one finger of the spec per finger of the hand, each prismatic.  (A
+        fingertips entry has no executable fields: the record refuses a pose, hand-edited.)"""
+        contacts.check_count(where, self.hand.fingers)
         return super().read_candidate(g, where, contacts)
 
     def fingers(self, cand: Candidate) -> list[Finger]:

@@ -38,7 +38,7 @@ from cagegrasp.planner.hands.gripper_closing import (
 )
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.quality import Finger
-from cagegrasp.validate import required, unit, vector
+from cagegrasp.validate import fail, required, unit, vector
 
 __all__ = ["GRIPPER_REJECT_REASONS", "ParallelGripper"]
 
@@ -78,6 +78,9 @@ class ParallelGripper(HandKind):
     reasons = GRIPPER_REJECT_REASONS
     options = frozenset({"normals", "uncertainty"})
     has_rolls = True
+    executable_keys = frozenset(
+        {"pose", "pose_com_m", "approach", "closing_axis", "width_m", "pregrasp"}
+    )
 
     def placements(self, obj, rng, options: StreamOptions) -> Iterator[Candidate | Closure]:
         o = options
@@ -242,6 +245,7 @@ class ParallelGripper(HandKind):
         """The pose (as a rigid ``pose_com_m``, and as ``pose`` and ``pregrasp`` in the file's
         frame), the approach and closing axes, an opening within the stroke, and each pad's
         first touch (``fingers[k].first_touch_com_m`` and ``first_touch_normal``)."""
+        contacts.check_count(where, 2)
         tips, normals = [], []
         for k, f in enumerate(contacts.entries):
             fw = f"{where}.fingers[{k}]"
@@ -249,8 +253,11 @@ class ParallelGripper(HandKind):
             normals.append(
                 unit(required(f, "first_touch_normal", fw), 3, f"{fw}.first_touch_normal")
             )
-        fields = contacts.fields(np.array(tips), np.array(normals), contacts.axes())
-        if "pose_com_m" not in g:
+        fields = contacts.fields(np.array(tips), np.array(normals), contacts.axes(where))
+        if "pose_com_m" not in g:  # (no executable fields: a placement of no pose)
+            given = [k for k in self.executable_keys if k in g]
+            if given:
+                fail(f"{where}.pose_com_m", f"missing (the grasp has {sorted(given)[0]})")
             return GripperCandidate(*fields)
         pose, width = read_gripper_pose(g, where, self.hand.stroke)
         return GripperCandidate(*fields, pose=pose, width=width)

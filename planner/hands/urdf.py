@@ -16,6 +16,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from cagegrasp.checks import short_repr
 from cagegrasp.planner.collision import FclScene
 from cagegrasp.planner.hands.base import (
     DocumentContacts,
@@ -26,6 +27,7 @@ from cagegrasp.planner.hands.urdf_closing import (
     HAND_REJECT_REASONS,
     HandCandidate,
     HandPlacer,
+    closing_direction,
     hand_stream,
 )
 from cagegrasp.planner.sampler import Candidate, Closure
@@ -49,6 +51,9 @@ class UrdfHand(HandKind):
     has_rolls = True
     closes_in_workers = True
     table_column = "touching"
+    executable_keys = frozenset(
+        {"pose", "pose_com_m", "approach", "joint_names", "joint_values", "pregrasp"}
+    )
 
     @property
     def kin(self):
@@ -188,8 +193,17 @@ class UrdfHand(HandKind):
         for k, finger in enumerate(contacts.fingers):
             name = finger.name
             if name != "palm" and name not in chains:
-                fail(f"{where}.spec.fingers[{k}].name", f"no finger {name!r} in the hand")
+                fail(
+                    f"{where}.spec.fingers[{k}].name",
+                    f"expected a finger name of the hand or 'palm', got {short_repr(name)}",
+                )
             i = -1 if name == "palm" else chains.index(name)
+            width = 0 if i < 0 else len(self.hand.chains[i].joints)
+            if finger.num_joints != width:
+                fail(
+                    f"{where}.spec.fingers[{k}].jacobians",
+                    f"expected {width} columns, the joints of {name!r}",
+                )
             fw = f"{where}.fingers[{k}]"
             have = required(contacts.entries[k], "links", fw)
             count = len(contacts.points[k])
@@ -201,11 +215,9 @@ class UrdfHand(HandKind):
                 fail(f"{fw}.links", f"expected {count} link names, one per contact of the spec")
             ids.append(i)
             links.append(tuple(have))
-            v = np.zeros(3)
-            if i >= 0:
-                v = finger.jacobians[0] @ (kin.closing[i] != 0).astype(float)
-            norm = float(np.linalg.norm(v))
-            joints.append(v / norm if norm > 1e-12 else contacts.point_normals[k][0])
+            closing = None if i < 0 else kin.closing[i]
+            normal = contacts.point_normals[k][0]
+            joints.append(closing_direction(finger.jacobians[0], closing, normal))
         a = pose[:3, :3] @ np.asarray(self.hand.approach, dtype=float)
         pre_pose = pose.copy()
         pre_pose[:3, 3] -= self.hand.pregrasp * a

@@ -73,6 +73,7 @@ __all__ = [
     "TOUCH_FRACTION",
     "HandCandidate",
     "HandPlacer",
+    "closing_direction",
     "hand_stream",
     "palm_pose",
     "palm_poses",
@@ -82,6 +83,18 @@ __all__ = [
 #: object's size (1e-3: 0.05 mm on a 5 cm object), well below the compliance (1 mm) that
 #: defines the patch, and far above FCL's distance accuracy.
 TOUCH_FRACTION = 1e-3
+
+
+def closing_direction(jac: np.ndarray, closing: np.ndarray | None, normal: np.ndarray):
+    """A touching finger's joint direction: the unit motion of its first contact as it
+    closes, its closing joints at unit rate through that contact's Jacobian ``jac`` (shape
+    (3, L); ``closing`` the chain's closing signs, shape (L,)), or the contact's inward
+    ``normal`` where it does not move (``closing`` ``None``: the palm, which has no joints; or
+    a motion of zero)."""
+    v = np.zeros(3) if closing is None else jac @ (closing != 0).astype(float)
+    norm = float(np.linalg.norm(v))
+    return v / norm if norm > 1e-12 else normal
+
 
 #: Conservative-advancement steps of one motion at most: each moves the links by their
 #: clearance less the touch tolerance, which shrinks the gap geometrically (by about half per
@@ -605,19 +618,15 @@ class HandPlacer:
             gk = [k for k, p, _ in patches[i] for _ in p]
             if i < 0:  # the palm does not move: no joints, its contacts fixed (eq. 2, L = 0)
                 jac = np.zeros((len(pts), 3, 0))
-                v = np.zeros(3)
             else:
                 rows = []
                 for k, p in zip(gk, pts, strict=True):
                     p_palm = inv[:3, :3] @ p + inv[:3, 3]
                     rows.append(rot @ kin.contact_jacobian(q, k, p_palm))
                 jac = np.array(rows)
-                # the first contact's motion as the finger closes (closing joints at unit rate)
-                v = jac[0] @ (kin.closing[i] != 0).astype(float)
-            norm = float(np.linalg.norm(v))
             positions.append(pts[0])
             normals.append(nor[0])
-            joints.append(v / norm if norm > 1e-12 else nor[0])
+            joints.append(closing_direction(jac[0], None if i < 0 else kin.closing[i], nor[0]))
             pads.append(pts)
             pad_normals.append(nor)
             links.append(tuple(kin.geometries[k].link for k in gk))

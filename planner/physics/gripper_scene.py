@@ -293,7 +293,7 @@ def pregrasp_of(g) -> float:
     """
     back = g.pregrasp_m
     if back is None:
-        raise InputError(f"{g.where}: the grasp has no pregrasp")
+        raise InputError(f"{g.where}.pregrasp.distance_m: missing (the grasp has no pre-grasp)")
     return back
 
 
@@ -308,7 +308,7 @@ def task_from_document(doc, rank: int, geometry: ObjectGeometry | None = None) -
     check_gripper_document(doc)
     g = doc.grasp(rank)
     if g.candidate.pose is None:
-        raise InputError(f"{g.where}: the grasp has no gripper pose")
+        raise InputError(f"{g.where}.pose_com_m: missing (the grasp has no gripper pose)")
     return GripperTask(
         rank=rank,
         **object_fields(doc, geometry),

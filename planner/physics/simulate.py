@@ -955,9 +955,7 @@ def simulate_document(
             {k: v for k, v in (settings or {}).items() if k in PROTOCOLS[TRIALS["protocol"]]}
         )
         for r, t in zip(ranks, tasks, strict=True):
-            candidate = doc.grasp(r).candidate_index  # an integer or None (the record's)
-            if candidate is not None and candidate < 0:
-                raise InputError(f"grasp {r}: candidate must be an integer >= 0, got {candidate!r}")
+            candidate = doc.grasp(r).candidate_index  # an integer >= 0 or None (the record's)
             index = r if candidate is None else candidate
             mine = trial_tasks(t, seed, index, trials)
             items += [(task, TRIALS["protocol"], trial_settings) for task, _ in mine]
