@@ -584,6 +584,8 @@ def _check_typed(g: dict, where: str, directions: int) -> None:
     gaps = g.get("gaps", [])
     if not isinstance(gaps, list):
         fail(f"{where}.gaps", f"expected a list of direction indices, got {short_repr(gaps)}")
+    if gaps and directions == 0:
+        fail(f"{where}.gaps", "expected []: the grasp has no profile")
     for j, i in enumerate(gaps):
         integer(i, f"{where}.gaps[{j}]", high=directions - 1)
     weak = g.get("weakest")

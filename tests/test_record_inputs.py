@@ -240,6 +240,10 @@ def test_a_failed_grasp_has_no_weakest(t3d_three, tmp_path, capsys):
     g.update(status="failed", error="x", holds=False, min=None, profile=[], gaps=[])
     g.update(num_blocked=0, weakest={"index": 0})
     _refused(tmp_path, capsys, d, ESCAPE, "grasps[0].weakest: expected null")
+    g.update(weakest=None, gaps=[0])
+    _refused(tmp_path, capsys, d, ESCAPE, "grasps[0].gaps: expected []")
+    g.update(gaps=[], num_blocked=1)
+    _refused(tmp_path, capsys, d, ESCAPE, "grasps[0].num_blocked: expected an integer 0-0")
 
 
 # -- risk 4: no list shared between records -------------------------------------------------------
