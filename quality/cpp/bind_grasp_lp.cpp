@@ -2,6 +2,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -16,6 +17,17 @@ using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 void need(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("grasp_lp: " + what);
+}
+
+// quality.limits.MAX_CONE_EDGES: the most edges of a friction pyramid (the Grasp's own
+// bound; it also keeps the LP's int index sums far from overflow)
+constexpr int kMaxConeEdges = 64;
+
+bool all_finite(const Array& a) {
+  const double* x = a.data();
+  for (py::ssize_t i = 0; i < a.size(); ++i)
+    if (!std::isfinite(x[i])) return false;
+  return true;
 }
 
 py::array_t<double> matrix(const std::vector<double>& v, py::ssize_t rows, py::ssize_t cols) {
@@ -61,7 +73,19 @@ GraspArrays checked_grasp_arrays(const GraspArrayArgs& a) {
        "tau_max and tau_min have shape (L,)");
   need(known_wrench.ndim() == 1 && known_wrench.shape(0) == (d == 2 ? 3 : 6),
        "known_wrench has shape (nw,)");
-  need(d == 3 ? cone_edges >= 3 : cone_edges == 2, "cone_edges: 2 in 2D, >= 3 in 3D");
+  need(d == 3 ? (cone_edges >= 3 && cone_edges <= kMaxConeEdges) : cone_edges == 2,
+       "cone_edges: 2 in 2D, 3-" + std::to_string(kMaxConeEdges) + " in 3D");
+  // the values quality.grasp.Grasp guarantees (a NaN would build a NaN LP, a NaN tau_max
+  // pass for position control): checked here too, since these arrays come from Python
+  need(all_finite(p) && all_finite(n) && all_finite(t) && all_finite(jacobian) &&
+           all_finite(known_wrench),
+       "p, n, t, jacobian and known_wrench must be finite");
+  need(std::isfinite(friction) && friction >= 0.0, "friction must be finite and >= 0");
+  for (int j = 0; j < L; ++j) {
+    need(tau_max.data()[j] >= 0.0, "tau_max must be >= 0 (inf: position control)");
+    need(std::isfinite(tau_min.data()[j]) && tau_min.data()[j] <= 0.0,
+         "tau_min must be finite and <= 0");
+  }
   GraspArrays g;
   g.contacts = m;
   g.dimension = d;

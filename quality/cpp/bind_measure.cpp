@@ -136,7 +136,8 @@ Problem grasp_problem(const GraspArrayArgs& arrays, const Array& scaling, const 
   const GraspArrays g = checked_grasp_arrays(arrays);
   GraspLP lp = build_grasp_lp(g);
   const int nw = lp.nw;
-  need(scaling.size() == nw * nw, "scaling nw x nw");
+  need(scaling.ndim() == 2 && scaling.shape(0) == nw && scaling.shape(1) == nw,
+       "scaling nw x nw");
   need(dirs.ndim() == 2 && dirs.shape(1) == nw && dirs.shape(0) >= 1, "directions (K, nw)");
   Problem p;
   p.num_contacts = g.contacts;
