@@ -75,3 +75,20 @@ def test_a_scaling_of_the_wrong_shape_is_refused(monkeypatch):
     monkeypatch.setattr(robustness_module, "shared_disturbance_scaling", lambda *a: flat)
     with pytest.raises(ValueError, match="scaling nw x nw"):
         robustness(grasp, "paper")
+
+
+def test_a_bad_problem_in_a_batch_is_named_by_its_index(arrays):
+    """``measure_batch``'s errors say which problem: ``problems[i]: ...``."""
+    grasp = t_case_3d(True).grasp
+    good, _ = robustness_module._problem(grasp, parse_directions("paper", 3), None)
+    bad = list(good)
+    bad[3] = -1.0  # friction
+    from cagegrasp.quality.limits import Deadline
+    from cagegrasp.quality.search import compiled_settings
+
+    settings = compiled_settings(Deadline(None))
+    settings.update(robustness_module._MEASURE_SETTINGS)
+    with pytest.raises(ValueError, match=r"measure_batch: problems\[1\]: .*friction"):
+        _core.measure_batch([good, tuple(bad)], settings, 0.0, 1, [None])
+    with pytest.raises(ValueError, match=r"problems\[0\]: a problem is 12 items"):
+        _core.measure_batch([good[:11]], settings, 0.0, 1, [None])

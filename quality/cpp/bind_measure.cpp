@@ -1,4 +1,5 @@
-// Python bindings of the compiled measure (measure.hpp): cagegrasp.quality._core.measure.
+// Python bindings of the compiled measure (measure.hpp): cagegrasp.quality._core.measure_grasp
+// and measure_batch.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
@@ -91,41 +92,6 @@ struct Problem {
   double cap = 0.0;
   double stop_below = -std::numeric_limits<double>::infinity();
 };
-
-Problem make_problem(int num_contacts, int dimension, const Array& a1, const Array& row_lo,
-                     const Array& row_hi, const Array& scaling, const Array& tangential,
-                     const Array& known_wrench, const Array& tau_max, const Array& tau_min,
-                     const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
-                     const Array& dirs) {
-  need(dimension == 2 || dimension == 3, "dimension 2 or 3");
-  need(num_contacts >= 1, "at least one contact");
-  const int nw = dimension == 2 ? 3 : 6;
-  const int nt = num_contacts * (dimension - 1);
-  const int nb = static_cast<int>(tau_max.size());
-  need(a1.ndim() == 2 && a1.shape(0) == nw + nb + nt, "a1 has one row per LP row");
-  const int r = static_cast<int>(a1.shape(1)) - 1;
-  need(row_lo.size() == a1.shape(0) && row_hi.size() == a1.shape(0), "one bound per LP row");
-  need(scaling.size() == nw * nw && tangential.size() == static_cast<py::ssize_t>(nt) * r,
-       "scaling nw x nw and tangential nt x r");
-  need(known_wrench.size() == nw && tau_min.size() == nb, "known wrench nw, tau_min nb");
-  need(kin_full.ndim() == 2 && kin_lo.size() == kin_full.shape(1) &&
-           kin_hi.size() == kin_full.shape(1),
-       "kinematic rows and their column bounds");
-  need(dirs.ndim() == 2 && dirs.shape(1) == nw && dirs.shape(0) >= 1, "directions (K, nw)");
-  Problem p;
-  p.num_contacts = num_contacts;
-  p.dimension = dimension;
-  p.data = ForceData{nw, nb, nt, r, vec(a1), vec(row_lo), vec(row_hi), vec(scaling),
-                     vec(tangential), vec(known_wrench), vec(tau_max), vec(tau_min)};
-  p.kin_rows = static_cast<int>(kin_full.shape(0));
-  p.kin_cols = static_cast<int>(kin_full.shape(1));
-  p.kin_full = vec(kin_full);
-  p.kin_lo = vec(kin_lo);
-  p.kin_hi = vec(kin_hi);
-  p.dirs = vec(dirs);
-  p.k = static_cast<int>(dirs.shape(0));
-  return p;
-}
 
 // One grasp's inputs from its stacked arrays (quality.grasp.Grasp's), its scaling R^(-1/2)
 // (nw x nw) and its directions (K, nw) in the order to visit them: the LP that grasp_lp gives
@@ -320,18 +286,7 @@ py::dict measure_one(Problem& p, const py::dict& settings, const py::object& fal
   return outcome_dict(run, p.num_contacts);
 }
 
-py::dict measure(int num_contacts, int dimension, const Array& a1, const Array& row_lo,
-                 const Array& row_hi, const Array& scaling, const Array& tangential,
-                 const Array& known_wrench, const Array& tau_max, const Array& tau_min,
-                 const Array& kin_full, const Array& kin_lo, const Array& kin_hi,
-                 const Array& dirs, const py::dict& settings, const py::object& fallback) {
-  Problem p = make_problem(num_contacts, dimension, a1, row_lo, row_hi, scaling, tangential,
-                           known_wrench, tau_max, tau_min, kin_full, kin_lo, kin_hi, dirs);
-  p.cap = SETTING("cap").cast<double>();
-  return measure_one(p, settings, fallback);
-}
-
-// measure() of a grasp given by its arrays (grasp_problem): its LP built here; the cap is
+// The measure of one grasp given by its arrays (grasp_problem): its LP built here; the cap is
 // settings["cap_factor"] x its force scale.
 py::dict measure_grasp(const Array& p, const Array& n, const Array& t, double friction,
                        int cone_edges, const Array& jacobian, const Array& tau_max,
@@ -343,12 +298,11 @@ py::dict measure_grasp(const Array& p, const Array& n, const Array& t, double fr
   return measure_one(prob, settings, fallback);
 }
 
-// Many grasps in one call: each problem a tuple of measure()'s first 14 arguments, its cap and
-// its stop_below (None: none), or of measure_grasp()'s first 11 and its stop_below (the cap
-// settings["cap_factor"] x its force scale).  `threads` workers (at most one per problem) take the next
+// Many grasps in one call: each problem a tuple of measure_grasp()'s first 11 arguments and
+// its stop_below (None: none; the cap settings["cap_factor"] x its force scale).  `threads` workers (at most one per problem) take the next
 // grasp in turn, without the GIL; worker t uses fallbacks[t].  `time_limit_s` is each grasp's
 // own budget from the moment its run starts (<= 0: none).  Returns one dict per problem, in
-// their order: measure()'s result, or {"error": kind, "message": text} for a grasp whose
+// their order: measure_grasp()'s result, or {"error": kind, "message": text} for a grasp whose
 // measure failed (kind "deadline", "gave_up", "measure" or "fallback").  Anything else (an
 // interrupt in a fallback's Python call) stops the workers and is raised once they end.
 py::list measure_batch(const py::list& problems, const py::dict& settings, double time_limit_s,
@@ -364,25 +318,18 @@ py::list measure_batch(const py::list& problems, const py::dict& settings, doubl
   ps.reserve(n);
   for (int i = 0; i < n; ++i) {
     auto t = problems[i].cast<py::tuple>();
-    if (t.size() == 12) {  // measure_grasp's first 11 arguments and stop_below
+    need(t.size() == 12, "problems[" + std::to_string(i) +
+                             "]: a problem is 12 items (measure_grasp's first 11, stop_below)");
+    try {
       ps.push_back(grasp_problem({t[0].cast<Array>(), t[1].cast<Array>(), t[2].cast<Array>(),
                                   t[3].cast<double>(), t[4].cast<int>(), t[5].cast<Array>(),
                                   t[6].cast<Array>(), t[7].cast<Array>(), t[8].cast<Array>()},
                                  t[9].cast<Array>(), t[10].cast<Array>(), cap_factor));
-      if (!t[11].is_none()) ps.back().stop_below = t[11].cast<double>();
-      contacts.push_back(ps.back().num_contacts);
-      continue;
+    } catch (const std::invalid_argument& e) {  // which problem: the caller's index
+      throw std::invalid_argument("measure_batch: problems[" + std::to_string(i) +
+                                  "]: " + e.what());
     }
-    need(t.size() == 16,
-         "a problem is 16 items (measure's 14, cap, stop_below) or 12 (measure_grasp's 11, "
-         "stop_below)");
-    ps.push_back(make_problem(t[0].cast<int>(), t[1].cast<int>(), t[2].cast<Array>(),
-                              t[3].cast<Array>(), t[4].cast<Array>(), t[5].cast<Array>(),
-                              t[6].cast<Array>(), t[7].cast<Array>(), t[8].cast<Array>(),
-                              t[9].cast<Array>(), t[10].cast<Array>(), t[11].cast<Array>(),
-                              t[12].cast<Array>(), t[13].cast<Array>()));
-    ps.back().cap = t[14].cast<double>();
-    if (!t[15].is_none()) ps.back().stop_below = t[15].cast<double>();
+    if (!t[11].is_none()) ps.back().stop_below = t[11].cast<double>();
     contacts.push_back(ps.back().num_contacts);
   }
   std::vector<LPFallback> hooks;
@@ -476,28 +423,22 @@ void bind_measure(py::module_& m) {
   py::register_exception<DeadlineReached>(m, "DeadlineReached");
   py::register_exception<SearchGaveUp>(m, "SearchGaveUp");
   py::register_exception<NeedsFallback>(m, "NeedsFallback");
-  m.def("measure", &measure, py::arg("num_contacts"), py::arg("dimension"), py::arg("a1"),
-        py::arg("row_lo"), py::arg("row_hi"), py::arg("scaling"), py::arg("tangential"),
-        py::arg("known_wrench"), py::arg("tau_max"), py::arg("tau_min"), py::arg("kin_full"),
-        py::arg("kin_lo"), py::arg("kin_hi"), py::arg("dirs"), py::arg("settings"),
-        py::arg("fallback") = py::none(),
-        "The robustness measure of one grasp over the directions `dirs` (K, nw), visited in "
-        "that order (quality/cpp/measure.hpp); `fallback` solves an LP the dense simplex "
-        "cannot settle (quality/cpp/py_fallback.hpp; None: NeedsFallback instead); "
-        "settings['stop_below'] (optional): stop at the first direction whose value is below "
-        "it (result['stopped']).");
   m.def("measure_grasp", &measure_grasp, py::arg("p"), py::arg("n"), py::arg("t"),
         py::arg("friction"), py::arg("cone_edges"), py::arg("jacobian"), py::arg("tau_max"),
         py::arg("tau_min"), py::arg("known_wrench"), py::arg("scaling"), py::arg("dirs"),
         py::arg("settings"), py::arg("fallback") = py::none(),
-        "measure() of a grasp given by its stacked arrays (those grasp_lp takes), its scaling "
-        "R^(-1/2) and its directions: the LP built in the core, the cap on zeta "
-        "settings['cap_factor'] x its force scale.");
+        "The robustness measure of one grasp given by its stacked arrays (those grasp_lp "
+        "takes), its scaling R^(-1/2) (nw x nw) and its directions `dirs` (K, nw), visited in "
+        "that order (quality/cpp/measure.hpp): the LP built in the core, the cap on zeta "
+        "settings['cap_factor'] x its force scale; `fallback` solves an LP the dense simplex "
+        "cannot settle (quality/cpp/py_fallback.hpp; None: NeedsFallback instead); "
+        "settings['stop_below'] (optional): stop at the first direction whose value is below "
+        "it (result['stopped']).");
   m.def("measure_batch", &measure_batch, py::arg("problems"), py::arg("settings"),
         py::arg("time_limit_s"), py::arg("threads"), py::arg("fallbacks"),
         "The measure of many grasps in one call, shared by `threads` workers without the GIL: "
-        "each problem a tuple of measure()'s first 14 arguments, the cap and stop_below (None: "
+        "each problem a tuple of measure_grasp()'s first 11 arguments and stop_below (None: "
         "none); `time_limit_s` per grasp from the start of its run (<= 0: none); worker t "
         "solves what its simplex cannot settle with fallbacks[t].  One dict per problem, in "
-        "order: measure()'s result with 'seconds', or {'error', 'message', 'seconds'}.");
+        "order: measure_grasp()'s result with 'seconds', or {'error', 'message', 'seconds'}.");
 }
