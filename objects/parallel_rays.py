@@ -84,9 +84,9 @@ class ProjectedMesh:
         depth = b0 * p[:, 0, 2] + b1 * p[:, 1, 2] + b2 * p[:, 2, 2]
         return np.where(inside, depth, np.nan)
 
-    def first_hits(self, points_uv: np.ndarray, start: float, sign: float):
-        """The first crossing of rays starting at depth ``start`` and going along
-        ``sign * direction``.
+    def first_hits(self, points_uv: np.ndarray, start, sign: float):
+        """The first crossing of rays starting at depth ``start`` (a float, or one per ray:
+        shape (R,)) and going along ``sign * direction``.
 
         Returns
         -------
@@ -98,6 +98,8 @@ class ProjectedMesh:
             Whether the ray enters the object there (it started outside).
         """
         depth = self.crossings(points_uv)
+        if np.ndim(start):
+            start = np.asarray(start, dtype=float)[:, None]
         travel = sign * (depth - start)
         travel = np.where(np.isnan(travel) | (travel <= 0), np.inf, travel)
         if travel.shape[1] == 0:

@@ -17,8 +17,14 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    to its planned pose (and a table, which the displacement maps onto itself, stays);
 2. **re-close**: the gripper, open at that pose, closes again onto the object (the pads
    touch where they now meet it:
-   :func:`~cagegrasp.planner.hands.gripper_closing.close_gripper`), and
-   the collision checks of the plan run on the new placement (the approach too; the plan
+   :func:`~cagegrasp.planner.hands.gripper_closing.close_gripper`).  Where the moved object
+   reaches into one open pad's lines, the finger coming down along the approach pushes it
+   aside first when it lands on a flank it slides on, by at most ``approach_push_m``
+   (:func:`~cagegrasp.planner.hands.gripper_closing.approach_push`: the flank's inward
+   normal outside the friction cone about the approach, the push along the table, the
+   object sliding before it tips or rolls); the pads then close on the pushed object.
+   Otherwise the pad does not fit.  The collision checks of the plan run on the new
+   placement (the approach too; the plan
    passes no safety margin, ``plan --clearance``, here: the perturbation is the positioning
    error the margin is there to absorb, and a placement within it that touches nothing is no
    failure);
@@ -81,6 +87,15 @@ UNCERTAINTY = {
     "friction_drop": 0.2,
     # the quantile of min that ranks: 10 % (the worst of 10)
     "quantile": 0.1,
+    # m: how far a finger coming down on a sloped flank may push the object aside before the
+    # pads close (a tight grasp's pad lands on the flank when the object lies a millimetre
+    # off); 0: no push, a pad that starts inside the object does not fit.  Half the
+    # simulated approach's tolerance (simulate's LIFT moved_m, 2 mm), because the object
+    # moves more than the push: a finger landing off its COM turns it as well, and a finger
+    # arriving at speed carries it on.  On the duck's trial draws (benchmarks/
+    # execution_trials.toml, both seeds, 200 executions) MuJoCo picked 29 of 33 of those
+    # this pushes by at most 1 mm, 8 of 17 of those it pushes by 1-2 mm
+    "approach_push_m": 0.001,
 }
 
 #: The share of the perturbations a grasp must hold in to **hold robustly**: more often
@@ -90,8 +105,9 @@ ROBUST_HOLD_SHARE = 0.5
 
 #: The version of the robust verdict and ranking, in the hash of a bench task planned under
 #: uncertainty (a result of another rule is not that task's): 1, ``min_q_N > 0`` and ranked by
-#: ``min_q_N`` (before 2026-12-18); 2, ``p_hold >= ROBUST_HOLD_SHARE``, then the nominal order.
-ROBUST_RULE = 2
+#: ``min_q_N`` (before 2026-12-18); 2, ``p_hold >= ROBUST_HOLD_SHARE``, then the nominal order;
+#: 3, as 2 with the approach's push (``approach_push_m``) in the re-closing.
+ROBUST_RULE = 3
 
 #: A re-closing that gave no grasp, by its reason
 #: (:class:`~cagegrasp.planner.sampler.Closure`): the outcome it counts as.
@@ -128,6 +144,9 @@ def check_uncertainty(settings: dict) -> dict:
         v = s[key]
         if not (isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= high):
             raise InputError(f"uncertainty {key}: a number 0-{high:g}, got {v!r}")
+    v = s["approach_push_m"]
+    if not (isinstance(v, int | float) and math.isfinite(v) and 0 <= v <= 0.05):
+        raise InputError(f"uncertainty approach_push_m: a number 0-0.05, got {v!r}")
     for key in ("friction_drop", "quantile"):
         v = s[key]
         if not (isinstance(v, int | float) and math.isfinite(v) and 0 <= v < 1):
@@ -226,12 +245,16 @@ class RobustStats:
         nothing), ``does_not_fit`` (a pad starts inside the moved object: it is as wide as
         the stroke there), ``rejected`` (the plan's collision checks refuse the placement),
         ``failed`` (closing or the measure raised).
+    pushed : int
+        Perturbations in which the approach pushed the object aside before the pads closed
+        (whatever their outcome).
     """
 
     samples: int
     p_hold: float
     min_q_N: float
     outcomes: dict
+    pushed: int = 0
 
     @property
     def holds(self) -> bool:
@@ -247,15 +270,18 @@ class RobustStats:
         return out
 
 
-def robust_stats(values: list[float], outcomes: dict, quantile: float) -> RobustStats:
+def robust_stats(
+    values: list[float], outcomes: dict, quantile: float, pushed: int = 0
+) -> RobustStats:
     """:class:`RobustStats` of the perturbations' ``min`` values (0 where the grasp does not
-    hold; ``inf`` where every direction is blocked)."""
+    hold; ``inf`` where every direction is blocked), ``pushed`` of them after a push."""
     n = len(values)
     ordered = sorted(values)
     # the inverted empirical CDF: the smallest value v with #(values <= v) >= quantile * n
     k = max(0, math.ceil(quantile * n - 1e-12) - 1)
     held = outcomes.get("holds", 0)
-    return RobustStats(n, held / n if n else 0.0, float(ordered[k]) if n else 0.0, outcomes)
+    q = float(ordered[k]) if n else 0.0
+    return RobustStats(n, held / n if n else 0.0, q, outcomes, pushed)
 
 
 def evaluate_perturbed(job) -> RobustStats:
@@ -269,7 +295,7 @@ def evaluate_perturbed(job) -> RobustStats:
     """
     from cagegrasp.planner.hands import CollisionChecker
     from cagegrasp.planner.hands.grasp import grasp_of_candidate
-    from cagegrasp.planner.hands.gripper_closing import close_gripper
+    from cagegrasp.planner.hands.gripper_closing import close_after_push
     from cagegrasp.planner.sampler import Closure
     from cagegrasp.quality import robustness
 
@@ -282,11 +308,22 @@ def evaluate_perturbed(job) -> RobustStats:
         ("holds", "does_not_hold", "misses", "does_not_fit", "rejected", "failed"), 0
     )
     up = None if table is None else table.normal
+    pushed = 0
     for change, factor in perturbations(seed, index, s, up):
         moved = change @ pose
         value, outcome = 0.0, "failed"
         try:
-            cand = close_gripper(obj, hand, moved[:3, 3], moved[:3, :3], normals)
+            cand, push = close_after_push(
+                obj,
+                hand,
+                moved[:3, 3],
+                moved[:3, :3],
+                normals,
+                friction * factor,
+                s["approach_push_m"],
+                table,
+            )
+            pushed += push > 0
             if isinstance(cand, Closure):
                 outcome = CLOSURE_OUTCOMES.get(cand.reason, "failed")
             elif checker.check(cand) is not None:
@@ -304,4 +341,4 @@ def evaluate_perturbed(job) -> RobustStats:
             outcome = "failed"
         outcomes[outcome] += 1
         values.append(value)
-    return robust_stats(values, outcomes, s["quantile"])
+    return robust_stats(values, outcomes, s["quantile"], pushed)

@@ -39,6 +39,8 @@ __all__ = [
     "PAD_GRID",
     "GripperCandidate",
     "PatchQuality",
+    "approach_push",
+    "close_after_push",
     "close_gripper",
     "gripper_lowest",
     "gripper_stream",
@@ -237,6 +239,24 @@ def _patch(pm, grid_uv, grid, start, sign, rot, compliance, base, smooth=False):
     return travel, pts[first], nor[first], pts[keep], nor[keep], grid[near]
 
 
+def _pad_lines(obj, gripper, tcp, rot):
+    """The pads' grid at pose ``(rot, tcp)``: ``(grid, grid_uv, cd, window)``, the grid in pad
+    coordinates ``(x, z)`` (m, shape (P, 2)), the same in the COM frame's ``(x, z)``
+    coordinates, the TCP's depth along ``y`` and the window of the pad's lines."""
+    x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
+    grid = gripper.pad_grid(PAD_GRID)
+    cu, cv, cd = float(tcp @ x), float(tcp @ z), float(tcp @ y)
+    grid_uv = grid + np.array([cu, cv])
+    margin = 1e-9 * obj.size
+    window = (
+        cu - 0.5 * gripper.pad_width - margin,
+        cu + 0.5 * gripper.pad_width + margin,
+        cv - 0.5 * gripper.pad_length - margin,
+        cv + 0.5 * gripper.pad_length + margin,
+    )
+    return grid, grid_uv, cd, window
+
+
 def close_gripper(
     obj: ObjectModel,
     gripper: GripperModel,
@@ -255,16 +275,7 @@ def close_gripper(
         The grasp (pose centred between the touches, width, patches) or why none.
     """
     x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
-    grid = gripper.pad_grid(PAD_GRID)
-    cu, cv, cd = float(tcp @ x), float(tcp @ z), float(tcp @ y)
-    grid_uv = grid + np.array([cu, cv])
-    margin = 1e-9 * obj.size
-    window = (
-        cu - 0.5 * gripper.pad_width - margin,
-        cu + 0.5 * gripper.pad_width + margin,
-        cv - 0.5 * gripper.pad_length - margin,
-        cv + 0.5 * gripper.pad_length + margin,
-    )
+    grid, grid_uv, cd, window = _pad_lines(obj, gripper, tcp, rot)
     smooth = normals == "surface"
     pm = obj.contact_surface.projected(y, x, z, window, smooth)  # its contact faces only
     base = grid_uv[:, :1] * x + grid_uv[:, 1:] * z  # points of the pad's lines at depth 0
@@ -294,6 +305,181 @@ def close_gripper(
         width=float(width),
         patches=(patch_quality(g0, gripper), patch_quality(g1, gripper)),
     )
+
+
+#: How far past the deepest pad point a push takes the object, relative to the object's size:
+#: a pad point left exactly on the surface would count as inside it (its line's first
+#: crossing would be the far side's exit).
+PUSH_CLEARANCE = 1e-6
+
+#: The closing axis' largest tilt to the table for a push along it (rad, 60 deg): a steeper
+#: axis would press the object into the table or lift it rather than slide it.
+PUSH_TILT_MAX = math.radians(60.0)
+
+#: Steps of a push (:func:`close_after_push`): each clears the pad's overlap along the
+#: closing axis; a push along the table off that axis can leave a new, smaller one.
+PUSH_STEPS = 4
+
+#: How far above the table a vertex of the object still supports it, m: a resting object
+#: settles this much into a table top (or its pads), so a face whose vertices are within it
+#: stands on the table.
+SUPPORT_TOLERANCE_M = 5e-4
+
+
+def approach_push(
+    obj: ObjectModel,
+    gripper: GripperModel,
+    tcp: np.ndarray,
+    rot: np.ndarray,
+    friction: float,
+    limit_m: float,
+    table: Table | None = None,
+    normals: str = "facet",
+) -> np.ndarray | None:
+    """The push of a descending finger: where the object ends when the open gripper, coming
+    along its approach ``z`` to pose ``(rot, tcp)`` (COM frame), finds a pad's lines starting
+    inside the object (a perturbed grasp's re-closing, ``wider_than_stroke``), or ``None``
+    when the finger cannot push it aside.
+
+    The model, a finger sliding down a sloped flank:
+
+    1. only one pad starts inside the object (both: it is wider than the stroke there);
+    2. every pad point inside it entered it, as the gripper came down along ``z``, through a
+       face the finger slides on: the face's inward normal ``m`` (facet or smooth surface, as
+       ``normals``) more than the friction angle from the motion,
+       ``z . m < 1 / sqrt(1 + mu^2)`` (within the friction cone the finger sticks and presses
+       the object along the approach, into the table: it stops short), and facing away from
+       the pad, ``m . (s y) > 0`` with ``s y`` that pad's closing direction (the slide pushes
+       the object away from the pad);
+    3. the object slides along the table (without one: along the closing axis) away from
+       the pad until the line of the pad point deepest in it leaves it, by ``overlap /
+       cos(tilt)``, ``overlap`` that point's depth along ``y`` and ``tilt`` the closing axis'
+       angle to the table (more than :data:`PUSH_TILT_MAX`: no push);
+    4. on a table it slides before it tips or rolls: pushed sideways at height ``h`` (the
+       highest entry point above the table) it slides once the push reaches ``mu m g`` and
+       tips about its support's edge in the push direction, ``b`` beyond the COM, once it
+       reaches ``m g b / h``; so it slides when ``b >= mu h`` (the table's friction taken as
+       ``mu``; its support, the vertices within :data:`SUPPORT_TOLERANCE_M` of the table).
+       A cylinder or a sphere rolls (``b = 0``): a simulated approach kicks it rolling past
+       the push;
+    5. that push is at most ``limit_m`` (a robot's approach that moves a resting object
+       further has collided: the simulated approach's ``moved_m``).
+
+    The push's turning of the object about the vertical is not modelled (the simulated
+    approach tolerates 0.05 rad).
+
+    Parameters
+    ----------
+    friction : float
+        The finger-object friction coefficient ``mu``.
+    limit_m : float
+        The largest push, m.
+    table : Table, optional
+        The table the object rests on (``None``: none).
+
+    Returns
+    -------
+    ndarray, shape (3,), or None
+        The gripper's shift relative to the object (COM frame, m) the push amounts to: the
+        object is pushed by its opposite.
+    """
+    x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
+    _, grid_uv, cd, window = _pad_lines(obj, gripper, tcp, rot)
+    smooth = normals == "surface"
+    pm = obj.contact_surface.projected(y, x, z, window)
+    half = 0.5 * gripper.stroke
+    starting_inside = []
+    for start, sign in ((cd - half, 1.0), (cd + half, -1.0)):
+        t, _, entering = pm.first_hits(grid_uv, start, sign)
+        inside = np.isfinite(t) & ~entering
+        if inside.any():
+            starting_inside.append((start, sign, inside))
+    if len(starting_inside) != 1:
+        return None
+    start, sign, inside = starting_inside[0]
+    points = grid_uv[inside]  # (K, 2): the inside points' (x, z) coordinates
+    back, _, _ = pm.first_hits(points, start, -sign)  # outwards, to where the object ends
+    if not np.isfinite(back).all():
+        return None
+    # the faces they entered through, coming down along z: the first crossing back along -z
+    margin = 1e-9 * obj.size
+    lines = np.column_stack([points[:, 0], np.full(len(points), start)])  # (x, y) coordinates
+    entry_window = (
+        float(lines[:, 0].min()) - margin,
+        float(lines[:, 0].max()) + margin,
+        start - margin,
+        start + margin,
+    )
+    pz = obj.contact_surface.projected(z, x, y, entry_window, smooth)
+    travel, idx, _ = pz.first_hits(lines, points[:, 1], -1.0)
+    if not np.isfinite(travel).all():
+        return None
+    n_out = pz.surface_normals(lines, idx) if smooth else pz.normals[idx]
+    m = -n_out  # inward
+    if not (m @ z < 1.0 / math.sqrt(1.0 + friction**2)).all():
+        return None
+    if not (m @ (sign * y) > 0.0).all():
+        return None
+    if table is None:
+        along, tilt_cos = y, 1.0
+    else:
+        up = table.normal
+        q = y - float(y @ up) * up
+        tilt_cos = float(np.linalg.norm(q))
+        if tilt_cos < math.cos(PUSH_TILT_MAX):
+            return None
+        along = q / tilt_cos
+    distance = (float(back.max()) + PUSH_CLEARANCE * obj.size) / tilt_cos
+    if distance > limit_m:
+        return None
+    if table is not None:  # slides before it tips (4.)
+        entry = lines[:, :1] * x + start * y + (points[:, 1] - travel)[:, None] * z
+        height = float(table.heights(entry).max())
+        vertices = np.asarray(obj.mesh.vertices, dtype=float)
+        support = vertices[table.heights(vertices) <= SUPPORT_TOLERANCE_M]
+        if len(support) == 0 or float((support @ (sign * along)).max()) < friction * height:
+            return None
+    return -sign * distance * along
+
+
+def close_after_push(
+    obj: ObjectModel,
+    gripper: GripperModel,
+    tcp: np.ndarray,
+    rot: np.ndarray,
+    normals: str,
+    friction: float,
+    limit_m: float,
+    table: Table | None = None,
+) -> tuple[GripperCandidate | Closure, float]:
+    """:func:`close_gripper`, and where a pad starts inside the object, the closing after the
+    approach's push (:func:`approach_push`) when the finger can give it one.  A push along
+    the table that is not along the closing axis moves the pads across a curved flank, so a
+    pad can still start inside after it: the push goes on, in up to :data:`PUSH_STEPS`
+    steps, their sum at most ``limit_m`` (the continuous push of a finger sliding down the
+    flank).  A closing that still does not fit is returned as such, with the push it had.
+
+    Returns
+    -------
+    GripperCandidate or Closure, float
+        The closing and the push, m (0: none).
+    """
+    total = np.zeros(3)
+    for _ in range(PUSH_STEPS):
+        cand = close_gripper(obj, gripper, tcp + total, rot, normals)
+        if not (isinstance(cand, Closure) and cand.reason == "wider_than_stroke"):
+            break
+        room = limit_m - float(np.linalg.norm(total))
+        shift = None
+        if room > 0:
+            shift = approach_push(obj, gripper, tcp + total, rot, friction, room, table, normals)
+        if shift is None:
+            break
+        total = total + shift
+    else:
+        cand = close_gripper(obj, gripper, tcp + total, rot, normals)
+    # each step within what the limit leaves: |sum| <= the sum of the steps <= limit_m
+    return cand, float(np.linalg.norm(total))
 
 
 def gripper_stream(
