@@ -99,7 +99,10 @@ class ProjectedMesh:
         """
         depth = self.crossings(points_uv)
         if np.ndim(start):
-            start = np.asarray(start, dtype=float)[:, None]
+            start = np.reshape(np.asarray(start, dtype=float), -1)
+            if len(start) != len(points_uv):
+                raise ValueError(f"{len(start)} starts for {len(points_uv)} rays")
+            start = start[:, None]
         travel = sign * (depth - start)
         travel = np.where(np.isnan(travel) | (travel <= 0), np.inf, travel)
         if travel.shape[1] == 0:

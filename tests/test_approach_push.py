@@ -15,8 +15,10 @@ offset by ``d`` along ``y``:
   COM, more than mu x 29 mm;
 - MuJoCo agrees (the slow test): offsets of 2.5-3.5 mm are pushed 0.5-1.5 mm and picked,
   4.5-5 mm collide on the approach;
-- the whole cylinder (no flat) rolls when pushed (it stands on a line): never pushed on a
-  table, and MuJoCo rolls it past the approach's tolerance;
+- the whole cylinder (no flat) rolls when pushed (it stands on a line): never pushed, and
+  MuJoCo rolls it past the approach's tolerance;
+- a finger coming from more than 30 deg off straight down, or without a table: never
+  pushed;
 - a box as wide: the pad lands on its flat top (the inward normal along the approach):
   never pushed.
 """
@@ -115,8 +117,6 @@ def test_a_finger_on_a_rounded_flank_pushes_the_object_by_the_overlap(bar, side)
     np.testing.assert_allclose(shift, [0.0, -side * 0.001, 0.0], atol=2e-5)
     cand, push = close_after_push(bar.obj, hand, tcp, ROT, "facet", 0.5, 0.002, bar.table)
     assert isinstance(cand, GripperCandidate) and push == pytest.approx(0.001, abs=2e-5)
-    again = close_gripper(bar.obj, hand, tcp + shift, ROT)
-    np.testing.assert_array_equal(cand.positions, again.positions)
     assert cand.width == pytest.approx(2 * R, abs=1e-4)  # the pads on the bar's sides
     np.testing.assert_allclose(np.abs(cand.normals[:, 1]), 1.0, atol=1e-3)
 
@@ -138,24 +138,39 @@ def test_a_round_object_rolls_rather_than_slides(cylinder):
     tcp = _tcp(cylinder, 0.003)
     on_its_line = Table(UP, -R)  # the whole cylinder stands on a line under its axis
     assert approach_push(cylinder.obj, hand, tcp, ROT, 0.5, 0.002, on_its_line) is None
-    # without a table it floats: pushed along the closing axis
-    shift = approach_push(cylinder.obj, hand, tcp, ROT, 0.5, 0.002, None)
-    np.testing.assert_allclose(shift, [0, -0.001, 0], atol=2e-5)
+    # without a table nothing holds it against the push: no push either
+    assert approach_push(cylinder.obj, hand, tcp, ROT, 0.5, 0.002, None) is None
 
 
-def test_a_closing_axis_steep_to_the_table_is_not_pushed_along_it(cylinder):
-    """Tilted tables under the floating cylinder (its support is where the table meets it,
-    so the tipping test passes wherever the vertices reach it)."""
+def test_only_a_finger_coming_down_pushes(bar):
+    """The gripper turned about the bar's axis by ``a``: the section is a circle there, so
+    the overlap along the tilted closing axis is still 1 mm; the push goes along the table,
+    further by ``1 / cos a``.  Past 30 deg from straight down the finger comes from the side."""
     hand = load_hand("parallel")
-    tcp = _tcp(cylinder, 0.003)
-    for tilt_deg, pushed in ((65.0, False), (20.0, True)):
-        up = np.array([0.0, math.sin(math.radians(tilt_deg)), math.cos(math.radians(tilt_deg))])
-        support = Table(up, float(cylinder.obj.mesh.vertices.dot(up).min()) + 0.03)
-        shift = approach_push(cylinder.obj, hand, tcp, ROT, 0.5, 0.003, support)
-        assert (shift is not None) == pushed
-        if pushed:  # along the table: further, by 1 / cos 20 deg
-            assert abs(shift @ up) < 1e-12
-            assert shift @ ROT[:, 1] == pytest.approx(-0.001, abs=2e-5)
+    for deg, pushed in ((20.0, True), (40.0, False), (90.0, False)):
+        a = math.radians(deg)
+        turn = np.array(
+            [[1.0, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]]
+        )
+        rot = turn @ ROT
+        centre = np.array([0.0, 0.0, bar.axis_z])
+        tcp = centre + turn @ (_tcp(bar, 0.003) - centre)  # 3 mm off along the closing axis
+        shift = approach_push(bar.obj, hand, tcp, rot, 0.5, 0.003, bar.table)
+        assert (shift is not None) == pushed, deg
+        if pushed:
+            assert abs(shift @ UP) < 1e-12  # along the table
+            assert shift @ rot[:, 1] == pytest.approx(-0.001, abs=2e-5)
+            assert np.linalg.norm(shift) == pytest.approx(0.001 / math.cos(a), abs=2e-5)
+
+
+def test_a_push_that_leaves_the_other_pad_inside_does_not_fit(bar):
+    """A stroke 0.2 mm short of the bar's width: clearing one pad puts the other inside; the
+    closing does not fit, with no push (no steps back and forth)."""
+    hand = dataclasses.replace(load_hand("parallel"), stroke=2 * R - 0.0002)
+    tcp = _tcp(bar, 0.0006)
+    assert approach_push(bar.obj, hand, tcp, ROT, 0.5, 0.001, bar.table) is not None
+    cand, push = close_after_push(bar.obj, hand, tcp, ROT, "facet", 0.5, 0.001, bar.table)
+    assert cand == Closure("wider_than_stroke") and push == 0.0
 
 
 def test_a_finger_landing_on_a_flat_top_does_not_push(box):

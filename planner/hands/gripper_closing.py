@@ -312,9 +312,12 @@ def close_gripper(
 #: crossing would be the far side's exit).
 PUSH_CLEARANCE = 1e-6
 
-#: The closing axis' largest tilt to the table for a push along it (rad, 60 deg): a steeper
-#: axis would press the object into the table or lift it rather than slide it.
-PUSH_TILT_MAX = math.radians(60.0)
+#: The approach's largest angle to straight down for a push (rad, 30 deg): the model's
+#: premise is a finger coming down onto the object on its table, which either presses it into
+#: the table (and stops) or slides down its flank and pushes it sideways; a finger coming from
+#: the side would shove it along the table ahead of it.  The closing axis, across the
+#: approach, is then within 30 deg of the table.
+PUSH_APPROACH_MAX = math.radians(30.0)
 
 #: Steps of a push (:func:`close_after_push`): each clears the pad's overlap along the
 #: closing axis; a push along the table off that axis can leave a new, smaller one.
@@ -337,12 +340,15 @@ def approach_push(
     normals: str = "facet",
 ) -> np.ndarray | None:
     """The push of a descending finger: where the object ends when the open gripper, coming
-    along its approach ``z`` to pose ``(rot, tcp)`` (COM frame), finds a pad's lines starting
-    inside the object (a perturbed grasp's re-closing, ``wider_than_stroke``), or ``None``
-    when the finger cannot push it aside.
+    down along its approach ``z`` to pose ``(rot, tcp)`` (COM frame), finds a pad's lines
+    starting inside the object on its table (a perturbed grasp's re-closing,
+    ``wider_than_stroke``), or ``None`` when the finger cannot push it aside.
 
     The model, a finger sliding down a sloped flank:
 
+    0. the object rests on a table and the approach is within :data:`PUSH_APPROACH_MAX` of
+       straight down (without a table nothing holds the object against the push's other
+       components; from the side the finger would shove it ahead);
     1. only one pad starts inside the object (both: it is wider than the stroke there);
     2. every pad point inside it entered it, as the gripper came down along ``z``, through a
        face the finger slides on: the face's inward normal ``m`` (facet or smooth surface, as
@@ -351,15 +357,18 @@ def approach_push(
        the object along the approach, into the table: it stops short), and facing away from
        the pad, ``m . (s y) > 0`` with ``s y`` that pad's closing direction (the slide pushes
        the object away from the pad);
-    3. the object slides along the table (without one: along the closing axis) away from
-       the pad until the line of the pad point deepest in it leaves it, by ``overlap /
-       cos(tilt)``, ``overlap`` that point's depth along ``y`` and ``tilt`` the closing axis'
-       angle to the table (more than :data:`PUSH_TILT_MAX`: no push);
+    3. the object slides along the table away from the pad, along the closing axis' part in
+       the table's plane (not along the flank's own horizontal direction: the two differ by
+       the flank's slant across the pad, a second-order effect at the pushes this allows),
+       until the line of the pad point deepest in it leaves it: by ``overlap / cos(tilt)``,
+       ``overlap`` that point's depth along ``y`` and ``tilt`` the closing axis' angle to
+       the table;
     4. on a table it slides before it tips or rolls: pushed sideways at height ``h`` (the
        highest entry point above the table) it slides once the push reaches ``mu m g`` and
        tips about its support's edge in the push direction, ``b`` beyond the COM, once it
        reaches ``m g b / h``; so it slides when ``b >= mu h`` (the table's friction taken as
-       ``mu``; its support, the vertices within :data:`SUPPORT_TOLERANCE_M` of the table).
+       ``mu``; its support, the vertices within :data:`SUPPORT_TOLERANCE_M` of the table's
+       plane).
        A cylinder or a sphere rolls (``b = 0``): a simulated approach kicks it rolling past
        the push;
     5. that push is at most ``limit_m`` (a robot's approach that moves a resting object
@@ -375,7 +384,7 @@ def approach_push(
     limit_m : float
         The largest push, m.
     table : Table, optional
-        The table the object rests on (``None``: none).
+        The table the object rests on (``None``: none, and no push).
 
     Returns
     -------
@@ -384,6 +393,8 @@ def approach_push(
         object is pushed by its opposite.
     """
     x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
+    if table is None or -float(z @ table.normal) < math.cos(PUSH_APPROACH_MAX):
+        return None
     _, grid_uv, cd, window = _pad_lines(obj, gripper, tcp, rot)
     smooth = normals == "surface"
     pm = obj.contact_surface.projected(y, x, z, window)
@@ -420,25 +431,20 @@ def approach_push(
         return None
     if not (m @ (sign * y) > 0.0).all():
         return None
-    if table is None:
-        along, tilt_cos = y, 1.0
-    else:
-        up = table.normal
-        q = y - float(y @ up) * up
-        tilt_cos = float(np.linalg.norm(q))
-        if tilt_cos < math.cos(PUSH_TILT_MAX):
-            return None
-        along = q / tilt_cos
+    up = table.normal
+    q = y - float(y @ up) * up
+    tilt_cos = float(np.linalg.norm(q))  # >= cos 30 deg: y is across an approach within 30
+    along = q / tilt_cos
     distance = (float(back.max()) + PUSH_CLEARANCE * obj.size) / tilt_cos
     if distance > limit_m:
         return None
-    if table is not None:  # slides before it tips (4.)
-        entry = lines[:, :1] * x + start * y + (points[:, 1] - travel)[:, None] * z
-        height = float(table.heights(entry).max())
-        vertices = np.asarray(obj.mesh.vertices, dtype=float)
-        support = vertices[table.heights(vertices) <= SUPPORT_TOLERANCE_M]
-        if len(support) == 0 or float((support @ (sign * along)).max()) < friction * height:
-            return None
+    # slides before it tips (4.)
+    entry = lines[:, :1] * x + start * y + (points[:, 1] - travel)[:, None] * z
+    height = float(table.heights(entry).max())
+    vertices = np.asarray(obj.mesh.vertices, dtype=float)
+    support = vertices[np.abs(table.heights(vertices)) <= SUPPORT_TOLERANCE_M]
+    if len(support) == 0 or float((support @ (sign * along)).max()) < friction * height:
+        return None
     return -sign * distance * along
 
 
@@ -453,32 +459,39 @@ def close_after_push(
     table: Table | None = None,
 ) -> tuple[GripperCandidate | Closure, float]:
     """:func:`close_gripper`, and where a pad starts inside the object, the closing after the
-    approach's push (:func:`approach_push`) when the finger can give it one.  A push along
-    the table that is not along the closing axis moves the pads across a curved flank, so a
-    pad can still start inside after it: the push goes on, in up to :data:`PUSH_STEPS`
-    steps, their sum at most ``limit_m`` (the continuous push of a finger sliding down the
-    flank).  A closing that still does not fit is returned as such, with the push it had.
+    approach's push (:func:`approach_push`) when the finger can give it one.
+
+    A push along the table that is not along the closing axis moves the pads across a curved
+    flank, so the same pad can still start inside after it: the push goes on, in up to
+    :data:`PUSH_STEPS` steps whose lengths add up to at most ``limit_m`` (the continuous push
+    of a finger sliding down the flank).  When a step leaves the other pad inside, the
+    object is as wide as the stroke there: it does not fit.
 
     Returns
     -------
     GripperCandidate or Closure, float
-        The closing and the push, m (0: none).
+        The closing and the push that made it, m (0: none; a closing that still does not fit
+        is returned as the closing without a push, with 0).
     """
-    total = np.zeros(3)
+    unpushed = close_gripper(obj, gripper, tcp, rot, normals)
+    cand = unpushed
+    total, spent, side = np.zeros(3), 0.0, 0.0
     for _ in range(PUSH_STEPS):
-        cand = close_gripper(obj, gripper, tcp + total, rot, normals)
         if not (isinstance(cand, Closure) and cand.reason == "wider_than_stroke"):
             break
-        room = limit_m - float(np.linalg.norm(total))
+        room = limit_m - spent
         shift = None
         if room > 0:
             shift = approach_push(obj, gripper, tcp + total, rot, friction, room, table, normals)
-        if shift is None:
-            break
+        turned = shift is not None and side != 0.0 and side * float(shift @ rot[:, 1]) < 0
+        if shift is None or turned:
+            return unpushed, 0.0
+        side = float(np.sign(shift @ rot[:, 1]))
         total = total + shift
-    else:
+        spent += float(np.linalg.norm(shift))
         cand = close_gripper(obj, gripper, tcp + total, rot, normals)
-    # each step within what the limit leaves: |sum| <= the sum of the steps <= limit_m
+    if isinstance(cand, Closure):
+        return unpushed, 0.0
     return cand, float(np.linalg.norm(total))
 
 
