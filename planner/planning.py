@@ -31,6 +31,7 @@ from cagegrasp.planner.budgets import DEFAULT_SAMPLE_TIME_S
 from cagegrasp.planner.collision import SAFETY_MARGIN_M, check_safety_margin
 from cagegrasp.planner.diagnosis import diagnose
 from cagegrasp.planner.hands import CollisionChecker, StreamOptions, hand_kind
+from cagegrasp.planner.hands.base import UNCERTAINTY_HANDS_ONLY
 from cagegrasp.planner.hands.grasp import grasp_of_candidate
 from cagegrasp.planner.ranking import TIE_RTOL, rank_order
 from cagegrasp.planner.sampler import Candidate, Closure
@@ -540,7 +541,8 @@ def plan(
         overrides of its ``UNCERTAINTY``, ``{}`` for the defaults) and rank by it: every
         candidate is then evaluated in full, and perturbed in nominal order until ``top`` of
         them hold robustly (every one with ``exhaustive``; the same ``top`` grasps).  The
-        parallel gripper only.
+        parallel gripper (its pads close again) and URDF hands (the approach from the
+        pre-grasp and the fingers' closing again); not free fingertips.
     normals : str
         The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`): ``"facet"``
         (each contact's face's) or ``"surface"`` (the smooth surface's,
@@ -590,10 +592,7 @@ def plan(
     if uncertainty is not None:
         uncertainty = check_uncertainty(uncertainty)
         if "uncertainty" not in kind.options:
-            raise InputError(
-                "--uncertainty applies to the parallel gripper in this version (its pads "
-                "close again on the moved object)"
-            )
+            raise InputError(UNCERTAINTY_HANDS_ONLY)
         perturb_all = exhaustive  # else only as many as the top needs (_robust_ranking)
         exhaustive = True  # a pruned grasp's nominal bound says nothing of its robust value
     settings = PlanSettings(
@@ -735,13 +734,25 @@ def plan(
     t4 = time.perf_counter()
     if uncertainty is not None:
         # the job of evaluate_perturbed: (obj, hand, table, POSE, friction, gravity,
-        # directions, time limit, seed, INDEX, settings, normals, safety margin).  The
-        # perturbed placements are checked without the margin: the perturbation is the
+        # directions, time limit, seed, INDEX, settings, normals, safety margin, closing
+        # margin), POSE the hand's frame (the gripper's, a URDF hand's palm: kind.placement).
+        # The perturbed placements are checked without the margin: the perturbation is the
         # positioning error the margin is there to absorb (a placement that comes within it
-        # without touching is no failure; counting it would charge the same error twice)
+        # without touching is no failure; counting it would charge the same error twice).
+        # A URDF hand's re-closing keeps off the table by it as planned (the closing margin:
+        # it shapes the motion, rejects nothing), so that an unperturbed re-closing is the
+        # planned grasp.
         context = (obj, hand, scene.table, friction, gravity, dirs, time_limit_s, seed)
         ranked = _robust_ranking(
-            ranked, context, uncertainty, normals, jobs, progress, 0.0, None if perturb_all else top
+            ranked,
+            context,
+            uncertainty,
+            normals,
+            jobs,
+            progress,
+            0.0,
+            None if perturb_all else top,
+            margin,
         )
     t5 = time.perf_counter()
     result = PlanResult(
@@ -783,6 +794,7 @@ def _robust_ranking(
     progress,
     margin: float = 0.0,
     top: int | None = None,
+    closing_margin: float = 0.0,
 ) -> list[PlannedGrasp]:
     """The candidates under uncertainty (:func:`~cagegrasp.planner.uncertainty.
     evaluate_perturbed`, in ``jobs`` processes), then ranked: those that hold robustly
@@ -797,6 +809,10 @@ def _robust_ranking(
     1..``top`` are those of perturbing every candidate (``top=None``, ``plan(...,
     exhaustive=True)``); a candidate that was not perturbed has ``robust`` ``None`` and ranks
     below them.  The rounds do not depend on ``jobs``.
+
+    ``margin``: the checks' safety margin (m; the plan passes 0); ``closing_margin``: the
+    plan's, where it shapes the re-closing (m, :meth:`~cagegrasp.planner.hands.HandKind.
+    recloser`).
     """
     todo = [pg for pg in ranked if pg.result is not None]
     head, rest = context[:3], context[3:]  # (obj, hand, table), (friction, ..., seed)
@@ -807,7 +823,16 @@ def _robust_ranking(
         size = len(todo) if top is None else max(want - found, ROBUST_ROUND)
         batch = todo[done : done + size]
         jobs_in = [
-            (*head, kind.placement(pg.candidate), *rest, pg.candidate_index, u, normals, margin)
+            (
+                *head,
+                kind.placement(pg.candidate),
+                *rest,
+                pg.candidate_index,
+                u,
+                normals,
+                margin,
+                closing_margin,
+            )
             for pg in batch
         ]
         told = None

@@ -109,10 +109,6 @@ ROBUST_HOLD_SHARE = 0.5
 #: 3, as 2 with the approach's push (``approach_push_m``) in the re-closing.
 ROBUST_RULE = 3
 
-#: A re-closing that gave no grasp, by its reason
-#: (:class:`~cagegrasp.planner.sampler.Closure`): the outcome it counts as.
-CLOSURE_OUTCOMES = {"pad_misses_object": "misses", "wider_than_stroke": "does_not_fit"}
-
 #: Most perturbations per candidate.
 MAX_SAMPLES = 1000
 
@@ -284,25 +280,46 @@ def robust_stats(
     return RobustStats(n, held / n if n else 0.0, q, outcomes, pushed)
 
 
-def evaluate_perturbed(job) -> RobustStats:
-    """Worker: the perturbations of one planned gripper grasp, re-closed and evaluated.
+def evaluate_perturbed(job: tuple) -> RobustStats:
+    """Worker: the perturbations of one planned grasp (the gripper's or a URDF hand's),
+    re-closed and evaluated (module docstring).
 
-    ``job``: ``(obj, hand, table, pose, friction, gravity, directions, time_limit_s, seed,
-    index, settings[, normals[, safety_margin]])``; ``pose`` the planned gripper frame in the
-    COM frame (4 x 4), ``normals`` the plan's (``"facet"`` by default), ``safety_margin`` the
-    plan's (m, ``plan --clearance``; 0 by default): the re-closed placement passes the plan's
-    checks, that margin included, or is ``rejected``.
+    Parameters
+    ----------
+    job : tuple
+        ``(obj, hand, table, pose, friction, gravity, directions, time_limit_s, seed, index,
+        settings[, normals[, safety_margin[, closing_margin]]])``: ``pose`` the hand's planned
+        frame in the COM
+        frame (4 x 4: the gripper frame, a URDF hand's palm frame,
+        :meth:`~cagegrasp.planner.hands.HandKind.placement`), ``gravity`` m/s^2 (shape (3,)),
+        ``directions`` the measure's (shape (D, 6)), ``settings`` :data:`UNCERTAINTY` as
+        :func:`check_uncertainty` gives it, ``normals`` the plan's (``"facet"`` by default),
+        ``safety_margin`` the plan's (m, ``plan --clearance``; 0 by default): the re-closed
+        placement passes the plan's checks, that margin included, or is ``rejected``;
+        ``closing_margin`` the plan's margin where it shapes the re-closing (m, a URDF hand's
+        table raised by it, :meth:`~cagegrasp.planner.hands.HandKind.recloser`;
+        ``safety_margin`` by default).
+
+    Returns
+    -------
+    RobustStats
+        Of ``settings["samples"]`` perturbations; a re-closing that gives no grasp counts as
+        the outcome the hand kind maps its reason to
+        (:attr:`~cagegrasp.planner.hands.HandKind.closure_outcomes`).
     """
-    from cagegrasp.planner.hands import CollisionChecker
+    from cagegrasp.planner.hands import CollisionChecker, hand_kind
     from cagegrasp.planner.hands.grasp import grasp_of_candidate
-    from cagegrasp.planner.hands.gripper_closing import close_after_push
     from cagegrasp.planner.sampler import Closure
     from cagegrasp.quality import robustness
 
     obj, hand, table, pose, friction, gravity, dirs, time_limit, seed, index, s = job[:11]
     normals = job[11] if len(job) > 11 else "facet"
     margin = job[12] if len(job) > 12 else 0.0
+    closing_margin = job[13] if len(job) > 13 else margin
+    kind = hand_kind(hand)
     checker = CollisionChecker(obj, hand, table=table, safety_margin=margin)
+    # built once for all the perturbations (a URDF hand's scene and kinematics)
+    reclose = kind.recloser(obj, table, normals, closing_margin, s["approach_push_m"])
     values: list[float] = []
     outcomes = dict.fromkeys(
         ("holds", "does_not_hold", "misses", "does_not_fit", "rejected", "failed"), 0
@@ -313,19 +330,10 @@ def evaluate_perturbed(job) -> RobustStats:
         moved = change @ pose
         value, outcome = 0.0, "failed"
         try:
-            cand, push = close_after_push(
-                obj,
-                hand,
-                moved[:3, 3],
-                moved[:3, :3],
-                normals,
-                friction * factor,
-                s["approach_push_m"],
-                table,
-            )
+            cand, push = reclose(moved, friction * factor)
             pushed += push > 0
             if isinstance(cand, Closure):
-                outcome = CLOSURE_OUTCOMES.get(cand.reason, "failed")
+                outcome = kind.closure_outcomes.get(cand.reason, "failed")
             elif checker.check(cand) is not None:
                 outcome = "rejected"
             else:

@@ -215,9 +215,10 @@ def _plan(sub) -> None:
         type=_count,
         metavar="N",
         help="evaluate the candidates again at N perturbed poses each (the object 2 mm and "
-        "2 deg off along the table, friction up to 20 %% lower; the pads close again), in "
-        "nominal order until --top of them hold in at least half (all with --exhaustive), "
-        "and rank those first (the parallel gripper; README 'Uncertainty')",
+        "2 deg off along the table, friction up to 20 %% lower; the gripper's pads, or a "
+        "URDF hand's approach and fingers, close again), in nominal order until --top of "
+        "them hold in at least half (all with --exhaustive), and rank those first (the "
+        "parallel gripper and URDF hands; README 'Uncertainty')",
     )
     pl.add_argument(
         "--jobs",

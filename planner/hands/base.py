@@ -12,7 +12,7 @@ Everything is in the object's COM frame, SI units (m, N, rad).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -27,8 +27,10 @@ from cagegrasp.quality import Contact, Finger, Grasp
 
 __all__ = [
     "MIDPOINTS_FINGERTIPS_ONLY",
+    "UNCERTAINTY_HANDS_ONLY",
     "DocumentContacts",
     "HandKind",
+    "Recloser",
     "StreamOptions",
     "read_gripper_pose",
 ]
@@ -68,6 +70,18 @@ class StreamOptions:
 
 
 _Pads = tuple[np.ndarray, ...] | None
+
+#: The error of ``--uncertainty`` with a hand that cannot close again on a moved object.
+UNCERTAINTY_HANDS_ONLY = (
+    "--uncertainty applies to the parallel gripper and URDF hands in this version (their "
+    "fingers close again on the moved object)"
+)
+
+#: A hand's re-closing at a perturbed placement (:meth:`HandKind.recloser`): called with the
+#: hand's frame (4x4, COM frame of the object where it now lies) and the friction ``mu``, it
+#: gives the closing (a placement, not yet checked, or the reason it gives none) and how far
+#: the approach pushed the object before the fingers closed (m, 0: not at all).
+Recloser = Callable[[np.ndarray, float], tuple[Candidate | Closure, float]]
 
 
 @dataclass(frozen=True)
@@ -188,6 +202,11 @@ class HandKind:
     executable_keys : frozenset of str
         The keys of a grasp entry :meth:`executable` writes: a document's entry with any
         other key the record does not read is refused.
+    closure_outcomes : dict of str to str
+        Under uncertainty, the outcome
+        (:attr:`~cagegrasp.planner.uncertainty.RobustStats.outcomes`) a re-closing that gave
+        no grasp counts as, by its :class:`~cagegrasp.planner.sampler.Closure` reason (a
+        reason not listed: ``"failed"``).
     """
 
     kind: ClassVar[str] = ""
@@ -198,6 +217,7 @@ class HandKind:
     table_column: ClassVar[str] = "width"
     takes_points: ClassVar[bool] = False
     executable_keys: ClassVar[frozenset[str]] = frozenset()
+    closure_outcomes: ClassVar[dict[str, str]] = {}
 
     def __init__(self, hand):
         self.hand = hand
@@ -243,6 +263,47 @@ class HandKind:
         """The hand's frame at the grasp (4x4, COM frame: the gripper frame, the palm frame),
         or ``None`` for hands without one (free fingertips)."""
         return None
+
+    def recloser(
+        self,
+        obj: ObjectModel,
+        table: Table | None,
+        normals: str = "facet",
+        safety_margin: float = 0.0,
+        approach_push_m: float = 0.0,
+    ) -> Recloser:
+        """The re-closing of this hand at perturbed placements on ``obj`` (``plan
+        --uncertainty``, :mod:`cagegrasp.planner.uncertainty`): the hand, open at its
+        pre-grasp, approaches and closes again onto the object where it now lies, as when it
+        was planned.  Built once per planned grasp (what it costs to build, a URDF hand's
+        scene, is shared by its perturbations); the plan's collision checks
+        (:class:`~cagegrasp.planner.hands.CollisionChecker`) are the caller's.
+
+        Parameters
+        ----------
+        obj : ObjectModel
+        table : Table or None
+            The table, which the perturbations map onto itself.
+        normals : str
+            The contacts' normals (:data:`~cagegrasp.objects.normals.NORMALS`).
+        safety_margin : float
+            The plan's safety margin (``plan --clearance``), m, where it shapes the motion
+            (a URDF hand's approach and closing keep off the table by it), never a rejection:
+            the checks, and their margin, are the caller's.
+        approach_push_m : float
+            How far a finger coming down on a sloped flank may push the object aside, m
+            (:data:`~cagegrasp.planner.uncertainty.UNCERTAINTY`; the gripper's).
+
+        Returns
+        -------
+        Recloser
+
+        Raises
+        ------
+        InputError
+            A hand that cannot close again (free fingertips).
+        """
+        raise InputError(UNCERTAINTY_HANDS_ONLY)
 
     # -- the hand's bodies at a grasp (escape search, pictures) ------------------------------
     def bodies(self, scene: FclScene, cand: Candidate) -> list:

@@ -19,24 +19,29 @@ conservative.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import ClassVar
 
 import numpy as np
 
+from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.objects.transforms import pose_matrix
 from cagegrasp.planner.collision import FclScene, box_corners
 from cagegrasp.planner.hands.base import (
     DocumentContacts,
     HandKind,
+    Recloser,
     StreamOptions,
     read_gripper_pose,
 )
 from cagegrasp.planner.hands.gripper_closing import (
     GripperCandidate,
     PatchQuality,
+    close_after_push,
     gripper_lowest,
     gripper_stream,
 )
 from cagegrasp.planner.sampler import Candidate, Closure
+from cagegrasp.planner.scene import Table
 from cagegrasp.quality import Finger
 from cagegrasp.validate import fail, required, unit, vector
 
@@ -81,6 +86,12 @@ class ParallelGripper(HandKind):
     executable_keys = frozenset(
         {"pose", "pose_com_m", "approach", "closing_axis", "width_m", "pregrasp"}
     )
+    #: a pad that closes on nothing misses; one that starts inside the moved object (the
+    #: opening there is wider than the stroke) does not fit
+    closure_outcomes: ClassVar[dict[str, str]] = {
+        "pad_misses_object": "misses",
+        "wider_than_stroke": "does_not_fit",
+    }
 
     def placements(self, obj, rng, options: StreamOptions) -> Iterator[Candidate | Closure]:
         o = options
@@ -91,6 +102,28 @@ class ParallelGripper(HandKind):
 
     def fingers(self, cand: Candidate) -> list[Finger]:
         return self.prismatic_fingers(cand, self.hand.tau_max)
+
+    def recloser(
+        self,
+        obj: ObjectModel,
+        table: Table | None,
+        normals: str = "facet",
+        safety_margin: float = 0.0,
+        approach_push_m: float = 0.0,
+    ) -> Recloser:
+        """The gripper, open at the given frame, closes again
+        (:func:`~cagegrasp.planner.hands.gripper_closing.close_after_push`: the pads where
+        they now meet the object, after the approach's push of at most ``approach_push_m``
+        where a pad starts inside it).  ``safety_margin``: none of the closing's (the
+        gripper's margin is in its checks only)."""
+        hand = self.hand
+
+        def reclose(pose: np.ndarray, friction: float) -> tuple[Candidate | Closure, float]:
+            return close_after_push(
+                obj, hand, pose[:3, 3], pose[:3, :3], normals, friction, approach_push_m, table
+            )
+
+        return reclose
 
     # -- bodies ----------------------------------------------------------------------------
     def boxes(self, scene: FclScene, cand: Candidate, width: float, back: float = 0.0):

@@ -13,14 +13,17 @@ palm pose).
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import ClassVar
 
 import numpy as np
 
 from cagegrasp.checks import short_repr
+from cagegrasp.objects.meshes import ObjectModel
 from cagegrasp.planner.collision import FclScene
 from cagegrasp.planner.hands.base import (
     DocumentContacts,
     HandKind,
+    Recloser,
     StreamOptions,
 )
 from cagegrasp.planner.hands.urdf_closing import (
@@ -31,6 +34,7 @@ from cagegrasp.planner.hands.urdf_closing import (
     hand_stream,
 )
 from cagegrasp.planner.sampler import Candidate, Closure
+from cagegrasp.planner.scene import Table
 from cagegrasp.quality import Contact, Finger
 from cagegrasp.validate import fail, matrix, required, vector
 
@@ -48,12 +52,26 @@ class UrdfHand(HandKind):
 
     kind = "urdf"
     reasons = HAND_REJECT_REASONS
+    options = frozenset({"uncertainty"})
     has_rolls = True
     closes_in_workers = True
     table_column = "touching"
     executable_keys = frozenset(
         {"pose", "pose_com_m", "approach", "joint_names", "joint_values", "pregrasp"}
     )
+    #: under uncertainty: no link touches the moved object, or only one body (a finger or
+    #: the palm) does, the others closing on nothing: it misses; a start in the object (the
+    #: pre-shape at the pre-grasp), a link in it or below the table, fingers colliding: the
+    #: plan's checks, made while closing, reject it
+    closure_outcomes: ClassVar[dict[str, str]] = {
+        "misses_object": "misses",
+        "one_body_touches": "misses",
+        "approach_blocked": "rejected",
+        "hand_penetrates_object": "rejected",
+        "fingers_collide": "rejected",
+        "below_table": "rejected",
+        "clearance": "rejected",
+    }
 
     @property
     def kin(self):
@@ -101,6 +119,32 @@ class UrdfHand(HandKind):
                 Finger(contacts, hc.jacobians[k], kin.tau_max[i], name=name, tau_min=kin.tau_min[i])
             )
         return fingers
+
+    def recloser(
+        self,
+        obj: ObjectModel,
+        table: Table | None,
+        normals: str = "facet",
+        safety_margin: float = 0.0,
+        approach_push_m: float = 0.0,
+    ) -> Recloser:
+        """The hand, in its pre-shape at the pre-grasp (``pregrasp`` back from the given palm
+        frame along the approach), approaches the object where it now lies by the guarded
+        move and closes its fingers onto it
+        (:meth:`~cagegrasp.planner.hands.urdf_closing.HandPlacer.grasp`, with the checks made
+        while closing).  The ``safety_margin`` (m) raises the table as in the plan, so that
+        an unperturbed re-closing is the planned grasp, and rejects nothing
+        (``margin_rejects=False``: the perturbation is the positioning error it is there to
+        absorb).  One :class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer` serves every
+        call.  The approach stops where a link touches,
+        so it pushes nothing (the push is 0; ``approach_push_m`` is the gripper's); the
+        contacts' normals are the faces' (``normals`` is the gripper's)."""
+        placer = HandPlacer(obj, self.hand, table, safety_margin, margin_rejects=False)
+
+        def reclose(pose: np.ndarray, friction: float) -> tuple[Candidate | Closure, float]:
+            return placer.grasp(pose), 0.0
+
+        return reclose
 
     # -- bodies ----------------------------------------------------------------------------
     def _placer(self, scene: FclScene) -> HandPlacer:

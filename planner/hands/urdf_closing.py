@@ -38,7 +38,9 @@ For each sampled surface point ``p`` (inward normal ``n``) and roll ``psi``:
    contact links (those with a contact of the grasp: the hand's pads) within the margin of the
    object at the grasp, at the pre-grasp, or along the approach in the pre-shape (by
    conservative advancement: each step no longer than the links' distance beyond the margin,
-   at least :data:`APPROACH_STEP_FRACTION` of the margin).
+   at least :data:`APPROACH_STEP_FRACTION` of the margin).  Under uncertainty the hand
+   re-closes with the table raised as planned but no ``"clearance"`` rejection
+   (``HandPlacer(..., margin_rejects=False)``).
 
 Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of the palm frame.
 """
@@ -237,6 +239,11 @@ class HandPlacer:
     safety_margin : float, optional
         The safety margin (``plan --clearance``), m; 0 (the default): none (module docstring,
         step 6).
+    margin_rejects : bool, optional
+        Whether the margin rejects (``"clearance"``) as well as raising the table (the
+        default); ``False``: the approach and the closing as with the margin, no rejection by
+        it (the re-closing under uncertainty, :meth:`~cagegrasp.planner.hands.UrdfHand.
+        recloser`: the perturbation is the positioning error the margin is there to absorb).
     """
 
     def __init__(
@@ -245,6 +252,7 @@ class HandPlacer:
         hand: UrdfHandModel,
         table: Table | None = None,
         safety_margin: float = 0.0,
+        margin_rejects: bool = True,
     ):
         import fcl
 
@@ -274,6 +282,8 @@ class HandPlacer:
         self.table_margin = max(hand.compliance, 10 * self.touch)
         #: the safety margin, m (0: none): the table counts as raised by it
         self.safety_margin = check_safety_margin(safety_margin, "safety margin")
+        #: whether the margin rejects (``"clearance"``) or only raises the table
+        self.margin_rejects = bool(margin_rejects)
         # bounding spheres of the geometries (their own frames) and of the object's AABB,
         # for cheap lower bounds of the clearance
         self._centre_local = [
@@ -404,7 +414,7 @@ class HandPlacer:
             d_tab = math.inf if self.table is None else self._lowest(poses, every)
             if it == 0 and d_tab < 0:
                 return Closure("below_table")
-            if it == 0 and d_tab < safety:
+            if it == 0 and d_tab < safety and self.margin_rejects:
                 return Closure("clearance")
             d_tab -= safety
             d_obj = min(self._distance(k, bound=True) for k in every)
@@ -601,7 +611,7 @@ class HandPlacer:
                         > 0
                     ):
                         return Closure("fingers_collide")
-        if self.safety_margin > 0:
+        if self.safety_margin > 0 and self.margin_rejects:
             pad_links = {kin.geometries[k].link for i in touching for k, _, _ in patches[i]}
             others = [k for k in every if kin.geometries[k].link not in pad_links]
             if self._within_margin(pose, q, others):
