@@ -1,5 +1,5 @@
-"""The measure under uncertainty: each planned gripper grasp perturbed, re-closed and
-evaluated again (``plan --uncertainty N``).
+"""The measure under uncertainty: each planned grasp (the parallel gripper's, a URDF
+hand's) perturbed, re-closed and evaluated again (``plan --uncertainty N``).
 
 A robot never has the planned geometry: the object lies a few millimetres and degrees from
 where the plan put it, and friction is lower than assumed.  For each candidate, ``N``
@@ -12,9 +12,10 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    plane's two directions and turned about the vertical through its COM by an angle
    ``~ N(0, rotation_sigma_rad^2)``.  Without a table (the object held in the air) the
    displacement is a full one: ``t ~ N(0, position_sigma_m^2 I)`` and that angle about a
-   uniformly random axis.  The gripper and the table stay where the plan put them in the
-   world, so in the object's frame the gripper is at the inverse of the displacement applied
-   to its planned pose (and a table, which the displacement maps onto itself, stays);
+   uniformly random axis.  The hand and the table stay where the plan put them in the
+   world, so in the object's frame the hand (the gripper frame, a URDF hand's palm frame) is
+   at the inverse of the displacement applied to its planned pose (and a table, which the
+   displacement maps onto itself, stays);
 2. **re-close**: the gripper, open at that pose, closes again onto the object (the pads
    touch where they now meet it:
    :func:`~cagegrasp.planner.hands.gripper_closing.close_gripper`).  Where the moved object
@@ -27,7 +28,17 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    placement (the approach too; the plan
    passes no safety margin, ``plan --clearance``, here: the perturbation is the positioning
    error the margin is there to absorb, and a placement within it that touches nothing is no
-   failure);
+   failure).
+
+   A URDF hand (:meth:`~cagegrasp.planner.hands.UrdfHand.recloser`) re-closes as it was
+   planned (:class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer`): in its pre-shape at
+   the pre-grasp (``pregrasp`` back along the approach from the moved palm frame), the
+   guarded approach towards the palm frame until a link touches the moved object (or the
+   table), then each finger closing until its links touch, and the checks made while closing
+   (a start in the object, a link in it or below the table, fingers colliding: ``rejected``;
+   no link touching, or one body only: ``misses``).  The plan's safety margin keeps the
+   table raised as in the plan (an unperturbed re-closing is the planned grasp) and rejects
+   nothing.  The approach stops at the first touch: it pushes nothing (``pushed`` is 0);
 3. **friction** ``mu (1 - friction_drop u)``, ``u ~ U(0, 1)``: never more than planned;
 4. **the measure** of the re-closed grasp (same directions, gravity and force limits).
 
@@ -238,12 +249,15 @@ class RobustStats:
         direction: with 10 and the 10 % quantile, all ten).
     outcomes : dict
         Counts by outcome: ``holds``, ``does_not_hold``, ``misses`` (a pad closes on
-        nothing), ``does_not_fit`` (a pad starts inside the moved object: it is as wide as
-        the stroke there), ``rejected`` (the plan's collision checks refuse the placement),
-        ``failed`` (closing or the measure raised).
+        nothing; a URDF hand: no link, or the links of one body only, touch), ``does_not_fit``
+        (a pad starts inside the moved object: it is as wide as the stroke there; the gripper
+        only), ``rejected`` (the plan's collision checks refuse the placement; a URDF hand:
+        those made while closing), ``failed`` (closing or the measure raised).  By hand kind
+        :attr:`~cagegrasp.planner.hands.HandKind.closure_outcomes`.
     pushed : int
         Perturbations in which the approach pushed the object aside before the pads closed
-        (whatever their outcome).
+        (whatever their outcome; 0 for a URDF hand, whose approach stops at the first
+        touch).
     """
 
     samples: int

@@ -25,8 +25,8 @@ tasks (one per object x hand x seed).
                               # with the object displaced by the uncertainty model
                               # (simulate --trials N); the report compares the rankings by
                               # their success under that error
-    uncertainty = 0           # or N: plan --uncertainty N (the parallel gripper), and the
-                              # report compares the robust ranking too
+    uncertainty = 0           # or N: plan --uncertainty N (the parallel gripper and URDF
+                              # hands), and the report compares the robust ranking too
     normals = "facet"         # or "surface": plan --normals surface (the parallel gripper)
     clearance = 0.002         # m: plan --clearance (every hand; default plan's, 0: none)
 

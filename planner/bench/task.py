@@ -22,6 +22,12 @@ __all__ = ["execute", "run_task"]
 #: Time a task process gets to start and to write its result beyond the task's limit, s.
 STARTUP_S = 60.0
 
+#: The hands a setting that models some hand kinds only applies to (a task's warning).
+_APPLIES_TO = {
+    "uncertainty": "the parallel gripper and URDF hands",
+    "normals": "the parallel gripper",
+}
+
 
 def run_task(spec: dict) -> dict:
     """Plan one task (see :class:`~cagegrasp.planner.bench.suite.Task`) in this process."""
@@ -49,8 +55,9 @@ def run_task(spec: dict) -> dict:
         )
         scene, gravity = scene_for(obj, s["table"], s["pose"])
         t1 = time.perf_counter()
-        # uncertainty and surface normals model the parallel gripper's pads: another hand of
-        # the suite plans without them, and its result says so
+        # uncertainty models the parallel gripper and URDF hands (their closing again), surface
+        # normals the gripper's pads: another hand of the suite plans without them, and its
+        # result says so
         kind = hand_kind(hand)
         unused = [
             k
@@ -123,8 +130,7 @@ def run_task(spec: dict) -> dict:
             top=top,
             warnings=list(res.warnings)
             + [
-                f"settings.{k} applies to the parallel gripper: the {hand.name} hand planned "
-                "without it"
+                f"settings.{k} applies to {_APPLIES_TO[k]}: the {hand.name} hand planned without it"
                 for k in unused
             ],
             timings={"intake_s": t1 - t0, **res.timings},
