@@ -51,14 +51,15 @@ perturbations (``p_hold >= ROBUST_HOLD_SHARE``, 0.5).  With uncertainty the plan
 grasps that hold robustly first, then the others, each group by the nominal ranking (the
 measure at the planned pose): the verdict under error sorts, the measure orders.
 
-Why this rule (the execution suite's trials, ``benchmarks/execution_trials.toml`` with seeds
-0 and 1: every grasp executed 5 times in MuJoCo under the same error model, from draws of
-its own): the perturbed ``min`` values scatter with the draws, and ordering by their low
-quantile put grasps with a weaker nominal measure ahead (its top-5 expected 153.8 successes
-of 170 against the nominal 156.4).  As a filter, "holds in most perturbations" is as precise
-as "holds in all" (0.977 and 0.985 of the grasps so called succeed under error in most of
-their trials, against 0.976 and 0.988) and finds 0.87-0.88 of those that do instead of
-0.54-0.56; its top-5 expects 156.4 successes, the nominal ranking's too (README, "Uncertainty").
+Why this rule (measured with the parallel gripper: the execution suite's trials,
+``benchmarks/execution_trials.toml`` with seeds 0 and 1, every grasp executed 5 times in
+MuJoCo under the same error model, from draws of its own): the perturbed ``min`` values
+scatter with the draws, and ordering by their low quantile put grasps with a weaker nominal
+measure ahead (its top-5 expected 153.8 successes of 170 against the nominal 156.4).  As a
+filter, "holds in most perturbations" is as precise as "holds in all" (0.977 and 0.985 of
+the grasps so called succeed under error in most of their trials, against 0.976 and 0.988)
+and finds 0.87-0.88 of those that do instead of 0.54-0.56; its top-5 expects 156.4
+successes, the nominal ranking's too (README, "Uncertainty").
 """
 
 from __future__ import annotations
@@ -174,7 +175,8 @@ def perturbations(
     seed: int, index: int, settings: dict, up: np.ndarray | None = None, tag: int = _SEED_TAG
 ) -> list[tuple[np.ndarray, float]]:
     """The perturbations of candidate ``index`` of a plan of ``seed``: per perturbation the
-    gripper's pose change in the object's COM frame (a 4 x 4 rigid transform to apply on the
+    hand's pose change (the gripper frame's, a URDF hand's palm frame's) in the object's COM
+    frame (a 4 x 4 rigid transform to apply on the
     left of the planned pose) and the friction factor (module docstring).  The object's
     displacement itself is the inverse of that transform (:func:`displacement`).
 
@@ -226,7 +228,7 @@ def perturbations(
 
 def displacement(change: np.ndarray) -> np.ndarray:
     """The object's displacement about its COM (COM frame, 4 x 4) of a perturbation whose
-    gripper pose change is ``change`` (:func:`perturbations`): its inverse."""
+    hand pose change is ``change`` (:func:`perturbations`): its inverse."""
     out = np.eye(4)
     out[:3, :3] = change[:3, :3].T
     out[:3, 3] = -change[:3, :3].T @ change[:3, 3]

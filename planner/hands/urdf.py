@@ -136,9 +136,9 @@ class UrdfHand(HandKind):
         an unperturbed re-closing is the planned grasp, and rejects nothing
         (``margin_rejects=False``: the perturbation is the positioning error it is there to
         absorb).  One :class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer` serves every
-        call.  The approach stops where a link touches,
-        so it pushes nothing (the push is 0; ``approach_push_m`` is the gripper's); the
-        contacts' normals are the faces' (``normals`` is the gripper's)."""
+        call.  The approach stops where a link touches, so it pushes nothing (the push is 0;
+        ``approach_push_m`` is the gripper's); the contacts' normals are the faces'
+        (``normals`` is the gripper's)."""
         placer = HandPlacer(obj, self.hand, table, safety_margin, margin_rejects=False)
 
         def reclose(pose: np.ndarray, friction: float) -> tuple[Candidate | Closure, float]:
