@@ -739,9 +739,12 @@ def plan(
         # The perturbed placements are checked without the margin: the perturbation is the
         # positioning error the margin is there to absorb (a placement that comes within it
         # without touching is no failure; counting it would charge the same error twice).
-        # A URDF hand's re-closing keeps off the table by it as planned (the closing margin:
-        # it shapes the motion, rejects nothing), so that an unperturbed re-closing is the
-        # planned grasp.
+        # A URDF hand's fingers close onto the table raised by it as planned (the closing
+        # margin: it shapes the motion, rejects nothing), and its approach goes to the
+        # (moved) planned palm pose unless the object stops it, so that an unperturbed
+        # re-closing is the planned grasp (palm pose, joint values, contacts; to the last
+        # bit, but for centring mimic jaws, which centre again to micrometres: UrdfHand.
+        # recloser).
         context = (obj, hand, scene.table, friction, gravity, dirs, time_limit_s, seed)
         ranked = _robust_ranking(
             ranked,

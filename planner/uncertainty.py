@@ -33,13 +33,16 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    A URDF hand (:meth:`~cagegrasp.planner.hands.UrdfHand.recloser`) re-closes as it was
    planned (:class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer`): in its pre-shape at
    the pre-grasp (``pregrasp`` back along the approach from the moved palm frame), the
-   guarded approach towards the palm frame until a link touches the moved object (or the
-   table) or the palm is there, then each finger closing until its links touch, and the
-   checks made while closing (a start in the object, a link in it or below the table,
-   fingers colliding: ``rejected``; no link touching, or one body only: ``misses``).  The
-   plan's safety margin keeps the table raised as in the plan (an unperturbed re-closing is
-   the planned grasp) and rejects nothing.  The approach stops at the first touch: it pushes
-   nothing (``pushed`` is 0);
+   guarded approach towards the moved palm frame until a link touches the moved object or
+   the palm is there (the table does not stop it: the palm is as high above it as planned),
+   then each finger closing until its links touch, and the checks made while closing (a
+   start in the object, a link in it or below the table, fingers colliding: ``rejected``; no
+   link touching, or one body only: ``misses``).  The plan's safety margin keeps the table
+   raised for the closing as in the plan and rejects nothing.  With no perturbation the
+   re-closing is the planned grasp (the planned palm pose, joint values and contacts, to
+   the last bit; mimic jaws that centre the palm, the Panda's, centre it again to their
+   tolerance, micrometres), so its measure is the nominal one.  The approach stops at the
+   first touch: it pushes nothing (``pushed`` is 0);
 3. **friction** ``mu (1 - friction_drop u)``, ``u ~ U(0, 1)``: never more than planned;
 4. **the measure** of the re-closed grasp (same directions, gravity and force limits).
 

@@ -3,10 +3,13 @@ planned grasp's palm moved by the perturbation, the hand's approach from its pre
 closing of its fingers again onto the moved object, the measure again.
 
 The known answer: with no perturbation at all (``position_sigma_m``, ``rotation_sigma_rad``
-and ``friction_drop`` 0) every re-closing is the planned grasp (the approach ends at the
-planned palm pose, the fingers close to the planned joint values: the table raised by the
-plan's safety margin as when it was planned), so a grasp that holds holds under every
-perturbation, with its own ``min``, and one that does not hold under none.
+and ``friction_drop`` 0) every re-closing is the planned grasp: the approach, from
+``pregrasp`` back from the planned palm pose, ends exactly there (the table, as high below the
+palm as planned, does not stop it; a touch of the object a step short of it neither), and the
+fingers close to the planned joint values (onto the table raised by the plan's safety margin
+as when it was planned), to the last bit; the Panda's centring jaws centre the palm again, to
+their tolerance.  So a grasp that holds holds under every perturbation, with its own ``min``,
+and one that does not hold under none.
 """
 
 from __future__ import annotations
@@ -97,18 +100,33 @@ def test_without_perturbation_the_panda_re_closes_to_its_planned_grasp():
     _known_answer(load_hand("panda"), samples=6, rel=1e-5)
 
 
-def test_the_re_closing_at_the_planned_pose_gives_the_planned_configuration():
-    obj = load_object("box")
+@pytest.mark.parametrize(
+    ("name", "seed", "samples"),
+    [
+        ("box", 2, 3),
+        # near the table: the plan's approach stopped within the table margin (the sphere's
+        # 6th grasp), or the re-closing's met the object a step short of the planned pose
+        # (the torus's), before the re-closing went on to it
+        ("sphere", 3, 20),
+        ("torus", 1, 20),
+    ],
+)
+def test_the_re_closing_at_the_planned_pose_gives_the_planned_configuration(name, seed, samples):
+    obj = load_object(name)
     hand = load_hand(THREE)
     scene = Scene(table_for(obj, "stable"))
-    res = plan(obj, hand, samples=3, seed=2, top=3, scene=scene)  # the default margin
+    res = plan(obj, hand, samples=samples, seed=seed, scene=scene)  # the default margin
+    assert len(res.grasps) >= 3
     reclose = hand_kind(hand).recloser(obj, scene.table, safety_margin=res.settings.safety_margin_m)
     for pg in res.grasps:
         again, push = reclose(pg.candidate.pose, res.settings.friction)
         assert push == 0.0
-        np.testing.assert_allclose(again.pose, pg.candidate.pose, atol=1e-9)
-        np.testing.assert_allclose(again.configuration, pg.candidate.configuration, atol=1e-7)
-        assert again.finger_ids == pg.candidate.finger_ids
+        assert again.finger_ids == pg.candidate.finger_ids, pg.rank
+        np.testing.assert_allclose(again.pose, pg.candidate.pose, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(
+            again.configuration, pg.candidate.configuration, rtol=0, atol=1e-8
+        )
+        np.testing.assert_allclose(again.positions, pg.candidate.positions, rtol=0, atol=1e-8)
 
 
 def test_a_re_closing_that_gives_no_grasp_counts_as_misses_or_rejected():

@@ -130,19 +130,28 @@ class UrdfHand(HandKind):
     ) -> Recloser:
         """The hand, in its pre-shape at the pre-grasp (``pregrasp`` back from the given palm
         frame along the approach), approaches the object where it now lies by the guarded
-        move and closes its fingers onto it
-        (:meth:`~cagegrasp.planner.hands.urdf_closing.HandPlacer.grasp`, with the checks made
-        while closing).  The ``safety_margin`` (m) raises the table as in the plan, so that
-        an unperturbed re-closing is the planned grasp, and rejects nothing
-        (``margin_rejects=False``: the perturbation is the positioning error it is there to
-        absorb).  One :class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer` serves every
-        call.  The approach stops where a link touches, so it pushes nothing (the push is 0;
+        move towards that frame and closes its fingers onto it
+        (:meth:`~cagegrasp.planner.hands.urdf_closing.HandPlacer.grasp` with ``planned=True``,
+        the checks made while closing).  The given frame is the planned palm pose (the one the
+        plan's approach reached) moved by the perturbation: the approach goes to it unless a
+        link touches the moved object first, and the table, whose relation to the palm the
+        perturbation keeps, does not stop it
+        (:meth:`~cagegrasp.planner.hands.urdf_closing.HandPlacer.approach`).  The
+        ``safety_margin`` (m) raises the table for the fingers' closing as in the plan and
+        rejects nothing (``margin_rejects=False``: the perturbation is the positioning error
+        it is there to absorb).  So at the planned pose itself (no perturbation) the
+        re-closing is the planned grasp: the same palm pose, joint values and contacts, to
+        the last bit, except for mimic jaws that centre the palm between their touches (the
+        Panda's), which centre it again from the planned pose, to their centring's tolerance
+        (a micrometre on the box, tens of micrometres on the sphere).  One
+        :class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer` serves every call.  The
+        approach stops where a link touches, so it pushes nothing (the push is 0;
         ``approach_push_m`` is the gripper's); the contacts' normals are the faces'
         (``normals`` is the gripper's)."""
         placer = HandPlacer(obj, self.hand, table, safety_margin, margin_rejects=False)
 
         def reclose(pose: np.ndarray, friction: float) -> tuple[Candidate | Closure, float]:
-            return placer.grasp(pose), 0.0
+            return placer.grasp(pose, planned=True), 0.0
 
         return reclose
 

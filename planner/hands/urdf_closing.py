@@ -40,7 +40,8 @@ For each sampled surface point ``p`` (inward normal ``n``) and roll ``psi``:
    conservative advancement: each step no longer than the links' distance beyond the margin,
    at least :data:`APPROACH_STEP_FRACTION` of the margin).  Under uncertainty the hand
    re-closes with the table raised as planned but no ``"clearance"`` rejection
-   (``HandPlacer(..., margin_rejects=False)``).
+   (``HandPlacer(..., margin_rejects=False)``), its approach going to the moved planned palm
+   pose unless the object stops it (:meth:`HandPlacer.approach` with ``planned=True``).
 
 Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of the palm frame.
 """
@@ -395,12 +396,32 @@ class HandPlacer:
             if g.finger == finger and g.carrier >= first
         ]
 
-    def approach(self, pose: np.ndarray) -> np.ndarray | Closure:
+    def approach(self, pose: np.ndarray, planned: bool = False) -> np.ndarray | Closure:
         """The guarded approach along the palm pose's approach axis, by conservative
         advancement: from the pre-grasp pose, the open hand moves by its clearance (less the
         touch tolerance) at a time, so that no link ever penetrates, until it reaches
         ``pose``, touches the object, or comes within :attr:`table_margin` of the table (with
-        a safety margin: of the table raised by it; a start within it is ``"clearance"``)."""
+        a safety margin: of the table raised by it; a start within it is ``"clearance"``).
+
+        ``planned=True``: ``pose`` is one the approach reached in the plan, moved by a
+        perturbation that maps the table onto itself (the re-closing under uncertainty,
+        :meth:`~cagegrasp.planner.hands.UrdfHand.recloser`), and the approach, from
+        ``pregrasp`` back from it, goes to it unless the object stops it:
+
+        - the table neither stops nor shortens it: ``pose`` is as high above the table as
+          planned, the start is checked (``"below_table"``) and heights change linearly
+          along the straight approach, so no link comes lower than at its two ends.
+          (Stopping within :attr:`table_margin` of it, as the plan did when it started
+          ``pregrasp`` back from the aimed pose, could stop anywhere in the band from half
+          that margin to all of it: short of the planned pose.)
+        - a link coming within the touch tolerance of the object short of ``pose`` does not
+          stop it where the rest of the way, ``r``, cannot enter the object: ``r`` less than
+          the hand's clearance there plus its clearance at ``pose`` (every link point moves
+          by ``r``, straight, so each point of the way is out of the object by one of the
+          two).  That is the touch the plan stopped at, which a start from elsewhere meets a
+          step before it.
+
+        So an unperturbed re-closing's approach ends exactly at the planned pose."""
         kin, hand = self.kin, self.hand
         a = pose[:3, :3] @ np.asarray(hand.approach, dtype=float)
         every = range(len(kin.geometries))
@@ -420,9 +441,17 @@ class HandPlacer:
             d_obj = min(self._distance(k, bound=True) for k in every)
             if it == 0 and d_obj < 0:
                 return Closure("approach_blocked")
-            if back <= 0 or d_obj <= 2 * self.touch or d_tab <= margin:
+            if planned and back > 0 and d_obj <= 2 * self.touch:
+                self._place(pose, kin.q_preshape)
+                d_end = min(self._distance(k, bound=True) for k in every)
+                if d_end >= 0 and back < d_obj + d_end:
+                    return pose.copy()  # the rest of the way comes near, never enters
+            if back <= 0 or d_obj <= 2 * self.touch or (not planned and d_tab <= margin):
                 return p
-            back = max(0.0, back - min(d_obj - self.touch, d_tab - 0.5 * margin))
+            step = d_obj - self.touch
+            if not planned:
+                step = min(step, d_tab - 0.5 * margin)
+            back = max(0.0, back - step)
         return p
 
     def close(self, pose: np.ndarray) -> np.ndarray:
@@ -491,9 +520,10 @@ class HandPlacer:
             out[g.finger].append((k, cp[sel], self._inward[idx[tri[sel]]]))  # palm: out[-1]
         return out
 
-    def grasp(self, pose: np.ndarray) -> HandCandidate | Closure:
-        """Approach, close, and collect the contacts at a palm pose (COM frame)."""
-        reached = self.approach(pose)
+    def grasp(self, pose: np.ndarray, planned: bool = False) -> HandCandidate | Closure:
+        """Approach, close, and collect the contacts at a palm pose (COM frame);
+        ``planned``: a pose the plan's approach reached (:meth:`approach`)."""
+        reached = self.approach(pose, planned)
         if isinstance(reached, Closure):
             return reached
         q = self.close(reached)
