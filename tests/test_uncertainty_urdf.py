@@ -59,7 +59,8 @@ def test_urdf_plan_under_uncertainty_same_bytes_for_jobs(tmp_path):
     for g in doc["grasps"]:
         r = g["robust"]
         assert r["samples"] == 3 and sum(r["outcomes"].values()) == 3
-        assert r["holds"] == (r["p_hold"] >= 0.5) and r["pushed"] == 0
+        assert r["holds"] == (r["p_hold"] >= 0.5)
+        assert r["outcomes"]["failed"] == 0  # no re-closing or measure raised
         keys.append((not r["holds"], g["nominal_rank"]))
     assert keys == sorted(keys)  # those that hold robustly first, each group in nominal order
 

@@ -62,7 +62,9 @@ class UrdfHand(HandKind):
     #: under uncertainty: no link touches the moved object, or only one body (a finger or
     #: the palm) does, the others closing on nothing: it misses; a start in the object (the
     #: pre-shape at the pre-grasp), a link in it or below the table, fingers colliding: the
-    #: plan's checks, made while closing, reject it
+    #: plan's checks, made while closing, reject it.  No ``"clearance"``: the re-closing's
+    #: placer never rejects by the margin (``margin_rejects=False``, :meth:`recloser`), so
+    #: that reason would be a bug, counted as ``"failed"``
     closure_outcomes: ClassVar[dict[str, str]] = {
         "misses_object": "misses",
         "one_body_touches": "misses",
@@ -70,7 +72,6 @@ class UrdfHand(HandKind):
         "hand_penetrates_object": "rejected",
         "fingers_collide": "rejected",
         "below_table": "rejected",
-        "clearance": "rejected",
     }
 
     @property
