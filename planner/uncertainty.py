@@ -338,8 +338,11 @@ def evaluate_perturbed(job: tuple) -> RobustStats:
     closing_margin = job[13] if len(job) > 13 else margin
     kind = hand_kind(hand)
     checker = CollisionChecker(obj, hand, table=table, safety_margin=margin)
-    # built once for all the perturbations (a URDF hand's scene and kinematics)
-    reclose = kind.recloser(obj, table, normals, closing_margin, s["approach_push_m"])
+    # built once for all the perturbations (a URDF hand's placer and kinematics, sharing the
+    # checker's FCL model of the object)
+    reclose = kind.recloser(
+        obj, table, normals, closing_margin, s["approach_push_m"], checker.scene
+    )
     values: list[float] = []
     outcomes = dict.fromkeys(
         ("holds", "does_not_hold", "misses", "does_not_fit", "rejected", "failed"), 0

@@ -271,6 +271,7 @@ class HandKind:
         normals: str = "facet",
         safety_margin: float = 0.0,
         approach_push_m: float = 0.0,
+        scene: FclScene | None = None,
     ) -> Recloser:
         """The re-closing of this hand at perturbed placements on ``obj`` (``plan
         --uncertainty``, :mod:`cagegrasp.planner.uncertainty`): the hand, open at its
@@ -293,6 +294,9 @@ class HandKind:
         approach_push_m : float
             How far a finger coming down on a sloped flank may push the object aside, m
             (:data:`~cagegrasp.planner.uncertainty.UNCERTAINTY`; the gripper's).
+        scene : FclScene, optional
+            The caller's scene of ``obj`` (its checker's), whose FCL model of the object the
+            re-closing may share rather than build its own (a URDF hand's).
 
         Returns
         -------

@@ -110,12 +110,14 @@ class ParallelGripper(HandKind):
         normals: str = "facet",
         safety_margin: float = 0.0,
         approach_push_m: float = 0.0,
+        scene: FclScene | None = None,
     ) -> Recloser:
         """The gripper, open at the given frame, closes again
         (:func:`~cagegrasp.planner.hands.gripper_closing.close_after_push`: the pads where
         they now meet the object, after the approach's push of at most ``approach_push_m``
         where a pad starts inside it).  ``safety_margin``: none of the closing's (the
-        gripper's margin is in its checks only)."""
+        gripper's margin is in its checks only); ``scene``: not used (the closing needs no
+        FCL model)."""
         hand = self.hand
 
         def reclose(pose: np.ndarray, friction: float) -> tuple[Candidate | Closure, float]:

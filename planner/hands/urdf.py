@@ -128,6 +128,7 @@ class UrdfHand(HandKind):
         normals: str = "facet",
         safety_margin: float = 0.0,
         approach_push_m: float = 0.0,
+        scene: FclScene | None = None,
     ) -> Recloser:
         """The hand, in its pre-shape at the pre-grasp (``pregrasp`` back from the given palm
         frame along the approach), approaches the object where it now lies by the guarded
@@ -148,8 +149,12 @@ class UrdfHand(HandKind):
         :class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer` serves every call.  The
         approach stops where a link touches, so it pushes nothing (the push is 0;
         ``approach_push_m`` is the gripper's); the contacts' normals are the faces'
-        (``normals`` is the gripper's)."""
-        placer = HandPlacer(obj, self.hand, table, safety_margin, margin_rejects=False)
+        (``normals`` is the gripper's).  The placer shares ``scene``'s FCL model of the
+        object, if given (the same BVH, never moved)."""
+        shared = None if scene is None else scene.object
+        placer = HandPlacer(
+            obj, self.hand, table, safety_margin, margin_rejects=False, object_fcl=shared
+        )
 
         def reclose(pose: np.ndarray, friction: float) -> tuple[Candidate | Closure, float]:
             return placer.grasp(pose, planned=True), 0.0

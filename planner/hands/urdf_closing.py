@@ -245,6 +245,10 @@ class HandPlacer:
         default); ``False``: the approach and the closing as with the margin, no rejection by
         it (the re-closing under uncertainty, :meth:`~cagegrasp.planner.hands.UrdfHand.
         recloser`: the perturbation is the positioning error the margin is there to absorb).
+    object_fcl : fcl.CollisionObject, optional
+        The object's FCL model (:func:`~cagegrasp.planner.collision.object_bvh` of ``obj``,
+        at the identity), shared with another scene of it; ``None`` (the default): built
+        here.
     """
 
     def __init__(
@@ -254,6 +258,7 @@ class HandPlacer:
         table: Table | None = None,
         safety_margin: float = 0.0,
         margin_rejects: bool = True,
+        object_fcl=None,
     ):
         import fcl
 
@@ -268,7 +273,7 @@ class HandPlacer:
         self.kin: KinematicHand = kinematic_hand(hand)
         self.table = table
         mesh = obj.mesh
-        self.object = object_bvh(obj)
+        self.object = object_bvh(obj) if object_fcl is None else object_fcl
         tris = np.asarray(mesh.triangles, dtype=float)
         normals = np.asarray(mesh.face_normals, dtype=float)
         if obj.contact_faces is not None:  # links touch the real surface only
