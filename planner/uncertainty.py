@@ -1,5 +1,5 @@
-"""The measure under uncertainty: each planned gripper grasp perturbed, re-closed and
-evaluated again (``plan --uncertainty N``).
+"""The measure under uncertainty: each planned grasp (the parallel gripper's, a URDF
+hand's) perturbed, re-closed and evaluated again (``plan --uncertainty N``).
 
 A robot never has the planned geometry: the object lies a few millimetres and degrees from
 where the plan put it, and friction is lower than assumed.  For each candidate, ``N``
@@ -12,9 +12,10 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    plane's two directions and turned about the vertical through its COM by an angle
    ``~ N(0, rotation_sigma_rad^2)``.  Without a table (the object held in the air) the
    displacement is a full one: ``t ~ N(0, position_sigma_m^2 I)`` and that angle about a
-   uniformly random axis.  The gripper and the table stay where the plan put them in the
-   world, so in the object's frame the gripper is at the inverse of the displacement applied
-   to its planned pose (and a table, which the displacement maps onto itself, stays);
+   uniformly random axis.  The hand and the table stay where the plan put them in the
+   world, so in the object's frame the hand (the gripper frame, a URDF hand's palm frame) is
+   at the inverse of the displacement applied to its planned pose (and a table, which the
+   displacement maps onto itself, stays);
 2. **re-close**: the gripper, open at that pose, closes again onto the object (the pads
    touch where they now meet it:
    :func:`~cagegrasp.planner.hands.gripper_closing.close_gripper`).  Where the moved object
@@ -27,7 +28,21 @@ plan's seed, the candidate's index and the perturbation's: the same draws for ev
    placement (the approach too; the plan
    passes no safety margin, ``plan --clearance``, here: the perturbation is the positioning
    error the margin is there to absorb, and a placement within it that touches nothing is no
-   failure);
+   failure).
+
+   A URDF hand (:meth:`~cagegrasp.planner.hands.UrdfHand.recloser`) re-closes as it was
+   planned (:class:`~cagegrasp.planner.hands.urdf_closing.HandPlacer`): in its pre-shape at
+   the pre-grasp (``pregrasp`` back along the approach from the moved palm frame), the
+   guarded approach towards the moved palm frame until a link touches the moved object or
+   the palm is there (the table does not stop it: the palm is as high above it as planned),
+   then each finger closing until its links touch, and the checks made while closing (a
+   start in the object, a link in it or below the table, fingers colliding: ``rejected``; no
+   link touching, or one body only: ``misses``).  The plan's safety margin keeps the table
+   raised for the closing as in the plan and rejects nothing.  With no perturbation the
+   re-closing is the planned grasp (the planned palm pose, joint values and contacts, to
+   the last bit; mimic jaws that centre the palm, the Panda's, centre it again to their
+   tolerance, micrometres), so its measure is the nominal one.  The approach stops at the
+   first touch: it pushes nothing (``pushed`` is 0);
 3. **friction** ``mu (1 - friction_drop u)``, ``u ~ U(0, 1)``: never more than planned;
 4. **the measure** of the re-closed grasp (same directions, gravity and force limits).
 
@@ -40,14 +55,15 @@ perturbations (``p_hold >= ROBUST_HOLD_SHARE``, 0.5).  With uncertainty the plan
 grasps that hold robustly first, then the others, each group by the nominal ranking (the
 measure at the planned pose): the verdict under error sorts, the measure orders.
 
-Why this rule (the execution suite's trials, ``benchmarks/execution_trials.toml`` with seeds
-0 and 1: every grasp executed 5 times in MuJoCo under the same error model, from draws of
-its own): the perturbed ``min`` values scatter with the draws, and ordering by their low
-quantile put grasps with a weaker nominal measure ahead (its top-5 expected 153.8 successes
-of 170 against the nominal 156.4).  As a filter, "holds in most perturbations" is as precise
-as "holds in all" (0.977 and 0.985 of the grasps so called succeed under error in most of
-their trials, against 0.976 and 0.988) and finds 0.87-0.88 of those that do instead of
-0.54-0.56; its top-5 expects 156.4 successes, the nominal ranking's too (README, "Uncertainty").
+Why this rule (measured with the parallel gripper: the execution suite's trials,
+``benchmarks/execution_trials.toml`` with seeds 0 and 1, every grasp executed 5 times in
+MuJoCo under the same error model, from draws of its own): the perturbed ``min`` values
+scatter with the draws, and ordering by their low quantile put grasps with a weaker nominal
+measure ahead (its top-5 expected 153.8 successes of 170 against the nominal 156.4).  As a
+filter, "holds in most perturbations" is as precise as "holds in all" (0.977 and 0.985 of
+the grasps so called succeed under error in most of their trials, against 0.976 and 0.988)
+and finds 0.87-0.88 of those that do instead of 0.54-0.56; its top-5 expects 156.4
+successes, the nominal ranking's too (README, "Uncertainty").
 """
 
 from __future__ import annotations
@@ -109,10 +125,6 @@ ROBUST_HOLD_SHARE = 0.5
 #: 3, as 2 with the approach's push (``approach_push_m``) in the re-closing.
 ROBUST_RULE = 3
 
-#: A re-closing that gave no grasp, by its reason
-#: (:class:`~cagegrasp.planner.sampler.Closure`): the outcome it counts as.
-CLOSURE_OUTCOMES = {"pad_misses_object": "misses", "wider_than_stroke": "does_not_fit"}
-
 #: Most perturbations per candidate.
 MAX_SAMPLES = 1000
 
@@ -167,7 +179,8 @@ def perturbations(
     seed: int, index: int, settings: dict, up: np.ndarray | None = None, tag: int = _SEED_TAG
 ) -> list[tuple[np.ndarray, float]]:
     """The perturbations of candidate ``index`` of a plan of ``seed``: per perturbation the
-    gripper's pose change in the object's COM frame (a 4 x 4 rigid transform to apply on the
+    hand's pose change (the gripper frame's, a URDF hand's palm frame's) in the object's COM
+    frame (a 4 x 4 rigid transform to apply on the
     left of the planned pose) and the friction factor (module docstring).  The object's
     displacement itself is the inverse of that transform (:func:`displacement`).
 
@@ -219,7 +232,7 @@ def perturbations(
 
 def displacement(change: np.ndarray) -> np.ndarray:
     """The object's displacement about its COM (COM frame, 4 x 4) of a perturbation whose
-    gripper pose change is ``change`` (:func:`perturbations`): its inverse."""
+    hand pose change is ``change`` (:func:`perturbations`): its inverse."""
     out = np.eye(4)
     out[:3, :3] = change[:3, :3].T
     out[:3, 3] = -change[:3, :3].T @ change[:3, 3]
@@ -242,12 +255,15 @@ class RobustStats:
         direction: with 10 and the 10 % quantile, all ten).
     outcomes : dict
         Counts by outcome: ``holds``, ``does_not_hold``, ``misses`` (a pad closes on
-        nothing), ``does_not_fit`` (a pad starts inside the moved object: it is as wide as
-        the stroke there), ``rejected`` (the plan's collision checks refuse the placement),
-        ``failed`` (closing or the measure raised).
+        nothing; a URDF hand: no link, or the links of one body only, touch), ``does_not_fit``
+        (a pad starts inside the moved object: it is as wide as the stroke there; the gripper
+        only), ``rejected`` (the plan's collision checks refuse the placement; a URDF hand:
+        those made while closing), ``failed`` (closing or the measure raised).  By hand kind
+        :attr:`~cagegrasp.planner.hands.HandKind.closure_outcomes`.
     pushed : int
         Perturbations in which the approach pushed the object aside before the pads closed
-        (whatever their outcome).
+        (whatever their outcome; 0 for a URDF hand, whose approach stops at the first
+        touch).
     """
 
     samples: int
@@ -284,25 +300,49 @@ def robust_stats(
     return RobustStats(n, held / n if n else 0.0, q, outcomes, pushed)
 
 
-def evaluate_perturbed(job) -> RobustStats:
-    """Worker: the perturbations of one planned gripper grasp, re-closed and evaluated.
+def evaluate_perturbed(job: tuple) -> RobustStats:
+    """Worker: the perturbations of one planned grasp (the gripper's or a URDF hand's),
+    re-closed and evaluated (module docstring).
 
-    ``job``: ``(obj, hand, table, pose, friction, gravity, directions, time_limit_s, seed,
-    index, settings[, normals[, safety_margin]])``; ``pose`` the planned gripper frame in the
-    COM frame (4 x 4), ``normals`` the plan's (``"facet"`` by default), ``safety_margin`` the
-    plan's (m, ``plan --clearance``; 0 by default): the re-closed placement passes the plan's
-    checks, that margin included, or is ``rejected``.
+    Parameters
+    ----------
+    job : tuple
+        ``(obj, hand, table, pose, friction, gravity, directions, time_limit_s, seed, index,
+        settings[, normals[, safety_margin[, closing_margin]]])``: ``pose`` the hand's planned
+        frame in the COM
+        frame (4 x 4: the gripper frame, a URDF hand's palm frame,
+        :meth:`~cagegrasp.planner.hands.HandKind.placement`), ``gravity`` m/s^2 (shape (3,)),
+        ``directions`` the measure's (shape (D, 6)), ``settings`` :data:`UNCERTAINTY` as
+        :func:`check_uncertainty` gives it, ``normals`` the plan's (``"facet"`` by default),
+        ``safety_margin`` the plan's (m, ``plan --clearance``; 0 by default): the re-closed
+        placement passes the plan's checks, that margin included, or is ``rejected``;
+        ``closing_margin`` the plan's margin where it shapes the re-closing (m, a URDF hand's
+        table raised by it, :meth:`~cagegrasp.planner.hands.HandKind.recloser`;
+        ``safety_margin`` by default).
+
+    Returns
+    -------
+    RobustStats
+        Of ``settings["samples"]`` perturbations; a re-closing that gives no grasp counts as
+        the outcome the hand kind maps its reason to
+        (:attr:`~cagegrasp.planner.hands.HandKind.closure_outcomes`).
     """
-    from cagegrasp.planner.hands import CollisionChecker
+    from cagegrasp.planner.hands import CollisionChecker, hand_kind
     from cagegrasp.planner.hands.grasp import grasp_of_candidate
-    from cagegrasp.planner.hands.gripper_closing import close_after_push
     from cagegrasp.planner.sampler import Closure
     from cagegrasp.quality import robustness
 
     obj, hand, table, pose, friction, gravity, dirs, time_limit, seed, index, s = job[:11]
     normals = job[11] if len(job) > 11 else "facet"
     margin = job[12] if len(job) > 12 else 0.0
+    closing_margin = job[13] if len(job) > 13 else margin
+    kind = hand_kind(hand)
     checker = CollisionChecker(obj, hand, table=table, safety_margin=margin)
+    # built once for all the perturbations (a URDF hand's placer and kinematics, sharing the
+    # checker's FCL model of the object)
+    reclose = kind.recloser(
+        obj, table, normals, closing_margin, s["approach_push_m"], checker.scene
+    )
     values: list[float] = []
     outcomes = dict.fromkeys(
         ("holds", "does_not_hold", "misses", "does_not_fit", "rejected", "failed"), 0
@@ -313,19 +353,10 @@ def evaluate_perturbed(job) -> RobustStats:
         moved = change @ pose
         value, outcome = 0.0, "failed"
         try:
-            cand, push = close_after_push(
-                obj,
-                hand,
-                moved[:3, 3],
-                moved[:3, :3],
-                normals,
-                friction * factor,
-                s["approach_push_m"],
-                table,
-            )
+            cand, push = reclose(moved, friction * factor)
             pushed += push > 0
             if isinstance(cand, Closure):
-                outcome = CLOSURE_OUTCOMES.get(cand.reason, "failed")
+                outcome = kind.closure_outcomes.get(cand.reason, "failed")
             elif checker.check(cand) is not None:
                 outcome = "rejected"
             else:

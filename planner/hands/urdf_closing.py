@@ -38,7 +38,10 @@ For each sampled surface point ``p`` (inward normal ``n``) and roll ``psi``:
    contact links (those with a contact of the grasp: the hand's pads) within the margin of the
    object at the grasp, at the pre-grasp, or along the approach in the pre-shape (by
    conservative advancement: each step no longer than the links' distance beyond the margin,
-   at least :data:`APPROACH_STEP_FRACTION` of the margin).
+   at least :data:`APPROACH_STEP_FRACTION` of the margin).  Under uncertainty the hand
+   re-closes with the table raised as planned but no ``"clearance"`` rejection
+   (``HandPlacer(..., margin_rejects=False)``), its approach going to the moved planned palm
+   pose unless the object stops it (:meth:`HandPlacer.approach` with ``planned=True``).
 
 Everything is in the object's COM frame (m); the palm pose is a 4x4 matrix of the palm frame.
 """
@@ -237,6 +240,15 @@ class HandPlacer:
     safety_margin : float, optional
         The safety margin (``plan --clearance``), m; 0 (the default): none (module docstring,
         step 6).
+    margin_rejects : bool, optional
+        Whether the margin rejects (``"clearance"``) as well as raising the table (the
+        default); ``False``: the approach and the closing as with the margin, no rejection by
+        it (the re-closing under uncertainty, :meth:`~cagegrasp.planner.hands.UrdfHand.
+        recloser`: the perturbation is the positioning error the margin is there to absorb).
+    object_fcl : fcl.CollisionObject, optional
+        The object's FCL model (:func:`~cagegrasp.planner.collision.object_bvh` of ``obj``,
+        at the identity), shared with another scene of it; ``None`` (the default): built
+        here.
     """
 
     def __init__(
@@ -245,6 +257,8 @@ class HandPlacer:
         hand: UrdfHandModel,
         table: Table | None = None,
         safety_margin: float = 0.0,
+        margin_rejects: bool = True,
+        object_fcl=None,
     ):
         import fcl
 
@@ -259,7 +273,7 @@ class HandPlacer:
         self.kin: KinematicHand = kinematic_hand(hand)
         self.table = table
         mesh = obj.mesh
-        self.object = object_bvh(obj)
+        self.object = object_bvh(obj) if object_fcl is None else object_fcl
         tris = np.asarray(mesh.triangles, dtype=float)
         normals = np.asarray(mesh.face_normals, dtype=float)
         if obj.contact_faces is not None:  # links touch the real surface only
@@ -274,6 +288,8 @@ class HandPlacer:
         self.table_margin = max(hand.compliance, 10 * self.touch)
         #: the safety margin, m (0: none): the table counts as raised by it
         self.safety_margin = check_safety_margin(safety_margin, "safety margin")
+        #: whether the margin rejects (``"clearance"``) or only raises the table
+        self.margin_rejects = bool(margin_rejects)
         # bounding spheres of the geometries (their own frames) and of the object's AABB,
         # for cheap lower bounds of the clearance
         self._centre_local = [
@@ -385,12 +401,32 @@ class HandPlacer:
             if g.finger == finger and g.carrier >= first
         ]
 
-    def approach(self, pose: np.ndarray) -> np.ndarray | Closure:
+    def approach(self, pose: np.ndarray, planned: bool = False) -> np.ndarray | Closure:
         """The guarded approach along the palm pose's approach axis, by conservative
         advancement: from the pre-grasp pose, the open hand moves by its clearance (less the
         touch tolerance) at a time, so that no link ever penetrates, until it reaches
         ``pose``, touches the object, or comes within :attr:`table_margin` of the table (with
-        a safety margin: of the table raised by it; a start within it is ``"clearance"``)."""
+        a safety margin: of the table raised by it; a start within it is ``"clearance"``).
+
+        ``planned=True``: ``pose`` is one the approach reached in the plan, moved by a
+        perturbation that maps the table onto itself (the re-closing under uncertainty,
+        :meth:`~cagegrasp.planner.hands.UrdfHand.recloser`), and the approach, from
+        ``pregrasp`` back from it, goes to it unless the object stops it:
+
+        - the table neither stops nor shortens it: ``pose`` is as high above the table as
+          planned, the start is checked (``"below_table"``) and heights change linearly
+          along the straight approach, so no link comes lower than at its two ends.
+          (Stopping within :attr:`table_margin` of it, as the plan did when it started
+          ``pregrasp`` back from the aimed pose, could stop anywhere in the band from half
+          that margin to all of it: short of the planned pose.)
+        - a link coming within the touch tolerance of the object short of ``pose`` does not
+          stop it where the rest of the way, ``r``, cannot enter the object: ``r`` less than
+          the hand's clearance there plus its clearance at ``pose`` (every link point moves
+          by ``r``, straight, so each point of the way is out of the object by one of the
+          two).  That is the touch the plan stopped at, which a start from elsewhere meets a
+          step before it.
+
+        So an unperturbed re-closing's approach ends exactly at the planned pose."""
         kin, hand = self.kin, self.hand
         a = pose[:3, :3] @ np.asarray(hand.approach, dtype=float)
         every = range(len(kin.geometries))
@@ -404,15 +440,23 @@ class HandPlacer:
             d_tab = math.inf if self.table is None else self._lowest(poses, every)
             if it == 0 and d_tab < 0:
                 return Closure("below_table")
-            if it == 0 and d_tab < safety:
+            if it == 0 and d_tab < safety and self.margin_rejects:
                 return Closure("clearance")
             d_tab -= safety
             d_obj = min(self._distance(k, bound=True) for k in every)
             if it == 0 and d_obj < 0:
                 return Closure("approach_blocked")
-            if back <= 0 or d_obj <= 2 * self.touch or d_tab <= margin:
+            if planned and back > 0 and d_obj <= 2 * self.touch:
+                self._place(pose, kin.q_preshape)
+                d_end = min(self._distance(k, bound=True) for k in every)
+                if d_end >= 0 and back < d_obj + d_end:
+                    return pose.copy()  # the rest of the way comes near, never enters
+            if back <= 0 or d_obj <= 2 * self.touch or (not planned and d_tab <= margin):
                 return p
-            back = max(0.0, back - min(d_obj - self.touch, d_tab - 0.5 * margin))
+            step = d_obj - self.touch
+            if not planned:
+                step = min(step, d_tab - 0.5 * margin)
+            back = max(0.0, back - step)
         return p
 
     def close(self, pose: np.ndarray) -> np.ndarray:
@@ -481,9 +525,10 @@ class HandPlacer:
             out[g.finger].append((k, cp[sel], self._inward[idx[tri[sel]]]))  # palm: out[-1]
         return out
 
-    def grasp(self, pose: np.ndarray) -> HandCandidate | Closure:
-        """Approach, close, and collect the contacts at a palm pose (COM frame)."""
-        reached = self.approach(pose)
+    def grasp(self, pose: np.ndarray, planned: bool = False) -> HandCandidate | Closure:
+        """Approach, close, and collect the contacts at a palm pose (COM frame);
+        ``planned``: a pose the plan's approach reached (:meth:`approach`)."""
+        reached = self.approach(pose, planned)
         if isinstance(reached, Closure):
             return reached
         q = self.close(reached)
@@ -601,7 +646,7 @@ class HandPlacer:
                         > 0
                     ):
                         return Closure("fingers_collide")
-        if self.safety_margin > 0:
+        if self.safety_margin > 0 and self.margin_rejects:
             pad_links = {kin.geometries[k].link for i in touching for k, _, _ in patches[i]}
             others = [k for k in every if kin.geometries[k].link not in pad_links]
             if self._within_margin(pose, q, others):
