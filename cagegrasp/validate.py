@@ -39,6 +39,7 @@ __all__ = [
     "check_keys",
     "direction",
     "fail",
+    "floats",
     "integer",
     "matrix",
     "nonzero",
@@ -245,6 +246,33 @@ def vector(value: Any, n: int, where: str, error: type[InputError] = InputError)
     else:
         return np.array(value, dtype=float)
     return np.array([number(x, f"{where}[{i}]", error) for i, x in enumerate(value)])
+
+
+def floats(value: Any, n: int, where: str, error: type[InputError] = InputError) -> list[float]:
+    """:func:`vector` as a list of Python floats: the same checks, errors and numbers (an
+    integer's ``float()``, as numpy converts one float64 holds exactly), for a reader that
+    computes on a few numbers in Python rather than on a small array.
+
+    Raises
+    ------
+    InputError
+        As :func:`vector`.
+    """
+    if not isinstance(value, list | tuple):
+        fail(where, f"expected a list of {n} numbers, got {short_repr(value)}", error)
+    if len(value) != n:
+        fail(where, f"expected {n} numbers, got {len(value)}", error)
+    out = []
+    for x in value:
+        if type(x) is float:
+            if not math.isfinite(x):
+                break
+        elif type(x) is not int or not -_EXACT_INT <= x <= _EXACT_INT:
+            break
+        out.append(float(x))
+    else:
+        return out
+    return [number(x, f"{where}[{i}]", error) for i, x in enumerate(value)]
 
 
 def matrix(value: Any, n: int, where: str, error: type[InputError] = InputError) -> np.ndarray:

@@ -59,6 +59,78 @@ def default_tangent(n: np.ndarray) -> np.ndarray:
     return t / math.sqrt(float(t.dot(t)))  # np.linalg.norm's own sum, bit for bit
 
 
+def _dot_floats(a: list[float], b: list[float]) -> float:
+    """The float64 dot product of two vectors of 2 or 3 numbers as numpy computes it: the
+    products added left to right to 0.0, each rounded (``ndarray.dot`` on so few numbers; the
+    0.0 makes a sum of zeros +0.0, as numpy's is)."""
+    out = 0.0 + a[0] * b[0] + a[1] * b[1]
+    return out + a[2] * b[2] if len(a) == 3 else out
+
+
+def _unit_floats(values: list[float]) -> list[float]:
+    """:func:`~cagegrasp.validate.unit_vector` of finite numbers, not all zero, on floats:
+    the same operations (divided by the largest magnitude, then by the norm), the same
+    bits."""
+    scale = max(map(abs, values))
+    scaled = [x / scale for x in values]
+    norm = math.sqrt(_dot_floats(scaled, scaled))
+    return [x / norm for x in scaled]
+
+
+def _cross_floats(a: list[float], b: list[float]) -> list[float]:
+    """:func:`~cagegrasp.quality.mechanics.cross3` on floats (the same operations)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return [a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0]
+
+
+def _default_tangent_floats(n: list[float]) -> list[float]:
+    """:func:`default_tangent` of a unit normal on floats (the same operations; in 3D the
+    first axis of least ``|n_i|``, as ``np.argmin``)."""
+    if len(n) == 2:
+        return [-n[1], n[0]]
+    mags = [abs(x) for x in n]
+    axis = [0.0, 0.0, 0.0]
+    axis[mags.index(min(mags))] = 1.0
+    t = _cross_floats(n, axis)
+    norm = math.sqrt(_dot_floats(t, t))
+    return [x / norm for x in t]
+
+
+def _contact_values(
+    position: list[float], normal: list[float], tangent: list[float] | None = None
+) -> list[float]:
+    """The numbers of ``Contact(position, normal, tangent)`` of lists of floats a reader has
+    checked as the constructor would (d of them, d 2 or 3, finite; the normal, and the tangent
+    if given, not zero: the grasp spec's): position, unit normal and the tangents (``t1``, and
+    in 3D ``t2 = n x t1``), d + d + (d - 1) d floats, bit for bit those of
+    :meth:`Contact._store`, whose operations are done one by one on Python floats, each rounded
+    as numpy rounds it (a float64 dot product of 2 or 3 numbers is their products summed left
+    to right): a spec's contacts are read at a fraction of the cost of numpy's calls on arrays
+    of 2 or 3 numbers.  :meth:`Contact._from_values` makes the contact.
+
+    Raises
+    ------
+    InputError
+        ``contact tangent: parallel to the normal``.
+    """
+    n = _unit_floats(normal)
+    if tangent is None:
+        t = _default_tangent_floats(n)
+    else:
+        t = _unit_floats(tangent)
+        c = _dot_floats(t, n)
+        if abs(c) > tol.MAX_TANGENT_NORMAL_COSINE:
+            raise InputError("contact tangent: parallel to the normal")
+        t = [a - c * b for a, b in zip(t, n, strict=True)]
+        norm = math.sqrt(_dot_floats(t, t))
+        t = [a / norm for a in t]
+    values = position + n + t
+    if len(n) == 3:
+        values += _cross_floats(n, t)
+    return values
+
+
 @dataclass(frozen=True, eq=False)
 class Contact:
     """One point contact between a finger and the object.
@@ -96,15 +168,17 @@ class Contact:
         self._store(p, n, t)
 
     @classmethod
-    def _from_checked(
-        cls, position: np.ndarray, normal: np.ndarray, tangent: np.ndarray | None = None
-    ) -> Contact:
-        """``Contact(position, normal, tangent)`` of arrays a reader has checked as the
-        constructor would (float64, shape (d,) with d 2 or 3, finite; the grasp spec's): the
-        same contact, the normal and tangent normalised alike, without checking the arrays a
-        second time.  The arrays become the contact's own (read-only)."""
+    def _from_values(cls, values: list[float], d: int) -> Contact:
+        """The contact of :func:`_contact_values`' numbers (dimension ``d``): its four arrays
+        views of one read-only array of them."""
+        arr = np.array(values)
+        arr.flags.writeable = False
         contact = object.__new__(cls)
-        contact._store(position, normal, tangent)
+        fields = contact.__dict__  # (in their order, as _store sets them)
+        fields["position"] = arr[:d]
+        fields["normal"] = arr[d : 2 * d]
+        fields["tangent"] = arr[2 * d : 3 * d]
+        fields["tangents"] = arr[2 * d :].reshape(d - 1, d)
         return contact
 
     def _store(self, p: np.ndarray, n: np.ndarray, t: np.ndarray | None) -> None:
@@ -268,21 +342,22 @@ class Finger:
         return cls(contacts, _along(m, len(contacts)), np.array([tau]), name)
 
     @classmethod
-    def _prismatic_checked(
+    def _prismatic_floats(
         cls,
         contacts: tuple[Contact, ...],
-        joint: np.ndarray,
+        joint: list[float],
         tau_max: float,
         name: str | None,
     ) -> Finger:
         """:meth:`prismatic` of values a reader has checked as the constructor would (the
         grasp spec's): ``contacts`` a non-empty tuple of :class:`Contact` of one dimension
-        ``d``, ``joint`` a float64 array of shape (d,), finite and not zero, ``tau_max`` a
-        float ``>= 0`` (``inf``: position control).  The same finger, without the checks."""
-        m = direction(joint, "finger joint")
+        ``d``, ``joint`` d finite floats not all zero, ``tau_max`` a float ``>= 0`` (``inf``:
+        position control).  The same finger, bit for bit, without the checks (the axis
+        normalised on floats, as :func:`_contact_values` does)."""
+        m = _unit_floats(joint)
         finger = object.__new__(cls)
-        tau = np.array([tau_max])
-        finger._store(contacts, _along(m, len(contacts)), tau, name, np.zeros(1))
+        jac = np.array(m * len(contacts)).reshape(len(contacts), len(m), 1)
+        finger._store(contacts, jac, np.array([tau_max]), name, np.zeros(1))
         return finger
 
     @property
@@ -417,6 +492,17 @@ class Grasp:
             ("cone_edges", edges),
         ):
             object.__setattr__(self, name, value)
+
+    def _stack_from(self, values: list[list[float]]) -> None:
+        """Fill :attr:`p`, :attr:`n` and :attr:`t` from the numbers of the contacts
+        (:func:`_contact_values`, one list per contact in the grasp's order): the arrays the
+        properties would stack from the contacts, made in one conversion."""
+        d = self.dimension
+        rows = np.array(values)
+        fields = self.__dict__  # (where cached_property keeps its values)
+        fields["p"] = np.ascontiguousarray(rows[:, :d])
+        fields["n"] = np.ascontiguousarray(rows[:, d : 2 * d])
+        fields["t"] = np.ascontiguousarray(rows[:, 2 * d :]).reshape(len(values), d - 1, d)
 
     # -- sizes ---------------------------------------------------------------------------
     @property

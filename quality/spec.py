@@ -41,8 +41,8 @@ import numpy as np
 from cagegrasp.checks import is_integer, short_repr
 from cagegrasp.errors import InputError, SpecError
 from cagegrasp.quality.directions import parse_directions
-from cagegrasp.quality.grasp import Contact, Finger, Grasp
-from cagegrasp.validate import check_keys, matrix, nonzero, number, required, vector
+from cagegrasp.quality.grasp import Contact, Finger, Grasp, _contact_values
+from cagegrasp.validate import check_keys, floats, matrix, number, required, vector
 
 __all__ = ["ParsedSpec", "grasp_to_spec", "parse_spec"]
 
@@ -124,7 +124,8 @@ def parse_spec(obj) -> ParsedSpec:
         if np.linalg.eigvalsh(0.5 * (inertia + inertia.T))[0] <= 0:
             raise SpecError("not positive definite", "inertia")
 
-    com = vector(obj["com"], dim, "com", SpecError) if "com" in obj else np.zeros(dim)
+    com_list = floats(obj["com"], dim, "com", SpecError) if "com" in obj else [0.0] * dim
+    com = np.array(com_list)
     wrench = vector(obj["known_wrench"], nw, "known_wrench", SpecError)
     mu = number(obj["friction"], "friction", SpecError)
     if mu < 0:
@@ -144,6 +145,7 @@ def parse_spec(obj) -> ParsedSpec:
     if not isinstance(fingers_obj, list) or not fingers_obj:
         raise SpecError("expected a non-empty list of fingers", "fingers")
     fingers = []
+    stacked: list[list[float]] = []  # every contact's numbers, in the grasp's order
     for i, f in enumerate(fingers_obj):
         fw = f"fingers[{i}]"
         check_keys(f, _FINGER_KEYS, fw, SpecError, name_key=True)
@@ -155,7 +157,9 @@ def parse_spec(obj) -> ParsedSpec:
         joint = None
         if "joint" in f:
             jw = f"{fw}.joint"
-            joint = nonzero(vector(f["joint"], dim, jw, SpecError), jw, SpecError)
+            joint = floats(f["joint"], dim, jw, SpecError)
+            if not any(joint):
+                raise SpecError("zero vector", jw)
             if "tau_min" in f:
                 raise SpecError("applies to 'jacobians' fingers (held joints)", f"{fw}.tau_min")
         if "tau_max" in f:
@@ -183,19 +187,26 @@ def parse_spec(obj) -> ParsedSpec:
             check_keys(c, _CONTACT_KEYS, cw, SpecError, name_key=True)
             position = required(c, "position", cw, SpecError)
             normal = required(c, "normal", cw, SpecError)
-            p = vector(position, dim, f"{cw}.position", SpecError) - com
-            at = f"{cw}.normal"
-            n = nonzero(vector(normal, dim, at, SpecError), at, SpecError)
+            # (numbers as Python floats: the same checks and bits as vector and nonzero, and
+            # _contact_values normalises them as the constructor does)
+            p = floats(position, dim, f"{cw}.position", SpecError)
+            p = [a - b for a, b in zip(p, com_list, strict=True)]
+            n = floats(normal, dim, f"{cw}.normal", SpecError)
+            if not any(n):
+                raise SpecError("zero vector", f"{cw}.normal")
             t = None
             if "tangent" in c:
-                at = f"{cw}.tangent"
-                t = nonzero(vector(c["tangent"], dim, at, SpecError), at, SpecError)
-            try:  # the vectors checked above: not checked again
-                contacts.append(Contact._from_checked(p, n, t))
+                t = floats(c["tangent"], dim, f"{cw}.tangent", SpecError)
+                if not any(t):
+                    raise SpecError("zero vector", f"{cw}.tangent")
+            try:
+                values = _contact_values(p, n, t)
             except InputError as exc:
                 raise SpecError(str(exc).removeprefix("contact "), cw) from None
+            contacts.append(Contact._from_values(values, dim))
+            stacked.append(values)
         if joint is not None:
-            fingers.append(Finger._prismatic_checked(tuple(contacts), joint, tau, name))
+            fingers.append(Finger._prismatic_floats(tuple(contacts), joint, tau, name))
         else:
             fingers.append(_jacobian_finger(f, contacts, tau, dim, name, fw))
 
@@ -210,6 +221,7 @@ def parse_spec(obj) -> ParsedSpec:
         grasp = Grasp(fingers, mass, inertia, wrench, mu, edges)
     except InputError as exc:
         raise SpecError(str(exc).removeprefix("grasp: "), None) from None
+    grasp._stack_from(stacked)
     name = obj.get("name")
     if name is not None and not isinstance(name, str):
         raise SpecError(f"expected a string, got {short_repr(name)}", "name")

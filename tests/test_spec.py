@@ -232,14 +232,94 @@ def test_short_normals_outside_specs():
     ],
 )
 def test_numbers_convert_as_float_does(value):
-    """The fast conversion of a vector of JSON numbers (:func:`cagegrasp.validate.vector`, which
-    every vector of a spec goes through) gives float() of each, bit for bit."""
-    from cagegrasp.validate import vector
+    """The fast conversion of a vector of JSON numbers (:func:`cagegrasp.validate.vector`, and
+    :func:`~cagegrasp.validate.floats`, which the spec's contacts go through) gives float() of
+    each, bit for bit."""
+    from cagegrasp.validate import floats, vector
 
     got = vector(value, 2, "com")
     assert got.dtype == np.float64
     want = np.array([float(x) for x in value])
     assert got.view(np.uint64).tolist() == want.view(np.uint64).tolist()  # bit for bit
+    listed = floats(value, 2, "com")
+    assert all(type(x) is float for x in listed)
+    assert np.array(listed).view(np.uint64).tolist() == want.view(np.uint64).tolist()
+
+
+def _bits(a) -> list:
+    return np.ascontiguousarray(a, dtype=float).view(np.uint64).ravel().tolist()
+
+
+def _random_vector(rng, d: int) -> list:
+    """A vector as a spec may give it: floats of any scale, ints, zeros of either sign."""
+    kind = rng.integers(4)
+    if kind == 0:
+        return [int(x) for x in rng.integers(-3, 4, d)]
+    v = rng.standard_normal(d) * 10.0 ** rng.uniform(-8, 8)
+    if kind == 1:
+        v[rng.integers(d)] = -0.0 if rng.random() < 0.5 else 0.0
+    return v.tolist()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_spec_grasp_is_the_constructors_bit_for_bit(dim):
+    """The spec's contacts and fingers, normalised on Python floats
+    (:func:`~cagegrasp.quality.grasp._contact_values`), are those of the public constructors
+    (:class:`Contact`, :meth:`Finger.prismatic`, which normalise with numpy) bit for bit,
+    and so are the grasp's stacked arrays."""
+    from cagegrasp.quality import Contact, Finger, Grasp
+
+    rng = np.random.default_rng(dim)
+    for _ in range(300):
+        com = (rng.standard_normal(dim) * 0.05).tolist() if rng.random() < 0.5 else None
+        fingers, built = [], []
+        for _ in range(int(rng.integers(1, 4))):
+            joint = _random_vector(rng, dim)
+            if not any(joint):
+                joint[0] = 1
+            contacts, made = [], []
+            for _ in range(int(rng.integers(1, 3))):
+                position = (rng.standard_normal(dim) * 0.1).tolist()
+                normal = _random_vector(rng, dim)
+                if not any(normal):
+                    normal[-1] = -2
+                entry = {"position": position, "normal": normal}
+                tangent = None
+                if rng.random() < 0.6:
+                    tangent = _random_vector(rng, dim)
+                    if abs(np.dot(tangent, normal)) >= 0.99 * np.linalg.norm(
+                        tangent
+                    ) * np.linalg.norm(normal):
+                        tangent = None
+                if tangent is not None:
+                    entry["tangent"] = tangent
+                contacts.append(entry)
+                shifted = np.array(position, dtype=float) - np.array(com or [0.0] * dim)
+                made.append(Contact(shifted, normal, tangent))
+            fingers.append({"joint": joint, "tau_max": 30.0, "contacts": contacts})
+            built.append(Finger.prismatic(made, joint, 30.0))
+        spec = {
+            "dimension": dim,
+            "mass": 1.0,
+            "inertia": 0.5 if dim == 2 else [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]],
+            "known_wrench": [0.0] * (3 if dim == 2 else 6),
+            "friction": 0.4,
+            "fingers": fingers,
+        }
+        if com is not None:
+            spec["com"] = com
+        got = parse_spec(spec).grasp
+        want = Grasp(built, 1.0, spec["inertia"], spec["known_wrench"], 0.4)
+        for name in ("p", "n", "t", "jacobian", "tau_max", "tau_min"):
+            a, b = getattr(got, name), getattr(want, name)
+            assert a.shape == b.shape and _bits(a) == _bits(b), name
+        for fa, fb in zip(got.fingers, want.fingers, strict=True):
+            assert _bits(fa.jacobians) == _bits(fb.jacobians)
+            for ca, cb in zip(fa.contacts, fb.contacts, strict=True):
+                for name in ("position", "normal", "tangent", "tangents"):
+                    a, b = getattr(ca, name), getattr(cb, name)
+                    assert a.shape == b.shape and _bits(a) == _bits(b), name
+                    assert not a.flags.writeable
 
 
 @pytest.mark.parametrize(
