@@ -414,12 +414,22 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
     blocked = 0
     gaps: list[int] = []
     isfinite, isinf, number = math.isfinite, math.isinf, float.__repr__
-    # (_number_json and _gap inlined: the same texts and tests, without two calls per number)
+    # (_number_json and _gap inlined: the same texts and tests, without two calls per number;
+    # equal nonzero floats have the same bits, hence the same text: covered_to most often is
+    # the value, and its text, a float's repr of 0.4-1.5 us, is not made again)
     for i, (d, piece) in enumerate(zip(profile, pieces, strict=True)):
         mode = d.mode
         if mode is not None and type(mode) is not str:
             return None
         value, cov = d.value, d.covered_to
+        if value is None or not isfinite(value):
+            value_text = "null"
+        else:
+            value_text = number(float(value))
+        if cov is value or (value and cov == value):
+            cov_text = value_text
+        else:
+            cov_text = "null" if cov is None or not isfinite(cov) else number(float(cov))
         if value is None or cov is None:
             gap = False
         elif isinf(value):
@@ -429,11 +439,11 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
         block = bool(d.blocked)
         append(
             piece
-            + ("null" if value is None or not isfinite(value) else number(float(value)))
+            + value_text
             + (', "blocked": true, "mode": ' if block else ', "blocked": false, "mode": ')
             + ("null" if mode is None else _string_json(mode))
             + ', "covered_to": '
-            + ("null" if cov is None or not isfinite(cov) else number(float(cov)))
+            + cov_text
             + (', "gap": true}' if gap else ', "gap": false}')
         )
         blocked += block

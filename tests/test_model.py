@@ -367,3 +367,50 @@ def test_search_with_cuts_gives_the_answers_of_the_search_without(monkeypatch):
             assert va == pytest.approx(vb, rel=1e-9, abs=1e-9)
             assert ca == pytest.approx(cb, rel=1e-9, abs=1e-9)
     assert lps_with < lps_without
+
+
+def _hand_made_results() -> list:
+    """Results whose profiles have what the measure rarely gives: a gap, blocked directions,
+    covered_to not the value, zeros of either sign, a value of another float type."""
+    from dataclasses import replace
+
+    from cagegrasp.quality.results import direction_results
+
+    base = robustness(square_case("fig1a").grasp)
+    dirs = base.directions
+    k = len(dirs)
+    values = [float(v) for v in base.values]
+    values[1] = math.inf
+    values[2] = 0.0
+    values[3] = -0.0
+    values[4] = np.float64(values[4])
+    covered = list(values)
+    covered[0] = values[0] / 3.0  # a gap
+    covered[1] = 12.5  # blocked, covered to a finite value: a gap
+    covered[3] = 0.0
+    covered[5] = None
+    blocked = [v == math.inf for v in values]
+    modes = [p.mode for p in base.profile]
+    profile = direction_results(dirs, values, blocked, modes, covered)
+    return [replace(base, profile=profile), replace(base, profile=(*profile[: k - 1], profile[0]))]
+
+
+def test_to_json_is_json_dumps_of_to_dict():
+    """RobustnessResult.to_json (the profile written from cached pieces, a number written once
+    for its value and its covered_to) is json.dumps of the prefix and to_dict, character for
+    character, whatever the result."""
+    import json
+
+    from cagegrasp.planner.paper import SQUARE_CASES, t_case_3d
+
+    rng = np.random.default_rng(5)
+    results = [robustness(square_case(key).grasp) for key in SQUARE_CASES]
+    results += [robustness(random_grasp(rng, d, m)) for d, m in ((2, 2), (2, 3), (3, 3))]
+    results += [robustness(t_case_3d(True).grasp, stop_below=math.inf)]  # pruned
+    results += [robustness(square_case("fig1a").grasp, method="enumerate")]
+    results += _hand_made_results()
+    assert any(not r.holds for r in results) and any(r.pruned for r in results)
+    for r in results:
+        for prefix in (None, {"spec": 'a \u00e9 "b"', "name": None}, {"holds": "first"}):
+            want = json.dumps({**(prefix or {}), **r.to_dict()}, allow_nan=False)
+            assert r.to_json(prefix) == want
