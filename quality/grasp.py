@@ -504,8 +504,8 @@ class Grasp:
         fields["n"] = np.ascontiguousarray(rows[:, d : 2 * d])
         fields["t"] = np.ascontiguousarray(rows[:, 2 * d :]).reshape(len(values), d - 1, d)
 
-    # -- sizes ---------------------------------------------------------------------------
-    @property
+    # -- sizes (kept once asked: a grasp does not change, and every evaluation asks) -------
+    @cached_property
     def dimension(self) -> int:
         """2 or 3."""
         return self.fingers[0].contacts[0].dimension
@@ -515,12 +515,12 @@ class Grasp:
         """3 (2D) or 6 (3D)."""
         return wrench_dimension(self.dimension)
 
-    @property
+    @cached_property
     def num_contacts(self) -> int:
         """``M``."""
         return sum(len(f.contacts) for f in self.fingers)
 
-    @property
+    @cached_property
     def num_joints(self) -> int:
         """``L``."""
         return sum(f.num_joints for f in self.fingers)

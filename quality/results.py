@@ -328,6 +328,43 @@ class RobustnessResult:
         }
 
 
+def new_stats(**counts) -> SolveStats:
+    """``SolveStats(**counts)`` of counts given by keyword (the fields of :class:`SolveStats`;
+    the others at their defaults): the same object, filled without the dataclass's
+    ``__init__`` (a grasp's evaluation makes one)."""
+    stats = object.__new__(SolveStats)
+    fields = stats.__dict__
+    fields.update(_STATS_DEFAULTS)  # every field, in their order
+    fields.update(counts)
+    return stats
+
+
+def new_result(
+    holds: bool,
+    dimension: int,
+    directions: np.ndarray,
+    profile: tuple[DirectionResult, ...],
+    method: str,
+    stats: SolveStats,
+    raw_values: np.ndarray | None = None,
+    bound: float | None = None,
+) -> RobustnessResult:
+    """``RobustnessResult(holds, dimension, directions, profile, method, stats, raw_values,
+    bound)``: the same object, its fields stored without the frozen dataclass's eight guarded
+    attribute stores (see :func:`direction_results`)."""
+    result = object.__new__(RobustnessResult)
+    fields = result.__dict__  # (in their order)
+    fields["holds"] = holds
+    fields["dimension"] = dimension
+    fields["directions"] = directions
+    fields["profile"] = profile
+    fields["method"] = method
+    fields["stats"] = stats
+    fields["raw_values"] = raw_values
+    fields["bound"] = bound
+    return result
+
+
 def _gap(value: float | None, covered_to: float | None) -> bool:
     """:attr:`DirectionResult.gap` of a direction's ``value`` and ``covered_to``."""
     if value is None or covered_to is None:
@@ -562,3 +599,7 @@ def _finite_or_none(x: float | None) -> float | None:
     if x is None or not math.isfinite(x):
         return None
     return float(x)
+
+
+#: :class:`SolveStats`' fields and their defaults, in their order (for :func:`new_stats`).
+_STATS_DEFAULTS = dict(vars(SolveStats()))

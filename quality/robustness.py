@@ -57,7 +57,8 @@ from cagegrasp.quality.mechanics import shared_disturbance_scaling
 from cagegrasp.quality.modes import contact_states, mode_string
 from cagegrasp.quality.results import (
     RobustnessResult,
-    SolveStats,
+    new_result,
+    new_stats,
     not_holding_profile,
     toured_direction_results,
 )
@@ -392,9 +393,10 @@ def _result(
     ``_core.measure_grasp``), the profile back in the order of ``dirs`` (``back``: the position of
     each in the tour)."""
     d = grasp.dimension
-    stats = SolveStats(modes_total=len(contact_states(d)) ** grasp.num_contacts)
+    num_contacts = grasp.num_contacts
     bound = None
-    if out["holds"]:
+    holds = bool(out["holds"])
+    if holds:
         values = out["values"]
         covered = out["covered"]
         # per tour position: the first `reached` were evaluated (all but when pruned); the
@@ -402,33 +404,30 @@ def _result(
         reached = len(values)
         if out["stopped"]:
             bound = float(values[reached - 1])
-        modes: list = list(_mode_names(out["states"], grasp.num_contacts, d))
+        modes: list = list(_mode_names(out["states"], num_contacts, d))
         missing = len(back) - reached
-        values += [None] * missing
-        modes += [None] * missing
-        covered += [None] * (len(back) - len(covered))
+        if missing:
+            values += [None] * missing
+            modes += [None] * missing
+        if len(covered) < len(back):
+            covered += [None] * (len(back) - len(covered))
         profile = toured_direction_results(dirs, back, values, modes, covered)
     else:
         profile = not_holding_profile(dirs)
-    stats.nodes = out["nodes"]
-    stats.nodes_cut = out["nodes_cut"]
-    stats.lp_kinematic = out["lp_kinematic"]
-    stats.lp_force = out["lp_force"]
-    stats.time_lp_s = out["lp_seconds"]
-    stats.lp_fallbacks = out["lp_fallbacks"]
-    stats.lp_backend = backend
     t_end = time.perf_counter()
     t_holds = t_modes + out["holds_seconds"]
-    stats.set_times(t_start, t_modes, t_holds, t_end)
-    return RobustnessResult(
-        holds=bool(out["holds"]),
-        dimension=d,
-        directions=dirs,
-        profile=profile,
-        method="fast",
-        stats=stats,
-        bound=bound,
+    stats = new_stats(
+        modes_total=len(contact_states(d)) ** num_contacts,
+        nodes=out["nodes"],
+        nodes_cut=out["nodes_cut"],
+        lp_kinematic=out["lp_kinematic"],
+        lp_force=out["lp_force"],
+        time_lp_s=out["lp_seconds"],
+        lp_backend=backend,
+        lp_fallbacks=out["lp_fallbacks"],
     )
+    stats.set_times(t_start, t_modes, t_holds, t_end)
+    return new_result(holds, d, dirs, profile, "fast", stats, None, bound)
 
 
 def _measure_settings() -> dict:
