@@ -127,6 +127,8 @@ def check_keys(
     """
     if not isinstance(obj, dict):
         fail(where, f"expected an object, got {short_repr(obj)}", error)
+    if obj.keys() <= allowed:  # (the common case, without building the set of unknowns)
+        return
     unknown = sorted(set(obj) - allowed)
     if unknown:
         key = unknown[0]

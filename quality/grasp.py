@@ -494,15 +494,21 @@ class Grasp:
             object.__setattr__(self, name, value)
 
     def _stack_from(self, values: list[list[float]]) -> None:
-        """Fill :attr:`p`, :attr:`n` and :attr:`t` from the numbers of the contacts
-        (:func:`_contact_values`, one list per contact in the grasp's order): the arrays the
-        properties would stack from the contacts, made in one conversion."""
+        """Fill the stacked arrays the compiled measure takes: :attr:`p`, :attr:`n` and
+        :attr:`t` from the numbers of the contacts (:func:`_contact_values`, one list per
+        contact in the grasp's order), the arrays the properties would stack from the
+        contacts, made in one conversion; :attr:`jacobian`, :attr:`tau_max` and
+        :attr:`tau_min` by their properties' own functions (the same arrays, without
+        ``cached_property``'s lock, which Python 3.11 takes to fill each)."""
         d = self.dimension
         rows = np.array(values)
         fields = self.__dict__  # (where cached_property keeps its values)
         fields["p"] = np.ascontiguousarray(rows[:, :d])
         fields["n"] = np.ascontiguousarray(rows[:, d : 2 * d])
         fields["t"] = np.ascontiguousarray(rows[:, 2 * d :]).reshape(len(values), d - 1, d)
+        cls = type(self)
+        for name in ("jacobian", "tau_max", "tau_min"):
+            fields[name] = getattr(cls, name).func(self)
 
     # -- sizes (kept once asked: a grasp does not change, and every evaluation asks) -------
     @cached_property
