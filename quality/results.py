@@ -559,7 +559,7 @@ def toured_direction_results(
     new, cls, inf = object.__new__, DirectionResult, math.inf
     out: list[DirectionResult] = []
     append = out.append
-    for direction, p in zip(dirs, back, strict=True):
+    for direction, p in zip(_rows(dirs), back, strict=True):
         value = values[p]
         entry = new(cls)
         fields = entry.__dict__  # (as direction_results stores them)
@@ -570,6 +570,24 @@ def toured_direction_results(
         fields["covered_to"] = covered[p]
         append(entry)
     return tuple(out)
+
+
+def _rows(dirs: np.ndarray) -> Sequence[np.ndarray]:
+    """The rows of ``dirs`` as iterating it gives them (views); of a read-only array (the
+    shared ``"paper"`` directions every :func:`~cagegrasp.quality.robustness` call on them
+    gets) the same views again for the last few arrays: views of the same memory, whatever
+    it holds, without making 14 or 76 of them per grasp."""
+    if dirs.flags.writeable:
+        return dirs
+    hit = _ROWS.get(id(dirs))
+    if hit is None or hit[0] is not dirs:  # (the array kept with them: its id is not reused)
+        if len(_ROWS) >= 8:
+            _ROWS.clear()
+        hit = _ROWS[id(dirs)] = (dirs, tuple(dirs))
+    return hit[1]
+
+
+_ROWS: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
 
 
 def _rebuild_plain(state: dict) -> RobustnessResult:
