@@ -44,36 +44,96 @@ constexpr bool kRankOneColumnUpdates = false;
 
 }  // namespace
 
+namespace {
+
+// The vectors of a destroyed model, kept for the next model of this thread (DenseLP's
+// comment): each goes to the same member of the next model, which by then most often has the
+// same size (the same grasp's shape), so that assign() reuses its capacity.
+struct Slab {
+  std::vector<double> doubles[15];
+  std::vector<int> ints[10];
+  std::vector<std::int8_t> codes;
+};
+
+// Slabs kept per thread: the models of one grasp's measure (four force models and a
+// kinematic one) and a few more.
+constexpr std::size_t kSlabsKept = 16;
+
+struct Store {
+  std::vector<Slab> slabs;
+};
+
+// This thread's store, or null once its thread-local objects are being destroyed (a model
+// destroyed then frees its vectors itself).
+thread_local Store* tl_store = nullptr;
+thread_local bool tl_store_gone = false;
+
+struct StoreOwner {
+  ~StoreOwner() {
+    delete tl_store;
+    tl_store = nullptr;
+    tl_store_gone = true;
+  }
+};
+
+Store* store() {
+  if (tl_store_gone) return nullptr;
+  thread_local StoreOwner owner;  // destroys the store at the thread's end
+  if (!tl_store) tl_store = new Store();
+  return tl_store;
+}
+
+// member = the kept vector (its capacity), n copies of value
+template <class T>
+void fill(std::vector<T>& member, std::vector<T>& kept, std::size_t n, T value) {
+  member.swap(kept);
+  member.assign(n, value);
+}
+
+}  // namespace
+
 DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double* col_lo,
                  const double* col_hi, const double* row_lo, const double* row_hi)
-    : m_(m),
-      n_(n),
-      a_(a, a + static_cast<std::size_t>(m) * n),
-      at_(static_cast<std::size_t>(m) * n),
-      c_(n + m, 0.0),
-      lo_(n + m),
-      hi_(n + m),
-      status_var_(n + m, kAtLower),
-      head_(m),
-      pos_(n + m, -1),
-      binv_(static_cast<std::size_t>(m) * m, 0.0),
-      x_(n + m, 0.0),
-      y_(m, 0.0),
-      d_(n + m, 0.0),
-      rhs_(m),
-      ya_(n),
-      fac_(2 * static_cast<std::size_t>(m) * m),
-      fac_cols_(m),
-      fac_where_(m),
-      fac_rows_(m),
-      fac_logical_(m),
-      work_m2_(m),
-      work_m3_(m),
-      work_nm_(n + m),
-      cand_(n + m),
-      nz_rows_(static_cast<std::size_t>(m) * n),
-      nz_count_(n, 0),
-      nz_(std::max(m, n)) {
+    : m_(m), n_(n) {
+  Slab slab;
+  Store* st = store();
+  if (st && !st->slabs.empty()) {
+    slab = std::move(st->slabs.back());
+    st->slabs.pop_back();
+  }
+  std::vector<double>* dv = slab.doubles;
+  std::vector<int>* iv = slab.ints;
+  const std::size_t mn = static_cast<std::size_t>(m) * n, mm = static_cast<std::size_t>(m) * m;
+  const std::size_t nm = static_cast<std::size_t>(n) + m;
+  // (the values the members' constructors gave them before the store; the order of the
+  // members here is the destructor's)
+  fill(a_, dv[0], mn, 0.0);
+  std::copy(a, a + mn, a_.begin());
+  fill(at_, dv[1], mn, 0.0);
+  fill(c_, dv[2], nm, 0.0);
+  fill(lo_, dv[3], nm, 0.0);
+  fill(hi_, dv[4], nm, 0.0);
+  fill(binv_, dv[5], mm, 0.0);
+  fill(x_, dv[6], nm, 0.0);
+  fill(y_, dv[7], m, 0.0);
+  fill(d_, dv[8], nm, 0.0);
+  fill(rhs_, dv[9], m, 0.0);
+  fill(ya_, dv[10], n, 0.0);
+  fill(fac_, dv[11], 2 * mm, 0.0);
+  fill(work_m2_, dv[12], m, 0.0);
+  fill(work_m3_, dv[13], m, 0.0);
+  fill(work_nm_, dv[14], nm, 0.0);
+  fill(head_, iv[0], m, 0);
+  fill(pos_, iv[1], nm, -1);
+  fill(fac_cols_, iv[2], m, 0);
+  fill(fac_where_, iv[3], m, 0);
+  fill(fac_rows_, iv[4], m, 0);
+  fill(fac_logical_, iv[5], m, 0);
+  fill(cand_, iv[6], nm, 0);
+  fill(nz_rows_, iv[7], mn, 0);
+  fill(nz_count_, iv[8], n, 0);
+  fill(nz_, iv[9], static_cast<std::size_t>(std::max(m, n)), 0);
+  fill(status_var_, slab.codes, nm, static_cast<std::int8_t>(kAtLower));
   for (int i = 0; i < m; ++i)
     for (int j = 0; j < n; ++j)
       at_[static_cast<std::size_t>(j) * m + i] = a_[static_cast<std::size_t>(i) * n + j];
@@ -88,6 +148,24 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
     hi_[n + i] = row_hi[i];
   }
   reset_basis();
+}
+
+DenseLP::~DenseLP() {
+  Store* st = store();
+  if (!st || st->slabs.size() >= kSlabsKept || a_.capacity() == 0) return;  // (moved from)
+  Slab slab;
+  std::vector<double>* dv = slab.doubles;
+  std::vector<int>* iv = slab.ints;
+  int k = 0;
+  for (auto* v : {&a_, &at_, &c_, &lo_, &hi_, &binv_, &x_, &y_, &d_, &rhs_, &ya_, &fac_,
+                  &work_m2_, &work_m3_, &work_nm_})
+    dv[k++].swap(*v);
+  k = 0;
+  for (auto* v : {&head_, &pos_, &fac_cols_, &fac_where_, &fac_rows_, &fac_logical_, &cand_,
+                  &nz_rows_, &nz_count_, &nz_})
+    iv[k++].swap(*v);
+  slab.codes.swap(status_var_);
+  st->slabs.push_back(std::move(slab));
 }
 
 // -- model changes ---------------------------------------------------------------------------

@@ -111,8 +111,16 @@ struct Basis {
 
 class DenseLP {
  public:
+  // The vectors of a model are taken from, and given back to, a per-thread store of the
+  // vectors of the models destroyed before (their capacity kept): the measure builds several
+  // models per grasp, whose 26 vectors each were else allocated and freed every grasp.
   DenseLP(int m, int n, const double* a_rowmajor, const double* cost, const double* col_lo,
           const double* col_hi, const double* row_lo, const double* row_hi);
+  ~DenseLP();
+  DenseLP(const DenseLP&) = default;
+  DenseLP(DenseLP&&) = default;
+  DenseLP& operator=(const DenseLP&) = default;
+  DenseLP& operator=(DenseLP&&) = default;
 
   int num_rows() const { return m_; }
   int num_cols() const { return n_; }
