@@ -15,8 +15,8 @@ namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-void need(bool ok, const std::string& what) {
-  if (!ok) throw std::invalid_argument("grasp_lp: " + what);
+void need(bool ok, const char* what) {  // (a literal: no string made unless it fails)
+  if (!ok) throw std::invalid_argument(std::string("grasp_lp: ") + what);
 }
 
 // quality.limits.MAX_CONE_EDGES: the most edges of a friction pyramid (the Grasp's own
@@ -73,8 +73,8 @@ GraspArrays checked_grasp_arrays(const GraspArrayArgs& a) {
        "tau_max and tau_min have shape (L,)");
   need(known_wrench.ndim() == 1 && known_wrench.shape(0) == (d == 2 ? 3 : 6),
        "known_wrench has shape (nw,)");
-  need(d == 3 ? (cone_edges >= 3 && cone_edges <= kMaxConeEdges) : cone_edges == 2,
-       "cone_edges: 2 in 2D, 3-" + std::to_string(kMaxConeEdges) + " in 3D");
+  if (!(d == 3 ? (cone_edges >= 3 && cone_edges <= kMaxConeEdges) : cone_edges == 2))
+    need(false, ("cone_edges: 2 in 2D, 3-" + std::to_string(kMaxConeEdges) + " in 3D").c_str());
   // the values quality.grasp.Grasp guarantees (a NaN would build a NaN LP, a NaN tau_max
   // pass for position control): checked here too, since these arrays come from Python
   need(all_finite(p) && all_finite(n) && all_finite(t) && all_finite(jacobian) &&

@@ -32,6 +32,9 @@ std::vector<double> vec(const Array& a) { return std::vector<double>(a.data(), a
 void need(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument("measure: " + what);
 }
+void need(bool ok, const char* what) {  // (a literal: no string made unless it fails)
+  if (!ok) throw std::invalid_argument(std::string("measure: ") + what);
+}
 
 // How often the thread that waits for a batch looks for signals: a Ctrl-C stops a batch
 // within this, plus the time its searches take to reach their next node.

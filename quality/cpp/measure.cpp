@@ -66,13 +66,20 @@ std::unique_ptr<ForceLP> Measure::make(int copies, bool maximize) const {
   // in each, set by set_codes), minimising -zeta of the last copy
   const int nrow1 = d_.nw + d_.nb + d_.nt, ncol1 = 1 + d_.r;
   const int nrow = copies * nrow1, ncol = copies * ncol1;
-  std::vector<double> a(static_cast<std::size_t>(nrow) * ncol, 0.0);
+  // the model's arrays, copied by ForceLP: built in this thread's scratch (its capacity kept
+  // from the models built before; make calls nothing that makes another model)
+  thread_local std::vector<double> a, cost, col_lo, col_hi, row_lo, row_hi;
+  a.assign(static_cast<std::size_t>(nrow) * ncol, 0.0);
   for (int c = 0; c < copies; ++c)
     for (int i = 0; i < nrow1; ++i)
       for (int j = 0; j < ncol1; ++j)
         a[static_cast<std::size_t>(c * nrow1 + i) * ncol + c * ncol1 + j] =
             d_.a1[static_cast<std::size_t>(i) * ncol1 + j];
-  std::vector<double> cost(ncol, 0.0), col_lo(ncol, 0.0), col_hi(ncol, kInf), row_lo, row_hi;
+  cost.assign(ncol, 0.0);
+  col_lo.assign(ncol, 0.0);
+  col_hi.assign(ncol, kInf);
+  row_lo.clear();
+  row_hi.clear();
   cost[(copies - 1) * ncol1] = -1.0;
   for (int c = 0; c < copies; ++c) {
     row_lo.insert(row_lo.end(), d_.row_lo.begin(), d_.row_lo.end());
