@@ -372,6 +372,15 @@ def _along(axis: np.ndarray, count: int) -> np.ndarray:
     return np.repeat(axis[None, :, None], count, axis=0)
 
 
+def _check_cone_edges(edges: int) -> None:
+    """The friction pyramid's edges within :data:`cagegrasp.quality.limits.MAX_CONE_EDGES`."""
+    if edges > limits.MAX_CONE_EDGES:
+        raise InputError(
+            f"grasp: cone_edges {edges} is above the limit of {limits.MAX_CONE_EDGES} "
+            "(more edges only cost time)"
+        )
+
+
 def _check_magnitudes(fingers, mass, inertia, wrench, mu) -> None:
     """The physical inputs within :data:`cagegrasp.quality.limits.RANGES` (units).
 
@@ -475,11 +484,7 @@ class Grasp:
         edges = 2 if d == 2 else int(self.cone_edges)
         if d == 3 and (edges != self.cone_edges or edges < 3):
             raise InputError(f"grasp: cone_edges must be an integer >= 3, got {self.cone_edges!r}")
-        if edges > limits.MAX_CONE_EDGES:
-            raise InputError(
-                f"grasp: cone_edges {edges} is above the limit of {limits.MAX_CONE_EDGES} "
-                "(more edges only cost time)"
-            )
+        _check_cone_edges(edges)
         _check_magnitudes(fingers, mass, inertia, q, mu)
         inertia.setflags(write=False)
         q.setflags(write=False)
@@ -492,6 +497,45 @@ class Grasp:
             ("cone_edges", edges),
         ):
             object.__setattr__(self, name, value)
+
+    @classmethod
+    def _from_checked(
+        cls,
+        fingers: tuple[Finger, ...],
+        mass: float,
+        inertia: float | np.ndarray,
+        known_wrench: np.ndarray,
+        friction: float,
+        cone_edges: int,
+    ) -> Grasp:
+        """``Grasp(fingers, mass, inertia, known_wrench, friction, cone_edges)`` of values a
+        reader has checked as the constructor would (the grasp spec's): ``fingers`` a
+        non-empty tuple of :class:`Finger` of one dimension, ``mass`` a finite float > 0,
+        ``inertia`` a finite float > 0 (2D) or a finite 3x3 array, symmetric to
+        :data:`~cagegrasp.quality.tolerances.INERTIA_SYMMETRY_RTOL` and positive definite once
+        symmetrised (3D), ``known_wrench`` a finite float64 array of the wrench's size,
+        ``friction`` a finite float >= 0, ``cone_edges`` an int >= 3 (3D).  The same grasp,
+        and the same errors for the checks left: the cone's edges and the magnitudes
+        (:mod:`~cagegrasp.quality.limits`)."""
+        d = fingers[0].contacts[0].dimension
+        if d == 2:
+            inertia = np.asarray(inertia, dtype=float)
+        else:
+            inertia = 0.5 * (inertia + inertia.T)
+        edges = 2 if d == 2 else int(cone_edges)
+        _check_cone_edges(edges)
+        _check_magnitudes(fingers, mass, inertia, known_wrench, friction)
+        inertia.setflags(write=False)
+        known_wrench.setflags(write=False)
+        grasp = object.__new__(cls)
+        fields = grasp.__dict__  # (in their order, as __post_init__ stores them)
+        fields["fingers"] = fingers
+        fields["mass"] = mass
+        fields["inertia"] = inertia
+        fields["known_wrench"] = known_wrench
+        fields["friction"] = friction
+        fields["cone_edges"] = edges
+        return grasp
 
     def _stack_from(self, values: list[list[float]]) -> None:
         """Fill the stacked arrays the compiled measure takes: :attr:`p`, :attr:`n` and

@@ -218,7 +218,7 @@ def parse_spec(obj) -> ParsedSpec:
             where, what = "directions", str(exc)
         raise SpecError(what, where) from None
     try:
-        grasp = Grasp(fingers, mass, inertia, wrench, mu, edges)
+        grasp = Grasp._from_checked(tuple(fingers), mass, inertia, wrench, mu, edges)
     except InputError as exc:
         raise SpecError(str(exc).removeprefix("grasp: "), None) from None
     grasp._stack_from(stacked)

@@ -301,7 +301,7 @@ def test_spec_grasp_is_the_constructors_bit_for_bit(dim):
         spec = {
             "dimension": dim,
             "mass": 1.0,
-            "inertia": 0.5 if dim == 2 else [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]],
+            "inertia": 0.5 if dim == 2 else [[0.1, 0.01, 0], [0.01 + 1e-12, 0.2, 0], [0, 0, 0.1]],
             "known_wrench": [0.0] * (3 if dim == 2 else 6),
             "friction": 0.4,
             "fingers": fingers,
@@ -310,9 +310,13 @@ def test_spec_grasp_is_the_constructors_bit_for_bit(dim):
             spec["com"] = com
         got = parse_spec(spec).grasp
         want = Grasp(built, 1.0, spec["inertia"], spec["known_wrench"], 0.4)
-        for name in ("p", "n", "t", "jacobian", "tau_max", "tau_min"):
+        for name in ("p", "n", "t", "jacobian", "tau_max", "tau_min", "inertia", "known_wrench"):
             a, b = getattr(got, name), getattr(want, name)
             assert a.shape == b.shape and _bits(a) == _bits(b), name
+        assert not got.inertia.flags.writeable and not got.known_wrench.flags.writeable
+        for name in ("mass", "friction", "cone_edges", "dimension", "num_contacts"):
+            a, b = getattr(got, name), getattr(want, name)
+            assert type(a) is type(b) and a == b, name
         for fa, fb in zip(got.fingers, want.fingers, strict=True):
             assert _bits(fa.jacobians) == _bits(fb.jacobians)
             for ca, cb in zip(fa.contacts, fb.contacts, strict=True):
