@@ -543,10 +543,12 @@ class Grasp:
         contact in the grasp's order), the arrays the properties would stack from the
         contacts, made in one conversion; :attr:`jacobian`, :attr:`tau_max` and
         :attr:`tau_min` by their properties' own functions (the same arrays, without
-        ``cached_property``'s lock, which Python 3.11 takes to fill each)."""
-        d = self.dimension
-        rows = np.array(values)
+        ``cached_property``'s lock, which Python 3.11 takes to fill each), and the sizes."""
         fields = self.__dict__  # (where cached_property keeps its values)
+        d = fields["dimension"] = self.fingers[0].contacts[0].dimension
+        fields["num_contacts"] = len(values)
+        fields["num_joints"] = sum(f.num_joints for f in self.fingers)
+        rows = np.array(values)
         fields["p"] = np.ascontiguousarray(rows[:, :d])
         fields["n"] = np.ascontiguousarray(rows[:, d : 2 * d])
         fields["t"] = np.ascontiguousarray(rows[:, 2 * d :]).reshape(len(values), d - 1, d)

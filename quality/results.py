@@ -474,19 +474,21 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
         else:
             gap = bool(cov < value - GAP_TOL * max(1.0, abs(value)))
         block = bool(d.blocked)
+        mode_text = "null" if mode is None else _string_json(mode)
+        # (an f-string: the entry's text made at once, not by six concatenations)
         append(
-            piece
-            + value_text
-            + (', "blocked": true, "mode": ' if block else ', "blocked": false, "mode": ')
-            + ("null" if mode is None else _string_json(mode))
-            + ', "covered_to": '
-            + cov_text
-            + (', "gap": true}' if gap else ', "gap": false}')
+            f"{piece}{value_text}{_BLOCKED if block else _NOT_BLOCKED}{mode_text}"
+            f', "covered_to": {cov_text}{_GAP if gap else _NO_GAP}'
         )
         blocked += block
         if gap:
             gaps.append(i)
     return "[" + ", ".join(out) + "]", blocked, gaps
+
+
+#: The fixed parts of a profile entry's JSON text (:func:`_profile_json`).
+_BLOCKED, _NOT_BLOCKED = ', "blocked": true, "mode": ', ', "blocked": false, "mode": '
+_GAP, _NO_GAP = ', "gap": true}', ', "gap": false}'
 
 
 @functools.lru_cache(maxsize=64)
