@@ -57,7 +57,13 @@ struct Slab {
 
 // Slabs kept per thread: the models of one grasp's measure (four force models and a
 // kinematic one) and a few more.
-constexpr std::size_t kSlabsKept = 16;
+constexpr std::size_t kSlabsKept = 8;
+
+// The largest model whose vectors are kept (entries of A, m x n, and of the factorisation's
+// work, 2 m^2): 256 KB each, a 3D grasp of about 20 contacts; a larger model's allocations
+// cost nothing next to its solves, and its slab would hold megabytes as long as the thread
+// lives.
+constexpr std::size_t kKeptEntries = std::size_t{1} << 15;
 
 struct Store {
   std::vector<Slab> slabs;
@@ -152,7 +158,9 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
 
 DenseLP::~DenseLP() {
   Store* st = store();
-  if (!st || st->slabs.size() >= kSlabsKept || a_.capacity() == 0) return;  // (moved from)
+  if (!st || st->slabs.size() >= kSlabsKept || a_.capacity() == 0 ||  // (moved from)
+      std::max(a_.capacity(), fac_.capacity()) > kKeptEntries)
+    return;
   Slab slab;
   std::vector<double>* dv = slab.doubles;
   std::vector<int>* iv = slab.ints;
