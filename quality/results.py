@@ -328,6 +328,43 @@ class RobustnessResult:
         }
 
 
+def new_stats(**counts) -> SolveStats:
+    """``SolveStats(**counts)`` of counts given by keyword (the fields of :class:`SolveStats`;
+    the others at their defaults): the same object, filled without the dataclass's
+    ``__init__`` (a grasp's evaluation makes one)."""
+    stats = object.__new__(SolveStats)
+    fields = stats.__dict__
+    fields.update(_STATS_DEFAULTS)  # every field, in their order
+    fields.update(counts)
+    return stats
+
+
+def new_result(
+    holds: bool,
+    dimension: int,
+    directions: np.ndarray,
+    profile: tuple[DirectionResult, ...],
+    method: str,
+    stats: SolveStats,
+    raw_values: np.ndarray | None = None,
+    bound: float | None = None,
+) -> RobustnessResult:
+    """``RobustnessResult(holds, dimension, directions, profile, method, stats, raw_values,
+    bound)``: the same object, its fields stored without the frozen dataclass's eight guarded
+    attribute stores (see :func:`direction_results`)."""
+    result = object.__new__(RobustnessResult)
+    fields = result.__dict__  # (in their order)
+    fields["holds"] = holds
+    fields["dimension"] = dimension
+    fields["directions"] = directions
+    fields["profile"] = profile
+    fields["method"] = method
+    fields["stats"] = stats
+    fields["raw_values"] = raw_values
+    fields["bound"] = bound
+    return result
+
+
 def _gap(value: float | None, covered_to: float | None) -> bool:
     """:attr:`DirectionResult.gap` of a direction's ``value`` and ``covered_to``."""
     if value is None or covered_to is None:
@@ -414,12 +451,22 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
     blocked = 0
     gaps: list[int] = []
     isfinite, isinf, number = math.isfinite, math.isinf, float.__repr__
-    # (_number_json and _gap inlined: the same texts and tests, without two calls per number)
+    # (_number_json and _gap inlined: the same texts and tests, without two calls per number;
+    # equal nonzero floats have the same bits, hence the same text: covered_to most often is
+    # the value, and its text, a float's repr of 0.4-1.5 us, is not made again)
     for i, (d, piece) in enumerate(zip(profile, pieces, strict=True)):
         mode = d.mode
         if mode is not None and type(mode) is not str:
             return None
         value, cov = d.value, d.covered_to
+        if value is None or not isfinite(value):
+            value_text = "null"
+        else:
+            value_text = number(float(value))
+        if cov is value or (value and cov == value):
+            cov_text = value_text
+        else:
+            cov_text = "null" if cov is None or not isfinite(cov) else number(float(cov))
         if value is None or cov is None:
             gap = False
         elif isinf(value):
@@ -427,19 +474,21 @@ def _profile_json(profile: Sequence[DirectionResult]) -> tuple[str, int, list[in
         else:
             gap = bool(cov < value - GAP_TOL * max(1.0, abs(value)))
         block = bool(d.blocked)
+        mode_text = "null" if mode is None else _string_json(mode)
+        # (an f-string: the entry's text made at once, not by six concatenations)
         append(
-            piece
-            + ("null" if value is None or not isfinite(value) else number(float(value)))
-            + (', "blocked": true, "mode": ' if block else ', "blocked": false, "mode": ')
-            + ("null" if mode is None else _string_json(mode))
-            + ', "covered_to": '
-            + ("null" if cov is None or not isfinite(cov) else number(float(cov)))
-            + (', "gap": true}' if gap else ', "gap": false}')
+            f"{piece}{value_text}{_BLOCKED if block else _NOT_BLOCKED}{mode_text}"
+            f', "covered_to": {cov_text}{_GAP if gap else _NO_GAP}'
         )
         blocked += block
         if gap:
             gaps.append(i)
     return "[" + ", ".join(out) + "]", blocked, gaps
+
+
+#: The fixed parts of a profile entry's JSON text (:func:`_profile_json`).
+_BLOCKED, _NOT_BLOCKED = ', "blocked": true, "mode": ', ', "blocked": false, "mode": '
+_GAP, _NO_GAP = ', "gap": true}', ', "gap": false}'
 
 
 @functools.lru_cache(maxsize=64)
@@ -512,7 +561,7 @@ def toured_direction_results(
     new, cls, inf = object.__new__, DirectionResult, math.inf
     out: list[DirectionResult] = []
     append = out.append
-    for direction, p in zip(dirs, back, strict=True):
+    for direction, p in zip(_rows(dirs), back, strict=True):
         value = values[p]
         entry = new(cls)
         fields = entry.__dict__  # (as direction_results stores them)
@@ -523,6 +572,24 @@ def toured_direction_results(
         fields["covered_to"] = covered[p]
         append(entry)
     return tuple(out)
+
+
+def _rows(dirs: np.ndarray) -> Sequence[np.ndarray]:
+    """The rows of ``dirs`` as iterating it gives them (views); of a read-only array (the
+    shared ``"paper"`` directions every :func:`~cagegrasp.quality.robustness` call on them
+    gets) the same views again for the last few arrays: views of the same memory, whatever
+    it holds, without making 14 or 76 of them per grasp."""
+    if dirs.flags.writeable:
+        return dirs
+    hit = _ROWS.get(id(dirs))
+    if hit is None or hit[0] is not dirs:  # (the array kept with them: its id is not reused)
+        if len(_ROWS) >= 8:
+            _ROWS.clear()
+        hit = _ROWS[id(dirs)] = (dirs, tuple(dirs))
+    return hit[1]
+
+
+_ROWS: dict[int, tuple[np.ndarray, tuple[np.ndarray, ...]]] = {}
 
 
 def _rebuild_plain(state: dict) -> RobustnessResult:
@@ -552,3 +619,7 @@ def _finite_or_none(x: float | None) -> float | None:
     if x is None or not math.isfinite(x):
         return None
     return float(x)
+
+
+#: :class:`SolveStats`' fields and their defaults, in their order (for :func:`new_stats`).
+_STATS_DEFAULTS = dict(vars(SolveStats()))
