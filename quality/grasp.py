@@ -182,7 +182,7 @@ class Contact:
         return contact
 
     def _store(self, p: np.ndarray, n: np.ndarray, t: np.ndarray | None) -> None:
-        """Normalise the checked arrays (see :meth:`_from_checked`) and set the fields."""
+        """Normalise the checked arrays (``__post_init__``'s) and set the fields."""
         d = p.shape[0]
         n = direction(n, "contact normal")
         if t is None:
@@ -518,20 +518,19 @@ class Grasp:
         and the same errors for the checks left: the cone's edges and the magnitudes
         (:mod:`~cagegrasp.quality.limits`)."""
         d = fingers[0].contacts[0].dimension
-        if d == 2:
-            inertia = np.asarray(inertia, dtype=float)
-        else:
-            inertia = 0.5 * (inertia + inertia.T)
+        inertia_arr = np.asarray(inertia, dtype=float)  # (3D: the array itself, no copy)
+        if d == 3:
+            inertia_arr = 0.5 * (inertia_arr + inertia_arr.T)
         edges = 2 if d == 2 else int(cone_edges)
         _check_cone_edges(edges)
-        _check_magnitudes(fingers, mass, inertia, known_wrench, friction)
-        inertia.setflags(write=False)
+        _check_magnitudes(fingers, mass, inertia_arr, known_wrench, friction)
+        inertia_arr.setflags(write=False)
         known_wrench.setflags(write=False)
         grasp = object.__new__(cls)
         fields = grasp.__dict__  # (in their order, as __post_init__ stores them)
         fields["fingers"] = fingers
         fields["mass"] = mass
-        fields["inertia"] = inertia
+        fields["inertia"] = inertia_arr
         fields["known_wrench"] = known_wrench
         fields["friction"] = friction
         fields["cone_edges"] = edges

@@ -7,10 +7,11 @@ Units: a robustness value ``z_i`` is the magnitude ``zeta`` of the scaled distur
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -332,6 +333,9 @@ def new_stats(**counts) -> SolveStats:
     """``SolveStats(**counts)`` of counts given by keyword (the fields of :class:`SolveStats`;
     the others at their defaults): the same object, filled without the dataclass's
     ``__init__`` (a grasp's evaluation makes one)."""
+    if not counts.keys() <= _STATS_DEFAULTS.keys():  # as SolveStats(**counts) would
+        unknown = sorted(counts.keys() - _STATS_DEFAULTS.keys())
+        raise TypeError(f"SolveStats has no field {unknown[0]!r}")
     stats = object.__new__(SolveStats)
     fields = stats.__dict__
     fields.update(_STATS_DEFAULTS)  # every field, in their order
@@ -574,7 +578,7 @@ def toured_direction_results(
     return tuple(out)
 
 
-def _rows(dirs: np.ndarray) -> Sequence[np.ndarray]:
+def _rows(dirs: np.ndarray) -> Iterable[np.ndarray]:
     """The rows of ``dirs`` as iterating it gives them (views); of a read-only array (the
     shared ``"paper"`` directions every :func:`~cagegrasp.quality.robustness` call on them
     gets) the same views again for the last few arrays: views of the same memory, whatever
@@ -623,3 +627,7 @@ def _finite_or_none(x: float | None) -> float | None:
 
 #: :class:`SolveStats`' fields and their defaults, in their order (for :func:`new_stats`).
 _STATS_DEFAULTS = dict(vars(SolveStats()))
+# shared by every new_stats: only immutable defaults (a default_factory's list would be shared)
+assert not any(
+    f.default_factory is not dataclasses.MISSING for f in dataclasses.fields(SolveStats)
+), "SolveStats: new_stats shares its defaults"

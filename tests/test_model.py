@@ -414,3 +414,11 @@ def test_to_json_is_json_dumps_of_to_dict():
         for prefix in (None, {"spec": 'a \u00e9 "b"', "name": None}, {"holds": "first"}):
             want = json.dumps({**(prefix or {}), **r.to_dict()}, allow_nan=False)
             assert r.to_json(prefix) == want
+
+
+def test_new_stats_refuses_a_field_solve_stats_does_not_have():
+    from cagegrasp.quality.results import SolveStats, new_stats
+
+    assert new_stats(nodes=3) == SolveStats(nodes=3)
+    with pytest.raises(TypeError, match="no field 'nodez'"):
+        new_stats(nodez=3)

@@ -93,6 +93,11 @@ std::unique_ptr<ForceLP> Measure::make(int copies, bool maximize) const {
   f->lp().options.iteration_limit = static_cast<int>(s_.iteration_limit);
   f->lp().set_fallback(s_.fallback);
   if (!maximize) f->set_sense(false);
+  // a large model's scratch is not kept: it would hold megabytes as long as the thread lives
+  constexpr std::size_t kKept = std::size_t{1} << 15;  // entries, as the LP's own vectors
+  if (a.capacity() > kKept) {
+    for (auto* v : {&a, &cost, &col_lo, &col_hi, &row_lo, &row_hi}) std::vector<double>().swap(*v);
+  }
   return f;
 }
 

@@ -3,6 +3,7 @@
 #include "simplex.hpp"
 
 #include <algorithm>
+#include <new>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -59,10 +60,10 @@ struct Slab {
 // kinematic one) and a few more.
 constexpr std::size_t kSlabsKept = 8;
 
-// The largest model whose vectors are kept (entries of A, m x n, and of the factorisation's
-// work, 2 m^2): 256 KB each, a 3D grasp of about 20 contacts; a larger model's allocations
-// cost nothing next to its solves, and its slab would hold megabytes as long as the thread
-// lives.
+// The largest model whose vectors are kept: at most this many entries of A (m x n), of the
+// factorisation's work (2 m^2) and of the n + m vectors each (256 KB per vector, a 3D grasp
+// of about 20 contacts); a larger model's allocations cost nothing next to its solves, and
+// its slab would hold megabytes as long as the thread lives.
 constexpr std::size_t kKeptEntries = std::size_t{1} << 15;
 
 struct Store {
@@ -85,7 +86,10 @@ struct StoreOwner {
 Store* store() {
   if (tl_store_gone) return nullptr;
   thread_local StoreOwner owner;  // destroys the store at the thread's end
-  if (!tl_store) tl_store = new Store();
+  if (!tl_store) {
+    tl_store = new (std::nothrow) Store();  // called from a destructor: nothing may throw
+    if (tl_store) tl_store->slabs.reserve(kSlabsKept);
+  }
   return tl_store;
 }
 
@@ -159,7 +163,7 @@ DenseLP::DenseLP(int m, int n, const double* a, const double* cost, const double
 DenseLP::~DenseLP() {
   Store* st = store();
   if (!st || st->slabs.size() >= kSlabsKept || a_.capacity() == 0 ||  // (moved from)
-      std::max(a_.capacity(), fac_.capacity()) > kKeptEntries)
+      std::max({a_.capacity(), fac_.capacity(), x_.capacity()}) > kKeptEntries)
     return;
   Slab slab;
   std::vector<double>* dv = slab.doubles;
@@ -173,7 +177,7 @@ DenseLP::~DenseLP() {
                   &nz_rows_, &nz_count_, &nz_})
     iv[k++].swap(*v);
   slab.codes.swap(status_var_);
-  st->slabs.push_back(std::move(slab));
+  st->slabs.push_back(std::move(slab));  // within the reserved capacity: no allocation
 }
 
 // -- model changes ---------------------------------------------------------------------------
