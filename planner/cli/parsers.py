@@ -216,7 +216,8 @@ def _plan(sub) -> None:
         metavar="N",
         help="evaluate the candidates again at N perturbed poses each (the object 2 mm and "
         "2 deg off along the table, friction up to 20 %% lower; the gripper's pads, or a "
-        "URDF hand's approach and fingers, close again), in nominal order until --top of "
+        "URDF hand's approach and fingers, close again, a gripper finger landing on a "
+        "sloped flank pushing the object up to 1 mm aside), in nominal order until --top of "
         "them hold in at least half (all with --exhaustive), and rank those first (the "
         "parallel gripper and URDF hands; README 'Uncertainty')",
     )
