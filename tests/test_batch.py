@@ -97,6 +97,9 @@ def test_a_ctrl_c_stops_a_batch():
         import os, signal, sys, threading, time, traceback
         from cagegrasp.planner.paper import t_case_3d
         from cagegrasp.quality import _core, robustness_batch
+        # Python's own Ctrl-C handler, whatever this process inherited (a shell runs a
+        # background job with SIGINT ignored, and Python then installs none)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         grasps = [t_case_3d(True).grasp] * 6000  # tens of seconds here
         sent = []
         def interrupt():
