@@ -801,14 +801,16 @@ def _robust_ranking(
 ) -> list[PlannedGrasp]:
     """The candidates under uncertainty (:func:`~cagegrasp.planner.uncertainty.
     evaluate_perturbed`, in ``jobs`` processes), then ranked: those that hold robustly
-    (:attr:`~cagegrasp.planner.uncertainty.RobustStats.holds`) first, each group in the
+    (:attr:`~cagegrasp.planner.uncertainty.RobustStats.holds`) first, and within each of the
+    two groups those whose pads touch well before those with a pad touching only at its edge
+    or at its tip (:meth:`~cagegrasp.planner.hands.HandKind.touches_at_edge`), each in the
     nominal order; :attr:`PlannedGrasp.nominal_rank` keeps the nominal rank.
 
     Since the nominal order orders each group, the first ``top`` of this ranking are the first
-    ``top`` candidates in nominal order that hold robustly (or, when fewer do, all of those
-    and then the first of the rest): the candidates are perturbed in nominal order, in rounds
-    of as many as are still missing (at least :data:`ROBUST_ROUND`), until ``top`` hold
-    robustly or none is left.  The ranks
+    ``top`` candidates in nominal order that hold robustly and touch well (or, when fewer do,
+    all of those and then the first of the rest): the candidates are perturbed in nominal
+    order, in rounds of as many as are still missing (at least :data:`ROBUST_ROUND`), until
+    ``top`` such hold robustly or none is left.  The ranks
     1..``top`` are those of perturbing every candidate (``top=None``, ``plan(...,
     exhaustive=True)``); a candidate that was not perturbed has ``robust`` ``None`` and ranks
     below them.  The rounds do not depend on ``jobs``.
@@ -848,13 +850,17 @@ def _robust_ranking(
         stats = map_in_processes(evaluate_perturbed, jobs_in, jobs, told, chunksize=1)
         for pg, st in zip(batch, stats, strict=True):
             pg.robust = st
-            found += st.holds
+            found += st.holds and not kind.touches_at_edge(pg.candidate)
         done += len(batch)
     for pg in ranked:
         pg.nominal_rank = pg.rank
     order = sorted(
         ranked,
-        key=lambda pg: (not (pg.robust is not None and pg.robust.holds), pg.nominal_rank),
+        key=lambda pg: (
+            not (pg.robust is not None and pg.robust.holds),
+            kind.touches_at_edge(pg.candidate),
+            pg.nominal_rank,
+        ),
     )
     for r, pg in enumerate(order, start=1):
         pg.rank = r

@@ -52,8 +52,11 @@ checks reject, does not hold), and ``min_q``, the ``quantile`` quantile of their
 "does not hold" as 0 (the inverted empirical CDF: with ``N = 10`` and the 10 % quantile, the
 smallest of the ten).  A grasp **holds robustly** when it holds under at least half of the
 perturbations (``p_hold >= ROBUST_HOLD_SHARE``, 0.5).  With uncertainty the plan ranks the
-grasps that hold robustly first, then the others, each group by the nominal ranking (the
-measure at the planned pose): the verdict under error sorts, the measure orders.
+grasps that hold robustly first, then the others, and within each group the grasps whose pads
+touch well before those with a pad touching only at its edge or at its tip
+(:func:`~cagegrasp.planner.hands.gripper_closing.touches_at_edge`: the object can turn about
+that edge in the lift, which no perturbation of the pose shows), each by the nominal ranking
+(the measure at the planned pose): the verdicts sort, the measure orders.
 
 Why this rule (measured with the parallel gripper: the execution suite's trials,
 ``benchmarks/execution_trials.toml`` with seeds 0 and 1, every grasp executed 5 times in
@@ -122,8 +125,9 @@ ROBUST_HOLD_SHARE = 0.5
 #: The version of the robust verdict and ranking, in the hash of a bench task planned under
 #: uncertainty (a result of another rule is not that task's): 1, ``min_q_N > 0`` and ranked by
 #: ``min_q_N`` (before 2026-12-18); 2, ``p_hold >= ROBUST_HOLD_SHARE``, then the nominal order;
-#: 3, as 2 with the approach's push (``approach_push_m``) in the re-closing.
-ROBUST_RULE = 3
+#: 3, as 2 with the approach's push (``approach_push_m``) in the re-closing; 4, as 3 with the
+#: grasps a pad touches at its edge or tip after the others in each group.
+ROBUST_RULE = 4
 
 #: Most perturbations per candidate.
 MAX_SAMPLES = 1000

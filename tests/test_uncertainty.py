@@ -21,7 +21,12 @@ from cagegrasp.objects.hands import load_hand
 from cagegrasp.objects.loading import load_object
 from cagegrasp.objects.meshes import Intake
 from cagegrasp.planner.cli import main
-from cagegrasp.planner.hands.gripper_closing import close_gripper
+from cagegrasp.planner.hands.gripper_closing import (
+    PATCH_TIP_SHARE,
+    PatchQuality,
+    close_gripper,
+    touches_at_edge,
+)
 from cagegrasp.planner.planning import grasp_of_candidate, plan
 from cagegrasp.planner.scene import Scene, table_for
 from cagegrasp.planner.uncertainty import (
@@ -130,12 +135,17 @@ def test_plan_under_uncertainty_ranks_by_the_robust_value_and_same_bytes_for_job
     doc = json.loads(docs[0])
     assert doc["uncertainty"] == {**UNCERTAINTY, "samples": 4}
     keys = []
+    tip = PATCH_TIP_SHARE * 0.5 * load_hand("parallel").pad_length
     for g in doc["grasps"]:
         r = g["robust"]
         assert r["samples"] == 4 and sum(r["outcomes"].values()) == 4
         assert r["holds"] == (r["p_hold"] >= 0.5)
-        keys.append((not r["holds"], g["nominal_rank"]))
-    assert keys == sorted(keys)  # those that hold robustly first, each group in nominal order
+        pads = [f["patch"] for f in g["fingers"]]
+        at_edge = any(p["edge_only"] or abs(p["offset_m"][1]) > tip for p in pads)
+        keys.append((not r["holds"], at_edge, g["nominal_rank"]))
+    # those that hold robustly first, the pads touching well first in each group, each
+    # in nominal order
+    assert keys == sorted(keys)
     assert any(k[0] for k in keys) and not all(k[0] for k in keys)  # the rule sorted some
     assert sorted(g["nominal_rank"] for g in doc["grasps"]) == list(range(1, 9))
 
@@ -230,3 +240,52 @@ def test_the_rounds_perturb_in_nominal_order_until_the_top_holds_robustly(monkey
     top = [(pg.candidate_index, pg.rank, pg.robust) for pg in lazy.top]
     assert top == [(pg.candidate_index, pg.rank, pg.robust) for pg in every.top]
     assert all(pg.robust is not None and pg.robust.holds for pg in lazy.top)
+
+
+def test_a_pad_touching_at_its_tip_or_edge_ranks_after_those_touching_well(monkeypatch):
+    """The patch rule: a pad whose patch's centroid is in the outer quarter of the pad along
+    the approach, or that touches on its edge only, puts its grasp after those that hold
+    robustly and touch well, whatever its nominal rank; the lazy rounds look for ``top``
+    that touch well."""
+    from cagegrasp.planner import planning
+    from cagegrasp.planner.uncertainty import RobustStats
+
+    hand = load_hand("parallel")
+    half = 0.5 * hand.pad_length
+    well = PatchQuality(20, 1e-4, (0.0, 0.5 * half), False)
+    at_tip = PatchQuality(6, 3e-5, (0.0, -0.8 * half), False)
+    on_edge = PatchQuality(1, 5e-6, (0.009, 0.0), True)
+    assert not touches_at_edge((well, well), hand)
+    assert touches_at_edge((well, at_tip), hand) and touches_at_edge((on_edge, well), hand)
+    assert not touches_at_edge(None, hand)
+
+    from cagegrasp.planner.hands import ParallelGripper
+
+    # every candidate holds robustly (a stub for the perturbations), and the nominal first
+    # two are taken to touch at an edge
+    monkeypatch.setattr(
+        planning, "evaluate_perturbed", lambda job: RobustStats(4, 1.0, 1.0, {"holds": 4})
+    )
+    obj = load_object("torus")
+    nominal = plan(obj, hand, samples=12, top=12, seed=2, jobs=1)
+    marked = [pg.candidate.positions.copy() for pg in nominal.grasps[:2]]
+
+    def flagged(self, cand) -> bool:
+        return any(np.array_equal(cand.positions, m) for m in marked)
+
+    monkeypatch.setattr(ParallelGripper, "touches_at_edge", flagged)
+    runs = {}
+    for exhaustive in (False, True):
+        res = plan(
+            obj,
+            hand,
+            samples=12,
+            top=3,
+            seed=2,
+            jobs=1,
+            uncertainty={"samples": 4},
+            exhaustive=exhaustive,
+        )
+        runs[exhaustive] = res
+        assert [pg.nominal_rank for pg in res.top] == [3, 4, 5]
+    assert runs[False].perturbed == 8 < runs[True].perturbed  # two rounds of 4

@@ -362,6 +362,12 @@ class HandKind:
         PatchQuality`), for the hands with pads, else ``None``."""
         return None
 
+    def touches_at_edge(self, cand: Candidate) -> bool:
+        """Whether a pad touches only at its edge or at its tip (the robust ranking puts such
+        a grasp after the others that hold robustly), for the hands with pads; else
+        ``False``."""
+        return False
+
     def export_refusal(self) -> str | None:
         """Why parallel-jaw exports (graspnet, acronym) cannot take this hand's grasps, or
         ``None`` when they can."""

@@ -39,6 +39,7 @@ from cagegrasp.planner.hands.gripper_closing import (
     close_after_push,
     gripper_lowest,
     gripper_stream,
+    touches_at_edge,
 )
 from cagegrasp.planner.sampler import Candidate, Closure
 from cagegrasp.planner.scene import Table
@@ -267,6 +268,9 @@ class ParallelGripper(HandKind):
 
     def patches(self, cand: Candidate) -> tuple[PatchQuality, ...] | None:
         return _gripper(cand).patches
+
+    def touches_at_edge(self, cand: Candidate) -> bool:
+        return touches_at_edge(_gripper(cand).patches, self.hand)
 
     def table_cell(self, cand: Candidate) -> str:
         """The opening."""

@@ -45,6 +45,7 @@ __all__ = [
     "gripper_lowest",
     "gripper_stream",
     "patch_quality",
+    "touches_at_edge",
 ]
 
 #: Pad points tested per side of the pad (a PAD_GRID x PAD_GRID grid with the corners).
@@ -197,6 +198,25 @@ class PatchQuality:
             "offset_m": list(self.offset_m),
             "edge_only": self.edge_only,
         }
+
+
+#: A pad **touches at its tip** when its patch's centroid lies in the outer quarter of the pad
+#: along the approach (beyond this share of the half-length from the pad's centre).  On the
+#: execution trials (``benchmarks/execution_trials.toml``, seeds 0 and 1, 634 grasps executed
+#: under pose error) the bunny's grasps that rotate out in the lift touch with one pad 0.80-0.95
+#: of the half-length out, those that succeed at most 0.76; a share anywhere in 0.6-0.75 ranks
+#: those trials alike.
+PATCH_TIP_SHARE = 0.75
+
+
+def touches_at_edge(patches: tuple[PatchQuality, ...] | None, gripper: GripperModel) -> bool:
+    """Whether a pad touches only at its edge (:attr:`PatchQuality.edge_only`) or at its tip
+    (:data:`PATCH_TIP_SHARE`): the object can turn about that edge (the failure of executed
+    grasps: ``rotated_out``).  ``False`` without patches (a grasp read back from a document)."""
+    if not patches:
+        return False
+    tip = PATCH_TIP_SHARE * 0.5 * gripper.pad_length
+    return any(p.edge_only or abs(p.offset_m[1]) > tip for p in patches)
 
 
 def patch_quality(touching: np.ndarray, gripper: GripperModel) -> PatchQuality:
